@@ -1,0 +1,62 @@
+//! The `qgail` command line. Each subcommand lives in its own file with its own
+//! documented argument struct; this file only dispatches.
+
+pub mod circuit;
+pub mod env;
+pub mod expert;
+pub mod sensor;
+pub mod train;
+
+use clap::{Parser, Subcommand};
+
+/// qgail: quantum generative adversarial imitation learning.
+#[derive(Debug, Parser)]
+#[command(name = "qgail", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Evaluate a variational quantum circuit and its gradients, export OpenQASM.
+    #[command(subcommand)]
+    Circuit(circuit::CircuitCmd),
+    /// Classic-control environments: replay action sequences for checking against Gymnasium.
+    #[command(subcommand)]
+    Env(env::EnvCmd),
+    /// Quantum sensor: GRAPE optimum and QFI of a control sequence.
+    #[command(subcommand)]
+    Sensor(sensor::SensorCmd),
+    /// Train an expert (PPO, DQN, parallel-worker PPO or GRAPE) and record demonstrations.
+    Expert(expert::ExpertArgs),
+    /// Train QGAIL or classical GAIL from a preset.
+    Train(train::TrainArgs),
+    /// Evaluate a trained run's checkpoint.
+    Eval(train::EvalArgs),
+    /// Benchmarks: simulator and environment throughput.
+    #[command(subcommand)]
+    Bench(BenchCmd),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum BenchCmd {
+    /// Forward and forward+VJP samples per second of the CartPole policy circuit.
+    Circuit(circuit::BenchArgs),
+    /// Environment steps per second, single and vectorised.
+    Env(env::BenchArgs),
+}
+
+/// Run a parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Circuit(cmd) => circuit::run(cmd),
+        Command::Env(cmd) => env::run(cmd),
+        Command::Sensor(cmd) => sensor::run(cmd),
+        Command::Expert(args) => expert::run(args),
+        Command::Train(args) => train::run(args),
+        Command::Eval(args) => train::eval(args),
+        Command::Bench(BenchCmd::Circuit(args)) => circuit::bench(args),
+        Command::Bench(BenchCmd::Env(args)) => env::bench(args),
+    }
+}

@@ -1,0 +1,1 @@
+//! QGAIL and classical GAIL (Algorithm 1).

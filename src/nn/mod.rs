@@ -1,0 +1,1 @@
+//! Classical networks on candle: MLPs, seeded initialisation, optimizers and clipping.

@@ -1,0 +1,50 @@
+//! Policies as the RL algorithms see them.
+//!
+//! PPO, DQN and (Q)GAIL depend only on the [`Policy`] trait: a classical MLP, the
+//! quantum circuit policy (QC) and the classical–quantum–classical policy (CQC) are
+//! interchangeable. A policy maps a batch of observations to an [`ActionDist`] inside
+//! candle's autograd graph and exposes its trainable variables as named
+//! [`ParamGroup`]s, so each group can get its own optimizer, learning rate and
+//! gradient clipping (paper section 5.1, appendix D).
+
+pub mod dist;
+
+pub use dist::ActionDist;
+
+use candle_core::{Result, Tensor, Var};
+
+/// A named set of trainable variables (e.g. `var`, `ent`, `enc`, `out`, `log_std`).
+#[derive(Clone, Debug)]
+pub struct ParamGroup {
+    pub name: String,
+    pub vars: Vec<Var>,
+}
+
+impl ParamGroup {
+    pub fn new(name: impl Into<String>, vars: Vec<Var>) -> Self {
+        Self { name: name.into(), vars }
+    }
+
+    /// Number of scalar parameters in the group.
+    pub fn num_params(&self) -> usize {
+        self.vars.iter().map(|v| v.elem_count()).sum()
+    }
+}
+
+/// A stochastic policy π(a|s).
+pub trait Policy: Send + Sync {
+    /// Action distribution for a batch of observations `obs` of shape `[B, obs_dim]`
+    /// (dtype f32), differentiable with respect to the policy's variables.
+    fn dist(&self, obs: &Tensor) -> Result<ActionDist>;
+
+    /// The trainable variables, grouped. The default is a single empty group list,
+    /// which only a fixed (non-trainable) policy should use.
+    fn param_groups(&self) -> Vec<ParamGroup> {
+        Vec::new()
+    }
+
+    /// Total number of trainable scalars.
+    fn num_params(&self) -> usize {
+        self.param_groups().iter().map(ParamGroup::num_params).sum()
+    }
+}

@@ -1,0 +1,1 @@
+//! Classical reinforcement learning: PPO, DQN, parallel-worker PPO, expert demonstrations.
