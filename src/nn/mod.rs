@@ -1,1 +1,16 @@
-//! Classical networks on candle: MLPs, seeded initialisation, optimizers and clipping.
+//! Classical networks on candle: MLPs, seeded initialisation, optimizers and clipping,
+//! safetensors checkpoints.
+//!
+//! - [`mlp`]: multi-layer perceptrons (eq 8, 10) with configurable widths and activations,
+//!   initialised from qgail's seeded RNG ([`crate::rng`]), never from candle's unseeded one.
+//! - [`optim`]: Adam (weight decay 0) per parameter group, per-group global-norm and
+//!   element-wise value clipping, gradient-norm reporting.
+//! - [`checkpoint`]: named tensors to and from safetensors files, written atomically.
+
+pub mod checkpoint;
+pub mod mlp;
+pub mod optim;
+
+pub use checkpoint::{load_checkpoint, save_checkpoint, Checkpoint, CheckpointError};
+pub use mlp::{Activation, Init, Mlp, MlpConfig, NnError};
+pub use optim::{Adam, AdamConfig, GroupOptimizer, GroupStats, OptimError};

@@ -1,0 +1,430 @@
+//! Multi-layer perceptrons on candle (the value network of eq 8, the discriminator of eq 10,
+//! classical policies).
+//!
+//! `y = W_L(σ(… σ(W_1 x + b_1) …)) + b_L`: the activation σ is applied after every hidden
+//! layer, never after the output layer. Weights are stored PyTorch-style as `[out, in]`
+//! and named `layer{i}.weight` / `layer{i}.bias`, so a checkpoint maps one-to-one onto an
+//! `nn.Sequential` of `nn.Linear`s.
+//!
+//! Initialisation draws from qgail's seeded RNG ([`crate::rng`]) layer by layer, in layer
+//! order (weight, then bias), so a seed gives the same network on every machine. Candle's
+//! own CPU RNG cannot be seeded and is never used.
+
+use candle_core::{DType, Device, Result as CResult, Tensor, Var};
+use candle_nn::VarMap;
+use rand_distr::{Distribution, StandardNormal, Uniform};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::rng::Rng;
+
+/// Errors building a network; each names the offending field.
+#[derive(Debug, Error)]
+pub enum NnError {
+    #[error("invalid network config: {0}")]
+    Config(String),
+    #[error(transparent)]
+    Candle(#[from] candle_core::Error),
+}
+
+/// Hidden-layer non-linearity σ.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Activation {
+    Relu,
+    Tanh,
+    /// No non-linearity (a linear model).
+    Identity,
+}
+
+impl Activation {
+    pub fn apply(self, x: &Tensor) -> CResult<Tensor> {
+        match self {
+            Activation::Relu => x.relu(),
+            Activation::Tanh => x.tanh(),
+            Activation::Identity => Ok(x.clone()),
+        }
+    }
+}
+
+/// How a layer's weights and biases are drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Init {
+    /// PyTorch's `nn.Linear` default: weights and biases from U(−1/√fan_in, 1/√fan_in).
+    TorchDefault,
+    /// Orthogonal weights scaled by `gain`, zero biases (the CleanRL / SB3 choice for PPO:
+    /// √2 for hidden layers, 0.01 for a policy head, 1 for a value head).
+    Orthogonal { gain: f64 },
+}
+
+/// Shape and initialisation of an [`Mlp`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MlpConfig {
+    /// Input width.
+    pub input: usize,
+    /// Hidden widths, e.g. `[64, 64]`; empty for a linear map.
+    pub hidden: Vec<usize>,
+    /// Output width.
+    pub output: usize,
+    /// Non-linearity after every hidden layer.
+    pub activation: Activation,
+    /// Initialisation of the hidden layers.
+    pub init: Init,
+    /// Initialisation of the output layer.
+    pub output_init: Init,
+}
+
+impl MlpConfig {
+    /// `input → hidden… → output` with tanh and orthogonal initialisation (gain √2, output 1).
+    pub fn new(input: usize, hidden: &[usize], output: usize) -> Self {
+        Self {
+            input,
+            hidden: hidden.to_vec(),
+            output,
+            activation: Activation::Tanh,
+            init: Init::Orthogonal {
+                gain: std::f64::consts::SQRT_2,
+            },
+            output_init: Init::Orthogonal { gain: 1.0 },
+        }
+    }
+
+    pub fn with_activation(mut self, activation: Activation) -> Self {
+        self.activation = activation;
+        self
+    }
+
+    pub fn with_init(mut self, hidden: Init, output: Init) -> Self {
+        self.init = hidden;
+        self.output_init = output;
+        self
+    }
+
+    /// Check every width and gain.
+    pub fn validate(&self) -> Result<(), NnError> {
+        if self.input == 0 {
+            return Err(NnError::Config("`input` width must be at least 1".into()));
+        }
+        if self.output == 0 {
+            return Err(NnError::Config("`output` width must be at least 1".into()));
+        }
+        if let Some(i) = self.hidden.iter().position(|&h| h == 0) {
+            return Err(NnError::Config(format!(
+                "`hidden[{i}]` width must be at least 1"
+            )));
+        }
+        for (field, init) in [("init", self.init), ("output_init", self.output_init)] {
+            if let Init::Orthogonal { gain } = init {
+                if !gain.is_finite() {
+                    return Err(NnError::Config(format!("`{field}` gain must be finite")));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Layer widths including input and output: `[input, hidden…, output]`.
+    pub fn widths(&self) -> Vec<usize> {
+        let mut w = vec![self.input];
+        w.extend(&self.hidden);
+        w.push(self.output);
+        w
+    }
+
+    /// Number of trainable scalars.
+    pub fn num_params(&self) -> usize {
+        self.widths().windows(2).map(|w| w[0] * w[1] + w[1]).sum()
+    }
+}
+
+/// A multi-layer perceptron with its variables in a [`VarMap`].
+#[derive(Clone)]
+pub struct Mlp {
+    config: MlpConfig,
+    /// `(weight [out, in], bias [out])` per layer.
+    layers: Vec<(Var, Var)>,
+    varmap: VarMap,
+}
+
+impl std::fmt::Debug for Mlp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Mlp").field("config", &self.config).finish()
+    }
+}
+
+impl Mlp {
+    /// Build and initialise from `rng` (f32 variables on `device`).
+    pub fn new(config: MlpConfig, rng: &mut Rng, device: &Device) -> Result<Self, NnError> {
+        config.validate()?;
+        let widths = config.widths();
+        let n_layers = widths.len() - 1;
+        let varmap = VarMap::new();
+        let mut layers = Vec::with_capacity(n_layers);
+        for (i, w) in widths.windows(2).enumerate() {
+            let (fan_in, fan_out) = (w[0], w[1]);
+            let init = if i + 1 == n_layers {
+                config.output_init
+            } else {
+                config.init
+            };
+            let (weight, bias) = init_layer(init, fan_in, fan_out, rng);
+            let weight = Var::from_tensor(&Tensor::from_vec(weight, (fan_out, fan_in), device)?)?;
+            let bias = Var::from_tensor(&Tensor::from_vec(bias, fan_out, device)?)?;
+            {
+                let mut data = varmap.data().lock().expect("fresh VarMap lock");
+                data.insert(format!("layer{i}.weight"), weight.clone());
+                data.insert(format!("layer{i}.bias"), bias.clone());
+            }
+            layers.push((weight, bias));
+        }
+        Ok(Self {
+            config,
+            layers,
+            varmap,
+        })
+    }
+
+    /// Forward pass: `x` is `[B, input]` (f32); returns `[B, output]`.
+    pub fn forward(&self, x: &Tensor) -> CResult<Tensor> {
+        let last = self.layers.len() - 1;
+        let mut h = x.clone();
+        for (i, (w, b)) in self.layers.iter().enumerate() {
+            h = h
+                .matmul(&w.as_tensor().t()?)?
+                .broadcast_add(b.as_tensor())?;
+            if i < last {
+                h = self.config.activation.apply(&h)?;
+            }
+        }
+        Ok(h)
+    }
+
+    pub fn config(&self) -> &MlpConfig {
+        &self.config
+    }
+
+    /// The variables by name (the same `Var`s the network uses).
+    pub fn varmap(&self) -> &VarMap {
+        &self.varmap
+    }
+
+    /// All variables in layer order: weight0, bias0, weight1, …
+    pub fn vars(&self) -> Vec<Var> {
+        self.layers
+            .iter()
+            .flat_map(|(w, b)| [w.clone(), b.clone()])
+            .collect()
+    }
+
+    /// `(prefix + name, var)` pairs sorted by name, for checkpoints.
+    pub fn named_vars(&self, prefix: &str) -> Vec<(String, Var)> {
+        let mut out: Vec<(String, Var)> = self
+            .varmap
+            .data()
+            .lock()
+            .expect("VarMap lock")
+            .iter()
+            .map(|(k, v)| (format!("{prefix}{k}"), v.clone()))
+            .collect();
+        out.sort_by(|a, b| a.0.cmp(&b.0));
+        out
+    }
+
+    pub fn num_params(&self) -> usize {
+        self.config.num_params()
+    }
+}
+
+/// Draw one layer's `(weight [out·in] row-major, bias [out])`.
+fn init_layer(init: Init, fan_in: usize, fan_out: usize, rng: &mut Rng) -> (Vec<f32>, Vec<f32>) {
+    match init {
+        Init::TorchDefault => {
+            let bound = 1.0 / (fan_in as f64).sqrt();
+            let u = Uniform::new_inclusive(-bound, bound).expect("finite bound");
+            let w = (0..fan_in * fan_out)
+                .map(|_| u.sample(rng) as f32)
+                .collect();
+            let b = (0..fan_out).map(|_| u.sample(rng) as f32).collect();
+            (w, b)
+        }
+        Init::Orthogonal { gain } => (orthogonal(fan_out, fan_in, gain, rng), vec![0.0; fan_out]),
+    }
+}
+
+/// A `rows × cols` matrix with orthonormal rows (or columns, whichever are fewer), times
+/// `gain`: QR of a standard-normal matrix with the signs of `diag(R)` folded into `Q`
+/// (Saxe et al. 2014; the same construction as `torch.nn.init.orthogonal_`).
+pub fn orthogonal(rows: usize, cols: usize, gain: f64, rng: &mut Rng) -> Vec<f32> {
+    let (tall, short) = (rows.max(cols), rows.min(cols));
+    let a = nalgebra::DMatrix::<f64>::from_fn(tall, short, |_, _| StandardNormal.sample(rng));
+    let qr = a.qr();
+    let (mut q, r) = (qr.q(), qr.r());
+    for j in 0..short {
+        if r[(j, j)] < 0.0 {
+            q.column_mut(j).neg_mut();
+        }
+    }
+    // q is tall × short; we need rows × cols.
+    let mut out = Vec::with_capacity(rows * cols);
+    for i in 0..rows {
+        for j in 0..cols {
+            let v = if rows >= cols { q[(i, j)] } else { q[(j, i)] };
+            out.push((gain * v) as f32);
+        }
+    }
+    out
+}
+
+/// Re-initialise every floating-point variable of a `VarMap` (e.g. one built through a
+/// `VarBuilder`) from `rng`, visiting names in sorted order so the result does not depend
+/// on `HashMap` iteration order. `init_for(name, shape)` picks the rule: matrices use
+/// `[out, in]` fan conventions; vectors (biases) follow the rule's bias choice.
+pub fn reinit_varmap(
+    varmap: &VarMap,
+    rng: &mut Rng,
+    init_for: impl Fn(&str, &[usize]) -> Init,
+) -> CResult<()> {
+    let data = varmap.data().lock().expect("VarMap lock");
+    let mut names: Vec<&String> = data.keys().collect();
+    names.sort();
+    for name in names {
+        let var = &data[name];
+        if !var.dtype().is_float() {
+            continue;
+        }
+        let dims = var.dims().to_vec();
+        let init = init_for(name, &dims);
+        let values: Vec<f32> = match dims.as_slice() {
+            [out, inp] => init_layer(init, *inp, *out, rng).0,
+            [n] => match init {
+                Init::TorchDefault => init_layer(init, *n, 1, rng).0,
+                Init::Orthogonal { .. } => vec![0.0; *n],
+            },
+            _ => {
+                let n: usize = dims.iter().product();
+                let fan_in = dims.iter().skip(1).product::<usize>().max(1);
+                let fan_out = n / fan_in;
+                init_layer(init, fan_in, fan_out, rng).0
+            }
+        };
+        let t = Tensor::from_vec(values, dims.as_slice(), var.device())?.to_dtype(var.dtype())?;
+        var.set(&t)?;
+    }
+    Ok(())
+}
+
+/// Convenience: a `[B, d]` f32 tensor from rows of f64 observations.
+pub fn rows_to_tensor(rows: &[Vec<f64>], device: &Device) -> CResult<Tensor> {
+    let d = rows.first().map_or(0, Vec::len);
+    let flat: Vec<f32> = rows
+        .iter()
+        .flat_map(|r| r.iter().map(|&x| x as f32))
+        .collect();
+    Tensor::from_vec(flat, (rows.len(), d), device)?.to_dtype(DType::F32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::rng;
+
+    #[test]
+    fn forward_shape_and_param_count() -> anyhow::Result<()> {
+        let dev = Device::Cpu;
+        let cfg = MlpConfig::new(4, &[64, 64], 2).with_activation(Activation::Relu);
+        let m = Mlp::new(cfg, &mut rng(0), &dev)?;
+        assert_eq!(m.num_params(), 4 * 64 + 64 + 64 * 64 + 64 + 64 * 2 + 2);
+        let n: usize = m.vars().iter().map(|v| v.elem_count()).sum();
+        assert_eq!(n, m.num_params());
+        let y = m.forward(&Tensor::zeros((5, 4), DType::F32, &dev)?)?;
+        assert_eq!(y.dims(), &[5, 2]);
+        Ok(())
+    }
+
+    #[test]
+    fn linear_model_matches_hand_computation() -> anyhow::Result<()> {
+        let dev = Device::Cpu;
+        let cfg = MlpConfig::new(2, &[], 1).with_init(Init::TorchDefault, Init::TorchDefault);
+        let m = Mlp::new(cfg, &mut rng(1), &dev)?;
+        let w = m.vars()[0].as_tensor().flatten_all()?.to_vec1::<f32>()?;
+        let b = m.vars()[1].as_tensor().to_vec1::<f32>()?;
+        let y = m
+            .forward(&Tensor::new(&[[1.0f32, -2.0]], &dev)?)?
+            .to_vec2::<f32>()?;
+        assert!((y[0][0] - (w[0] - 2.0 * w[1] + b[0])).abs() < 1e-6);
+        // U(−1/√2, 1/√2)
+        assert!(w.iter().chain(&b).all(|x| x.abs() <= 1.0 / 2f32.sqrt()));
+        Ok(())
+    }
+
+    #[test]
+    fn init_is_seeded() -> anyhow::Result<()> {
+        let dev = Device::Cpu;
+        let cfg = MlpConfig::new(3, &[8], 2);
+        let a = Mlp::new(cfg.clone(), &mut rng(5), &dev)?;
+        let b = Mlp::new(cfg.clone(), &mut rng(5), &dev)?;
+        let c = Mlp::new(cfg, &mut rng(6), &dev)?;
+        let flat = |m: &Mlp| {
+            m.vars()[0]
+                .as_tensor()
+                .flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap()
+        };
+        assert_eq!(flat(&a), flat(&b));
+        assert_ne!(flat(&a), flat(&c));
+        Ok(())
+    }
+
+    #[test]
+    fn orthogonal_rows_are_orthonormal_times_gain() {
+        for (rows, cols) in [(3, 5), (5, 3), (4, 4)] {
+            let w = orthogonal(rows, cols, 2.0, &mut rng(2));
+            let m = nalgebra::DMatrix::from_row_slice(rows, cols, &w).map(|x| x as f64);
+            let g = if rows <= cols {
+                &m * m.transpose()
+            } else {
+                m.transpose() * &m
+            };
+            let k = rows.min(cols);
+            let want = nalgebra::DMatrix::<f64>::identity(k, k) * 4.0;
+            assert!((g - want).abs().max() < 1e-5, "{rows}x{cols}");
+        }
+    }
+
+    #[test]
+    fn bad_config_names_the_field() {
+        let err = Mlp::new(MlpConfig::new(4, &[64, 0], 2), &mut rng(0), &Device::Cpu).unwrap_err();
+        assert!(err.to_string().contains("hidden[1]"), "{err}");
+        let err = Mlp::new(MlpConfig::new(0, &[], 2), &mut rng(0), &Device::Cpu).unwrap_err();
+        assert!(err.to_string().contains("input"), "{err}");
+    }
+
+    #[test]
+    fn reinit_varmap_is_order_independent_and_seeded() -> anyhow::Result<()> {
+        let dev = Device::Cpu;
+        let build = || -> anyhow::Result<VarMap> {
+            let vm = VarMap::new();
+            let vb = candle_nn::VarBuilder::from_varmap(&vm, DType::F32, &dev);
+            candle_nn::linear(3, 4, vb.pp("b"))?;
+            candle_nn::linear(4, 2, vb.pp("a"))?;
+            Ok(vm)
+        };
+        let (x, y) = (build()?, build()?);
+        reinit_varmap(&x, &mut rng(9), |_, _| Init::TorchDefault)?;
+        reinit_varmap(&y, &mut rng(9), |_, _| Init::TorchDefault)?;
+        let get = |vm: &VarMap, n: &str| {
+            vm.data().lock().unwrap()[n]
+                .as_tensor()
+                .flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap()
+        };
+        assert_eq!(get(&x, "a.weight"), get(&y, "a.weight"));
+        assert_eq!(get(&x, "b.bias"), get(&y, "b.bias"));
+        Ok(())
+    }
+}
