@@ -21,3 +21,4 @@ pub mod quantum;
 pub mod rl;
 pub mod rng;
 pub mod sensor;
+pub mod tasks;
