@@ -359,6 +359,10 @@ pub fn apply_overrides<T: Serialize + DeserializeOwned>(
                 .get_mut(*p)
                 .with_context(|| format!("--set `{key}`: unknown key `{p}`"))?;
         }
+        // Check after each override so that an error names the key that caused it.
+        if let Err(e) = root.clone().try_into::<T>() {
+            bail!("--set `{s}`: {}", e.message().trim());
+        }
     }
     root.try_into()
         .map_err(|e: toml::de::Error| anyhow::anyhow!("--set: {}", e.message()))
