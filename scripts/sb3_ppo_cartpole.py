@@ -1,11 +1,13 @@
 """Peer for `qgail expert --env CartPole-v1 --algo ppo`: Stable-Baselines3 PPO with
 rl-baselines3-zoo's CartPole-v1 hyperparameters, stopped with the same criterion as ours
-(every 10 iterations = 2560 steps, 20 deterministic evaluation episodes, mean >= 500).
+(every 10 iterations = 2560 steps, 50 deterministic evaluation episodes, mean >= 500).
 
     python3 -m venv /tmp/sb3 && /tmp/sb3/bin/pip install stable-baselines3 gymnasium
-    /tmp/sb3/bin/python scripts/sb3_ppo_cartpole.py SEED
+    /tmp/sb3/bin/python scripts/sb3_ppo_cartpole.py SEED [stop|fixed]
 
-Prints wall seconds (and process CPU seconds) to reach 500, and the env steps.
+`stop` (default) prints wall seconds (and process CPU seconds) to reach 500 and the env
+steps; evaluation runs the 50 episodes on 50 vectorised copies, as qgail does.
+`fixed` trains the full 100k steps (the issue's "about 24 s" baseline) and then evaluates.
 """
 import sys, time
 import torch
@@ -16,9 +18,10 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 torch.set_num_threads(2)
 seed = int(sys.argv[1]) if len(sys.argv) > 1 else 0
+mode = sys.argv[2] if len(sys.argv) > 2 else "stop"
 t0, c0 = time.time(), time.process_time()
 venv = make_vec_env("CartPole-v1", n_envs=8, seed=seed)
-eval_env = make_vec_env("CartPole-v1", n_envs=1, seed=seed + 1000)
+eval_env = make_vec_env("CartPole-v1", n_envs=50, seed=seed + 1000)
 
 
 class StopAt500(BaseCallback):
@@ -34,11 +37,10 @@ class StopAt500(BaseCallback):
         return True
 
     def _on_rollout_start(self):
-        if self.rollouts and self.rollouts % 10 == 0 and self.reached is None:
-            m, _ = evaluate_policy(self.model, eval_env, 20, deterministic=True)
+        if mode == "stop" and self.rollouts and self.rollouts % 10 == 0 and self.reached is None:
+            m, _ = evaluate_policy(self.model, eval_env, 50, deterministic=True)
             if m >= 500:
                 self.reached = (self.num_timesteps, time.time() - t0, time.process_time() - c0)
-                self.model._stop = True
 
 
 class Stopper(BaseCallback):
@@ -58,6 +60,6 @@ if cb.reached:
     steps, wall, cpu = cb.reached
     print(f"sb3 ppo CartPole-v1 seed {seed}: reached 500 at {steps} steps, {wall:.2f} s wall, {cpu:.2f} s cpu")
 else:
-    m, _ = evaluate_policy(model, eval_env, 20, deterministic=True)
+    m, _ = evaluate_policy(model, eval_env, 50, deterministic=True)
     print(f"sb3 ppo CartPole-v1 seed {seed}: not reached in 100k steps (final eval {m:.1f}), "
           f"{time.time() - t0:.2f} s wall, {time.process_time() - c0:.2f} s cpu")

@@ -171,6 +171,7 @@ fn train_ppo(
     device: &Device,
 ) -> anyhow::Result<Trained> {
     let cfg: PpoConfig = apply_overrides(PpoConfig::for_env(&args.env), &args.set)?;
+    single_threaded_matmuls();
     cfg.validate()?;
     if let Some(dir) = metrics_path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
@@ -228,7 +229,16 @@ fn train_ppo(
     })
 }
 
+/// The expert MLPs are small: candle's matmuls are faster without a thread pool (and much
+/// faster on a loaded machine). `RAYON_NUM_THREADS` set by the user wins.
+fn single_threaded_matmuls() {
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        std::env::set_var("RAYON_NUM_THREADS", "1");
+    }
+}
+
 fn load_ppo(path: &Path, env: &str, device: &Device) -> anyhow::Result<Trained> {
+    single_threaded_matmuls();
     let ck = load_checkpoint(path, device)?;
     let ck_env = ck
         .meta("env_id")

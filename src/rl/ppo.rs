@@ -97,7 +97,7 @@ pub struct PpoConfig {
 impl PpoConfig {
     /// rl-baselines3-zoo's CartPole-v1 settings (8 envs × 32 steps, 20 epochs of one
     /// 256-minibatch, γ 0.98, λ 0.8, lr 1e-3 and clip 0.2 both annealed linearly), with
-    /// a 64×64 tanh MLP, stopping at a deterministic evaluation of 500.
+    /// a 64×64 tanh MLP, stopping once 50 deterministic evaluation episodes average 500.
     pub fn cartpole() -> Self {
         Self {
             num_envs: 8,
@@ -124,13 +124,14 @@ impl PpoConfig {
             value_hidden: vec![64, 64],
             activation: Activation::Tanh,
             eval_every: 10,
-            eval_episodes: 20,
+            eval_episodes: 50,
             target_return: Some(500.0),
         }
     }
 
     /// rl-baselines3-zoo's Acrobot-v1 settings (16 envs × 256 steps, 4 epochs, λ 0.94,
-    /// γ 0.99, lr 3e-4) without observation normalisation.
+    /// γ 0.99, lr 3e-4) without observation normalisation, stopping once 50 deterministic
+    /// evaluation episodes average −80.
     pub fn acrobot() -> Self {
         Self {
             num_envs: 16,
@@ -157,8 +158,8 @@ impl PpoConfig {
             value_hidden: vec![64, 64],
             activation: Activation::Tanh,
             eval_every: 5,
-            eval_episodes: 20,
-            target_return: Some(-75.0),
+            eval_episodes: 50,
+            target_return: Some(-80.0),
         }
     }
 
