@@ -92,6 +92,7 @@ pub trait Env: Send {
 pub mod acrobot;
 pub mod cartpole;
 pub mod mountain_car;
+pub mod replay;
 pub mod vec_env;
 
 pub use acrobot::Acrobot;
