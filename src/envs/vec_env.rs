@@ -93,6 +93,26 @@ fn step_copy(env: &mut dyn Env, action: &Action, index: usize) -> Result<CopySte
     })
 }
 
+/// Append copy `i`'s step to `out` and keep its running episode statistics.
+fn record(out: &mut VecStep, ret: &mut f64, len: &mut usize, i: usize, s: CopyStep) {
+    *ret += s.reward;
+    *len += 1;
+    if s.terminated || s.truncated {
+        out.episodes.push(EpisodeStats {
+            copy: i,
+            episode_return: *ret,
+            length: *len,
+        });
+        (*ret, *len) = (0.0, 0);
+    }
+    out.observations.extend(s.observation);
+    out.rewards.push(s.reward);
+    out.terminated.push(s.terminated);
+    out.truncated.push(s.truncated);
+    out.final_observations.push(s.final_observation);
+    out.infos.push(s.info);
+}
+
 impl VecEnv {
     /// Wrap copies of one environment; they must share id and spaces.
     pub fn new(envs: Vec<Box<dyn Env>>) -> Result<Self, EnvError> {
@@ -192,21 +212,6 @@ impl VecEnv {
         for (i, a) in actions.iter().enumerate() {
             check_action(self.envs[i].id(), &space, a).map_err(in_copy(i))?;
         }
-        let results: Vec<Result<CopyStep, EnvError>> = if self.parallel {
-            self.envs
-                .par_iter_mut()
-                .zip(actions.par_iter())
-                .enumerate()
-                .map(|(i, (env, a))| step_copy(env.as_mut(), a, i))
-                .collect()
-        } else {
-            self.envs
-                .iter_mut()
-                .zip(actions)
-                .enumerate()
-                .map(|(i, (env, a))| step_copy(env.as_mut(), a, i))
-                .collect()
-        };
         let mut out = VecStep {
             observations: Vec::with_capacity(n * self.obs_dim),
             rewards: Vec::with_capacity(n),
@@ -216,25 +221,23 @@ impl VecEnv {
             infos: Vec::with_capacity(n),
             episodes: Vec::new(),
         };
-        for (i, result) in results.into_iter().enumerate() {
-            let s = result?;
-            self.returns[i] += s.reward;
-            self.lengths[i] += 1;
-            if s.terminated || s.truncated {
-                out.episodes.push(EpisodeStats {
-                    copy: i,
-                    episode_return: self.returns[i],
-                    length: self.lengths[i],
-                });
-                self.returns[i] = 0.0;
-                self.lengths[i] = 0;
+        let (returns, lengths) = (&mut self.returns, &mut self.lengths);
+        if self.parallel {
+            let results: Vec<Result<CopyStep, EnvError>> = self
+                .envs
+                .par_iter_mut()
+                .zip(actions.par_iter())
+                .enumerate()
+                .map(|(i, (env, a))| step_copy(env.as_mut(), a, i))
+                .collect();
+            for (i, result) in results.into_iter().enumerate() {
+                record(&mut out, &mut returns[i], &mut lengths[i], i, result?);
             }
-            out.observations.extend(s.observation);
-            out.rewards.push(s.reward);
-            out.terminated.push(s.terminated);
-            out.truncated.push(s.truncated);
-            out.final_observations.push(s.final_observation);
-            out.infos.push(s.info);
+        } else {
+            for (i, (env, a)) in self.envs.iter_mut().zip(actions).enumerate() {
+                let s = step_copy(env.as_mut(), a, i)?;
+                record(&mut out, &mut returns[i], &mut lengths[i], i, s);
+            }
         }
         Ok(out)
     }
