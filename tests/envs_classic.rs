@@ -149,3 +149,57 @@ fn vec_env_accepts_any_env_implementation() {
     assert_eq!(venv.reset(0).unwrap().len(), 12);
     assert_eq!(venv.obs_dim(), 6);
 }
+
+mod invariants {
+    use super::*;
+    use proptest::prelude::*;
+    use std::f64::consts::PI;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// Observations are the f32 rounding of the state (of its cos/sin for Acrobot's angles),
+        /// Acrobot's angles stay wrapped and its velocities bounded, MountainCar stays in its box.
+        #[test]
+        fn steps_keep_gymnasium_invariants(
+            s in prop::collection::vec(-3.0f64..3.0, 4),
+            actions in prop::collection::vec(0usize..3, 1..60),
+        ) {
+            for id in CLASSIC_IDS {
+                let mut env = envs::make_replayable(id).unwrap();
+                let start: Vec<f64> = match id {
+                    "MountainCar-v0" => vec![s[0] * 0.6 - 0.3, s[1] * 0.02],
+                    "CartPole-v1" => vec![s[0] * 0.5, s[1], s[2] * 0.05, s[3]],
+                    _ => vec![s[0], s[1], s[2] * 4.0, s[3] * 9.0],
+                };
+                env.set_state(&start).unwrap();
+                let Space::Discrete { n } = env.action_space() else { panic!() };
+                for &a in &actions {
+                    let step = env.step(&Action::Discrete(a % n)).unwrap();
+                    let st = env.state();
+                    let f = |x: f64| x as f32 as f64;
+                    match id {
+                        "Acrobot-v1" => {
+                            prop_assert!(st[0].abs() <= PI && st[1].abs() <= PI);
+                            prop_assert!(st[2].abs() <= 4.0 * PI && st[3].abs() <= 9.0 * PI);
+                            let want = [f(st[0].cos()), f(st[0].sin()), f(st[1].cos()), f(st[1].sin()), f(st[2]), f(st[3])];
+                            prop_assert_eq!(&step.observation[..], &want[..]);
+                            prop_assert_eq!(step.reward, if step.terminated { 0.0 } else { -1.0 });
+                        }
+                        "MountainCar-v0" => {
+                            prop_assert!((-1.2..=0.6).contains(&st[0]) && st[1].abs() <= 0.07);
+                            prop_assert_eq!(step.observation, st.iter().map(|&x| f(x)).collect::<Vec<_>>());
+                        }
+                        _ => {
+                            prop_assert_eq!(step.observation, st.iter().map(|&x| f(x)).collect::<Vec<_>>());
+                            prop_assert_eq!(step.terminated, st[0].abs() > 2.4 || st[2].abs() > 12.0 * 2.0 * PI / 360.0);
+                        }
+                    }
+                    if step.terminated || step.truncated {
+                        break;
+                    }
+                }
+            }
+        }
+    }
+}
