@@ -73,7 +73,10 @@ impl ActionDist {
                 let probs = candle_nn::ops::softmax(logits, D::Minus1)?
                     .to_dtype(DType::F64)?
                     .to_vec2::<f64>()?;
-                Ok(probs.iter().map(|p| Action::Discrete(sample_index(p, rng))).collect())
+                Ok(probs
+                    .iter()
+                    .map(|p| Action::Discrete(sample_index(p, rng)))
+                    .collect())
             }
             ActionDist::Gaussian { mean, log_std } => {
                 let mean = mean.to_dtype(DType::F64)?.to_vec2::<f64>()?;
@@ -106,7 +109,10 @@ impl ActionDist {
         match self {
             ActionDist::Categorical { logits } => {
                 let idx = logits.argmax(D::Minus1)?.to_vec1::<u32>()?;
-                Ok(idx.into_iter().map(|i| Action::Discrete(i as usize)).collect())
+                Ok(idx
+                    .into_iter()
+                    .map(|i| Action::Discrete(i as usize))
+                    .collect())
             }
             ActionDist::Gaussian { mean, .. } => Ok(mean
                 .to_dtype(DType::F64)?
@@ -141,7 +147,9 @@ mod tests {
         let dev = Device::Cpu;
         let logits = Tensor::new(&[[0.5f32, -1.0, 2.0], [0.0, 0.0, 0.0]], &dev)?;
         let d = ActionDist::Categorical { logits };
-        let lp = d.log_prob(&Tensor::new(&[2u32, 1], &dev)?)?.to_vec1::<f32>()?;
+        let lp = d
+            .log_prob(&Tensor::new(&[2u32, 1], &dev)?)?
+            .to_vec1::<f32>()?;
         let z: f64 = [0.5f64, -1.0, 2.0].iter().map(|x| x.exp()).sum();
         assert!((lp[0] as f64 - (2.0 - z.ln())).abs() < 1e-6);
         assert!((lp[1] as f64 + 3f64.ln()).abs() < 1e-6);
@@ -155,8 +163,13 @@ mod tests {
         // ∂ log π(a)/∂ logit_b = δ_ab − π_b (eq 19 with β·⟨O⟩ as logits).
         let dev = Device::Cpu;
         let v = Var::new(&[[0.3f32, -0.2]], &dev)?;
-        let d = ActionDist::Categorical { logits: v.as_tensor().clone() };
-        let g = d.log_prob(&Tensor::new(&[0u32], &dev)?)?.sum_all()?.backward()?;
+        let d = ActionDist::Categorical {
+            logits: v.as_tensor().clone(),
+        };
+        let g = d
+            .log_prob(&Tensor::new(&[0u32], &dev)?)?
+            .sum_all()?
+            .backward()?;
         let g = g.get(v.as_tensor()).unwrap().to_vec2::<f32>()?;
         let p0 = 1.0 / (1.0 + (-0.5f64).exp());
         assert!((g[0][0] as f64 - (1.0 - p0)).abs() < 1e-6);
@@ -169,7 +182,10 @@ mod tests {
         let dev = Device::Cpu;
         let mean = Var::new(&[[0.2f32, -1.0]], &dev)?;
         let log_std = Var::new(&[0.1f32, -0.3], &dev)?;
-        let d = ActionDist::Gaussian { mean: mean.as_tensor().clone(), log_std: log_std.as_tensor().clone() };
+        let d = ActionDist::Gaussian {
+            mean: mean.as_tensor().clone(),
+            log_std: log_std.as_tensor().clone(),
+        };
         let a = Tensor::new(&[[0.5f32, -0.5]], &dev)?;
         let lp = d.log_prob(&a)?;
         let want: f64 = [(0.5f64, 0.2f64, 0.1f64), (-0.5, -1.0, -0.3)]
@@ -194,7 +210,9 @@ mod tests {
     #[test]
     fn sampling_is_seeded() -> Result<()> {
         let dev = Device::Cpu;
-        let d = ActionDist::Categorical { logits: Tensor::new(&[[0.0f32, 1.0, -1.0]; 64], &dev)? };
+        let d = ActionDist::Categorical {
+            logits: Tensor::new(&[[0.0f32, 1.0, -1.0]; 64], &dev)?,
+        };
         let a = d.sample(&mut crate::rng::rng(3))?;
         let b = d.sample(&mut crate::rng::rng(3))?;
         assert_eq!(a, b);

@@ -22,7 +22,10 @@ pub struct ParamGroup {
 
 impl ParamGroup {
     pub fn new(name: impl Into<String>, vars: Vec<Var>) -> Self {
-        Self { name: name.into(), vars }
+        Self {
+            name: name.into(),
+            vars,
+        }
     }
 
     /// Number of scalar parameters in the group.
