@@ -1,1 +1,98 @@
 //! Noisy quantum sensor: Lindblad evolution, exact QFI, GRAPE (eq 25–37).
+//!
+//! - [`lindblad`]: real (Hermitian-basis) superoperators of a controlled Lindblad model.
+//! - [`expm`]: matrix exponential and its Fréchet derivative (generic over size).
+//! - [`dynamics`]: exact propagation of `(∂ωρ, ρ)` and the adjoint QFI gradient.
+//! - [`qfi`]: SLD, QFI and quantum Cramér–Rao bound (eq 27–29).
+//! - [`presets`]: the paper's dephasing and spontaneous-emission qubit ([`SensorConfig`]).
+//! - [`grape`] + [`lbfgs`]: the GRAPE benchmark (bounded L-BFGS with seeded restarts).
+//! - [`env`]: the sensor as an [`crate::envs::Env`] (observation eq 32, reward eq 33).
+//! - [`controls`]: control-sequence CSV files.
+//!
+//! Derivations of the QFI gradient and of GRAPE are in `src/sensor/notes.md`.
+
+pub mod controls;
+pub mod dynamics;
+pub mod env;
+pub mod expm;
+pub mod grape;
+pub mod lbfgs;
+pub mod lindblad;
+pub mod presets;
+pub mod qfi;
+
+use thiserror::Error;
+
+pub use dynamics::Dynamics;
+pub use presets::{Noise, SensorConfig};
+
+/// Errors of the sensor module; each names what to fix.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum SensorError {
+    #[error("invalid sensor config: `{field}` {reason}")]
+    InvalidConfig { field: String, reason: String },
+    #[error("invalid Lindblad model: `{field}` {reason}")]
+    InvalidModel { field: String, reason: String },
+    #[error("invalid controls: {0}")]
+    InvalidControls(String),
+}
+
+/// Flatten per-step rows into the row-major layout used by [`Dynamics`].
+pub fn flatten(controls: &[Vec<f64>], n_controls: usize) -> Result<Vec<f64>, SensorError> {
+    let mut flat = Vec::with_capacity(controls.len() * n_controls);
+    for (k, row) in controls.iter().enumerate() {
+        if row.len() != n_controls {
+            return Err(SensorError::InvalidControls(format!(
+                "step {k} has {} amplitudes, expected {n_controls}",
+                row.len()
+            )));
+        }
+        flat.extend_from_slice(row);
+    }
+    Ok(flat)
+}
+
+/// Final QFI `F(T)` of a control sequence (one row of amplitudes per step, used as
+/// given: no clipping). Errors if the row count is not `T/Δt` or a value is not finite.
+pub fn final_qfi(cfg: &SensorConfig, controls: &[Vec<f64>]) -> Result<f64, SensorError> {
+    let dynamics = cfg.dynamics()?;
+    let flat = flatten(controls, cfg.n_controls())?;
+    Ok(dynamics.final_state(&flat, cfg.steps()?)?.sld.qfi)
+}
+
+/// QFI after each step `k = 1..=N` of a control sequence (used as given).
+pub fn qfi_trajectory(cfg: &SensorConfig, controls: &[Vec<f64>]) -> Result<Vec<f64>, SensorError> {
+    let dynamics = cfg.dynamics()?;
+    let steps = cfg.steps()?;
+    if controls.len() != steps {
+        return Err(SensorError::InvalidControls(format!(
+            "expected {steps} steps (T/Δt), found {}",
+            controls.len()
+        )));
+    }
+    let flat = flatten(controls, cfg.n_controls())?;
+    Ok(dynamics
+        .trajectory(&flat)?
+        .iter()
+        .skip(1)
+        .map(|(rho, drho)| qfi::qfi(rho, drho))
+        .collect())
+}
+
+/// QFI after each step without control, `F_nc(k)` for `k = 1..=N`.
+pub fn no_control_qfi(cfg: &SensorConfig) -> Result<Vec<f64>, SensorError> {
+    let zeros = vec![vec![0.0; cfg.n_controls()]; cfg.steps()?];
+    qfi_trajectory(cfg, &zeros)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quick_reference_values() {
+        let f = no_control_qfi(&SensorConfig::default()).unwrap();
+        let e = no_control_qfi(&SensorConfig::with_noise(Noise::emission())).unwrap();
+        println!("dephasing nc {} emission nc {}", f[49], e[49]);
+    }
+}
