@@ -1,10 +1,220 @@
-//! `qgail sensor` (placeholder until its issue lands; replaced wholesale by that work).
+//! `qgail sensor`: the GRAPE benchmark and the QFI of a control sequence (eq 25–37).
 
-use clap::Subcommand;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use clap::{Args, Subcommand};
+
+use crate::sensor::controls::{read_controls, write_controls};
+use crate::sensor::grape::grape_with_progress;
+use crate::sensor::qfi::qcrb;
+use crate::sensor::{final_qfi, no_control_qfi, GrapeOptions, Noise, SensorConfig};
 
 #[derive(Debug, Subcommand)]
-pub enum SensorCmd {}
+pub enum SensorCmd {
+    /// GRAPE: maximise the final QFI over piecewise-constant controls (exact adjoint
+    /// gradient, L-BFGS, seeded restarts in parallel) and write the optimal controls.
+    Grape(GrapeArgs),
+    /// QFI reached by a control sequence read from a CSV file.
+    Qfi(QfiArgs),
+}
+
+/// The sensor task shared by both subcommands.
+#[derive(Debug, Args)]
+pub struct TaskArgs {
+    /// Noise channel: dephasing (eq 34, controls σ1 σ2 σ3) or emission (eq 37, controls σ1 σ2).
+    #[arg(long, value_parser = ["dephasing", "emission"])]
+    pub noise: String,
+    /// Total evolution time T (a whole number of steps).
+    #[arg(long, default_value_t = 5.0)]
+    pub time: f64,
+    /// Control step Δt.
+    #[arg(long, default_value_t = 0.1)]
+    pub dt: f64,
+    /// Amplitude bound |μ| ≤ bound, or `none`.
+    #[arg(long, default_value = "4")]
+    pub bound: String,
+}
+
+impl TaskArgs {
+    fn config(&self) -> anyhow::Result<SensorConfig> {
+        let bound = match self.bound.as_str() {
+            "none" => None,
+            s => Some(
+                s.parse::<f64>()
+                    .ok()
+                    .filter(|b| b.is_finite() && *b > 0.0)
+                    .with_context(|| {
+                        format!("--bound: `{s}` is neither a positive number nor `none`")
+                    })?,
+            ),
+        };
+        let cfg = SensorConfig {
+            noise: Noise::from_name(&self.noise)?,
+            time: self.time,
+            dt: self.dt,
+            bound,
+            ..SensorConfig::default()
+        };
+        cfg.validate()?;
+        Ok(cfg)
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct GrapeArgs {
+    #[command(flatten)]
+    pub task: TaskArgs,
+    /// Number of random restarts (run in parallel; the best is kept).
+    #[arg(long, default_value_t = GrapeOptions::default().restarts)]
+    pub restarts: usize,
+    /// Seed of the restarts' initial controls.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Initial amplitudes are uniform in [-init-scale, init-scale].
+    #[arg(long, default_value_t = GrapeOptions::default().init_scale)]
+    pub init_scale: f64,
+    /// Maximum L-BFGS iterations per restart.
+    #[arg(long, default_value_t = GrapeOptions::default().lbfgs.max_iter)]
+    pub max_iter: usize,
+    /// Output CSV: one row per step, one column per control.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct QfiArgs {
+    #[command(flatten)]
+    pub task: TaskArgs,
+    /// Controls CSV (optional header, one row per step, one column per control).
+    /// Amplitudes beyond the bound are clipped, exactly as the environment does.
+    #[arg(long)]
+    pub controls: PathBuf,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
 
 pub fn run(cmd: SensorCmd) -> anyhow::Result<()> {
-    match cmd {}
+    match cmd {
+        SensorCmd::Grape(args) => grape_cmd(args),
+        SensorCmd::Qfi(args) => qfi_cmd(args),
+    }
+}
+
+fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
+    let cfg = args.task.config()?;
+    let mut opts = GrapeOptions {
+        restarts: args.restarts,
+        seed: args.seed,
+        init_scale: args.init_scale,
+        ..GrapeOptions::default()
+    };
+    opts.lbfgs.max_iter = args.max_iter;
+    let bar = indicatif::ProgressBar::new(args.restarts as u64).with_message("GRAPE restarts");
+    if args.json {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let start = Instant::now();
+    let result = grape_with_progress(&cfg, &opts, &|_| bar.inc(1))?;
+    let seconds = start.elapsed().as_secs_f64();
+    bar.finish_and_clear();
+    write_controls(&args.out, cfg.noise.control_names(), &result.controls)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    let max_abs = result
+        .controls
+        .iter()
+        .flatten()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let iterations: usize = result.restarts.iter().map(|r| r.iterations).sum();
+    if args.json {
+        let restarts: Vec<f64> = result.restarts.iter().map(|r| r.qfi).collect();
+        let out = serde_json::json!({
+            "noise": cfg.noise.name(), "time": cfg.time, "dt": cfg.dt, "bound": cfg.bound,
+            "qfi": result.qfi, "no_control_qfi": result.no_control_qfi,
+            "noiseless_limit": result.noiseless_limit, "qcrb": qcrb(result.qfi, 1),
+            "max_abs_control": max_abs, "restart_qfi": restarts, "best_restart": result.best_restart,
+            "iterations": iterations, "seconds": seconds, "out": args.out.display().to_string(),
+        });
+        println!("{out}");
+    } else {
+        println!(
+            "GRAPE, {} noise, T = {}, dt = {}, bound = {}",
+            cfg.noise.name(),
+            cfg.time,
+            cfg.dt,
+            bound_str(cfg.bound)
+        );
+        println!("QFI reached         {:.6}", result.qfi);
+        println!("no-control QFI      {:.6}", result.no_control_qfi);
+        println!("noiseless limit T²  {:.6}", result.noiseless_limit);
+        println!("QCRB (M = 1)        {:.6}", qcrb(result.qfi, 1));
+        println!("max |mu|            {max_abs:.4}");
+        let per: Vec<String> = result
+            .restarts
+            .iter()
+            .map(|r| format!("{:.4}", r.qfi))
+            .collect();
+        println!(
+            "restarts            {} (best #{}): {}",
+            result.restarts.len(),
+            result.best_restart,
+            per.join(" ")
+        );
+        println!("L-BFGS iterations   {iterations}");
+        println!("seconds             {seconds:.3}");
+        println!("controls written to {}", args.out.display());
+    }
+    Ok(())
+}
+
+fn bound_str(b: Option<f64>) -> String {
+    b.map_or("none".to_string(), |b| b.to_string())
+}
+
+fn qfi_cmd(args: QfiArgs) -> anyhow::Result<()> {
+    let cfg = args.task.config()?;
+    let steps = cfg.steps()?;
+    let raw = read_controls(&args.controls, cfg.noise.control_names(), steps)?;
+    let mut clipped = 0usize;
+    let controls: Vec<Vec<f64>> = raw
+        .iter()
+        .map(|row| {
+            row.iter()
+                .map(|&u| {
+                    let c = cfg.clip(u);
+                    clipped += usize::from(c != u);
+                    c
+                })
+                .collect()
+        })
+        .collect();
+    let f = final_qfi(&cfg, &controls)?;
+    let f_nc = *no_control_qfi(&cfg)?.last().expect("at least one step");
+    if args.json {
+        let out = serde_json::json!({
+            "noise": cfg.noise.name(), "time": cfg.time, "dt": cfg.dt, "bound": cfg.bound,
+            "qfi": f, "no_control_qfi": f_nc, "noiseless_limit": cfg.noiseless_limit(),
+            "qcrb": qcrb(f, 1), "clipped": clipped, "controls": args.controls.display().to_string(),
+        });
+        println!("{out}");
+    } else {
+        println!(
+            "{} noise, T = {}, dt = {}, bound = {}",
+            cfg.noise.name(),
+            cfg.time,
+            cfg.dt,
+            bound_str(cfg.bound)
+        );
+        println!("QFI                 {f:.6}");
+        println!("no-control QFI      {f_nc:.6}");
+        println!("noiseless limit T²  {:.6}", cfg.noiseless_limit());
+        println!("QCRB (M = 1)        {:.6}", qcrb(f, 1));
+        println!("clipped amplitudes  {clipped}");
+    }
+    Ok(())
 }

@@ -8,7 +8,9 @@
 //! of the exponential: one Fréchet derivative per step, whatever the number of controls
 //! (derivation in `notes.md`). A qubit runs on stack-allocated 8×8 matrices.
 
-use nalgebra::{allocator::Allocator, DMatrix, DVector, DefaultAllocator, Dim, Dyn, OMatrix, OVector, U8};
+use nalgebra::{
+    allocator::Allocator, DMatrix, DVector, DefaultAllocator, Dim, Dyn, OMatrix, OVector, U8,
+};
 
 use super::expm::{expm, expm_frechet};
 use super::lindblad::{CMat, HermitianBasis, LindbladModel};
@@ -57,7 +59,8 @@ where
     DefaultAllocator: Allocator<D, D> + Allocator<D>,
 {
     fn new(dim: D, a0: &DMatrix<f64>, a_ctrl: &[DMatrix<f64>], v0: &DVector<f64>) -> Self {
-        let conv = |m: &DMatrix<f64>| OMatrix::<f64, D, D>::from_fn_generic(dim, dim, |i, j| m[(i, j)]);
+        let conv =
+            |m: &DMatrix<f64>| OMatrix::<f64, D, D>::from_fn_generic(dim, dim, |i, j| m[(i, j)]);
         let a_ctrl: Vec<_> = a_ctrl.iter().map(conv).collect();
         Self {
             a0: conv(a0),
@@ -92,14 +95,24 @@ where
     fn final_state(&self, controls: &[f64], p: usize, steps: usize) -> OVector<f64, D> {
         let mut v = self.v0.clone();
         for k in 0..steps {
-            let mu = if p == 0 { &[][..] } else { &controls[k * p..(k + 1) * p] };
+            let mu = if p == 0 {
+                &[][..]
+            } else {
+                &controls[k * p..(k + 1) * p]
+            };
             v = expm(&self.generator(mu)) * v;
         }
         v
     }
 
     /// Backward sweep from the final cotangent `g_final`; returns `∂F/∂μ` (row-major).
-    fn backward(&self, controls: &[f64], p: usize, traj: &[OVector<f64, D>], g_final: OVector<f64, D>) -> Vec<f64> {
+    fn backward(
+        &self,
+        controls: &[f64],
+        p: usize,
+        traj: &[OVector<f64, D>],
+        g_final: OVector<f64, D>,
+    ) -> Vec<f64> {
         let steps = traj.len() - 1;
         let mut grad = vec![0.0; steps * p];
         let mut g = g_final;
@@ -219,8 +232,16 @@ impl Dynamics {
         self.check(controls)?;
         let p = self.n_controls.max(1);
         let states: Vec<Vec<f64>> = match &self.engine {
-            Engine::Qubit(e) => e.trajectory(controls, p).iter().map(|v| v.as_slice().to_vec()).collect(),
-            Engine::General(e) => e.trajectory(controls, p).iter().map(|v| v.as_slice().to_vec()).collect(),
+            Engine::Qubit(e) => e
+                .trajectory(controls, p)
+                .iter()
+                .map(|v| v.as_slice().to_vec())
+                .collect(),
+            Engine::General(e) => e
+                .trajectory(controls, p)
+                .iter()
+                .map(|v| v.as_slice().to_vec())
+                .collect(),
         };
         Ok(states.iter().map(|v| self.split(v)).collect())
     }
@@ -230,7 +251,9 @@ impl Dynamics {
     pub fn final_state(&self, controls: &[f64], steps: usize) -> Result<FinalState, SensorError> {
         let n = self.check(controls)?;
         if self.n_controls > 0 && n != steps {
-            return Err(SensorError::InvalidControls(format!("expected {steps} steps, found {n}")));
+            return Err(SensorError::InvalidControls(format!(
+                "expected {steps} steps, found {n}"
+            )));
         }
         let p = self.n_controls;
         let v: Vec<f64> = match &self.engine {
@@ -247,7 +270,9 @@ impl Dynamics {
         match &self.engine {
             Engine::Qubit(e) => {
                 let m = expm(&e.generator(mu));
-                (m * OVector::<f64, U8>::from_column_slice(v)).as_slice().to_vec()
+                (m * OVector::<f64, U8>::from_column_slice(v))
+                    .as_slice()
+                    .to_vec()
             }
             Engine::General(e) => {
                 let m = expm(&e.generator(mu));
@@ -269,7 +294,9 @@ impl Dynamics {
         self.check(controls)?;
         let p = self.n_controls;
         if p == 0 {
-            return Err(SensorError::InvalidControls("the model has no controls".into()));
+            return Err(SensorError::InvalidControls(
+                "the model has no controls".into(),
+            ));
         }
         Ok(match &self.engine {
             Engine::Qubit(e) => self.grad_impl(e, controls, p),

@@ -1,1 +1,169 @@
-//! placeholder
+//! GRAPE: maximise the final QFI `F(T)` over piecewise-constant controls with the exact
+//! adjoint gradient ([`Dynamics::qfi_and_gradient`]) and L-BFGS, from several seeded
+//! random starts run in parallel.
+//!
+//! The bound `|μ| ≤ b` is imposed by the smooth change of variables `μ = b sin(θ/b)`
+//! (`dμ/dθ = cos(θ/b)`), so the optimiser is unconstrained, covers exactly the box the
+//! environment clips to, and `μ ≈ θ` for small amplitudes. With no bound, `μ = θ`.
+
+use rand::Rng as _;
+use rayon::prelude::*;
+
+use super::dynamics::Dynamics;
+use super::lbfgs::{minimize, LbfgsOptions, Stop};
+use super::presets::SensorConfig;
+use super::SensorError;
+
+/// GRAPE hyperparameters.
+#[derive(Clone, Debug)]
+pub struct GrapeOptions {
+    /// Independent random starts (run in parallel; the best is returned).
+    pub restarts: usize,
+    /// Base seed; restart `r` draws its start from stream `r` of this seed.
+    pub seed: u64,
+    /// Initial amplitudes are uniform in `[-init_scale, init_scale]` (within 0.9 × bound).
+    pub init_scale: f64,
+    /// L-BFGS settings.
+    pub lbfgs: LbfgsOptions,
+}
+
+impl Default for GrapeOptions {
+    fn default() -> Self {
+        Self {
+            restarts: 8,
+            seed: 0,
+            init_scale: 2.0,
+            lbfgs: LbfgsOptions::default(),
+        }
+    }
+}
+
+/// Outcome of one restart.
+#[derive(Clone, Debug)]
+pub struct RestartReport {
+    pub qfi: f64,
+    pub iterations: usize,
+    pub evaluations: usize,
+    pub stop: Stop,
+}
+
+/// Result of [`grape`].
+#[derive(Clone, Debug)]
+pub struct GrapeResult {
+    /// Optimal controls, one row per step, one column per control Hamiltonian.
+    pub controls: Vec<Vec<f64>>,
+    /// Final QFI reached by `controls`.
+    pub qfi: f64,
+    /// Final QFI without control.
+    pub no_control_qfi: f64,
+    /// Noiseless limit T².
+    pub noiseless_limit: f64,
+    /// Index of the best restart.
+    pub best_restart: usize,
+    /// Every restart, in order.
+    pub restarts: Vec<RestartReport>,
+}
+
+/// `μ(θ)` and `dμ/dθ` for the bound.
+fn map(theta: f64, bound: Option<f64>) -> (f64, f64) {
+    match bound {
+        Some(b) => ((theta / b).sin() * b, (theta / b).cos()),
+        None => (theta, 1.0),
+    }
+}
+
+fn run_restart(
+    dynamics: &Dynamics,
+    cfg: &SensorConfig,
+    opts: &GrapeOptions,
+    r: usize,
+    steps: usize,
+) -> (Vec<f64>, RestartReport) {
+    let p = dynamics.n_controls();
+    let mut rng = crate::rng::stream(opts.seed, r as u64);
+    let cap = cfg.bound.map_or(f64::INFINITY, |b| 0.9 * b);
+    let theta0: Vec<f64> = (0..steps * p)
+        .map(|_| {
+            let mu: f64 = rng.random_range(-1.0..=1.0) * opts.init_scale;
+            let mu = mu.clamp(-cap, cap);
+            match cfg.bound {
+                Some(b) => b * (mu / b).asin(),
+                None => mu,
+            }
+        })
+        .collect();
+    let mut mu = vec![0.0; steps * p];
+    let mut dmu = vec![0.0; steps * p];
+    let fg = |theta: &[f64], g: &mut [f64]| -> f64 {
+        for i in 0..theta.len() {
+            (mu[i], dmu[i]) = map(theta[i], cfg.bound);
+        }
+        let (f, grad) = dynamics
+            .qfi_and_gradient(&mu)
+            .expect("finite controls of the right shape");
+        for i in 0..theta.len() {
+            g[i] = -grad[i] * dmu[i];
+        }
+        -f
+    };
+    let rep = minimize(fg, theta0, &opts.lbfgs);
+    let controls: Vec<f64> = rep.x.iter().map(|&t| map(t, cfg.bound).0).collect();
+    let report = RestartReport {
+        qfi: -rep.f,
+        iterations: rep.iterations,
+        evaluations: rep.evaluations,
+        stop: rep.stop,
+    };
+    (controls, report)
+}
+
+/// Run GRAPE on the task `cfg`; `on_restart` is called as each restart finishes (for
+/// progress bars). Deterministic for a given seed, whatever the number of threads.
+pub fn grape_with_progress(
+    cfg: &SensorConfig,
+    opts: &GrapeOptions,
+    on_restart: &(dyn Fn(&RestartReport) + Sync),
+) -> Result<GrapeResult, SensorError> {
+    if opts.restarts == 0 {
+        return Err(SensorError::InvalidConfig {
+            field: "restarts".into(),
+            reason: "must be ≥ 1".into(),
+        });
+    }
+    if !(opts.init_scale.is_finite() && opts.init_scale >= 0.0) {
+        return Err(SensorError::InvalidConfig {
+            field: "init_scale".into(),
+            reason: format!("must be ≥ 0, is {}", opts.init_scale),
+        });
+    }
+    let dynamics = cfg.dynamics()?;
+    let steps = cfg.steps()?;
+    let runs: Vec<(Vec<f64>, RestartReport)> = (0..opts.restarts)
+        .into_par_iter()
+        .map(|r| {
+            let out = run_restart(&dynamics, cfg, opts, r, steps);
+            on_restart(&out.1);
+            out
+        })
+        .collect();
+    let best = (0..runs.len())
+        .max_by(|&a, &b| runs[a].1.qfi.total_cmp(&runs[b].1.qfi))
+        .expect("at least one restart");
+    let p = dynamics.n_controls();
+    let controls: Vec<Vec<f64>> = runs[best].0.chunks_exact(p).map(|c| c.to_vec()).collect();
+    let qfi = dynamics.final_state(&runs[best].0, steps)?.sld.qfi;
+    let no_control_qfi = dynamics.final_state(&vec![0.0; steps * p], steps)?.sld.qfi;
+    Ok(GrapeResult {
+        controls,
+        qfi,
+        no_control_qfi,
+        noiseless_limit: cfg.noiseless_limit(),
+        best_restart: best,
+        restarts: runs.into_iter().map(|r| r.1).collect(),
+    })
+}
+
+/// Run GRAPE on the task `cfg` (see [`grape_with_progress`]).
+pub fn grape(cfg: &SensorConfig, opts: &GrapeOptions) -> Result<GrapeResult, SensorError> {
+    grape_with_progress(cfg, opts, &|_| {})
+}

@@ -69,7 +69,12 @@ const C2: f64 = 0.9;
 
 impl<F: FnMut(&[f64], &mut [f64]) -> f64> Search<'_, F> {
     fn eval(&mut self, alpha: f64) -> Point {
-        let xa: Vec<f64> = self.x.iter().zip(self.d).map(|(x, d)| x + alpha * d).collect();
+        let xa: Vec<f64> = self
+            .x
+            .iter()
+            .zip(self.d)
+            .map(|(x, d)| x + alpha * d)
+            .collect();
         let mut g = vec![0.0; xa.len()];
         let f = (self.fg)(&xa, &mut g);
         self.evals += 1;
@@ -187,7 +192,9 @@ where
         for i in (0..s_hist.len()).rev() {
             let rho = 1.0 / dot(&y_hist[i], &s_hist[i]);
             alphas[i] = rho * dot(&s_hist[i], &q);
-            q.iter_mut().zip(&y_hist[i]).for_each(|(qv, yv)| *qv -= alphas[i] * yv);
+            q.iter_mut()
+                .zip(&y_hist[i])
+                .for_each(|(qv, yv)| *qv -= alphas[i] * yv);
         }
         let gamma = match (s_hist.last(), y_hist.last()) {
             (Some(s), Some(y)) => dot(s, y) / dot(y, y),
@@ -197,7 +204,9 @@ where
         for i in 0..s_hist.len() {
             let rho = 1.0 / dot(&y_hist[i], &s_hist[i]);
             let beta = rho * dot(&y_hist[i], &q);
-            q.iter_mut().zip(&s_hist[i]).for_each(|(qv, sv)| *qv += (alphas[i] - beta) * sv);
+            q.iter_mut()
+                .zip(&s_hist[i])
+                .for_each(|(qv, sv)| *qv += (alphas[i] - beta) * sv);
         }
         let d: Vec<f64> = q.iter().map(|v| -v).collect();
         let dphi0 = dot(&g, &d);
@@ -275,7 +284,10 @@ mod tests {
             (1.0 - a).powi(2) + 100.0 * (b - a * a).powi(2)
         };
         let r = minimize(fg, vec![-1.2, 1.0], &LbfgsOptions::default());
-        assert!((r.x[0] - 1.0).abs() < 1e-6 && (r.x[1] - 1.0).abs() < 1e-6, "{r:?}");
+        assert!(
+            (r.x[0] - 1.0).abs() < 1e-6 && (r.x[1] - 1.0).abs() < 1e-6,
+            "{r:?}"
+        );
         assert!(r.iterations < 100);
     }
 }

@@ -161,7 +161,10 @@ impl LindbladModel {
         };
         let check = |field: &str, m: &CMat, herm: bool| -> Result<(), SensorError> {
             if m.nrows() != d || m.ncols() != d {
-                return Err(bad(field, format!("must be {d}×{d}, is {}×{}", m.nrows(), m.ncols())));
+                return Err(bad(
+                    field,
+                    format!("must be {d}×{d}, is {}×{}", m.nrows(), m.ncols()),
+                ));
             }
             if m.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
                 return Err(bad(field, "has a non-finite entry".into()));
@@ -182,7 +185,10 @@ impl LindbladModel {
         for (j, jump) in self.jumps.iter().enumerate() {
             check(&format!("jumps[{j}].op"), &jump.op, false)?;
             if !(jump.rate.is_finite() && jump.rate >= 0.0) {
-                return Err(bad(&format!("jumps[{j}].rate"), format!("must be ≥ 0, is {}", jump.rate)));
+                return Err(bad(
+                    &format!("jumps[{j}].rate"),
+                    format!("must be ≥ 0, is {}", jump.rate),
+                ));
             }
         }
         Ok(())
@@ -201,12 +207,17 @@ impl LindbladModel {
             let ad = a.adjoint();
             let ada = &ad * &a;
             let rate = Complex64::from(jump.rate);
-            drift += basis.superop(|x| (&a * x * &ad - (&ada * x + x * &ada) * Complex64::from(0.5)) * rate);
+            drift += basis
+                .superop(|x| (&a * x * &ad - (&ada * x + x * &ada) * Complex64::from(0.5)) * rate);
         }
         Superops {
             drift,
             domega: basis.superop(comm(&self.dh0)),
-            controls: self.controls.iter().map(|h| basis.superop(comm(h))).collect(),
+            controls: self
+                .controls
+                .iter()
+                .map(|h| basis.superop(comm(h)))
+                .collect(),
         }
     }
 }

@@ -24,6 +24,8 @@ pub mod qfi;
 use thiserror::Error;
 
 pub use dynamics::Dynamics;
+pub use env::{make_env, SensorEnv, ENV_IDS};
+pub use grape::{grape, GrapeOptions, GrapeResult};
 pub use presets::{Noise, SensorConfig};
 
 /// Errors of the sensor module; each names what to fix.
@@ -83,16 +85,4 @@ pub fn qfi_trajectory(cfg: &SensorConfig, controls: &[Vec<f64>]) -> Result<Vec<f
 pub fn no_control_qfi(cfg: &SensorConfig) -> Result<Vec<f64>, SensorError> {
     let zeros = vec![vec![0.0; cfg.n_controls()]; cfg.steps()?];
     qfi_trajectory(cfg, &zeros)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn quick_reference_values() {
-        let f = no_control_qfi(&SensorConfig::default()).unwrap();
-        let e = no_control_qfi(&SensorConfig::with_noise(Noise::emission())).unwrap();
-        println!("dephasing nc {} emission nc {}", f[49], e[49]);
-    }
 }

@@ -157,7 +157,13 @@ impl SensorConfig {
         }
         let steps = (self.time / self.dt).round();
         if steps < 1.0 || (steps * self.dt - self.time).abs() > 1e-9 * self.time {
-            return bad("time", format!("T = {} is not a whole number of steps Δt = {}", self.time, self.dt));
+            return bad(
+                "time",
+                format!(
+                    "T = {} is not a whole number of steps Δt = {}",
+                    self.time, self.dt
+                ),
+            );
         }
         if !self.omega0.is_finite() {
             return bad("omega0", "must be finite".into());
@@ -204,7 +210,8 @@ impl SensorConfig {
     pub fn probe(&self) -> CMat {
         let [s1, s2, s3] = pauli();
         let r = self.probe_bloch;
-        (CMat::identity(2, 2) + s1 * c(r[0], 0.0) + s2 * c(r[1], 0.0) + s3 * c(r[2], 0.0)) * c(0.5, 0.0)
+        (CMat::identity(2, 2) + s1 * c(r[0], 0.0) + s2 * c(r[1], 0.0) + s3 * c(r[2], 0.0))
+            * c(0.5, 0.0)
     }
 
     /// The Lindblad model of eq 34–35 or 35+37.
@@ -214,13 +221,20 @@ impl SensorConfig {
         let dh0 = &s3 * c(0.5, 0.0);
         match self.noise {
             Noise::Dephasing { eta, theta, phi } => {
-                let n = [theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()];
+                let n = [
+                    theta.sin() * phi.cos(),
+                    theta.sin() * phi.sin(),
+                    theta.cos(),
+                ];
                 let sn = &s1 * c(n[0], 0.0) + &s2 * c(n[1], 0.0) + &s3 * c(n[2], 0.0);
                 LindbladModel {
                     h0,
                     dh0,
                     controls: vec![s1, s2, s3],
-                    jumps: vec![Jump { rate: eta / 2.0, op: sn }],
+                    jumps: vec![Jump {
+                        rate: eta / 2.0,
+                        op: sn,
+                    }],
                 }
             }
             Noise::Emission {
