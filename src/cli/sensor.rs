@@ -72,9 +72,13 @@ pub struct GrapeArgs {
     /// Seed of the restarts' initial controls.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Initial amplitudes are uniform in [-init-scale, init-scale].
+    /// Initial amplitudes: the drift-cancelling controls (μ3 = −ω0/2 for dephasing) plus
+    /// uniform noise in [-init-scale, init-scale].
     #[arg(long, default_value_t = GrapeOptions::default().init_scale)]
     pub init_scale: f64,
+    /// Start from zero controls plus noise instead of the drift-cancelling controls.
+    #[arg(long)]
+    pub no_cancel_drift: bool,
     /// Maximum L-BFGS iterations per restart.
     #[arg(long, default_value_t = GrapeOptions::default().lbfgs.max_iter)]
     pub max_iter: usize,
@@ -112,6 +116,7 @@ fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
         restarts: args.restarts,
         seed: args.seed,
         init_scale: args.init_scale,
+        cancel_drift: !args.no_cancel_drift,
         ..GrapeOptions::default()
     };
     opts.lbfgs.max_iter = args.max_iter;

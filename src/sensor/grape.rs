@@ -6,11 +6,14 @@
 //! (`dμ/dθ = cos(θ/b)`), so the optimiser is unconstrained, covers exactly the box the
 //! environment clips to, and `μ ≈ θ` for small amplitudes. With no bound, `μ = θ`.
 
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
 use rand::Rng as _;
 use rayon::prelude::*;
 
 use super::dynamics::Dynamics;
 use super::lbfgs::{minimize, LbfgsOptions, Stop};
+use super::lindblad::{trace_prod, CMat};
 use super::presets::SensorConfig;
 use super::SensorError;
 
@@ -21,7 +24,11 @@ pub struct GrapeOptions {
     pub restarts: usize,
     /// Base seed; restart `r` draws its start from stream `r` of this seed.
     pub seed: u64,
-    /// Initial amplitudes are uniform in `[-init_scale, init_scale]` (within 0.9 × bound).
+    /// Start each restart from the drift-cancelling controls ([`drift_cancelling`];
+    /// μ3 = −ω0/2 for the dephasing preset) instead of zero.
+    pub cancel_drift: bool,
+    /// Each initial amplitude is the centre plus uniform noise in
+    /// `[-init_scale, init_scale]` (kept within 0.9 × bound).
     pub init_scale: f64,
     /// L-BFGS settings.
     pub lbfgs: LbfgsOptions,
@@ -30,9 +37,10 @@ pub struct GrapeOptions {
 impl Default for GrapeOptions {
     fn default() -> Self {
         Self {
-            restarts: 8,
+            restarts: 4,
             seed: 0,
-            init_scale: 2.0,
+            cancel_drift: true,
+            init_scale: 0.2,
             lbfgs: LbfgsOptions::default(),
         }
     }
@@ -64,6 +72,24 @@ pub struct GrapeResult {
     pub restarts: Vec<RestartReport>,
 }
 
+/// Constant amplitudes `c` minimising `‖H0 + Σ_j c_j H_j‖` (Hilbert–Schmidt, traceless
+/// parts): the controls that cancel as much of the free evolution as they can.
+pub fn drift_cancelling(cfg: &SensorConfig) -> Vec<f64> {
+    let model = cfg.model();
+    let d = model.dim();
+    let traceless = |m: &CMat| m - CMat::identity(d, d) * (m.trace() / Complex64::from(d as f64));
+    let hs: Vec<CMat> = model.controls.iter().map(traceless).collect();
+    let h0 = traceless(&model.h0);
+    let p = hs.len();
+    let gram = DMatrix::from_fn(p, p, |j, k| trace_prod(&hs[j], &hs[k]).re);
+    let rhs = DVector::from_fn(p, |j, _| -trace_prod(&hs[j], &h0).re);
+    let c = gram
+        .svd(true, true)
+        .solve(&rhs, 1e-12)
+        .unwrap_or_else(|_| DVector::zeros(p));
+    c.iter().map(|&v| cfg.clip(v)).collect()
+}
+
 /// `μ(θ)` and `dμ/dθ` for the bound.
 fn map(theta: f64, bound: Option<f64>) -> (f64, f64) {
     match bound {
@@ -82,10 +108,15 @@ fn run_restart(
     let p = dynamics.n_controls();
     let mut rng = crate::rng::stream(opts.seed, r as u64);
     let cap = cfg.bound.map_or(f64::INFINITY, |b| 0.9 * b);
+    let centre = if opts.cancel_drift {
+        drift_cancelling(cfg)
+    } else {
+        vec![0.0; p]
+    };
     let theta0: Vec<f64> = (0..steps * p)
-        .map(|_| {
-            let mu: f64 = rng.random_range(-1.0..=1.0) * opts.init_scale;
-            let mu = mu.clamp(-cap, cap);
+        .map(|i| {
+            let noise: f64 = rng.random_range(-1.0..=1.0) * opts.init_scale;
+            let mu = (centre[i % p] + noise).clamp(-cap, cap);
             match cfg.bound {
                 Some(b) => b * (mu / b).asin(),
                 None => mu,

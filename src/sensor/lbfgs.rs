@@ -18,7 +18,7 @@ impl Default for LbfgsOptions {
     fn default() -> Self {
         Self {
             memory: 10,
-            max_iter: 2000,
+            max_iter: 300,
             gtol: 1e-8,
             ftol: 1e-13,
         }
