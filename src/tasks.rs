@@ -21,9 +21,7 @@ pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
         return crate::envs::make(id);
     }
     if SENSOR_IDS.contains(&id) {
-        return Err(EnvError::Other(format!(
-            "`{id}`: the quantum sensor environment is not in this build yet"
-        )));
+        return Ok(Box::new(crate::sensor::make_env(id)?));
     }
     Err(EnvError::UnknownEnv(id.to_string(), ids().join(", ")))
 }
@@ -34,7 +32,7 @@ mod tests {
 
     #[test]
     fn classic_ids_resolve_and_unknown_ids_list_the_known_ones() {
-        for id in CLASSIC_IDS {
+        for id in ids() {
             assert_eq!(make(id).unwrap().id(), id);
         }
         let err = make("Pendulum-v1").err().unwrap().to_string();

@@ -148,3 +148,52 @@ fn bad_inputs_give_one_clear_line() {
         );
     }
 }
+
+#[test]
+fn grape_expert_follows_the_grape_controls() -> anyhow::Result<()> {
+    let dir = tempfile::tempdir()?;
+    let out = dir.path().join("g.npz");
+    let o = qgail(&[
+        "expert",
+        "--env",
+        "sensor-dephasing",
+        "--algo",
+        "grape",
+        "--episodes",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let d = qgail::rl::demos::Demonstrations::load(&out)?;
+    assert_eq!((d.num_episodes(), d.algo.as_str()), (2, "grape"));
+    assert_eq!(d.episode_lengths, vec![50, 50], "T/Δt = 5/0.1 steps");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("g.json"))?)?;
+    let (grape, recorded) = (
+        summary["grape_qfi"].as_f64().unwrap(),
+        summary["mean_final_qfi"].as_f64().unwrap(),
+    );
+    assert!(
+        (grape - recorded).abs() < 1e-9 * grape,
+        "{grape} vs {recorded}"
+    );
+    assert!(grape > summary["no_control_qfi"].as_f64().unwrap());
+    // GRAPE on a classic task is refused with one line.
+    let o = qgail(&[
+        "expert",
+        "--env",
+        "CartPole-v1",
+        "--algo",
+        "grape",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("quantum sensor") && err.trim().lines().count() == 1,
+        "{err}"
+    );
+    Ok(())
+}

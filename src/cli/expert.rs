@@ -21,7 +21,7 @@ use crate::nn::{load_checkpoint, save_checkpoint};
 use crate::policy::mlp::{MlpPolicy, MlpPolicyConfig};
 use crate::policy::Policy;
 use crate::rl::demos::Demonstrations;
-use crate::rl::episodes::run_episodes;
+use crate::rl::episodes::{run_episodes, Episode};
 use crate::rl::ppo::{self, IterationLog, PpoConfig};
 
 /// Which expert to build.
@@ -81,14 +81,18 @@ pub struct ExpertArgs {
     pub quiet: bool,
 }
 
-/// What a trained or loaded expert reports.
-struct Trained {
-    policy: Box<dyn Policy>,
-    /// Named variables for the checkpoint, plus metadata (None: nothing to save).
-    checkpoint: Option<(Vec<(String, candle_core::Var)>, BTreeMap<String, String>)>,
-    train_wall_seconds: f64,
-    train_env_steps: u64,
-    reached_target: Option<(u64, f64)>,
+/// What an expert produced: the recorded episodes and how it was trained. The `dqn` and
+/// `a3c-ppo` dispatch functions return this too; [`record_policy`] records a policy.
+pub struct Expert {
+    pub episodes: Vec<Episode>,
+    /// Named variables and metadata for `FILE.safetensors` (None: nothing to save).
+    pub checkpoint: Option<(Vec<(String, candle_core::Var)>, BTreeMap<String, String>)>,
+    pub train_wall_seconds: f64,
+    pub train_env_steps: u64,
+    /// `(env_steps, wall_seconds)` when the training target was first reached.
+    pub reached_target: Option<(u64, f64)>,
+    /// Extra summary fields (e.g. the sensor's final QFI).
+    pub extra: serde_json::Map<String, serde_json::Value>,
 }
 
 pub fn run(args: ExpertArgs) -> anyhow::Result<()> {
@@ -98,40 +102,33 @@ pub fn run(args: ExpertArgs) -> anyhow::Result<()> {
     // Fail on an unknown environment before any training.
     crate::tasks::make(&args.env)?;
     let device = Device::Cpu;
-    let env_id = args.env.clone();
-    let make_env = move || crate::tasks::make(&env_id);
-    let metrics_path = sibling(&args.out, "metrics.csv");
-    let trained = match (args.algo, &args.from) {
-        (ExpertAlgo::Ppo, Some(ck)) => load_ppo(ck, &args.env, &device)?,
-        (ExpertAlgo::Ppo, None) => train_ppo(&args, &make_env, &metrics_path, &device)?,
-        (ExpertAlgo::Grape, _) => return grape_expert(&args),
+    let expert = match args.algo {
+        ExpertAlgo::Ppo => ppo_expert(&args, &device)?,
+        ExpertAlgo::Grape => grape_expert(&args)?,
         // Dispatch points for the `dqn` engineer (src/rl/dqn.rs, src/rl/a3c_ppo.rs).
-        (ExpertAlgo::Dqn, _) => return dqn_expert(&args),
-        (ExpertAlgo::A3cPpo, _) => return a3c_ppo_expert(&args),
+        ExpertAlgo::Dqn => dqn_expert(&args, &device)?,
+        ExpertAlgo::A3cPpo => a3c_ppo_expert(&args, &device)?,
     };
-    let t0 = Instant::now();
-    let eps = run_episodes(
-        &make_env,
-        trained.policy.as_ref(),
-        args.episodes,
-        args.episodes.min(32),
-        args.seed.wrapping_add(1_000_003),
-        !args.stochastic,
-        true,
-        &device,
-    )?;
-    let record_seconds = t0.elapsed().as_secs_f64();
-    let demos =
-        Demonstrations::from_episodes(&args.env, args.algo.name(), Some(args.seed as i64), &eps);
+    let demos = Demonstrations::from_episodes(
+        &args.env,
+        args.algo.name(),
+        Some(args.seed as i64),
+        &expert.episodes,
+    );
     demos.save(&args.out)?;
-    if let Some((vars, meta)) = &trained.checkpoint {
+    if let Some((vars, meta)) = &expert.checkpoint {
         save_checkpoint(&sibling(&args.out, "safetensors"), vars, meta)?;
     }
     let returns = &demos.episode_returns;
     let mean = demos.mean_return();
     let std =
         (returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / returns.len() as f64).sqrt();
-    let summary = serde_json::json!({
+    let final_qfi: Vec<f64> = expert
+        .episodes
+        .iter()
+        .filter_map(|e| e.qfi.last().copied())
+        .collect();
+    let mut summary = serde_json::json!({
         "env_id": args.env,
         "algo": args.algo.name(),
         "seed": args.seed,
@@ -140,28 +137,71 @@ pub fn run(args: ExpertArgs) -> anyhow::Result<()> {
         "std_return": std,
         "min_return": returns.iter().cloned().fold(f64::INFINITY, f64::min),
         "deterministic": !args.stochastic,
-        "train_wall_seconds": trained.train_wall_seconds,
-        "train_env_steps": trained.train_env_steps,
-        "reached_target_env_steps": trained.reached_target.map(|r| r.0),
-        "reached_target_wall_seconds": trained.reached_target.map(|r| r.1),
-        "record_wall_seconds": record_seconds,
+        "train_wall_seconds": expert.train_wall_seconds,
+        "train_env_steps": expert.train_env_steps,
+        "reached_target_env_steps": expert.reached_target.map(|r| r.0),
+        "reached_target_wall_seconds": expert.reached_target.map(|r| r.1),
         "from_checkpoint": args.from,
     });
+    if !final_qfi.is_empty() {
+        summary["mean_final_qfi"] = (final_qfi.iter().sum::<f64>() / final_qfi.len() as f64).into();
+    }
+    summary
+        .as_object_mut()
+        .expect("object")
+        .extend(expert.extra.clone());
     crate::nn::checkpoint::write_atomic(
         &sibling(&args.out, "json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )
     .with_context(|| format!("writing the summary beside {}", args.out.display()))?;
+    let qfi = summary
+        .get("mean_final_qfi")
+        .and_then(|q| q.as_f64())
+        .map_or(String::new(), |q| format!(", final QFI {q:.4}"));
     println!(
-        "{} {}: mean return {mean:.2} ± {std:.2} over {} episodes; training {:.2} s, {} env steps -> {}",
+        "{} {}: mean return {mean:.2} ± {std:.2} over {} episodes{qfi}; training {:.2} s, {} env steps -> {}",
         args.env,
         args.algo.name(),
         demos.num_episodes(),
-        trained.train_wall_seconds,
-        trained.train_env_steps,
+        expert.train_wall_seconds,
+        expert.train_env_steps,
         args.out.display()
     );
     Ok(())
+}
+
+/// Record `args.episodes` episodes of `policy` (deterministic unless `--stochastic`).
+pub fn record_policy(
+    args: &ExpertArgs,
+    policy: &dyn Policy,
+    device: &Device,
+) -> anyhow::Result<Vec<Episode>> {
+    let env_id = args.env.clone();
+    let make_env = move || crate::tasks::make(&env_id);
+    Ok(run_episodes(
+        &make_env,
+        policy,
+        args.episodes,
+        args.episodes.min(32),
+        args.seed.wrapping_add(1_000_003),
+        !args.stochastic,
+        true,
+        device,
+    )?)
+}
+
+fn ppo_expert(args: &ExpertArgs, device: &Device) -> anyhow::Result<Expert> {
+    let (policy, mut expert) = match &args.from {
+        Some(ck) => load_ppo(ck, &args.env, device)?,
+        None => {
+            let env_id = args.env.clone();
+            let make_env = move || crate::tasks::make(&env_id);
+            train_ppo(args, &make_env, &sibling(&args.out, "metrics.csv"), device)?
+        }
+    };
+    expert.episodes = record_policy(args, &policy, device)?;
+    Ok(expert)
 }
 
 fn train_ppo(
@@ -169,7 +209,7 @@ fn train_ppo(
     make_env: &dyn Fn() -> Result<Box<dyn Env>, EnvError>,
     metrics_path: &Path,
     device: &Device,
-) -> anyhow::Result<Trained> {
+) -> anyhow::Result<(MlpPolicy, Expert)> {
     let cfg: PpoConfig = apply_overrides(PpoConfig::for_env(&args.env), &args.set)?;
     single_threaded_matmuls();
     cfg.validate()?;
@@ -220,13 +260,15 @@ fn train_ppo(
         ("algo".to_string(), "ppo".to_string()),
         ("ppo_config".to_string(), serde_json::to_string(&cfg)?),
     ]);
-    Ok(Trained {
-        policy: Box::new(out.policy),
+    let expert = Expert {
+        episodes: Vec::new(),
         checkpoint: Some((vars, meta)),
         train_wall_seconds: out.wall_seconds,
         train_env_steps: out.env_steps,
         reached_target: out.reached_target,
-    })
+        extra: Default::default(),
+    };
+    Ok((out.policy, expert))
 }
 
 /// The expert MLPs are small: candle's matmuls are faster without a thread pool (and much
@@ -237,7 +279,7 @@ fn single_threaded_matmuls() {
     }
 }
 
-fn load_ppo(path: &Path, env: &str, device: &Device) -> anyhow::Result<Trained> {
+fn load_ppo(path: &Path, env: &str, device: &Device) -> anyhow::Result<(MlpPolicy, Expert)> {
     single_threaded_matmuls();
     let ck = load_checkpoint(path, device)?;
     let ck_env = ck
@@ -266,26 +308,73 @@ fn load_ppo(path: &Path, env: &str, device: &Device) -> anyhow::Result<Trained> 
     )?;
     ck.restore(&policy.named_vars())
         .with_context(|| path.display().to_string())?;
-    Ok(Trained {
-        policy: Box::new(policy),
+    let expert = Expert {
+        episodes: Vec::new(),
         checkpoint: None,
         train_wall_seconds: 0.0,
         train_env_steps: 0,
         reached_target: None,
+        extra: Default::default(),
+    };
+    Ok((policy, expert))
+}
+
+/// GRAPE expert for the quantum sensor: optimise the controls with GRAPE (seeded restarts),
+/// then record episodes that apply them step by step. The sensor is deterministic, so every
+/// episode is the same trajectory; its final QFI is the GRAPE optimum.
+fn grape_expert(args: &ExpertArgs) -> anyhow::Result<Expert> {
+    if !crate::tasks::SENSOR_IDS.contains(&args.env.as_str()) {
+        bail!(
+            "--algo grape is for the quantum sensor ({}), not `{}`",
+            crate::tasks::SENSOR_IDS.join(", "),
+            args.env
+        );
+    }
+    if args.from.is_some() {
+        bail!("--algo grape has no checkpoint to load; drop --from");
+    }
+    let cfg = crate::sensor::make_env(&args.env)?.config().clone();
+    let opts = crate::sensor::GrapeOptions {
+        seed: args.seed,
+        ..Default::default()
+    };
+    let t0 = Instant::now();
+    let result = crate::sensor::grape(&cfg, &opts)?;
+    let wall = t0.elapsed().as_secs_f64();
+    let mut episodes = Vec::with_capacity(args.episodes);
+    for _ in 0..args.episodes {
+        let mut env = crate::tasks::make(&args.env)?;
+        let mut obs = env.reset(Some(args.seed))?;
+        let mut ep = Episode::default();
+        for u in &result.controls {
+            let action = crate::envs::Action::Continuous(u.clone());
+            let step = env.step(&action)?;
+            ep.observations
+                .push(std::mem::replace(&mut obs, step.observation));
+            ep.actions.push(action);
+            ep.rewards.push(step.reward);
+            ep.qfi.extend(step.info.qfi);
+            ep.terminated = step.terminated;
+        }
+        episodes.push(ep);
+    }
+    let mut extra = serde_json::Map::new();
+    extra.insert("grape_qfi".into(), result.qfi.into());
+    extra.insert("no_control_qfi".into(), result.no_control_qfi.into());
+    extra.insert("noiseless_limit".into(), result.noiseless_limit.into());
+    Ok(Expert {
+        episodes,
+        checkpoint: None,
+        train_wall_seconds: wall,
+        train_env_steps: 0,
+        reached_target: None,
+        extra,
     })
 }
 
-/// GRAPE expert for the quantum sensor (needs the `sensor` module's GRAPE).
-fn grape_expert(args: &ExpertArgs) -> anyhow::Result<()> {
-    bail!(
-        "--algo grape for `{}`: the GRAPE expert is not available in this build yet",
-        args.env
-    )
-}
-
-/// DISPATCH POINT (engineer `dqn`): train or load the DQN expert (`src/rl/dqn.rs`) and
-/// record demonstrations like the PPO branch of [`run`].
-fn dqn_expert(args: &ExpertArgs) -> anyhow::Result<()> {
+/// DISPATCH POINT (engineer `dqn`): train or load (`args.from`) the DQN expert
+/// (`src/rl/dqn.rs`), then return its recorded episodes (see [`record_policy`]).
+fn dqn_expert(args: &ExpertArgs, _device: &Device) -> anyhow::Result<Expert> {
     bail!(
         "--algo dqn for `{}`: the DQN expert is not available in this build yet",
         args.env
@@ -294,7 +383,7 @@ fn dqn_expert(args: &ExpertArgs) -> anyhow::Result<()> {
 
 /// DISPATCH POINT (engineer `dqn`): the parallel-worker "A3C+PPO" sensor expert
 /// (`src/rl/a3c_ppo.rs`).
-fn a3c_ppo_expert(args: &ExpertArgs) -> anyhow::Result<()> {
+fn a3c_ppo_expert(args: &ExpertArgs, _device: &Device) -> anyhow::Result<Expert> {
     bail!(
         "--algo a3c-ppo for `{}`: the A3C+PPO expert is not available in this build yet",
         args.env
