@@ -81,12 +81,15 @@ pub struct ExpertArgs {
     pub quiet: bool,
 }
 
+/// Named variables and metadata of an expert checkpoint.
+pub type CheckpointData = (Vec<(String, candle_core::Var)>, BTreeMap<String, String>);
+
 /// What an expert produced: the recorded episodes and how it was trained. The `dqn` and
 /// `a3c-ppo` dispatch functions return this too; [`record_policy`] records a policy.
 pub struct Expert {
     pub episodes: Vec<Episode>,
     /// Named variables and metadata for `FILE.safetensors` (None: nothing to save).
-    pub checkpoint: Option<(Vec<(String, candle_core::Var)>, BTreeMap<String, String>)>,
+    pub checkpoint: Option<CheckpointData>,
     pub train_wall_seconds: f64,
     pub train_env_steps: u64,
     /// `(env_steps, wall_seconds)` when the training target was first reached.

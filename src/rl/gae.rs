@@ -28,7 +28,7 @@ pub fn gae(
             && next_values.len() == n
             && dones.len() == n
             && num_envs > 0
-            && n % num_envs == 0,
+            && n.is_multiple_of(num_envs),
         "gae: arrays must have equal length, a multiple of num_envs"
     );
     let steps = n / num_envs;

@@ -206,7 +206,7 @@ impl PpoConfig {
                 format!("must be > 0, got {}", self.learning_rate),
             ));
         }
-        if !(self.update.clip_coef > 0.0) {
+        if self.update.clip_coef <= 0.0 || self.update.clip_coef.is_nan() {
             return Err(RlError::config("update.clip_coef", "must be > 0"));
         }
         Ok(())
@@ -334,6 +334,7 @@ pub fn ppo_loss(
 
 /// `num_epochs` passes of shuffled minibatches over `batch`, one optimizer step (every
 /// group of `optimizer`) per minibatch. `clip_coef` is the current ε (possibly annealed).
+#[allow(clippy::too_many_arguments)]
 pub fn update(
     policy: &dyn Policy,
     critic: &Critic,
