@@ -191,3 +191,55 @@ fn train_smoke_and_config_validation() -> anyhow::Result<()> {
     assert!(err.contains("update.minibatch_size"), "{err}");
     Ok(())
 }
+
+#[test]
+fn gaussian_policy_on_the_sensor_bootstraps_truncated_episodes() -> anyhow::Result<()> {
+    // The sensor episode (50 steps) ends by truncation: the rollout must bootstrap from
+    // the final observation, never from the next episode's first one.
+    let dev = Device::Cpu;
+    let make = || qgail::tasks::make("sensor-dephasing");
+    let venv = qgail::envs::VecEnv::new(vec![make()?, make()?])?;
+    let space = venv.action_space();
+    let policy = qgail::policy::mlp::MlpPolicy::new(
+        8,
+        &space,
+        &Default::default(),
+        &mut qgail::rng::rng(0),
+        &dev,
+    )?;
+    let critic = Critic::new(8, &[16], Activation::Tanh, &mut qgail::rng::rng(1), &dev)?;
+    let mut collector = RolloutCollector::new(venv, 0, &dev)?;
+    let r = collector.collect(&policy, &critic, 60)?;
+    assert!(matches!(
+        r.actions,
+        qgail::rl::rollout::RolloutActions::Continuous { dim: 3, .. }
+    ));
+    let k = 49 * 2; // step 49 of copy 0: the last of its first episode
+    assert!(r.truncated[k] && !r.terminated[k]);
+    assert_eq!(r.episodes.len(), 2);
+    assert_ne!(
+        r.next_values[k],
+        r.values[k + 2],
+        "bootstrap from the final observation"
+    );
+    assert!(r.next_values[k] != 0.0);
+    assert!(r.infos[k].qfi.is_some());
+
+    let mut cfg = PpoConfig::cartpole();
+    (
+        cfg.num_envs,
+        cfg.num_steps,
+        cfg.total_timesteps,
+        cfg.eval_every,
+    ) = (2, 50, 200, 2);
+    cfg.eval_episodes = 1;
+    let out = ppo::train(&make, &cfg, 0, &dev, &mut |_| {})?;
+    assert_eq!(out.log.len(), 2);
+    assert!(out.log[1].eval_return.unwrap().is_finite());
+    assert_eq!(
+        out.log[1].stats.grad_norms.len(),
+        3,
+        "actor, log_std, value"
+    );
+    Ok(())
+}
