@@ -7,6 +7,7 @@ rl-baselines3-zoo's CartPole-v1 hyperparameters, stopped with the same criterion
 
 `stop` (default) prints wall seconds (and process CPU seconds) to reach 500 and the env
 steps; evaluation runs the 50 episodes on 50 vectorised copies, as qgail does.
+SB3_THREADS sets torch's thread count (default 2, as the shared peer script).
 `fixed` trains the full 100k steps (the issue's "about 24 s" baseline) and then evaluates.
 """
 import sys, time
@@ -16,7 +17,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 
-torch.set_num_threads(2)
+import os
+torch.set_num_threads(int(os.environ.get("SB3_THREADS", "2")))  # the shared peer uses 2
 seed = int(sys.argv[1]) if len(sys.argv) > 1 else 0
 mode = sys.argv[2] if len(sys.argv) > 2 else "stop"
 t0, c0 = time.time(), time.process_time()
