@@ -328,7 +328,11 @@ pub fn ppo_loss(
         (&values - returns)?.sqr()?.mean_all()? // eq 17
     };
     let entropy = dist.entropy()?.to_dtype(DType::F32)?.mean_all()?;
-    let total = ((&policy_loss + (&value_loss * cfg.vf_coef)?)? - (&entropy * cfg.ent_coef)?)?;
+    let mut total = (&policy_loss + (&value_loss * cfg.vf_coef)?)?;
+    if cfg.ent_coef != 0.0 {
+        // Left out of the graph when its weight is 0, so backward skips it.
+        total = (total - (&entropy * cfg.ent_coef)?)?;
+    }
     Ok((total, policy_loss, value_loss, entropy, ratio))
 }
 
