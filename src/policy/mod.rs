@@ -8,6 +8,7 @@
 //! gradient clipping (paper section 5.1, appendix D).
 
 pub mod dist;
+pub mod quantum;
 
 pub use dist::ActionDist;
 

@@ -1,0 +1,211 @@
+//! The JSON/TOML circuit description read by `qgail circuit eval` (documented in
+//! `docs/circuit-spec.md`). Either the paper's ansatz (`layers` and friends) or an
+//! explicit `gates` list, plus observables, parameter values and one or more inputs.
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use super::ansatz::{AnsatzConfig, Convention, EntanglerKind, Topology};
+use super::circuit::Circuit;
+use super::gates::{Angle, Axis, Gate, Scale};
+use super::observable::Observable;
+use super::QuantumError;
+
+/// One gate of an explicit gate list.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GateSpec {
+    /// `rx`, `ry`, `rz`, `h`, `x`, `cz`, `cnot` (or `cx`), `rzz`.
+    pub gate: String,
+    /// One qubit, or two for `cz`/`cnot` (control first)/`rzz`.
+    pub qubits: Vec<usize>,
+    /// Constant angle.
+    pub angle: Option<f64>,
+    /// Trainable angle `params[param]`, or with `input`, the trainable scale λ.
+    pub param: Option<usize>,
+    /// Encoded angle `λ · inputs[input]`.
+    pub input: Option<usize>,
+    /// Fixed scale λ of an encoded angle (default 1).
+    pub scale: Option<f64>,
+}
+
+/// A circuit description with values to evaluate.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CircuitSpec {
+    pub qubits: usize,
+    /// Ansatz form: number of variational layers L.
+    pub layers: Option<usize>,
+    pub convention: Option<Convention>,
+    pub entangler: Option<EntanglerKind>,
+    pub topology: Option<Topology>,
+    pub final_entangler: Option<bool>,
+    pub freeze_lambda: Option<bool>,
+    pub lambda_value: Option<f64>,
+    /// Gate-list form.
+    pub gates: Option<Vec<GateSpec>>,
+    /// Gate-list form: parameter count (default: 1 + the largest index used).
+    pub num_params: Option<usize>,
+    /// Gate-list form: input length (default: 1 + the largest input index used).
+    pub num_inputs: Option<usize>,
+    /// Pauli-string observables (text form).
+    pub observables: Vec<String>,
+    /// Parameter values; if absent they are drawn with `params_seed`.
+    pub params: Option<Vec<f64>>,
+    /// Seed for drawn parameters (default 0).
+    pub params_seed: Option<u64>,
+    /// One row per sample.
+    #[serde(default)]
+    pub inputs: Vec<Vec<f64>>,
+}
+
+/// A built spec: the circuit, its parameters and the inputs (row-major `[B, n_inputs]`).
+pub struct Loaded {
+    pub circuit: Circuit,
+    pub params: Vec<f64>,
+    pub inputs: Vec<f64>,
+    pub batch: usize,
+}
+
+impl CircuitSpec {
+    /// Read a `.json` or `.toml` file (by extension; anything else is tried as TOML).
+    pub fn load(path: &Path) -> anyhow::Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        Self::parse(&text, is_json).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+    }
+
+    /// Parse the text of a spec; errors are one line.
+    pub fn parse(text: &str, json: bool) -> Result<Self, String> {
+        if json {
+            serde_json::from_str(text).map_err(|e| e.to_string())
+        } else {
+            toml::from_str(text).map_err(|e: toml::de::Error| {
+                let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+                let msg = e.message().replace('\n', " ");
+                match line {
+                    Some(l) => format!("line {l}: {msg}"),
+                    None => msg,
+                }
+            })
+        }
+    }
+
+    /// Validate and build.
+    pub fn build(&self) -> Result<Loaded, QuantumError> {
+        let circuit = match &self.gates {
+            Some(gates) => {
+                if self.layers.is_some() {
+                    return Err(QuantumError::Invalid("give either `layers` (ansatz) or `gates`, not both".into()));
+                }
+                self.build_gates(gates)?
+            }
+            None => {
+                let layers = self
+                    .layers
+                    .ok_or_else(|| QuantumError::Invalid("missing field `layers` (or an explicit `gates` list)".into()))?;
+                AnsatzConfig {
+                    qubits: self.qubits,
+                    layers,
+                    convention: self.convention.unwrap_or_default(),
+                    entangler: self.entangler.unwrap_or_default(),
+                    topology: self.topology.unwrap_or_default(),
+                    final_entangler: self.final_entangler,
+                    observables: self.observables.clone(),
+                    freeze_lambda: self.freeze_lambda.unwrap_or(false),
+                    lambda_value: self.lambda_value.unwrap_or(1.0),
+                }
+                .build()?
+            }
+        };
+        let params = match &self.params {
+            Some(p) => p.clone(),
+            None => circuit.init_params(self.params_seed.unwrap_or(0)),
+        };
+        let ni = circuit.num_inputs();
+        for (i, row) in self.inputs.iter().enumerate() {
+            if row.len() != ni {
+                return Err(QuantumError::Invalid(format!("inputs[{i}] has {} values but the circuit reads {ni}", row.len())));
+            }
+        }
+        let mut inputs: Vec<f64> = self.inputs.iter().flatten().copied().collect();
+        let mut batch = self.inputs.len();
+        if ni == 0 {
+            batch = 1;
+            inputs.clear();
+        } else if batch == 0 {
+            return Err(QuantumError::Invalid(format!("missing `inputs`: give at least one row of {ni} values")));
+        }
+        circuit.check_call(&inputs, &params)?;
+        Ok(Loaded { circuit, params, inputs, batch })
+    }
+
+    fn build_gates(&self, specs: &[GateSpec]) -> Result<Circuit, QuantumError> {
+        let n = self.qubits;
+        super::circuit::check_qubits(n)?;
+        let mut gates = Vec::new();
+        let (mut np, mut ni) = (0, 0);
+        for (i, g) in specs.iter().enumerate() {
+            let bad = |m: String| QuantumError::Invalid(format!("gates[{i}]: {m}"));
+            let name = g.gate.to_ascii_lowercase();
+            let arity = match name.as_str() {
+                "rx" | "ry" | "rz" | "h" | "x" => 1,
+                "cz" | "cnot" | "cx" | "rzz" => 2,
+                other => return Err(bad(format!("unknown gate `{other}` (expected rx, ry, rz, h, x, cz, cnot, rzz)"))),
+            };
+            if g.qubits.len() != arity {
+                return Err(bad(format!("`{name}` takes {arity} qubit(s), got {}", g.qubits.len())));
+            }
+            let rotation = matches!(name.as_str(), "rx" | "ry" | "rz" | "rzz");
+            let angle = match (g.angle, g.param, g.input) {
+                _ if !rotation => {
+                    if g.angle.is_some() || g.param.is_some() || g.input.is_some() || g.scale.is_some() {
+                        return Err(bad(format!("`{name}` has no angle")));
+                    }
+                    None
+                }
+                (Some(a), None, None) if g.scale.is_none() => Some(Angle::Const(a)),
+                (None, Some(p), None) if g.scale.is_none() => {
+                    np = np.max(p + 1);
+                    Some(Angle::Param(p))
+                }
+                (None, p, Some(input)) if !(p.is_some() && g.scale.is_some()) => {
+                    ni = ni.max(input + 1);
+                    let scale = match p {
+                        Some(p) => {
+                            np = np.max(p + 1);
+                            Scale::Param(p)
+                        }
+                        None => Scale::Fixed(g.scale.unwrap_or(1.0)),
+                    };
+                    Some(Angle::Input { input, scale })
+                }
+                _ => return Err(bad("give exactly one of `angle`, `param`, or `input` (with `param` or `scale` for λ)".into())),
+            };
+            let q = &g.qubits;
+            gates.push(match (name.as_str(), angle) {
+                ("rx", Some(a)) => Gate::Rot { axis: Axis::X, q: q[0], angle: a },
+                ("ry", Some(a)) => Gate::Rot { axis: Axis::Y, q: q[0], angle: a },
+                ("rz", Some(a)) => Gate::Rot { axis: Axis::Z, q: q[0], angle: a },
+                ("rzz", Some(a)) => Gate::Rzz(q[0], q[1], a),
+                ("h", _) => Gate::H(q[0]),
+                ("x", _) => Gate::X(q[0]),
+                ("cz", _) => Gate::Cz(q[0], q[1]),
+                _ => Gate::Cnot(q[0], q[1]),
+            });
+        }
+        let np = match self.num_params {
+            Some(p) if p < np => return Err(QuantumError::Invalid(format!("num_params = {p} but the gates use parameter {}", np - 1))),
+            Some(p) => p,
+            None => np,
+        };
+        let ni = match self.num_inputs {
+            Some(v) if v < ni => return Err(QuantumError::Invalid(format!("num_inputs = {v} but the gates read input {}", ni - 1))),
+            Some(v) => v,
+            None => ni,
+        };
+        let obs = self.observables.iter().map(|t| Observable::parse(t, n)).collect::<Result<Vec<_>, _>>()?;
+        Circuit::from_gates(n, ni, np, gates, obs, Vec::new())
+    }
+}

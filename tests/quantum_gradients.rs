@@ -1,0 +1,172 @@
+//! Property tests: on random circuits (every gate kind, topology, convention and angle
+//! kind, random inputs) the adjoint VJP, the parameter-shift VJP and central finite
+//! differences agree to 1e-8; the fused batch kernels agree with the gate-by-gate
+//! simulator; the state norm stays 1.
+
+use proptest::prelude::*;
+use qgail::quantum::{
+    batch, shift, state, Angle, AnsatzConfig, Axis, Circuit, Convention, EntanglerKind, Gate, Observable, Scale, Topology,
+};
+use rand::Rng as _;
+
+fn random_angle(rng: &mut qgail::rng::Rng, np: usize, ni: usize) -> Angle {
+    match rng.random_range(0..4) {
+        0 => Angle::Const(rng.random_range(-3.0..3.0)),
+        1 if ni > 0 => Angle::Input { input: rng.random_range(0..ni), scale: Scale::Fixed(rng.random_range(-2.0..2.0)) },
+        2 if ni > 0 => Angle::Input { input: rng.random_range(0..ni), scale: Scale::Param(rng.random_range(0..np)) },
+        _ => Angle::Param(rng.random_range(0..np)),
+    }
+}
+
+fn random_pauli_obs(rng: &mut qgail::rng::Rng, n: usize) -> Observable {
+    let terms = rng.random_range(1..3);
+    let text: Vec<String> = (0..terms)
+        .map(|_| {
+            let s: String = (0..n).map(|_| ['I', 'X', 'Y', 'Z'][rng.random_range(0..4)]).collect();
+            format!("{:.3}*{s}", rng.random_range(-1.5..1.5))
+        })
+        .collect();
+    Observable::parse(&text.join(" + "), n).unwrap()
+}
+
+/// A random gate-list circuit over every gate kind.
+fn random_circuit(seed: u64) -> Circuit {
+    let mut rng = qgail::rng::rng(seed);
+    let n = rng.random_range(1..=4usize);
+    let ni = rng.random_range(0..=3usize);
+    let np = rng.random_range(1..=5usize);
+    let mut gates = Vec::new();
+    for _ in 0..rng.random_range(1..24) {
+        let q = rng.random_range(0..n);
+        let mut r = rng.random_range(0..n.max(2) - 1);
+        if r >= q {
+            r += 1;
+        }
+        let two = n >= 2;
+        let axis = [Axis::X, Axis::Y, Axis::Z][rng.random_range(0..3)];
+        gates.push(match rng.random_range(0..8) {
+            5 if two => Gate::Cz(q, r),
+            6 if two => Gate::Cnot(q, r),
+            7 if two => Gate::Rzz(q, r, random_angle(&mut rng, np, ni)),
+            3 => Gate::H(q),
+            4 => Gate::X(q),
+            _ => Gate::Rot { axis, q, angle: random_angle(&mut rng, np, ni) },
+        });
+    }
+    let obs = (0..rng.random_range(1..=3)).map(|_| random_pauli_obs(&mut rng, n)).collect();
+    Circuit::from_gates(n, ni, np, gates, obs, Vec::new()).unwrap()
+}
+
+fn random_ansatz(seed: u64) -> Circuit {
+    let mut rng = qgail::rng::rng(seed);
+    let n = rng.random_range(1..=4usize);
+    let obs: Vec<String> = (0..rng.random_range(1..=2)).map(|_| random_pauli_obs(&mut rng, n).to_text(n)).collect();
+    let cfg = AnsatzConfig {
+        qubits: n,
+        layers: rng.random_range(1..=3),
+        convention: [Convention::Paper, Convention::EncodeFirst][rng.random_range(0..2)],
+        entangler: [EntanglerKind::Cz, EntanglerKind::Cnot, EntanglerKind::Zz][rng.random_range(0..3)],
+        topology: [Topology::Linear, Topology::Circular, Topology::Full][rng.random_range(0..3)],
+        final_entangler: [None, Some(true), Some(false)][rng.random_range(0..3)],
+        observables: obs,
+        freeze_lambda: rng.random(),
+        lambda_value: rng.random_range(0.5..1.5),
+    };
+    cfg.build().unwrap()
+}
+
+/// Σ_b Σ_k cot[b,k] h_k(s_b) by the reference simulator.
+fn loss(c: &Circuit, p: &[f64], x: &[f64], b: usize, cot: &[f64]) -> f64 {
+    let (ni, k) = (c.num_inputs(), c.num_outputs());
+    (0..b)
+        .map(|i| {
+            let h = state::expectations(c, p, &x[i * ni..(i + 1) * ni]);
+            h.iter().zip(&cot[i * k..(i + 1) * k]).map(|(a, w)| a * w).sum::<f64>()
+        })
+        .sum()
+}
+
+fn check_all(c: &Circuit, seed: u64) {
+    let mut rng = qgail::rng::stream(seed, 99);
+    let b = 3;
+    let (ni, k, np) = (c.num_inputs(), c.num_outputs(), c.num_params());
+    let p: Vec<f64> = (0..np).map(|_| rng.random_range(-3.2..3.2)).collect();
+    let x: Vec<f64> = (0..b * ni).map(|_| rng.random_range(-2.0..2.0)).collect();
+    let cot: Vec<f64> = (0..b * k).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let bb = if ni == 0 { 1 } else { b };
+    let cot = &cot[..bb * k];
+
+    // Fused kernels = reference simulator; norm 1.
+    let mut h = vec![0.0; bb * k];
+    batch::forward(c, &p, &x, bb, &mut h).unwrap();
+    for i in 0..bb {
+        let xi = &x[i * ni..(i + 1) * ni];
+        let psi = state::simulate(c, &p, xi, None);
+        assert!((state::norm_sqr(&psi) - 1.0).abs() < 1e-12);
+        let want = state::expectations(c, &p, xi);
+        for (a, w) in h[i * k..(i + 1) * k].iter().zip(&want) {
+            assert!((a - w).abs() < 1e-12, "forward {a} vs {w}");
+        }
+    }
+    let (mut out, mut dp, mut dx) = (vec![0.0; bb * k], vec![0.0; np], vec![0.0; bb * ni]);
+    batch::vjp(c, &p, &x, bb, cot, &mut out, &mut dp, &mut dx).unwrap();
+    let (mut out2, mut dp2, mut dx2) = (vec![0.0; bb * k], vec![0.0; np], vec![0.0; bb * ni]);
+    shift::vjp(c, &p, &x, bb, cot, &mut out2, &mut dp2, &mut dx2).unwrap();
+    let eps = 1e-5;
+    let fd = |f: &dyn Fn(f64) -> f64| (f(eps) - f(-eps)) / (2.0 * eps);
+    for j in 0..np {
+        let g_fd = fd(&|d| {
+            let mut q = p.clone();
+            q[j] += d;
+            loss(c, &q, &x, bb, cot)
+        });
+        assert!((dp[j] - dp2[j]).abs() < 1e-10, "param {j}: adjoint {} vs shift {}", dp[j], dp2[j]);
+        assert!((dp[j] - g_fd).abs() < 1e-8, "param {j}: adjoint {} vs FD {g_fd}", dp[j]);
+    }
+    for j in 0..bb * ni {
+        let g_fd = fd(&|d| {
+            let mut y = x.clone();
+            y[j] += d;
+            loss(c, &p, &y, bb, cot)
+        });
+        assert!((dx[j] - dx2[j]).abs() < 1e-10, "input {j}: adjoint {} vs shift {}", dx[j], dx2[j]);
+        assert!((dx[j] - g_fd).abs() < 1e-8, "input {j}: adjoint {} vs FD {g_fd}", dx[j]);
+    }
+    for (a, w) in out.iter().zip(&h) {
+        assert!((a - w).abs() < 1e-12);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+
+    #[test]
+    fn gradients_agree_on_random_gate_lists(seed in any::<u64>()) {
+        let c = random_circuit(seed);
+        check_all(&c, seed);
+    }
+
+    #[test]
+    fn gradients_agree_on_random_ansatz(seed in any::<u64>()) {
+        let c = random_ansatz(seed);
+        check_all(&c, seed);
+    }
+}
+
+#[test]
+fn results_do_not_depend_on_thread_count() {
+    let c = AnsatzConfig::new(4, 3, "Z0 Z1 Z2 Z3").build().unwrap();
+    let p = c.init_params(5);
+    let b = 300;
+    let x: Vec<f64> = (0..b * 4).map(|i| (i as f64 * 0.37).sin()).collect();
+    let cot = vec![1.0; b];
+    let run = |t: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
+        pool.install(|| {
+            let (mut o, mut dp, mut dx) = (vec![0.0; b], vec![0.0; c.num_params()], vec![0.0; b * 4]);
+            batch::vjp(&c, &p, &x, b, &cot, &mut o, &mut dp, &mut dx).unwrap();
+            (o, dp, dx)
+        })
+    };
+    assert_eq!(run(1), run(3));
+}
