@@ -5,15 +5,22 @@
 
 use proptest::prelude::*;
 use qgail::quantum::{
-    batch, shift, state, Angle, AnsatzConfig, Axis, Circuit, Convention, EntanglerKind, Gate, Observable, Scale, Topology,
+    batch, shift, state, Angle, AnsatzConfig, Axis, Circuit, Convention, EntanglerKind, Gate, Observable, Scale,
+    Topology,
 };
 use rand::Rng as _;
 
 fn random_angle(rng: &mut qgail::rng::Rng, np: usize, ni: usize) -> Angle {
     match rng.random_range(0..4) {
         0 => Angle::Const(rng.random_range(-3.0..3.0)),
-        1 if ni > 0 => Angle::Input { input: rng.random_range(0..ni), scale: Scale::Fixed(rng.random_range(-2.0..2.0)) },
-        2 if ni > 0 => Angle::Input { input: rng.random_range(0..ni), scale: Scale::Param(rng.random_range(0..np)) },
+        1 if ni > 0 => Angle::Input {
+            input: rng.random_range(0..ni),
+            scale: Scale::Fixed(rng.random_range(-2.0..2.0)),
+        },
+        2 if ni > 0 => Angle::Input {
+            input: rng.random_range(0..ni),
+            scale: Scale::Param(rng.random_range(0..np)),
+        },
         _ => Angle::Param(rng.random_range(0..np)),
     }
 }
@@ -50,17 +57,25 @@ fn random_circuit(seed: u64) -> Circuit {
             7 if two => Gate::Rzz(q, r, random_angle(&mut rng, np, ni)),
             3 => Gate::H(q),
             4 => Gate::X(q),
-            _ => Gate::Rot { axis, q, angle: random_angle(&mut rng, np, ni) },
+            _ => Gate::Rot {
+                axis,
+                q,
+                angle: random_angle(&mut rng, np, ni),
+            },
         });
     }
-    let obs = (0..rng.random_range(1..=3)).map(|_| random_pauli_obs(&mut rng, n)).collect();
+    let obs = (0..rng.random_range(1..=3))
+        .map(|_| random_pauli_obs(&mut rng, n))
+        .collect();
     Circuit::from_gates(n, ni, np, gates, obs, Vec::new()).unwrap()
 }
 
 fn random_ansatz(seed: u64) -> Circuit {
     let mut rng = qgail::rng::rng(seed);
     let n = rng.random_range(1..=4usize);
-    let obs: Vec<String> = (0..rng.random_range(1..=2)).map(|_| random_pauli_obs(&mut rng, n).to_text(n)).collect();
+    let obs: Vec<String> = (0..rng.random_range(1..=2))
+        .map(|_| random_pauli_obs(&mut rng, n).to_text(n))
+        .collect();
     let cfg = AnsatzConfig {
         qubits: n,
         layers: rng.random_range(1..=3),
@@ -88,7 +103,7 @@ fn loss(c: &Circuit, p: &[f64], x: &[f64], b: usize, cot: &[f64]) -> f64 {
 
 fn check_all(c: &Circuit, seed: u64) {
     let mut rng = qgail::rng::stream(seed, 99);
-    let b = 3;
+    let b = 1 + (seed % 7) as usize;
     let (ni, k, np) = (c.num_inputs(), c.num_outputs(), c.num_params());
     let p: Vec<f64> = (0..np).map(|_| rng.random_range(-3.2..3.2)).collect();
     let x: Vec<f64> = (0..b * ni).map(|_| rng.random_range(-2.0..2.0)).collect();
@@ -120,7 +135,12 @@ fn check_all(c: &Circuit, seed: u64) {
             q[j] += d;
             loss(c, &q, &x, bb, cot)
         });
-        assert!((dp[j] - dp2[j]).abs() < 1e-10, "param {j}: adjoint {} vs shift {}", dp[j], dp2[j]);
+        assert!(
+            (dp[j] - dp2[j]).abs() < 1e-10,
+            "param {j}: adjoint {} vs shift {}",
+            dp[j],
+            dp2[j]
+        );
         assert!((dp[j] - g_fd).abs() < 1e-8, "param {j}: adjoint {} vs FD {g_fd}", dp[j]);
     }
     for j in 0..bb * ni {
@@ -129,11 +149,27 @@ fn check_all(c: &Circuit, seed: u64) {
             y[j] += d;
             loss(c, &p, &y, bb, cot)
         });
-        assert!((dx[j] - dx2[j]).abs() < 1e-10, "input {j}: adjoint {} vs shift {}", dx[j], dx2[j]);
+        assert!(
+            (dx[j] - dx2[j]).abs() < 1e-10,
+            "input {j}: adjoint {} vs shift {}",
+            dx[j],
+            dx2[j]
+        );
         assert!((dx[j] - g_fd).abs() < 1e-8, "input {j}: adjoint {} vs FD {g_fd}", dx[j]);
     }
     for (a, w) in out.iter().zip(&h) {
         assert!((a - w).abs() < 1e-12);
+    }
+    // The scalar kernel (one sample at a time) agrees with the SIMD-lane kernel.
+    let (mut out3, mut dp3, mut dx3) = (vec![0.0; bb * k], vec![0.0; np], vec![0.0; bb * ni]);
+    batch::vjp_with(batch::Kernel::Scalar, c, &p, &x, bb, cot, &mut out3, &mut dp3, &mut dx3).unwrap();
+    for (a, w) in out3
+        .iter()
+        .zip(&out)
+        .chain(dp3.iter().zip(&dp))
+        .chain(dx3.iter().zip(&dx))
+    {
+        assert!((a - w).abs() < 1e-12, "scalar {a} vs lanes {w}");
     }
 }
 

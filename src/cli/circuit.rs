@@ -45,7 +45,12 @@ pub fn run(cmd: CircuitCmd) -> anyhow::Result<()> {
 
 /// Expectations and per-sample Jacobians for one input row, by `method` (one VJP per
 /// observable with a one-hot cotangent).
-pub fn jacobian(c: &Circuit, params: &[f64], x: &[f64], method: &GradMethod) -> anyhow::Result<(Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>)> {
+pub fn jacobian(
+    c: &Circuit,
+    params: &[f64],
+    x: &[f64],
+    method: &GradMethod,
+) -> anyhow::Result<(Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>)> {
     let k = c.num_outputs();
     let mut h = vec![0.0; k];
     method.forward(c, params, x, 1, &mut h)?;
@@ -63,7 +68,9 @@ pub fn jacobian(c: &Circuit, params: &[f64], x: &[f64], method: &GradMethod) -> 
 
 fn eval(args: EvalArgs) -> anyhow::Result<()> {
     let spec = CircuitSpec::load(&args.spec)?;
-    let l = spec.build().map_err(|e| anyhow::anyhow!("{}: {e}", args.spec.display()))?;
+    let l = spec
+        .build()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", args.spec.display()))?;
     let c = &l.circuit;
     let ni = c.num_inputs();
     let mut samples = Vec::new();
@@ -71,21 +78,32 @@ fn eval(args: EvalArgs) -> anyhow::Result<()> {
         let x = &l.inputs[i * ni..(i + 1) * ni];
         // Shot runs of different rows get different seeds.
         let method = match &args.method {
-            GradMethod::Shots { shots, seed } => GradMethod::Shots { shots: *shots, seed: seed.wrapping_add(2 * i as u64) },
+            GradMethod::Shots { shots, seed } => GradMethod::Shots {
+                shots: *shots,
+                seed: seed.wrapping_add(2 * i as u64),
+            },
             m => m.clone(),
         };
         let (h, jp, ji) = jacobian(c, &l.params, x, &method)?;
         samples.push(json!({ "input": x, "expectations": h, "grad_params": jp, "grad_inputs": ji }));
     }
     if let Some(path) = &args.qasm {
-        anyhow::ensure!(args.qasm_input < l.batch, "--qasm-input {} but the spec has {} input rows", args.qasm_input, l.batch);
+        anyhow::ensure!(
+            args.qasm_input < l.batch,
+            "--qasm-input {} but the spec has {} input rows",
+            args.qasm_input,
+            l.batch
+        );
         let x = &l.inputs[args.qasm_input * ni..(args.qasm_input + 1) * ni];
         let text = qasm::to_qasm(c, &l.params, x)?;
         std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
     }
     let n = c.num_qubits();
-    let groups: serde_json::Map<String, serde_json::Value> =
-        c.groups().iter().map(|g| (g.name.clone(), json!([g.range.start, g.range.end]))).collect();
+    let groups: serde_json::Map<String, serde_json::Value> = c
+        .groups()
+        .iter()
+        .map(|g| (g.name.clone(), json!([g.range.start, g.range.end])))
+        .collect();
     let method = match &args.method {
         GradMethod::Adjoint => "adjoint".to_string(),
         GradMethod::ParamShift => "param-shift".to_string(),
@@ -101,8 +119,21 @@ fn eval(args: EvalArgs) -> anyhow::Result<()> {
         "params": l.params,
         "samples": samples,
     });
-    println!("{}", if args.pretty { serde_json::to_string_pretty(&out)? } else { out.to_string() });
-    Ok(())
+    let text = if args.pretty {
+        serde_json::to_string_pretty(&out)?
+    } else {
+        out.to_string()
+    };
+    print_line(&text)
+}
+
+/// Print a line to stdout; a closed pipe (e.g. `| head`) is not an error.
+fn print_line(text: &str) -> anyhow::Result<()> {
+    use std::io::Write as _;
+    match writeln!(std::io::stdout().lock(), "{text}") {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        r => Ok(r?),
+    }
 }
 
 #[derive(Debug, Args)]
@@ -127,6 +158,15 @@ pub struct BenchArgs {
     pub json: bool,
 }
 
+/// Process CPU time (user + system) in seconds, from `/proc/self/stat` (Linux only).
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     v[v.len() / 2]
@@ -143,7 +183,9 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
     let c = peer_circuit(args.qubits, args.layers)?;
     let params = c.init_params(0);
     let mut rng = crate::rng::rng(1);
-    let inputs: Vec<f64> = (0..args.batch * c.num_inputs()).map(|_| StandardNormal.sample(&mut rng)).collect();
+    let inputs: Vec<f64> = (0..args.batch * c.num_inputs())
+        .map(|_| StandardNormal.sample(&mut rng))
+        .collect();
     let b = args.batch;
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(t) = args.threads {
@@ -152,14 +194,16 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
     }
     let pool = pool.build()?;
     let threads = pool.current_num_threads();
-    let (fwd, vjp, checksum) = pool.install(|| -> anyhow::Result<(f64, f64, f64)> {
+    let (fwd, vjp, checksum, cpu) = pool.install(|| -> anyhow::Result<(f64, f64, f64, [Option<f64>; 2])> {
         let mut out = vec![0.0; b];
         let cot = vec![1.0; b];
         let (mut dp, mut dx) = (vec![0.0; c.num_params()], vec![0.0; inputs.len()]);
         // Each timed rep runs whole batches for at least ~50 ms.
-        let time = |f: &mut dyn FnMut() -> anyhow::Result<()>| -> anyhow::Result<f64> {
+        // Also samples per CPU-second over all reps: robust to other load on a shared machine.
+        let time = |f: &mut dyn FnMut() -> anyhow::Result<()>| -> anyhow::Result<(f64, Option<f64>)> {
             f()?;
             let mut rates = Vec::new();
+            let (cpu0, mut total) = (cpu_seconds(), 0usize);
             for _ in 0..args.reps {
                 let (t0, mut done) = (Instant::now(), 0usize);
                 while done == 0 || t0.elapsed().as_secs_f64() < 0.05 {
@@ -167,18 +211,25 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
                     done += b;
                 }
                 rates.push(done as f64 / t0.elapsed().as_secs_f64());
+                total += done;
             }
-            Ok(median(rates))
+            let cpu = cpu0
+                .zip(cpu_seconds())
+                .map(|(a, b)| b - a)
+                .filter(|&d| d > 0.0)
+                .map(|d| total as f64 / d);
+            Ok((median(rates), cpu))
         };
-        let fwd = time(&mut || Ok(batch::forward(&c, &params, &inputs, b, &mut out)?))?;
-        let vjp = time(&mut || Ok(batch::vjp(&c, &params, &inputs, b, &cot, &mut out, &mut dp, &mut dx)?))?;
-        Ok((fwd, vjp, dp.iter().sum::<f64>()))
+        let (fwd, cf) = time(&mut || Ok(batch::forward(&c, &params, &inputs, b, &mut out)?))?;
+        let (vjp, cv) = time(&mut || Ok(batch::vjp(&c, &params, &inputs, b, &cot, &mut out, &mut dp, &mut dx)?))?;
+        Ok((fwd, vjp, dp.iter().sum::<f64>(), [cf, cv]))
     })?;
     if args.json {
         let o = json!({
             "qubits": args.qubits, "layers": args.layers, "encoding_layers": args.layers.saturating_sub(1),
             "batch": b, "threads": threads, "reps": args.reps, "num_params": c.num_params(),
             "forward_samples_per_s": fwd, "forward_vjp_samples_per_s": vjp, "grad_checksum": checksum,
+            "forward_samples_per_cpu_s": cpu[0], "forward_vjp_samples_per_cpu_s": cpu[1],
         });
         println!("{o}");
     } else {
@@ -190,8 +241,9 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
             c.num_params(),
             args.reps
         );
-        println!("forward:      {fwd:>14.0} samples/s");
-        println!("forward+VJP:  {vjp:>14.0} samples/s");
+        let per_cpu = |v: Option<f64>| v.map_or(String::new(), |v| format!("   ({v:.0} per CPU-second)"));
+        println!("forward:      {fwd:>14.0} samples/s{}", per_cpu(cpu[0]));
+        println!("forward+VJP:  {vjp:>14.0} samples/s{}", per_cpu(cpu[1]));
     }
     Ok(())
 }

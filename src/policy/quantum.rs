@@ -90,7 +90,10 @@ impl QuantumPolicy {
             _ => {}
         }
         if !(cfg.out_init.is_finite() && cfg.out_init >= 0.0) {
-            return Err(bad(format!("out_init = {} must be a non-negative number", cfg.out_init)));
+            return Err(bad(format!(
+                "out_init = {} must be a non-negative number",
+                cfg.out_init
+            )));
         }
         let circuit = Arc::new(cfg.circuit.build()?);
         let p0 = circuit.init_params(cfg.seed);
@@ -101,13 +104,23 @@ impl QuantumPolicy {
         }
         let (k, a) = (circuit.num_outputs(), cfg.n_actions);
         let mut rng = crate::rng::stream(cfg.seed, 1);
-        let w: Vec<f32> = (0..k * a).map(|_| (cfg.out_init * (2.0 * rng.random::<f64>() - 1.0)) as f32).collect();
+        let w: Vec<f32> = (0..k * a)
+            .map(|_| (cfg.out_init * (2.0 * rng.random::<f64>() - 1.0)) as f32)
+            .collect();
         let out = Var::from_vec(w, (k, a), device)?;
         let log_std = match cfg.head {
             Head::Gaussian { log_std_init } => Some(Var::from_vec(vec![log_std_init as f32; a], a, device)?),
             Head::Softmax { .. } => None,
         };
-        Ok(Self { circuit, groups, out, log_std, head: cfg.head.clone(), method: cfg.method.clone(), calls: AtomicU64::new(0) })
+        Ok(Self {
+            circuit,
+            groups,
+            out,
+            log_std,
+            head: cfg.head.clone(),
+            method: cfg.method.clone(),
+            calls: AtomicU64::new(0),
+        })
     }
 
     /// The circuit.
@@ -127,7 +140,10 @@ impl QuantumPolicy {
             GradMethod::Shots { shots, seed } => {
                 // A fresh pair of seeds (forward, backward) for every call.
                 let c = self.calls.fetch_add(1, Ordering::Relaxed);
-                GradMethod::Shots { shots: *shots, seed: seed.wrapping_add(2 * c) }
+                GradMethod::Shots {
+                    shots: *shots,
+                    seed: seed.wrapping_add(2 * c),
+                }
             }
             m => m.clone(),
         };
@@ -146,19 +162,32 @@ impl Policy for QuantumPolicy {
         let n = self.circuit.num_inputs();
         let (_, d) = obs.dims2()?;
         if d != n {
-            return Err(bad(format!("quantum policy: observations have {d} columns but the circuit has {n} qubits")));
+            return Err(bad(format!(
+                "quantum policy: observations have {d} columns but the circuit has {n} qubits"
+            )));
         }
-        let obs = if obs.dtype() == DType::F64 { obs.clone() } else { obs.to_dtype(DType::F32)? };
+        let obs = if obs.dtype() == DType::F64 {
+            obs.clone()
+        } else {
+            obs.to_dtype(DType::F32)?
+        };
         let v = self.action_values(&obs)?;
         Ok(match (&self.head, &self.log_std) {
             (Head::Softmax { beta }, _) => ActionDist::Categorical { logits: (v * *beta)? },
-            (Head::Gaussian { .. }, Some(ls)) => ActionDist::Gaussian { mean: v, log_std: ls.as_tensor().to_dtype(obs.dtype())? },
+            (Head::Gaussian { .. }, Some(ls)) => ActionDist::Gaussian {
+                mean: v,
+                log_std: ls.as_tensor().to_dtype(obs.dtype())?,
+            },
             _ => unreachable!("Gaussian head without log_std"),
         })
     }
 
     fn param_groups(&self) -> Vec<ParamGroup> {
-        let mut g: Vec<ParamGroup> = self.groups.iter().map(|(n, v)| ParamGroup::new(n.clone(), vec![v.clone()])).collect();
+        let mut g: Vec<ParamGroup> = self
+            .groups
+            .iter()
+            .map(|(n, v)| ParamGroup::new(n.clone(), vec![v.clone()]))
+            .collect();
         g.push(ParamGroup::new("out", vec![self.out.clone()]));
         if let Some(ls) = &self.log_std {
             g.push(ParamGroup::new("log_std", vec![ls.clone()]));

@@ -140,10 +140,15 @@ impl AnsatzConfig {
             return Err(QuantumError::Layers(0));
         }
         if self.layers > 1000 {
-            return Err(QuantumError::Invalid(format!("layers = {} is unreasonably large (at most 1000)", self.layers)));
+            return Err(QuantumError::Invalid(format!(
+                "layers = {} is unreasonably large (at most 1000)",
+                self.layers
+            )));
         }
         if !self.lambda_value.is_finite() {
-            return Err(QuantumError::NonFinite { what: "lambda_value".into() });
+            return Err(QuantumError::NonFinite {
+                what: "lambda_value".into(),
+            });
         }
         let observables = self
             .observables
@@ -156,13 +161,20 @@ impl AnsatzConfig {
         let final_ent = self.final_entangler.unwrap_or(self.entangler != EntanglerKind::Zz);
         let ent_layers = (0..l).filter(|&k| k + 1 < l || final_ent).count();
         let n_var = 3 * n * l;
-        let n_ent = if self.entangler == EntanglerKind::Zz { ent_layers * pairs.len() } else { 0 };
+        let n_ent = if self.entangler == EntanglerKind::Zz {
+            ent_layers * pairs.len()
+        } else {
+            0
+        };
         let n_enc = if self.freeze_lambda { 0 } else { 2 * n * l_enc };
         let mut groups = Vec::new();
         let mut start = 0;
         for (name, len) in [("var", n_var), ("ent", n_ent), ("enc", n_enc)] {
             if len > 0 {
-                groups.push(GroupRange { name: name.into(), range: start..start + len });
+                groups.push(GroupRange {
+                    name: name.into(),
+                    range: start..start + len,
+                });
                 start += len;
             }
         }
@@ -177,7 +189,11 @@ impl AnsatzConfig {
                     } else {
                         Scale::Param(enc0 + (e * n + i) * 2 + k)
                     };
-                    gates.push(Gate::Rot { axis, q: i, angle: Angle::Input { input: i, scale } });
+                    gates.push(Gate::Rot {
+                        axis,
+                        q: i,
+                        angle: Angle::Input { input: i, scale },
+                    });
                 }
             }
         };
@@ -189,7 +205,11 @@ impl AnsatzConfig {
             for i in 0..n {
                 for (k, axis) in [Axis::X, Axis::Y, Axis::Z].into_iter().enumerate() {
                     let p = var0 + (layer * n + i) * 3 + k;
-                    gates.push(Gate::Rot { axis, q: i, angle: Angle::Param(p) });
+                    gates.push(Gate::Rot {
+                        axis,
+                        q: i,
+                        angle: Angle::Param(p),
+                    });
                 }
             }
             if layer + 1 < l || final_ent {

@@ -12,7 +12,7 @@ use num_complex::Complex64 as C64;
 use rayon::prelude::*;
 
 use super::circuit::{Block, Circuit, Op1};
-use super::gates::{dagger, frame_rot, hadamard, mul, pauli_x, rot, Angle, I2, M2};
+use super::gates::{dagger, frame_rot, hadamard, mul, pauli_x, rot, Angle, Axis, I2, M2};
 use super::QuantumError;
 
 /// Samples per rayon task.
@@ -20,15 +20,15 @@ pub const CHUNK: usize = 32;
 
 type Cols = [[f64; 3]; 3];
 
-struct PrepSingle {
-    suffix: M2,
+pub(super) struct PrepSingle {
+    pub(super) suffix: M2,
     /// τ before the suffix = Σ_j cols[j] · τ_after[j].
-    cols: Cols,
+    pub(super) cols: Cols,
     /// For each suffix rotation: (row r, angle) with ∂f/∂θ = r · τ_after.
     rows: Vec<([f64; 3], Angle)>,
 }
 
-enum PrepDiag {
+pub(super) enum PrepDiag {
     Signs(Vec<f64>),
     Phases(Vec<C64>),
     PerSample,
@@ -37,10 +37,10 @@ enum PrepDiag {
 
 /// Per-batch precomputation for one parameter vector.
 pub struct Prepared<'a> {
-    circuit: &'a Circuit,
-    params: &'a [f64],
-    singles: Vec<PrepSingle>,
-    diags: Vec<PrepDiag>,
+    pub(super) circuit: &'a Circuit,
+    pub(super) params: &'a [f64],
+    pub(super) singles: Vec<PrepSingle>,
+    pub(super) diags: Vec<PrepDiag>,
 }
 
 fn frame_op(t: &mut [f64; 3], op: &Op1, cs: (f64, f64)) {
@@ -62,12 +62,49 @@ fn op_matrix(op: &Op1, cs: (f64, f64)) -> M2 {
     }
 }
 
+/// `m ← G·m` for the op's matrix G, without a full 2×2 product.
+#[inline(always)]
+fn lmul_op(op: &Op1, (c, s): (f64, f64), m: &mut M2) {
+    let (r0, r1) = ([m[0], m[1]], [m[2], m[3]]);
+    match op {
+        Op1::Rot(Axis::Z, _) => {
+            let (e0, e1) = (C64::new(c, -s), C64::new(c, s));
+            *m = [r0[0] * e0, r0[1] * e0, r1[0] * e1, r1[1] * e1];
+        }
+        Op1::Rot(Axis::Y, _) => {
+            *m = [
+                r0[0] * c - r1[0] * s,
+                r0[1] * c - r1[1] * s,
+                r0[0] * s + r1[0] * c,
+                r0[1] * s + r1[1] * c,
+            ];
+        }
+        Op1::Rot(Axis::X, _) => {
+            let is = C64::new(0.0, -s); // −i s
+            *m = [
+                r0[0] * c + r1[0] * is,
+                r0[1] * c + r1[1] * is,
+                r0[0] * is + r1[0] * c,
+                r0[1] * is + r1[1] * c,
+            ];
+        }
+        _ => *m = mul(&op_matrix(op, (c, s)), m),
+    }
+}
+
 fn half_cs(theta: f64) -> (f64, f64) {
-    let (s, c) = (0.5 * theta).sin_cos();
+    let (s, c) = super::trig::sin_cos(0.5 * theta);
     (c, s)
 }
 
-fn diag_phases(n: usize, cz: &[(usize, usize)], zz: &[(usize, usize, Angle)], params: &[f64], inputs: &[f64], out: &mut [C64]) {
+pub(super) fn diag_phases(
+    n: usize,
+    cz: &[(usize, usize)],
+    zz: &[(usize, usize, Angle)],
+    params: &[f64],
+    inputs: &[f64],
+    out: &mut [C64],
+) {
     for (x, o) in out.iter_mut().enumerate().take(1 << n) {
         *o = C64::new(1.0, 0.0);
         for &(a, b) in cz {
@@ -120,40 +157,43 @@ impl<'a> Prepared<'a> {
                     singles.push(PrepSingle { suffix, cols, rows });
                     diags.push(PrepDiag::None);
                 }
-                Block::Diag { cz, zz, constant } => {
-                    diags.push(if !*constant {
-                        PrepDiag::PerSample
+                Block::Diag { cz, zz, constant } => diags.push(if !*constant {
+                    PrepDiag::PerSample
+                } else {
+                    let mut d = vec![C64::new(0.0, 0.0); 1 << n];
+                    diag_phases(n, cz, zz, params, &[], &mut d);
+                    if zz.is_empty() {
+                        PrepDiag::Signs(d.iter().map(|v| v.re).collect())
                     } else {
-                        let mut d = vec![C64::new(0.0, 0.0); 1 << n];
-                        diag_phases(n, cz, zz, params, &[], &mut d);
-                        if zz.is_empty() {
-                            PrepDiag::Signs(d.iter().map(|v| v.re).collect())
-                        } else {
-                            PrepDiag::Phases(d)
-                        }
-                    })
-                }
+                        PrepDiag::Phases(d)
+                    }
+                }),
                 Block::Cnot(..) => diags.push(PrepDiag::None),
             }
         }
-        Self { circuit, params, singles, diags }
+        Self {
+            circuit,
+            params,
+            singles,
+            diags,
+        }
     }
 }
 
 /// Per-chunk scratch buffers (no allocation per sample).
-struct Scratch {
-    psi: Vec<C64>,
-    lam: Vec<C64>,
-    us: Vec<M2>,
-    cs: Vec<(f64, f64)>,
-    tmp: Vec<C64>,
-    tau_sum: Vec<[f64; 3]>,
-    dparams: Vec<f64>,
-    wdiag: Vec<f64>,
+pub(super) struct Scratch {
+    pub(super) psi: Vec<C64>,
+    pub(super) lam: Vec<C64>,
+    pub(super) us: Vec<M2>,
+    pub(super) cs: Vec<(f64, f64)>,
+    pub(super) tmp: Vec<C64>,
+    pub(super) tau_sum: Vec<[f64; 3]>,
+    pub(super) dparams: Vec<f64>,
+    pub(super) wdiag: Vec<f64>,
 }
 
 impl Scratch {
-    fn new(c: &Circuit) -> Self {
+    pub(super) fn new(c: &Circuit) -> Self {
         let dim = 1 << c.num_qubits();
         let z = C64::new(0.0, 0.0);
         Self {
@@ -174,6 +214,58 @@ fn apply_u(psi: &mut [C64], q: usize, m: &M2) {
     super::gates::apply_1q(psi, q, m)
 }
 
+/// The fused matrix of a single-qubit block for one sample; stores the prefix
+/// half-angle (cos, sin) pairs in `cs`.
+#[inline]
+fn block_matrix(p: &Prepared, ops: &[Op1], split: usize, slot: usize, inputs: &[f64], cs: &mut [(f64, f64)]) -> M2 {
+    let ps = &p.singles[slot];
+    if split == 0 {
+        return ps.suffix;
+    }
+    let mut m = I2;
+    for (k, op) in ops[..split].iter().enumerate() {
+        let v = match op {
+            Op1::Rot(_, a) => half_cs(a.value(p.params, inputs)),
+            _ => (1.0, 0.0),
+        };
+        cs[k] = v;
+        lmul_op(op, v, &mut m);
+    }
+    mul(&ps.suffix, &m)
+}
+
+/// Gradients of a block's per-sample prefix ops from τ in the frame after the block.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn prefix_grads(
+    p: &Prepared,
+    ops: &[Op1],
+    split: usize,
+    slot: usize,
+    cs: &[(f64, f64)],
+    tau: [f64; 3],
+    inputs: &[f64],
+    dparams: &mut [f64],
+    dinputs: &mut [f64],
+) {
+    let cols = &p.singles[slot].cols;
+    let mut t = [0.0; 3];
+    for (j, col) in cols.iter().enumerate() {
+        for i in 0..3 {
+            t[i] += col[i] * tau[j];
+        }
+    }
+    for k in (0..split).rev() {
+        let op = &ops[k];
+        if let Op1::Rot(axis, a) = op {
+            a.accumulate(t[*axis as usize], p.params, inputs, dparams, dinputs);
+        }
+        if k > 0 {
+            frame_op(&mut t, op, cs[k]);
+        }
+    }
+}
+
 /// Forward sweep of one sample into `s.psi`; writes **h** into `h`.
 fn forward_one(p: &Prepared, s: &mut Scratch, inputs: &[f64], h: &mut [f64]) {
     let c = p.circuit;
@@ -182,22 +274,21 @@ fn forward_one(p: &Prepared, s: &mut Scratch, inputs: &[f64], h: &mut [f64]) {
     s.psi[0] = C64::new(1.0, 0.0);
     for (bi, b) in c.blocks.iter().enumerate() {
         match b {
-            Block::Single { q, ops, split, slot, prefix_slot } => {
-                let ps = &p.singles[*slot];
-                let u = if *split == 0 {
-                    ps.suffix
-                } else {
-                    let mut m = I2;
-                    for (k, op) in ops[..*split].iter().enumerate() {
-                        let cs = match op {
-                            Op1::Rot(_, a) => half_cs(a.value(p.params, inputs)),
-                            _ => (1.0, 0.0),
-                        };
-                        s.cs[prefix_slot + k] = cs;
-                        m = mul(&op_matrix(op, cs), &m);
-                    }
-                    mul(&ps.suffix, &m)
-                };
+            Block::Single {
+                q,
+                ops,
+                split,
+                slot,
+                prefix_slot,
+            } => {
+                let u = block_matrix(
+                    p,
+                    ops,
+                    *split,
+                    *slot,
+                    inputs,
+                    &mut s.cs[*prefix_slot..*prefix_slot + *split],
+                );
                 s.us[*slot] = u;
                 apply_u(&mut s.psi, *q, &u);
             }
@@ -226,7 +317,7 @@ fn forward_one(p: &Prepared, s: &mut Scratch, inputs: &[f64], h: &mut [f64]) {
     }
 }
 
-fn cnot(psi: &mut [C64], ctl: usize, t: usize) {
+pub(super) fn cnot(psi: &mut [C64], ctl: usize, t: usize) {
     for x in 0..psi.len() {
         if (x >> ctl) & 1 == 1 && (x >> t) & 1 == 0 {
             psi.swap(x, x | (1 << t));
@@ -262,7 +353,13 @@ fn backward_one(p: &Prepared, s: &mut Scratch, inputs: &[f64], cot: &[f64], dinp
     }
     for (bi, b) in c.blocks.iter().enumerate().rev() {
         match b {
-            Block::Single { q, ops, split, slot, prefix_slot } => {
+            Block::Single {
+                q,
+                ops,
+                split,
+                slot,
+                prefix_slot,
+            } => {
                 let ud = dagger(&s.us[*slot]);
                 let tau = single_back(&mut s.psi, &mut s.lam, *q, &ud);
                 let ts = &mut s.tau_sum[*slot];
@@ -270,23 +367,8 @@ fn backward_one(p: &Prepared, s: &mut Scratch, inputs: &[f64], cot: &[f64], dinp
                 ts[1] += tau[1];
                 ts[2] += tau[2];
                 if *split > 0 {
-                    let cols = &p.singles[*slot].cols;
-                    let mut t = [0.0; 3];
-                    for (j, col) in cols.iter().enumerate() {
-                        for i in 0..3 {
-                            t[i] += col[i] * tau[j];
-                        }
-                    }
-                    for k in (0..*split).rev() {
-                        let op = &ops[k];
-                        let cs = s.cs[prefix_slot + k];
-                        if let Op1::Rot(axis, a) = op {
-                            a.accumulate(t[*axis as usize], p.params, inputs, &mut s.dparams, dinputs);
-                        }
-                        if k > 0 {
-                            frame_op(&mut t, op, cs);
-                        }
-                    }
+                    let cs = &s.cs[*prefix_slot..*prefix_slot + *split];
+                    prefix_grads(p, ops, *split, *slot, cs, tau, inputs, &mut s.dparams, dinputs);
                 }
             }
             Block::Diag { cz, zz, .. } => {
@@ -364,7 +446,10 @@ fn single_back(psi: &mut [C64], lam: &mut [C64], q: usize, ud: &M2) -> [f64; 3] 
 fn check(c: &Circuit, params: &[f64], inputs: &[f64], batch: usize) -> Result<(), QuantumError> {
     let b = c.check_call(inputs, params)?;
     if c.num_inputs() > 0 && b != batch {
-        return Err(QuantumError::InputShape { n_inputs: c.num_inputs(), len: inputs.len() });
+        return Err(QuantumError::InputShape {
+            n_inputs: c.num_inputs(),
+            len: inputs.len(),
+        });
     }
     Ok(())
 }
@@ -373,14 +458,40 @@ fn row<'x>(inputs: &'x [f64], ni: usize, i: usize) -> &'x [f64] {
     &inputs[i * ni..(i + 1) * ni]
 }
 
+/// Which implementation of the sweeps runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kernel {
+    /// One sample at a time (the plain reference of the fused sweeps).
+    Scalar,
+    /// [`super::lanes::W`] samples at a time in SIMD lanes (the default).
+    Lanes,
+}
+
 /// **h** for a batch: `inputs` is `[batch, n_inputs]`, `out` is `[batch, K]` (row-major).
 pub fn forward(c: &Circuit, params: &[f64], inputs: &[f64], batch: usize, out: &mut [f64]) -> Result<(), QuantumError> {
+    forward_with(Kernel::Lanes, c, params, inputs, batch, out)
+}
+
+/// [`forward`] with a chosen kernel.
+pub fn forward_with(
+    kernel: Kernel,
+    c: &Circuit,
+    params: &[f64],
+    inputs: &[f64],
+    batch: usize,
+    out: &mut [f64],
+) -> Result<(), QuantumError> {
     check(c, params, inputs, batch)?;
     let (ni, k) = (c.num_inputs(), c.num_outputs());
     assert_eq!(out.len(), batch * k, "output buffer");
     let p = Prepared::new(c, params);
     out.par_chunks_mut(CHUNK * k).enumerate().for_each(|(ci, oc)| {
         let mut s = Scratch::new(c);
+        if kernel == Kernel::Lanes {
+            let mut ls = super::lanes::Lanes::new(&p);
+            super::lanes::forward_chunk(&p, &mut s, &mut ls, inputs, ci * CHUNK, oc);
+            return;
+        }
         for (j, h) in oc.chunks_mut(k).enumerate() {
             forward_one(&p, &mut s, row(inputs, ni, ci * CHUNK + j), h);
         }
@@ -390,7 +501,24 @@ pub fn forward(c: &Circuit, params: &[f64], inputs: &[f64], batch: usize, out: &
 
 /// Forward and adjoint VJP. `cot` is `[batch, K]` (∂L/∂h); returns **h** in `out`,
 /// ∂L/∂params (summed over the batch) in `dparams` and ∂L/∂inputs in `dinputs`.
+#[allow(clippy::too_many_arguments)]
 pub fn vjp(
+    c: &Circuit,
+    params: &[f64],
+    inputs: &[f64],
+    batch: usize,
+    cot: &[f64],
+    out: &mut [f64],
+    dparams: &mut [f64],
+    dinputs: &mut [f64],
+) -> Result<(), QuantumError> {
+    vjp_with(Kernel::Lanes, c, params, inputs, batch, cot, out, dparams, dinputs)
+}
+
+/// [`vjp`] with a chosen kernel.
+#[allow(clippy::too_many_arguments)]
+pub fn vjp_with(
+    kernel: Kernel,
     c: &Circuit,
     params: &[f64],
     inputs: &[f64],
@@ -404,25 +532,40 @@ pub fn vjp(
     let (ni, k, np) = (c.num_inputs(), c.num_outputs(), c.num_params());
     assert!(out.len() == batch * k && cot.len() == batch * k && dparams.len() == np && dinputs.len() == inputs.len());
     if let Some(i) = cot.iter().position(|v| !v.is_finite()) {
-        return Err(QuantumError::NonFinite { what: format!("cotangent {i}") });
+        return Err(QuantumError::NonFinite {
+            what: format!("cotangent {i}"),
+        });
     }
     let p = Prepared::new(c, params);
-    let mut din_chunks: Vec<&mut [f64]> =
-        if ni == 0 { (0..batch.div_ceil(CHUNK)).map(|_| &mut [][..]).collect() } else { dinputs.chunks_mut(CHUNK * ni).collect() };
-    din_chunks.truncate(batch.div_ceil(CHUNK));
+    let n_chunks = batch.div_ceil(CHUNK);
+    let mut din_chunks: Vec<&mut [f64]> = if ni == 0 {
+        (0..n_chunks).map(|_| &mut [][..]).collect()
+    } else {
+        dinputs.chunks_mut(CHUNK * ni).collect()
+    };
+    din_chunks.truncate(n_chunks);
     let partials: Vec<Vec<f64>> = out
         .par_chunks_mut(CHUNK * k)
         .zip(din_chunks.into_par_iter())
         .enumerate()
         .map(|(ci, (oc, dc))| {
             let mut s = Scratch::new(c);
-            for (j, h) in oc.chunks_mut(k).enumerate() {
-                let i = ci * CHUNK + j;
-                let x = row(inputs, ni, i);
-                forward_one(&p, &mut s, x, h);
-                let di = if ni == 0 { &mut [][..] } else { &mut dc[j * ni..(j + 1) * ni] };
-                di.fill(0.0);
-                backward_one(&p, &mut s, x, &cot[i * k..(i + 1) * k], di);
+            if kernel == Kernel::Lanes {
+                let mut ls = super::lanes::Lanes::new(&p);
+                super::lanes::vjp_chunk(&p, &mut s, &mut ls, inputs, cot, ci * CHUNK, oc, dc);
+            } else {
+                for (j, h) in oc.chunks_mut(k).enumerate() {
+                    let i = ci * CHUNK + j;
+                    let x = row(inputs, ni, i);
+                    forward_one(&p, &mut s, x, h);
+                    let di = if ni == 0 {
+                        &mut [][..]
+                    } else {
+                        &mut dc[j * ni..(j + 1) * ni]
+                    };
+                    di.fill(0.0);
+                    backward_one(&p, &mut s, x, &cot[i * k..(i + 1) * k], di);
+                }
             }
             for (ps, ts) in p.singles.iter().zip(&s.tau_sum) {
                 for (r, a) in &ps.rows {

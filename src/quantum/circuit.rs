@@ -32,9 +32,19 @@ pub(crate) enum Op1 {
 pub(crate) enum Block {
     /// Fused single-qubit ops on `q`, applied in order; `ops[split..]` are batch-constant.
     /// `slot` indexes this block's per-sample matrix, `prefix_slot` its prefix cos/sin.
-    Single { q: usize, ops: Vec<Op1>, split: usize, slot: usize, prefix_slot: usize },
+    Single {
+        q: usize,
+        ops: Vec<Op1>,
+        split: usize,
+        slot: usize,
+        prefix_slot: usize,
+    },
     /// Product of commuting diagonal gates.
-    Diag { cz: Vec<(usize, usize)>, zz: Vec<(usize, usize, Angle)>, constant: bool },
+    Diag {
+        cz: Vec<(usize, usize)>,
+        zz: Vec<(usize, usize, Angle)>,
+        constant: bool,
+    },
     /// CNOT (control, target).
     Cnot(usize, usize),
 }
@@ -75,7 +85,11 @@ pub(crate) fn human_bytes(b: u128) -> String {
 /// Check a qubit count against `1 ≤ n ≤ MAX_QUBITS`.
 pub fn check_qubits(n: usize) -> Result<(), QuantumError> {
     if n == 0 || n > MAX_QUBITS {
-        let need = if n > 200 { "an astronomical amount".to_string() } else { human_bytes(state_bytes(n)) };
+        let need = if n > 200 {
+            "an astronomical amount".to_string()
+        } else {
+            human_bytes(state_bytes(n))
+        };
         return Err(QuantumError::Qubits { n, need });
     }
     Ok(())
@@ -94,7 +108,9 @@ impl Circuit {
     ) -> Result<Self, QuantumError> {
         check_qubits(n)?;
         if observables.is_empty() {
-            return Err(QuantumError::Invalid("the circuit needs at least one observable".into()));
+            return Err(QuantumError::Invalid(
+                "the circuit needs at least one observable".into(),
+            ));
         }
         for (k, o) in observables.iter().enumerate() {
             for (c, p) in &o.terms {
@@ -106,29 +122,43 @@ impl Circuit {
         for (i, g) in gates.iter().enumerate() {
             let qs = g.qubits();
             if let Some(&q) = qs.iter().find(|&&q| q >= n) {
-                return Err(QuantumError::Invalid(format!("gate {i} ({}) acts on qubit {q} but n = {n}", g.name())));
+                return Err(QuantumError::Invalid(format!(
+                    "gate {i} ({}) acts on qubit {q} but n = {n}",
+                    g.name()
+                )));
             }
             if qs.len() == 2 && qs[0] == qs[1] {
-                return Err(QuantumError::Invalid(format!("gate {i} ({}) acts twice on qubit {}", g.name(), qs[0])));
+                return Err(QuantumError::Invalid(format!(
+                    "gate {i} ({}) acts twice on qubit {}",
+                    g.name(),
+                    qs[0]
+                )));
             }
             if let Some(a) = g.angle() {
                 check_angle(&a, i, n_inputs, n_params)?;
             }
         }
         let groups = if groups.is_empty() {
-            vec![GroupRange { name: "var".into(), range: 0..n_params }]
+            vec![GroupRange {
+                name: "var".into(),
+                range: 0..n_params,
+            }]
         } else {
             groups
         };
         let mut end = 0;
         for g in &groups {
             if g.range.start != end {
-                return Err(QuantumError::Invalid("parameter groups must tile the parameter vector".into()));
+                return Err(QuantumError::Invalid(
+                    "parameter groups must tile the parameter vector".into(),
+                ));
             }
             end = g.range.end;
         }
         if end != n_params {
-            return Err(QuantumError::Invalid("parameter groups must tile the parameter vector".into()));
+            return Err(QuantumError::Invalid(
+                "parameter groups must tile the parameter vector".into(),
+            ));
         }
         let (blocks, n_single, n_prefix) = compile(n, &gates);
         let dim = 1usize << n;
@@ -136,7 +166,18 @@ impl Circuit {
             .iter()
             .all(Observable::is_diagonal)
             .then(|| observables.iter().map(|o| o.diagonal(dim)).collect());
-        Ok(Self { n, n_inputs, n_params, gates, observables, groups, blocks, n_single, n_prefix, obs_diag })
+        Ok(Self {
+            n,
+            n_inputs,
+            n_params,
+            gates,
+            observables,
+            groups,
+            blocks,
+            n_single,
+            n_prefix,
+            obs_diag,
+        })
     }
 
     /// Number of qubits.
@@ -179,17 +220,27 @@ impl Circuit {
     /// Check one call's shapes and values: `inputs` is `[B, n_inputs]` row-major.
     pub fn check_call(&self, inputs: &[f64], params: &[f64]) -> Result<usize, QuantumError> {
         if params.len() != self.n_params {
-            return Err(QuantumError::ParamCount { expected: self.n_params, got: params.len() });
+            return Err(QuantumError::ParamCount {
+                expected: self.n_params,
+                got: params.len(),
+            });
         }
         if let Some(i) = params.iter().position(|v| !v.is_finite()) {
-            return Err(QuantumError::NonFinite { what: format!("parameter {i}") });
+            return Err(QuantumError::NonFinite {
+                what: format!("parameter {i}"),
+            });
         }
         let ni = self.n_inputs.max(1);
         if self.n_inputs == 0 && !inputs.is_empty() || self.n_inputs > 0 && inputs.len() % ni != 0 {
-            return Err(QuantumError::InputShape { n_inputs: self.n_inputs, len: inputs.len() });
+            return Err(QuantumError::InputShape {
+                n_inputs: self.n_inputs,
+                len: inputs.len(),
+            });
         }
         if let Some(i) = inputs.iter().position(|v| !v.is_finite()) {
-            return Err(QuantumError::NonFinite { what: format!("input {} of sample {}", i % ni, i / ni) });
+            return Err(QuantumError::NonFinite {
+                what: format!("input {} of sample {}", i % ni, i / ni),
+            });
         }
         Ok(if self.n_inputs == 0 { 1 } else { inputs.len() / ni })
     }
@@ -198,15 +249,21 @@ impl Circuit {
 fn check_angle(a: &Angle, i: usize, n_inputs: usize, n_params: usize) -> Result<(), QuantumError> {
     let bad_p = |p: usize| QuantumError::Invalid(format!("gate {i} uses parameter {p} but there are {n_params}"));
     match *a {
-        Angle::Const(v) if !v.is_finite() => Err(QuantumError::NonFinite { what: format!("angle of gate {i}") }),
+        Angle::Const(v) if !v.is_finite() => Err(QuantumError::NonFinite {
+            what: format!("angle of gate {i}"),
+        }),
         Angle::Param(p) if p >= n_params => Err(bad_p(p)),
         Angle::Input { input, scale } => {
             if input >= n_inputs {
-                return Err(QuantumError::Invalid(format!("gate {i} reads input {input} but there are {n_inputs}")));
+                return Err(QuantumError::Invalid(format!(
+                    "gate {i} reads input {input} but there are {n_inputs}"
+                )));
             }
             match scale {
                 Scale::Param(p) if p >= n_params => Err(bad_p(p)),
-                Scale::Fixed(v) if !v.is_finite() => Err(QuantumError::NonFinite { what: format!("scale of gate {i}") }),
+                Scale::Fixed(v) if !v.is_finite() => Err(QuantumError::NonFinite {
+                    what: format!("scale of gate {i}"),
+                }),
                 _ => Ok(()),
             }
         }
@@ -227,7 +284,13 @@ fn compile(n: usize, gates: &[Gate]) -> (Vec<Block>, usize, usize) {
             .iter()
             .rposition(|o| matches!(o, Op1::Rot(_, a) if !a.is_batch_constant()))
             .map_or(0, |i| i + 1);
-        blocks.push(Block::Single { q, ops, split, slot: n_single, prefix_slot: n_prefix });
+        blocks.push(Block::Single {
+            q,
+            ops,
+            split,
+            slot: n_single,
+            prefix_slot: n_prefix,
+        });
         n_single += 1;
         n_prefix += split;
         true
@@ -246,7 +309,11 @@ fn compile(n: usize, gates: &[Gate]) -> (Vec<Block>, usize, usize) {
                 flush(a, &mut pending, &mut blocks);
                 flush(b, &mut pending, &mut blocks);
                 if !matches!(blocks.last(), Some(Block::Diag { .. })) {
-                    blocks.push(Block::Diag { cz: Vec::new(), zz: Vec::new(), constant: true });
+                    blocks.push(Block::Diag {
+                        cz: Vec::new(),
+                        zz: Vec::new(),
+                        constant: true,
+                    });
                 }
                 if let Some(Block::Diag { cz, zz, constant }) = blocks.last_mut() {
                     match *g {
@@ -276,7 +343,11 @@ impl Circuit {
         let mut p = vec![0.0; self.n_params];
         for g in &self.groups {
             for v in &mut p[g.range.clone()] {
-                *v = if g.name == "enc" { 1.0 } else { rng.random::<f64>() * std::f64::consts::TAU };
+                *v = if g.name == "enc" {
+                    1.0
+                } else {
+                    rng.random::<f64>() * std::f64::consts::TAU
+                };
             }
         }
         p

@@ -10,7 +10,12 @@ use num_complex::Complex64 as C64;
 pub type M2 = [C64; 4];
 
 /// Identity.
-pub const I2: M2 = [C64::new(1.0, 0.0), C64::new(0.0, 0.0), C64::new(0.0, 0.0), C64::new(1.0, 0.0)];
+pub const I2: M2 = [
+    C64::new(1.0, 0.0),
+    C64::new(0.0, 0.0),
+    C64::new(0.0, 0.0),
+    C64::new(1.0, 0.0),
+];
 
 /// Rotation axis of a single-qubit rotation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -20,6 +20,7 @@ pub mod ansatz;
 pub mod batch;
 pub mod circuit;
 pub mod gates;
+pub mod lanes;
 pub mod observable;
 pub mod op;
 pub mod qasm;
@@ -27,6 +28,7 @@ pub mod shift;
 pub mod shots;
 pub mod spec;
 pub mod state;
+pub mod trig;
 
 pub use ansatz::{AnsatzConfig, Convention, EntanglerKind, Topology};
 pub use circuit::{Circuit, GroupRange};

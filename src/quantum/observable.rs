@@ -88,7 +88,10 @@ pub struct Observable {
 impl Observable {
     /// Parse the text form for an `n`-qubit circuit.
     pub fn parse(text: &str, n: usize) -> Result<Self, QuantumError> {
-        let bad = |why: String| QuantumError::Observable { text: text.to_string(), why };
+        let bad = |why: String| QuantumError::Observable {
+            text: text.to_string(),
+            why,
+        };
         let mut terms = Vec::new();
         for term in text.split('+') {
             let term = term.trim();
@@ -97,7 +100,10 @@ impl Observable {
             }
             let (coef, body) = match term.split_once('*') {
                 Some((c, b)) => {
-                    let c: f64 = c.trim().parse().map_err(|_| bad(format!("bad coefficient `{}`", c.trim())))?;
+                    let c: f64 = c
+                        .trim()
+                        .parse()
+                        .map_err(|_| bad(format!("bad coefficient `{}`", c.trim())))?;
                     if !c.is_finite() {
                         return Err(bad("coefficient is not finite".into()));
                     }
@@ -127,7 +133,9 @@ impl Observable {
 
     /// The diagonal `d[x] = ⟨x|O|x⟩` of a diagonal observable.
     pub fn diagonal(&self, dim: usize) -> Vec<f64> {
-        (0..dim).map(|x| self.terms.iter().map(|(c, p)| c * p.phase(x).re).sum()).collect()
+        (0..dim)
+            .map(|x| self.terms.iter().map(|(c, p)| c * p.phase(x).re).sum())
+            .collect()
     }
 
     /// Text form.
@@ -135,7 +143,13 @@ impl Observable {
         let t: Vec<String> = self
             .terms
             .iter()
-            .map(|(c, p)| if *c == 1.0 { p.to_text(n) } else { format!("{c}*{}", p.to_text(n)) })
+            .map(|(c, p)| {
+                if *c == 1.0 {
+                    p.to_text(n)
+                } else {
+                    format!("{c}*{}", p.to_text(n))
+                }
+            })
             .collect();
         t.join(" + ")
     }
@@ -143,9 +157,7 @@ impl Observable {
 
 fn parse_string(body: &str, n: usize) -> Result<PauliString, String> {
     let mut p = PauliString { x: 0, z: 0 };
-    let compact = !body.contains(' ')
-        && body.chars().count() == n
-        && body.chars().all(|c| "IXYZixyz".contains(c));
+    let compact = !body.contains(' ') && body.chars().count() == n && body.chars().all(|c| "IXYZixyz".contains(c));
     if compact {
         for (q, c) in body.chars().enumerate() {
             set(&mut p, c, q)?;

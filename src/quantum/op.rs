@@ -44,7 +44,14 @@ impl GradMethod {
     }
 
     /// Run the forward pass with this method.
-    pub fn forward(&self, c: &Circuit, params: &[f64], inputs: &[f64], batch: usize, out: &mut [f64]) -> std::result::Result<(), super::QuantumError> {
+    pub fn forward(
+        &self,
+        c: &Circuit,
+        params: &[f64],
+        inputs: &[f64],
+        batch: usize,
+        out: &mut [f64],
+    ) -> std::result::Result<(), super::QuantumError> {
         match self {
             Self::Shots { shots, seed } => shots::forward(c, params, inputs, batch, *shots, *seed, out),
             _ => batch::forward(c, params, inputs, batch, out),
@@ -67,9 +74,18 @@ impl GradMethod {
         match self {
             Self::Adjoint => batch::vjp(c, params, inputs, batch, cot, out, dparams, dinputs),
             Self::ParamShift => shift::vjp(c, params, inputs, batch, cot, out, dparams, dinputs),
-            Self::Shots { shots, seed } => {
-                shots::vjp(c, params, inputs, batch, cot, out, dparams, dinputs, *shots, seed.wrapping_add(1))
-            }
+            Self::Shots { shots, seed } => shots::vjp(
+                c,
+                params,
+                inputs,
+                batch,
+                cot,
+                out,
+                dparams,
+                dinputs,
+                *shots,
+                seed.wrapping_add(1),
+            ),
         }
     }
 }
@@ -87,7 +103,10 @@ fn to_f64(s: &CpuStorage, l: &Layout) -> Result<Vec<f64>> {
     match s {
         CpuStorage::F64(v) => Ok(v[a..b].to_vec()),
         CpuStorage::F32(v) => Ok(v[a..b].iter().map(|&x| x as f64).collect()),
-        _ => Err(candle_core::Error::Msg(format!("quantum circuit op: unsupported dtype {:?} (use f32 or f64)", s.dtype()))),
+        _ => Err(candle_core::Error::Msg(format!(
+            "quantum circuit op: unsupported dtype {:?} (use f32 or f64)",
+            s.dtype()
+        ))),
     }
 }
 
@@ -100,10 +119,17 @@ impl CircuitOp {
         let c = &self.circuit;
         let (b, ni) = l1.shape().dims2()?;
         if ni != c.num_inputs() {
-            candle_core::bail!("quantum circuit: inputs have {ni} columns but the circuit reads {}", c.num_inputs());
+            candle_core::bail!(
+                "quantum circuit: inputs have {ni} columns but the circuit reads {}",
+                c.num_inputs()
+            );
         }
         if l2.shape().elem_count() != c.num_params() || l2.shape().rank() != 1 {
-            candle_core::bail!("quantum circuit: params must be a vector of {} values, got shape {:?}", c.num_params(), l2.shape());
+            candle_core::bail!(
+                "quantum circuit: params must be a vector of {} values, got shape {:?}",
+                c.num_params(),
+                l2.shape()
+            );
         }
         Ok(b)
     }
@@ -127,7 +153,13 @@ impl CustomOp2 for CircuitOp {
         Ok((storage, Shape::from((b, k))))
     }
 
-    fn bwd(&self, inputs: &Tensor, params: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<(Option<Tensor>, Option<Tensor>)> {
+    fn bwd(
+        &self,
+        inputs: &Tensor,
+        params: &Tensor,
+        _res: &Tensor,
+        grad_res: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>)> {
         let (b, ni) = inputs.dims2()?;
         let (x, p, g) = (tensor_f64(inputs)?, tensor_f64(params)?, tensor_f64(grad_res)?);
         let c = &self.circuit;
@@ -151,7 +183,15 @@ pub fn expectations(inputs: &Tensor, params: &Tensor, circuit: &Arc<Circuit>) ->
 }
 
 /// [`expectations`] with a chosen gradient method.
-pub fn expectations_with(inputs: &Tensor, params: &Tensor, circuit: &Arc<Circuit>, method: &GradMethod) -> Result<Tensor> {
-    let op = CircuitOp { circuit: circuit.clone(), method: method.clone() };
+pub fn expectations_with(
+    inputs: &Tensor,
+    params: &Tensor,
+    circuit: &Arc<Circuit>,
+    method: &GradMethod,
+) -> Result<Tensor> {
+    let op = CircuitOp {
+        circuit: circuit.clone(),
+        method: method.clone(),
+    };
     inputs.contiguous()?.apply_op2(&params.contiguous()?, op)
 }

@@ -13,12 +13,18 @@ use super::QuantumError;
 pub fn to_qasm(c: &Circuit, params: &[f64], inputs: &[f64]) -> Result<String, QuantumError> {
     let b = c.check_call(inputs, params)?;
     if b != 1 {
-        return Err(QuantumError::Invalid(format!("OpenQASM export binds exactly one input, got {b}")));
+        return Err(QuantumError::Invalid(format!(
+            "OpenQASM export binds exactly one input, got {b}"
+        )));
     }
     let mut s = String::new();
     let n = c.num_qubits();
     let _ = writeln!(s, "OPENQASM 2.0;\ninclude \"qelib1.inc\";");
-    let _ = writeln!(s, "// qgail circuit: {n} qubits, {} parameters, input s = {inputs:?}", c.num_params());
+    let _ = writeln!(
+        s,
+        "// qgail circuit: {n} qubits, {} parameters, input s = {inputs:?}",
+        c.num_params()
+    );
     for (k, o) in c.observables().iter().enumerate() {
         let _ = writeln!(s, "// observable {k}: {}", o.to_text(n));
     }

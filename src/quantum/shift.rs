@@ -65,7 +65,9 @@ pub fn vjp(
     dparams: &mut [f64],
     dinputs: &mut [f64],
 ) -> Result<(), QuantumError> {
-    vjp_with(c, params, inputs, batch, cot, out, dparams, dinputs, &|_, p, x, sh| exact_eval(c, p, x, sh))
+    vjp_with(c, params, inputs, batch, cot, out, dparams, dinputs, &|_, p, x, sh| {
+        exact_eval(c, p, x, sh)
+    })
 }
 
 /// Evaluator of one (possibly shifted) circuit run: `(sample index, params, inputs, shift, ) → h`.
@@ -89,10 +91,15 @@ pub fn vjp_with(
     let b = c.check_call(inputs, params)?;
     let (ni, k, np) = (c.num_inputs(), c.num_outputs(), c.num_params());
     if ni > 0 && b != batch {
-        return Err(QuantumError::InputShape { n_inputs: ni, len: inputs.len() });
+        return Err(QuantumError::InputShape {
+            n_inputs: ni,
+            len: inputs.len(),
+        });
     }
     if let Some(i) = cot.iter().position(|v| !v.is_finite()) {
-        return Err(QuantumError::NonFinite { what: format!("cotangent {i}") });
+        return Err(QuantumError::NonFinite {
+            what: format!("cotangent {i}"),
+        });
     }
     let per: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> = (0..batch)
         .into_par_iter()

@@ -26,7 +26,8 @@ fn groups(c: &Circuit) -> Vec<(Vec<char>, Vec<(usize, f64, PauliString)>)> {
     let mut gs: Vec<(Vec<char>, Vec<(usize, f64, PauliString)>)> = Vec::new();
     for (k, o) in c.observables().iter().enumerate() {
         for &(coef, p) in &o.terms {
-            let fits = |basis: &Vec<char>| (0..n).all(|q| p.letter(q) == 'I' || basis[q] == 'I' || basis[q] == p.letter(q));
+            let fits =
+                |basis: &Vec<char>| (0..n).all(|q| p.letter(q) == 'I' || basis[q] == 'I' || basis[q] == p.letter(q));
             let gi = match gs.iter().position(|(b, _)| fits(b)) {
                 Some(gi) => gi,
                 None => {
@@ -49,7 +50,12 @@ fn groups(c: &Circuit) -> Vec<(Vec<char>, Vec<(usize, f64, PauliString)>)> {
 /// Shot estimate of **h** for one state.
 pub fn estimate(c: &Circuit, psi: &[C64], shots: u64, rng: &mut crate::rng::Rng) -> Vec<f64> {
     let mut h = vec![0.0; c.num_outputs()];
-    let s_dag: M2 = [C64::new(1.0, 0.0), C64::new(0.0, 0.0), C64::new(0.0, 0.0), C64::new(0.0, -1.0)];
+    let s_dag: M2 = [
+        C64::new(1.0, 0.0),
+        C64::new(0.0, 0.0),
+        C64::new(0.0, 0.0),
+        C64::new(0.0, -1.0),
+    ];
     for (basis, terms) in groups(c) {
         let mut phi = psi.to_vec();
         for (q, b) in basis.iter().enumerate() {
@@ -100,7 +106,15 @@ fn check_shots(shots: u64) -> Result<(), QuantumError> {
 }
 
 /// Shot estimate of one (possibly shifted) run of sample `i`.
-pub fn eval(c: &Circuit, params: &[f64], x: &[f64], i: usize, shift: Option<(usize, f64)>, shots: u64, seed: u64) -> Vec<f64> {
+pub fn eval(
+    c: &Circuit,
+    params: &[f64],
+    x: &[f64],
+    i: usize,
+    shift: Option<(usize, f64)>,
+    shots: u64,
+    seed: u64,
+) -> Vec<f64> {
     let psi = simulate(c, params, x, shift);
     let mut rng = crate::rng::stream(seed, run_index(c, i, shift));
     estimate(c, &psi, shots, &mut rng)
@@ -108,12 +122,23 @@ pub fn eval(c: &Circuit, params: &[f64], x: &[f64], i: usize, shift: Option<(usi
 
 /// Shot-estimated **h** for a batch.
 #[allow(clippy::too_many_arguments)]
-pub fn forward(c: &Circuit, params: &[f64], inputs: &[f64], batch: usize, shots: u64, seed: u64, out: &mut [f64]) -> Result<(), QuantumError> {
+pub fn forward(
+    c: &Circuit,
+    params: &[f64],
+    inputs: &[f64],
+    batch: usize,
+    shots: u64,
+    seed: u64,
+    out: &mut [f64],
+) -> Result<(), QuantumError> {
     check_shots(shots)?;
     let b = c.check_call(inputs, params)?;
     let (ni, k) = (c.num_inputs(), c.num_outputs());
     if ni > 0 && b != batch {
-        return Err(QuantumError::InputShape { n_inputs: ni, len: inputs.len() });
+        return Err(QuantumError::InputShape {
+            n_inputs: ni,
+            len: inputs.len(),
+        });
     }
     out.par_chunks_mut(k).enumerate().for_each(|(i, h)| {
         h.copy_from_slice(&eval(c, params, &inputs[i * ni..(i + 1) * ni], i, None, shots, seed));

@@ -97,14 +97,16 @@ impl CircuitSpec {
         let circuit = match &self.gates {
             Some(gates) => {
                 if self.layers.is_some() {
-                    return Err(QuantumError::Invalid("give either `layers` (ansatz) or `gates`, not both".into()));
+                    return Err(QuantumError::Invalid(
+                        "give either `layers` (ansatz) or `gates`, not both".into(),
+                    ));
                 }
                 self.build_gates(gates)?
             }
             None => {
-                let layers = self
-                    .layers
-                    .ok_or_else(|| QuantumError::Invalid("missing field `layers` (or an explicit `gates` list)".into()))?;
+                let layers = self.layers.ok_or_else(|| {
+                    QuantumError::Invalid("missing field `layers` (or an explicit `gates` list)".into())
+                })?;
                 AnsatzConfig {
                     qubits: self.qubits,
                     layers,
@@ -126,7 +128,10 @@ impl CircuitSpec {
         let ni = circuit.num_inputs();
         for (i, row) in self.inputs.iter().enumerate() {
             if row.len() != ni {
-                return Err(QuantumError::Invalid(format!("inputs[{i}] has {} values but the circuit reads {ni}", row.len())));
+                return Err(QuantumError::Invalid(format!(
+                    "inputs[{i}] has {} values but the circuit reads {ni}",
+                    row.len()
+                )));
             }
         }
         let mut inputs: Vec<f64> = self.inputs.iter().flatten().copied().collect();
@@ -135,10 +140,17 @@ impl CircuitSpec {
             batch = 1;
             inputs.clear();
         } else if batch == 0 {
-            return Err(QuantumError::Invalid(format!("missing `inputs`: give at least one row of {ni} values")));
+            return Err(QuantumError::Invalid(format!(
+                "missing `inputs`: give at least one row of {ni} values"
+            )));
         }
         circuit.check_call(&inputs, &params)?;
-        Ok(Loaded { circuit, params, inputs, batch })
+        Ok(Loaded {
+            circuit,
+            params,
+            inputs,
+            batch,
+        })
     }
 
     fn build_gates(&self, specs: &[GateSpec]) -> Result<Circuit, QuantumError> {
@@ -152,7 +164,11 @@ impl CircuitSpec {
             let arity = match name.as_str() {
                 "rx" | "ry" | "rz" | "h" | "x" => 1,
                 "cz" | "cnot" | "cx" | "rzz" => 2,
-                other => return Err(bad(format!("unknown gate `{other}` (expected rx, ry, rz, h, x, cz, cnot, rzz)"))),
+                other => {
+                    return Err(bad(format!(
+                        "unknown gate `{other}` (expected rx, ry, rz, h, x, cz, cnot, rzz)"
+                    )))
+                }
             };
             if g.qubits.len() != arity {
                 return Err(bad(format!("`{name}` takes {arity} qubit(s), got {}", g.qubits.len())));
@@ -181,13 +197,29 @@ impl CircuitSpec {
                     };
                     Some(Angle::Input { input, scale })
                 }
-                _ => return Err(bad("give exactly one of `angle`, `param`, or `input` (with `param` or `scale` for λ)".into())),
+                _ => {
+                    return Err(bad(
+                        "give exactly one of `angle`, `param`, or `input` (with `param` or `scale` for λ)".into(),
+                    ))
+                }
             };
             let q = &g.qubits;
             gates.push(match (name.as_str(), angle) {
-                ("rx", Some(a)) => Gate::Rot { axis: Axis::X, q: q[0], angle: a },
-                ("ry", Some(a)) => Gate::Rot { axis: Axis::Y, q: q[0], angle: a },
-                ("rz", Some(a)) => Gate::Rot { axis: Axis::Z, q: q[0], angle: a },
+                ("rx", Some(a)) => Gate::Rot {
+                    axis: Axis::X,
+                    q: q[0],
+                    angle: a,
+                },
+                ("ry", Some(a)) => Gate::Rot {
+                    axis: Axis::Y,
+                    q: q[0],
+                    angle: a,
+                },
+                ("rz", Some(a)) => Gate::Rot {
+                    axis: Axis::Z,
+                    q: q[0],
+                    angle: a,
+                },
                 ("rzz", Some(a)) => Gate::Rzz(q[0], q[1], a),
                 ("h", _) => Gate::H(q[0]),
                 ("x", _) => Gate::X(q[0]),
@@ -196,16 +228,30 @@ impl CircuitSpec {
             });
         }
         let np = match self.num_params {
-            Some(p) if p < np => return Err(QuantumError::Invalid(format!("num_params = {p} but the gates use parameter {}", np - 1))),
+            Some(p) if p < np => {
+                return Err(QuantumError::Invalid(format!(
+                    "num_params = {p} but the gates use parameter {}",
+                    np - 1
+                )))
+            }
             Some(p) => p,
             None => np,
         };
         let ni = match self.num_inputs {
-            Some(v) if v < ni => return Err(QuantumError::Invalid(format!("num_inputs = {v} but the gates read input {}", ni - 1))),
+            Some(v) if v < ni => {
+                return Err(QuantumError::Invalid(format!(
+                    "num_inputs = {v} but the gates read input {}",
+                    ni - 1
+                )))
+            }
             Some(v) => v,
             None => ni,
         };
-        let obs = self.observables.iter().map(|t| Observable::parse(t, n)).collect::<Result<Vec<_>, _>>()?;
+        let obs = self
+            .observables
+            .iter()
+            .map(|t| Observable::parse(t, n))
+            .collect::<Result<Vec<_>, _>>()?;
         Circuit::from_gates(n, ni, np, gates, obs, Vec::new())
     }
 }
