@@ -27,7 +27,7 @@ fn shot_estimates_are_within_statistical_error() {
 
     // Shot-estimated parameter-shift gradient vs the exact one: each component is a sum
     // of ½-weighted differences of estimates, so its σ ≤ √(#gates using it / 2 / shots)·scale.
-    let cot = vec![1.0, 0.0, 0.0].repeat(b);
+    let cot = [1.0, 0.0, 0.0].repeat(b);
     let (mut o1, mut g1, mut d1) = (vec![0.0; b * 3], vec![0.0; c.num_params()], vec![0.0; b * 3]);
     shift::vjp(&c, &p, &x, b, &cot, &mut o1, &mut g1, &mut d1).unwrap();
     let (mut o2, mut g2, mut d2) = (vec![0.0; b * 3], vec![0.0; c.num_params()], vec![0.0; b * 3]);

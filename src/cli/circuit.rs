@@ -43,6 +43,9 @@ pub fn run(cmd: CircuitCmd) -> anyhow::Result<()> {
     }
 }
 
+/// (**h**, ∂h/∂params `[K][P]`, ∂h/∂inputs `[K][n_inputs]`) of one sample.
+pub type Jacobian = (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>);
+
 /// Expectations and per-sample Jacobians for one input row, by `method` (one VJP per
 /// observable with a one-hot cotangent).
 pub fn jacobian(
@@ -50,7 +53,7 @@ pub fn jacobian(
     params: &[f64],
     x: &[f64],
     method: &GradMethod,
-) -> anyhow::Result<(Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>)> {
+) -> anyhow::Result<Jacobian> {
     let k = c.num_outputs();
     let mut h = vec![0.0; k];
     method.forward(c, params, x, 1, &mut h)?;

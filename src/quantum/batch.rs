@@ -454,7 +454,7 @@ fn check(c: &Circuit, params: &[f64], inputs: &[f64], batch: usize) -> Result<()
     Ok(())
 }
 
-fn row<'x>(inputs: &'x [f64], ni: usize, i: usize) -> &'x [f64] {
+fn row(inputs: &[f64], ni: usize, i: usize) -> &[f64] {
     &inputs[i * ni..(i + 1) * ni]
 }
 

@@ -231,7 +231,7 @@ impl Circuit {
             });
         }
         let ni = self.n_inputs.max(1);
-        if self.n_inputs == 0 && !inputs.is_empty() || self.n_inputs > 0 && inputs.len() % ni != 0 {
+        if self.n_inputs == 0 && !inputs.is_empty() || self.n_inputs > 0 && !inputs.len().is_multiple_of(ni) {
             return Err(QuantumError::InputShape {
                 n_inputs: self.n_inputs,
                 len: inputs.len(),

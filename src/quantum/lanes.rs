@@ -6,6 +6,8 @@
 //! whose length is not a multiple of `W` pads the last group by repeating its last sample
 //! with a zero cotangent; padded lanes are discarded.
 
+
+#![allow(clippy::needless_range_loop)] // explicit lane loops are what vectorises
 use num_complex::Complex64 as C64;
 
 use super::batch::{diag_phases, PrepDiag, Prepared, Scratch};
@@ -246,10 +248,8 @@ fn block_lanes(
                 }
             }
             Op1::X => {
-                for j in 0..4 {
-                    m[j] = o[4 + j];
-                    m[4 + j] = o[j];
-                }
+                m[..4].copy_from_slice(&o[4..]);
+                m[4..].copy_from_slice(&o[..4]);
             }
         }
     }

@@ -5,7 +5,8 @@
 //!   accepts any gate list (RX, RY, RZ, H, X, CZ, CNOT, RZZ).
 //! - [`batch::forward`] evaluates **h** = (⟨O_1⟩, …, ⟨O_K⟩) for a batch of inputs in f64,
 //!   in parallel over samples; [`batch::vjp`] is the adjoint-method vector–Jacobian product
-//!   with respect to the parameters *and* the inputs (derivation in `adjoint.md`).
+//!   with respect to the parameters *and* the inputs (derivation in `adjoint.md`). Both run
+//!   8 samples at a time in SIMD lanes ([`lanes`]).
 //! - [`shift`] is the parameter-shift rule (eq 21) on an independent gate-by-gate
 //!   simulator, [`shots`] the finite-shot estimates.
 //! - [`op::expectations`] puts the circuit inside a candle graph.

@@ -21,9 +21,12 @@ use super::QuantumError;
 
 /// Groups of qubit-wise commuting terms: per group the measurement letter of each qubit
 /// and the (observable, coefficient, string) terms it serves.
-fn groups(c: &Circuit) -> Vec<(Vec<char>, Vec<(usize, f64, PauliString)>)> {
+/// A measurement basis (one letter per qubit) and the (observable, coefficient, string) terms it serves.
+type Group = (Vec<char>, Vec<(usize, f64, PauliString)>);
+
+fn groups(c: &Circuit) -> Vec<Group> {
     let n = c.num_qubits();
-    let mut gs: Vec<(Vec<char>, Vec<(usize, f64, PauliString)>)> = Vec::new();
+    let mut gs: Vec<Group> = Vec::new();
     for (k, o) in c.observables().iter().enumerate() {
         for &(coef, p) in &o.terms {
             let fits =

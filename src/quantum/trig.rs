@@ -3,6 +3,8 @@
 //! then the Cephes minimax polynomials on [−π/4, π/4]; agrees with `f64::sin_cos` to a
 //! few ulp (unit test below). Arguments with |x| > 1e5 or non-finite fall back to std.
 
+#![allow(clippy::excessive_precision)] // the published constants, digit for digit
+
 const PIO2_1: f64 = 1.570_796_251_296_997_070_31;
 const PIO2_2: f64 = 7.549_789_415_861_596_353_36e-8;
 const PIO2_3: f64 = 5.390_302_858_158_119_052_90e-15;
@@ -31,7 +33,7 @@ fn poly(c: &[f64; 6], z: f64) -> f64 {
 /// `(sin x, cos x)`.
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    if !(x.abs() <= 1e5) {
+    if x.is_nan() || x.abs() > 1e5 {
         return x.sin_cos();
     }
     kernel(x)
