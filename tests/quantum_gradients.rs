@@ -193,7 +193,7 @@ proptest! {
 fn results_do_not_depend_on_thread_count() {
     let c = AnsatzConfig::new(4, 3, "Z0 Z1 Z2 Z3").build().unwrap();
     let p = c.init_params(5);
-    let b = 300;
+    let b = 301;
     let x: Vec<f64> = (0..b * 4).map(|i| (i as f64 * 0.37).sin()).collect();
     let cot = vec![1.0; b];
     let run = |t: usize| {
@@ -204,5 +204,12 @@ fn results_do_not_depend_on_thread_count() {
             (o, dp, dx)
         })
     };
-    assert_eq!(run(1), run(3));
+    let (o, dp, dx) = run(1);
+    assert_eq!((o.clone(), dp.clone(), dx.clone()), run(3));
+    // Many SIMD groups and a padded tail: the lane kernel equals the scalar kernel.
+    let (mut o2, mut dp2, mut dx2) = (vec![0.0; b], vec![0.0; c.num_params()], vec![0.0; b * 4]);
+    batch::vjp_with(batch::Kernel::Scalar, &c, &p, &x, b, &cot, &mut o2, &mut dp2, &mut dx2).unwrap();
+    for (a, w) in o.iter().zip(&o2).chain(dp.iter().zip(&dp2)).chain(dx.iter().zip(&dx2)) {
+        assert!((a - w).abs() < 1e-11 * (1.0 + w.abs()), "{a} vs {w}");
+    }
 }

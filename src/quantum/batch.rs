@@ -463,13 +463,29 @@ fn row(inputs: &[f64], ni: usize, i: usize) -> &[f64] {
 pub enum Kernel {
     /// One sample at a time (the plain reference of the fused sweeps).
     Scalar,
-    /// [`super::lanes::W`] samples at a time in SIMD lanes (the default).
+    /// [`super::lanes::W`] samples at a time in SIMD lanes (the default up to
+    /// [`LANES_MAX_QUBITS`] qubits).
     Lanes,
+}
+
+/// Up to this many qubits the lane kernel is used; above it the state no longer fits the
+/// caches W times over and the scalar kernel (W× less scratch memory) is faster.
+pub const LANES_MAX_QUBITS: usize = 12;
+
+impl Kernel {
+    /// The default kernel for a circuit.
+    pub fn auto(c: &Circuit) -> Self {
+        if c.num_qubits() <= LANES_MAX_QUBITS {
+            Kernel::Lanes
+        } else {
+            Kernel::Scalar
+        }
+    }
 }
 
 /// **h** for a batch: `inputs` is `[batch, n_inputs]`, `out` is `[batch, K]` (row-major).
 pub fn forward(c: &Circuit, params: &[f64], inputs: &[f64], batch: usize, out: &mut [f64]) -> Result<(), QuantumError> {
-    forward_with(Kernel::Lanes, c, params, inputs, batch, out)
+    forward_with(Kernel::auto(c), c, params, inputs, batch, out)
 }
 
 /// [`forward`] with a chosen kernel.
@@ -512,7 +528,7 @@ pub fn vjp(
     dparams: &mut [f64],
     dinputs: &mut [f64],
 ) -> Result<(), QuantumError> {
-    vjp_with(Kernel::Lanes, c, params, inputs, batch, cot, out, dparams, dinputs)
+    vjp_with(Kernel::auto(c), c, params, inputs, batch, cot, out, dparams, dinputs)
 }
 
 /// [`vjp`] with a chosen kernel.

@@ -6,7 +6,6 @@
 //! whose length is not a multiple of `W` pads the last group by repeating its last sample
 //! with a zero cotangent; padded lanes are discarded.
 
-
 #![allow(clippy::needless_range_loop)] // explicit lane loops are what vectorises
 use num_complex::Complex64 as C64;
 
@@ -74,9 +73,20 @@ pub fn simd_level() -> Simd {
     Simd::None
 }
 
+/// `a·b + c`, fused when the build has FMA (`F`), plain otherwise (so the portable build
+/// never calls the slow software `fma`).
+#[inline(always)]
+fn fma<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if F {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
 /// `ψ ← U ψ` on qubit `q`, a different `U` per lane.
 #[inline(always)]
-fn apply(re: &mut [L], im: &mut [L], q: usize, u: &[L; 8]) {
+fn apply<const F: bool>(re: &mut [L], im: &mut [L], q: usize, u: &[L; 8]) {
     let stride = 1usize << q;
     let half = re.len() / 2;
     for j in 0..half {
@@ -85,10 +95,26 @@ fn apply(re: &mut [L], im: &mut [L], q: usize, u: &[L; 8]) {
         let (a_r, a_i, b_r, b_i) = (re[i0], im[i0], re[i1], im[i1]);
         let (mut x0r, mut x0i, mut x1r, mut x1i) = ([0.0; W], [0.0; W], [0.0; W], [0.0; W]);
         for l in 0..W {
-            x0r[l] = u[0][l] * a_r[l] - u[1][l] * a_i[l] + u[2][l] * b_r[l] - u[3][l] * b_i[l];
-            x0i[l] = u[0][l] * a_i[l] + u[1][l] * a_r[l] + u[2][l] * b_i[l] + u[3][l] * b_r[l];
-            x1r[l] = u[4][l] * a_r[l] - u[5][l] * a_i[l] + u[6][l] * b_r[l] - u[7][l] * b_i[l];
-            x1i[l] = u[4][l] * a_i[l] + u[5][l] * a_r[l] + u[6][l] * b_i[l] + u[7][l] * b_r[l];
+            x0r[l] = fma::<F>(
+                u[0][l],
+                a_r[l],
+                fma::<F>(-u[1][l], a_i[l], fma::<F>(u[2][l], b_r[l], -u[3][l] * b_i[l])),
+            );
+            x0i[l] = fma::<F>(
+                u[0][l],
+                a_i[l],
+                fma::<F>(u[1][l], a_r[l], fma::<F>(u[2][l], b_i[l], u[3][l] * b_r[l])),
+            );
+            x1r[l] = fma::<F>(
+                u[4][l],
+                a_r[l],
+                fma::<F>(-u[5][l], a_i[l], fma::<F>(u[6][l], b_r[l], -u[7][l] * b_i[l])),
+            );
+            x1i[l] = fma::<F>(
+                u[4][l],
+                a_i[l],
+                fma::<F>(u[5][l], a_r[l], fma::<F>(u[6][l], b_i[l], u[7][l] * b_r[l])),
+            );
         }
         re[i0] = x0r;
         im[i0] = x0i;
@@ -99,7 +125,7 @@ fn apply(re: &mut [L], im: &mut [L], q: usize, u: &[L; 8]) {
 
 /// τ_P = Im⟨λ|P_q|ψ⟩ per lane, then ψ ← U†ψ and λ ← U†λ (`ud` = U†).
 #[inline(always)]
-fn back(re: &mut [L], im: &mut [L], lre: &mut [L], lim: &mut [L], q: usize, ud: &[L; 8]) -> [L; 3] {
+fn back<const F: bool>(re: &mut [L], im: &mut [L], lre: &mut [L], lim: &mut [L], q: usize, ud: &[L; 8]) -> [L; 3] {
     let stride = 1usize << q;
     let half = re.len() / 2;
     let (mut tx, mut ty, mut tz) = ([0.0; W], [0.0; W], [0.0; W]);
@@ -110,22 +136,60 @@ fn back(re: &mut [L], im: &mut [L], lre: &mut [L], lim: &mut [L], q: usize, ud: 
         let (l0r, l0i, l1r, l1i) = (lre[i0], lim[i0], lre[i1], lim[i1]);
         for l in 0..W {
             // a = conj(l0) p1, b = conj(l1) p0.
-            let (ar, ai) = (l0r[l] * p1r[l] + l0i[l] * p1i[l], l0r[l] * p1i[l] - l0i[l] * p1r[l]);
-            let (br, bi) = (l1r[l] * p0r[l] + l1i[l] * p0i[l], l1r[l] * p0i[l] - l1i[l] * p0r[l]);
+            let (ar, ai) = (
+                fma::<F>(l0r[l], p1r[l], l0i[l] * p1i[l]),
+                fma::<F>(l0r[l], p1i[l], -l0i[l] * p1r[l]),
+            );
+            let (br, bi) = (
+                fma::<F>(l1r[l], p0r[l], l1i[l] * p0i[l]),
+                fma::<F>(l1r[l], p0i[l], -l1i[l] * p0r[l]),
+            );
             tx[l] += ai + bi;
             ty[l] += br - ar;
-            tz[l] += (l0r[l] * p0i[l] - l0i[l] * p0r[l]) - (l1r[l] * p1i[l] - l1i[l] * p1r[l]);
+            tz[l] += fma::<F>(l0r[l], p0i[l], -l0i[l] * p0r[l]) - fma::<F>(l1r[l], p1i[l], -l1i[l] * p1r[l]);
         }
         let mut o = [[0.0; W]; 8];
         for l in 0..W {
-            o[0][l] = ud[0][l] * p0r[l] - ud[1][l] * p0i[l] + ud[2][l] * p1r[l] - ud[3][l] * p1i[l];
-            o[1][l] = ud[0][l] * p0i[l] + ud[1][l] * p0r[l] + ud[2][l] * p1i[l] + ud[3][l] * p1r[l];
-            o[2][l] = ud[4][l] * p0r[l] - ud[5][l] * p0i[l] + ud[6][l] * p1r[l] - ud[7][l] * p1i[l];
-            o[3][l] = ud[4][l] * p0i[l] + ud[5][l] * p0r[l] + ud[6][l] * p1i[l] + ud[7][l] * p1r[l];
-            o[4][l] = ud[0][l] * l0r[l] - ud[1][l] * l0i[l] + ud[2][l] * l1r[l] - ud[3][l] * l1i[l];
-            o[5][l] = ud[0][l] * l0i[l] + ud[1][l] * l0r[l] + ud[2][l] * l1i[l] + ud[3][l] * l1r[l];
-            o[6][l] = ud[4][l] * l0r[l] - ud[5][l] * l0i[l] + ud[6][l] * l1r[l] - ud[7][l] * l1i[l];
-            o[7][l] = ud[4][l] * l0i[l] + ud[5][l] * l0r[l] + ud[6][l] * l1i[l] + ud[7][l] * l1r[l];
+            o[0][l] = fma::<F>(
+                ud[0][l],
+                p0r[l],
+                fma::<F>(-ud[1][l], p0i[l], fma::<F>(ud[2][l], p1r[l], -ud[3][l] * p1i[l])),
+            );
+            o[1][l] = fma::<F>(
+                ud[0][l],
+                p0i[l],
+                fma::<F>(ud[1][l], p0r[l], fma::<F>(ud[2][l], p1i[l], ud[3][l] * p1r[l])),
+            );
+            o[2][l] = fma::<F>(
+                ud[4][l],
+                p0r[l],
+                fma::<F>(-ud[5][l], p0i[l], fma::<F>(ud[6][l], p1r[l], -ud[7][l] * p1i[l])),
+            );
+            o[3][l] = fma::<F>(
+                ud[4][l],
+                p0i[l],
+                fma::<F>(ud[5][l], p0r[l], fma::<F>(ud[6][l], p1i[l], ud[7][l] * p1r[l])),
+            );
+            o[4][l] = fma::<F>(
+                ud[0][l],
+                l0r[l],
+                fma::<F>(-ud[1][l], l0i[l], fma::<F>(ud[2][l], l1r[l], -ud[3][l] * l1i[l])),
+            );
+            o[5][l] = fma::<F>(
+                ud[0][l],
+                l0i[l],
+                fma::<F>(ud[1][l], l0r[l], fma::<F>(ud[2][l], l1i[l], ud[3][l] * l1r[l])),
+            );
+            o[6][l] = fma::<F>(
+                ud[4][l],
+                l0r[l],
+                fma::<F>(-ud[5][l], l0i[l], fma::<F>(ud[6][l], l1r[l], -ud[7][l] * l1i[l])),
+            );
+            o[7][l] = fma::<F>(
+                ud[4][l],
+                l0i[l],
+                fma::<F>(ud[5][l], l0r[l], fma::<F>(ud[6][l], l1i[l], ud[7][l] * l1r[l])),
+            );
         }
         re[i0] = o[0];
         im[i0] = o[1];
@@ -335,7 +399,7 @@ fn prefix_grads_lanes(
 
 /// Forward sweep of the lanes; `xs[l]` is lane l's input row. Leaves ψ in `ls`.
 #[inline(always)]
-fn forward_lanes(p: &Prepared, s: &mut Scratch, ls: &mut Lanes, xs: &[&[f64]; W], h: &mut [L]) {
+fn forward_lanes<const F: bool>(p: &Prepared, s: &mut Scratch, ls: &mut Lanes, xs: &[&[f64]; W], h: &mut [L]) {
     let c = p.circuit;
     let n = c.num_qubits();
     for v in ls.re.iter_mut().chain(ls.im.iter_mut()) {
@@ -360,7 +424,7 @@ fn forward_lanes(p: &Prepared, s: &mut Scratch, ls: &mut Lanes, xs: &[&[f64]; W]
                     xs,
                     &mut ls.us[*slot],
                 );
-                apply(&mut ls.re, &mut ls.im, *q, &ls.us[*slot]);
+                apply::<F>(&mut ls.re, &mut ls.im, *q, &ls.us[*slot]);
             }
             Block::Diag { cz, zz, .. } => match &p.diags[bi] {
                 PrepDiag::Signs(d) => {
@@ -414,7 +478,14 @@ fn forward_lanes(p: &Prepared, s: &mut Scratch, ls: &mut Lanes, xs: &[&[f64]; W]
 
 /// Adjoint sweep of the lanes after `forward_lanes`; `cot[k][l]`, `dx[l]` lane l's input gradient.
 #[inline(always)]
-fn backward_lanes(p: &Prepared, s: &mut Scratch, ls: &mut Lanes, xs: &[&[f64]; W], cot: &[L], dx: &mut [&mut [f64]]) {
+fn backward_lanes<const F: bool>(
+    p: &Prepared,
+    s: &mut Scratch,
+    ls: &mut Lanes,
+    xs: &[&[f64]; W],
+    cot: &[L],
+    dx: &mut [&mut [f64]],
+) {
     let c = p.circuit;
     let n = c.num_qubits();
     match &c.obs_diag {
@@ -482,7 +553,7 @@ fn backward_lanes(p: &Prepared, s: &mut Scratch, ls: &mut Lanes, xs: &[&[f64]; W
                         ud[dst][l] = sign * u[e][l];
                     }
                 }
-                let tau = back(&mut ls.re, &mut ls.im, &mut ls.lre, &mut ls.lim, *q, &ud);
+                let tau = back::<F>(&mut ls.re, &mut ls.im, &mut ls.lre, &mut ls.lim, *q, &ud);
                 let ts = &mut s.tau_sum[*slot];
                 for l in 0..W {
                     ts[0] += tau[0][l];
@@ -554,13 +625,20 @@ fn row(inputs: &[f64], ni: usize, i: usize) -> &[f64] {
 }
 
 #[inline(always)]
-fn forward_chunk_impl(p: &Prepared, s: &mut Scratch, ls: &mut Lanes, inputs: &[f64], first: usize, oc: &mut [f64]) {
+fn forward_chunk_impl<const F: bool>(
+    p: &Prepared,
+    s: &mut Scratch,
+    ls: &mut Lanes,
+    inputs: &[f64],
+    first: usize,
+    oc: &mut [f64],
+) {
     let (ni, k) = (p.circuit.num_inputs(), p.circuit.num_outputs());
     let m = oc.len() / k;
     let mut h = vec![[0.0; W]; k];
     for g in (0..m).step_by(W) {
         let xs: [&[f64]; W] = std::array::from_fn(|l| row(inputs, ni, first + (g + l).min(m - 1)));
-        forward_lanes(p, s, ls, &xs, &mut h);
+        forward_lanes::<F>(p, s, ls, &xs, &mut h);
         for l in 0..W.min(m - g) {
             for (kk, hk) in h.iter().enumerate() {
                 oc[(g + l) * k + kk] = hk[l];
@@ -571,7 +649,7 @@ fn forward_chunk_impl(p: &Prepared, s: &mut Scratch, ls: &mut Lanes, inputs: &[f
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn vjp_chunk_impl(
+fn vjp_chunk_impl<const F: bool>(
     p: &Prepared,
     s: &mut Scratch,
     ls: &mut Lanes,
@@ -589,7 +667,7 @@ fn vjp_chunk_impl(
     for g in (0..m).step_by(W) {
         let active = W.min(m - g);
         let xs: [&[f64]; W] = std::array::from_fn(|l| row(inputs, ni, first + (g + l).min(m - 1)));
-        forward_lanes(p, s, ls, &xs, &mut h);
+        forward_lanes::<F>(p, s, ls, &xs, &mut h);
         for (kk, c) in cl.iter_mut().enumerate() {
             for (l, v) in c.iter_mut().enumerate() {
                 *v = if l < active { cot[(first + g + l) * k + kk] } else { 0.0 };
@@ -603,7 +681,7 @@ fn vjp_chunk_impl(
                     *d = chunk;
                 }
             }
-            backward_lanes(p, s, ls, &xs, &cl, &mut dxs);
+            backward_lanes::<F>(p, s, ls, &xs, &cl, &mut dxs);
         }
         for l in 0..active {
             for (kk, hk) in h.iter().enumerate() {
@@ -626,7 +704,7 @@ unsafe fn forward_chunk_avx2(
     first: usize,
     oc: &mut [f64],
 ) {
-    forward_chunk_impl(p, s, ls, inputs, first, oc)
+    forward_chunk_impl::<true>(p, s, ls, inputs, first, oc)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -639,7 +717,7 @@ unsafe fn forward_chunk_avx512(
     first: usize,
     oc: &mut [f64],
 ) {
-    forward_chunk_impl(p, s, ls, inputs, first, oc)
+    forward_chunk_impl::<true>(p, s, ls, inputs, first, oc)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -655,7 +733,7 @@ unsafe fn vjp_chunk_avx2(
     oc: &mut [f64],
     dc: &mut [f64],
 ) {
-    vjp_chunk_impl(p, s, ls, inputs, cot, first, oc, dc)
+    vjp_chunk_impl::<true>(p, s, ls, inputs, cot, first, oc, dc)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -671,7 +749,7 @@ unsafe fn vjp_chunk_avx512(
     oc: &mut [f64],
     dc: &mut [f64],
 ) {
-    vjp_chunk_impl(p, s, ls, inputs, cot, first, oc, dc)
+    vjp_chunk_impl::<true>(p, s, ls, inputs, cot, first, oc, dc)
 }
 
 /// Forward of the samples `first..first + oc.len()/K` into `oc`.
@@ -690,7 +768,7 @@ pub(super) fn forward_chunk(
         Simd::Avx2 => return unsafe { forward_chunk_avx2(p, s, ls, inputs, first, oc) },
         Simd::None => {}
     }
-    forward_chunk_impl(p, s, ls, inputs, first, oc)
+    forward_chunk_impl::<false>(p, s, ls, inputs, first, oc)
 }
 
 /// Forward and adjoint sweep of a chunk; parameter gradients accumulate in `s`.
@@ -712,5 +790,5 @@ pub(super) fn vjp_chunk(
         Simd::Avx2 => return unsafe { vjp_chunk_avx2(p, s, ls, inputs, cot, first, oc, dc) },
         Simd::None => {}
     }
-    vjp_chunk_impl(p, s, ls, inputs, cot, first, oc, dc)
+    vjp_chunk_impl::<false>(p, s, ls, inputs, cot, first, oc, dc)
 }
