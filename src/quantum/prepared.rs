@@ -1,0 +1,259 @@
+//! Per-batch precomputation shared by the scalar and the lane kernels: the constant
+//! suffix matrix of every fused single-qubit block, the τ maps across it (`adjoint.md`),
+//! the constant diagonals of CZ/RZZ layers, per-chunk scratch buffers, and the per-sample
+//! block matrix and encoding-gate gradients of the scalar kernel.
+
+use num_complex::Complex64 as C64;
+
+use super::circuit::{Block, Circuit, Op1};
+use super::gates::{frame_rot, hadamard, mul, pauli_x, rot, Angle, Axis, I2, M2};
+
+type Cols = [[f64; 3]; 3];
+
+pub(super) struct PrepSingle {
+    pub(super) suffix: M2,
+    /// τ before the suffix = Σ_j cols[j] · τ_after[j].
+    pub(super) cols: Cols,
+    /// For each suffix rotation: (row r, angle) with ∂f/∂θ = r · τ_after.
+    pub(super) rows: Vec<([f64; 3], Angle)>,
+}
+
+pub(super) enum PrepDiag {
+    Signs(Vec<f64>),
+    Phases(Vec<C64>),
+    PerSample,
+    None,
+}
+
+/// Per-batch precomputation for one parameter vector.
+pub struct Prepared<'a> {
+    pub(super) circuit: &'a Circuit,
+    pub(super) params: &'a [f64],
+    pub(super) singles: Vec<PrepSingle>,
+    pub(super) diags: Vec<PrepDiag>,
+}
+
+fn frame_op(t: &mut [f64; 3], op: &Op1, cs: (f64, f64)) {
+    match op {
+        Op1::Rot(axis, _) => {
+            let (c, s) = cs;
+            frame_rot(t, *axis, c * c - s * s, 2.0 * c * s)
+        }
+        Op1::H => *t = [t[2], -t[1], t[0]],
+        Op1::X => *t = [t[0], -t[1], -t[2]],
+    }
+}
+
+fn op_matrix(op: &Op1, cs: (f64, f64)) -> M2 {
+    match op {
+        Op1::Rot(axis, _) => rot(*axis, cs.0, cs.1),
+        Op1::H => hadamard(),
+        Op1::X => pauli_x(),
+    }
+}
+
+/// `m ← G·m` for the op's matrix G, without a full 2×2 product.
+#[inline(always)]
+fn lmul_op(op: &Op1, (c, s): (f64, f64), m: &mut M2) {
+    let (r0, r1) = ([m[0], m[1]], [m[2], m[3]]);
+    match op {
+        Op1::Rot(Axis::Z, _) => {
+            let (e0, e1) = (C64::new(c, -s), C64::new(c, s));
+            *m = [r0[0] * e0, r0[1] * e0, r1[0] * e1, r1[1] * e1];
+        }
+        Op1::Rot(Axis::Y, _) => {
+            *m = [
+                r0[0] * c - r1[0] * s,
+                r0[1] * c - r1[1] * s,
+                r0[0] * s + r1[0] * c,
+                r0[1] * s + r1[1] * c,
+            ];
+        }
+        Op1::Rot(Axis::X, _) => {
+            let is = C64::new(0.0, -s); // −i s
+            *m = [
+                r0[0] * c + r1[0] * is,
+                r0[1] * c + r1[1] * is,
+                r0[0] * is + r1[0] * c,
+                r0[1] * is + r1[1] * c,
+            ];
+        }
+        _ => *m = mul(&op_matrix(op, (c, s)), m),
+    }
+}
+
+fn half_cs(theta: f64) -> (f64, f64) {
+    let (s, c) = super::trig::sin_cos(0.5 * theta);
+    (c, s)
+}
+
+pub(super) fn diag_phases(
+    n: usize,
+    cz: &[(usize, usize)],
+    zz: &[(usize, usize, Angle)],
+    params: &[f64],
+    inputs: &[f64],
+    out: &mut [C64],
+) {
+    for (x, o) in out.iter_mut().enumerate().take(1 << n) {
+        *o = C64::new(1.0, 0.0);
+        for &(a, b) in cz {
+            if (x >> a) & 1 == 1 && (x >> b) & 1 == 1 {
+                *o = -*o;
+            }
+        }
+    }
+    for &(a, b, angle) in zz {
+        let (c, s) = half_cs(angle.value(params, inputs));
+        let (same, diff) = (C64::new(c, -s), C64::new(c, s));
+        for (x, o) in out.iter_mut().enumerate().take(1 << n) {
+            *o *= if ((x >> a) ^ (x >> b)) & 1 == 0 { same } else { diff };
+        }
+    }
+}
+
+impl<'a> Prepared<'a> {
+    /// Precompute the batch-constant parts. `params` must have been checked.
+    pub fn new(circuit: &'a Circuit, params: &'a [f64]) -> Self {
+        let n = circuit.num_qubits();
+        let mut singles = Vec::with_capacity(circuit.n_single);
+        let mut diags = Vec::with_capacity(circuit.blocks.len());
+        for b in &circuit.blocks {
+            match b {
+                Block::Single { ops, split, .. } => {
+                    let mut suffix = I2;
+                    for op in &ops[*split..] {
+                        let cs = match op {
+                            Op1::Rot(_, a) => half_cs(a.value(params, &[])),
+                            _ => (1.0, 0.0),
+                        };
+                        suffix = mul(&op_matrix(op, cs), &suffix);
+                    }
+                    let mut cols: Cols = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+                    let mut rows = Vec::new();
+                    for op in ops[*split..].iter().rev() {
+                        let cs = match op {
+                            Op1::Rot(axis, a) => {
+                                let ax = *axis as usize;
+                                rows.push(([cols[0][ax], cols[1][ax], cols[2][ax]], *a));
+                                half_cs(a.value(params, &[]))
+                            }
+                            _ => (1.0, 0.0),
+                        };
+                        for c in cols.iter_mut() {
+                            frame_op(c, op, cs);
+                        }
+                    }
+                    singles.push(PrepSingle { suffix, cols, rows });
+                    diags.push(PrepDiag::None);
+                }
+                Block::Diag { cz, zz, constant } => diags.push(if !*constant {
+                    PrepDiag::PerSample
+                } else {
+                    let mut d = vec![C64::new(0.0, 0.0); 1 << n];
+                    diag_phases(n, cz, zz, params, &[], &mut d);
+                    if zz.is_empty() {
+                        PrepDiag::Signs(d.iter().map(|v| v.re).collect())
+                    } else {
+                        PrepDiag::Phases(d)
+                    }
+                }),
+                Block::Cnot(..) => diags.push(PrepDiag::None),
+            }
+        }
+        Self {
+            circuit,
+            params,
+            singles,
+            diags,
+        }
+    }
+}
+
+/// Per-chunk scratch buffers (no allocation per sample).
+pub(super) struct Scratch {
+    pub(super) psi: Vec<C64>,
+    pub(super) lam: Vec<C64>,
+    pub(super) us: Vec<M2>,
+    pub(super) cs: Vec<(f64, f64)>,
+    pub(super) tmp: Vec<C64>,
+    pub(super) tau_sum: Vec<[f64; 3]>,
+    pub(super) dparams: Vec<f64>,
+    pub(super) wdiag: Vec<f64>,
+}
+
+impl Scratch {
+    pub(super) fn new(c: &Circuit) -> Self {
+        let dim = 1 << c.num_qubits();
+        let z = C64::new(0.0, 0.0);
+        Self {
+            psi: vec![z; dim],
+            lam: vec![z; dim],
+            us: vec![I2; c.n_single],
+            cs: vec![(1.0, 0.0); c.n_prefix],
+            tmp: vec![z; dim],
+            tau_sum: vec![[0.0; 3]; c.n_single],
+            dparams: vec![0.0; c.num_params()],
+            wdiag: vec![0.0; dim],
+        }
+    }
+}
+
+/// The fused matrix of a single-qubit block for one sample; stores the prefix
+/// half-angle (cos, sin) pairs in `cs`.
+#[inline]
+pub(super) fn block_matrix(
+    p: &Prepared,
+    ops: &[Op1],
+    split: usize,
+    slot: usize,
+    inputs: &[f64],
+    cs: &mut [(f64, f64)],
+) -> M2 {
+    let ps = &p.singles[slot];
+    if split == 0 {
+        return ps.suffix;
+    }
+    let mut m = I2;
+    for (k, op) in ops[..split].iter().enumerate() {
+        let v = match op {
+            Op1::Rot(_, a) => half_cs(a.value(p.params, inputs)),
+            _ => (1.0, 0.0),
+        };
+        cs[k] = v;
+        lmul_op(op, v, &mut m);
+    }
+    mul(&ps.suffix, &m)
+}
+
+/// Gradients of a block's per-sample prefix ops from τ in the frame after the block.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn prefix_grads(
+    p: &Prepared,
+    ops: &[Op1],
+    split: usize,
+    slot: usize,
+    cs: &[(f64, f64)],
+    tau: [f64; 3],
+    inputs: &[f64],
+    dparams: &mut [f64],
+    dinputs: &mut [f64],
+) {
+    let cols = &p.singles[slot].cols;
+    let mut t = [0.0; 3];
+    for (j, col) in cols.iter().enumerate() {
+        for i in 0..3 {
+            t[i] += col[i] * tau[j];
+        }
+    }
+    for k in (0..split).rev() {
+        let op = &ops[k];
+        if let Op1::Rot(axis, a) = op {
+            a.accumulate(t[*axis as usize], p.params, inputs, dparams, dinputs);
+        }
+        if k > 0 {
+            frame_op(&mut t, op, cs[k]);
+        }
+    }
+}
