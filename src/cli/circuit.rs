@@ -48,12 +48,7 @@ pub type Jacobian = (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>);
 
 /// Expectations and per-sample Jacobians for one input row, by `method` (one VJP per
 /// observable with a one-hot cotangent).
-pub fn jacobian(
-    c: &Circuit,
-    params: &[f64],
-    x: &[f64],
-    method: &GradMethod,
-) -> anyhow::Result<Jacobian> {
+pub fn jacobian(c: &Circuit, params: &[f64], x: &[f64], method: &GradMethod) -> anyhow::Result<Jacobian> {
     let k = c.num_outputs();
     let mut h = vec![0.0; k];
     method.forward(c, params, x, 1, &mut h)?;
