@@ -35,7 +35,10 @@ fn reference_states(omega: f64, controls: &[Vec<f64>], dt: f64) -> Vec<DMatrix<C
     let mut vec_rho = DMatrix::<C>::from_element(4, 1, C::from(0.5));
     let mut out = Vec::new();
     for mu in controls {
-        let h = &s3 * C::from(omega / 2.0) + &s1 * C::from(mu[0]) + &s2 * C::from(mu[1]) + &s3 * C::from(mu[2]);
+        let h = &s3 * C::from(omega / 2.0)
+            + &s1 * C::from(mu[0])
+            + &s2 * C::from(mu[1])
+            + &s3 * C::from(mu[2]);
         let l = (sandwich(&h, &id) - sandwich(&id, &h)) * C::new(0.0, -1.0) + &diss;
         vec_rho = (l * C::from(dt)).exp() * vec_rho;
         out.push(DMatrix::from_column_slice(2, 2, vec_rho.as_slice()));
@@ -44,7 +47,11 @@ fn reference_states(omega: f64, controls: &[Vec<f64>], dt: f64) -> Vec<DMatrix<C
 }
 
 fn bloch(m: &DMatrix<C>) -> [f64; 3] {
-    [2.0 * m[(1, 0)].re, 2.0 * m[(1, 0)].im, (m[(0, 0)] - m[(1, 1)]).re]
+    [
+        2.0 * m[(1, 0)].re,
+        2.0 * m[(1, 0)].im,
+        (m[(0, 0)] - m[(1, 1)]).re,
+    ]
 }
 
 fn bloch_qfi(rho: &DMatrix<C>, drho: &DMatrix<C>) -> f64 {
@@ -60,7 +67,9 @@ fn reference_qfi(controls: &[Vec<f64>]) -> Vec<f64> {
         reference_states(1.0 - h, controls, 0.1),
         reference_states(1.0, controls, 0.1),
     );
-    (0..controls.len()).map(|k| bloch_qfi(&mid[k], &((&up[k] - &dn[k]) / C::from(2.0 * h)))).collect()
+    (0..controls.len())
+        .map(|k| bloch_qfi(&mid[k], &((&up[k] - &dn[k]) / C::from(2.0 * h))))
+        .collect()
 }
 
 #[test]
@@ -68,7 +77,9 @@ fn reward_sequence_matches_eq_33() {
     let mut env = make_env("sensor-dephasing").unwrap();
     let n = env.steps();
     assert_eq!(n, 50);
-    let controls: Vec<Vec<f64>> = (0..n).map(|k| vec![(k as f64 * 0.4).sin(), 0.5 * (k as f64 * 0.1).cos(), -0.3]).collect();
+    let controls: Vec<Vec<f64>> = (0..n)
+        .map(|k| vec![(k as f64 * 0.4).sin(), 0.5 * (k as f64 * 0.1).cos(), -0.3])
+        .collect();
     let f = reference_qfi(&controls);
     let f_nc = reference_qfi(&vec![vec![0.0; 3]; n]);
     env.reset(Some(0)).unwrap();
@@ -79,12 +90,19 @@ fn reward_sequence_matches_eq_33() {
         if k == n - 1 {
             want *= c;
         }
-        assert!((step.reward - want).abs() < 1e-6 * want.abs().max(1.0), "step {k}: {} vs {want}", step.reward);
+        assert!(
+            (step.reward - want).abs() < 1e-6 * want.abs().max(1.0),
+            "step {k}: {} vs {want}",
+            step.reward
+        );
         assert!((step.info.qfi.unwrap() - f[k]).abs() < 1e-6 * f[k].max(1.0));
         assert_eq!(step.truncated, k == n - 1);
         assert!(!step.terminated);
     }
-    assert!(matches!(env.step(&Action::Continuous(vec![0.0; 3])), Err(EnvError::EpisodeFinished { .. })));
+    assert!(matches!(
+        env.step(&Action::Continuous(vec![0.0; 3])),
+        Err(EnvError::EpisodeFinished { .. })
+    ));
     // info.qfi agrees with the library's trajectory evaluation.
     let lib = qfi_trajectory(env.config(), &controls).unwrap();
     env.reset(None).unwrap();
@@ -99,11 +117,23 @@ fn observation_is_eq_32_and_actions_are_clipped() {
     let mut env = make_env("sensor-emission").unwrap();
     assert_eq!(env.id(), "sensor-emission");
     assert_eq!(env.observation_space().dim(), 8);
-    assert_eq!(env.action_space(), Space::Box { low: vec![-4.0; 2], high: vec![4.0; 2] });
-    assert!(matches!(env.step(&Action::Continuous(vec![0.0; 2])), Err(EnvError::NotReset { .. })));
+    assert_eq!(
+        env.action_space(),
+        Space::Box {
+            low: vec![-4.0; 2],
+            high: vec![4.0; 2]
+        }
+    );
+    assert!(matches!(
+        env.step(&Action::Continuous(vec![0.0; 2])),
+        Err(EnvError::NotReset { .. })
+    ));
     let obs = env.reset(None).unwrap();
     let want = [0.5, 0.5, 0.5, 0.5, 0.0, 0.0, 0.0, 0.0];
-    assert!(obs.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-15), "{obs:?}");
+    assert!(
+        obs.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-15),
+        "{obs:?}"
+    );
     let a = env.step(&Action::Continuous(vec![10.0, -0.2])).unwrap();
     let mut env2 = make_env("sensor-emission").unwrap();
     env2.reset(None).unwrap();
@@ -111,18 +141,35 @@ fn observation_is_eq_32_and_actions_are_clipped() {
     assert_eq!(a, b);
     // Observation: Re then Im of ρ00, ρ01, ρ10, ρ11; Hermitian, trace 1.
     let o = &a.observation;
-    assert!((o[0] + o[3] - 1.0).abs() < 1e-12 && (o[1] - o[2]).abs() < 1e-12 && (o[5] + o[6]).abs() < 1e-12);
+    assert!(
+        (o[0] + o[3] - 1.0).abs() < 1e-12
+            && (o[1] - o[2]).abs() < 1e-12
+            && (o[5] + o[6]).abs() < 1e-12
+    );
     assert!(o[4].abs() < 1e-12 && o[7].abs() < 1e-12);
-    for bad in [Action::Continuous(vec![f64::NAN, 0.0]), Action::Continuous(vec![0.0]), Action::Discrete(1)] {
+    for bad in [
+        Action::Continuous(vec![f64::NAN, 0.0]),
+        Action::Continuous(vec![0.0]),
+        Action::Discrete(1),
+    ] {
         let e = env.step(&bad).unwrap_err();
         assert!(matches!(e, EnvError::InvalidAction { .. }), "{e}");
     }
-    assert!(matches!(make_env("sensor-foo"), Err(EnvError::UnknownEnv(..))));
+    assert!(matches!(
+        make_env("sensor-foo"),
+        Err(EnvError::UnknownEnv(..))
+    ));
 }
 
 #[test]
 fn configurable_horizon_bound_and_reward() {
-    let cfg = SensorConfig { time: 10.0, bound: None, xi: 1.0, final_factor: 1.0, ..SensorConfig::with_noise(Noise::emission()) };
+    let cfg = SensorConfig {
+        time: 10.0,
+        bound: None,
+        xi: 1.0,
+        final_factor: 1.0,
+        ..SensorConfig::with_noise(Noise::emission())
+    };
     let mut env = SensorEnv::new(cfg).unwrap();
     assert_eq!(env.steps(), 100);
     env.reset(None).unwrap();
@@ -134,7 +181,10 @@ fn configurable_horizon_bound_and_reward() {
     }
     assert!(total < 1e-12);
     assert_eq!(env.action_space().dim(), 2);
-    let bad = SensorConfig { time: 5.05, ..SensorConfig::default() };
+    let bad = SensorConfig {
+        time: 5.05,
+        ..SensorConfig::default()
+    };
     let e = SensorEnv::new(bad).unwrap_err().to_string();
     assert!(e.contains("time") && e.contains("whole number"), "{e}");
 }

@@ -17,7 +17,11 @@ fn emission() -> SensorConfig {
 fn random_controls(cfg: &SensorConfig, seed: u64, scale: f64) -> Vec<Vec<f64>> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     (0..cfg.steps().unwrap())
-        .map(|_| (0..cfg.n_controls()).map(|_| rng.random_range(-scale..=scale)).collect())
+        .map(|_| {
+            (0..cfg.n_controls())
+                .map(|_| rng.random_range(-scale..=scale))
+                .collect()
+        })
         .collect()
 }
 
@@ -31,7 +35,10 @@ fn no_control_reference_values() {
         let cfg = SensorConfig { time, ..emission() };
         for (k, f) in no_control_qfi(&cfg).unwrap().iter().enumerate() {
             let t = (k + 1) as f64 * cfg.dt;
-            assert!((f - t * t * (-0.1 * t).exp()).abs() < 1e-10 * t * t, "t = {t}: {f}");
+            assert!(
+                (f - t * t * (-0.1 * t).exp()).abs() < 1e-10 * t * t,
+                "t = {t}: {f}"
+            );
         }
     }
     let f = *no_control_qfi(&emission()).unwrap().last().unwrap();
@@ -45,14 +52,20 @@ fn dephasing_along_sigma3_is_analytic() {
     // of the |0⟩⟨1| element squared). Controls along σ3 commute and do not change it.
     for time in [5.0, 10.0] {
         let cfg = SensorConfig {
-            noise: Noise::Dephasing { eta: 0.1, theta: 0.0, phi: 0.0 },
+            noise: Noise::Dephasing {
+                eta: 0.1,
+                theta: 0.0,
+                phi: 0.0,
+            },
             time,
             ..SensorConfig::default()
         };
         let want = time * time * (-2.0 * 0.1 * time).exp();
         let f = *no_control_qfi(&cfg).unwrap().last().unwrap();
         assert!((f - want).abs() < 1e-10 * want, "{f} vs {want}");
-        let z_only: Vec<Vec<f64>> = (0..cfg.steps().unwrap()).map(|k| vec![0.0, 0.0, (k as f64 * 0.37).sin()]).collect();
+        let z_only: Vec<Vec<f64>> = (0..cfg.steps().unwrap())
+            .map(|k| vec![0.0, 0.0, (k as f64 * 0.37).sin()])
+            .collect();
         let f = final_qfi(&cfg, &z_only).unwrap();
         assert!((f - want).abs() < 1e-10 * want);
     }
@@ -60,10 +73,20 @@ fn dephasing_along_sigma3_is_analytic() {
 
 #[test]
 fn states_stay_physical_along_random_trajectories() {
-    for cfg in [dephasing(), emission(), SensorConfig { time: 10.0, bound: None, ..dephasing() }] {
+    for cfg in [
+        dephasing(),
+        emission(),
+        SensorConfig {
+            time: 10.0,
+            bound: None,
+            ..dephasing()
+        },
+    ] {
         let dynamics = cfg.dynamics().unwrap();
         let controls = random_controls(&cfg, 3, 4.0);
-        let traj = dynamics.trajectory(&flatten(&controls, cfg.n_controls()).unwrap()).unwrap();
+        let traj = dynamics
+            .trajectory(&flatten(&controls, cfg.n_controls()).unwrap())
+            .unwrap();
         assert_eq!(traj.len(), cfg.steps().unwrap() + 1);
         for (rho, drho) in &traj {
             assert!((rho.trace() - Complex64::new(1.0, 0.0)).norm() < 1e-12);
@@ -71,7 +94,10 @@ fn states_stay_physical_along_random_trajectories() {
             assert!((rho - rho.adjoint()).iter().all(|z| z.norm() < 1e-14));
             assert!((drho - drho.adjoint()).iter().all(|z| z.norm() < 1e-14));
             let eig = nalgebra::SymmetricEigen::new(rho.clone()).eigenvalues;
-            assert!(eig.iter().all(|&l| l > -1e-12 && l < 1.0 + 1e-12), "{eig:?}");
+            assert!(
+                eig.iter().all(|&l| l > -1e-12 && l < 1.0 + 1e-12),
+                "{eig:?}"
+            );
         }
     }
 }
@@ -82,16 +108,25 @@ fn derivative_is_exact_against_finite_differences_in_omega() {
     let controls = flatten(&random_controls(&cfg, 5, 2.0), 3).unwrap();
     let steps = cfg.steps().unwrap();
     let at = |omega0: f64| {
-        let c = SensorConfig { omega0, ..cfg.clone() };
+        let c = SensorConfig {
+            omega0,
+            ..cfg.clone()
+        };
         c.dynamics().unwrap().final_state(&controls, steps).unwrap()
     };
     let exact = at(1.0);
     let h = 1e-4;
     let fd = (at(1.0 + h).rho - at(1.0 - h).rho) / Complex64::new(2.0 * h, 0.0);
-    let err = (&exact.drho - &fd).iter().map(|z| z.norm()).fold(0.0, f64::max);
+    let err = (&exact.drho - &fd)
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max);
     let scale = exact.drho.iter().map(|z| z.norm()).fold(0.0, f64::max);
     // Central differences are accurate to O(h²) ≈ 1e-8 here.
-    assert!(err < 1e-7 * scale, "max |∂ρ − FD| = {err:e} (scale {scale})");
+    assert!(
+        err < 1e-7 * scale,
+        "max |∂ρ − FD| = {err:e} (scale {scale})"
+    );
 }
 
 #[test]
@@ -110,8 +145,14 @@ fn qfi_gradient_matches_finite_differences() {
             let mut dn = controls.clone();
             up[i] += h;
             dn[i] -= h;
-            let fd = (dynamics.final_state(&up, steps).unwrap().sld.qfi - dynamics.final_state(&dn, steps).unwrap().sld.qfi) / (2.0 * h);
-            assert!((fd - grad[i]).abs() < 1e-6 * gmax.max(1.0), "component {i}: adjoint {} vs FD {fd}", grad[i]);
+            let fd = (dynamics.final_state(&up, steps).unwrap().sld.qfi
+                - dynamics.final_state(&dn, steps).unwrap().sld.qfi)
+                / (2.0 * h);
+            assert!(
+                (fd - grad[i]).abs() < 1e-6 * gmax.max(1.0),
+                "component {i}: adjoint {} vs FD {fd}",
+                grad[i]
+            );
         }
     }
 }
@@ -135,7 +176,10 @@ fn general_dimension_qutrit() {
         h0: diag.clone(),
         dh0: diag.clone(),
         controls: vec![x01.clone()],
-        jumps: vec![Jump { rate, op: lower.clone() }],
+        jumps: vec![Jump {
+            rate,
+            op: lower.clone(),
+        }],
     };
     let dynamics = qgail::sensor::Dynamics::new(&model(0.0), &probe, 0.1).unwrap();
     let fs = dynamics.final_state(&[0.0; 30], 30).unwrap();
@@ -152,16 +196,27 @@ fn general_dimension_qutrit() {
     up[4] += h;
     let mut dn = controls.clone();
     dn[4] -= h;
-    let fd = (noisy.final_state(&up, 30).unwrap().sld.qfi - noisy.final_state(&dn, 30).unwrap().sld.qfi) / (2.0 * h);
+    let fd = (noisy.final_state(&up, 30).unwrap().sld.qfi
+        - noisy.final_state(&dn, 30).unwrap().sld.qfi)
+        / (2.0 * h);
     assert!((fd - grad[4]).abs() < 1e-6 * grad[4].abs().max(1.0));
-    let bad = LindbladModel { controls: vec![lower.clone()], ..model(0.1) };
-    assert!(qgail::sensor::Dynamics::new(&bad, &probe, 0.1).unwrap_err().to_string().contains("Hermitian"));
+    let bad = LindbladModel {
+        controls: vec![lower.clone()],
+        ..model(0.1)
+    };
+    assert!(qgail::sensor::Dynamics::new(&bad, &probe, 0.1)
+        .unwrap_err()
+        .to_string()
+        .contains("Hermitian"));
 }
 
 #[test]
 fn short_grape_reaches_the_references() {
     // One restart of the default start, few iterations (debug build friendly).
-    let mut opts = GrapeOptions { restarts: 1, ..GrapeOptions::default() };
+    let mut opts = GrapeOptions {
+        restarts: 1,
+        ..GrapeOptions::default()
+    };
     opts.lbfgs.max_iter = 150;
     let r = grape(&dephasing(), &opts).unwrap();
     assert!(r.qfi >= 15.21, "dephasing GRAPE {}", r.qfi);
@@ -173,7 +228,10 @@ fn short_grape_reaches_the_references() {
     assert!((r.no_control_qfi - 15.1633).abs() < 5e-5);
     assert_eq!(r.noiseless_limit, 25.0);
     // A tight bound binds and is respected.
-    let tight = SensorConfig { bound: Some(0.3), ..dephasing() };
+    let tight = SensorConfig {
+        bound: Some(0.3),
+        ..dephasing()
+    };
     opts.lbfgs.max_iter = 30;
     let r = grape(&tight, &opts).unwrap();
     assert!(r.controls.iter().flatten().all(|u| u.abs() <= 0.3 + 1e-15));

@@ -28,7 +28,7 @@ pub struct Dynamics {
 
 #[derive(Clone, Debug)]
 enum Engine {
-    Qubit(Propagator<U8>),
+    Qubit(Box<Propagator<U8>>),
     General(Propagator<Dyn>),
 }
 
@@ -168,7 +168,7 @@ impl Dynamics {
         let mut v0 = DVector::zeros(2 * n);
         v0.rows_mut(n, n).copy_from(&basis.to_real(rho0));
         let engine = if 2 * n == 8 {
-            Engine::Qubit(Propagator::new(U8, &a0, &a_ctrl, &v0))
+            Engine::Qubit(Box::new(Propagator::new(U8, &a0, &a_ctrl, &v0)))
         } else {
             Engine::General(Propagator::new(Dyn(2 * n), &a0, &a_ctrl, &v0))
         };
@@ -200,7 +200,7 @@ impl Dynamics {
         if p == 0 {
             return Ok(controls.len());
         }
-        if controls.len() % p != 0 {
+        if !controls.len().is_multiple_of(p) {
             return Err(SensorError::InvalidControls(format!(
                 "{} amplitudes is not a whole number of steps of {p} controls",
                 controls.len()

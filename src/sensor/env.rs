@@ -49,7 +49,7 @@ impl SensorEnv {
         let dynamics = cfg.dynamics().map_err(err)?;
         let steps = cfg.steps().map_err(err)?;
         let f_nc = super::no_control_qfi(&cfg).map_err(err)?;
-        if let Some(k) = f_nc.iter().position(|&f| !(f > 0.0)) {
+        if let Some(k) = f_nc.iter().position(|&f| f.is_nan() || f <= 0.0) {
             return Err(EnvError::Other(format!(
                 "sensor: the uncontrolled QFI after step {} is {} — reward eq 33 divides by it",
                 k + 1,

@@ -154,7 +154,7 @@ impl<F: FnMut(&[f64], &mut [f64]) -> f64> Search<'_, F> {
 fn cubic_min(p: &Point, q: &Point) -> Option<f64> {
     let d1 = p.dphi + q.dphi - 3.0 * (p.f - q.f) / (p.alpha - q.alpha);
     let disc = d1 * d1 - p.dphi * q.dphi;
-    if !(disc >= 0.0) {
+    if disc.is_nan() || disc < 0.0 {
         return None;
     }
     let d2 = (q.alpha - p.alpha).signum() * disc.sqrt();
@@ -210,7 +210,7 @@ where
         }
         let d: Vec<f64> = q.iter().map(|v| -v).collect();
         let dphi0 = dot(&g, &d);
-        if !(dphi0 < 0.0) {
+        if dphi0.is_nan() || dphi0 >= 0.0 {
             // Not a descent direction: restart from steepest descent.
             s_hist.clear();
             y_hist.clear();
