@@ -12,7 +12,7 @@ use nalgebra::{
     allocator::Allocator, DMatrix, DVector, DefaultAllocator, Dim, Dyn, OMatrix, OVector, U8,
 };
 
-use super::expm::{expm, expm_frechet};
+use super::expm::{expm, expm_frechet_rank1};
 use super::lindblad::{CMat, HermitianBasis, LindbladModel};
 use super::qfi::{sld, Sld};
 use super::SensorError;
@@ -118,10 +118,7 @@ where
         let mut g = g_final;
         for k in (0..steps).rev() {
             let a = self.generator(&controls[k * p..(k + 1) * p]);
-            let (v, gr) = (&traj[k], &g);
-            let (r, c) = a.shape_generic();
-            let x = OMatrix::<f64, D, D>::from_fn_generic(r, c, |i, j| v[i] * gr[j]);
-            let (m, w) = expm_frechet(&a, &x);
+            let (m, w) = expm_frechet_rank1(&a, &traj[k], &g);
             for j in 0..p {
                 grad[k * p + j] = w.dot(&self.a_ctrl_t[j]);
             }
