@@ -188,3 +188,27 @@ fn configurable_horizon_bound_and_reward() {
     let e = SensorEnv::new(bad).unwrap_err().to_string();
     assert!(e.contains("time") && e.contains("whole number"), "{e}");
 }
+
+#[test]
+fn grape_controls_replayed_in_the_env_give_the_grape_qfi() {
+    use qgail::sensor::{grape, GrapeOptions};
+    let cfg = SensorConfig::with_noise(Noise::emission());
+    let mut opts = GrapeOptions {
+        restarts: 1,
+        ..GrapeOptions::default()
+    };
+    opts.lbfgs.max_iter = 30;
+    let r = grape(&cfg, &opts).unwrap();
+    let mut env = SensorEnv::new(cfg).unwrap();
+    env.reset(None).unwrap();
+    let mut last = 0.0;
+    for row in &r.controls {
+        last = env
+            .step(&Action::Continuous(row.clone()))
+            .unwrap()
+            .info
+            .qfi
+            .unwrap();
+    }
+    assert!((last - r.qfi).abs() < 1e-12 * r.qfi, "{last} vs {}", r.qfi);
+}
