@@ -6,13 +6,15 @@
 //! cotangent `g_{k+1} = ∂F/∂v_{k+1}` is carried backwards (`g_k = M_kᵀ g_{k+1}`) and
 //! `∂F/∂μ_kj = tr(W_k ∂A_k/∂μ_kj)` with `W_k = L(A_k, v_k g_{k+1}ᵀ)` the Fréchet derivative
 //! of the exponential: one Fréchet derivative per step, whatever the number of controls
-//! (derivation in `notes.md`). A qubit runs on stack-allocated 8×8 matrices.
+//! (derivation in `notes.md`). The generator is block upper-triangular, so exponentials
+//! and Fréchet derivatives are computed blockwise ([`super::block`]); a qubit runs on
+//! stack-allocated 4×4 blocks.
 
 use nalgebra::{
-    allocator::Allocator, DMatrix, DVector, DefaultAllocator, Dim, Dyn, OMatrix, OVector, U8,
+    allocator::Allocator, DMatrix, DVector, DefaultAllocator, Dim, Dyn, OMatrix, OVector, U4,
 };
 
-use super::expm::{expm, expm_frechet_rank1};
+use super::block::{expm_frechet_tri_rank1, expm_tri, Pair, Tri};
 use super::lindblad::{CMat, HermitianBasis, LindbladModel};
 use super::qfi::{sld, Sld};
 use super::SensorError;
@@ -28,7 +30,7 @@ pub struct Dynamics {
 
 #[derive(Clone, Debug)]
 enum Engine {
-    Qubit(Box<Propagator<U8>>),
+    Qubit(Box<Propagator<U4>>),
     General(Propagator<Dyn>),
 }
 
@@ -37,13 +39,13 @@ struct Propagator<D: Dim>
 where
     DefaultAllocator: Allocator<D, D> + Allocator<D>,
 {
-    /// `Δt [[L0, ∂ωL], [0, L0]]`.
-    a0: OMatrix<f64, D, D>,
-    /// `(Δt blockdiag(L_j, L_j))ᵀ`, transposed so that `tr(W A_j) = ⟨W, A_jᵀ⟩_F`.
-    a_ctrl: Vec<OMatrix<f64, D, D>>,
-    a_ctrl_t: Vec<OMatrix<f64, D, D>>,
+    /// `Δt [[L0, ∂ωL], [0, L0]]` as blocks.
+    a0: Tri<D>,
+    /// `Δt L_j`, and transposed so that `tr(W L_j) = ⟨W, L_jᵀ⟩_F`.
+    l_ctrl: Vec<OMatrix<f64, D, D>>,
+    l_ctrl_t: Vec<OMatrix<f64, D, D>>,
     /// `(∂x, x) = (0, x0)` at t = 0.
-    v0: OVector<f64, D>,
+    v0: Pair<D>,
 }
 
 /// Final state and QFI of a control sequence, with the SLD.
@@ -58,41 +60,54 @@ impl<D: Dim> Propagator<D>
 where
     DefaultAllocator: Allocator<D, D> + Allocator<D>,
 {
-    fn new(dim: D, a0: &DMatrix<f64>, a_ctrl: &[DMatrix<f64>], v0: &DVector<f64>) -> Self {
-        let conv =
-            |m: &DMatrix<f64>| OMatrix::<f64, D, D>::from_fn_generic(dim, dim, |i, j| m[(i, j)]);
-        let a_ctrl: Vec<_> = a_ctrl.iter().map(conv).collect();
+    fn new(
+        dim: D,
+        l0: &DMatrix<f64>,
+        dl: &DMatrix<f64>,
+        l_ctrl: &[DMatrix<f64>],
+        x0: &DVector<f64>,
+        dt: f64,
+    ) -> Self {
+        let conv = |m: &DMatrix<f64>| {
+            OMatrix::<f64, D, D>::from_fn_generic(dim, dim, |i, j| m[(i, j)] * dt)
+        };
+        let l_ctrl: Vec<_> = l_ctrl.iter().map(conv).collect();
         Self {
-            a0: conv(a0),
-            a_ctrl_t: a_ctrl.iter().map(|m| m.transpose()).collect(),
-            a_ctrl,
-            v0: OVector::<f64, D>::from_fn_generic(dim, nalgebra::U1, |i, _| v0[i]),
+            a0: Tri {
+                p: conv(l0),
+                q: conv(dl),
+            },
+            l_ctrl_t: l_ctrl.iter().map(|m| m.transpose()).collect(),
+            l_ctrl,
+            v0: (
+                OVector::<f64, D>::zeros_generic(dim, nalgebra::U1),
+                OVector::<f64, D>::from_fn_generic(dim, nalgebra::U1, |i, _| x0[i]),
+            ),
         }
     }
 
-    fn generator(&self, mu: &[f64]) -> OMatrix<f64, D, D> {
+    fn generator(&self, mu: &[f64]) -> Tri<D> {
         let mut a = self.a0.clone();
-        for (m, &u) in self.a_ctrl.iter().zip(mu) {
+        for (m, &u) in self.l_ctrl.iter().zip(mu) {
             if u != 0.0 {
-                a.zip_apply(m, |x, y| *x += u * y);
+                a.p.zip_apply(m, |x, y| *x += u * y);
             }
         }
         a
     }
 
     /// States `v_0 … v_N`.
-    fn trajectory(&self, controls: &[f64], p: usize) -> Vec<OVector<f64, D>> {
+    fn trajectory(&self, controls: &[f64], p: usize) -> Vec<Pair<D>> {
         let mut out = Vec::with_capacity(controls.len() / p.max(1) + 1);
         out.push(self.v0.clone());
         for mu in controls.chunks_exact(p) {
-            let m = expm(&self.generator(mu));
-            let next = m * out.last().expect("non-empty");
+            let next = expm_tri(&self.generator(mu)).mul_vec(out.last().expect("non-empty"));
             out.push(next);
         }
         out
     }
 
-    fn final_state(&self, controls: &[f64], p: usize, steps: usize) -> OVector<f64, D> {
+    fn final_state(&self, controls: &[f64], p: usize, steps: usize) -> Pair<D> {
         let mut v = self.v0.clone();
         for k in 0..steps {
             let mu = if p == 0 {
@@ -100,32 +115,46 @@ where
             } else {
                 &controls[k * p..(k + 1) * p]
             };
-            v = expm(&self.generator(mu)) * v;
+            v = expm_tri(&self.generator(mu)).mul_vec(&v);
         }
         v
     }
 
     /// Backward sweep from the final cotangent `g_final`; returns `∂F/∂μ` (row-major).
-    fn backward(
-        &self,
-        controls: &[f64],
-        p: usize,
-        traj: &[OVector<f64, D>],
-        g_final: OVector<f64, D>,
-    ) -> Vec<f64> {
+    fn backward(&self, controls: &[f64], p: usize, traj: &[Pair<D>], g_final: Pair<D>) -> Vec<f64> {
         let steps = traj.len() - 1;
         let mut grad = vec![0.0; steps * p];
         let mut g = g_final;
         for k in (0..steps).rev() {
             let a = self.generator(&controls[k * p..(k + 1) * p]);
-            let (m, w) = expm_frechet_rank1(&a, &traj[k], &g);
+            let (m, w) = expm_frechet_tri_rank1(&a, &traj[k], &g);
+            // ∂A/∂μ_j = blockdiag(Δt L_j, Δt L_j): tr(W ∂A) = ⟨W11 + W22, (Δt L_j)ᵀ⟩.
+            let diag = &w.a11 + &w.a22;
             for j in 0..p {
-                grad[k * p + j] = w.dot(&self.a_ctrl_t[j]);
+                grad[k * p + j] = diag.dot(&self.l_ctrl_t[j]);
             }
-            g = m.tr_mul(&g);
+            g = m.tr_mul_vec(&g);
         }
         grad
     }
+}
+
+fn concat<D: Dim>(v: &Pair<D>) -> Vec<f64>
+where
+    DefaultAllocator: Allocator<D>,
+{
+    v.0.iter().chain(v.1.iter()).copied().collect()
+}
+
+fn split_pair<D: Dim>(dim: D, v: &[f64]) -> Pair<D>
+where
+    DefaultAllocator: Allocator<D>,
+{
+    let n = v.len() / 2;
+    (
+        OVector::<f64, D>::from_fn_generic(dim, nalgebra::U1, |i, _| v[i]),
+        OVector::<f64, D>::from_fn_generic(dim, nalgebra::U1, |i, _| v[n + i]),
+    )
 }
 
 impl Dynamics {
@@ -148,26 +177,25 @@ impl Dynamics {
         let basis = HermitianBasis::new(d);
         let ops = model.superops(&basis);
         let n = basis.len();
-        let mut a0 = DMatrix::zeros(2 * n, 2 * n);
-        a0.view_mut((0, 0), (n, n)).copy_from(&(&ops.drift * dt));
-        a0.view_mut((n, n), (n, n)).copy_from(&(&ops.drift * dt));
-        a0.view_mut((0, n), (n, n)).copy_from(&(&ops.domega * dt));
-        let a_ctrl: Vec<DMatrix<f64>> = ops
-            .controls
-            .iter()
-            .map(|l| {
-                let mut m = DMatrix::zeros(2 * n, 2 * n);
-                m.view_mut((0, 0), (n, n)).copy_from(&(l * dt));
-                m.view_mut((n, n), (n, n)).copy_from(&(l * dt));
-                m
-            })
-            .collect();
-        let mut v0 = DVector::zeros(2 * n);
-        v0.rows_mut(n, n).copy_from(&basis.to_real(rho0));
-        let engine = if 2 * n == 8 {
-            Engine::Qubit(Box::new(Propagator::new(U8, &a0, &a_ctrl, &v0)))
+        let x0 = basis.to_real(rho0);
+        let engine = if n == 4 {
+            Engine::Qubit(Box::new(Propagator::new(
+                U4,
+                &ops.drift,
+                &ops.domega,
+                &ops.controls,
+                &x0,
+                dt,
+            )))
         } else {
-            Engine::General(Propagator::new(Dyn(2 * n), &a0, &a_ctrl, &v0))
+            Engine::General(Propagator::new(
+                Dyn(n),
+                &ops.drift,
+                &ops.domega,
+                &ops.controls,
+                &x0,
+                dt,
+            ))
         };
         Ok(Self {
             basis,
@@ -229,16 +257,8 @@ impl Dynamics {
         self.check(controls)?;
         let p = self.n_controls.max(1);
         let states: Vec<Vec<f64>> = match &self.engine {
-            Engine::Qubit(e) => e
-                .trajectory(controls, p)
-                .iter()
-                .map(|v| v.as_slice().to_vec())
-                .collect(),
-            Engine::General(e) => e
-                .trajectory(controls, p)
-                .iter()
-                .map(|v| v.as_slice().to_vec())
-                .collect(),
+            Engine::Qubit(e) => e.trajectory(controls, p).iter().map(concat).collect(),
+            Engine::General(e) => e.trajectory(controls, p).iter().map(concat).collect(),
         };
         Ok(states.iter().map(|v| self.split(v)).collect())
     }
@@ -254,8 +274,8 @@ impl Dynamics {
         }
         let p = self.n_controls;
         let v: Vec<f64> = match &self.engine {
-            Engine::Qubit(e) => e.final_state(controls, p, steps).as_slice().to_vec(),
-            Engine::General(e) => e.final_state(controls, p, steps).as_slice().to_vec(),
+            Engine::Qubit(e) => concat(&e.final_state(controls, p, steps)),
+            Engine::General(e) => concat(&e.final_state(controls, p, steps)),
         };
         let (rho, drho) = self.split(&v);
         let sld = sld(&rho, &drho);
@@ -265,15 +285,9 @@ impl Dynamics {
     /// One exact step of `(∂x, x)` with amplitudes `mu` (used by the environment).
     pub fn step_real(&self, v: &[f64], mu: &[f64]) -> Vec<f64> {
         match &self.engine {
-            Engine::Qubit(e) => {
-                let m = expm(&e.generator(mu));
-                (m * OVector::<f64, U8>::from_column_slice(v))
-                    .as_slice()
-                    .to_vec()
-            }
+            Engine::Qubit(e) => concat(&expm_tri(&e.generator(mu)).mul_vec(&split_pair(U4, v))),
             Engine::General(e) => {
-                let m = expm(&e.generator(mu));
-                (m * DVector::from_column_slice(v)).as_slice().to_vec()
+                concat(&expm_tri(&e.generator(mu)).mul_vec(&split_pair(Dyn(v.len() / 2), v)))
             }
         }
     }
@@ -281,8 +295,8 @@ impl Dynamics {
     /// Initial augmented vector `(0, x0)`.
     pub fn initial_real(&self) -> Vec<f64> {
         match &self.engine {
-            Engine::Qubit(e) => e.v0.as_slice().to_vec(),
-            Engine::General(e) => e.v0.as_slice().to_vec(),
+            Engine::Qubit(e) => concat(&e.v0),
+            Engine::General(e) => concat(&e.v0),
         }
     }
 
@@ -307,15 +321,14 @@ impl Dynamics {
     {
         let traj = e.trajectory(controls, p);
         let last = traj.last().expect("non-empty");
-        let (rho, drho) = self.split(last.as_slice());
+        let (rho, drho) = self.split(&concat(last));
         let s = sld(&rho, &drho);
         // ∂F/∂(∂x_a) = 2 tr(B_a L), ∂F/∂x_a = −tr(B_a L²).
         let l2 = &s.sld * &s.sld;
-        let n = self.basis.len();
         let mut g = last.clone();
         for (a, b) in self.basis.mats().iter().enumerate() {
-            g[a] = 2.0 * super::lindblad::trace_prod(b, &s.sld).re;
-            g[n + a] = -super::lindblad::trace_prod(b, &l2).re;
+            g.0[a] = 2.0 * super::lindblad::trace_prod(b, &s.sld).re;
+            g.1[a] = -super::lindblad::trace_prod(b, &l2).re;
         }
         (s.qfi, e.backward(controls, p, &traj, g))
     }

@@ -1,15 +1,16 @@
 //! Real matrix exponential and its Fréchet derivative, by scaling and squaring of a
 //! truncated Taylor series.
 //!
-//! Written generically over the nalgebra dimension `D` so that a qubit sensor runs on
-//! stack-allocated 8×8 matrices (`U8`) while any `d` runs on `Dyn`. Accuracy: the series
+//! Written generically over the nalgebra dimension `D` (fixed or `Dyn`); the sensor's
+//! propagation uses the blockwise variant in [`super::block`], this dense one is the
+//! general tool and the reference the block code is tested against. Accuracy: the series
 //! is applied to `X = A / 2^s` with `‖X‖₁ ≤ 1/4` and degree 11, whose truncation error
 //! `‖X‖^12 / 12!` is below 1.2e-16, i.e. at the level of double-precision rounding.
 //! The same recursion differentiated gives the Fréchet derivative
 //! `L(A, E) = ∫₀¹ e^{sA} E e^{(1-s)A} ds`, exact to the same precision (it equals the
 //! upper-right block of `exp([[A, E], [0, A]])`).
 
-use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix, OVector};
+use nalgebra::{allocator::Allocator, DefaultAllocator, Dim, OMatrix};
 
 /// Taylor degree used on the scaled matrix.
 const DEGREE: usize = 11;
@@ -104,46 +105,6 @@ where
     (t, dt)
 }
 
-/// `(exp(A), L(A, u wᵀ))` for a rank-one direction, one matrix product per Taylor term
-/// cheaper than [`expm_frechet`]: `E T = u (Tᵀ w)ᵀ`.
-pub fn expm_frechet_rank1<D: Dim>(
-    a: &OMatrix<f64, D, D>,
-    u: &OVector<f64, D>,
-    w: &OVector<f64, D>,
-) -> (OMatrix<f64, D, D>, OMatrix<f64, D, D>)
-where
-    DefaultAllocator: Allocator<D, D> + Allocator<D>,
-{
-    let (r, c) = a.shape_generic();
-    let s = squarings(a);
-    let scale = 0.5f64.powi(s);
-    let x = a * scale;
-    let mut t = OMatrix::<f64, D, D>::identity_generic(r, c);
-    let mut dt = OMatrix::<f64, D, D>::zeros_generic(r, c);
-    let mut t_new = OMatrix::<f64, D, D>::zeros_generic(r, c);
-    let mut dt_new = OMatrix::<f64, D, D>::zeros_generic(r, c);
-    let mut z = OVector::<f64, D>::zeros_generic(r, nalgebra::U1);
-    for k in (1..=DEGREE).rev() {
-        let inv = 1.0 / k as f64;
-        t.tr_mul_to(w, &mut z);
-        x.mul_to(&dt, &mut dt_new);
-        dt_new.ger(inv * scale, u, &z, inv);
-        x.mul_to(&t, &mut t_new);
-        t_new *= inv;
-        add_identity(&mut t_new);
-        std::mem::swap(&mut t, &mut t_new);
-        std::mem::swap(&mut dt, &mut dt_new);
-    }
-    for _ in 0..s {
-        t.mul_to(&dt, &mut dt_new);
-        dt_new.gemm(1.0, &dt, &t, 1.0);
-        t.mul_to(&t, &mut t_new);
-        std::mem::swap(&mut t, &mut t_new);
-        std::mem::swap(&mut dt, &mut dt_new);
-    }
-    (t, dt)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -181,11 +142,5 @@ mod tests {
         let fe = SMatrix::<f64, 4, 4>::from_fn(|i, j| e[(i, j)]);
         let (_, fl) = expm_frechet(&fa, &fe);
         assert!((0..16).all(|k| (fl[k] - l[k]).abs() < 1e-13 * want.abs().max()));
-        // Rank-one direction u wᵀ.
-        let u = nalgebra::DVector::from_fn(4, |i, _| i as f64 - 1.3);
-        let w = nalgebra::DVector::from_fn(4, |i, _| 0.5 - (i * i) as f64 * 0.2);
-        let (_, l1) = expm_frechet_rank1(&a, &u, &w);
-        let (_, l2) = expm_frechet(&a, &(&u * w.transpose()));
-        assert!((&l1 - &l2).abs().max() < 1e-13 * l2.abs().max());
     }
 }

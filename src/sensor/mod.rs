@@ -2,6 +2,7 @@
 //!
 //! - [`lindblad`]: real (Hermitian-basis) superoperators of a controlled Lindblad model.
 //! - [`expm`]: matrix exponential and its Fréchet derivative (generic over size).
+//! - [`block`]: the same for block upper-triangular generators, blockwise (fast path).
 //! - [`dynamics`]: exact propagation of `(∂ωρ, ρ)` and the adjoint QFI gradient.
 //! - [`qfi`]: SLD, QFI and quantum Cramér–Rao bound (eq 27–29).
 //! - [`presets`]: the paper's dephasing and spontaneous-emission qubit ([`SensorConfig`]).
@@ -11,6 +12,7 @@
 //!
 //! Derivations of the QFI gradient and of GRAPE are in `src/sensor/notes.md`.
 
+pub mod block;
 pub mod controls;
 pub mod dynamics;
 pub mod env;
