@@ -45,19 +45,26 @@ pub fn make_env(id: &str) -> Result<SensorEnv, EnvError> {
 impl SensorEnv {
     /// Environment for any valid configuration; its id is `sensor-<noise>`.
     pub fn new(cfg: SensorConfig) -> Result<Self, EnvError> {
-        let err = |e: super::SensorError| EnvError::Other(e.to_string());
+        let id = format!("sensor-{}", cfg.noise.name());
+        let err = |e: super::SensorError| EnvError::InvalidConfig {
+            env: id.clone(),
+            reason: e.to_string(),
+        };
         let dynamics = cfg.dynamics().map_err(err)?;
         let steps = cfg.steps().map_err(err)?;
         let f_nc = super::no_control_qfi(&cfg).map_err(err)?;
         if let Some(k) = f_nc.iter().position(|&f| f.is_nan() || f <= 0.0) {
-            return Err(EnvError::Other(format!(
-                "sensor: the uncontrolled QFI after step {} is {} — reward eq 33 divides by it",
-                k + 1,
-                f_nc[k]
-            )));
+            return Err(EnvError::InvalidConfig {
+                env: id,
+                reason: format!(
+                    "the uncontrolled QFI after step {} is {} — reward eq 33 divides by it",
+                    k + 1,
+                    f_nc[k]
+                ),
+            });
         }
         Ok(Self {
-            id: format!("sensor-{}", cfg.noise.name()),
+            id,
             cfg,
             dynamics,
             steps,
