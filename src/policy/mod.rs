@@ -9,6 +9,7 @@
 
 pub mod dist;
 pub mod mlp;
+pub mod quantum;
 
 pub use dist::ActionDist;
 

@@ -1,8 +1,9 @@
 //! Real matrix exponential and its Fréchet derivative, by scaling and squaring of a
 //! truncated Taylor series.
 //!
-//! Written generically over the nalgebra dimension `D` so that a qubit sensor runs on
-//! stack-allocated 8×8 matrices (`U8`) while any `d` runs on `Dyn`. Accuracy: the series
+//! Written generically over the nalgebra dimension `D` (fixed or `Dyn`); the sensor's
+//! propagation uses the blockwise variant in [`super::block`], this dense one is the
+//! general tool and the reference the block code is tested against. Accuracy: the series
 //! is applied to `X = A / 2^s` with `‖X‖₁ ≤ 1/4` and degree 11, whose truncation error
 //! `‖X‖^12 / 12!` is below 1.2e-16, i.e. at the level of double-precision rounding.
 //! The same recursion differentiated gives the Fréchet derivative
