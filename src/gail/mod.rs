@@ -1,1 +1,8 @@
 //! QGAIL and classical GAIL (Algorithm 1).
+//!
+//! - [`config`]: the TOML preset schema and `--set` overrides.
+//! - [`discriminator`]: D(s, a) (eq 10), its BCE loss (eq 9, 22) and reward variants (eq 16).
+//! - [`run_dir`]: run directories, metrics, summaries, checkpoints and resume.
+//! - [`plot`]: learning-curve PNGs.
+
+pub mod config;
