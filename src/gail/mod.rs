@@ -6,3 +6,6 @@
 //! - [`plot`]: learning-curve PNGs.
 
 pub mod config;
+pub mod discriminator;
+pub mod mlp;
+pub mod optim;

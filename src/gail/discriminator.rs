@@ -1,0 +1,416 @@
+//! The discriminator D(s, a) = σ(MLP(Cat(s, a))) (eq 10) and the expert reward built from it.
+//!
+//! Convention of the paper (eq 9, 22): D is trained to output 1 on the *policy's* pairs and
+//! 0 on the expert's, i.e. it maximises E_π[log D] + E_E[log(1 − D)]. With z the MLP's logit
+//! (D = σ(z)) the binary cross-entropy it minimises is
+//!
+//! ```text
+//! L(z) = mean_π softplus(−z) + mean_E softplus(z)
+//! ```
+//!
+//! and the reward variants are, per pair:
+//!
+//! | `RewardKind` | e_t                | in terms of z    | sign          |
+//! |--------------|--------------------|------------------|---------------|
+//! | `NegLogD`    | −log D (eq 16)     | softplus(−z)     | > 0 (survival bonus) |
+//! | `Logit`      | log(1−D) − log D   | −z               | either        |
+//! | `Log1mD`     | log(1−D)           | −softplus(z)     | < 0 (per-step cost) |
+//!
+//! Discrete actions enter D one-hot; continuous actions as they are. With
+//! `absorbing = true` the input gets one more column, the absorbing-state flag (see
+//! [`Pairs::push_absorbing`] and `qgail.rs`).
+
+use candle_core::{DType, Device, Result, Tensor};
+use rand::Rng as _;
+
+use super::config::{DiscConfig, RewardKind};
+use super::mlp::{Activation, Mlp};
+use super::optim::{AdamParams, GroupAdam};
+use crate::envs::{Action, Space};
+use crate::rng::Rng;
+
+/// State–action pairs in D's input encoding (row-major).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Pairs {
+    pub obs_dim: usize,
+    pub act_dim: usize,
+    /// `[len, obs_dim]`.
+    pub obs: Vec<f32>,
+    /// `[len, act_dim]`: one-hot for discrete actions.
+    pub act: Vec<f32>,
+    /// 1 for an absorbing-state pair, 0 otherwise.
+    pub absorbing: Vec<f32>,
+}
+
+impl Pairs {
+    pub fn new(obs_dim: usize, act_dim: usize) -> Self {
+        Self {
+            obs_dim,
+            act_dim,
+            ..Default::default()
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.absorbing.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.absorbing.is_empty()
+    }
+
+    /// Append an ordinary pair; `action` is encoded for `space`.
+    pub fn push(&mut self, obs: &[f64], action: &Action, space: &Space) {
+        debug_assert_eq!(obs.len(), self.obs_dim);
+        self.obs.extend(obs.iter().map(|&x| x as f32));
+        encode_action(action, space, &mut self.act);
+        self.absorbing.push(0.0);
+    }
+
+    /// Append the absorbing-state pair (zero observation and action, flag 1) that follows a
+    /// true termination.
+    pub fn push_absorbing(&mut self) {
+        self.obs.extend(std::iter::repeat_n(0.0, self.obs_dim));
+        self.act.extend(std::iter::repeat_n(0.0, self.act_dim));
+        self.absorbing.push(1.0);
+    }
+
+    /// Number of absorbing pairs.
+    pub fn num_absorbing(&self) -> usize {
+        self.absorbing.iter().filter(|&&f| f > 0.5).count()
+    }
+}
+
+/// Append the encoding of `action` (one-hot for a discrete space) to `out`.
+pub fn encode_action(action: &Action, space: &Space, out: &mut Vec<f32>) {
+    match (action, space) {
+        (Action::Discrete(a), Space::Discrete { n }) => {
+            out.extend((0..*n).map(|i| if i == *a { 1.0 } else { 0.0 }));
+        }
+        (Action::Continuous(v), _) => out.extend(v.iter().map(|&x| x as f32)),
+        (Action::Discrete(a), Space::Box { .. }) => out.push(*a as f32),
+    }
+}
+
+/// e_t from the logit z = logit D(s, a) (module table).
+pub fn reward_from_logit(kind: RewardKind, z: f64) -> f64 {
+    match kind {
+        RewardKind::NegLogD => softplus(-z),
+        RewardKind::Logit => -z,
+        RewardKind::Log1mD => -softplus(z),
+    }
+}
+
+fn softplus(x: f64) -> f64 {
+    x.max(0.0) + (-x.abs()).exp().ln_1p()
+}
+
+fn softplus_t(x: &Tensor) -> Result<Tensor> {
+    x.relu()? + (x.abs()?.neg()?.exp()? + 1.0)?.log()?
+}
+
+/// What one discriminator update reports (metrics.csv columns).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DiscStats {
+    /// BCE loss of the last step.
+    pub loss: f64,
+    /// Mean D on the expert's pairs (→ 0 when D wins).
+    pub d_expert: f64,
+    /// Mean D on the policy's pairs (→ 1 when D wins).
+    pub d_policy: f64,
+    /// Gradient norm of D's parameters at the last step (before clipping).
+    pub grad_norm: f64,
+}
+
+/// D(s, a) with its optimizer and input normalisation.
+pub struct Discriminator {
+    net: Mlp,
+    pub opt: GroupAdam,
+    obs_dim: usize,
+    act_dim: usize,
+    absorbing: bool,
+    obs_mean: Vec<f32>,
+    obs_std: Vec<f32>,
+    reward: RewardKind,
+    logit_clip: f64,
+    updates_per_iter: usize,
+    batch_size: usize,
+    dev: Device,
+}
+
+impl Discriminator {
+    /// Build D for the given pair encoding; observation normalisation statistics come from
+    /// the expert's (non-absorbing) pairs when `cfg.normalize_obs`.
+    pub fn new(cfg: &DiscConfig, expert: &Pairs, rng: &mut Rng, dev: &Device) -> Result<Self> {
+        let (obs_dim, act_dim) = (expert.obs_dim, expert.act_dim);
+        let in_dim = obs_dim + act_dim + usize::from(cfg.absorbing);
+        let mut sizes = vec![in_dim];
+        sizes.extend(&cfg.hidden);
+        sizes.push(1);
+        let act = Activation::parse(&cfg.activation).ok_or_else(|| {
+            candle_core::Error::Msg(format!("disc.activation `{}`", cfg.activation))
+        })?;
+        let net = Mlp::new(&sizes, act, 0.1, rng, dev)?;
+        let mut p = AdamParams::adam(cfg.lr);
+        p.weight_decay = cfg.weight_decay;
+        let opt = GroupAdam::new("disc", net.vars(), p)?;
+        let (mut obs_mean, mut obs_std) = (vec![0f32; obs_dim], vec![1f32; obs_dim]);
+        if cfg.normalize_obs {
+            (obs_mean, obs_std) = obs_stats(expert);
+        }
+        Ok(Self {
+            net,
+            opt,
+            obs_dim,
+            act_dim,
+            absorbing: cfg.absorbing,
+            obs_mean,
+            obs_std,
+            reward: cfg.reward,
+            logit_clip: cfg.logit_clip,
+            updates_per_iter: cfg.updates_per_iter,
+            batch_size: cfg.batch_size,
+            dev: dev.clone(),
+        })
+    }
+
+    /// The network (for checkpoints and parameter counts).
+    pub fn net(&self) -> &Mlp {
+        &self.net
+    }
+
+    /// Input matrix `[len, in_dim]`: normalised observation, action encoding, absorbing flag.
+    pub fn features(&self, pairs: &Pairs) -> Result<Tensor> {
+        if pairs.obs_dim != self.obs_dim || pairs.act_dim != self.act_dim {
+            candle_core::bail!(
+                "pairs have obs/act dims {}/{}, the discriminator expects {}/{}",
+                pairs.obs_dim,
+                pairs.act_dim,
+                self.obs_dim,
+                self.act_dim
+            );
+        }
+        let width = self.obs_dim + self.act_dim + usize::from(self.absorbing);
+        let mut x = Vec::with_capacity(pairs.len() * width);
+        for i in 0..pairs.len() {
+            let absorbing = pairs.absorbing[i] > 0.5;
+            for j in 0..self.obs_dim {
+                let v = pairs.obs[i * self.obs_dim + j];
+                x.push(if absorbing {
+                    0.0
+                } else {
+                    (v - self.obs_mean[j]) / self.obs_std[j]
+                });
+            }
+            x.extend_from_slice(&pairs.act[i * self.act_dim..(i + 1) * self.act_dim]);
+            if self.absorbing {
+                x.push(pairs.absorbing[i]);
+            }
+        }
+        Tensor::from_vec(x, (pairs.len(), width), &self.dev)
+    }
+
+    /// Logits z = logit D for a feature matrix, shape `[N]`.
+    pub fn logits(&self, x: &Tensor) -> Result<Tensor> {
+        self.net.forward(x)?.squeeze(1)
+    }
+
+    /// BCE loss (eq 22 negated) and the mean D on each side.
+    pub fn loss(&self, policy_x: &Tensor, expert_x: &Tensor) -> Result<(Tensor, f64, f64)> {
+        let zp = self.logits(policy_x)?;
+        let ze = self.logits(expert_x)?;
+        let loss = (softplus_t(&zp.neg()?)?.mean_all()? + softplus_t(&ze)?.mean_all()?)?;
+        let mean_d = |z: &Tensor| -> Result<f64> {
+            candle_nn::ops::sigmoid(&z.detach())?
+                .mean_all()?
+                .to_dtype(DType::F64)?
+                .to_scalar::<f64>()
+        };
+        Ok((loss, mean_d(&zp)?, mean_d(&ze)?))
+    }
+
+    /// `updates_per_iter` Adam steps on minibatches of `batch_size` pairs drawn (with
+    /// replacement) from each side (Algorithm 1, line 3).
+    pub fn update(&mut self, policy: &Pairs, expert: &Pairs, rng: &mut Rng) -> Result<DiscStats> {
+        let px = self.features(policy)?;
+        let ex = self.features(expert)?;
+        let mut stats = DiscStats::default();
+        for _ in 0..self.updates_per_iter {
+            let pi = sample_idx(policy.len(), self.batch_size, rng, &self.dev)?;
+            let ei = sample_idx(expert.len(), self.batch_size, rng, &self.dev)?;
+            let (loss, d_policy, d_expert) =
+                self.loss(&px.index_select(&pi, 0)?, &ex.index_select(&ei, 0)?)?;
+            let grads = loss.backward()?;
+            let grad_norm = self.opt.step(&grads)?;
+            stats = DiscStats {
+                loss: loss.to_dtype(DType::F64)?.to_scalar::<f64>()?,
+                d_expert,
+                d_policy,
+                grad_norm,
+            };
+        }
+        Ok(stats)
+    }
+
+    /// Expert reward e_t for each pair.
+    pub fn reward(&self, pairs: &Pairs) -> Result<Vec<f32>> {
+        if pairs.is_empty() {
+            return Ok(Vec::new());
+        }
+        let z = self
+            .logits(&self.features(pairs)?)?
+            .to_dtype(DType::F64)?
+            .to_vec1::<f64>()?;
+        let c = self.logit_clip;
+        Ok(z.into_iter()
+            .map(|z| {
+                let z = if c > 0.0 { z.clamp(-c, c) } else { z };
+                reward_from_logit(self.reward, z) as f32
+            })
+            .collect())
+    }
+
+    /// Reward of the absorbing state (only meaningful with `absorbing = true`).
+    pub fn absorbing_reward(&self) -> Result<f32> {
+        let mut p = Pairs::new(self.obs_dim, self.act_dim);
+        p.push_absorbing();
+        Ok(self.reward(&p)?[0])
+    }
+
+    /// Normalisation statistics (saved in checkpoints so evaluation of rewards is reproducible).
+    pub fn obs_stats(&self) -> (&[f32], &[f32]) {
+        (&self.obs_mean, &self.obs_std)
+    }
+
+    /// Restore normalisation statistics from a checkpoint.
+    pub fn set_obs_stats(&mut self, mean: Vec<f32>, std: Vec<f32>) {
+        self.obs_mean = mean;
+        self.obs_std = std;
+    }
+}
+
+fn sample_idx(len: usize, n: usize, rng: &mut Rng, dev: &Device) -> Result<Tensor> {
+    let idx: Vec<u32> = (0..n).map(|_| rng.random_range(0..len) as u32).collect();
+    Tensor::from_vec(idx, n, dev)
+}
+
+/// Mean and standard deviation of the non-absorbing observations (std floored at 1e-6 → 1).
+fn obs_stats(p: &Pairs) -> (Vec<f32>, Vec<f32>) {
+    let d = p.obs_dim;
+    let (mut sum, mut sq, mut n) = (vec![0f64; d], vec![0f64; d], 0f64);
+    for i in 0..p.len() {
+        if p.absorbing[i] > 0.5 {
+            continue;
+        }
+        n += 1.0;
+        for j in 0..d {
+            let v = p.obs[i * d + j] as f64;
+            sum[j] += v;
+            sq[j] += v * v;
+        }
+    }
+    let n = n.max(1.0);
+    let mean: Vec<f64> = sum.iter().map(|s| s / n).collect();
+    let std: Vec<f32> = sq
+        .iter()
+        .zip(&mean)
+        .map(|(s, m)| {
+            let s = (s / n - m * m).max(0.0).sqrt();
+            if s < 1e-6 {
+                1.0
+            } else {
+                s as f32
+            }
+        })
+        .collect();
+    (mean.into_iter().map(|m| m as f32).collect(), std)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn toy() -> (Pairs, Pairs) {
+        // Expert always pushes right in state x>0, the policy always pushes left.
+        let space = Space::Discrete { n: 2 };
+        let (mut e, mut p) = (Pairs::new(1, 2), Pairs::new(1, 2));
+        for i in 0..64 {
+            let x = [i as f64 / 64.0];
+            e.push(&x, &Action::Discrete(1), &space);
+            p.push(&x, &Action::Discrete(0), &space);
+        }
+        (p, e)
+    }
+
+    #[test]
+    fn reward_variants_closed_form() {
+        // D = σ(z) = 0.25 ⇒ z = ln(1/3).
+        let z = (1.0f64 / 3.0).ln();
+        assert!((reward_from_logit(RewardKind::NegLogD, z) - -(0.25f64).ln()).abs() < 1e-12);
+        assert!(
+            (reward_from_logit(RewardKind::Logit, z) - (0.75f64.ln() - 0.25f64.ln())).abs() < 1e-12
+        );
+        assert!((reward_from_logit(RewardKind::Log1mD, z) - 0.75f64.ln()).abs() < 1e-12);
+        // Large |z| stays finite.
+        assert!(reward_from_logit(RewardKind::NegLogD, -800.0).is_finite());
+        assert!(reward_from_logit(RewardKind::Log1mD, 800.0).is_finite());
+    }
+
+    #[test]
+    fn bce_loss_on_toy_batch_matches_hand_value_and_training_separates() -> Result<()> {
+        let dev = Device::Cpu;
+        let (p, e) = toy();
+        let cfg = DiscConfig {
+            hidden: vec![16],
+            batch_size: 64,
+            updates_per_iter: 200,
+            lr: 1e-2,
+            ..Default::default()
+        };
+        let mut d = Discriminator::new(&cfg, &e, &mut crate::rng::rng(0), &dev)?;
+        let (px, ex) = (d.features(&p)?, d.features(&e)?);
+        // Loss by hand from the logits.
+        let zp = d.logits(&px)?.to_vec1::<f32>()?;
+        let ze = d.logits(&ex)?.to_vec1::<f32>()?;
+        let sp = |x: f32| softplus(x as f64);
+        let want = zp.iter().map(|&z| sp(-z)).sum::<f64>() / 64.0
+            + ze.iter().map(|&z| sp(z)).sum::<f64>() / 64.0;
+        let (loss, _, _) = d.loss(&px, &ex)?;
+        assert!((loss.to_scalar::<f32>()? as f64 - want).abs() < 1e-5);
+        // Near initialisation D ≈ ½ so the loss is ≈ 2 ln 2.
+        assert!((want - 2.0 * 2f64.ln()).abs() < 0.2, "{want}");
+        let stats = d.update(&p, &e, &mut crate::rng::rng(1))?;
+        assert!(stats.loss < 0.1, "{stats:?}");
+        assert!(stats.d_policy > 0.9 && stats.d_expert < 0.1, "{stats:?}");
+        // Expert-like pairs now earn more than policy pairs, under every variant.
+        let re = d.reward(&e)?;
+        let rp = d.reward(&p)?;
+        assert!(re.iter().sum::<f32>() > rp.iter().sum::<f32>());
+        assert!(
+            re.iter().chain(&rp).all(|&r| r >= 0.0),
+            "−log D is positive"
+        );
+        Ok(())
+    }
+
+    #[test]
+    fn absorbing_pairs_get_their_own_column() -> Result<()> {
+        let dev = Device::Cpu;
+        let (mut p, mut e) = toy();
+        e.push_absorbing();
+        p.push_absorbing();
+        let cfg = DiscConfig {
+            hidden: vec![8],
+            absorbing: true,
+            ..Default::default()
+        };
+        let d = Discriminator::new(&cfg, &e, &mut crate::rng::rng(0), &dev)?;
+        let x = d.features(&p)?;
+        assert_eq!(x.dims(), &[65, 4]);
+        let last = x.get(64)?.to_vec1::<f32>()?;
+        assert_eq!(last, vec![0.0, 0.0, 0.0, 1.0]);
+        assert_eq!(p.num_absorbing(), 1);
+        assert!(d.absorbing_reward()?.is_finite());
+        Ok(())
+    }
+}
