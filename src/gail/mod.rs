@@ -9,3 +9,5 @@ pub mod config;
 pub mod discriminator;
 pub mod mlp;
 pub mod optim;
+pub mod plot;
+pub mod run_dir;
