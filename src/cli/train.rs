@@ -1,17 +1,181 @@
-//! `qgail train` and `qgail eval` (placeholder until the QGAIL issue lands).
+//! `qgail train` (QGAIL or classical GAIL from a preset) and `qgail eval` (a run's checkpoint).
 
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
 use clap::Args;
 
-#[derive(Debug, Args)]
-pub struct TrainArgs {}
+use crate::gail::config::GailConfig;
+use crate::gail::expert::load_expert;
+use crate::gail::policies::build_policy;
+use crate::gail::qgail::{evaluate, load_policy};
+use crate::gail::run_dir::RunDir;
+use crate::gail::runner::{make_env, train};
 
+/// Train QGAIL or classical GAIL.
 #[derive(Debug, Args)]
-pub struct EvalArgs {}
-
-pub fn run(_args: TrainArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`qgail train` is not built yet")
+pub struct TrainArgs {
+    /// Preset TOML (see `configs/`; every key is documented in `src/gail/config.rs`).
+    #[arg(long, default_value = "configs/cartpole_qgail.toml")]
+    pub config: PathBuf,
+    /// Seed (overrides the preset's `seed`).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Override a preset key, e.g. `--set ppo.epochs=10 --set policy.layers=3`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Parent directory of run directories.
+    #[arg(long, default_value = "runs")]
+    pub out_dir: PathBuf,
+    /// Continue the run in this directory from its last checkpoint (its config is reused).
+    #[arg(long, value_name = "RUN_DIR")]
+    pub resume: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
-pub fn eval(_args: EvalArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`qgail eval` is not built yet")
+/// Evaluate a trained run's checkpoint on the true reward.
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// Run directory (holds `config.toml` and `checkpoint.safetensors`).
+    #[arg(long = "run", value_name = "DIR")]
+    pub run: PathBuf,
+    /// Evaluation episodes.
+    #[arg(long, default_value_t = 100)]
+    pub episodes: usize,
+    /// Seed of the evaluation episodes.
+    #[arg(long, default_value_t = 12345)]
+    pub seed: u64,
+    /// Sample actions instead of taking the most likely one.
+    #[arg(long)]
+    pub stochastic: bool,
+}
+
+/// Make sure the preset's expert file exists, generating it with the task's expert if not.
+fn ensure_expert(cfg: &GailConfig) -> Result<()> {
+    let path = Path::new(&cfg.expert);
+    if path.is_file() {
+        return Ok(());
+    }
+    bail!(
+        "expert file {} not found; record it with `qgail expert --env {} --episodes 100 --out {}`",
+        path.display(),
+        cfg.env,
+        path.display()
+    )
+}
+
+pub fn run(args: TrainArgs) -> Result<()> {
+    let (cfg, run, resume) = match &args.resume {
+        Some(dir) => {
+            if !args.sets.is_empty() || args.seed.is_some() {
+                bail!("--resume continues a run with its saved config; --set and --seed are not allowed with it");
+            }
+            let run = RunDir::open(dir)?;
+            if !run.has_checkpoint() {
+                bail!(
+                    "{} has no checkpoint yet; start a new run instead",
+                    dir.display()
+                );
+            }
+            (run.read_config()?, run, true)
+        }
+        None => {
+            let mut cfg = GailConfig::load(&args.config.to_string_lossy(), &args.sets)?;
+            if let Some(seed) = args.seed {
+                cfg.seed = seed;
+            }
+            let run = RunDir::create(&args.out_dir, &cfg.env, &cfg.algo, cfg.seed)?;
+            run.write_config(&cfg)?;
+            (cfg, run, false)
+        }
+    };
+    ensure_expert(&cfg)?;
+    let probe = make_env(&cfg.env)?;
+    let expert = load_expert(
+        Path::new(&cfg.expert),
+        &cfg.env,
+        probe.observation_space().dim(),
+        &probe.action_space(),
+        cfg.expert_episodes,
+        cfg.disc.absorbing,
+    )?;
+    if !args.quiet {
+        eprintln!(
+            "{}: imitating {} expert episodes (mean return {:.1}) from {}; run directory {}",
+            cfg.env,
+            expert.episodes,
+            expert.mean_return,
+            cfg.expert,
+            run.path.display()
+        );
+    }
+    let s = train(&cfg, expert.pairs, &run, resume, !args.quiet)?;
+    let to_target = match (s.seconds_to_target, s.steps_to_target) {
+        (Some(t), Some(n)) => format!("target {} reached after {t:.1} s, {n} steps", s.target),
+        _ => format!("target {} not reached", s.target),
+    };
+    let qfi = s
+        .final_qfi
+        .map(|q| format!(", final QFI {q:.4}"))
+        .unwrap_or_default();
+    println!(
+        "{} {} seed {}: mean return {:.2} ± {:.2} over {} episodes{qfi}; {to_target}; {} iterations, {} steps, {:.1} s; {}",
+        s.env,
+        s.algo,
+        s.seed,
+        s.mean_return,
+        s.std_return,
+        s.eval_episodes,
+        s.iterations,
+        s.env_steps,
+        s.wall_seconds,
+        run.path.display()
+    );
+    Ok(())
+}
+
+pub fn eval(args: EvalArgs) -> Result<()> {
+    if args.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let run = RunDir::open(&args.run)?;
+    let cfg = run.read_config()?;
+    let (map, meta) = run.load_checkpoint()?;
+    let probe = make_env(&cfg.env)?;
+    let mut rng = crate::rng::stream(cfg.seed, 1001);
+    let policy = build_policy(
+        &cfg,
+        probe.observation_space().dim(),
+        &probe.action_space(),
+        &mut rng,
+        &candle_core::Device::Cpu,
+    )?;
+    load_policy(policy.as_ref(), &|k| map.get(k).cloned())
+        .context("loading the policy from the checkpoint")?;
+    let make = || make_env(&cfg.env);
+    let (r, q) = evaluate(
+        policy.as_ref(),
+        &make,
+        args.episodes,
+        args.seed,
+        !args.stochastic,
+    )?;
+    let mean = r.iter().sum::<f64>() / r.len() as f64;
+    let std = (r.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / r.len() as f64).sqrt();
+    let q: Vec<f64> = q.into_iter().filter(|x| x.is_finite()).collect();
+    let qfi = if q.is_empty() {
+        String::new()
+    } else {
+        format!(
+            ", mean final QFI {:.4}",
+            q.iter().sum::<f64>() / q.len() as f64
+        )
+    };
+    println!(
+        "{} {} (checkpoint at iteration {}): mean return {mean:.2} ± {std:.2} over {} episodes{qfi}",
+        cfg.env, cfg.algo, meta.iteration, args.episodes
+    );
+    Ok(())
 }

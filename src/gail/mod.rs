@@ -7,7 +7,11 @@
 
 pub mod config;
 pub mod discriminator;
+pub mod expert;
 pub mod mlp;
 pub mod optim;
 pub mod plot;
+pub mod policies;
+pub mod qgail;
 pub mod run_dir;
+pub mod runner;

@@ -91,13 +91,11 @@ pub struct CheckpointMeta {
     pub iteration: usize,
     pub env_steps: u64,
     pub wall_s: f64,
-    /// Seed, stream and word position of the training RNG.
-    pub rng: (u64, u64, u128),
+    /// Seed bytes, stream and word position of the training RNG.
+    pub rng: (Vec<u8>, u64, u128),
     pub seconds_to_target: Option<f64>,
     pub steps_to_target: Option<u64>,
     pub iteration_to_target: Option<usize>,
-    /// Running reward-normalisation statistics, if used.
-    pub reward_stats: Option<(f64, f64, f64)>,
 }
 
 /// A run directory on disk.
@@ -363,7 +361,7 @@ mod tests {
         let meta = CheckpointMeta {
             iteration: 7,
             env_steps: 700,
-            rng: (1, 2, 1u128 << 70),
+            rng: (vec![7; 32], 2, 1u128 << 70),
             ..Default::default()
         };
         run.save_checkpoint(vec![("w".into(), t)], &meta)?;
