@@ -118,8 +118,23 @@ pub struct PolicyConfig {
     pub train_scaling: bool,
     /// Softmax inverse temperature β (eq 6).
     pub beta: f64,
-    /// Finite-shot estimation of expectation values (0 = exact expectation).
+    /// Observables measured by the circuit, one per entry of **h** (eq 5), in the
+    /// simulator's text form (`ZZZZ`, `Z0 Z1`, `0.5*X0 + Z1`). Table D1 / appendix E:
+    /// CartPole `ZZZZ`, MountainCar `ZZ`, Acrobot `ZZZZZZ`, sensor `Z0` … `Z7`.
+    pub observables: Vec<String>,
+    /// Entangling gate: `cz`, `cnot` or `zz` (trainable RZZ angles, group `ent`).
+    pub entangler: String,
+    /// Entangling pairs: `linear`, `circular` or `full`.
+    pub topology: String,
+    /// `paper` (L variational layers, L−1 encodings between them, eq 2) or `encode-first`
+    /// (an encoding before every variational layer; needed for L = 1).
+    pub convention: String,
+    /// Circuit gradient: `adjoint` (exact) or `param-shift` (eq 21).
+    pub grad_method: String,
+    /// Finite-shot estimation of expectation values and gradients (0 = exact expectation).
     pub shots: usize,
+    /// Half-width of the uniform initialisation of the observable weights w.
+    pub out_init: f64,
     /// Hidden sizes of the MLP policy, or of the CQC's classical front end.
     pub hidden: Vec<usize>,
     /// Activation of MLP hidden layers: `tanh` or `relu`.
@@ -242,7 +257,13 @@ impl Default for PolicyConfig {
             qubits: 0,
             train_scaling: true,
             beta: 1.0,
+            observables: vec!["ZZZZ".into()],
+            entangler: "cz".into(),
+            topology: "circular".into(),
+            convention: "paper".into(),
+            grad_method: "adjoint".into(),
             shots: 0,
+            out_init: 1.0,
             hidden: vec![256, 128],
             activation: "tanh".into(),
             log_std_init: -0.5,
@@ -669,5 +690,10 @@ mod tests {
         );
         let e = GailConfig::from_toml_str("", "t", &["policy.activation=gelu".into()]).unwrap_err();
         assert!(e.to_string().contains("policy.activation"));
+        let e = GailConfig::from_toml_str("[policy]\nkind = \"cqc\"\n", "t", &[]).unwrap_err();
+        assert!(
+            e.to_string().starts_with("config key `policy.qubits`"),
+            "{e}"
+        );
     }
 }

@@ -1,5 +1,5 @@
-//! Building the policy named by a preset: `qc` and `cqc` (quantum, from
-//! [`crate::policy::quantum`]) or `mlp` (the classical GAIL baseline, defined here).
+//! Building the policy named by a preset: `qc` ([`QuantumPolicy`]), `cqc` (MLP → VQC →
+//! linear, defined here) or `mlp` (the classical GAIL baseline, defined here).
 //!
 //! Whatever the kind, the GAIL loop only sees `Box<dyn Policy>` and its named
 //! [`ParamGroup`]s; [`group_lr`] maps each group name to its learning rate (table D1:
@@ -10,7 +10,9 @@ use candle_core::{Device, Result, Tensor, Var};
 use super::config::{GailConfig, PolicyKind};
 use super::mlp::{Activation, Mlp};
 use crate::envs::Space;
+use crate::policy::quantum::{Head, QuantumPolicy, QuantumPolicyConfig};
 use crate::policy::{ActionDist, ParamGroup, Policy};
+use crate::quantum::{AnsatzConfig, GradMethod};
 use crate::rng::Rng;
 
 /// A classical MLP policy: categorical logits, or a Gaussian mean with a state-independent
@@ -93,17 +95,109 @@ pub fn build_policy(
     }
 }
 
+/// The CQC policy (appendix D, figure D4): a classical MLP maps the observation to
+/// `qubits` features, the VQC encodes them (eq 4) and its weighted observables give the
+/// action head (eq 5–7). The front end's parameters form the group `pre`.
+pub struct CqcPolicy {
+    pre: Mlp,
+    quantum: QuantumPolicy,
+}
+
+impl Policy for CqcPolicy {
+    fn dist(&self, obs: &Tensor) -> Result<ActionDist> {
+        self.quantum.dist(&self.pre.forward(obs)?)
+    }
+
+    fn param_groups(&self) -> Vec<ParamGroup> {
+        let mut g = vec![ParamGroup::new("pre", self.pre.vars())];
+        g.extend(self.quantum.param_groups());
+        g
+    }
+}
+
+fn parse_enum<T: serde::de::DeserializeOwned>(key: &str, value: &str) -> anyhow::Result<T> {
+    serde_json::from_value(serde_json::Value::String(value.into()))
+        .map_err(|_| anyhow::anyhow!("config key `{key}`: unknown value `{value}`"))
+}
+
+/// The circuit and head of the QC / CQC policy from the preset.
+pub fn quantum_config(
+    cfg: &GailConfig,
+    inputs: usize,
+    action: &Space,
+    seed: u64,
+) -> anyhow::Result<QuantumPolicyConfig> {
+    let p = &cfg.policy;
+    let circuit = AnsatzConfig {
+        qubits: inputs,
+        layers: p.layers,
+        convention: parse_enum("policy.convention", &p.convention)?,
+        entangler: parse_enum("policy.entangler", &p.entangler)?,
+        topology: parse_enum("policy.topology", &p.topology)?,
+        final_entangler: None,
+        observables: p.observables.clone(),
+        freeze_lambda: !p.train_scaling,
+        lambda_value: 1.0,
+    };
+    let head = match action {
+        Space::Discrete { .. } => Head::Softmax { beta: p.beta },
+        Space::Box { .. } => Head::Gaussian {
+            log_std_init: p.log_std_init,
+        },
+    };
+    let method = if p.shots > 0 {
+        GradMethod::Shots {
+            shots: p.shots as u64,
+            seed,
+        }
+    } else {
+        GradMethod::parse(&p.grad_method)
+            .map_err(|e| anyhow::anyhow!("config key `policy.grad_method`: {e}"))?
+    };
+    Ok(QuantumPolicyConfig {
+        circuit,
+        head,
+        n_actions: action.dim(),
+        method,
+        out_init: p.out_init,
+        seed,
+    })
+}
+
 fn quantum_policy(
     cfg: &GailConfig,
-    _obs_dim: usize,
-    _action: &Space,
-    _rng: &mut Rng,
-    _dev: &Device,
+    obs_dim: usize,
+    action: &Space,
+    rng: &mut Rng,
+    dev: &Device,
 ) -> anyhow::Result<Box<dyn Policy>> {
-    anyhow::bail!(
-        "policy.kind = `{:?}` needs the quantum policy layer, which this build does not have yet; use policy.kind = \"mlp\"",
-        cfg.policy.kind
-    )
+    let p = &cfg.policy;
+    let seed: u64 = rand::Rng::random(rng);
+    let qubits = if p.kind == PolicyKind::Qc {
+        if p.qubits == 0 {
+            obs_dim
+        } else {
+            p.qubits
+        }
+    } else {
+        p.qubits
+    };
+    if p.kind == PolicyKind::Qc && qubits != obs_dim {
+        anyhow::bail!("config key `policy.qubits`: the QC policy encodes observation i on qubit i, so it needs {obs_dim} qubits for {}, got {qubits} (use kind = \"cqc\" to compress)", cfg.env);
+    }
+    let qc = quantum_config(cfg, qubits, action, seed)?;
+    let quantum =
+        QuantumPolicy::new(&qc, dev).map_err(|e| anyhow::anyhow!("quantum policy: {e}"))?;
+    if p.kind == PolicyKind::Qc {
+        return Ok(Box::new(quantum));
+    }
+    let act = Activation::parse(&p.activation)
+        .ok_or_else(|| anyhow::anyhow!("policy.activation `{}`", p.activation))?;
+    let mut sizes = vec![obs_dim];
+    sizes.extend(&p.hidden);
+    sizes.push(qubits);
+    let pre = Mlp::new(&sizes, act, 1.0, rng, dev)?;
+    Ok(Box::new(CqcPolicy { pre, quantum }))
 }
 
 /// Learning rate, element-wise clip and norm bound of a policy parameter group.
