@@ -6,7 +6,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 
 use crate::gail::config::GailConfig;
-use crate::gail::expert::load_expert;
+use crate::gail::expert::{ensure_expert, load_expert};
 use crate::gail::policies::build_policy;
 use crate::gail::qgail::{evaluate, load_policy};
 use crate::gail::run_dir::RunDir;
@@ -52,20 +52,6 @@ pub struct EvalArgs {
     pub stochastic: bool,
 }
 
-/// Make sure the preset's expert file exists, generating it with the task's expert if not.
-fn ensure_expert(cfg: &GailConfig) -> Result<()> {
-    let path = Path::new(&cfg.expert);
-    if path.is_file() {
-        return Ok(());
-    }
-    bail!(
-        "expert file {} not found; record it with `qgail expert --env {} --episodes 100 --out {}`",
-        path.display(),
-        cfg.env,
-        path.display()
-    )
-}
-
 pub fn run(args: TrainArgs) -> Result<()> {
     let (cfg, run, resume) = match &args.resume {
         Some(dir) => {
@@ -91,7 +77,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
             (cfg, run, false)
         }
     };
-    ensure_expert(&cfg)?;
+    ensure_expert(&cfg, args.quiet)?;
     let probe = make_env(&cfg.env)?;
     let expert = load_expert(
         Path::new(&cfg.expert),

@@ -72,8 +72,13 @@ pub struct GailConfig {
     pub seed: u64,
     /// Expert demonstrations (`.npz`); generated with the task's expert if missing.
     pub expert: String,
-    /// Number of expert episodes used (0 = all in the file). The paper uses 100.
+    /// Number of expert episodes used (0 = all in the file; also how many are recorded when
+    /// the file is generated). The paper uses 100.
     pub expert_episodes: usize,
+    /// Expert that records a missing `expert` file: `auto` (the paper's: PPO for CartPole
+    /// and Acrobot, DQN for MountainCar, A3C+PPO for the sensor), `ppo`, `dqn`, `a3c-ppo`
+    /// or `grape` (sensor only).
+    pub expert_algo: String,
     /// Training iterations of Algorithm 1 (table D1: 500).
     pub iterations: usize,
     /// Parallel environment copies used to collect each batch.
@@ -230,6 +235,7 @@ impl Default for GailConfig {
             seed: 0,
             expert: "experts/CartPole-v1.npz".into(),
             expert_episodes: 100,
+            expert_algo: "auto".into(),
             iterations: 500,
             num_envs: 8,
             steps_per_iter: 2048,
@@ -454,6 +460,7 @@ impl GailConfig {
 
 /// String keys whose values come from a fixed list (serde enums).
 const ENUMS: &[(&str, &[&str])] = &[
+    ("expert_algo", &["auto", "ppo", "dqn", "a3c-ppo", "grape"]),
     ("policy.kind", &["qc", "cqc", "mlp"]),
     ("disc.reward", &["neg_log_d", "logit", "log1m_d"]),
 ];

@@ -1,19 +1,25 @@
 //! Expert demonstrations as the discriminator sees them.
 //!
-//! Reads the `.npz` schema of `qgail expert` (observations `[N, obs_dim]`, actions `[N]` or
-//! `[N, act_dim]`, episode boundaries, per-episode returns and the environment id) and turns
-//! the first `episodes` episodes into [`Pairs`], with one absorbing pair after every episode
-//! that truly terminated (not truncated by the time limit) when absorbing states are on.
+//! Reads the `.npz` schema of `qgail expert` ([`Demonstrations`], `docs/expert-npz.md`),
+//! checks it was recorded on the environment being trained, and turns the first `episodes`
+//! episodes into [`Pairs`], with one absorbing pair after every episode that truly
+//! terminated when absorbing states are on. The schema has no per-episode termination
+//! flag, so an episode counts as terminated when it is shorter than the task's time limit
+//! ([`time_limit`]); episodes of the sensor always run to the horizon (truncated).
+//!
+//! [`ensure_expert`] records the file first if it is missing, with the task's expert
+//! (`expert_algo`, or the paper's choice: PPO for CartPole-v1 and Acrobot-v1, DQN for
+//! MountainCar-v0, A3C+PPO for the sensor).
 
-use std::fs::File;
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use ndarray::{Array1, Array2, Ix1, Ix2, OwnedRepr};
-use ndarray_npy::NpzReader;
 
+use super::config::GailConfig;
 use super::discriminator::Pairs;
-use crate::envs::{Action, Space};
+use crate::cli::expert::{ExpertAlgo, ExpertArgs};
+use crate::envs::Space;
+use crate::rl::demos::Demonstrations;
 
 /// Loaded demonstrations.
 #[derive(Clone, Debug)]
@@ -27,42 +33,72 @@ pub struct ExpertData {
     pub terminated: usize,
 }
 
-fn read_f64_2(npz: &mut NpzReader<File>, name: &str) -> Result<Array2<f64>> {
-    if let Ok(a) = npz.by_name::<OwnedRepr<f64>, Ix2>(name) {
-        return Ok(a);
+/// Gymnasium's time limit of a classic-control task (`None` for the sensor, whose episodes
+/// always run to the horizon).
+pub fn time_limit(env_id: &str) -> Option<usize> {
+    match env_id {
+        "CartPole-v1" | "Acrobot-v1" => Some(500),
+        "MountainCar-v0" => Some(200),
+        _ => None,
     }
-    let a = npz
-        .by_name::<OwnedRepr<f32>, Ix2>(name)
-        .with_context(|| format!("array `{name}` (2-D float)"))?;
-    Ok(a.mapv(f64::from))
 }
 
-fn read_f64_1(npz: &mut NpzReader<File>, name: &str) -> Result<Array1<f64>> {
-    if let Ok(a) = npz.by_name::<OwnedRepr<f64>, Ix1>(name) {
-        return Ok(a);
+/// The expert algorithm the paper uses for a task (section 5, table D1).
+pub fn default_expert_algo(env_id: &str) -> ExpertAlgo {
+    match env_id {
+        "MountainCar-v0" => ExpertAlgo::Dqn,
+        id if id.starts_with("sensor") => ExpertAlgo::A3cPpo,
+        _ => ExpertAlgo::Ppo,
     }
-    if let Ok(a) = npz.by_name::<OwnedRepr<f32>, Ix1>(name) {
-        return Ok(a.mapv(f64::from));
-    }
-    if let Ok(a) = npz.by_name::<OwnedRepr<i64>, Ix1>(name) {
-        return Ok(a.mapv(|x| x as f64));
-    }
-    let a = npz
-        .by_name::<OwnedRepr<i32>, Ix1>(name)
-        .with_context(|| format!("array `{name}` (1-D number)"))?;
-    Ok(a.mapv(f64::from))
 }
 
-fn read_bool_1(npz: &mut NpzReader<File>, name: &str) -> Result<Vec<bool>> {
-    if let Ok(a) = npz.by_name::<OwnedRepr<bool>, Ix1>(name) {
-        return Ok(a.to_vec());
+/// Record the preset's expert file with `qgail expert` if it does not exist yet.
+pub fn ensure_expert(cfg: &GailConfig, quiet: bool) -> Result<()> {
+    let path = Path::new(&cfg.expert);
+    if path.is_file() {
+        return Ok(());
     }
-    Ok(read_f64_1(npz, name)?.iter().map(|&x| x != 0.0).collect())
-}
-
-fn read_text(npz: &mut NpzReader<File>, name: &str) -> Option<String> {
-    let a = npz.by_name::<OwnedRepr<u8>, Ix1>(name).ok()?;
-    String::from_utf8(a.to_vec()).ok()
+    let algo = match cfg.expert_algo.as_str() {
+        "auto" => default_expert_algo(&cfg.env),
+        "ppo" => ExpertAlgo::Ppo,
+        "dqn" => ExpertAlgo::Dqn,
+        "a3c-ppo" => ExpertAlgo::A3cPpo,
+        "grape" => ExpertAlgo::Grape,
+        other => bail!("config key `expert_algo`: unknown expert `{other}`"),
+    };
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    if !quiet {
+        eprintln!(
+            "{}: expert file {} is missing; recording it with `qgail expert --algo {}`",
+            cfg.env,
+            path.display(),
+            algo.name()
+        );
+    }
+    let episodes = if cfg.expert_episodes == 0 {
+        100
+    } else {
+        cfg.expert_episodes
+    };
+    let args = ExpertArgs {
+        env: cfg.env.clone(),
+        algo,
+        episodes,
+        out: path.to_path_buf(),
+        seed: cfg.seed,
+        from: None,
+        set: Vec::new(),
+        stochastic: false,
+        quiet,
+    };
+    crate::cli::expert::run(args)
+        .with_context(|| format!("recording the expert for {}", cfg.env))?;
+    if !path.is_file() {
+        bail!("`qgail expert` did not write {}", path.display());
+    }
+    Ok(())
 }
 
 /// Load `path` for environment `env_id` with the given spaces.
@@ -77,143 +113,73 @@ pub fn load_expert(
     max_episodes: usize,
     absorbing: bool,
 ) -> Result<ExpertData> {
-    let file =
-        File::open(path).with_context(|| format!("cannot open expert file {}", path.display()))?;
-    let mut npz = NpzReader::new(file)
-        .with_context(|| format!("{} is not an .npz archive", path.display()))?;
-    let names = npz
-        .names()
-        .with_context(|| format!("cannot list {}", path.display()))?;
-    let has = |n: &str| names.iter().any(|x| x == n || x == &format!("{n}.npy"));
-    let file_env = read_text(&mut npz, "env_id").unwrap_or_default();
-    if !file_env.is_empty() && file_env != env_id {
-        bail!("expert file {} holds demonstrations for `{file_env}`, but the config trains `{env_id}`", path.display());
+    let demos = Demonstrations::load(path)?;
+    if demos.env_id != env_id {
+        bail!(
+            "expert file {} holds demonstrations for `{}`, but the config trains `{env_id}`",
+            path.display(),
+            demos.env_id
+        );
     }
-    let obs = read_f64_2(&mut npz, "observations")
-        .with_context(|| format!("expert file {}", path.display()))?;
-    if obs.ncols() != obs_dim {
+    if demos.obs_dim != obs_dim {
         bail!(
             "expert file {}: observations have {} columns, {env_id} observations have {obs_dim}",
             path.display(),
-            obs.ncols()
-        );
-    }
-    let n = obs.nrows();
-    let actions: Vec<Action> = match action {
-        Space::Discrete { n: k } => {
-            let a = read_f64_1(&mut npz, "actions")
-                .with_context(|| format!("expert file {}", path.display()))?;
-            let mut out = Vec::with_capacity(a.len());
-            for &x in &a {
-                if x < 0.0 || x >= *k as f64 || x.fract() != 0.0 {
-                    bail!(
-                        "expert file {}: action {x} is not one of 0..{k} for {env_id}",
-                        path.display()
-                    );
-                }
-                out.push(Action::Discrete(x as usize));
-            }
-            out
-        }
-        Space::Box { low, .. } => {
-            let a = read_f64_2(&mut npz, "actions")
-                .with_context(|| format!("expert file {}", path.display()))?;
-            if a.ncols() != low.len() {
-                bail!(
-                    "expert file {}: actions have {} columns, {env_id} needs {}",
-                    path.display(),
-                    a.ncols(),
-                    low.len()
-                );
-            }
-            a.rows()
-                .into_iter()
-                .map(|r| Action::Continuous(r.to_vec()))
-                .collect()
-        }
-    };
-    if actions.len() != n {
-        bail!(
-            "expert file {}: {} observations but {} actions",
-            path.display(),
-            n,
-            actions.len()
-        );
-    }
-    let lengths: Vec<usize> = if has("episode_lengths") {
-        read_f64_1(&mut npz, "episode_lengths")?
-            .iter()
-            .map(|&x| x as usize)
-            .collect()
-    } else if has("episode_starts") {
-        let s: Vec<usize> = read_f64_1(&mut npz, "episode_starts")?
-            .iter()
-            .map(|&x| x as usize)
-            .collect();
-        s.iter()
-            .enumerate()
-            .map(|(i, &a)| s.get(i + 1).copied().unwrap_or(n) - a)
-            .collect()
-    } else {
-        bail!(
-            "expert file {}: no episode boundaries (`episode_lengths` or `episode_starts`)",
-            path.display()
-        );
-    };
-    if lengths.iter().sum::<usize>() != n {
-        bail!(
-            "expert file {}: episode lengths sum to {}, but there are {n} steps",
-            path.display(),
-            lengths.iter().sum::<usize>()
-        );
-    }
-    let returns = if has("episode_returns") {
-        read_f64_1(&mut npz, "episode_returns")?.to_vec()
-    } else {
-        vec![f64::NAN; lengths.len()]
-    };
-    let terminated = if has("terminated") {
-        read_bool_1(&mut npz, "terminated")?
-    } else {
-        vec![false; lengths.len()]
-    };
-    if returns.len() != lengths.len() || terminated.len() != lengths.len() {
-        bail!(
-            "expert file {}: per-episode arrays disagree on the number of episodes",
-            path.display()
+            demos.obs_dim
         );
     }
     let episodes = if max_episodes == 0 {
-        lengths.len()
+        demos.num_episodes()
     } else {
-        max_episodes.min(lengths.len())
+        max_episodes.min(demos.num_episodes())
     };
     if episodes == 0 {
         bail!("expert file {} has no episodes", path.display());
     }
+    let limit = time_limit(env_id);
     let mut pairs = Pairs::new(obs_dim, action.dim());
-    let mut start = 0;
+    let mut k = 0;
     let mut n_term = 0;
-    for e in 0..episodes {
-        for t in start..start + lengths[e] {
-            let row: Vec<f64> = obs.row(t).to_vec();
-            if row.iter().any(|x| !x.is_finite()) {
-                bail!(
-                    "expert file {}: observation {t} is not finite",
-                    path.display()
-                );
+    for &len in &demos.episode_lengths[..episodes] {
+        for _ in 0..len {
+            let a = demos.action(k);
+            match (&a, action) {
+                (crate::envs::Action::Discrete(i), Space::Discrete { n }) if i >= n => {
+                    bail!(
+                        "expert file {}: action {i} at step {k} is not one of 0..{n} for {env_id}",
+                        path.display()
+                    )
+                }
+                (crate::envs::Action::Continuous(v), Space::Box { low, .. })
+                    if v.len() != low.len() =>
+                {
+                    bail!(
+                        "expert file {}: actions have {} components, {env_id} needs {}",
+                        path.display(),
+                        v.len(),
+                        low.len()
+                    )
+                }
+                (crate::envs::Action::Discrete(_), Space::Box { .. })
+                | (crate::envs::Action::Continuous(_), Space::Discrete { .. }) => {
+                    bail!(
+                        "expert file {}: action type does not match {env_id}'s action space",
+                        path.display()
+                    )
+                }
+                _ => {}
             }
-            pairs.push(&row, &actions[t], action);
+            pairs.push(demos.observation(k), &a, action);
+            k += 1;
         }
-        if terminated[e] {
+        if limit.is_some_and(|l| len < l) {
             n_term += 1;
             if absorbing {
                 pairs.push_absorbing();
             }
         }
-        start += lengths[e];
     }
-    let mean_return = returns[..episodes].iter().sum::<f64>() / episodes as f64;
+    let mean_return = demos.episode_returns[..episodes].iter().sum::<f64>() / episodes as f64;
     Ok(ExpertData {
         env_id: env_id.into(),
         pairs,

@@ -24,9 +24,9 @@ const EVAL_STREAM: u64 = 2000;
 const FINAL_EVAL_STREAM: u64 = 9999;
 const RESUME_STREAM: u64 = 3000;
 
-/// One environment by id (classic control; the sensor once its registry lands).
+/// One environment by id (the task registry: classic control and the quantum sensor).
 pub fn make_env(id: &str) -> Result<Box<dyn Env>> {
-    Ok(crate::envs::make(id)?)
+    Ok(crate::tasks::make(id)?)
 }
 
 /// `n` copies of environment `id`.
