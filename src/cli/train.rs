@@ -53,7 +53,9 @@ pub struct EvalArgs {
 }
 
 pub fn run(args: TrainArgs) -> Result<()> {
-    let (cfg, run, resume) = match &args.resume {
+    // Config first, then the expert, and only then a new run directory, so a bad config or
+    // expert leaves nothing behind.
+    let (cfg, existing) = match &args.resume {
         Some(dir) => {
             if !args.sets.is_empty() || args.seed.is_some() {
                 bail!("--resume continues a run with its saved config; --set and --seed are not allowed with it");
@@ -65,16 +67,14 @@ pub fn run(args: TrainArgs) -> Result<()> {
                     dir.display()
                 );
             }
-            (run.read_config()?, run, true)
+            (run.read_config()?, Some(run))
         }
         None => {
             let mut cfg = GailConfig::load(&args.config.to_string_lossy(), &args.sets)?;
             if let Some(seed) = args.seed {
                 cfg.seed = seed;
             }
-            let run = RunDir::create(&args.out_dir, &cfg.env, &cfg.algo, cfg.seed)?;
-            run.write_config(&cfg)?;
-            (cfg, run, false)
+            (cfg, None)
         }
     };
     ensure_expert(&cfg, args.quiet)?;
@@ -87,6 +87,15 @@ pub fn run(args: TrainArgs) -> Result<()> {
         cfg.expert_episodes,
         cfg.disc.absorbing,
     )?;
+    let resume = existing.is_some();
+    let run = match existing {
+        Some(run) => run,
+        None => {
+            let run = RunDir::create(&args.out_dir, &cfg.env, &cfg.algo, cfg.seed)?;
+            run.write_config(&cfg)?;
+            run
+        }
+    };
     if !args.quiet {
         eprintln!(
             "{}: imitating {} expert episodes (mean return {:.1}) from {}; run directory {}",

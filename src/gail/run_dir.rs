@@ -284,7 +284,7 @@ impl MetricsWriter {
         let path = run.file(METRICS);
         let mut kept: Vec<csv::StringRecord> = Vec::new();
         if let (Some(last), true) = (resume_from, path.is_file()) {
-            let mut rdr = csv::Reader::from_path(&path)?;
+            let mut rdr = csv::ReaderBuilder::new().flexible(true).from_path(&path)?;
             for rec in rdr.records() {
                 let rec = rec?;
                 let it: usize = rec.get(0).unwrap_or("").parse().unwrap_or(usize::MAX);
@@ -332,7 +332,9 @@ impl MetricsWriter {
 
 /// Read `metrics.csv` back as (column names, rows of f64; empty cells are NaN).
 pub fn read_metrics(run: &RunDir) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
-    let mut rdr = csv::Reader::from_path(run.file(METRICS))?;
+    let mut rdr = csv::ReaderBuilder::new()
+        .flexible(true)
+        .from_path(run.file(METRICS))?;
     let names = rdr.headers()?.iter().map(|s| s.to_string()).collect();
     let mut rows = Vec::new();
     for rec in rdr.records() {

@@ -24,8 +24,12 @@ const EVAL_STREAM: u64 = 2000;
 const FINAL_EVAL_STREAM: u64 = 9999;
 const RESUME_STREAM: u64 = 3000;
 
-/// One environment by id (the task registry: classic control and the quantum sensor).
+/// One environment by id: the task registry, or the quantum sensor directly while the
+/// registry does not list it yet.
 pub fn make_env(id: &str) -> Result<Box<dyn Env>> {
+    if crate::sensor::env::ENV_IDS.contains(&id) {
+        return Ok(Box::new(crate::sensor::env::make_env(id)?));
+    }
     Ok(crate::tasks::make(id)?)
 }
 

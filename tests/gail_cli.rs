@@ -1,0 +1,322 @@
+//! `qgail train` / `qgail eval` through the binary: a smoke run of every preset for two
+//! iterations, resume of an interrupted run, and one-line errors for a bad key, a type
+//! mismatch and an expert file recorded on the wrong environment.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use qgail::envs::{Action, Space};
+use qgail::rl::demos::{DemoActions, Demonstrations};
+use rand::Rng as _;
+
+fn qgail(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_qgail"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run qgail")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+/// Record `episodes` short episodes of random actions on `env_id` (a stand-in expert: the
+/// smoke tests check plumbing, not imitation quality).
+fn random_demos(env_id: &str, episodes: usize, max_len: usize, path: &Path) {
+    let make = |id: &str| qgail::gail::runner::make_env(id).unwrap();
+    let mut env = make(env_id);
+    let space = env.action_space();
+    let mut rng = qgail::rng::rng(5);
+    let (mut obs, mut acts_d, mut acts_c, mut rewards, mut lengths, mut returns) = (
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+    );
+    for e in 0..episodes {
+        let mut o = env.reset(Some(e as u64)).unwrap();
+        let (mut len, mut ret) = (0, 0.0);
+        loop {
+            let a = match &space {
+                Space::Discrete { n } => Action::Discrete(rng.random_range(0..*n)),
+                Space::Box { low, .. } => {
+                    Action::Continuous(low.iter().map(|_| rng.random_range(-1.0..1.0)).collect())
+                }
+            };
+            obs.extend(o.iter().copied());
+            match &a {
+                Action::Discrete(i) => acts_d.push(*i as i64),
+                Action::Continuous(v) => acts_c.extend(v.iter().copied()),
+            }
+            let s = env.step(&a).unwrap();
+            rewards.push(s.reward);
+            ret += s.reward;
+            len += 1;
+            o = s.observation;
+            if s.terminated || s.truncated || len == max_len {
+                break;
+            }
+        }
+        lengths.push(len);
+        returns.push(ret);
+    }
+    let actions = match &space {
+        Space::Discrete { .. } => DemoActions::Discrete(acts_d),
+        Space::Box { low, .. } => DemoActions::Continuous {
+            dim: low.len(),
+            data: acts_c,
+        },
+    };
+    let d = Demonstrations {
+        env_id: env_id.into(),
+        algo: "random".into(),
+        seed: Some(0),
+        obs_dim: env.observation_space().dim(),
+        observations: obs,
+        actions,
+        rewards,
+        episode_lengths: lengths,
+        episode_returns: returns,
+        qfi: None,
+    };
+    d.save(path).unwrap();
+}
+
+/// Settings that make any preset run two tiny iterations.
+const SMOKE: &[&str] = &[
+    "iterations=2",
+    "num_envs=2",
+    "steps_per_iter=64",
+    "eval_every=1",
+    "eval_episodes=1",
+    "final_eval_episodes=2",
+    "checkpoint_every=1",
+    "expert_episodes=0",
+    "ppo.epochs=1",
+    "ppo.minibatch_size=32",
+    "disc.batch_size=32",
+    "disc.updates_per_iter=1",
+];
+
+fn train(config: &str, expert: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args: Vec<String> = vec![
+        "train".into(),
+        "--config".into(),
+        config.into(),
+        "--quiet".into(),
+    ];
+    args.extend(["--out-dir".into(), out.to_string_lossy().to_string()]);
+    args.extend(["--set".into(), format!("expert={}", expert.display())]);
+    for s in SMOKE.iter().chain(extra) {
+        args.extend(["--set".into(), s.to_string()]);
+    }
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    qgail(&refs)
+}
+
+fn only_run_dir(out: &Path) -> PathBuf {
+    let dirs: Vec<PathBuf> = std::fs::read_dir(out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(dirs.len(), 1, "{dirs:?}");
+    dirs[0].clone()
+}
+
+fn env_of(config: &str) -> String {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(config)).unwrap();
+    let t: toml::Table = text.parse().unwrap();
+    t["env"].as_str().unwrap().to_string()
+}
+
+#[test]
+fn every_preset_trains_two_iterations_and_evaluates() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut presets: Vec<String> =
+        std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("configs"))
+            .unwrap()
+            .map(|e| format!("configs/{}", e.unwrap().file_name().to_string_lossy()))
+            .filter(|p| p.ends_with(".toml"))
+            .collect();
+    presets.sort();
+    assert_eq!(
+        presets.len(),
+        10,
+        "QGAIL and GAIL for five tasks: {presets:?}"
+    );
+    for preset in &presets {
+        let env = env_of(preset);
+        let expert = dir.path().join(format!("{env}.npz"));
+        if !expert.exists() {
+            random_demos(&env, 3, 40, &expert);
+        }
+        let out = dir.path().join(preset.replace(['/', '.'], "_"));
+        let o = train(preset, &expert, &out, &[]);
+        assert!(o.status.success(), "{preset}: {}", stderr(&o));
+        let run = only_run_dir(&out);
+        let name = run.file_name().unwrap().to_string_lossy().to_string();
+        let algo = if preset.contains("qgail") {
+            "qgail"
+        } else {
+            "gail"
+        };
+        assert!(name.starts_with(&format!("{env}__{algo}__0__")), "{name}");
+        for f in [
+            "config.toml",
+            "metrics.csv",
+            "checkpoint.safetensors",
+            "summary.json",
+            "learning_curve.png",
+        ] {
+            assert!(run.join(f).is_file(), "{preset}: no {f}");
+        }
+        let csv = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 3, "{preset}: header + 2 rows");
+        let header = csv.lines().next().unwrap();
+        assert!(
+            header.contains("approx_kl,clip_fraction") && header.contains("grad_norm_disc"),
+            "{header}"
+        );
+        if algo == "qgail" {
+            assert!(header.contains("grad_norm_var"), "{header}");
+        }
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap())
+                .unwrap();
+        assert!(s["mean_return"].as_f64().unwrap().is_finite());
+        assert_eq!(s["iterations"], 2);
+        assert!(s["param_counts"]["disc"].as_u64().unwrap() > 0);
+        if env.starts_with("sensor") {
+            assert!(s["final_qfi"].as_f64().unwrap() > 0.0, "{preset}: {s}");
+        }
+        let o = qgail(&["eval", "--run", run.to_str().unwrap(), "--episodes", "2"]);
+        assert!(o.status.success(), "{preset}: {}", stderr(&o));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("mean return"));
+    }
+}
+
+#[test]
+fn resume_continues_from_the_saved_iteration() {
+    let dir = tempfile::tempdir().unwrap();
+    let expert = dir.path().join("cp.npz");
+    random_demos("CartPole-v1", 3, 60, &expert);
+    let out = dir.path().join("runs");
+    // An "interrupted" run: 2 of 4 iterations done, checkpoint at 2.
+    let o = train("configs/cartpole_gail.toml", &expert, &out, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run = only_run_dir(&out);
+    // Rows written after the last checkpoint (a killed run) must be replayed, not kept.
+    let mut csv = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    csv.push_str("3,9999,0,,,,,,,,,,,,\n");
+    std::fs::write(run.join("metrics.csv"), csv).unwrap();
+    let cfg = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    std::fs::write(
+        run.join("config.toml"),
+        cfg.replace("iterations = 2", "iterations = 4"),
+    )
+    .unwrap();
+
+    let o = qgail(&["train", "--resume", run.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    let its: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(its, vec!["1", "2", "3", "4"]);
+    let steps: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap())
+        .collect();
+    assert_eq!(steps, vec!["64", "128", "192", "256"], "env steps continue");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["iterations"], 4);
+
+    // --set is refused with --resume; a directory without a checkpoint is refused.
+    let o = qgail(&[
+        "train",
+        "--resume",
+        run.to_str().unwrap(),
+        "--set",
+        "seed=3",
+    ]);
+    assert!(!o.status.success() && stderr(&o).contains("--resume"));
+    let o = qgail(&["train", "--resume", dir.path().to_str().unwrap()]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("not a run directory"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+fn one_error_line(o: &Output) -> String {
+    assert!(!o.status.success());
+    let e = stderr(o);
+    assert_eq!(e.trim_end().lines().count(), 1, "one line: {e}");
+    e
+}
+
+#[test]
+fn bad_config_and_wrong_expert_give_one_clear_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let o = qgail(&[
+        "train",
+        "--quiet",
+        "--out-dir",
+        out,
+        "--set",
+        "ppo.clip_coeff=0.1",
+    ]);
+    let e = one_error_line(&o);
+    assert!(e.contains("unknown config key `ppo.clip_coeff`"), "{e}");
+    let o = qgail(&[
+        "train",
+        "--quiet",
+        "--out-dir",
+        out,
+        "--set",
+        "ppo.epochs=ten",
+    ]);
+    let e = one_error_line(&o);
+    assert!(
+        e.contains("config key `ppo.epochs`: expected an integer, got the string \"ten\""),
+        "{e}"
+    );
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "env = \"CartPole-v1\"\n[disc]\nlr = \"fast\"\n").unwrap();
+    let o = qgail(&[
+        "train",
+        "--quiet",
+        "--out-dir",
+        out,
+        "--config",
+        bad.to_str().unwrap(),
+    ]);
+    let e = one_error_line(&o);
+    assert!(e.contains("`disc.lr`"), "{e}");
+
+    let expert = dir.path().join("acrobot.npz");
+    random_demos("Acrobot-v1", 2, 20, &expert);
+    let o = qgail(&[
+        "train",
+        "--quiet",
+        "--out-dir",
+        out,
+        "--config",
+        "configs/cartpole_gail.toml",
+        "--set",
+        &format!("expert={}", expert.display()),
+    ]);
+    let e = one_error_line(&o);
+    assert!(
+        e.contains("`Acrobot-v1`") && e.contains("`CartPole-v1`"),
+        "{e}"
+    );
+}
