@@ -210,7 +210,7 @@ fn resume_continues_from_the_saved_iteration() {
     let run = only_run_dir(&out);
     // Rows written after the last checkpoint (a killed run) must be replayed, not kept.
     let mut csv = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
-    csv.push_str("3,9999,0,,,,,,,,,,,,\n");
+    csv.push_str("3,9999,0,,,,,,,,,,,,,0,0,0,0\n");
     std::fs::write(run.join("metrics.csv"), csv).unwrap();
     let cfg = std::fs::read_to_string(run.join("config.toml")).unwrap();
     std::fs::write(

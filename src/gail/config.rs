@@ -382,7 +382,7 @@ impl GailConfig {
         if self.num_envs == 0 {
             return bad("num_envs", "must be at least 1".into());
         }
-        if self.steps_per_iter == 0 || self.steps_per_iter % self.num_envs != 0 {
+        if self.steps_per_iter == 0 || !self.steps_per_iter.is_multiple_of(self.num_envs) {
             return bad(
                 "steps_per_iter",
                 format!(

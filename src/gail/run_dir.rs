@@ -56,6 +56,12 @@ pub struct MetricsRow {
     pub entropy: f64,
     pub approx_kl: f64,
     pub clip_fraction: f64,
+    /// Seconds spent this iteration sampling (line 2), on D (line 3 and the relabelling),
+    /// on the PPO/value update (lines 4–5) and on evaluation: where the time goes.
+    pub collect_s: f64,
+    pub disc_s: f64,
+    pub update_s: f64,
+    pub eval_s: f64,
 }
 
 /// What `summary.json` holds.
@@ -242,6 +248,10 @@ fn header(groups: &[String]) -> Vec<String> {
         "entropy",
         "approx_kl",
         "clip_fraction",
+        "collect_s",
+        "disc_s",
+        "update_s",
+        "eval_s",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -274,6 +284,10 @@ fn fields(r: &MetricsRow) -> Vec<String> {
         f(r.entropy),
         f(r.approx_kl),
         f(r.clip_fraction),
+        format!("{:.4}", r.collect_s),
+        format!("{:.4}", r.disc_s),
+        format!("{:.4}", r.update_s),
+        format!("{:.4}", r.eval_s),
     ]
 }
 

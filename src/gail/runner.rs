@@ -128,7 +128,10 @@ pub fn train(
     let make = || make_env(&cfg.env);
     let mut last_eval = f64::NAN;
     for it in start_iteration..cfg.iterations {
+        let t_collect = Instant::now();
         let batch = gail.collect()?;
+        let collect_s = t_collect.elapsed().as_secs_f64();
+        let t_disc = Instant::now();
         let d = gail.update_discriminator(&batch)?;
         let (mut rewards, abs) = gail.expert_rewards(&batch)?;
         if cfg.ppo.norm_reward {
@@ -136,8 +139,11 @@ pub fn train(
             let s = std(&r64).max(1e-8) as f32;
             rewards.iter_mut().for_each(|r| *r /= s);
         }
+        let disc_s = t_disc.elapsed().as_secs_f64();
+        let t_update = Instant::now();
         let (adv, ret) = gail.advantages(&batch, &rewards, abs);
         let ppo = gail.ppo_update(&batch, &adv, &ret)?;
+        let update_s = t_update.elapsed().as_secs_f64();
         gail.iteration = it + 1;
         let mut row = MetricsRow {
             iteration: it + 1,
@@ -156,12 +162,17 @@ pub fn train(
             entropy: ppo.entropy,
             approx_kl: ppo.approx_kl,
             clip_fraction: ppo.clip_fraction,
+            collect_s,
+            disc_s,
+            update_s,
+            eval_s: 0.0,
         };
         let mut norms = ppo.grad_norms.clone();
         norms.insert("disc".into(), d.grad_norm);
         let last = it + 1 == cfg.iterations;
         let mut reached = false;
         if cfg.eval_every > 0 && ((it + 1) % cfg.eval_every == 0 || last) {
+            let t_eval = Instant::now();
             let (r, q) = evaluate(
                 gail.policy.as_ref(),
                 &make,
@@ -180,6 +191,7 @@ pub fn train(
                 row.qfi = qfi;
             }
             last_eval = score(cfg, row.eval_return, qfi);
+            row.eval_s = t_eval.elapsed().as_secs_f64();
             if last_eval >= cfg.target && meta.seconds_to_target.is_none() {
                 meta.seconds_to_target = Some(wall0 + clock.elapsed().as_secs_f64());
                 meta.steps_to_target = Some(gail.env_steps);
