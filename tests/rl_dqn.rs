@@ -16,10 +16,17 @@ struct Chain {
 
 impl Chain {
     fn new(len: usize) -> Self {
-        Self { len, pos: 0, t: 0, continuous: false }
+        Self {
+            len,
+            pos: 0,
+            t: 0,
+            continuous: false,
+        }
     }
     fn obs(&self) -> Vec<f64> {
-        (0..self.len).map(|i| if i == self.pos { 1.0 } else { 0.0 }).collect()
+        (0..self.len)
+            .map(|i| if i == self.pos { 1.0 } else { 0.0 })
+            .collect()
     }
 }
 
@@ -28,11 +35,17 @@ impl Env for Chain {
         "Chain"
     }
     fn observation_space(&self) -> Space {
-        Space::Box { low: vec![0.0; self.len], high: vec![1.0; self.len] }
+        Space::Box {
+            low: vec![0.0; self.len],
+            high: vec![1.0; self.len],
+        }
     }
     fn action_space(&self) -> Space {
         if self.continuous {
-            Space::Box { low: vec![-1.0], high: vec![1.0] }
+            Space::Box {
+                low: vec![-1.0],
+                high: vec![1.0],
+            }
         } else {
             Space::Discrete { n: 2 }
         }
@@ -46,7 +59,12 @@ impl Env for Chain {
         match action {
             Action::Discrete(1) => self.pos += 1,
             Action::Discrete(0) => self.pos = self.pos.saturating_sub(1),
-            other => return Err(EnvError::InvalidAction { env: "Chain".into(), reason: format!("{other:?}") }),
+            other => {
+                return Err(EnvError::InvalidAction {
+                    env: "Chain".into(),
+                    reason: format!("{other:?}"),
+                })
+            }
         }
         self.t += 1;
         let terminated = self.pos == self.len - 1;
@@ -73,7 +91,11 @@ fn small_config() -> DqnConfig {
         gradient_steps: 1,
         target_update_interval: 100,
         tau: 1.0,
-        exploration: Exploration::Linear { start: 1.0, end: 0.05, fraction: 0.3 },
+        exploration: Exploration::Linear {
+            start: 1.0,
+            end: 0.05,
+            fraction: 0.3,
+        },
         max_grad_norm: 10.0,
         eval_every: 500,
         eval_episodes: 2,
@@ -90,25 +112,35 @@ fn dqn_solves_the_chain_and_is_reproducible() {
     assert_eq!(out.gradient_steps, (3_000 - 200) / 2);
     assert_eq!(out.log.len(), 6);
     assert_eq!(out.best_eval_return, -5.0);
-    assert_eq!(evaluate(&out.q_net, &mut Chain::new(6), 3, 0).unwrap(), -5.0);
+    assert_eq!(
+        evaluate(&out.q_net, &mut Chain::new(6), 3, 0).unwrap(),
+        -5.0
+    );
     // Q(s0, right) ≈ −(1 + γ + … + γ⁴) = −4.0951 for the optimal policy with γ = 0.9.
     let q = out.q_net.q_values(&Chain::new(6).obs()).unwrap();
     assert!((q[1] as f64 + 4.0951).abs() < 0.5, "Q(s0) = {q:?}");
 
     let again = train(&cfg, &mut Chain::new(6), &mut Chain::new(6), |_| {}).unwrap();
-    assert_eq!(out.log.iter().map(|r| r.loss).collect::<Vec<_>>(), again.log.iter().map(|r| r.loss).collect::<Vec<_>>());
+    assert_eq!(
+        out.log.iter().map(|r| r.loss).collect::<Vec<_>>(),
+        again.log.iter().map(|r| r.loss).collect::<Vec<_>>()
+    );
 }
 
 #[test]
 fn dqn_rejects_continuous_actions_and_bad_config() {
     let mut env = Chain::new(4);
     env.continuous = true;
-    let err = train(&small_config(), &mut env, &mut Chain::new(4), |_| {}).err().unwrap();
+    let err = train(&small_config(), &mut env, &mut Chain::new(4), |_| {})
+        .err()
+        .unwrap();
     assert!(matches!(err, DqnError::Space { .. }), "{err}");
     assert!(err.to_string().contains("discrete action space"));
 
     let mut cfg = small_config();
     cfg.tau = 0.0;
-    let err = train(&cfg, &mut Chain::new(4), &mut Chain::new(4), |_| {}).err().unwrap();
+    let err = train(&cfg, &mut Chain::new(4), &mut Chain::new(4), |_| {})
+        .err()
+        .unwrap();
     assert!(err.to_string().contains("`tau`"), "{err}");
 }

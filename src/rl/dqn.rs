@@ -15,15 +15,20 @@
 //! Everything random (weights, exploration, minibatches, environment resets) derives from
 //! `seed`, so a run is reproducible.
 
+use std::collections::BTreeMap;
+use std::path::Path;
 use std::time::Instant;
 
-use candle_core::{DType, Device, Tensor, Var, D};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use candle_core::{Device, Tensor, Var, D};
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::envs::{Action, Env, EnvError, Space};
+use crate::nn::{
+    load_checkpoint, save_checkpoint, Activation, Adam, AdamConfig, CheckpointError, Init, Mlp,
+    MlpConfig, NnError,
+};
 use crate::rl::replay::ReplayBuffer;
 use crate::rng::{stream, Rng};
 
@@ -43,9 +48,17 @@ impl Exploration {
     /// ε at environment step `step` (of `total`) after `episodes` finished episodes.
     pub fn epsilon(&self, step: usize, total: usize, episodes: usize) -> f64 {
         match *self {
-            Exploration::Linear { start, end, fraction } => {
+            Exploration::Linear {
+                start,
+                end,
+                fraction,
+            } => {
                 let horizon = fraction * total as f64;
-                let progress = if horizon > 0.0 { (step as f64 / horizon).min(1.0) } else { 1.0 };
+                let progress = if horizon > 0.0 {
+                    (step as f64 / horizon).min(1.0)
+                } else {
+                    1.0
+                };
                 start + (end - start) * progress
             }
             Exploration::PerEpisode { start, decay, end } => {
@@ -112,7 +125,11 @@ impl DqnConfig {
             gradient_steps: 8,
             target_update_interval: 600,
             tau: 1.0,
-            exploration: Exploration::Linear { start: 1.0, end: 0.07, fraction: 0.2 },
+            exploration: Exploration::Linear {
+                start: 1.0,
+                end: 0.07,
+                fraction: 0.2,
+            },
             max_grad_norm: 10.0,
             eval_every: 5_000,
             eval_episodes: 20,
@@ -138,7 +155,11 @@ impl DqnConfig {
             gradient_steps: 1,
             target_update_interval: 500,
             tau: 1.0,
-            exploration: Exploration::PerEpisode { start: 1.0, decay: 0.9, end: 0.001 },
+            exploration: Exploration::PerEpisode {
+                start: 1.0,
+                decay: 0.9,
+                end: 0.001,
+            },
             max_grad_norm: 10.0,
             eval_every: 5_000,
             eval_episodes: 20,
@@ -161,7 +182,10 @@ impl DqnConfig {
     /// Check every field; the error names the first bad one.
     pub fn validate(&self) -> Result<(), DqnError> {
         let bad = |field: &str, reason: &str| {
-            Err(DqnError::Config { field: field.into(), reason: reason.into() })
+            Err(DqnError::Config {
+                field: field.into(),
+                reason: reason.into(),
+            })
         };
         let positive = [
             ("total_timesteps", self.total_timesteps),
@@ -195,7 +219,11 @@ impl DqnConfig {
         }
         let unit = |x: f64| (0.0..=1.0).contains(&x);
         match self.exploration {
-            Exploration::Linear { start, end, fraction } => {
+            Exploration::Linear {
+                start,
+                end,
+                fraction,
+            } => {
                 if !(unit(start) && unit(end) && unit(fraction)) {
                     return bad("exploration", "start, end and fraction must lie in [0, 1]");
                 }
@@ -216,55 +244,47 @@ pub enum DqnError {
     #[error("DQN config field `{field}`: {reason}")]
     Config { field: String, reason: String },
     #[error("DQN needs {what}, but {env} has {got}")]
-    Space { env: String, what: String, got: String },
+    Space {
+        env: String,
+        what: String,
+        got: String,
+    },
     #[error(transparent)]
     Env(#[from] EnvError),
+    #[error(transparent)]
+    Network(#[from] NnError),
     #[error("tensor error: {0}")]
     Tensor(#[from] candle_core::Error),
 }
 
-/// The Q network Q(s, ·; θ): an MLP with ReLU hidden layers and one linear output per action.
-///
-/// Weights are drawn from qgail's seeded RNG with PyTorch's default `nn.Linear` scheme,
-/// U(−1/√fan_in, 1/√fan_in) for weights and biases.
+/// The Q network Q(s, ·; θ): a [`crate::nn::Mlp`] with ReLU hidden layers and one linear
+/// output per action, initialised with PyTorch's `nn.Linear` default (as Stable-Baselines3's
+/// DQN is). Saved as a safetensors checkpoint with tensors `q.layer{i}.weight|bias` and
+/// metadata `algo = dqn`, `mlp = <MlpConfig as JSON>`.
 #[derive(Clone, Debug)]
 pub struct QNetwork {
-    /// `(weight [out, in], bias [out])` per layer.
-    layers: Vec<(Var, Var)>,
+    mlp: Mlp,
 }
 
 impl QNetwork {
     /// A freshly initialised network `obs_dim → hidden… → n_actions`.
-    pub fn new(obs_dim: usize, hidden: &[usize], n_actions: usize, rng: &mut Rng) -> candle_core::Result<Self> {
-        let dev = Device::Cpu;
-        let mut widths = vec![obs_dim];
-        widths.extend_from_slice(hidden);
-        widths.push(n_actions);
-        let mut layers = Vec::new();
-        for w in widths.windows(2) {
-            let (fan_in, fan_out) = (w[0], w[1]);
-            let bound = 1.0 / (fan_in as f64).sqrt();
-            let mut draw = |n: usize| -> Vec<f32> {
-                (0..n).map(|_| rng.random_range(-bound..bound) as f32).collect()
-            };
-            let weight = Var::from_tensor(&Tensor::from_vec(draw(fan_in * fan_out), (fan_out, fan_in), &dev)?)?;
-            let bias = Var::from_tensor(&Tensor::from_vec(draw(fan_out), fan_out, &dev)?)?;
-            layers.push((weight, bias));
-        }
-        Ok(Self { layers })
+    pub fn new(
+        obs_dim: usize,
+        hidden: &[usize],
+        n_actions: usize,
+        rng: &mut Rng,
+    ) -> Result<Self, NnError> {
+        let cfg = MlpConfig::new(obs_dim, hidden, n_actions)
+            .with_activation(Activation::Relu)
+            .with_init(Init::TorchDefault, Init::TorchDefault);
+        Ok(Self {
+            mlp: Mlp::new(cfg, rng, &Device::Cpu)?,
+        })
     }
 
     /// Q values `[B, n_actions]` for observations `[B, obs_dim]` (f32).
     pub fn forward(&self, obs: &Tensor) -> candle_core::Result<Tensor> {
-        let mut x = obs.clone();
-        let last = self.layers.len() - 1;
-        for (i, (w, b)) in self.layers.iter().enumerate() {
-            x = x.matmul(&w.as_tensor().t()?)?.broadcast_add(b.as_tensor())?;
-            if i < last {
-                x = x.relu()?;
-            }
-        }
-        Ok(x)
+        self.mlp.forward(obs)
     }
 
     /// Q values of one observation.
@@ -279,20 +299,36 @@ impl QNetwork {
         Ok(argmax(&self.q_values(obs)?))
     }
 
-    /// The trainable variables, layer by layer (weight, bias).
-    pub fn vars(&self) -> Vec<Var> {
-        self.layers.iter().flat_map(|(w, b)| [w.clone(), b.clone()]).collect()
+    /// Number of actions (output width).
+    pub fn n_actions(&self) -> usize {
+        self.mlp.config().output
     }
 
-    /// An independent copy (new variables holding the same values).
+    /// Observation width (input width).
+    pub fn obs_dim(&self) -> usize {
+        self.mlp.config().input
+    }
+
+    /// The trainable variables, layer by layer (weight, bias).
+    pub fn vars(&self) -> Vec<Var> {
+        self.mlp.vars()
+    }
+
+    /// An independent copy (new variables holding the same values; `Clone` shares them).
     pub fn clone_detached(&self) -> candle_core::Result<Self> {
-        let copy = |v: &Var| Var::from_tensor(&v.as_tensor().copy()?);
         let layers = self
-            .layers
+            .mlp
+            .vars()
             .iter()
-            .map(|(w, b)| Ok((copy(w)?, copy(b)?)))
-            .collect::<candle_core::Result<_>>()?;
-        Ok(Self { layers })
+            .map(|v| Var::from_tensor(&v.as_tensor().copy()?))
+            .collect::<candle_core::Result<Vec<_>>>()?;
+        let mut rng = crate::rng::rng(0);
+        let mlp = Mlp::new(self.mlp.config().clone(), &mut rng, &Device::Cpu)
+            .map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+        for (dst, src) in mlp.vars().iter().zip(&layers) {
+            dst.set(src.as_tensor())?;
+        }
+        Ok(Self { mlp })
     }
 
     /// θ⁻ ← τ θ + (1 − τ) θ⁻ with θ taken from `online` (τ = 1 copies it).
@@ -307,11 +343,62 @@ impl QNetwork {
         }
         Ok(())
     }
+
+    /// Save atomically to a safetensors file, with `extra` metadata (e.g. env id, seed).
+    pub fn save(
+        &self,
+        path: &Path,
+        extra: &BTreeMap<String, String>,
+    ) -> Result<(), CheckpointError> {
+        let mut meta = extra.clone();
+        meta.insert("algo".into(), "dqn".into());
+        meta.insert(
+            "mlp".into(),
+            serde_json::to_string(self.mlp.config()).expect("MlpConfig serialises"),
+        );
+        save_checkpoint(path, &self.mlp.named_vars("q."), &meta)
+    }
+
+    /// Load a network written by [`QNetwork::save`].
+    pub fn load(path: &Path) -> Result<Self, CheckpointError> {
+        let ckpt = load_checkpoint(path, &Device::Cpu)?;
+        let format = |reason: String| CheckpointError::Format {
+            path: path.to_path_buf(),
+            reason,
+        };
+        match ckpt.meta("algo") {
+            Ok("dqn") => {}
+            Ok(other) => {
+                return Err(format(format!(
+                    "checkpoint is for `{other}`, not a DQN Q network"
+                )))
+            }
+            Err(_) => {
+                return Err(format(
+                    "metadata key `algo` is missing (not a qgail DQN checkpoint)".into(),
+                ))
+            }
+        }
+        let cfg: MlpConfig = serde_json::from_str(
+            ckpt.meta("mlp")
+                .map_err(|_| format("metadata key `mlp` is missing".into()))?,
+        )
+        .map_err(|e| format(format!("metadata `mlp` is not a network config: {e}")))?;
+        let mlp = Mlp::new(cfg, &mut crate::rng::rng(0), &Device::Cpu)
+            .map_err(|e| format(e.to_string()))?;
+        ckpt.restore(&mlp.named_vars("q."))?;
+        Ok(Self { mlp })
+    }
 }
 
 /// The TD target `y = r + γ (1 − terminated) max_a' Q(s', a'; θ⁻)` (eq A.2–A.3), from
 /// `rewards`, `terminated` (1 or 0) and `next_q_max` (all `[B]`).
-pub fn td_target(rewards: &Tensor, terminated: &Tensor, next_q_max: &Tensor, gamma: f64) -> candle_core::Result<Tensor> {
+pub fn td_target(
+    rewards: &Tensor,
+    terminated: &Tensor,
+    next_q_max: &Tensor,
+    gamma: f64,
+) -> candle_core::Result<Tensor> {
     let not_done = terminated.affine(-1.0, 1.0)?;
     rewards + (next_q_max * not_done)?.affine(gamma, 0.0)?
 }
@@ -322,27 +409,6 @@ pub fn huber_loss(pred: &Tensor, target: &Tensor) -> candle_core::Result<Tensor>
     let quad = abs.clamp(0.0, 1.0)?;
     let per = ((quad.sqr()? * 0.5)? + (abs - &quad)?)?;
     per.mean_all()
-}
-
-/// Scale every gradient in `grads` of `vars` so that their joint L2 norm is at most
-/// `max_norm`; returns the norm before clipping.
-pub fn clip_grad_norm(grads: &mut candle_core::backprop::GradStore, vars: &[Var], max_norm: f64) -> candle_core::Result<f64> {
-    let mut sq = 0.0f64;
-    for v in vars {
-        if let Some(g) = grads.get(v.as_tensor()) {
-            sq += g.sqr()?.sum_all()?.to_dtype(DType::F64)?.to_scalar::<f64>()?;
-        }
-    }
-    let norm = sq.sqrt();
-    if max_norm > 0.0 && norm > max_norm {
-        let scale = max_norm / (norm + 1e-6);
-        for v in vars {
-            if let Some(g) = grads.remove(v.as_tensor()) {
-                grads.insert(v.as_tensor(), (g * scale)?);
-            }
-        }
-    }
-    Ok(norm)
 }
 
 /// One row of the training log, written at every evaluation.
@@ -376,7 +442,12 @@ pub struct DqnOutcome {
 }
 
 /// Greedy episodes of `q_net` on `env`, episode `i` reset with seed `seed + i`; mean return.
-pub fn evaluate(q_net: &QNetwork, env: &mut dyn Env, episodes: usize, seed: u64) -> Result<f64, DqnError> {
+pub fn evaluate(
+    q_net: &QNetwork,
+    env: &mut dyn Env,
+    episodes: usize,
+    seed: u64,
+) -> Result<f64, DqnError> {
     let mut total = 0.0;
     for i in 0..episodes {
         let mut obs = env.reset(Some(seed.wrapping_add(i as u64)))?;
@@ -420,13 +491,21 @@ pub fn train(
 
     let q_net = QNetwork::new(obs_dim, &cfg.hidden, n_actions, &mut init_rng)?;
     let target_net = q_net.clone_detached()?;
-    let vars = q_net.vars();
-    let mut opt = AdamW::new(
-        vars.clone(),
-        ParamsAdamW { lr: cfg.learning_rate, weight_decay: 0.0, ..ParamsAdamW::default() },
-    )?;
-    let mut buffer = ReplayBuffer::new(cfg.buffer_size, obs_dim)
-        .map_err(|reason| DqnError::Config { field: "buffer_size".into(), reason })?;
+    let clip = (cfg.max_grad_norm > 0.0).then_some(cfg.max_grad_norm);
+    let mut opt = Adam::new(
+        "q",
+        q_net.vars(),
+        AdamConfig::new(cfg.learning_rate).with_max_grad_norm(clip),
+    )
+    .map_err(|e| DqnError::Config {
+        field: "learning_rate".into(),
+        reason: e.to_string(),
+    })?;
+    let mut buffer =
+        ReplayBuffer::new(cfg.buffer_size, obs_dim).map_err(|reason| DqnError::Config {
+            field: "buffer_size".into(),
+            reason,
+        })?;
 
     let start = Instant::now();
     let mut best: Option<(f64, QNetwork)> = None;
@@ -474,9 +553,7 @@ pub fn train(
                 let y = td_target(&rew_t, &term_t, &next_q_max, cfg.gamma)?;
                 let q_sa = q_net.forward(&obs_t)?.gather(&act_t, 1)?.squeeze(1)?;
                 let loss = huber_loss(&q_sa, &y)?;
-                let mut grads = loss.backward()?;
-                clip_grad_norm(&mut grads, &vars, cfg.max_grad_norm)?;
-                opt.step(&grads)?;
+                opt.step(&loss.backward()?)?;
                 grad_steps += 1;
                 loss_sum += loss.to_scalar::<f32>()? as f64;
                 q_sum += q_sa.mean_all()?.to_scalar::<f32>()? as f64;
@@ -555,7 +632,8 @@ mod tests {
         let dev = Device::Cpu;
         let r = Tensor::new(&[1.0f32, -1.0, 0.5], &dev)?;
         let d = Tensor::new(&[0.0f32, 1.0, 0.0], &dev)?;
-        let next_q = Tensor::new(&[[2.0f32, -1.0], [5.0, 7.0], [-3.0, -4.0]], &dev)?.max(D::Minus1)?;
+        let next_q =
+            Tensor::new(&[[2.0f32, -1.0], [5.0, 7.0], [-3.0, -4.0]], &dev)?.max(D::Minus1)?;
         let y = td_target(&r, &d, &next_q, 0.9)?.to_vec1::<f32>()?;
         for (got, want) in y.iter().zip([2.8f32, -1.0, -2.2]) {
             assert!((got - want).abs() < 1e-6, "{got} vs {want}");
@@ -580,7 +658,11 @@ mod tests {
 
     #[test]
     fn linear_schedule_reaches_end_at_fraction() {
-        let e = Exploration::Linear { start: 1.0, end: 0.07, fraction: 0.2 };
+        let e = Exploration::Linear {
+            start: 1.0,
+            end: 0.07,
+            fraction: 0.2,
+        };
         assert_eq!(e.epsilon(0, 1000, 0), 1.0);
         assert!((e.epsilon(100, 1000, 0) - 0.535).abs() < 1e-12);
         assert!((e.epsilon(200, 1000, 3) - 0.07).abs() < 1e-12);
@@ -606,22 +688,52 @@ mod tests {
         assert!((0..100).all(|_| epsilon_greedy(&q, 0.0, &mut rng) == 1));
         let a: Vec<usize> = (0..50).map(|_| epsilon_greedy(&q, 1.0, &mut rng)).collect();
         let mut rng2 = crate::rng::rng(0);
-        let _: Vec<usize> = (0..100).map(|_| epsilon_greedy(&q, 0.0, &mut rng2)).collect();
-        let b: Vec<usize> = (0..50).map(|_| epsilon_greedy(&q, 1.0, &mut rng2)).collect();
+        let _: Vec<usize> = (0..100)
+            .map(|_| epsilon_greedy(&q, 0.0, &mut rng2))
+            .collect();
+        let b: Vec<usize> = (0..50)
+            .map(|_| epsilon_greedy(&q, 1.0, &mut rng2))
+            .collect();
         assert_eq!(a, b);
         assert!(a.contains(&0) && a.contains(&2));
     }
 
     #[test]
-    fn clip_scales_to_max_norm() -> candle_core::Result<()> {
-        let dev = Device::Cpu;
-        let v = Var::new(&[3.0f32, 4.0], &dev)?;
-        let mut g = (v.as_tensor().sqr()?.sum_all()? * 0.5)?.backward()?; // grad = (3, 4), norm 5
-        let norm = clip_grad_norm(&mut g, std::slice::from_ref(&v), 1.0)?;
-        assert!((norm - 5.0).abs() < 1e-6);
-        let c = g.get(v.as_tensor()).unwrap().to_vec1::<f32>()?;
-        assert!((c[0] - 0.6).abs() < 1e-5 && (c[1] - 0.8).abs() < 1e-5);
+    fn target_copy_is_independent_and_soft_update_mixes() -> candle_core::Result<()> {
+        let mut rng = crate::rng::rng(1);
+        let online = QNetwork::new(3, &[8], 2, &mut rng).unwrap();
+        let target = online.clone_detached()?;
+        let obs = [0.1, -0.2, 0.3];
+        assert_eq!(online.q_values(&obs)?, target.q_values(&obs)?);
+        let w = &online.vars()[0];
+        w.set(&(w.as_tensor() + 1.0)?)?;
+        assert_ne!(online.q_values(&obs)?, target.q_values(&obs)?);
+        let before = target.vars()[0].as_tensor().to_vec2::<f32>()?;
+        target.soft_update_from(&online, 0.25)?;
+        let after = target.vars()[0].as_tensor().to_vec2::<f32>()?;
+        // θ⁻ ← 0.25 (θ⁻ + 1) + 0.75 θ⁻ = θ⁻ + 0.25.
+        assert!((after[0][0] - before[0][0] - 0.25).abs() < 1e-6);
+        target.soft_update_from(&online, 1.0)?;
+        assert_eq!(online.q_values(&obs)?, target.q_values(&obs)?);
         Ok(())
+    }
+
+    #[test]
+    fn checkpoint_round_trip_and_wrong_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("q.safetensors");
+        let net = QNetwork::new(2, &[16, 16], 3, &mut crate::rng::rng(4)).unwrap();
+        let meta = BTreeMap::from([("env".to_string(), "MountainCar-v0".to_string())]);
+        net.save(&path, &meta).unwrap();
+        let back = QNetwork::load(&path).unwrap();
+        let obs = [-0.5, 0.01];
+        assert_eq!(net.q_values(&obs).unwrap(), back.q_values(&obs).unwrap());
+        assert_eq!((back.obs_dim(), back.n_actions()), (2, 3));
+        std::fs::write(&path, b"not a checkpoint").unwrap();
+        assert!(QNetwork::load(&path)
+            .unwrap_err()
+            .to_string()
+            .contains("not a valid safetensors"));
     }
 
     #[test]
@@ -633,7 +745,14 @@ mod tests {
         assert!(c.validate().unwrap_err().to_string().contains("`gamma`"));
         let mut c = DqnConfig::zoo();
         c.batch_size = 0;
-        assert!(c.validate().unwrap_err().to_string().contains("`batch_size`"));
-        assert!(DqnConfig::preset("nope").unwrap_err().to_string().contains("zoo, paper"));
+        assert!(c
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("`batch_size`"));
+        assert!(DqnConfig::preset("nope")
+            .unwrap_err()
+            .to_string()
+            .contains("zoo, paper"));
     }
 }

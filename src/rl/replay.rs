@@ -81,14 +81,24 @@ impl ReplayBuffer {
     ///
     /// Panics if an observation does not have `obs_dim` entries (a programming error:
     /// the environment's observation space fixed the dimension).
-    pub fn push(&mut self, obs: &[f64], action: usize, reward: f64, next_obs: &[f64], terminated: bool) {
+    pub fn push(
+        &mut self,
+        obs: &[f64],
+        action: usize,
+        reward: f64,
+        next_obs: &[f64],
+        terminated: bool,
+    ) {
         assert_eq!(obs.len(), self.obs_dim, "observation length");
         assert_eq!(next_obs.len(), self.obs_dim, "next observation length");
         let row = self.pos * self.obs_dim;
         for (dst, src) in self.obs[row..row + self.obs_dim].iter_mut().zip(obs) {
             *dst = *src as f32;
         }
-        for (dst, src) in self.next_obs[row..row + self.obs_dim].iter_mut().zip(next_obs) {
+        for (dst, src) in self.next_obs[row..row + self.obs_dim]
+            .iter_mut()
+            .zip(next_obs)
+        {
             *dst = *src as f32;
         }
         self.actions[self.pos] = action as u32;
@@ -114,7 +124,8 @@ impl ReplayBuffer {
         for _ in 0..batch_size {
             let i = rng.random_range(0..self.len);
             b.obs.extend_from_slice(&self.obs[i * d..(i + 1) * d]);
-            b.next_obs.extend_from_slice(&self.next_obs[i * d..(i + 1) * d]);
+            b.next_obs
+                .extend_from_slice(&self.next_obs[i * d..(i + 1) * d]);
             b.actions.push(self.actions[i]);
             b.rewards.push(self.rewards[i]);
             b.terminated.push(self.terminated[i]);
