@@ -29,6 +29,7 @@ use crate::nn::{
     load_checkpoint, save_checkpoint, Activation, Adam, AdamConfig, CheckpointError, Init, Mlp,
     MlpConfig, NnError,
 };
+use crate::policy::{ActionDist, ParamGroup, Policy};
 use crate::rl::replay::ReplayBuffer;
 use crate::rng::{stream, Rng};
 
@@ -391,6 +392,21 @@ impl QNetwork {
     }
 }
 
+/// As a [`Policy`], the Q network is a categorical distribution with the Q values as logits:
+/// its [`ActionDist::mode`] is the greedy DQN action (what the expert records), while
+/// sampling from it would be Boltzmann exploration at temperature 1, not ε-greedy.
+impl Policy for QNetwork {
+    fn dist(&self, obs: &Tensor) -> candle_core::Result<ActionDist> {
+        Ok(ActionDist::Categorical {
+            logits: self.forward(obs)?,
+        })
+    }
+
+    fn param_groups(&self) -> Vec<ParamGroup> {
+        vec![ParamGroup::new("q", self.vars())]
+    }
+}
+
 /// The TD target `y = r + γ (1 − terminated) max_a' Q(s', a'; θ⁻)` (eq A.2–A.3), from
 /// `rewards`, `terminated` (1 or 0) and `next_q_max` (all `[B]`).
 pub fn td_target(
@@ -715,6 +731,20 @@ mod tests {
         assert!((after[0][0] - before[0][0] - 0.25).abs() < 1e-6);
         target.soft_update_from(&online, 1.0)?;
         assert_eq!(online.q_values(&obs)?, target.q_values(&obs)?);
+        Ok(())
+    }
+
+    #[test]
+    fn policy_mode_is_the_greedy_action() -> candle_core::Result<()> {
+        let net = QNetwork::new(2, &[8], 3, &mut crate::rng::rng(5)).unwrap();
+        let rows = [[-0.5f32, 0.01], [0.2, -0.03], [-1.0, 0.0]];
+        let obs = Tensor::new(&rows, &Device::Cpu)?;
+        let modes = net.dist(&obs)?.mode()?;
+        for (row, mode) in rows.iter().zip(modes) {
+            let greedy = net.greedy_action(&[row[0] as f64, row[1] as f64])?;
+            assert_eq!(mode, Action::Discrete(greedy));
+        }
+        assert_eq!(net.num_params(), (2 * 8 + 8) + (8 * 3 + 3));
         Ok(())
     }
 
