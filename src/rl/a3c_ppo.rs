@@ -233,19 +233,28 @@ impl GaussianPolicy {
         v
     }
 
+    /// Checkpoint entries: tensors `pi.layer{i}.*`, `pi.log_std` and the metadata
+    /// `algo = a3c-ppo`, `mlp = <MlpConfig JSON>` that [`GaussianPolicy::load`] needs.
+    pub fn checkpoint_entries(&self) -> (Vec<(String, Var)>, BTreeMap<String, String>) {
+        let meta = BTreeMap::from([
+            ("algo".to_string(), "a3c-ppo".to_string()),
+            (
+                "mlp".to_string(),
+                serde_json::to_string(self.mean.config()).expect("MlpConfig serialises"),
+            ),
+        ]);
+        (self.named_vars(), meta)
+    }
+
     /// Save atomically to a safetensors file, with `extra` metadata.
     pub fn save(
         &self,
         path: &Path,
         extra: &BTreeMap<String, String>,
     ) -> Result<(), CheckpointError> {
-        let mut meta = extra.clone();
-        meta.insert("algo".into(), "a3c-ppo".into());
-        meta.insert(
-            "mlp".into(),
-            serde_json::to_string(self.mean.config()).expect("MlpConfig serialises"),
-        );
-        save_checkpoint(path, &self.named_vars(), &meta)
+        let (vars, mut meta) = self.checkpoint_entries();
+        meta.extend(extra.iter().map(|(k, v)| (k.clone(), v.clone())));
+        save_checkpoint(path, &vars, &meta)
     }
 
     /// Load a policy written by [`GaussianPolicy::save`].

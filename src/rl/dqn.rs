@@ -345,19 +345,28 @@ impl QNetwork {
         Ok(())
     }
 
+    /// Checkpoint entries: tensors `q.layer{i}.weight|bias` and the metadata `algo = dqn`,
+    /// `mlp = <MlpConfig JSON>` that [`QNetwork::load`] needs.
+    pub fn checkpoint_entries(&self) -> (Vec<(String, Var)>, BTreeMap<String, String>) {
+        let meta = BTreeMap::from([
+            ("algo".to_string(), "dqn".to_string()),
+            (
+                "mlp".to_string(),
+                serde_json::to_string(self.mlp.config()).expect("MlpConfig serialises"),
+            ),
+        ]);
+        (self.mlp.named_vars("q."), meta)
+    }
+
     /// Save atomically to a safetensors file, with `extra` metadata (e.g. env id, seed).
     pub fn save(
         &self,
         path: &Path,
         extra: &BTreeMap<String, String>,
     ) -> Result<(), CheckpointError> {
-        let mut meta = extra.clone();
-        meta.insert("algo".into(), "dqn".into());
-        meta.insert(
-            "mlp".into(),
-            serde_json::to_string(self.mlp.config()).expect("MlpConfig serialises"),
-        );
-        save_checkpoint(path, &self.mlp.named_vars("q."), &meta)
+        let (vars, mut meta) = self.checkpoint_entries();
+        meta.extend(extra.iter().map(|(k, v)| (k.clone(), v.clone())));
+        save_checkpoint(path, &vars, &meta)
     }
 
     /// Load a network written by [`QNetwork::save`].
