@@ -22,6 +22,8 @@ use crate::policy::mlp::{MlpPolicy, MlpPolicyConfig};
 use crate::policy::Policy;
 use crate::rl::demos::Demonstrations;
 use crate::rl::episodes::run_episodes;
+use crate::rl::a3c_ppo::{self, A3cPpoConfig, GaussianPolicy};
+use crate::rl::dqn::{self, DqnConfig, QNetwork};
 use crate::rl::ppo::{self, IterationLog, PpoConfig};
 
 /// Which expert to build.
@@ -106,8 +108,10 @@ pub fn run(args: ExpertArgs) -> anyhow::Result<()> {
         (ExpertAlgo::Ppo, None) => train_ppo(&args, &make_env, &metrics_path, &device)?,
         (ExpertAlgo::Grape, _) => return grape_expert(&args),
         // Dispatch points for the `dqn` engineer (src/rl/dqn.rs, src/rl/a3c_ppo.rs).
-        (ExpertAlgo::Dqn, _) => return dqn_expert(&args),
-        (ExpertAlgo::A3cPpo, _) => return a3c_ppo_expert(&args),
+        (ExpertAlgo::Dqn, Some(ck)) => load_dqn(ck, &args.env)?,
+        (ExpertAlgo::Dqn, None) => dqn_expert(&args, &make_env, &metrics_path)?,
+        (ExpertAlgo::A3cPpo, Some(ck)) => load_a3c_ppo(ck, &args.env)?,
+        (ExpertAlgo::A3cPpo, None) => a3c_ppo_expert(&args, &make_env, &metrics_path)?,
     };
     let t0 = Instant::now();
     let eps = run_episodes(
@@ -273,22 +277,166 @@ fn grape_expert(args: &ExpertArgs) -> anyhow::Result<()> {
     )
 }
 
-/// DISPATCH POINT (engineer `dqn`): train or load the DQN expert (`src/rl/dqn.rs`) and
-/// record demonstrations like the PPO branch of [`run`].
-fn dqn_expert(args: &ExpertArgs) -> anyhow::Result<()> {
-    bail!(
-        "--algo dqn for `{}`: the DQN expert is not available in this build yet",
-        args.env
-    )
+/// DQN expert (`src/rl/dqn.rs`). Preset `zoo` (rl-baselines3-zoo, the default) or `paper`
+/// (table D1) with `--set preset=paper`; other `--set` keys are [`DqnConfig`] fields
+/// (e.g. `--set total_timesteps=200000`, `--set exploration.end=0.05`).
+fn dqn_expert(
+    args: &ExpertArgs,
+    make_env: &dyn Fn() -> Result<Box<dyn Env>, EnvError>,
+    metrics_path: &Path,
+) -> anyhow::Result<Trained> {
+    let (preset, sets) = split_preset(&args.set, "zoo");
+    let mut base = DqnConfig::preset(&preset)?;
+    base.seed = args.seed;
+    let cfg: DqnConfig = apply_overrides(base, &sets)?;
+    cfg.validate()?;
+    let (mut env, mut eval_env) = (make_env()?, make_env()?);
+    let mut csv = metrics_writer(metrics_path)?;
+    let bar = progress(args.quiet, cfg.total_timesteps as u64, "steps");
+    let mut io_err = None;
+    let out = dqn::train(&cfg, env.as_mut(), eval_env.as_mut(), |row| {
+        if let Err(e) = csv.serialize(row) {
+            io_err.get_or_insert(e);
+        }
+        bar.set_position(row.step as u64);
+        bar.set_message(format!("ε {:.3}  eval {:.1}  {:.0} sps", row.epsilon, row.eval_return, row.steps_per_second));
+    })?;
+    bar.finish_and_clear();
+    if let Some(e) = io_err {
+        return Err(e).context("writing metrics");
+    }
+    csv.flush()?;
+    eprintln!(
+        "dqn ({preset} preset): best greedy evaluation {:.2} over {} episodes; {} gradient steps",
+        out.best_eval_return, cfg.eval_episodes, out.gradient_steps
+    );
+    let target = (args.env == "MountainCar-v0").then_some(-110.0);
+    let reached_target = target.and_then(|t| {
+        out.log.iter().find(|r| r.eval_return >= t).map(|r| (r.step as u64, r.wall_seconds))
+    });
+    let (vars, mut meta) = out.q_net.checkpoint_entries();
+    meta.insert("env_id".into(), args.env.clone());
+    meta.insert("dqn_config".into(), serde_json::to_string(&cfg)?);
+    Ok(Trained {
+        policy: Box::new(out.q_net),
+        checkpoint: Some((vars, meta)),
+        train_wall_seconds: out.wall_seconds,
+        train_env_steps: out.env_steps as u64,
+        reached_target,
+    })
 }
 
-/// DISPATCH POINT (engineer `dqn`): the parallel-worker "A3C+PPO" sensor expert
-/// (`src/rl/a3c_ppo.rs`).
-fn a3c_ppo_expert(args: &ExpertArgs) -> anyhow::Result<()> {
-    bail!(
-        "--algo a3c-ppo for `{}`: the A3C+PPO expert is not available in this build yet",
-        args.env
-    )
+fn load_dqn(path: &Path, env: &str) -> anyhow::Result<Trained> {
+    check_checkpoint_env(path, env)?;
+    let q_net = QNetwork::load(path)?;
+    Ok(Trained {
+        policy: Box::new(q_net),
+        checkpoint: None,
+        train_wall_seconds: 0.0,
+        train_env_steps: 0,
+        reached_target: None,
+    })
+}
+
+/// Parallel-worker "A3C+PPO" expert (`src/rl/a3c_ppo.rs`), table D1's preset; `--set` keys
+/// are [`A3cPpoConfig`] fields (e.g. `--set iterations=500`, `--set steps_per_worker=100`
+/// for T = 10).
+fn a3c_ppo_expert(
+    args: &ExpertArgs,
+    make_env: &dyn Fn() -> Result<Box<dyn Env>, EnvError>,
+    metrics_path: &Path,
+) -> anyhow::Result<Trained> {
+    let mut base = A3cPpoConfig::paper();
+    base.seed = args.seed;
+    let cfg: A3cPpoConfig = apply_overrides(base, &args.set)?;
+    cfg.validate()?;
+    let envs = (0..cfg.workers).map(|_| make_env()).collect::<Result<Vec<_>, _>>()?;
+    let mut eval_env = make_env()?;
+    let mut csv = metrics_writer(metrics_path)?;
+    let bar = progress(args.quiet, cfg.iterations as u64, "it");
+    let mut io_err = None;
+    let out = a3c_ppo::train(&cfg, envs, eval_env.as_mut(), |row| {
+        if let Err(e) = csv.serialize(row) {
+            io_err.get_or_insert(e);
+        }
+        bar.set_position(row.iteration as u64);
+        bar.set_message(format!(
+            "return {:.2}  final QFI {:.4}  σ {:.3}  {:.0} sps",
+            row.episodic_return, row.episodic_final_qfi, row.std_mean, row.steps_per_second
+        ));
+    })?;
+    bar.finish_and_clear();
+    if let Some(e) = io_err {
+        return Err(e).context("writing metrics");
+    }
+    csv.flush()?;
+    eprintln!(
+        "a3c-ppo: best deterministic episode: return {:.3}, final QFI {:.4}",
+        out.best_eval_return, out.best_eval_final_qfi
+    );
+    let (vars, mut meta) = out.policy.checkpoint_entries();
+    meta.insert("env_id".into(), args.env.clone());
+    meta.insert("a3c_ppo_config".into(), serde_json::to_string(&cfg)?);
+    Ok(Trained {
+        policy: Box::new(out.policy),
+        checkpoint: Some((vars, meta)),
+        train_wall_seconds: out.wall_seconds,
+        train_env_steps: out.env_steps as u64,
+        reached_target: None,
+    })
+}
+
+fn load_a3c_ppo(path: &Path, env: &str) -> anyhow::Result<Trained> {
+    check_checkpoint_env(path, env)?;
+    let policy = GaussianPolicy::load(path)?;
+    Ok(Trained {
+        policy: Box::new(policy),
+        checkpoint: None,
+        train_wall_seconds: 0.0,
+        train_env_steps: 0,
+        reached_target: None,
+    })
+}
+
+/// `--set preset=NAME` picks a preset (removed from the overrides); `default` otherwise.
+fn split_preset(sets: &[String], default: &str) -> (String, Vec<String>) {
+    let mut preset = default.to_string();
+    let mut rest = Vec::new();
+    for s in sets {
+        match s.split_once('=') {
+            Some(("preset", v)) => preset = v.trim().trim_matches('"').to_string(),
+            _ => rest.push(s.clone()),
+        }
+    }
+    (preset, rest)
+}
+
+/// The checkpoint at `path` must have been written for `env`.
+fn check_checkpoint_env(path: &Path, env: &str) -> anyhow::Result<()> {
+    let ck = load_checkpoint(path, &Device::Cpu)?;
+    let ck_env = ck.meta("env_id").with_context(|| path.display().to_string())?;
+    if ck_env != env {
+        bail!("{}: checkpoint is for `{ck_env}`, not `{env}`", path.display());
+    }
+    Ok(())
+}
+
+fn metrics_writer(path: &Path) -> anyhow::Result<csv::Writer<std::fs::File>> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)?;
+    }
+    csv::Writer::from_path(path).with_context(|| format!("creating {}", path.display()))
+}
+
+fn progress(quiet: bool, len: u64, unit: &str) -> indicatif::ProgressBar {
+    let bar = if quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(len) };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(&format!(
+            "{{bar:30}} {{pos}}/{{len}} {unit}  {{msg}}  [{{elapsed_precise}} < {{eta}}]"
+        ))
+        .expect("static template"),
+    );
+    bar
 }
 
 const METRICS_HEADER: &str =

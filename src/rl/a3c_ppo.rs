@@ -389,6 +389,8 @@ pub struct A3cPpoLogRow {
     pub eval_return: f64,
     pub eval_final_qfi: f64,
     pub steps_per_second: f64,
+    /// Seconds since training started.
+    pub wall_seconds: f64,
 }
 
 /// The result of [`train`].
@@ -710,6 +712,7 @@ pub fn train(
             eval_return,
             eval_final_qfi: eval_qfi,
             steps_per_second: env_steps as f64 / start.elapsed().as_secs_f64(),
+            wall_seconds: start.elapsed().as_secs_f64(),
         };
         on_log(&row);
         log.push(row);

@@ -451,6 +451,8 @@ pub struct DqnLogRow {
     /// Mean return of the greedy evaluation episodes.
     pub eval_return: f64,
     pub steps_per_second: f64,
+    /// Seconds since training started.
+    pub wall_seconds: f64,
 }
 
 /// The result of [`train`].
@@ -606,6 +608,7 @@ pub fn train(
                 train_return: mean(ret_sum, ret_n),
                 eval_return,
                 steps_per_second: n as f64 / start.elapsed().as_secs_f64(),
+                wall_seconds: start.elapsed().as_secs_f64(),
             };
             on_log(&row);
             log.push(row);
