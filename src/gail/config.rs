@@ -223,8 +223,12 @@ pub struct PpoConfig {
     pub norm_adv: bool,
     /// Stop the epochs of an iteration once approx_kl exceeds this (0 = off).
     pub target_kl: f64,
-    /// Standardise the expert reward by a running estimate of the return's std.
+    /// Divide the batch's expert rewards by their standard deviation.
     pub norm_reward: bool,
+    /// Decay the policy's and value network's learning rates linearly to 0 over
+    /// `iterations` (CleanRL's `anneal_lr`): the adversarial game keeps moving, and without
+    /// it the final policy is wherever the last oscillation left it.
+    pub anneal_lr: bool,
 }
 
 impl Default for GailConfig {
@@ -323,6 +327,7 @@ impl Default for PpoConfig {
             norm_adv: true,
             target_kl: 0.0,
             norm_reward: false,
+            anneal_lr: false,
         }
     }
 }

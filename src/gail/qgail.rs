@@ -86,6 +86,8 @@ pub struct Gail {
     pub rng: Rng,
     pub iteration: usize,
     pub env_steps: u64,
+    /// Initial learning rates of the policy groups and the value network (for annealing).
+    base_lrs: Vec<f64>,
 }
 
 /// Rows of `obs` (f64, row-major) as an f32 tensor `[rows, dim]`.
@@ -169,6 +171,8 @@ impl Gail {
         let mut envs = envs;
         let obs = envs.reset(cfg.seed)?;
         let rng = stream(cfg.seed, 1004);
+        let mut base_lrs: Vec<f64> = policy_opts.iter().map(|o| o.params.lr).collect();
+        base_lrs.push(value_opt.params.lr);
         Ok(Self {
             cfg,
             dev,
@@ -185,6 +189,7 @@ impl Gail {
             rng,
             iteration: 0,
             env_steps: 0,
+            base_lrs,
         })
     }
 
@@ -214,6 +219,18 @@ impl Gail {
             .forward(&obs_tensor(obs, self.obs_dim, &self.dev)?)?
             .squeeze(1)?
             .to_vec1::<f32>()
+    }
+
+    /// Scale the policy's and value network's learning rates to `frac` × their initial values.
+    pub fn set_lr_fraction(&mut self, frac: f64) {
+        for (o, lr) in self
+            .policy_opts
+            .iter_mut()
+            .chain(std::iter::once(&mut self.value_opt))
+            .zip(&self.base_lrs)
+        {
+            o.params.lr = lr * frac;
+        }
     }
 
     /// Line 2: sample `steps_per_iter` steps with the current policy.

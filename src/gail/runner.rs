@@ -128,6 +128,9 @@ pub fn train(
     let make = || make_env(&cfg.env);
     let mut last_eval = f64::NAN;
     for it in start_iteration..cfg.iterations {
+        if cfg.ppo.anneal_lr {
+            gail.set_lr_fraction(1.0 - it as f64 / cfg.iterations as f64);
+        }
         let t_collect = Instant::now();
         let batch = gail.collect()?;
         let collect_s = t_collect.elapsed().as_secs_f64();
