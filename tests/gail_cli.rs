@@ -320,3 +320,25 @@ fn bad_config_and_wrong_expert_give_one_clear_line() {
         "{e}"
     );
 }
+
+#[test]
+fn finite_shot_and_parameter_shift_training_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let expert = dir.path().join("cp.npz");
+    random_demos("CartPole-v1", 3, 60, &expert);
+    for (k, extra) in [["policy.shots=64"], ["policy.grad_method=param-shift"]]
+        .iter()
+        .enumerate()
+    {
+        let out = dir.path().join(format!("runs{k}"));
+        let o = train("configs/cartpole_qgail.toml", &expert, &out, extra);
+        assert!(o.status.success(), "{extra:?}: {}", stderr(&o));
+        let cfg = std::fs::read_to_string(only_run_dir(&out).join("config.toml")).unwrap();
+        let key = extra[0]
+            .split('=')
+            .next()
+            .unwrap()
+            .trim_start_matches("policy.");
+        assert!(cfg.contains(key), "resolved config records {key}");
+    }
+}
