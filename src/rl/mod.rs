@@ -6,12 +6,14 @@
 //! discriminator reward) → [`gae::gae`] → [`ppo::update`] over parameter groups with their
 //! own optimizers, returning the logged statistics. [`ppo::train`] is the classical loop.
 
+pub mod a3c_ppo;
 pub mod critic;
 pub mod demos;
-
+pub mod dqn;
 pub mod episodes;
 pub mod gae;
 pub mod ppo;
+pub mod replay;
 pub mod rollout;
 
 use thiserror::Error;
