@@ -76,6 +76,7 @@ fn small_config() -> A3cPpoConfig {
         policy_lr: 3e-3,
         value_lr: 3e-3,
         log_std_init: -0.5,
+        log_std_final: None,
         max_grad_norm: 0.5,
         eval_every: 5,
         seed: 1,
@@ -159,4 +160,17 @@ fn a3c_ppo_rejects_discrete_actions_and_worker_mismatch() {
         .err()
         .unwrap();
     assert!(matches!(err, A3cPpoError::Space { .. }), "{err}");
+}
+
+#[test]
+fn annealed_log_std_follows_its_schedule() {
+    let mut cfg = small_config();
+    cfg.iterations = 3;
+    cfg.eval_every = 1;
+    cfg.log_std_final = Some(-2.0);
+    let out = train(&cfg, envs(4), &mut Reach { x: 0.0, t: 0 }, |_| {}).unwrap();
+    let stds: Vec<f64> = out.log.iter().map(|r| r.std_mean).collect();
+    for (got, want) in stds.iter().zip([-0.5f64, -1.25, -2.0]) {
+        assert!((got - want.exp()).abs() < 1e-6, "{stds:?}");
+    }
 }

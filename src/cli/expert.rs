@@ -295,7 +295,7 @@ fn dqn_expert(
     let bar = progress(args.quiet, cfg.total_timesteps as u64, "steps");
     let mut io_err = None;
     let out = dqn::train(&cfg, env.as_mut(), eval_env.as_mut(), |row| {
-        if let Err(e) = csv.serialize(row) {
+        if let Err(e) = csv.serialize(row).and_then(|_| csv.flush().map_err(csv::Error::from)) {
             io_err.get_or_insert(e);
         }
         bar.set_position(row.step as u64);
@@ -356,7 +356,7 @@ fn a3c_ppo_expert(
     let bar = progress(args.quiet, cfg.iterations as u64, "it");
     let mut io_err = None;
     let out = a3c_ppo::train(&cfg, envs, eval_env.as_mut(), |row| {
-        if let Err(e) = csv.serialize(row) {
+        if let Err(e) = csv.serialize(row).and_then(|_| csv.flush().map_err(csv::Error::from)) {
             io_err.get_or_insert(e);
         }
         bar.set_position(row.iteration as u64);

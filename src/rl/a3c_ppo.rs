@@ -76,6 +76,10 @@ pub struct A3cPpoConfig {
     pub value_lr: f64,
     /// Initial log standard deviation of every action dimension.
     pub log_std_init: f64,
+    /// If set, log σ is not trained but annealed linearly from `log_std_init` (first
+    /// iteration) to this value (last iteration), so late iterations refine a precise policy.
+    #[serde(default)]
+    pub log_std_final: Option<f64>,
     /// Global gradient-norm clip per network (0 disables it).
     pub max_grad_norm: f64,
     /// Deterministic evaluation every this many iterations (0: only after the last one).
@@ -107,6 +111,7 @@ impl A3cPpoConfig {
             policy_lr: 3e-4,
             value_lr: 1e-3,
             log_std_init: -0.5,
+            log_std_final: None,
             max_grad_norm: 0.5,
             eval_every: 10,
             seed: 0,
@@ -155,6 +160,9 @@ impl A3cPpoConfig {
         }
         if !self.log_std_init.is_finite() {
             return bad("log_std_init", "must be finite");
+        }
+        if self.log_std_final.is_some_and(|v| !v.is_finite()) {
+            return bad("log_std_final", "must be finite");
         }
         Ok(())
     }
@@ -497,7 +505,11 @@ pub fn train(
     };
     let mut policy_opt = Adam::new(
         "policy",
-        policy.param_groups().remove(0).vars,
+        if cfg.log_std_final.is_some() {
+            policy.mean.vars() // log σ follows the schedule instead
+        } else {
+            policy.param_groups().remove(0).vars
+        },
         AdamConfig::new(cfg.policy_lr).with_max_grad_norm(clip_norm),
     )
     .map_err(opt_err)?;
@@ -521,6 +533,13 @@ pub fn train(
     let mut log = Vec::with_capacity(cfg.iterations);
 
     for iteration in 1..=cfg.iterations {
+        if let Some(end) = cfg.log_std_final {
+            let frac = (iteration - 1) as f64 / (cfg.iterations.max(2) - 1) as f64;
+            let ls = cfg.log_std_init + frac * (end - cfg.log_std_init);
+            policy
+                .log_std
+                .set(&Tensor::full(ls as f32, act_dim, &dev)?)?;
+        }
         // 1. Lockstep rollout of all workers with the current policy.
         let mut batches: Vec<WorkerBatch> = (0..w_n).map(|_| WorkerBatch::default()).collect();
         let (mut finished_returns, mut finished_qfi) = (Vec::new(), Vec::new());
