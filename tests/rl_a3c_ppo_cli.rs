@@ -1,0 +1,103 @@
+//! Smoke run of `qgail expert --env sensor-dephasing --algo a3c-ppo` through the binary
+//! (two iterations of two workers) and `--from` reloading.
+
+use std::process::Command;
+
+fn qgail(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_qgail"))
+        .args(args)
+        .output()
+        .expect("run qgail")
+}
+
+#[test]
+fn a3c_ppo_expert_trains_records_and_reloads() -> anyhow::Result<()> {
+    let dir = tempfile::tempdir()?;
+    let out = dir.path().join("s.npz");
+    let out_s = out.to_str().unwrap();
+    let o = qgail(&[
+        "expert",
+        "--env",
+        "sensor-dephasing",
+        "--algo",
+        "a3c-ppo",
+        "--episodes",
+        "2",
+        "--out",
+        out_s,
+        "--seed",
+        "3",
+        "--quiet",
+        "--set",
+        "workers=2",
+        "--set",
+        "iterations=2",
+        "--set",
+        "epochs=2",
+        "--set",
+        "policy_hidden=[16]",
+        "--set",
+        "value_hidden=[16]",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let d = qgail::rl::demos::Demonstrations::load(&out)?;
+    assert_eq!(
+        (d.num_episodes(), d.num_steps(), d.algo.as_str()),
+        (2, 100, "a3c-ppo")
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json"))?)?;
+    assert_eq!(summary["train_env_steps"], 2 * 2 * 50);
+    let qfi = summary["mean_final_qfi"].as_f64().unwrap();
+    assert!(
+        qfi > 0.0 && qfi < 25.0,
+        "final QFI {qfi} must lie in (0, T²]"
+    );
+    // The recorded deterministic episode is the best evaluated one.
+    assert!(
+        (summary["best_eval_final_qfi"].as_f64().unwrap() - qfi).abs() < 1e-9,
+        "{summary}"
+    );
+    let csv = std::fs::read_to_string(dir.path().join("s.metrics.csv"))?;
+    assert_eq!(csv.lines().count(), 3, "{csv}");
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .contains("approx_kl,clip_fraction,explained_variance"));
+
+    let again = dir.path().join("again.npz");
+    let ck = dir.path().join("s.safetensors");
+    let o = qgail(&[
+        "expert",
+        "--env",
+        "sensor-dephasing",
+        "--algo",
+        "a3c-ppo",
+        "--episodes",
+        "2",
+        "--out",
+        again.to_str().unwrap(),
+        "--quiet",
+        "--from",
+        ck.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let d2 = qgail::rl::demos::Demonstrations::load(&again)?;
+    assert_eq!(d.episode_returns, d2.episode_returns);
+
+    // A3C+PPO needs continuous actions.
+    let o = qgail(&[
+        "expert",
+        "--env",
+        "CartPole-v1",
+        "--algo",
+        "a3c-ppo",
+        "--out",
+        out_s,
+        "--quiet",
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("continuous"));
+    Ok(())
+}
