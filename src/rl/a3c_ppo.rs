@@ -693,7 +693,9 @@ pub fn train(
 
         // 4. Evaluation and logging.
         let (mut eval_return, mut eval_qfi) = (f64::NAN, f64::NAN);
-        if (cfg.eval_every > 0 && iteration % cfg.eval_every == 0) || iteration == cfg.iterations {
+        if (cfg.eval_every > 0 && iteration.is_multiple_of(cfg.eval_every))
+            || iteration == cfg.iterations
+        {
             let (r, q, _) = evaluate(&policy, eval_env, eval_seed, eval_steps)?;
             (eval_return, eval_qfi) = (r, q);
             let score = if q.is_finite() { q } else { r };

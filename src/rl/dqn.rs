@@ -200,7 +200,7 @@ impl DqnConfig {
                 return bad(field, "must be at least 1");
             }
         }
-        if self.hidden.iter().any(|&h| h == 0) {
+        if self.hidden.contains(&0) {
             return bad("hidden", "every layer width must be at least 1");
         }
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
@@ -212,7 +212,7 @@ impl DqnConfig {
         if !(self.tau > 0.0 && self.tau <= 1.0) {
             return bad("tau", "must lie in (0, 1]");
         }
-        if !(self.max_grad_norm >= 0.0) {
+        if self.max_grad_norm.is_nan() || self.max_grad_norm < 0.0 {
             return bad("max_grad_norm", "must be 0 (off) or positive");
         }
         if self.eval_every > 0 && self.eval_episodes == 0 {
@@ -567,7 +567,7 @@ pub fn train(
 
         let n = step + 1;
         // 3. Gradient steps on replayed minibatches.
-        if n > cfg.learning_starts && n % cfg.train_freq == 0 {
+        if n > cfg.learning_starts && n.is_multiple_of(cfg.train_freq) {
             for _ in 0..cfg.gradient_steps {
                 let b = buffer.sample(cfg.batch_size, &mut sample_rng);
                 let bs = b.size;
@@ -588,12 +588,12 @@ pub fn train(
             }
         }
         // 4. Target network.
-        if n % cfg.target_update_interval == 0 {
+        if n.is_multiple_of(cfg.target_update_interval) {
             target_net.soft_update_from(&q_net, cfg.tau)?;
         }
         // 5. Evaluation and logging.
         let last = n == cfg.total_timesteps;
-        if cfg.eval_every > 0 && (n % cfg.eval_every == 0 || last) {
+        if cfg.eval_every > 0 && (n.is_multiple_of(cfg.eval_every) || last) {
             let eval_return = evaluate(&q_net, eval_env, cfg.eval_episodes, eval_seed)?;
             if best.as_ref().is_none_or(|(r, _)| eval_return > *r) {
                 best = Some((eval_return, q_net.clone_detached()?));

@@ -161,7 +161,7 @@ mod tests {
         for k in 0..50 {
             let o = [k as f64, -(k as f64)];
             let n = [k as f64 + 1.0, -(k as f64) - 1.0];
-            rb.push(&o, k % 3, 0.5 * k as f64, &n, k % 7 == 0);
+            rb.push(&o, k % 3, 0.5 * k as f64, &n, k.is_multiple_of(7));
         }
         let b = rb.sample(32, &mut crate::rng::rng(9));
         assert_eq!(b, rb.sample(32, &mut crate::rng::rng(9)));
@@ -171,7 +171,14 @@ mod tests {
             assert_eq!(b.next_obs[2 * i], k + 1.0);
             assert_eq!(b.actions[i], (k as u32) % 3);
             assert_eq!(b.rewards[i], 0.5 * k);
-            assert_eq!(b.terminated[i], if (k as u32) % 7 == 0 { 1.0 } else { 0.0 });
+            assert_eq!(
+                b.terminated[i],
+                if (k as u32).is_multiple_of(7) {
+                    1.0
+                } else {
+                    0.0
+                }
+            );
         }
     }
 
