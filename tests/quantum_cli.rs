@@ -4,7 +4,10 @@
 use std::process::Command;
 
 fn qgail(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_qgail")).args(args).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_qgail"))
+        .args(args)
+        .output()
+        .unwrap();
     (
         out.status.success(),
         String::from_utf8_lossy(&out.stdout).into(),
@@ -22,13 +25,18 @@ fn spec_file(dir: &tempfile::TempDir, name: &str, text: &str) -> String {
 fn eval_adjoint_and_param_shift_agree_and_qasm_is_written() {
     let dir = tempfile::tempdir().unwrap();
     let qasm = dir.path().join("c.qasm");
-    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/circuits/cartpole.toml");
+    let spec = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/circuits/cartpole.toml"
+    );
     let (ok, a, err) = qgail(&["circuit", "eval", spec, "--qasm", qasm.to_str().unwrap()]);
     assert!(ok, "{err}");
     let (ok, b, err) = qgail(&["circuit", "eval", spec, "--method", "param-shift"]);
     assert!(ok, "{err}");
-    let (a, b): (serde_json::Value, serde_json::Value) =
-        (serde_json::from_str(&a).unwrap(), serde_json::from_str(&b).unwrap());
+    let (a, b): (serde_json::Value, serde_json::Value) = (
+        serde_json::from_str(&a).unwrap(),
+        serde_json::from_str(&b).unwrap(),
+    );
     assert_eq!(a["num_params"], 52);
     let ga = a["samples"][1]["grad_params"][0].as_array().unwrap();
     let gb = b["samples"][1]["grad_params"][0].as_array().unwrap();
@@ -89,7 +97,10 @@ fn bad_specs_give_one_error_line() {
         let (ok, _, err) = qgail(&["circuit", "eval", &path]);
         assert!(!ok, "{name} should fail");
         assert_eq!(err.trim_end().lines().count(), 1, "{name}: {err}");
-        assert!(err.contains(want) && !err.contains("panicked"), "{name}: {err}");
+        assert!(
+            err.contains(want) && !err.contains("panicked"),
+            "{name}: {err}"
+        );
     }
 }
 

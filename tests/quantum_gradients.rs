@@ -5,8 +5,8 @@
 
 use proptest::prelude::*;
 use qgail::quantum::{
-    batch, shift, state, Angle, AnsatzConfig, Axis, Circuit, Convention, EntanglerKind, Gate, Observable, Scale,
-    Topology,
+    batch, shift, state, Angle, AnsatzConfig, Axis, Circuit, Convention, EntanglerKind, Gate,
+    Observable, Scale, Topology,
 };
 use rand::Rng as _;
 
@@ -29,7 +29,9 @@ fn random_pauli_obs(rng: &mut qgail::rng::Rng, n: usize) -> Observable {
     let terms = rng.random_range(1..3);
     let text: Vec<String> = (0..terms)
         .map(|_| {
-            let s: String = (0..n).map(|_| ['I', 'X', 'Y', 'Z'][rng.random_range(0..4)]).collect();
+            let s: String = (0..n)
+                .map(|_| ['I', 'X', 'Y', 'Z'][rng.random_range(0..4)])
+                .collect();
             format!("{:.3}*{s}", rng.random_range(-1.5..1.5))
         })
         .collect();
@@ -80,7 +82,8 @@ fn random_ansatz(seed: u64) -> Circuit {
         qubits: n,
         layers: rng.random_range(1..=3),
         convention: [Convention::Paper, Convention::EncodeFirst][rng.random_range(0..2)],
-        entangler: [EntanglerKind::Cz, EntanglerKind::Cnot, EntanglerKind::Zz][rng.random_range(0..3)],
+        entangler: [EntanglerKind::Cz, EntanglerKind::Cnot, EntanglerKind::Zz]
+            [rng.random_range(0..3)],
         topology: [Topology::Linear, Topology::Circular, Topology::Full][rng.random_range(0..3)],
         final_entangler: [None, Some(true), Some(false)][rng.random_range(0..3)],
         observables: obs,
@@ -96,7 +99,10 @@ fn loss(c: &Circuit, p: &[f64], x: &[f64], b: usize, cot: &[f64]) -> f64 {
     (0..b)
         .map(|i| {
             let h = state::expectations(c, p, &x[i * ni..(i + 1) * ni]);
-            h.iter().zip(&cot[i * k..(i + 1) * k]).map(|(a, w)| a * w).sum::<f64>()
+            h.iter()
+                .zip(&cot[i * k..(i + 1) * k])
+                .map(|(a, w)| a * w)
+                .sum::<f64>()
         })
         .sum()
 }
@@ -141,7 +147,11 @@ fn check_all(c: &Circuit, seed: u64) {
             dp[j],
             dp2[j]
         );
-        assert!((dp[j] - g_fd).abs() < 1e-8, "param {j}: adjoint {} vs FD {g_fd}", dp[j]);
+        assert!(
+            (dp[j] - g_fd).abs() < 1e-8,
+            "param {j}: adjoint {} vs FD {g_fd}",
+            dp[j]
+        );
     }
     for j in 0..bb * ni {
         let g_fd = fd(&|d| {
@@ -155,14 +165,29 @@ fn check_all(c: &Circuit, seed: u64) {
             dx[j],
             dx2[j]
         );
-        assert!((dx[j] - g_fd).abs() < 1e-8, "input {j}: adjoint {} vs FD {g_fd}", dx[j]);
+        assert!(
+            (dx[j] - g_fd).abs() < 1e-8,
+            "input {j}: adjoint {} vs FD {g_fd}",
+            dx[j]
+        );
     }
     for (a, w) in out.iter().zip(&h) {
         assert!((a - w).abs() < 1e-12);
     }
     // The scalar kernel (one sample at a time) agrees with the SIMD-lane kernel.
     let (mut out3, mut dp3, mut dx3) = (vec![0.0; bb * k], vec![0.0; np], vec![0.0; bb * ni]);
-    batch::vjp_with(batch::Kernel::Scalar, c, &p, &x, bb, cot, &mut out3, &mut dp3, &mut dx3).unwrap();
+    batch::vjp_with(
+        batch::Kernel::Scalar,
+        c,
+        &p,
+        &x,
+        bb,
+        cot,
+        &mut out3,
+        &mut dp3,
+        &mut dx3,
+    )
+    .unwrap();
     for (a, w) in out3
         .iter()
         .zip(&out)
@@ -197,9 +222,13 @@ fn results_do_not_depend_on_thread_count() {
     let x: Vec<f64> = (0..b * 4).map(|i| (i as f64 * 0.37).sin()).collect();
     let cot = vec![1.0; b];
     let run = |t: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build()
+            .unwrap();
         pool.install(|| {
-            let (mut o, mut dp, mut dx) = (vec![0.0; b], vec![0.0; c.num_params()], vec![0.0; b * 4]);
+            let (mut o, mut dp, mut dx) =
+                (vec![0.0; b], vec![0.0; c.num_params()], vec![0.0; b * 4]);
             batch::vjp(&c, &p, &x, b, &cot, &mut o, &mut dp, &mut dx).unwrap();
             (o, dp, dx)
         })
@@ -208,8 +237,24 @@ fn results_do_not_depend_on_thread_count() {
     assert_eq!((o.clone(), dp.clone(), dx.clone()), run(3));
     // Many SIMD groups and a padded tail: the lane kernel equals the scalar kernel.
     let (mut o2, mut dp2, mut dx2) = (vec![0.0; b], vec![0.0; c.num_params()], vec![0.0; b * 4]);
-    batch::vjp_with(batch::Kernel::Scalar, &c, &p, &x, b, &cot, &mut o2, &mut dp2, &mut dx2).unwrap();
-    for (a, w) in o.iter().zip(&o2).chain(dp.iter().zip(&dp2)).chain(dx.iter().zip(&dx2)) {
+    batch::vjp_with(
+        batch::Kernel::Scalar,
+        &c,
+        &p,
+        &x,
+        b,
+        &cot,
+        &mut o2,
+        &mut dp2,
+        &mut dx2,
+    )
+    .unwrap();
+    for (a, w) in o
+        .iter()
+        .zip(&o2)
+        .chain(dp.iter().zip(&dp2))
+        .chain(dx.iter().zip(&dx2))
+    {
         assert!((a - w).abs() < 1e-11 * (1.0 + w.abs()), "{a} vs {w}");
     }
 }

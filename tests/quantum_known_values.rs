@@ -36,7 +36,9 @@
 //! print("mixed", [float(x) for x in mixed(t)])
 //! ```
 
-use qgail::quantum::{batch, state, Angle, AnsatzConfig, Axis, Circuit, Gate, GradMethod, Observable};
+use qgail::quantum::{
+    batch, state, Angle, AnsatzConfig, Axis, Circuit, Gate, GradMethod, Observable,
+};
 
 const PEER: f64 = -0.06911511108133057;
 const DVAR: [f64; 36] = [
@@ -111,7 +113,8 @@ fn peer_circuit_matches_pennylane() {
     let s = [0.3, -0.7, 1.1, 0.25];
     for m in [GradMethod::Adjoint, GradMethod::ParamShift] {
         let (mut h, mut dp, mut dx) = ([0.0], vec![0.0; 52], vec![0.0; 4]);
-        m.vjp(&c, &p, &s, 1, &[1.0], &mut h, &mut dp, &mut dx).unwrap();
+        m.vjp(&c, &p, &s, 1, &[1.0], &mut h, &mut dp, &mut dx)
+            .unwrap();
         assert!((h[0] - PEER).abs() < 1e-13, "{}", h[0]);
         for (a, w) in dp.iter().zip(DVAR.iter().chain(&DLAM)) {
             assert!((a - w).abs() < 1e-12, "{m:?}: {a} vs {w}");
@@ -151,6 +154,9 @@ fn every_gate_kind_matches_pennylane() {
     let mut fast = [0.0; 3];
     batch::forward(&c, &t, &[], 1, &mut fast).unwrap();
     for ((a, b), w) in reference.iter().zip(&fast).zip(&want) {
-        assert!((a - w).abs() < 1e-14 && (b - w).abs() < 1e-14, "{a} {b} vs {w}");
+        assert!(
+            (a - w).abs() < 1e-14 && (b - w).abs() < 1e-14,
+            "{a} {b} vs {w}"
+        );
     }
 }

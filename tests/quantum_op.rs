@@ -6,7 +6,9 @@ use std::sync::Arc;
 use candle_core::{DType, Device, Tensor, Var};
 use qgail::policy::quantum::{Head, QuantumPolicy, QuantumPolicyConfig};
 use qgail::policy::Policy;
-use qgail::quantum::{batch, expectations, expectations_with, AnsatzConfig, Convention, EntanglerKind, GradMethod};
+use qgail::quantum::{
+    batch, expectations, expectations_with, AnsatzConfig, Convention, EntanglerKind, GradMethod,
+};
 
 fn sensor_like() -> Arc<qgail::quantum::Circuit> {
     let mut cfg = AnsatzConfig::new(3, 2, "Z0");
@@ -35,7 +37,11 @@ fn candle_gradients_equal_the_simulator() -> candle_core::Result<()> {
         let w = Tensor::from_vec(cot.clone(), (b, k), &dev)?;
         let g = (out * w)?.sum_all()?.backward()?;
         let gp = g.get(p.as_tensor()).unwrap().to_vec1::<f64>()?;
-        let gx = g.get(x.as_tensor()).unwrap().flatten_all()?.to_vec1::<f64>()?;
+        let gx = g
+            .get(x.as_tensor())
+            .unwrap()
+            .flatten_all()?
+            .to_vec1::<f64>()?;
         assert!(
             gp.iter().zip(&dp).all(|(a, w)| (a - w).abs() < 1e-12),
             "{method:?} params"
@@ -46,9 +52,21 @@ fn candle_gradients_equal_the_simulator() -> candle_core::Result<()> {
         );
     }
     // f32 storage in, f32 out; the groups may be concatenated first.
-    let x = Tensor::from_vec(x0.iter().map(|&v| v as f32).collect::<Vec<_>>(), (b, 3), &dev)?;
-    let pa = Var::from_vec(p0[..20].iter().map(|&v| v as f32).collect::<Vec<_>>(), 20, &dev)?;
-    let pb = Var::from_vec(p0[20..].iter().map(|&v| v as f32).collect::<Vec<_>>(), np - 20, &dev)?;
+    let x = Tensor::from_vec(
+        x0.iter().map(|&v| v as f32).collect::<Vec<_>>(),
+        (b, 3),
+        &dev,
+    )?;
+    let pa = Var::from_vec(
+        p0[..20].iter().map(|&v| v as f32).collect::<Vec<_>>(),
+        20,
+        &dev,
+    )?;
+    let pb = Var::from_vec(
+        p0[20..].iter().map(|&v| v as f32).collect::<Vec<_>>(),
+        np - 20,
+        &dev,
+    )?;
     let out = expectations(&x, &Tensor::cat(&[pa.as_tensor(), pb.as_tensor()], 0)?, &c)?;
     assert_eq!(out.dtype(), DType::F32);
     let g = out.sum_all()?.backward()?;
@@ -84,14 +102,25 @@ fn softmax_head_follows_eq19() -> candle_core::Result<()> {
     let var = &groups[0].vars[0];
     let g_auto = grads.get(var.as_tensor()).unwrap().to_vec1::<f32>()?;
     // eq 19 with ⟨O_a⟩ = w_a h: ∇ log π(a) = β (w_a − Σ_a' π_a' w_a') ∇h.
-    let w = groups[2].vars[0].as_tensor().flatten_all()?.to_vec1::<f32>()?;
+    let w = groups[2].vars[0]
+        .as_tensor()
+        .flatten_all()?
+        .to_vec1::<f32>()?;
     let ActionDist::Categorical { logits } = &d else {
         panic!()
     };
-    let pi = candle_nn::ops::softmax(logits, 1)?.flatten_all()?.to_vec1::<f32>()?;
+    let pi = candle_nn::ops::softmax(logits, 1)?
+        .flatten_all()?
+        .to_vec1::<f32>()?;
     let c = pol.circuit();
-    let p = pol.circuit_params()?.to_dtype(DType::F64)?.to_vec1::<f64>()?;
-    let x: Vec<f64> = [0.1f32, -0.4, 0.8, 0.05].iter().map(|&v| v as f64).collect();
+    let p = pol
+        .circuit_params()?
+        .to_dtype(DType::F64)?
+        .to_vec1::<f64>()?;
+    let x: Vec<f64> = [0.1f32, -0.4, 0.8, 0.05]
+        .iter()
+        .map(|&v| v as f64)
+        .collect();
     let (mut h, mut dh, mut dx) = ([0.0], vec![0.0; c.num_params()], vec![0.0; 4]);
     batch::vjp(c, &p, &x, 1, &[1.0], &mut h, &mut dh, &mut dx).unwrap();
     let factor = beta * (w[a as usize] as f64 - (pi[0] * w[0] + pi[1] * w[1]) as f64);
@@ -140,7 +169,11 @@ fn gaussian_head_follows_eq20_and_exposes_groups() -> candle_core::Result<()> {
         log_std: log_std.detach(),
     };
     let g = d2.log_prob(&act)?.sum_all()?.backward()?;
-    let gm = g.get(m.as_tensor()).unwrap().flatten_all()?.to_vec1::<f32>()?;
+    let gm = g
+        .get(m.as_tensor())
+        .unwrap()
+        .flatten_all()?
+        .to_vec1::<f32>()?;
     let (mv, av) = (
         mean.flatten_all()?.to_vec1::<f32>()?,
         act.flatten_all()?.to_vec1::<f32>()?,
@@ -170,7 +203,9 @@ fn policy_is_seeded_and_validates() {
     assert!(e.contains("encode-first"), "{e}");
     cfg.circuit.convention = Convention::EncodeFirst;
     let p = QuantumPolicy::new(&cfg, &dev).unwrap();
-    assert!(p.dist(&Tensor::zeros((2, 3), DType::F32, &dev).unwrap()).is_err());
+    assert!(p
+        .dist(&Tensor::zeros((2, 3), DType::F32, &dev).unwrap())
+        .is_err());
     cfg.head = Head::Softmax { beta: f64::NAN };
     assert!(QuantumPolicy::new(&cfg, &dev).is_err());
 }

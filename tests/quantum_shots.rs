@@ -19,7 +19,10 @@ fn shot_estimates_are_within_statistical_error() {
     shots::forward(&c, &p, &x, b, n_shots, 42, &mut est).unwrap();
     for (e, s) in exact.iter().zip(&est) {
         // σ ≤ 1/√shots for a Pauli string (and the weighted sums here); allow 5σ.
-        assert!((e - s).abs() < 5.0 / (n_shots as f64).sqrt(), "exact {e} vs shots {s}");
+        assert!(
+            (e - s).abs() < 5.0 / (n_shots as f64).sqrt(),
+            "exact {e} vs shots {s}"
+        );
     }
     let mut again = vec![0.0; b * 3];
     shots::forward(&c, &p, &x, b, n_shots, 42, &mut again).unwrap();
@@ -28,13 +31,24 @@ fn shot_estimates_are_within_statistical_error() {
     // Shot-estimated parameter-shift gradient vs the exact one: each component is a sum
     // of ½-weighted differences of estimates, so its σ ≤ √(#gates using it / 2 / shots)·scale.
     let cot = [1.0, 0.0, 0.0].repeat(b);
-    let (mut o1, mut g1, mut d1) = (vec![0.0; b * 3], vec![0.0; c.num_params()], vec![0.0; b * 3]);
+    let (mut o1, mut g1, mut d1) = (
+        vec![0.0; b * 3],
+        vec![0.0; c.num_params()],
+        vec![0.0; b * 3],
+    );
     shift::vjp(&c, &p, &x, b, &cot, &mut o1, &mut g1, &mut d1).unwrap();
-    let (mut o2, mut g2, mut d2) = (vec![0.0; b * 3], vec![0.0; c.num_params()], vec![0.0; b * 3]);
+    let (mut o2, mut g2, mut d2) = (
+        vec![0.0; b * 3],
+        vec![0.0; c.num_params()],
+        vec![0.0; b * 3],
+    );
     shots::vjp(&c, &p, &x, b, &cot, &mut o2, &mut g2, &mut d2, n_shots, 5).unwrap();
     let sigma = (b as f64 / 2.0 / n_shots as f64).sqrt() * 2.5; // |λ s| scales enc entries up to ~2.5
     for (j, (a, e)) in g2.iter().zip(&g1).enumerate() {
-        assert!((a - e).abs() < 5.0 * sigma, "param {j}: shots {a} vs exact {e}");
+        assert!(
+            (a - e).abs() < 5.0 * sigma,
+            "param {j}: shots {a} vs exact {e}"
+        );
     }
     assert!(shots::forward(&c, &p, &x, b, 0, 1, &mut est).is_err());
 }

@@ -100,14 +100,19 @@ fn reads_files_written_by_numpy_from_gymnasium() -> anyhow::Result<()> {
     // -0.023021329194307327, -0.04590264707803726, -0.04834723472595215], actions[:5]
     // [1, 1, 1, 0, 0].
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
-    for (file, algo) in [("rl_gymnasium_cartpole.npz", "random"), ("rl_gymnasium_cartpole_uncompressed.npz", "unknown")] {
+    for (file, algo) in [
+        ("rl_gymnasium_cartpole.npz", "random"),
+        ("rl_gymnasium_cartpole_uncompressed.npz", "unknown"),
+    ] {
         let d = Demonstrations::load(&dir.join(file))?;
         assert_eq!(d.env_id, "CartPole-v1");
         assert_eq!(d.algo, algo);
         assert_eq!(d.episode_lengths, vec![18, 14, 12]);
         assert_eq!(d.episode_returns, vec![18.0, 14.0, 12.0]);
         assert_eq!(d.observation(0)[0], 0.013696168549358845);
-        let DemoActions::Discrete(a) = &d.actions else { panic!("discrete actions expected") };
+        let DemoActions::Discrete(a) = &d.actions else {
+            panic!("discrete actions expected")
+        };
         assert_eq!(&a[..5], &[1, 1, 1, 0, 0]);
     }
     Ok(())

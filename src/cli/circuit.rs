@@ -48,7 +48,12 @@ pub type Jacobian = (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>);
 
 /// Expectations and per-sample Jacobians for one input row, by `method` (one VJP per
 /// observable with a one-hot cotangent).
-pub fn jacobian(c: &Circuit, params: &[f64], x: &[f64], method: &GradMethod) -> anyhow::Result<Jacobian> {
+pub fn jacobian(
+    c: &Circuit,
+    params: &[f64],
+    x: &[f64],
+    method: &GradMethod,
+) -> anyhow::Result<Jacobian> {
     let k = c.num_outputs();
     let mut h = vec![0.0; k];
     method.forward(c, params, x, 1, &mut h)?;
@@ -56,7 +61,8 @@ pub fn jacobian(c: &Circuit, params: &[f64], x: &[f64], method: &GradMethod) -> 
     for o in 0..k {
         let mut cot = vec![0.0; k];
         cot[o] = 1.0;
-        let (mut out, mut dp, mut dx) = (vec![0.0; k], vec![0.0; c.num_params()], vec![0.0; x.len()]);
+        let (mut out, mut dp, mut dx) =
+            (vec![0.0; k], vec![0.0; c.num_params()], vec![0.0; x.len()]);
         method.vjp(c, params, x, 1, &cot, &mut out, &mut dp, &mut dx)?;
         jp.push(dp);
         ji.push(dx);
@@ -83,7 +89,8 @@ fn eval(args: EvalArgs) -> anyhow::Result<()> {
             m => m.clone(),
         };
         let (h, jp, ji) = jacobian(c, &l.params, x, &method)?;
-        samples.push(json!({ "input": x, "expectations": h, "grad_params": jp, "grad_inputs": ji }));
+        samples
+            .push(json!({ "input": x, "expectations": h, "grad_params": jp, "grad_inputs": ji }));
     }
     if let Some(path) = &args.qasm {
         anyhow::ensure!(
@@ -177,7 +184,10 @@ pub fn peer_circuit(qubits: usize, layers: usize) -> anyhow::Result<Circuit> {
 }
 
 pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
-    anyhow::ensure!(args.batch > 0 && args.reps > 0, "--batch and --reps must be at least 1");
+    anyhow::ensure!(
+        args.batch > 0 && args.reps > 0,
+        "--batch and --reps must be at least 1"
+    );
     let c = peer_circuit(args.qubits, args.layers)?;
     let params = c.init_params(0);
     let mut rng = crate::rng::rng(1);
@@ -192,36 +202,42 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
     }
     let pool = pool.build()?;
     let threads = pool.current_num_threads();
-    let (fwd, vjp, checksum, cpu) = pool.install(|| -> anyhow::Result<(f64, f64, f64, [Option<f64>; 2])> {
-        let mut out = vec![0.0; b];
-        let cot = vec![1.0; b];
-        let (mut dp, mut dx) = (vec![0.0; c.num_params()], vec![0.0; inputs.len()]);
-        // Each timed rep runs whole batches for at least ~50 ms.
-        // Also samples per CPU-second over all reps: robust to other load on a shared machine.
-        let time = |f: &mut dyn FnMut() -> anyhow::Result<()>| -> anyhow::Result<(f64, Option<f64>)> {
-            f()?;
-            let mut rates = Vec::new();
-            let (cpu0, mut total) = (cpu_seconds(), 0usize);
-            for _ in 0..args.reps {
-                let (t0, mut done) = (Instant::now(), 0usize);
-                while done == 0 || t0.elapsed().as_secs_f64() < 0.05 {
+    let (fwd, vjp, checksum, cpu) =
+        pool.install(|| -> anyhow::Result<(f64, f64, f64, [Option<f64>; 2])> {
+            let mut out = vec![0.0; b];
+            let cot = vec![1.0; b];
+            let (mut dp, mut dx) = (vec![0.0; c.num_params()], vec![0.0; inputs.len()]);
+            // Each timed rep runs whole batches for at least ~50 ms.
+            // Also samples per CPU-second over all reps: robust to other load on a shared machine.
+            let time =
+                |f: &mut dyn FnMut() -> anyhow::Result<()>| -> anyhow::Result<(f64, Option<f64>)> {
                     f()?;
-                    done += b;
-                }
-                rates.push(done as f64 / t0.elapsed().as_secs_f64());
-                total += done;
-            }
-            let cpu = cpu0
-                .zip(cpu_seconds())
-                .map(|(a, b)| b - a)
-                .filter(|&d| d > 0.0)
-                .map(|d| total as f64 / d);
-            Ok((median(rates), cpu))
-        };
-        let (fwd, cf) = time(&mut || Ok(batch::forward(&c, &params, &inputs, b, &mut out)?))?;
-        let (vjp, cv) = time(&mut || Ok(batch::vjp(&c, &params, &inputs, b, &cot, &mut out, &mut dp, &mut dx)?))?;
-        Ok((fwd, vjp, dp.iter().sum::<f64>(), [cf, cv]))
-    })?;
+                    let mut rates = Vec::new();
+                    let (cpu0, mut total) = (cpu_seconds(), 0usize);
+                    for _ in 0..args.reps {
+                        let (t0, mut done) = (Instant::now(), 0usize);
+                        while done == 0 || t0.elapsed().as_secs_f64() < 0.05 {
+                            f()?;
+                            done += b;
+                        }
+                        rates.push(done as f64 / t0.elapsed().as_secs_f64());
+                        total += done;
+                    }
+                    let cpu = cpu0
+                        .zip(cpu_seconds())
+                        .map(|(a, b)| b - a)
+                        .filter(|&d| d > 0.0)
+                        .map(|d| total as f64 / d);
+                    Ok((median(rates), cpu))
+                };
+            let (fwd, cf) = time(&mut || Ok(batch::forward(&c, &params, &inputs, b, &mut out)?))?;
+            let (vjp, cv) = time(&mut || {
+                Ok(batch::vjp(
+                    &c, &params, &inputs, b, &cot, &mut out, &mut dp, &mut dx,
+                )?)
+            })?;
+            Ok((fwd, vjp, dp.iter().sum::<f64>(), [cf, cv]))
+        })?;
     if args.json {
         let o = json!({
             "qubits": args.qubits, "layers": args.layers, "encoding_layers": args.layers.saturating_sub(1),
@@ -239,7 +255,8 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
             c.num_params(),
             args.reps
         );
-        let per_cpu = |v: Option<f64>| v.map_or(String::new(), |v| format!("   ({v:.0} per CPU-second)"));
+        let per_cpu =
+            |v: Option<f64>| v.map_or(String::new(), |v| format!("   ({v:.0} per CPU-second)"));
         println!("forward:      {fwd:>14.0} samples/s{}", per_cpu(cpu[0]));
         println!("forward+VJP:  {vjp:>14.0} samples/s{}", per_cpu(cpu[1]));
     }

@@ -20,10 +20,10 @@ use crate::envs::{Env, EnvError};
 use crate::nn::{load_checkpoint, save_checkpoint};
 use crate::policy::mlp::{MlpPolicy, MlpPolicyConfig};
 use crate::policy::Policy;
-use crate::rl::demos::Demonstrations;
-use crate::rl::episodes::{run_episodes, Episode};
 use crate::rl::a3c_ppo::{self, A3cPpoConfig, GaussianPolicy};
+use crate::rl::demos::Demonstrations;
 use crate::rl::dqn::{self, DqnConfig, QNetwork};
+use crate::rl::episodes::{run_episodes, Episode};
 use crate::rl::ppo::{self, IterationLog, PpoConfig};
 
 /// Which expert to build.
@@ -400,12 +400,18 @@ fn dqn_expert(args: &ExpertArgs, device: &Device) -> anyhow::Result<Expert> {
     base.seed = args.seed;
     let cfg: DqnConfig = apply_overrides(base, &sets)?;
     cfg.validate()?;
-    let (mut env, mut eval_env) = (crate::tasks::make(&args.env)?, crate::tasks::make(&args.env)?);
+    let (mut env, mut eval_env) = (
+        crate::tasks::make(&args.env)?,
+        crate::tasks::make(&args.env)?,
+    );
     let mut csv = metrics_writer(&sibling(&args.out, "metrics.csv"))?;
     let bar = progress(args.quiet, cfg.total_timesteps as u64, "steps");
     let mut io_err = None;
     let out = dqn::train(&cfg, env.as_mut(), eval_env.as_mut(), |row| {
-        if let Err(e) = csv.serialize(row).and_then(|_| csv.flush().map_err(csv::Error::from)) {
+        if let Err(e) = csv
+            .serialize(row)
+            .and_then(|_| csv.flush().map_err(csv::Error::from))
+        {
             io_err.get_or_insert(e);
         }
         bar.set_position(row.step as u64);
@@ -420,7 +426,10 @@ fn dqn_expert(args: &ExpertArgs, device: &Device) -> anyhow::Result<Expert> {
     }
     let target = (args.env == "MountainCar-v0").then_some(-110.0);
     let reached_target = target.and_then(|t| {
-        out.log.iter().find(|r| r.eval_return >= t).map(|r| (r.step as u64, r.wall_seconds))
+        out.log
+            .iter()
+            .find(|r| r.eval_return >= t)
+            .map(|r| (r.step as u64, r.wall_seconds))
     });
     let (vars, mut meta) = out.q_net.checkpoint_entries();
     meta.insert("env_id".into(), args.env.clone());
@@ -468,7 +477,10 @@ fn a3c_ppo_expert(args: &ExpertArgs, device: &Device) -> anyhow::Result<Expert> 
     let bar = progress(args.quiet, cfg.iterations as u64, "it");
     let mut io_err = None;
     let out = a3c_ppo::train(&cfg, envs, eval_env.as_mut(), |row| {
-        if let Err(e) = csv.serialize(row).and_then(|_| csv.flush().map_err(csv::Error::from)) {
+        if let Err(e) = csv
+            .serialize(row)
+            .and_then(|_| csv.flush().map_err(csv::Error::from))
+        {
             io_err.get_or_insert(e);
         }
         bar.set_position(row.iteration as u64);
@@ -513,9 +525,14 @@ fn split_preset(sets: &[String], default: &str) -> (String, Vec<String>) {
 /// The checkpoint at `path` must have been written for `env`.
 fn check_checkpoint_env(path: &Path, env: &str) -> anyhow::Result<()> {
     let ck = load_checkpoint(path, &Device::Cpu)?;
-    let ck_env = ck.meta("env_id").with_context(|| path.display().to_string())?;
+    let ck_env = ck
+        .meta("env_id")
+        .with_context(|| path.display().to_string())?;
     if ck_env != env {
-        bail!("{}: checkpoint is for `{ck_env}`, not `{env}`", path.display());
+        bail!(
+            "{}: checkpoint is for `{ck_env}`, not `{env}`",
+            path.display()
+        );
     }
     Ok(())
 }

@@ -109,7 +109,9 @@ impl QuantumPolicy {
             .collect();
         let out = Var::from_vec(w, (k, a), device)?;
         let log_std = match cfg.head {
-            Head::Gaussian { log_std_init } => Some(Var::from_vec(vec![log_std_init as f32; a], a, device)?),
+            Head::Gaussian { log_std_init } => {
+                Some(Var::from_vec(vec![log_std_init as f32; a], a, device)?)
+            }
             Head::Softmax { .. } => None,
         };
         Ok(Self {
@@ -173,7 +175,9 @@ impl Policy for QuantumPolicy {
         };
         let v = self.action_values(&obs)?;
         Ok(match (&self.head, &self.log_std) {
-            (Head::Softmax { beta }, _) => ActionDist::Categorical { logits: (v * *beta)? },
+            (Head::Softmax { beta }, _) => ActionDist::Categorical {
+                logits: (v * *beta)?,
+            },
             (Head::Gaussian { .. }, Some(ls)) => ActionDist::Gaussian {
                 mean: v,
                 log_std: ls.as_tensor().to_dtype(obs.dtype())?,

@@ -64,7 +64,9 @@ impl Topology {
     /// The ordered pairs (control first for CNOT).
     pub fn pairs(self, n: usize) -> Vec<(usize, usize)> {
         let mut p: Vec<(usize, usize)> = match self {
-            Topology::Full => (0..n).flat_map(|i| (i + 1..n).map(move |j| (i, j))).collect(),
+            Topology::Full => (0..n)
+                .flat_map(|i| (i + 1..n).map(move |j| (i, j)))
+                .collect(),
             _ => (0..n.saturating_sub(1)).map(|i| (i, i + 1)).collect(),
         };
         if self == Topology::Circular && n >= 3 {
@@ -158,7 +160,9 @@ impl AnsatzConfig {
         let l = self.layers;
         let l_enc = self.encoding_layers();
         let pairs = self.topology.pairs(n);
-        let final_ent = self.final_entangler.unwrap_or(self.entangler != EntanglerKind::Zz);
+        let final_ent = self
+            .final_entangler
+            .unwrap_or(self.entangler != EntanglerKind::Zz);
         let ent_layers = (0..l).filter(|&k| k + 1 < l || final_ent).count();
         let n_var = 3 * n * l;
         let n_ent = if self.entangler == EntanglerKind::Zz {
@@ -217,7 +221,9 @@ impl AnsatzConfig {
                     gates.push(match self.entangler {
                         EntanglerKind::Cz => Gate::Cz(a, b),
                         EntanglerKind::Cnot => Gate::Cnot(a, b),
-                        EntanglerKind::Zz => Gate::Rzz(a, b, Angle::Param(ent0 + ent_layer * pairs.len() + j)),
+                        EntanglerKind::Zz => {
+                            Gate::Rzz(a, b, Angle::Param(ent0 + ent_layer * pairs.len() + j))
+                        }
                     });
                 }
                 ent_layer += 1;
@@ -237,7 +243,11 @@ mod tests {
         for n in 3..7 {
             for l in 1..6 {
                 let mut c = AnsatzConfig::new(n, l, "Z0");
-                assert_eq!(c.build().unwrap().num_params(), (5 * l - 2) * n, "CZ n={n} L={l}");
+                assert_eq!(
+                    c.build().unwrap().num_params(),
+                    (5 * l - 2) * n,
+                    "CZ n={n} L={l}"
+                );
                 c.entangler = EntanglerKind::Zz;
                 let circ = c.build().unwrap();
                 assert_eq!(circ.num_params(), (6 * l - 3) * n, "ZZ n={n} L={l}");
@@ -257,7 +267,10 @@ mod tests {
 
     #[test]
     fn bad_configs_are_refused() {
-        let e = AnsatzConfig::new(21, 2, "Z0").build().unwrap_err().to_string();
+        let e = AnsatzConfig::new(21, 2, "Z0")
+            .build()
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("32 MiB"), "{e}");
         assert!(AnsatzConfig::new(0, 2, "Z0").build().is_err());
         assert!(AnsatzConfig::new(4, 0, "Z0").build().is_err());

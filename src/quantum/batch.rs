@@ -127,7 +127,17 @@ fn backward_one(p: &Prepared, s: &mut Scratch, inputs: &[f64], cot: &[f64], dinp
                 ts[2] += tau[2];
                 if *split > 0 {
                     let cs = &s.cs[*prefix_slot..*prefix_slot + *split];
-                    prefix_grads(p, ops, *split, *slot, cs, tau, inputs, &mut s.dparams, dinputs);
+                    prefix_grads(
+                        p,
+                        ops,
+                        *split,
+                        *slot,
+                        cs,
+                        tau,
+                        inputs,
+                        &mut s.dparams,
+                        dinputs,
+                    );
                 }
             }
             Block::Diag { cz, zz, .. } => {
@@ -162,8 +172,14 @@ fn backward_one(p: &Prepared, s: &mut Scratch, inputs: &[f64], cot: &[f64], dinp
                     }
                     _ => {
                         diag_phases(n, cz, zz, p.params, inputs, &mut s.tmp);
-                        s.psi.iter_mut().zip(&s.tmp).for_each(|(v, d)| *v *= d.conj());
-                        s.lam.iter_mut().zip(&s.tmp).for_each(|(v, d)| *v *= d.conj());
+                        s.psi
+                            .iter_mut()
+                            .zip(&s.tmp)
+                            .for_each(|(v, d)| *v *= d.conj());
+                        s.lam
+                            .iter_mut()
+                            .zip(&s.tmp)
+                            .for_each(|(v, d)| *v *= d.conj());
                     }
                 }
             }
@@ -243,7 +259,13 @@ impl Kernel {
 }
 
 /// **h** for a batch: `inputs` is `[batch, n_inputs]`, `out` is `[batch, K]` (row-major).
-pub fn forward(c: &Circuit, params: &[f64], inputs: &[f64], batch: usize, out: &mut [f64]) -> Result<(), QuantumError> {
+pub fn forward(
+    c: &Circuit,
+    params: &[f64],
+    inputs: &[f64],
+    batch: usize,
+    out: &mut [f64],
+) -> Result<(), QuantumError> {
     forward_with(Kernel::auto(c), c, params, inputs, batch, out)
 }
 
@@ -260,17 +282,19 @@ pub fn forward_with(
     let (ni, k) = (c.num_inputs(), c.num_outputs());
     assert_eq!(out.len(), batch * k, "output buffer");
     let p = Prepared::new(c, params);
-    out.par_chunks_mut(CHUNK * k).enumerate().for_each(|(ci, oc)| {
-        let mut s = Scratch::new(c);
-        if kernel == Kernel::Lanes {
-            let mut ls = super::lanes::Lanes::new(&p);
-            super::lanes::forward_chunk(&p, &mut s, &mut ls, inputs, ci * CHUNK, oc);
-            return;
-        }
-        for (j, h) in oc.chunks_mut(k).enumerate() {
-            forward_one(&p, &mut s, row(inputs, ni, ci * CHUNK + j), h);
-        }
-    });
+    out.par_chunks_mut(CHUNK * k)
+        .enumerate()
+        .for_each(|(ci, oc)| {
+            let mut s = Scratch::new(c);
+            if kernel == Kernel::Lanes {
+                let mut ls = super::lanes::Lanes::new(&p);
+                super::lanes::forward_chunk(&p, &mut s, &mut ls, inputs, ci * CHUNK, oc);
+                return;
+            }
+            for (j, h) in oc.chunks_mut(k).enumerate() {
+                forward_one(&p, &mut s, row(inputs, ni, ci * CHUNK + j), h);
+            }
+        });
     Ok(())
 }
 
@@ -287,7 +311,17 @@ pub fn vjp(
     dparams: &mut [f64],
     dinputs: &mut [f64],
 ) -> Result<(), QuantumError> {
-    vjp_with(Kernel::auto(c), c, params, inputs, batch, cot, out, dparams, dinputs)
+    vjp_with(
+        Kernel::auto(c),
+        c,
+        params,
+        inputs,
+        batch,
+        cot,
+        out,
+        dparams,
+        dinputs,
+    )
 }
 
 /// [`vjp`] with a chosen kernel.
@@ -305,7 +339,12 @@ pub fn vjp_with(
 ) -> Result<(), QuantumError> {
     check(c, params, inputs, batch)?;
     let (ni, k, np) = (c.num_inputs(), c.num_outputs(), c.num_params());
-    assert!(out.len() == batch * k && cot.len() == batch * k && dparams.len() == np && dinputs.len() == inputs.len());
+    assert!(
+        out.len() == batch * k
+            && cot.len() == batch * k
+            && dparams.len() == np
+            && dinputs.len() == inputs.len()
+    );
     if let Some(i) = cot.iter().position(|v| !v.is_finite()) {
         return Err(QuantumError::NonFinite {
             what: format!("cotangent {i}"),

@@ -115,7 +115,9 @@ impl Circuit {
         for (k, o) in observables.iter().enumerate() {
             for (c, p) in &o.terms {
                 if !c.is_finite() || (p.x | p.z) >> n != 0 {
-                    return Err(QuantumError::Invalid(format!("observable {k} does not fit {n} qubits")));
+                    return Err(QuantumError::Invalid(format!(
+                        "observable {k} does not fit {n} qubits"
+                    )));
                 }
             }
         }
@@ -214,7 +216,10 @@ impl Circuit {
     }
     /// The range of group `name` in the flat parameter vector.
     pub fn group(&self, name: &str) -> Option<Range<usize>> {
-        self.groups.iter().find(|g| g.name == name).map(|g| g.range.clone())
+        self.groups
+            .iter()
+            .find(|g| g.name == name)
+            .map(|g| g.range.clone())
     }
 
     /// Check one call's shapes and values: `inputs` is `[B, n_inputs]` row-major.
@@ -231,7 +236,9 @@ impl Circuit {
             });
         }
         let ni = self.n_inputs.max(1);
-        if self.n_inputs == 0 && !inputs.is_empty() || self.n_inputs > 0 && !inputs.len().is_multiple_of(ni) {
+        if self.n_inputs == 0 && !inputs.is_empty()
+            || self.n_inputs > 0 && !inputs.len().is_multiple_of(ni)
+        {
             return Err(QuantumError::InputShape {
                 n_inputs: self.n_inputs,
                 len: inputs.len(),
@@ -242,12 +249,20 @@ impl Circuit {
                 what: format!("input {} of sample {}", i % ni, i / ni),
             });
         }
-        Ok(if self.n_inputs == 0 { 1 } else { inputs.len() / ni })
+        Ok(if self.n_inputs == 0 {
+            1
+        } else {
+            inputs.len() / ni
+        })
     }
 }
 
 fn check_angle(a: &Angle, i: usize, n_inputs: usize, n_params: usize) -> Result<(), QuantumError> {
-    let bad_p = |p: usize| QuantumError::Invalid(format!("gate {i} uses parameter {p} but there are {n_params}"));
+    let bad_p = |p: usize| {
+        QuantumError::Invalid(format!(
+            "gate {i} uses parameter {p} but there are {n_params}"
+        ))
+    };
     match *a {
         Angle::Const(v) if !v.is_finite() => Err(QuantumError::NonFinite {
             what: format!("angle of gate {i}"),

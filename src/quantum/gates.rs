@@ -63,7 +63,14 @@ impl Angle {
 
     /// Add `g = ∂f/∂θ` into the parameter and input gradients by the chain rule.
     #[inline]
-    pub fn accumulate(&self, g: f64, params: &[f64], inputs: &[f64], dparams: &mut [f64], dinputs: &mut [f64]) {
+    pub fn accumulate(
+        &self,
+        g: f64,
+        params: &[f64],
+        inputs: &[f64],
+        dparams: &mut [f64],
+        dinputs: &mut [f64],
+    ) {
         match *self {
             Angle::Const(_) => {}
             Angle::Param(p) => dparams[p] += g,
@@ -141,8 +148,18 @@ impl Gate {
 pub fn rot(axis: Axis, c: f64, s: f64) -> M2 {
     let z = C64::new(0.0, 0.0);
     match axis {
-        Axis::X => [C64::new(c, 0.0), C64::new(0.0, -s), C64::new(0.0, -s), C64::new(c, 0.0)],
-        Axis::Y => [C64::new(c, 0.0), C64::new(-s, 0.0), C64::new(s, 0.0), C64::new(c, 0.0)],
+        Axis::X => [
+            C64::new(c, 0.0),
+            C64::new(0.0, -s),
+            C64::new(0.0, -s),
+            C64::new(c, 0.0),
+        ],
+        Axis::Y => [
+            C64::new(c, 0.0),
+            C64::new(-s, 0.0),
+            C64::new(s, 0.0),
+            C64::new(c, 0.0),
+        ],
         Axis::Z => [C64::new(c, -s), z, z, C64::new(c, s)],
     }
 }
@@ -150,7 +167,12 @@ pub fn rot(axis: Axis, c: f64, s: f64) -> M2 {
 /// Hadamard matrix.
 pub fn hadamard() -> M2 {
     let h = std::f64::consts::FRAC_1_SQRT_2;
-    [C64::new(h, 0.0), C64::new(h, 0.0), C64::new(h, 0.0), C64::new(-h, 0.0)]
+    [
+        C64::new(h, 0.0),
+        C64::new(h, 0.0),
+        C64::new(h, 0.0),
+        C64::new(-h, 0.0),
+    ]
 }
 
 /// Pauli X matrix.

@@ -98,7 +98,11 @@ fn apply<const F: bool>(re: &mut [L], im: &mut [L], q: usize, u: &[L; 8]) {
             x0r[l] = fma::<F>(
                 u[0][l],
                 a_r[l],
-                fma::<F>(-u[1][l], a_i[l], fma::<F>(u[2][l], b_r[l], -u[3][l] * b_i[l])),
+                fma::<F>(
+                    -u[1][l],
+                    a_i[l],
+                    fma::<F>(u[2][l], b_r[l], -u[3][l] * b_i[l]),
+                ),
             );
             x0i[l] = fma::<F>(
                 u[0][l],
@@ -108,7 +112,11 @@ fn apply<const F: bool>(re: &mut [L], im: &mut [L], q: usize, u: &[L; 8]) {
             x1r[l] = fma::<F>(
                 u[4][l],
                 a_r[l],
-                fma::<F>(-u[5][l], a_i[l], fma::<F>(u[6][l], b_r[l], -u[7][l] * b_i[l])),
+                fma::<F>(
+                    -u[5][l],
+                    a_i[l],
+                    fma::<F>(u[6][l], b_r[l], -u[7][l] * b_i[l]),
+                ),
             );
             x1i[l] = fma::<F>(
                 u[4][l],
@@ -125,7 +133,14 @@ fn apply<const F: bool>(re: &mut [L], im: &mut [L], q: usize, u: &[L; 8]) {
 
 /// τ_P = Im⟨λ|P_q|ψ⟩ per lane, then ψ ← U†ψ and λ ← U†λ (`ud` = U†).
 #[inline(always)]
-fn back<const F: bool>(re: &mut [L], im: &mut [L], lre: &mut [L], lim: &mut [L], q: usize, ud: &[L; 8]) -> [L; 3] {
+fn back<const F: bool>(
+    re: &mut [L],
+    im: &mut [L],
+    lre: &mut [L],
+    lim: &mut [L],
+    q: usize,
+    ud: &[L; 8],
+) -> [L; 3] {
     let stride = 1usize << q;
     let half = re.len() / 2;
     let (mut tx, mut ty, mut tz) = ([0.0; W], [0.0; W], [0.0; W]);
@@ -146,49 +161,82 @@ fn back<const F: bool>(re: &mut [L], im: &mut [L], lre: &mut [L], lim: &mut [L],
             );
             tx[l] += ai + bi;
             ty[l] += br - ar;
-            tz[l] += fma::<F>(l0r[l], p0i[l], -l0i[l] * p0r[l]) - fma::<F>(l1r[l], p1i[l], -l1i[l] * p1r[l]);
+            tz[l] += fma::<F>(l0r[l], p0i[l], -l0i[l] * p0r[l])
+                - fma::<F>(l1r[l], p1i[l], -l1i[l] * p1r[l]);
         }
         let mut o = [[0.0; W]; 8];
         for l in 0..W {
             o[0][l] = fma::<F>(
                 ud[0][l],
                 p0r[l],
-                fma::<F>(-ud[1][l], p0i[l], fma::<F>(ud[2][l], p1r[l], -ud[3][l] * p1i[l])),
+                fma::<F>(
+                    -ud[1][l],
+                    p0i[l],
+                    fma::<F>(ud[2][l], p1r[l], -ud[3][l] * p1i[l]),
+                ),
             );
             o[1][l] = fma::<F>(
                 ud[0][l],
                 p0i[l],
-                fma::<F>(ud[1][l], p0r[l], fma::<F>(ud[2][l], p1i[l], ud[3][l] * p1r[l])),
+                fma::<F>(
+                    ud[1][l],
+                    p0r[l],
+                    fma::<F>(ud[2][l], p1i[l], ud[3][l] * p1r[l]),
+                ),
             );
             o[2][l] = fma::<F>(
                 ud[4][l],
                 p0r[l],
-                fma::<F>(-ud[5][l], p0i[l], fma::<F>(ud[6][l], p1r[l], -ud[7][l] * p1i[l])),
+                fma::<F>(
+                    -ud[5][l],
+                    p0i[l],
+                    fma::<F>(ud[6][l], p1r[l], -ud[7][l] * p1i[l]),
+                ),
             );
             o[3][l] = fma::<F>(
                 ud[4][l],
                 p0i[l],
-                fma::<F>(ud[5][l], p0r[l], fma::<F>(ud[6][l], p1i[l], ud[7][l] * p1r[l])),
+                fma::<F>(
+                    ud[5][l],
+                    p0r[l],
+                    fma::<F>(ud[6][l], p1i[l], ud[7][l] * p1r[l]),
+                ),
             );
             o[4][l] = fma::<F>(
                 ud[0][l],
                 l0r[l],
-                fma::<F>(-ud[1][l], l0i[l], fma::<F>(ud[2][l], l1r[l], -ud[3][l] * l1i[l])),
+                fma::<F>(
+                    -ud[1][l],
+                    l0i[l],
+                    fma::<F>(ud[2][l], l1r[l], -ud[3][l] * l1i[l]),
+                ),
             );
             o[5][l] = fma::<F>(
                 ud[0][l],
                 l0i[l],
-                fma::<F>(ud[1][l], l0r[l], fma::<F>(ud[2][l], l1i[l], ud[3][l] * l1r[l])),
+                fma::<F>(
+                    ud[1][l],
+                    l0r[l],
+                    fma::<F>(ud[2][l], l1i[l], ud[3][l] * l1r[l]),
+                ),
             );
             o[6][l] = fma::<F>(
                 ud[4][l],
                 l0r[l],
-                fma::<F>(-ud[5][l], l0i[l], fma::<F>(ud[6][l], l1r[l], -ud[7][l] * l1i[l])),
+                fma::<F>(
+                    -ud[5][l],
+                    l0i[l],
+                    fma::<F>(ud[6][l], l1r[l], -ud[7][l] * l1i[l]),
+                ),
             );
             o[7][l] = fma::<F>(
                 ud[4][l],
                 l0i[l],
-                fma::<F>(ud[5][l], l0r[l], fma::<F>(ud[6][l], l1i[l], ud[7][l] * l1r[l])),
+                fma::<F>(
+                    ud[5][l],
+                    l0r[l],
+                    fma::<F>(ud[6][l], l1i[l], ud[7][l] * l1r[l]),
+                ),
             );
         }
         re[i0] = o[0];
@@ -411,9 +459,14 @@ pub(super) fn backward_lanes<const F: bool>(
                     }
                     let mut g = [0.0; W];
                     for x in 0..ls.re.len() {
-                        let sign = if ((x >> a) ^ (x >> bq)) & 1 == 0 { 1.0 } else { -1.0 };
+                        let sign = if ((x >> a) ^ (x >> bq)) & 1 == 0 {
+                            1.0
+                        } else {
+                            -1.0
+                        };
                         for l in 0..W {
-                            g[l] += sign * (ls.lre[x][l] * ls.im[x][l] - ls.lim[x][l] * ls.re[x][l]);
+                            g[l] +=
+                                sign * (ls.lre[x][l] * ls.im[x][l] - ls.lim[x][l] * ls.re[x][l]);
                         }
                     }
                     for l in 0..W {

@@ -76,7 +76,12 @@ pub(super) fn block_lanes(
                 // row0' = c row0 − i s row1, row1' = −i s row0 + c row1; −i s (a + ib) = s b − i s a.
                 for e in 0..2 {
                     for l in 0..W {
-                        let (ar, ai, br, bi) = (o[2 * e][l], o[2 * e + 1][l], o[4 + 2 * e][l], o[5 + 2 * e][l]);
+                        let (ar, ai, br, bi) = (
+                            o[2 * e][l],
+                            o[2 * e + 1][l],
+                            o[4 + 2 * e][l],
+                            o[5 + 2 * e][l],
+                        );
                         m[2 * e][l] = c[l] * ar + s[l] * bi;
                         m[2 * e + 1][l] = c[l] * ai - s[l] * br;
                         m[4 + 2 * e][l] = c[l] * br + s[l] * ai;

@@ -54,7 +54,11 @@ fn vjp_chunk_impl<const F: bool>(
         forward_lanes::<F>(p, s, ls, &xs, &mut h);
         for (kk, c) in cl.iter_mut().enumerate() {
             for (l, v) in c.iter_mut().enumerate() {
-                *v = if l < active { cot[(first + g + l) * k + kk] } else { 0.0 };
+                *v = if l < active {
+                    cot[(first + g + l) * k + kk]
+                } else {
+                    0.0
+                };
             }
         }
         dxbuf.fill(0.0);

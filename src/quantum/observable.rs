@@ -41,7 +41,11 @@ impl PauliString {
     #[inline]
     pub fn phase(&self, x: usize) -> C64 {
         // X|b⟩=|1−b⟩, Z|b⟩=(−1)^b|b⟩, Y|b⟩=i(−1)^b|1−b⟩.
-        let sign = if (x & self.z).count_ones() % 2 == 1 { -1.0 } else { 1.0 };
+        let sign = if (x & self.z).count_ones() % 2 == 1 {
+            -1.0
+        } else {
+            1.0
+        };
         match self.num_y() % 4 {
             0 => C64::new(sign, 0.0),
             1 => C64::new(0.0, sign),
@@ -118,7 +122,9 @@ impl Observable {
 
     /// One Pauli string with coefficient 1.
     pub fn single(p: PauliString) -> Self {
-        Self { terms: vec![(1.0, p)] }
+        Self {
+            terms: vec![(1.0, p)],
+        }
     }
 
     /// True when every term is diagonal.
@@ -157,7 +163,9 @@ impl Observable {
 
 fn parse_string(body: &str, n: usize) -> Result<PauliString, String> {
     let mut p = PauliString { x: 0, z: 0 };
-    let compact = !body.contains(' ') && body.chars().count() == n && body.chars().all(|c| "IXYZixyz".contains(c));
+    let compact = !body.contains(' ')
+        && body.chars().count() == n
+        && body.chars().all(|c| "IXYZixyz".contains(c));
     if compact {
         for (q, c) in body.chars().enumerate() {
             set(&mut p, c, q)?;

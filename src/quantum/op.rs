@@ -3,7 +3,9 @@
 
 use std::sync::Arc;
 
-use candle_core::{backend::BackendStorage, CpuStorage, CustomOp2, DType, Layout, Result, Shape, Tensor};
+use candle_core::{
+    backend::BackendStorage, CpuStorage, CustomOp2, DType, Layout, Result, Shape, Tensor,
+};
 use serde::{Deserialize, Serialize};
 
 use super::{batch, shift, shots, Circuit};
@@ -37,7 +39,9 @@ impl GradMethod {
                 let seed = it.next().map_or(Some(0), |v| v.parse().ok());
                 match (shots, seed, it.next()) {
                     (Some(shots), Some(seed), None) => Ok(Self::Shots { shots, seed }),
-                    _ => Err(format!("bad shots method `{s}` (expected shots:N[:SEED] with N ≥ 1)")),
+                    _ => Err(format!(
+                        "bad shots method `{s}` (expected shots:N[:SEED] with N ≥ 1)"
+                    )),
                 }
             }
         }
@@ -53,7 +57,9 @@ impl GradMethod {
         out: &mut [f64],
     ) -> std::result::Result<(), super::QuantumError> {
         match self {
-            Self::Shots { shots, seed } => shots::forward(c, params, inputs, batch, *shots, *seed, out),
+            Self::Shots { shots, seed } => {
+                shots::forward(c, params, inputs, batch, *shots, *seed, out)
+            }
             _ => batch::forward(c, params, inputs, batch, out),
         }
     }
@@ -97,9 +103,9 @@ struct CircuitOp {
 }
 
 fn to_f64(s: &CpuStorage, l: &Layout) -> Result<Vec<f64>> {
-    let (a, b) = l
-        .contiguous_offsets()
-        .ok_or_else(|| candle_core::Error::Msg("quantum circuit op: non-contiguous argument".into()))?;
+    let (a, b) = l.contiguous_offsets().ok_or_else(|| {
+        candle_core::Error::Msg("quantum circuit op: non-contiguous argument".into())
+    })?;
     match s {
         CpuStorage::F64(v) => Ok(v[a..b].to_vec()),
         CpuStorage::F32(v) => Ok(v[a..b].iter().map(|&x| x as f64).collect()),
@@ -140,7 +146,13 @@ impl CustomOp2 for CircuitOp {
         "qgail-circuit"
     }
 
-    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
         let b = self.dims(l1, l2)?;
         let (x, p) = (to_f64(s1, l1)?, to_f64(s2, l2)?);
         let k = self.circuit.num_outputs();
@@ -161,12 +173,17 @@ impl CustomOp2 for CircuitOp {
         grad_res: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>)> {
         let (b, ni) = inputs.dims2()?;
-        let (x, p, g) = (tensor_f64(inputs)?, tensor_f64(params)?, tensor_f64(grad_res)?);
+        let (x, p, g) = (
+            tensor_f64(inputs)?,
+            tensor_f64(params)?,
+            tensor_f64(grad_res)?,
+        );
         let c = &self.circuit;
         let mut out = vec![0.0; b * c.num_outputs()];
         let mut dp = vec![0.0; c.num_params()];
         let mut dx = vec![0.0; b * ni];
-        self.method.vjp(c, &p, &x, b, &g, &mut out, &mut dp, &mut dx)?;
+        self.method
+            .vjp(c, &p, &x, b, &g, &mut out, &mut dp, &mut dx)?;
         let dev = inputs.device();
         let dx = Tensor::from_vec(dx, (b, ni), dev)?.to_dtype(inputs.dtype())?;
         let dp = Tensor::from_vec(dp, params.shape(), dev)?.to_dtype(params.dtype())?;

@@ -107,7 +107,11 @@ pub(super) fn diag_phases(
         let (c, s) = half_cs(angle.value(params, inputs));
         let (same, diff) = (C64::new(c, -s), C64::new(c, s));
         for (x, o) in out.iter_mut().enumerate().take(1 << n) {
-            *o *= if ((x >> a) ^ (x >> b)) & 1 == 0 { same } else { diff };
+            *o *= if ((x >> a) ^ (x >> b)) & 1 == 0 {
+                same
+            } else {
+                diff
+            };
         }
     }
 }

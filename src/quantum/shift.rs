@@ -15,7 +15,10 @@ const HALF_PI: f64 = std::f64::consts::FRAC_PI_2;
 
 /// `∂h_k/∂θ_g` for every differentiable gate g of one sample, by ±π/2 shifts of `eval`:
 /// a list of (gate index, per-observable derivatives).
-pub fn gate_derivatives(c: &Circuit, mut eval: impl FnMut(Option<(usize, f64)>) -> Vec<f64>) -> Vec<(usize, Vec<f64>)> {
+pub fn gate_derivatives(
+    c: &Circuit,
+    mut eval: impl FnMut(Option<(usize, f64)>) -> Vec<f64>,
+) -> Vec<(usize, Vec<f64>)> {
     c.gates()
         .iter()
         .enumerate()
@@ -23,15 +26,29 @@ pub fn gate_derivatives(c: &Circuit, mut eval: impl FnMut(Option<(usize, f64)>) 
         .map(|(gi, _)| {
             let plus = eval(Some((gi, HALF_PI)));
             let minus = eval(Some((gi, -HALF_PI)));
-            (gi, plus.iter().zip(&minus).map(|(p, m)| 0.5 * (p - m)).collect())
+            (
+                gi,
+                plus.iter()
+                    .zip(&minus)
+                    .map(|(p, m)| 0.5 * (p - m))
+                    .collect(),
+            )
         })
         .collect()
 }
 
 /// Exact expectations of one sample with an optional gate shift.
-pub fn exact_eval(c: &Circuit, params: &[f64], inputs: &[f64], shift: Option<(usize, f64)>) -> Vec<f64> {
+pub fn exact_eval(
+    c: &Circuit,
+    params: &[f64],
+    inputs: &[f64],
+    shift: Option<(usize, f64)>,
+) -> Vec<f64> {
     let psi = simulate(c, params, inputs, shift);
-    c.observables().iter().map(|o| o.expectation(&psi)).collect()
+    c.observables()
+        .iter()
+        .map(|o| o.expectation(&psi))
+        .collect()
 }
 
 /// Full Jacobians of one sample: `(dh/dparams [K][P], dh/dinputs [K][n_inputs])`.
@@ -65,9 +82,17 @@ pub fn vjp(
     dparams: &mut [f64],
     dinputs: &mut [f64],
 ) -> Result<(), QuantumError> {
-    vjp_with(c, params, inputs, batch, cot, out, dparams, dinputs, &|_, p, x, sh| {
-        exact_eval(c, p, x, sh)
-    })
+    vjp_with(
+        c,
+        params,
+        inputs,
+        batch,
+        cot,
+        out,
+        dparams,
+        dinputs,
+        &|_, p, x, sh| exact_eval(c, p, x, sh),
+    )
 }
 
 /// Evaluator of one (possibly shifted) circuit run: `(sample index, params, inputs, shift, ) → h`.

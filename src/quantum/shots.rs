@@ -29,8 +29,9 @@ fn groups(c: &Circuit) -> Vec<Group> {
     let mut gs: Vec<Group> = Vec::new();
     for (k, o) in c.observables().iter().enumerate() {
         for &(coef, p) in &o.terms {
-            let fits =
-                |basis: &Vec<char>| (0..n).all(|q| p.letter(q) == 'I' || basis[q] == 'I' || basis[q] == p.letter(q));
+            let fits = |basis: &Vec<char>| {
+                (0..n).all(|q| p.letter(q) == 'I' || basis[q] == 'I' || basis[q] == p.letter(q))
+            };
             let gi = match gs.iter().position(|(b, _)| fits(b)) {
                 Some(gi) => gi,
                 None => {
@@ -83,7 +84,11 @@ pub fn estimate(c: &Circuit, psi: &[C64], shots: u64, rng: &mut crate::rng::Rng)
             let x = cdf.partition_point(|&v| v <= u).min(phi.len() - 1);
             for (t, (_, _, p)) in terms.iter().enumerate() {
                 let support = p.x | p.z;
-                sums[t] += if (x & support).count_ones() % 2 == 0 { 1 } else { -1 };
+                sums[t] += if (x & support).count_ones() % 2 == 0 {
+                    1
+                } else {
+                    -1
+                };
             }
         }
         for ((k, coef, _), s) in terms.iter().zip(sums) {
@@ -144,7 +149,15 @@ pub fn forward(
         });
     }
     out.par_chunks_mut(k).enumerate().for_each(|(i, h)| {
-        h.copy_from_slice(&eval(c, params, &inputs[i * ni..(i + 1) * ni], i, None, shots, seed));
+        h.copy_from_slice(&eval(
+            c,
+            params,
+            &inputs[i * ni..(i + 1) * ni],
+            i,
+            None,
+            shots,
+            seed,
+        ));
     });
     Ok(())
 }
@@ -164,6 +177,8 @@ pub fn vjp(
     seed: u64,
 ) -> Result<(), QuantumError> {
     check_shots(shots)?;
-    let f = |i: usize, p: &[f64], x: &[f64], sh: Option<(usize, f64)>| eval(c, p, x, i, sh, shots, seed);
+    let f = |i: usize, p: &[f64], x: &[f64], sh: Option<(usize, f64)>| {
+        eval(c, p, x, i, sh, shots, seed)
+    };
     super::shift::vjp_with(c, params, inputs, batch, cot, out, dparams, dinputs, &f)
 }

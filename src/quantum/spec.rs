@@ -71,8 +71,11 @@ pub struct Loaded {
 impl CircuitSpec {
     /// Read a `.json` or `.toml` file (by extension; anything else is tried as TOML).
     pub fn load(path: &Path) -> anyhow::Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-        let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let is_json = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
         Self::parse(&text, is_json).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
     }
 
@@ -82,7 +85,9 @@ impl CircuitSpec {
             serde_json::from_str(text).map_err(|e| e.to_string())
         } else {
             toml::from_str(text).map_err(|e: toml::de::Error| {
-                let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+                let line = e
+                    .span()
+                    .map(|s| text[..s.start.min(text.len())].lines().count().max(1));
                 let msg = e.message().replace('\n', " ");
                 match line {
                     Some(l) => format!("line {l}: {msg}"),
@@ -105,7 +110,9 @@ impl CircuitSpec {
             }
             None => {
                 let layers = self.layers.ok_or_else(|| {
-                    QuantumError::Invalid("missing field `layers` (or an explicit `gates` list)".into())
+                    QuantumError::Invalid(
+                        "missing field `layers` (or an explicit `gates` list)".into(),
+                    )
                 })?;
                 AnsatzConfig {
                     qubits: self.qubits,
@@ -171,7 +178,10 @@ impl CircuitSpec {
                 }
             };
             if g.qubits.len() != arity {
-                return Err(bad(format!("`{name}` takes {arity} qubit(s), got {}", g.qubits.len())));
+                return Err(bad(format!(
+                    "`{name}` takes {arity} qubit(s), got {}",
+                    g.qubits.len()
+                )));
             }
             let rotation = matches!(name.as_str(), "rx" | "ry" | "rz" | "rzz");
             let angle = match (g.angle, g.param, g.input) {

@@ -42,7 +42,12 @@ pub fn apply_gate(psi: &mut [C64], g: &Gate, theta: f64) {
 
 /// Final state for one sample. `shift = Some((gate, δ))` adds δ to that gate's angle
 /// (the parameter-shift rule's ±π/2).
-pub fn simulate(circuit: &Circuit, params: &[f64], inputs: &[f64], shift: Option<(usize, f64)>) -> Vec<C64> {
+pub fn simulate(
+    circuit: &Circuit,
+    params: &[f64],
+    inputs: &[f64],
+    shift: Option<(usize, f64)>,
+) -> Vec<C64> {
     let mut psi = vec![C64::new(0.0, 0.0); 1 << circuit.num_qubits()];
     psi[0] = C64::new(1.0, 0.0);
     for (i, g) in circuit.gates().iter().enumerate() {
@@ -60,7 +65,11 @@ pub fn simulate(circuit: &Circuit, params: &[f64], inputs: &[f64], shift: Option
 /// **h** for one sample, by the reference simulator.
 pub fn expectations(circuit: &Circuit, params: &[f64], inputs: &[f64]) -> Vec<f64> {
     let psi = simulate(circuit, params, inputs, None);
-    circuit.observables().iter().map(|o| o.expectation(&psi)).collect()
+    circuit
+        .observables()
+        .iter()
+        .map(|o| o.expectation(&psi))
+        .collect()
 }
 
 /// ‖ψ‖².
