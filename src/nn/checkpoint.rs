@@ -87,6 +87,38 @@ impl Checkpoint {
     }
 }
 
+/// Load a checkpoint written for `algo` (metadata key `algo`) around one MLP whose
+/// [`MlpConfig`](crate::nn::MlpConfig) is stored as JSON under the metadata key `mlp`.
+/// `what` names the expected network in errors (e.g. "a DQN Q network").
+pub fn load_mlp_checkpoint(
+    path: &Path,
+    algo: &str,
+    what: &str,
+    device: &Device,
+) -> Result<(Checkpoint, crate::nn::MlpConfig), CheckpointError> {
+    let ckpt = load_checkpoint(path, device)?;
+    let format = |reason: String| CheckpointError::Format {
+        path: path.to_path_buf(),
+        reason,
+    };
+    match ckpt.metadata.get("algo").map(String::as_str) {
+        Some(found) if found == algo => {}
+        Some(other) => return Err(format(format!("checkpoint is for `{other}`, not {what}"))),
+        None => {
+            return Err(format(format!(
+                "metadata key `algo` is missing (not a qgail {algo} checkpoint)"
+            )))
+        }
+    }
+    let mlp = ckpt
+        .metadata
+        .get("mlp")
+        .ok_or_else(|| format("metadata key `mlp` is missing".into()))?;
+    let cfg = serde_json::from_str(mlp)
+        .map_err(|e| format(format!("metadata `mlp` is not a network config: {e}")))?;
+    Ok((ckpt, cfg))
+}
+
 /// Save `vars` (name → variable) and `metadata` to `path` atomically.
 pub fn save_checkpoint(
     path: &Path,

@@ -11,6 +11,8 @@ pub mod checkpoint;
 pub mod mlp;
 pub mod optim;
 
-pub use checkpoint::{load_checkpoint, save_checkpoint, Checkpoint, CheckpointError};
+pub use checkpoint::{
+    load_checkpoint, load_mlp_checkpoint, save_checkpoint, Checkpoint, CheckpointError,
+};
 pub use mlp::{Activation, Init, Mlp, MlpConfig, NnError};
 pub use optim::{Adam, AdamConfig, GroupOptimizer, GroupStats, OptimError};

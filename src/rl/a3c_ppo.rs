@@ -34,7 +34,7 @@ use thiserror::Error;
 
 use crate::envs::{Action, Env, EnvError, Space};
 use crate::nn::{
-    load_checkpoint, save_checkpoint, Activation, Adam, AdamConfig, CheckpointError, Init, Mlp,
+    load_mlp_checkpoint, save_checkpoint, Activation, Adam, AdamConfig, CheckpointError, Init, Mlp,
     MlpConfig, NnError,
 };
 use crate::policy::{ActionDist, ParamGroup, Policy};
@@ -267,29 +267,11 @@ impl GaussianPolicy {
 
     /// Load a policy written by [`GaussianPolicy::save`].
     pub fn load(path: &Path) -> Result<Self, CheckpointError> {
-        let ckpt = load_checkpoint(path, &Device::Cpu)?;
+        let (ckpt, cfg) = load_mlp_checkpoint(path, "a3c-ppo", "an A3C+PPO policy", &Device::Cpu)?;
         let format = |reason: String| CheckpointError::Format {
             path: path.to_path_buf(),
             reason,
         };
-        match ckpt.meta("algo") {
-            Ok("a3c-ppo") => {}
-            Ok(other) => {
-                return Err(format(format!(
-                    "checkpoint is for `{other}`, not an A3C+PPO policy"
-                )))
-            }
-            Err(_) => {
-                return Err(format(
-                    "metadata key `algo` is missing (not a qgail checkpoint)".into(),
-                ))
-            }
-        }
-        let cfg: MlpConfig = serde_json::from_str(
-            ckpt.meta("mlp")
-                .map_err(|_| format("metadata key `mlp` is missing".into()))?,
-        )
-        .map_err(|e| format(format!("metadata `mlp` is not a network config: {e}")))?;
         let out = cfg.output;
         let policy = Self::new(
             cfg.input,

@@ -26,7 +26,7 @@ use thiserror::Error;
 
 use crate::envs::{Action, Env, EnvError, Space};
 use crate::nn::{
-    load_checkpoint, save_checkpoint, Activation, Adam, AdamConfig, CheckpointError, Init, Mlp,
+    load_mlp_checkpoint, save_checkpoint, Activation, Adam, AdamConfig, CheckpointError, Init, Mlp,
     MlpConfig, NnError,
 };
 use crate::policy::{ActionDist, ParamGroup, Policy};
@@ -371,29 +371,11 @@ impl QNetwork {
 
     /// Load a network written by [`QNetwork::save`].
     pub fn load(path: &Path) -> Result<Self, CheckpointError> {
-        let ckpt = load_checkpoint(path, &Device::Cpu)?;
+        let (ckpt, cfg) = load_mlp_checkpoint(path, "dqn", "a DQN Q network", &Device::Cpu)?;
         let format = |reason: String| CheckpointError::Format {
             path: path.to_path_buf(),
             reason,
         };
-        match ckpt.meta("algo") {
-            Ok("dqn") => {}
-            Ok(other) => {
-                return Err(format(format!(
-                    "checkpoint is for `{other}`, not a DQN Q network"
-                )))
-            }
-            Err(_) => {
-                return Err(format(
-                    "metadata key `algo` is missing (not a qgail DQN checkpoint)".into(),
-                ))
-            }
-        }
-        let cfg: MlpConfig = serde_json::from_str(
-            ckpt.meta("mlp")
-                .map_err(|_| format("metadata key `mlp` is missing".into()))?,
-        )
-        .map_err(|e| format(format!("metadata `mlp` is not a network config: {e}")))?;
         let mlp = Mlp::new(cfg, &mut crate::rng::rng(0), &Device::Cpu)
             .map_err(|e| format(e.to_string()))?;
         ckpt.restore(&mlp.named_vars("q."))?;
