@@ -231,6 +231,15 @@ impl EpisodeClock {
         self.finished = false;
     }
 
+    /// `state` once an episode has started, empty before (the [`SetState::state`] contract).
+    pub fn visible_state(&self, state: &[f64]) -> Vec<f64> {
+        if self.started {
+            state.to_vec()
+        } else {
+            Vec::new()
+        }
+    }
+
     /// Call before a step: errors if there is no running episode.
     pub fn check_running(&self, env: &str) -> Result<(), EnvError> {
         if !self.started {

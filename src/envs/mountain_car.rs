@@ -128,11 +128,7 @@ impl SetState for MountainCar {
     }
 
     fn state(&self) -> Vec<f64> {
-        if self.clock.started {
-            self.state.to_vec()
-        } else {
-            Vec::new()
-        }
+        self.clock.visible_state(&self.state)
     }
 
     fn set_state(&mut self, state: &[f64]) -> Result<Vec<f64>, EnvError> {
