@@ -24,9 +24,9 @@ use candle_core::{DType, Device, Result, Tensor};
 use rand::Rng as _;
 
 use super::config::{DiscConfig, RewardKind};
-use super::mlp::{Activation, Mlp};
-use super::optim::{AdamParams, GroupAdam};
+use super::nets;
 use crate::envs::{Action, Space};
+use crate::nn::{Adam, Mlp};
 use crate::rng::Rng;
 
 /// State–action pairs in D's input encoding (row-major).
@@ -125,7 +125,7 @@ pub struct DiscStats {
 /// D(s, a) with its optimizer and input normalisation.
 pub struct Discriminator {
     net: Mlp,
-    pub opt: GroupAdam,
+    pub opt: Adam,
     obs_dim: usize,
     act_dim: usize,
     absorbing: bool,
@@ -141,19 +141,22 @@ pub struct Discriminator {
 impl Discriminator {
     /// Build D for the given pair encoding; observation normalisation statistics come from
     /// the expert's (non-absorbing) pairs when `cfg.normalize_obs`.
-    pub fn new(cfg: &DiscConfig, expert: &Pairs, rng: &mut Rng, dev: &Device) -> Result<Self> {
+    pub fn new(
+        cfg: &DiscConfig,
+        expert: &Pairs,
+        rng: &mut Rng,
+        dev: &Device,
+    ) -> anyhow::Result<Self> {
         let (obs_dim, act_dim) = (expert.obs_dim, expert.act_dim);
         let in_dim = obs_dim + act_dim + usize::from(cfg.absorbing);
-        let mut sizes = vec![in_dim];
-        sizes.extend(&cfg.hidden);
-        sizes.push(1);
-        let act = Activation::parse(&cfg.activation).ok_or_else(|| {
-            candle_core::Error::Msg(format!("disc.activation `{}`", cfg.activation))
-        })?;
-        let net = Mlp::new(&sizes, act, 0.1, rng, dev)?;
-        let mut p = AdamParams::adam(cfg.lr);
-        p.weight_decay = cfg.weight_decay;
-        let opt = GroupAdam::new("disc", net.vars(), p)?;
+        let act = nets::activation("disc.activation", &cfg.activation)?;
+        // Output scale 0.1: D starts near ½.
+        let net = nets::mlp(in_dim, &cfg.hidden, 1, act, 0.1, rng, dev)?;
+        let opt = Adam::new(
+            "disc",
+            net.vars(),
+            nets::adam(cfg.lr, 0.0, 0.0, cfg.weight_decay),
+        )?;
         let (mut obs_mean, mut obs_std) = (vec![0f32; obs_dim], vec![1f32; obs_dim]);
         if cfg.normalize_obs {
             (obs_mean, obs_std) = obs_stats(expert);
@@ -241,7 +244,7 @@ impl Discriminator {
             let (loss, d_policy, d_expert) =
                 self.loss(&px.index_select(&pi, 0)?, &ex.index_select(&ei, 0)?)?;
             let grads = loss.backward()?;
-            let grad_norm = self.opt.step(&grads)?;
+            let grad_norm = self.opt.step(&grads)?.grad_norm;
             stats = DiscStats {
                 loss: loss.to_dtype(DType::F64)?.to_scalar::<f64>()?,
                 d_expert,
@@ -357,7 +360,7 @@ mod tests {
     }
 
     #[test]
-    fn bce_loss_on_toy_batch_matches_hand_value_and_training_separates() -> Result<()> {
+    fn bce_loss_on_toy_batch_matches_hand_value_and_training_separates() -> anyhow::Result<()> {
         let dev = Device::Cpu;
         let (p, e) = toy();
         let cfg = DiscConfig {
@@ -394,7 +397,7 @@ mod tests {
     }
 
     #[test]
-    fn absorbing_pairs_get_their_own_column() -> Result<()> {
+    fn absorbing_pairs_get_their_own_column() -> anyhow::Result<()> {
         let dev = Device::Cpu;
         let (mut p, mut e) = toy();
         e.push_absorbing();

@@ -3,13 +3,13 @@
 //! - [`config`]: the TOML preset schema and `--set` overrides.
 //! - [`discriminator`]: D(s, a) (eq 10), its BCE loss (eq 9, 22) and reward variants (eq 16).
 //! - [`run_dir`]: run directories, metrics, summaries, checkpoints and resume.
+//! - [`nets`]: the GAIL networks and optimizers on [`crate::nn`] (initialisation, Adam settings).
 //! - [`plot`]: learning-curve PNGs.
 
 pub mod config;
 pub mod discriminator;
 pub mod expert;
-pub mod mlp;
-pub mod optim;
+pub mod nets;
 pub mod plot;
 pub mod policies;
 pub mod qgail;

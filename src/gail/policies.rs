@@ -8,8 +8,9 @@
 use candle_core::{Device, Result, Tensor, Var};
 
 use super::config::{GailConfig, PolicyKind};
-use super::mlp::{Activation, Mlp};
+use super::nets;
 use crate::envs::Space;
+use crate::nn::{Activation, Mlp};
 use crate::policy::quantum::{Head, QuantumPolicy, QuantumPolicyConfig};
 use crate::policy::{ActionDist, ParamGroup, Policy};
 use crate::quantum::{AnsatzConfig, GradMethod};
@@ -31,12 +32,9 @@ impl MlpPolicy {
         log_std_init: f64,
         rng: &mut Rng,
         dev: &Device,
-    ) -> Result<Self> {
-        let mut sizes = vec![obs_dim];
-        sizes.extend(hidden);
-        sizes.push(action.dim());
+    ) -> anyhow::Result<Self> {
         // A small output layer starts the policy near uniform / zero mean (CleanRL uses gain 0.01).
-        let net = Mlp::new(&sizes, act, 0.01, rng, dev)?;
+        let net = nets::mlp(obs_dim, hidden, action.dim(), act, 0.01, rng, dev)?;
         let log_std = match action {
             Space::Discrete { .. } => None,
             Space::Box { low, .. } => Some(Var::from_tensor(&Tensor::full(
@@ -79,8 +77,7 @@ pub fn build_policy(
     dev: &Device,
 ) -> anyhow::Result<Box<dyn Policy>> {
     let p = &cfg.policy;
-    let act = Activation::parse(&p.activation)
-        .ok_or_else(|| anyhow::anyhow!("policy.activation `{}`", p.activation))?;
+    let act = nets::activation("policy.activation", &p.activation)?;
     match p.kind {
         PolicyKind::Mlp => Ok(Box::new(MlpPolicy::new(
             obs_dim,
@@ -191,12 +188,8 @@ fn quantum_policy(
     if p.kind == PolicyKind::Qc {
         return Ok(Box::new(quantum));
     }
-    let act = Activation::parse(&p.activation)
-        .ok_or_else(|| anyhow::anyhow!("policy.activation `{}`", p.activation))?;
-    let mut sizes = vec![obs_dim];
-    sizes.extend(&p.hidden);
-    sizes.push(qubits);
-    let pre = Mlp::new(&sizes, act, 1.0, rng, dev)?;
+    let act = nets::activation("policy.activation", &p.activation)?;
+    let pre = nets::mlp(obs_dim, &p.hidden, qubits, act, 1.0, rng, dev)?;
     Ok(Box::new(CqcPolicy { pre, quantum }))
 }
 

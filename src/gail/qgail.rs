@@ -30,11 +30,12 @@ use rand::seq::SliceRandom;
 
 use super::config::GailConfig;
 use super::discriminator::{DiscStats, Discriminator, Pairs};
-use super::mlp::{Activation, Mlp};
-use super::optim::{AdamParams, GroupAdam};
+use super::nets;
 use super::policies::{build_policy, group_lr};
 use crate::envs::{Action, Env, Space, VecEnv};
-use crate::policy::Policy;
+use crate::nn::{Checkpoint, GroupOptimizer, Mlp};
+use crate::policy::{ParamGroup, Policy};
+use crate::rl::ppo::{clipped_surrogate_loss, value_loss};
 use crate::rng::{stream, Rng};
 
 /// One rollout of `steps_per_iter` environment steps (time-major: index `t * N + i`).
@@ -78,9 +79,9 @@ pub struct Gail {
     pub action_space: Space,
     obs: Vec<f64>,
     pub policy: Box<dyn Policy>,
-    policy_opts: Vec<GroupAdam>,
     pub value: Mlp,
-    value_opt: GroupAdam,
+    /// One Adam per policy group, then `value`.
+    opt: GroupOptimizer,
     pub disc: Discriminator,
     expert: Pairs,
     pub rng: Rng,
@@ -151,28 +152,36 @@ impl Gail {
         // reshuffle the others.
         let mut policy_rng = stream(cfg.seed, 1001);
         let policy = build_policy(&cfg, obs_dim, &action_space, &mut policy_rng, &dev)?;
-        let mut policy_opts = Vec::new();
-        for g in policy.param_groups() {
-            let mut p = AdamParams::adam(group_lr(&cfg, &g.name));
-            p.clip_value = cfg.policy.clip_value;
-            p.max_grad_norm = cfg.policy.max_grad_norm;
-            policy_opts.push(GroupAdam::new(g.name.clone(), g.vars.clone(), p)?);
-        }
-        let act = Activation::parse(&cfg.value.activation)
-            .ok_or_else(|| anyhow::anyhow!("value.activation `{}`", cfg.value.activation))?;
-        let mut sizes = vec![obs_dim];
-        sizes.extend(&cfg.value.hidden);
-        sizes.push(1);
-        let value = Mlp::new(&sizes, act, 1.0, &mut stream(cfg.seed, 1002), &dev)?;
-        let mut vp = AdamParams::adam(cfg.value.lr);
-        vp.max_grad_norm = cfg.value.max_grad_norm;
-        let value_opt = GroupAdam::new("value", value.vars(), vp)?;
+        let p = &cfg.policy;
+        let mut groups: Vec<_> = policy
+            .param_groups()
+            .into_iter()
+            .map(|g| {
+                let lr = group_lr(&cfg, &g.name);
+                (g, nets::adam(lr, p.clip_value, p.max_grad_norm, 0.0))
+            })
+            .collect();
+        let act = nets::activation("value.activation", &cfg.value.activation)?;
+        let mut value_rng = stream(cfg.seed, 1002);
+        let value = nets::mlp(
+            obs_dim,
+            &cfg.value.hidden,
+            1,
+            act,
+            1.0,
+            &mut value_rng,
+            &dev,
+        )?;
+        groups.push((
+            ParamGroup::new("value", value.vars()),
+            nets::adam(cfg.value.lr, 0.0, cfg.value.max_grad_norm, 0.0),
+        ));
+        let opt = GroupOptimizer::new(groups)?;
         let disc = Discriminator::new(&cfg.disc, &expert, &mut stream(cfg.seed, 1003), &dev)?;
         let mut envs = envs;
         let obs = envs.reset(cfg.seed)?;
         let rng = stream(cfg.seed, 1004);
-        let mut base_lrs: Vec<f64> = policy_opts.iter().map(|o| o.params.lr).collect();
-        base_lrs.push(value_opt.params.lr);
+        let base_lrs = opt.learning_rates();
         Ok(Self {
             cfg,
             dev,
@@ -181,9 +190,8 @@ impl Gail {
             action_space,
             obs,
             policy,
-            policy_opts,
             value,
-            value_opt,
+            opt,
             disc,
             expert,
             rng,
@@ -208,8 +216,12 @@ impl Gail {
 
     /// Names of the groups whose gradient norms are logged (policy groups, value, disc).
     pub fn group_names(&self) -> Vec<String> {
-        let mut v: Vec<String> = self.policy_opts.iter().map(|o| o.name.clone()).collect();
-        v.push("value".into());
+        let mut v: Vec<String> = self
+            .opt
+            .groups()
+            .iter()
+            .map(|o| o.name().to_string())
+            .collect();
         v.push("disc".into());
         v
     }
@@ -223,14 +235,7 @@ impl Gail {
 
     /// Scale the policy's and value network's learning rates to `frac` × their initial values.
     pub fn set_lr_fraction(&mut self, frac: f64) {
-        for (o, lr) in self
-            .policy_opts
-            .iter_mut()
-            .chain(std::iter::once(&mut self.value_opt))
-            .zip(&self.base_lrs)
-        {
-            o.params.lr = lr * frac;
-        }
+        self.opt.set_lr_fraction(&self.base_lrs, frac);
     }
 
     /// Line 2: sample `steps_per_iter` steps with the current policy.
@@ -381,20 +386,16 @@ impl Gail {
                 let log_ratio = (&logp - &old_logp)?;
                 let ratio = log_ratio.exp()?;
                 let eps = cfg.clip_coef;
-                let surr1 = (&ratio * &a)?;
-                let surr2 = (ratio.clamp(1.0 - eps, 1.0 + eps)? * &a)?;
-                let policy_loss = surr1.minimum(&surr2)?.mean_all()?.neg()?;
+                let policy_loss = clipped_surrogate_loss(&ratio, &a, eps)?;
                 let entropy = dist.entropy()?.mean_all()?;
-                // Eq 17: squared error of V against the GAE returns.
+                // Eq 17: squared error of V against the GAE returns, halved (CleanRL).
                 let v = self.value.forward(&obs)?.squeeze(1)?;
-                let value_loss =
-                    ((v - ret_all.index_select(&mb_idx, 0)?)?.sqr()?.mean_all()? * 0.5)?;
+                let value_loss = (value_loss(&v, &ret_all.index_select(&mb_idx, 0)?)? * 0.5)?;
                 let loss = ((&policy_loss - (&entropy * cfg.ent_coef)?)? + &value_loss)?;
                 let grads = loss.backward()?;
-                for opt in &mut self.policy_opts {
-                    *norm_sums.entry(opt.name.clone()).or_default() += opt.step(&grads)?;
+                for g in self.opt.step(&grads)? {
+                    *norm_sums.entry(g.name).or_default() += g.grad_norm;
                 }
-                *norm_sums.entry("value".into()).or_default() += self.value_opt.step(&grads)?;
                 // Diagnostics (CleanRL's estimators).
                 let lr = log_ratio.detach();
                 let kl = scalar(&((lr.exp()? - 1.0)? - &lr)?.mean_all()?)?;
@@ -433,35 +434,32 @@ impl Gail {
                 out.push((format!("policy.{}.{i}", g.name), v.as_tensor().clone()));
             }
         }
-        out.extend(self.value.named_tensors("value"));
-        out.extend(self.disc.net().named_tensors("disc"));
+        for net in [
+            self.value.named_vars("value."),
+            self.disc.net().named_vars("disc."),
+        ] {
+            out.extend(net.into_iter().map(|(k, v)| (k, v.as_tensor().clone())));
+        }
         let (mean, std) = self.disc.obs_stats();
         out.push(("disc.obs_mean".into(), Tensor::new(mean, &self.dev)?));
         out.push(("disc.obs_std".into(), Tensor::new(std, &self.dev)?));
-        for o in &self.policy_opts {
-            out.extend(o.state_tensors(&format!("opt.{}", o.name))?);
-        }
-        out.extend(self.value_opt.state_tensors("opt.value")?);
-        out.extend(self.disc.opt.state_tensors("opt.disc")?);
+        out.extend(self.opt.state_tensors("opt.")?);
+        out.extend(self.disc.opt.state_tensors("opt.disc.")?);
         Ok(out)
     }
 
     /// Restore what [`Gail::checkpoint_tensors`] saved.
-    pub fn restore(&mut self, map: &std::collections::HashMap<String, Tensor>) -> Result<()> {
-        let get = |k: &str| map.get(k).cloned();
+    pub fn restore(&mut self, ckpt: &Checkpoint) -> anyhow::Result<()> {
+        let get = |k: &str| ckpt.get(k).cloned();
         load_policy(self.policy.as_ref(), &get)?;
-        self.value.load("value", &get)?;
-        self.disc.net().load("disc", &get)?;
+        ckpt.restore(&self.value.named_vars("value."))?;
+        ckpt.restore(&self.disc.net().named_vars("disc."))?;
         if let (Some(m), Some(s)) = (get("disc.obs_mean"), get("disc.obs_std")) {
             self.disc
                 .set_obs_stats(m.to_vec1::<f32>()?, s.to_vec1::<f32>()?);
         }
-        for o in &mut self.policy_opts {
-            let prefix = format!("opt.{}", o.name);
-            o.load_state(&prefix, &get)?;
-        }
-        self.value_opt.load_state("opt.value", &get)?;
-        self.disc.opt.load_state("opt.disc", &get)?;
+        self.opt.load_state("opt.", &get)?;
+        self.disc.opt.load_state("opt.disc.", &get)?;
         Ok(())
     }
 

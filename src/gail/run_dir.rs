@@ -3,22 +3,24 @@
 //! - `config.toml`: the resolved configuration (preset + `--set` + `--seed`);
 //! - `metrics.csv`: one row per iteration ([`MetricsRow`], plus one `grad_norm_<group>`
 //!   column per parameter group);
-//! - `checkpoint.safetensors`: weights, optimizer moments and a JSON metadata blob
-//!   (iteration, env steps, RNG position), written to a temporary file and renamed, so a
-//!   killed run always leaves the last complete checkpoint;
+//! - `checkpoint.safetensors`: weights, optimizer moments and step counts, and a JSON
+//!   metadata entry `gail` (iteration, env steps, RNG position), written by
+//!   [`crate::nn::checkpoint`] to a temporary file and renamed, so a killed run always
+//!   leaves the last complete checkpoint;
 //! - `summary.json` ([`Summary`]) and `learning_curve.png` at the end.
 //!
 //! `train --resume DIR` reopens the directory, truncates `metrics.csv` to the
 //! checkpoint's iteration (rows written after the last checkpoint are replayed) and goes on.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use candle_core::{DType, Device, Tensor};
+use candle_core::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use super::config::GailConfig;
+use crate::nn::checkpoint::{load_checkpoint, save_tensors, Checkpoint};
 
 /// File names inside a run directory.
 pub const CONFIG: &str = "config.toml";
@@ -26,7 +28,8 @@ pub const METRICS: &str = "metrics.csv";
 pub const CHECKPOINT: &str = "checkpoint.safetensors";
 pub const SUMMARY: &str = "summary.json";
 pub const CURVE: &str = "learning_curve.png";
-const META_KEY: &str = "__meta_json";
+/// Safetensors metadata key of the [`CheckpointMeta`] JSON.
+const META_KEY: &str = "gail";
 
 /// One iteration's metrics (fixed columns of `metrics.csv`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -170,16 +173,8 @@ impl RunDir {
         tensors: Vec<(String, Tensor)>,
         meta: &CheckpointMeta,
     ) -> Result<()> {
-        let mut map: HashMap<String, Tensor> = tensors.into_iter().collect();
-        let json = serde_json::to_vec(meta)?;
-        let n = json.len();
-        map.insert(META_KEY.into(), Tensor::from_vec(json, n, &Device::Cpu)?);
-        let target = self.file(CHECKPOINT);
-        let tmp = self.file(&format!("{CHECKPOINT}.tmp"));
-        candle_core::safetensors::save(&map, &tmp)
-            .with_context(|| format!("cannot write {}", tmp.display()))?;
-        std::fs::rename(&tmp, &target)
-            .with_context(|| format!("cannot rename onto {}", target.display()))?;
+        let metadata = BTreeMap::from([(META_KEY.to_string(), serde_json::to_string(meta)?)]);
+        save_tensors(&self.file(CHECKPOINT), &tensors, &metadata)?;
         Ok(())
     }
 
@@ -189,16 +184,18 @@ impl RunDir {
     }
 
     /// Load the checkpoint's tensors and metadata.
-    pub fn load_checkpoint(&self) -> Result<(HashMap<String, Tensor>, CheckpointMeta)> {
+    pub fn load_checkpoint(&self) -> Result<(Checkpoint, CheckpointMeta)> {
         let p = self.file(CHECKPOINT);
-        let mut map = candle_core::safetensors::load(&p, &Device::Cpu)
+        let ckpt = load_checkpoint(&p, &Device::Cpu)
             .with_context(|| format!("cannot read checkpoint {}", p.display()))?;
-        let meta = map
-            .remove(META_KEY)
-            .with_context(|| format!("{} has no training metadata", p.display()))?;
-        let bytes = meta.to_dtype(DType::U8)?.to_vec1::<u8>()?;
-        let meta: CheckpointMeta = serde_json::from_slice(&bytes).context("checkpoint metadata")?;
-        Ok((map, meta))
+        let json = ckpt.metadata.get(META_KEY).with_context(|| {
+            format!(
+                "{} has no training metadata (written by an older qgail?)",
+                p.display()
+            )
+        })?;
+        let meta: CheckpointMeta = serde_json::from_str(json).context("checkpoint metadata")?;
+        Ok((ckpt, meta))
     }
 
     pub fn write_summary(&self, s: &Summary) -> Result<()> {
@@ -218,11 +215,8 @@ impl RunDir {
 
 /// Write `bytes` to `path` through a temporary file and a rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("cannot rename onto {}", path.display()))?;
-    Ok(())
+    crate::nn::checkpoint::write_atomic(path, bytes)
+        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Appends rows to `metrics.csv`: the [`MetricsRow`] columns then `grad_norm_<group>`.
@@ -381,10 +375,14 @@ mod tests {
             ..Default::default()
         };
         run.save_checkpoint(vec![("w".into(), t)], &meta)?;
-        let (map, back) = run.load_checkpoint()?;
+        let (ckpt, back) = run.load_checkpoint()?;
         assert_eq!(back, meta);
-        assert_eq!(map["w"].to_vec1::<f32>()?, vec![1.5, -2.0]);
-        assert!(!run.file("checkpoint.safetensors.tmp").exists());
+        assert_eq!(ckpt.tensors["w"].to_vec1::<f32>()?, vec![1.5, -2.0]);
+        let left: Vec<_> = std::fs::read_dir(&run.path)?
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.contains("tmp"))
+            .collect();
+        assert!(left.is_empty(), "{left:?}");
 
         let groups = vec!["var".to_string()];
         let mut w = MetricsWriter::open(&run, &groups, None)?;

@@ -75,6 +75,11 @@ impl Checkpoint {
         Ok(())
     }
 
+    /// The tensor saved under `name`, if any.
+    pub fn get(&self, name: &str) -> Option<&Tensor> {
+        self.tensors.get(name)
+    }
+
     /// A metadata entry, or a clear error naming the key.
     pub fn meta(&self, key: &str) -> Result<&str, CheckpointError> {
         self.metadata
@@ -125,13 +130,27 @@ pub fn save_checkpoint(
     vars: &[(String, Var)],
     metadata: &BTreeMap<String, String>,
 ) -> Result<(), CheckpointError> {
+    let tensors: Vec<(String, Tensor)> = vars
+        .iter()
+        .map(|(n, v)| (n.clone(), v.as_tensor().clone()))
+        .collect();
+    save_tensors(path, &tensors, metadata)
+}
+
+/// Save named tensors (f64 stays f64, every other dtype is written as f32) and `metadata`
+/// to `path` atomically.
+pub fn save_tensors(
+    path: &Path,
+    tensors: &[(String, Tensor)],
+    metadata: &BTreeMap<String, String>,
+) -> Result<(), CheckpointError> {
     let io = |source| CheckpointError::Io {
         path: path.to_path_buf(),
         source,
     };
-    let mut owned: Vec<(String, Dtype, Vec<usize>, Vec<u8>)> = Vec::with_capacity(vars.len());
-    for (name, var) in vars {
-        let t = var.as_tensor().flatten_all()?;
+    let mut owned: Vec<(String, Dtype, Vec<usize>, Vec<u8>)> = Vec::with_capacity(tensors.len());
+    for (name, tensor) in tensors {
+        let t = tensor.flatten_all()?;
         let (dtype, bytes) = match t.dtype() {
             DType::F64 => (
                 Dtype::F64,
@@ -149,7 +168,7 @@ pub fn save_checkpoint(
                     .collect(),
             ),
         };
-        owned.push((name.clone(), dtype, var.dims().to_vec(), bytes));
+        owned.push((name.clone(), dtype, tensor.dims().to_vec(), bytes));
     }
     let views = owned
         .iter()

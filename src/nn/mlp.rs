@@ -12,6 +12,7 @@
 
 use candle_core::{DType, Device, Result as CResult, Tensor, Var};
 use candle_nn::VarMap;
+use rand::Rng as _;
 use rand_distr::{Distribution, StandardNormal, Uniform};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -37,6 +38,22 @@ pub enum Activation {
     Identity,
 }
 
+impl std::str::FromStr for Activation {
+    type Err = NnError;
+
+    /// `relu`, `tanh` or `identity`.
+    fn from_str(s: &str) -> Result<Self, NnError> {
+        match s {
+            "relu" => Ok(Self::Relu),
+            "tanh" => Ok(Self::Tanh),
+            "identity" => Ok(Self::Identity),
+            _ => Err(NnError::Config(format!(
+                "unknown activation `{s}` (known: relu, tanh, identity)"
+            ))),
+        }
+    }
+}
+
 impl Activation {
     pub fn apply(self, x: &Tensor) -> CResult<Tensor> {
         match self {
@@ -56,6 +73,13 @@ pub enum Init {
     /// Orthogonal weights scaled by `gain`, zero biases (the CleanRL / SB3 choice for PPO:
     /// √2 for hidden layers, 0.01 for a policy head, 1 for a value head).
     Orthogonal { gain: f64 },
+    /// `scale · u` for every weight and then every bias, u drawn one at a time from the
+    /// half-open U[−1/√fan_in, 1/√fan_in) with `rand`'s `random_range`, the product taken
+    /// in f64 and rounded to f32. `scale = 1` is PyTorch's default again, but not bit for bit
+    /// the same draws as [`Init::TorchDefault`] (closed range, another rounding of the same
+    /// random word). The (Q)GAIL networks use it: scale 1 for hidden layers, a small output
+    /// scale (0.01 policy head, 0.1 discriminator) to start near uniform / D = ½.
+    ScaledUniform { scale: f64 },
 }
 
 /// Shape and initialisation of an [`Mlp`].
@@ -115,10 +139,14 @@ impl MlpConfig {
             )));
         }
         for (field, init) in [("init", self.init), ("output_init", self.output_init)] {
-            if let Init::Orthogonal { gain } = init {
-                if !gain.is_finite() {
+            match init {
+                Init::Orthogonal { gain } if !gain.is_finite() => {
                     return Err(NnError::Config(format!("`{field}` gain must be finite")));
                 }
+                Init::ScaledUniform { scale } if !scale.is_finite() => {
+                    return Err(NnError::Config(format!("`{field}` scale must be finite")));
+                }
+                _ => {}
             }
         }
         Ok(())
@@ -249,6 +277,13 @@ fn init_layer(init: Init, fan_in: usize, fan_out: usize, rng: &mut Rng) -> (Vec<
             (w, b)
         }
         Init::Orthogonal { gain } => (orthogonal(fan_out, fan_in, gain, rng), vec![0.0; fan_out]),
+        Init::ScaledUniform { scale } => {
+            let bound = 1.0 / (fan_in as f64).sqrt();
+            let mut draw = || (scale * rng.random_range(-bound..bound)) as f32;
+            let w = (0..fan_in * fan_out).map(|_| draw()).collect();
+            let b = (0..fan_out).map(|_| draw()).collect();
+            (w, b)
+        }
     }
 }
 
@@ -298,7 +333,7 @@ pub fn reinit_varmap(
         let values: Vec<f32> = match dims.as_slice() {
             [out, inp] => init_layer(init, *inp, *out, rng).0,
             [n] => match init {
-                Init::TorchDefault => init_layer(init, *n, 1, rng).0,
+                Init::TorchDefault | Init::ScaledUniform { .. } => init_layer(init, *n, 1, rng).0,
                 Init::Orthogonal { .. } => vec![0.0; *n],
             },
             _ => {
@@ -392,6 +427,41 @@ mod tests {
             let want = nalgebra::DMatrix::<f64>::identity(k, k) * 4.0;
             assert!((g - want).abs().max() < 1e-5, "{rows}x{cols}");
         }
+    }
+
+    #[test]
+    fn scaled_uniform_draws_weights_then_biases_and_scales_them() -> anyhow::Result<()> {
+        let dev = Device::Cpu;
+        let cfg = MlpConfig::new(4, &[3], 2).with_init(
+            Init::ScaledUniform { scale: 1.0 },
+            Init::ScaledUniform { scale: 0.1 },
+        );
+        let m = Mlp::new(cfg, &mut rng(3), &dev)?;
+        // The same draws by hand: layer 0 (12 weights, 3 biases), then layer 1 × 0.1.
+        let mut r = rng(3);
+        let mut draw = |fan_in: f64, scale: f64, n: usize| -> Vec<f32> {
+            let b = 1.0 / fan_in.sqrt();
+            (0..n)
+                .map(|_| (scale * r.random_range(-b..b)) as f32)
+                .collect()
+        };
+        let want = [
+            draw(4.0, 1.0, 12),
+            draw(4.0, 1.0, 3),
+            draw(3.0, 0.1, 6),
+            draw(3.0, 0.1, 2),
+        ];
+        for (v, w) in m.vars().iter().zip(&want) {
+            assert_eq!(&v.as_tensor().flatten_all()?.to_vec1::<f32>()?, w);
+        }
+        assert!(want[2].iter().all(|x| x.abs() < 0.1 / 3f32.sqrt()));
+        assert_eq!("tanh".parse::<Activation>()?, Activation::Tanh);
+        let err = "gelu".parse::<Activation>().unwrap_err().to_string();
+        assert!(
+            err.contains("`gelu`") && err.contains("relu, tanh"),
+            "{err}"
+        );
+        Ok(())
     }
 
     #[test]

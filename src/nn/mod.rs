@@ -3,8 +3,9 @@
 //!
 //! - [`mlp`]: multi-layer perceptrons (eq 8, 10) with configurable widths and activations,
 //!   initialised from qgail's seeded RNG ([`crate::rng`]), never from candle's unseeded one.
-//! - [`optim`]: Adam (weight decay 0) per parameter group, per-group global-norm and
-//!   element-wise value clipping, gradient-norm reporting.
+//! - [`optim`]: Adam (weight decay 0 unless asked; f64 or native-dtype arithmetic) per
+//!   parameter group, per-group global-norm and element-wise value clipping, gradient-norm
+//!   reporting, optimizer state as named tensors for checkpoints.
 //! - [`checkpoint`]: named tensors to and from safetensors files, written atomically.
 
 pub mod checkpoint;
@@ -15,4 +16,4 @@ pub use checkpoint::{
     load_checkpoint, load_mlp_checkpoint, save_checkpoint, Checkpoint, CheckpointError,
 };
 pub use mlp::{Activation, Init, Mlp, MlpConfig, NnError};
-pub use optim::{Adam, AdamConfig, GroupOptimizer, GroupStats, OptimError};
+pub use optim::{Adam, AdamConfig, GroupOptimizer, GroupStats, OptimError, Precision};

@@ -294,6 +294,23 @@ pub struct UpdateStats {
     pub epochs: usize,
 }
 
+/// −J^CLIP of eq 12 from the probability ratio r (eq 11) and the advantages Â:
+/// `−mean(min(r·Â, clip(r, 1 − ε, 1 + ε)·Â))`, ε = `clip_coef`.
+pub fn clipped_surrogate_loss(
+    ratio: &Tensor,
+    advantages: &Tensor,
+    clip_coef: f64,
+) -> candle_core::Result<Tensor> {
+    let surr1 = (ratio * advantages)?;
+    let surr2 = (ratio.clamp(1.0 - clip_coef, 1.0 + clip_coef)? * advantages)?;
+    surr1.minimum(&surr2)?.mean_all()?.neg()
+}
+
+/// The value loss of eq 17: `mean((V − R)²)`.
+pub fn value_loss(values: &Tensor, returns: &Tensor) -> candle_core::Result<Tensor> {
+    (values - returns)?.sqr()?.mean_all()
+}
+
 /// The PPO loss on one minibatch: `(total, policy_loss, value_loss, entropy, ratio)`.
 ///
 /// policy_loss = −mean(min(r·Â, clip(r, 1−ε, 1+ε)·Â)) (eq 11–12), value_loss =
@@ -315,9 +332,7 @@ pub fn ppo_loss(
     let dist = policy.dist(obs)?;
     let log_probs = dist.log_prob(actions)?.to_dtype(DType::F32)?;
     let ratio = (log_probs - old_log_probs)?.exp()?; // eq 11
-    let surr1 = (&ratio * advantages)?;
-    let surr2 = (ratio.clamp(1.0 - clip_coef, 1.0 + clip_coef)? * advantages)?;
-    let policy_loss = surr1.minimum(&surr2)?.mean_all()?.neg()?; // −J^CLIP, eq 12
+    let policy_loss = clipped_surrogate_loss(&ratio, advantages, clip_coef)?;
     let values = critic.values(obs)?;
     let value_loss = if cfg.clip_vloss {
         let unclipped = (&values - returns)?.sqr()?;
@@ -325,7 +340,7 @@ pub fn ppo_loss(
         let clipped = (clipped_v - returns)?.sqr()?;
         unclipped.maximum(&clipped)?.mean_all()?
     } else {
-        (&values - returns)?.sqr()?.mean_all()? // eq 17
+        value_loss(&values, returns)?
     };
     let entropy = dist.entropy()?.to_dtype(DType::F32)?.mean_all()?;
     let mut total = (&policy_loss + (&value_loss * cfg.vf_coef)?)?;
