@@ -3,12 +3,14 @@
 //!
 //! - [`mlp`]: multi-layer perceptrons (eq 8, 10) with configurable widths and activations,
 //!   initialised from qgail's seeded RNG ([`crate::rng`]), never from candle's unseeded one.
+//! - [`init`]: seeded layer initialisation (PyTorch uniform, scaled uniform, orthogonal).
 //! - [`optim`]: Adam (weight decay 0 unless asked; f64 or native-dtype arithmetic) per
 //!   parameter group, per-group global-norm and element-wise value clipping, gradient-norm
 //!   reporting, optimizer state as named tensors for checkpoints.
 //! - [`checkpoint`]: named tensors to and from safetensors files, written atomically.
 
 pub mod checkpoint;
+pub mod init;
 pub mod mlp;
 pub mod optim;
 
