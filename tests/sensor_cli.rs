@@ -149,3 +149,71 @@ fn malformed_controls_give_one_clear_line() {
     let err = String::from_utf8(o.stderr).unwrap();
     assert!(!o.status.success() && err.contains("whole number"), "{err}");
 }
+
+#[test]
+fn expert_reward_options_and_eval_controls_round_trip() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_string_lossy().to_string();
+    // A GRAPE expert recorded with a 10× final-step factor: same controls, larger return.
+    let summary = |extra: &[&str], out: &str| {
+        let mut args = vec!["expert", "--env", "sensor-dephasing", "--algo", "grape"];
+        args.extend(["--episodes", "2", "--quiet", "--out", out]);
+        args.extend(extra);
+        let o = qgail(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let json = std::fs::read_to_string(out.replace(".npz", ".json")).unwrap();
+        serde_json::from_str::<serde_json::Value>(&json).unwrap()
+    };
+    let base = summary(&[], &p("e.npz"));
+    let big = summary(&["--env-set", "final_factor=100"], &p("big.npz"));
+    assert_eq!(big["env_set"][0], "final_factor=100");
+    let (rb, rbig) = (base["mean_return"].as_f64().unwrap(), big["mean_return"].as_f64().unwrap());
+    assert!(rbig > rb + 1.0, "{rb} {rbig}");
+    let o = qgail(&[
+        "expert", "--env", "sensor-dephasing", "--algo", "grape", "--out", &p("x.npz"),
+        "--env-set", "C=3",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("unknown --env-set key `C`"), "{err}");
+
+    // Two QGAIL iterations, then the evaluated controls reproduce the evaluated QFI.
+    let mut args: Vec<String> = ["train", "--config", "configs/sensor_dephasing_qgail.toml"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    args.extend(["--quiet".into(), "--out-dir".into(), p("runs")]);
+    for s in [
+        format!("expert={}", p("e.npz")),
+        "iterations=2".into(),
+        "num_envs=2".into(),
+        "steps_per_iter=100".into(),
+        "eval_every=1".into(),
+        "final_eval_episodes=1".into(),
+        "ppo.epochs=1".into(),
+        "ppo.minibatch_size=50".into(),
+        "disc.batch_size=32".into(),
+    ] {
+        args.extend(["--set".into(), s]);
+    }
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = Command::new(env!("CARGO_BIN_EXE_qgail"))
+        .args(&refs)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = std::fs::read_dir(p("runs")).unwrap().next().unwrap().unwrap().path();
+    let csv = p("c.csv");
+    let o = qgail(&["eval", "--run", run.to_str().unwrap(), "--episodes", "1", "--controls", &csv]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let line = String::from_utf8_lossy(&o.stdout).to_string();
+    let evaluated: f64 = line.rsplit("mean final QFI ").next().unwrap().trim().parse().unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().count(), 51, "{text}");
+    assert_eq!(text.lines().next().unwrap(), "u0,u1,u2");
+    let o = qgail(&["sensor", "qfi", "--noise", "dephasing", "--controls", &csv, "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let q: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let replayed = q["qfi"].as_f64().unwrap();
+    assert!((replayed - evaluated).abs() < 1e-3, "{replayed} vs {evaluated}");
+}

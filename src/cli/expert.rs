@@ -75,6 +75,11 @@ pub struct ExpertArgs {
     /// `--set update.num_epochs=10` (TOML values; repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Reward option of the sensor task used for training and recording (eq 33), e.g.
+    /// `--env-set final_factor=100` (the final-step factor C, default 10) or `xi=1.001`.
+    /// Only the reward changes, so the demonstrations stay demonstrations of the same task.
+    #[arg(long = "env-set", value_name = "KEY=VALUE")]
+    pub env_set: Vec<String>,
     /// Record sampled actions instead of the deterministic (argmax / mean) ones.
     #[arg(long)]
     pub stochastic: bool,
@@ -105,7 +110,7 @@ pub fn run(args: ExpertArgs) -> anyhow::Result<()> {
         bail!("--episodes must be at least 1");
     }
     // Fail on an unknown environment before any training.
-    crate::tasks::make(&args.env)?;
+    crate::tasks::make_with(&args.env, &args.env_set)?;
     let device = Device::Cpu;
     let expert = match args.algo {
         ExpertAlgo::Ppo => ppo_expert(&args, &device)?,
@@ -137,6 +142,7 @@ pub fn run(args: ExpertArgs) -> anyhow::Result<()> {
         "env_id": args.env,
         "algo": args.algo.name(),
         "seed": args.seed,
+        "env_set": args.env_set,
         "episodes": demos.num_episodes(),
         "mean_return": mean,
         "std_return": std,
@@ -182,8 +188,8 @@ pub fn record_policy(
     policy: &dyn Policy,
     device: &Device,
 ) -> anyhow::Result<Vec<Episode>> {
-    let env_id = args.env.clone();
-    let make_env = move || crate::tasks::make(&env_id);
+    let (env_id, env_set) = (args.env.clone(), args.env_set.clone());
+    let make_env = move || crate::tasks::make_with(&env_id, &env_set);
     Ok(run_episodes(
         &make_env,
         policy,
@@ -200,8 +206,8 @@ fn ppo_expert(args: &ExpertArgs, device: &Device) -> anyhow::Result<Expert> {
     let (policy, mut expert) = match &args.from {
         Some(ck) => load_ppo(ck, &args.env, device)?,
         None => {
-            let env_id = args.env.clone();
-            let make_env = move || crate::tasks::make(&env_id);
+            let (env_id, env_set) = (args.env.clone(), args.env_set.clone());
+            let make_env = move || crate::tasks::make_with(&env_id, &env_set);
             train_ppo(args, &make_env, &sibling(&args.out, "metrics.csv"), device)?
         }
     };
@@ -348,7 +354,7 @@ fn grape_expert(args: &ExpertArgs) -> anyhow::Result<Expert> {
     let wall = t0.elapsed().as_secs_f64();
     let mut episodes = Vec::with_capacity(args.episodes);
     for _ in 0..args.episodes {
-        let mut env = crate::tasks::make(&args.env)?;
+        let mut env = crate::tasks::make_with(&args.env, &args.env_set)?;
         let mut obs = env.reset(Some(args.seed))?;
         let mut ep = Episode::default();
         for u in &result.controls {
@@ -401,8 +407,8 @@ fn dqn_expert(args: &ExpertArgs, device: &Device) -> anyhow::Result<Expert> {
     let cfg: DqnConfig = apply_overrides(base, &sets)?;
     cfg.validate()?;
     let (mut env, mut eval_env) = (
-        crate::tasks::make(&args.env)?,
-        crate::tasks::make(&args.env)?,
+        crate::tasks::make_with(&args.env, &args.env_set)?,
+        crate::tasks::make_with(&args.env, &args.env_set)?,
     );
     let mut csv = metrics_writer(&sibling(&args.out, "metrics.csv"))?;
     let bar = progress(args.quiet, cfg.total_timesteps as u64, "steps");
@@ -470,9 +476,9 @@ fn a3c_ppo_expert(args: &ExpertArgs, device: &Device) -> anyhow::Result<Expert> 
     let cfg: A3cPpoConfig = apply_overrides(base, &args.set)?;
     cfg.validate()?;
     let envs = (0..cfg.workers)
-        .map(|_| crate::tasks::make(&args.env))
+        .map(|_| crate::tasks::make_with(&args.env, &args.env_set))
         .collect::<Result<Vec<_>, _>>()?;
-    let mut eval_env = crate::tasks::make(&args.env)?;
+    let mut eval_env = crate::tasks::make_with(&args.env, &args.env_set)?;
     let mut csv = metrics_writer(&sibling(&args.out, "metrics.csv"))?;
     let bar = progress(args.quiet, cfg.iterations as u64, "it");
     let mut io_err = None;
@@ -495,6 +501,7 @@ fn a3c_ppo_expert(args: &ExpertArgs, device: &Device) -> anyhow::Result<Expert> 
     }
     let (vars, mut meta) = out.policy.checkpoint_entries();
     meta.insert("env_id".into(), args.env.clone());
+    meta.insert("env_set".into(), args.env_set.join(" "));
     meta.insert("a3c_ppo_config".into(), serde_json::to_string(&cfg)?);
     let mut extra = serde_json::Map::new();
     extra.insert("best_eval_return".into(), out.best_eval_return.into());

@@ -50,6 +50,11 @@ pub struct EvalArgs {
     /// Sample actions instead of taking the most likely one.
     #[arg(long)]
     pub stochastic: bool,
+    /// Continuous-control tasks (the sensor): also write the actions of one episode (seeded
+    /// like the first evaluation episode) to this CSV, one row per step, a column per control.
+    /// `qgail sensor qfi --controls FILE` reads it back, e.g. to compare with GRAPE.
+    #[arg(long, value_name = "CSV")]
+    pub controls: Option<PathBuf>,
 }
 
 pub fn run(args: TrainArgs) -> Result<()> {
@@ -157,6 +162,9 @@ pub fn eval(args: EvalArgs) -> Result<()> {
         args.seed,
         !args.stochastic,
     )?;
+    if let Some(path) = &args.controls {
+        write_controls(policy.as_ref(), &cfg.env, args.seed, !args.stochastic, path)?;
+    }
     let mean = r.iter().sum::<f64>() / r.len() as f64;
     let std = (r.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / r.len() as f64).sqrt();
     let q: Vec<f64> = q.into_iter().filter(|x| x.is_finite()).collect();
@@ -172,5 +180,48 @@ pub fn eval(args: EvalArgs) -> Result<()> {
         "{} {} (checkpoint at iteration {}): mean return {mean:.2} ± {std:.2} over {} episodes{qfi}",
         cfg.env, cfg.algo, meta.iteration, args.episodes
     );
+    Ok(())
+}
+
+/// One episode's continuous actions as a CSV (`u0,u1,…` header, one row per step).
+fn write_controls(
+    policy: &dyn crate::policy::Policy,
+    env_id: &str,
+    seed: u64,
+    deterministic: bool,
+    path: &Path,
+) -> Result<()> {
+    use crate::envs::{Action, Space};
+    let mut env = make_env(env_id)?;
+    let Space::Box { low, .. } = env.action_space() else {
+        bail!("--controls needs a continuous-action task, but {env_id} has discrete actions");
+    };
+    let dev = candle_core::Device::Cpu;
+    let first: u64 = rand::Rng::random(&mut crate::rng::stream(seed, 0));
+    let mut obs = env.reset(Some(first))?;
+    let mut rng = crate::rng::stream(seed, 1 << 41);
+    let header: Vec<String> = (0..low.len()).map(|i| format!("u{i}")).collect();
+    let mut out = header.join(",") + "\n";
+    loop {
+        let dist = policy.dist(&crate::gail::qgail::obs_tensor(&obs, obs.len(), &dev)?)?;
+        let mut a = if deterministic {
+            dist.mode()?
+        } else {
+            dist.sample(&mut rng)?
+        };
+        let a = a.remove(0);
+        if let Action::Continuous(v) = &a {
+            let row: Vec<String> = v.iter().map(|x| format!("{x:e}")).collect();
+            out += &(row.join(",") + "\n");
+        }
+        let step = env.step(&a)?;
+        if step.terminated || step.truncated {
+            break;
+        }
+        obs = step.observation;
+    }
+    crate::nn::checkpoint::write_atomic(path, out.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))?;
+    eprintln!("controls of one episode -> {}", path.display());
     Ok(())
 }

@@ -79,6 +79,9 @@ pub struct GailConfig {
     /// and Acrobot, DQN for MountainCar, A3C+PPO for the sensor), `ppo`, `dqn`, `a3c-ppo`
     /// or `grape` (sensor only).
     pub expert_algo: String,
+    /// Seed of the expert that records a missing `expert` file (the file is shared by every
+    /// run seed, so it is recorded once, with this seed).
+    pub expert_seed: u64,
     /// Training iterations of Algorithm 1 (table D1: 500).
     pub iterations: usize,
     /// Parallel environment copies used to collect each batch.
@@ -240,6 +243,7 @@ impl Default for GailConfig {
             expert: "experts/CartPole-v1.npz".into(),
             expert_episodes: 100,
             expert_algo: "auto".into(),
+            expert_seed: 0,
             iterations: 500,
             num_envs: 8,
             steps_per_iter: 2048,

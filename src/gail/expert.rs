@@ -87,9 +87,10 @@ pub fn ensure_expert(cfg: &GailConfig, quiet: bool) -> Result<()> {
         algo,
         episodes,
         out: path.to_path_buf(),
-        seed: cfg.seed,
+        seed: cfg.expert_seed,
         from: None,
         set: Vec::new(),
+        env_set: Vec::new(),
         stochastic: false,
         quiet,
     };

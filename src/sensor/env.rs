@@ -34,12 +34,17 @@ pub struct SensorEnv {
 /// T = 5, bound 4, ξ = 1.001, C = 10). To change them use [`SensorEnv::new`] with a
 /// modified [`SensorConfig`].
 pub fn make_env(id: &str) -> Result<SensorEnv, EnvError> {
+    SensorEnv::new(default_config(id)?)
+}
+
+/// The default [`SensorConfig`] of the paper's environment `id`.
+pub fn default_config(id: &str) -> Result<SensorConfig, EnvError> {
     let noise = match id {
         "sensor-dephasing" => Noise::dephasing(),
         "sensor-emission" => Noise::emission(),
         other => return Err(EnvError::UnknownEnv(other.to_string(), ENV_IDS.join(", "))),
     };
-    SensorEnv::new(SensorConfig::with_noise(noise))
+    Ok(SensorConfig::with_noise(noise))
 }
 
 impl SensorEnv {
