@@ -82,7 +82,33 @@ fn cartpole_cfg(head: Head, n_actions: usize) -> QuantumPolicyConfig {
         method: GradMethod::Adjoint,
         out_init: 1.0,
         seed: 11,
+        input_scale: Vec::new(),
     }
+}
+
+#[test]
+fn input_scale_multiplies_each_feature_before_the_encoding() -> candle_core::Result<()> {
+    let dev = Device::Cpu;
+    let head = Head::Softmax { beta: 1.0 };
+    let plain = QuantumPolicy::new(&cartpole_cfg(head.clone(), 2), &dev)?;
+    let mut cfg = cartpole_cfg(head, 2);
+    cfg.input_scale = vec![1.0, 20.0, 0.5, 3.0];
+    let scaled = QuantumPolicy::new(&cfg, &dev)?;
+    let x = Tensor::new(&[[0.1f32, 0.02, -0.3, 0.05]], &dev)?;
+    let x_scaled = Tensor::new(&[[0.1f32, 0.4, -0.15, 0.15]], &dev)?;
+    let (ActionDist::Categorical { logits: a }, ActionDist::Categorical { logits: b }) =
+        (scaled.dist(&x)?, plain.dist(&x_scaled)?)
+    else {
+        panic!("softmax heads give categorical distributions")
+    };
+    let (a, b) = (a.to_vec2::<f32>()?, b.to_vec2::<f32>()?);
+    for (p, q) in a[0].iter().zip(&b[0]) {
+        assert!((p - q).abs() < 1e-6, "{a:?} vs {b:?}");
+    }
+    cfg.input_scale = vec![1.0, 2.0];
+    let err = QuantumPolicy::new(&cfg, &dev).err().unwrap().to_string();
+    assert!(err.contains("input_scale has 2 entries but the circuit has 4 inputs"), "{err}");
+    Ok(())
 }
 
 #[test]

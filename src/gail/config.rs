@@ -143,6 +143,9 @@ pub struct PolicyConfig {
     pub shots: usize,
     /// Half-width of the uniform initialisation of the observable weights w.
     pub out_init: f64,
+    /// QC policy: fixed factor per observation feature before the encoding (empty: all 1),
+    /// for features whose range is far below a radian (MountainCar's velocity, ±0.07).
+    pub input_scale: Vec<f64>,
     /// Hidden sizes of the MLP policy, or of the CQC's classical front end.
     pub hidden: Vec<usize>,
     /// Activation of MLP hidden layers: `tanh` or `relu`.
@@ -278,6 +281,7 @@ impl Default for PolicyConfig {
             grad_method: "adjoint".into(),
             shots: 0,
             out_init: 1.0,
+            input_scale: Vec::new(),
             hidden: vec![256, 128],
             activation: "tanh".into(),
             log_std_init: -0.5,

@@ -161,6 +161,7 @@ pub fn quantum_config(
         method,
         out_init: p.out_init,
         seed,
+        input_scale: p.input_scale.clone(),
     })
 }
 

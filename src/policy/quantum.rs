@@ -50,6 +50,11 @@ pub struct QuantumPolicyConfig {
     /// Seed of the initial weights.
     #[serde(default)]
     pub seed: u64,
+    /// Fixed factor per observation feature, applied before the encoding (empty: all 1).
+    /// A feature whose range is far below one radian (MountainCar's velocity, ±0.07) is
+    /// otherwise nearly invisible to RX(λ s) with λ starting at 1.
+    #[serde(default)]
+    pub input_scale: Vec<f64>,
 }
 
 fn default_out_init() -> f64 {
@@ -65,6 +70,7 @@ pub struct QuantumPolicy {
     head: Head,
     method: GradMethod,
     calls: AtomicU64,
+    input_scale: Vec<f64>,
 }
 
 fn bad(msg: String) -> candle_core::Error {
@@ -96,6 +102,16 @@ impl QuantumPolicy {
             )));
         }
         let circuit = Arc::new(cfg.circuit.build()?);
+        let n = circuit.num_inputs();
+        if !cfg.input_scale.is_empty() && cfg.input_scale.len() != n {
+            return Err(bad(format!(
+                "input_scale has {} entries but the circuit has {n} inputs",
+                cfg.input_scale.len()
+            )));
+        }
+        if let Some(x) = cfg.input_scale.iter().find(|x| !x.is_finite()) {
+            return Err(bad(format!("input_scale entry {x} must be finite")));
+        }
         let p0 = circuit.init_params(cfg.seed);
         let mut groups = Vec::new();
         for g in circuit.groups() {
@@ -122,6 +138,7 @@ impl QuantumPolicy {
             head: cfg.head.clone(),
             method: cfg.method.clone(),
             calls: AtomicU64::new(0),
+            input_scale: cfg.input_scale.clone(),
         })
     }
 
@@ -172,6 +189,13 @@ impl Policy for QuantumPolicy {
             obs.clone()
         } else {
             obs.to_dtype(DType::F32)?
+        };
+        let obs = if self.input_scale.is_empty() {
+            obs
+        } else {
+            let s = Tensor::from_vec(self.input_scale.clone(), (1, n), obs.device())?
+                .to_dtype(obs.dtype())?;
+            obs.broadcast_mul(&s)?
         };
         let v = self.action_values(&obs)?;
         Ok(match (&self.head, &self.log_std) {
