@@ -79,6 +79,9 @@ pub struct GailConfig {
     /// and Acrobot, DQN for MountainCar, A3C+PPO for the sensor), `ppo`, `dqn`, `a3c-ppo`
     /// or `grape` (sensor only).
     pub expert_algo: String,
+    /// Seed of the expert that records a missing `expert` file (the file is shared by every
+    /// run seed, so it is recorded once, with this seed).
+    pub expert_seed: u64,
     /// Training iterations of Algorithm 1 (table D1: 500).
     pub iterations: usize,
     /// Parallel environment copies used to collect each batch.
@@ -140,6 +143,9 @@ pub struct PolicyConfig {
     pub shots: usize,
     /// Half-width of the uniform initialisation of the observable weights w.
     pub out_init: f64,
+    /// QC policy: fixed factor per observation feature before the encoding (empty: all 1),
+    /// for features whose range is far below a radian (MountainCar's velocity, ±0.07).
+    pub input_scale: Vec<f64>,
     /// Hidden sizes of the MLP policy, or of the CQC's classical front end.
     pub hidden: Vec<usize>,
     /// Activation of MLP hidden layers: `tanh` or `relu`.
@@ -240,6 +246,7 @@ impl Default for GailConfig {
             expert: "experts/CartPole-v1.npz".into(),
             expert_episodes: 100,
             expert_algo: "auto".into(),
+            expert_seed: 0,
             iterations: 500,
             num_envs: 8,
             steps_per_iter: 2048,
@@ -274,6 +281,7 @@ impl Default for PolicyConfig {
             grad_method: "adjoint".into(),
             shots: 0,
             out_init: 1.0,
+            input_scale: Vec::new(),
             hidden: vec![256, 128],
             activation: "tanh".into(),
             log_std_init: -0.5,
