@@ -3,9 +3,10 @@
 //! The paper trains each parameter group with its own Adam optimizer and learning rate
 //! (section 5.1: one each for the quantum ν, w, λ, the value network and the discriminator)
 //! and clips gradients (table D1: element-wise range [−2, 2]; appendix D: a norm bound).
-//! [`GroupOptimizer`] does exactly that over candle's [`GradStore`]: per group, optional
-//! element-wise value clipping, then optional global-norm clipping, then an Adam step; it
-//! returns each group's gradient norm *before* clipping (the quantity of figure D2).
+//! [`GroupOptimizer`] does exactly that over candle's
+//! [`GradStore`](candle_core::backprop::GradStore): per group, optional element-wise value
+//! clipping, then optional global-norm clipping, then an Adam step; it returns each group's
+//! gradient norm *before* clipping (the quantity of figure D2).
 //!
 //! Adam here is Kingma & Ba with bias correction and *no* weight decay by default (candle's
 //! `AdamW` defaults to 0.01); a non-zero `weight_decay` is decoupled (AdamW). By default
