@@ -3,9 +3,9 @@
 //! Every GAIL MLP (value network, discriminator, MLP policy, CQC front end) uses
 //! [`Init::ScaledUniform`]: PyTorch's U(−1/√fan_in, 1/√fan_in) drawn from the network's own
 //! seeded stream, scale 1 for hidden layers and a per-network scale for the output layer.
-//! Every GAIL optimizer is [`Adam`](crate::nn::Adam) in [`Precision::Native`] (f32 moments and tensor
-//! arithmetic) with the norm-clipping ε of 1e-12, so a seed reproduces earlier runs' metrics
-//! bit for bit.
+//! Every GAIL optimizer is [`Adam`](crate::nn::Adam) in [`Precision::Native`] (moments and
+//! tensor arithmetic in the parameters' dtype) with the norm-clipping ε of 1e-12, so a seed
+//! reproduces earlier runs' metrics bit for bit.
 
 use candle_core::Device;
 

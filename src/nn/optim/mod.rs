@@ -22,7 +22,7 @@
 //! - [`adam`]: one group's [`Adam`] and the [`GroupStats`] a step reports;
 //! - [`state`]: an Adam's step count and moments as named tensors, and back;
 //! - [`group`]: [`GroupOptimizer`], one Adam per named group;
-//! - [`clip`]: free gradient-norm and clipping functions over a [`GradStore`](candle_core::backprop::GradStore).
+//! - [`clip`]: free gradient-norm and clipping functions over a `GradStore`.
 
 pub mod adam;
 pub mod clip;
