@@ -286,20 +286,8 @@ fn from_f64_vec(values: Vec<f64>, like: &Tensor) -> CResult<Tensor> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nn::optim::testing::{quad_loss, values};
     use candle_core::Device;
-
-    fn quad_loss(x: &Var, target: &[f32]) -> CResult<Tensor> {
-        let t = Tensor::new(target, &Device::Cpu)?;
-        (x.as_tensor() - t)?.sqr()?.sum_all()
-    }
-
-    fn values(x: &Var) -> Vec<f32> {
-        x.as_tensor()
-            .flatten_all()
-            .unwrap()
-            .to_vec1::<f32>()
-            .unwrap()
-    }
 
     #[test]
     fn first_adam_step_moves_each_coordinate_by_lr() -> anyhow::Result<()> {

@@ -101,13 +101,9 @@ impl GroupOptimizer {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nn::optim::testing::quad_loss;
     use candle_core::{Device, Var};
     use std::collections::BTreeMap;
-
-    fn quad_loss(x: &Var, target: &[f32]) -> CResult<Tensor> {
-        let t = Tensor::new(target, &Device::Cpu)?;
-        (x.as_tensor() - t)?.sqr()?.sum_all()
-    }
 
     #[test]
     fn adam_converges_on_a_quadratic() -> anyhow::Result<()> {

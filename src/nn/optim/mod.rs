@@ -171,6 +171,27 @@ impl AdamConfig {
     }
 }
 
+/// Helpers shared by the optimizer tests.
+#[cfg(test)]
+pub(crate) mod testing {
+    use candle_core::{Device, Result, Tensor, Var};
+
+    /// Σ (x − target)².
+    pub fn quad_loss(x: &Var, target: &[f32]) -> Result<Tensor> {
+        let t = Tensor::new(target, &Device::Cpu)?;
+        (x.as_tensor() - t)?.sqr()?.sum_all()
+    }
+
+    /// The variable's values, flattened.
+    pub fn values(x: &Var) -> Vec<f32> {
+        x.as_tensor()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -127,22 +127,10 @@ pub(super) struct AdamState {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nn::optim::testing::{quad_loss, values};
     use crate::nn::optim::AdamConfig;
     use candle_core::Var;
     use std::collections::BTreeMap;
-
-    fn quad_loss(x: &Var, target: &[f32]) -> CResult<Tensor> {
-        let t = Tensor::new(target, &Device::Cpu)?;
-        (x.as_tensor() - t)?.sqr()?.sum_all()
-    }
-
-    fn values(x: &Var) -> Vec<f32> {
-        x.as_tensor()
-            .flatten_all()
-            .unwrap()
-            .to_vec1::<f32>()
-            .unwrap()
-    }
 
     /// Saving after two steps and loading into a fresh optimizer continues exactly as the
     /// original does, in either precision and across precisions' storage formats.
