@@ -96,7 +96,10 @@ mod tests {
         };
         let base = last_reward(&[]);
         let big = last_reward(&["final_factor=100".to_string()]);
-        assert!((big - 10.0 * base).abs() < 1e-9 * base.abs().max(1.0), "{base} {big}");
+        assert!(
+            (big - 10.0 * base).abs() < 1e-9 * base.abs().max(1.0),
+            "{base} {big}"
+        );
         let err = |opts: &[&str], id: &str| {
             let o: Vec<String> = opts.iter().map(|s| s.to_string()).collect();
             make_with(id, &o).err().unwrap().to_string()

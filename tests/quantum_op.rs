@@ -107,7 +107,10 @@ fn input_scale_multiplies_each_feature_before_the_encoding() -> candle_core::Res
     }
     cfg.input_scale = vec![1.0, 2.0];
     let err = QuantumPolicy::new(&cfg, &dev).err().unwrap().to_string();
-    assert!(err.contains("input_scale has 2 entries but the circuit has 4 inputs"), "{err}");
+    assert!(
+        err.contains("input_scale has 2 entries but the circuit has 4 inputs"),
+        "{err}"
+    );
     Ok(())
 }
 

@@ -167,14 +167,27 @@ fn expert_reward_options_and_eval_controls_round_trip() {
     let base = summary(&[], &p("e.npz"));
     let big = summary(&["--env-set", "final_factor=100"], &p("big.npz"));
     assert_eq!(big["env_set"][0], "final_factor=100");
-    let (rb, rbig) = (base["mean_return"].as_f64().unwrap(), big["mean_return"].as_f64().unwrap());
+    let (rb, rbig) = (
+        base["mean_return"].as_f64().unwrap(),
+        big["mean_return"].as_f64().unwrap(),
+    );
     assert!(rbig > rb + 1.0, "{rb} {rbig}");
     let o = qgail(&[
-        "expert", "--env", "sensor-dephasing", "--algo", "grape", "--out", &p("x.npz"),
-        "--env-set", "C=3",
+        "expert",
+        "--env",
+        "sensor-dephasing",
+        "--algo",
+        "grape",
+        "--out",
+        &p("x.npz"),
+        "--env-set",
+        "C=3",
     ]);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("unknown --env-set key `C`"), "{err}");
+    assert!(
+        !o.status.success() && err.contains("unknown --env-set key `C`"),
+        "{err}"
+    );
 
     // Two QGAIL iterations, then the evaluated controls reproduce the evaluated QFI.
     let mut args: Vec<String> = ["train", "--config", "configs/sensor_dephasing_qgail.toml"]
@@ -202,18 +215,48 @@ fn expert_reward_options_and_eval_controls_round_trip() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let run = std::fs::read_dir(p("runs")).unwrap().next().unwrap().unwrap().path();
+    let run = std::fs::read_dir(p("runs"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
     let csv = p("c.csv");
-    let o = qgail(&["eval", "--run", run.to_str().unwrap(), "--episodes", "1", "--controls", &csv]);
+    let o = qgail(&[
+        "eval",
+        "--run",
+        run.to_str().unwrap(),
+        "--episodes",
+        "1",
+        "--controls",
+        &csv,
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let line = String::from_utf8_lossy(&o.stdout).to_string();
-    let evaluated: f64 = line.rsplit("mean final QFI ").next().unwrap().trim().parse().unwrap();
+    let evaluated: f64 = line
+        .rsplit("mean final QFI ")
+        .next()
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().count(), 51, "{text}");
     assert_eq!(text.lines().next().unwrap(), "u0,u1,u2");
-    let o = qgail(&["sensor", "qfi", "--noise", "dephasing", "--controls", &csv, "--json"]);
+    let o = qgail(&[
+        "sensor",
+        "qfi",
+        "--noise",
+        "dephasing",
+        "--controls",
+        &csv,
+        "--json",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let q: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let replayed = q["qfi"].as_f64().unwrap();
-    assert!((replayed - evaluated).abs() < 1e-3, "{replayed} vs {evaluated}");
+    assert!(
+        (replayed - evaluated).abs() < 1e-3,
+        "{replayed} vs {evaluated}"
+    );
 }
