@@ -9,6 +9,23 @@ fn qgail(args: &[&str]) -> std::process::Output {
         .expect("run qgail")
 }
 
+/// `qgail sensor qfi --json` of a controls CSV (T = 5).
+fn replay(noise: &str, csv: &str) -> serde_json::Value {
+    let o = qgail(&[
+        "sensor",
+        "qfi",
+        "--noise",
+        noise,
+        "--time",
+        "5",
+        "--controls",
+        csv,
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
 #[test]
 fn grape_then_qfi_round_trip() {
     let dir = tempfile::tempdir().unwrap();
@@ -37,19 +54,7 @@ fn grape_then_qfi_round_trip() {
     let text = std::fs::read_to_string(&out).unwrap();
     assert_eq!(text.lines().count(), 51);
     assert_eq!(text.lines().next().unwrap(), "mu_x,mu_y");
-    let o = qgail(&[
-        "sensor",
-        "qfi",
-        "--noise",
-        "emission",
-        "--time",
-        "5",
-        "--controls",
-        out.to_str().unwrap(),
-        "--json",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let q: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let q = replay("emission", out.to_str().unwrap());
     assert!((q["qfi"].as_f64().unwrap() - f).abs() < 1e-12);
     assert_eq!(q["clipped"].as_u64().unwrap(), 0);
     // Text output names every figure.
@@ -243,18 +248,7 @@ fn expert_reward_options_and_eval_controls_round_trip() {
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().count(), 51, "{text}");
     assert_eq!(text.lines().next().unwrap(), "u0,u1,u2");
-    let o = qgail(&[
-        "sensor",
-        "qfi",
-        "--noise",
-        "dephasing",
-        "--controls",
-        &csv,
-        "--json",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let q: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let replayed = q["qfi"].as_f64().unwrap();
+    let replayed = replay("dephasing", &csv)["qfi"].as_f64().unwrap();
     assert!(
         (replayed - evaluated).abs() < 1e-3,
         "{replayed} vs {evaluated}"
