@@ -48,6 +48,9 @@ fn a3c_ppo_expert_trains_records_and_reloads() -> anyhow::Result<()> {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json"))?)?;
     assert_eq!(summary["train_env_steps"], 2 * 2 * 50);
+    // The default preset trains with C = 1000 (recorded), `preset=paper` with eq 33 as is.
+    assert_eq!(summary["a3c_ppo_preset"], "final-qfi");
+    assert_eq!(summary["train_env_set"][0], "final_factor=1000");
     let qfi = summary["mean_final_qfi"].as_f64().unwrap();
     assert!(
         qfi > 0.0 && qfi < 25.0,
@@ -86,6 +89,34 @@ fn a3c_ppo_expert_trains_records_and_reloads() -> anyhow::Result<()> {
     let d2 = qgail::rl::demos::Demonstrations::load(&again)?;
     assert_eq!(d.episode_returns, d2.episode_returns);
 
+    let paper = dir.path().join("p.npz");
+    let o = qgail(&[
+        "expert",
+        "--env",
+        "sensor-dephasing",
+        "--algo",
+        "a3c-ppo",
+        "--episodes",
+        "1",
+        "--out",
+        paper.to_str().unwrap(),
+        "--quiet",
+        "--set",
+        "preset=paper",
+        "--set",
+        "workers=2",
+        "--set",
+        "iterations=1",
+        "--set",
+        "policy_hidden=[8]",
+        "--set",
+        "value_hidden=[8]",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("p.json"))?)?;
+    assert_eq!(summary["a3c_ppo_preset"], "paper");
+    assert_eq!(summary["train_env_set"].as_array().map(Vec::len), Some(0));
     // A3C+PPO needs continuous actions.
     let o = qgail(&[
         "expert",

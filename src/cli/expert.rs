@@ -454,8 +454,10 @@ fn dqn_expert(args: &ExpertArgs, device: &Device) -> anyhow::Result<Expert> {
     })
 }
 
-/// Parallel-worker "A3C+PPO" expert (`src/rl/a3c_ppo.rs`), table D1's preset: train, or
-/// load `--from`, then record mean-action episodes. `--set` keys are [`A3cPpoConfig`]
+/// Parallel-worker "A3C+PPO" expert (`src/rl/a3c_ppo.rs`): train, or load `--from`, then
+/// record mean-action episodes. Preset `final-qfi` (the default; trained with the sensor
+/// reward option `final_factor=1000` unless `--env-set` is given) or `paper` (table D1,
+/// eq 33 with C = 10) with `--set preset=paper`; other `--set` keys are [`A3cPpoConfig`]
 /// fields (e.g. `--set iterations=500`, `--set steps_per_worker=100` for T = 10).
 fn a3c_ppo_expert(args: &ExpertArgs, device: &Device) -> anyhow::Result<Expert> {
     single_threaded_matmuls();
@@ -471,14 +473,16 @@ fn a3c_ppo_expert(args: &ExpertArgs, device: &Device) -> anyhow::Result<Expert> 
             extra: Default::default(),
         });
     }
-    let mut base = A3cPpoConfig::paper();
+    let (preset, sets) = split_preset(&args.set, "final-qfi");
+    let mut base = A3cPpoConfig::preset(&preset)?;
     base.seed = args.seed;
-    let cfg: A3cPpoConfig = apply_overrides(base, &args.set)?;
+    let cfg: A3cPpoConfig = apply_overrides(base, &sets)?;
     cfg.validate()?;
+    let env_set = a3c_env_set(&args.env, &preset, &args.env_set);
     let envs = (0..cfg.workers)
-        .map(|_| crate::tasks::make_with(&args.env, &args.env_set))
+        .map(|_| crate::tasks::make_with(&args.env, &env_set))
         .collect::<Result<Vec<_>, _>>()?;
-    let mut eval_env = crate::tasks::make_with(&args.env, &args.env_set)?;
+    let mut eval_env = crate::tasks::make_with(&args.env, &env_set)?;
     let mut csv = metrics_writer(&sibling(&args.out, "metrics.csv"))?;
     let bar = progress(args.quiet, cfg.iterations as u64, "it");
     let mut io_err = None;
@@ -501,9 +505,12 @@ fn a3c_ppo_expert(args: &ExpertArgs, device: &Device) -> anyhow::Result<Expert> 
     }
     let (vars, mut meta) = out.policy.checkpoint_entries();
     meta.insert("env_id".into(), args.env.clone());
-    meta.insert("env_set".into(), args.env_set.join(" "));
+    meta.insert("env_set".into(), env_set.join(" "));
+    meta.insert("a3c_ppo_preset".into(), preset.clone());
     meta.insert("a3c_ppo_config".into(), serde_json::to_string(&cfg)?);
     let mut extra = serde_json::Map::new();
+    extra.insert("a3c_ppo_preset".into(), preset.into());
+    extra.insert("train_env_set".into(), env_set.into());
     extra.insert("best_eval_return".into(), out.best_eval_return.into());
     extra.insert("best_eval_final_qfi".into(), out.best_eval_final_qfi.into());
     Ok(Expert {
@@ -641,4 +648,15 @@ pub fn apply_overrides<T: Serialize + DeserializeOwned>(
     }
     root.try_into()
         .map_err(|e: toml::de::Error| anyhow::anyhow!("--set: {}", e.message()))
+}
+
+/// The sensor reward options the A3C+PPO expert trains with: the user's `--env-set`, or
+/// `final_factor=1000` for the `final-qfi` preset on a sensor task (see
+/// [`A3cPpoConfig::final_qfi`]).
+fn a3c_env_set(env: &str, preset: &str, given: &[String]) -> Vec<String> {
+    if given.is_empty() && preset == "final-qfi" && crate::tasks::SENSOR_IDS.contains(&env) {
+        vec!["final_factor=1000".to_string()]
+    } else {
+        given.to_vec()
+    }
 }

@@ -118,6 +118,35 @@ impl A3cPpoConfig {
         }
     }
 
+    /// Measured for the final QFI (the default of `qgail expert --algo a3c-ppo`): table D1
+    /// with γ = 1 instead of 0.9, log σ annealed from 0.5 to −2.5 (wide exploration first:
+    /// GRAPE's optimum opens with a kick of |μ| ≈ 2.4), and an evaluation every 2 iterations.
+    /// Eq 33 also pays for the QFI at every intermediate step; with C = 10 the policy that
+    /// maximises that return ends below the final-QFI optimum (measured: return 54 at final
+    /// QFI 14.44, where GRAPE's controls give return 38.5 and QFI 15.22), so the expert
+    /// command trains this preset with C = 1000 unless `--env-set final_factor=…` is given.
+    pub fn final_qfi() -> Self {
+        Self {
+            gamma: 1.0,
+            log_std_init: 0.5,
+            log_std_final: Some(-2.5),
+            eval_every: 2,
+            ..Self::paper()
+        }
+    }
+
+    /// A named preset: `final-qfi` ([`Self::final_qfi`]) or `paper` ([`Self::paper`]).
+    pub fn preset(name: &str) -> Result<Self, A3cPpoError> {
+        match name {
+            "final-qfi" => Ok(Self::final_qfi()),
+            "paper" => Ok(Self::paper()),
+            other => Err(A3cPpoError::Config {
+                field: "preset".into(),
+                reason: format!("unknown A3C+PPO preset `{other}` (known: final-qfi, paper)"),
+            }),
+        }
+    }
+
     /// Check every field; the error names the first bad one.
     pub fn validate(&self) -> Result<(), A3cPpoError> {
         let bad = |field: &str, reason: &str| {
