@@ -105,6 +105,20 @@ pub struct Expert {
     pub extra: serde_json::Map<String, serde_json::Value>,
 }
 
+impl Expert {
+    /// Episodes recorded by an expert loaded with `--from` (no training, nothing to save).
+    fn loaded(episodes: Vec<Episode>) -> anyhow::Result<Self> {
+        Ok(Self {
+            episodes,
+            checkpoint: None,
+            train_wall_seconds: 0.0,
+            train_env_steps: 0,
+            reached_target: None,
+            extra: Default::default(),
+        })
+    }
+}
+
 pub fn run(args: ExpertArgs) -> anyhow::Result<()> {
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
@@ -319,15 +333,7 @@ fn load_ppo(path: &Path, env: &str, device: &Device) -> anyhow::Result<(MlpPolic
     )?;
     ck.restore(&policy.named_vars())
         .with_context(|| path.display().to_string())?;
-    let expert = Expert {
-        episodes: Vec::new(),
-        checkpoint: None,
-        train_wall_seconds: 0.0,
-        train_env_steps: 0,
-        reached_target: None,
-        extra: Default::default(),
-    };
-    Ok((policy, expert))
+    Ok((policy, Expert::loaded(Vec::new())?))
 }
 
 /// GRAPE expert for the quantum sensor: optimise the controls with GRAPE (seeded restarts),
@@ -391,15 +397,7 @@ fn dqn_expert(args: &ExpertArgs, device: &Device) -> anyhow::Result<Expert> {
     single_threaded_matmuls();
     if let Some(path) = &args.from {
         check_checkpoint_env(path, &args.env)?;
-        let q_net = QNetwork::load(path)?;
-        return Ok(Expert {
-            episodes: record_policy(args, &q_net, device)?,
-            checkpoint: None,
-            train_wall_seconds: 0.0,
-            train_env_steps: 0,
-            reached_target: None,
-            extra: Default::default(),
-        });
+        return Expert::loaded(record_policy(args, &QNetwork::load(path)?, device)?);
     }
     let (preset, sets) = split_preset(&args.set, "zoo");
     let mut base = DqnConfig::preset(&preset)?;
@@ -463,15 +461,7 @@ fn a3c_ppo_expert(args: &ExpertArgs, device: &Device) -> anyhow::Result<Expert> 
     single_threaded_matmuls();
     if let Some(path) = &args.from {
         check_checkpoint_env(path, &args.env)?;
-        let policy = GaussianPolicy::load(path)?;
-        return Ok(Expert {
-            episodes: record_policy(args, &policy, device)?,
-            checkpoint: None,
-            train_wall_seconds: 0.0,
-            train_env_steps: 0,
-            reached_target: None,
-            extra: Default::default(),
-        });
+        return Expert::loaded(record_policy(args, &GaussianPolicy::load(path)?, device)?);
     }
     let (preset, sets) = split_preset(&args.set, "final-qfi");
     let mut base = A3cPpoConfig::preset(&preset)?;

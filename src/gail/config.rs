@@ -143,7 +143,7 @@ pub struct PolicyConfig {
     pub shots: usize,
     /// Half-width of the uniform initialisation of the observable weights w.
     pub out_init: f64,
-    /// QC policy: fixed factor per observation feature before the encoding (empty: all 1),
+    /// QC / CQC policy: fixed factor per circuit input before the encoding (empty: all 1),
     /// for features whose range is far below a radian (MountainCar's velocity, ±0.07).
     pub input_scale: Vec<f64>,
     /// Hidden sizes of the MLP policy, or of the CQC's classical front end.
@@ -394,6 +394,12 @@ impl GailConfig {
         }
         if self.num_envs == 0 {
             return bad("num_envs", "must be at least 1".into());
+        }
+        if self.policy.kind == PolicyKind::Mlp && !self.policy.input_scale.is_empty() {
+            return bad(
+                "policy.input_scale",
+                "applies to the circuit's inputs; the mlp policy has no circuit".into(),
+            );
         }
         if self.steps_per_iter == 0 || !self.steps_per_iter.is_multiple_of(self.num_envs) {
             return bad(
