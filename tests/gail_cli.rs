@@ -342,3 +342,57 @@ fn finite_shot_and_parameter_shift_training_run() {
         assert!(cfg.contains(key), "resolved config records {key}");
     }
 }
+
+#[test]
+fn behaviour_cloning_warm_start_is_recorded_and_survives_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let expert = dir.path().join("mc.npz");
+    // 3 episodes of 40 steps: 120 expert pairs, so 8 minibatches of 16 per epoch.
+    random_demos("MountainCar-v0", 3, 40, &expert);
+    let out = dir.path().join("runs");
+    let extra = ["bc.epochs=2", "bc.batch_size=16"];
+    let o = train("configs/mountaincar_qgail.toml", &expert, &out, &extra);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run = only_run_dir(&out);
+    let read = || -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap()
+    };
+    let bc = read()["bc"].clone();
+    assert_eq!(bc["epochs"], 2, "{bc}");
+    assert_eq!(bc["steps"], 16, "{bc}");
+    assert!(bc["nll_before"].as_f64().unwrap() > 0.0, "{bc}");
+    let acc = bc["accuracy_after"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&acc), "{bc}");
+    assert!(bc["eval_return"].as_f64().unwrap() <= -1.0, "{bc}");
+
+    // A resumed run keeps the warm start's record and does not clone again.
+    let cfg = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    std::fs::write(
+        run.join("config.toml"),
+        cfg.replace("iterations = 2", "iterations = 3"),
+    )
+    .unwrap();
+    let o = qgail(&["train", "--resume", run.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = read();
+    assert_eq!(s["iterations"], 3);
+    assert_eq!(s["bc"], bc);
+
+    // Without the warm start the summary has no `bc` entry; bad values name the key.
+    let out = dir.path().join("plain");
+    let o = train("configs/mountaincar_qgail.toml", &expert, &out, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(only_run_dir(&out).join("summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(s.get("bc").is_none(), "{s}");
+    let o = train(
+        "configs/mountaincar_qgail.toml",
+        &expert,
+        &out,
+        &["bc.lr_scale=0"],
+    );
+    let e = one_error_line(&o);
+    assert!(e.contains("bc.lr_scale"), "{e}");
+}

@@ -110,6 +110,7 @@ pub struct GailConfig {
     pub value: ValueConfig,
     pub disc: DiscConfig,
     pub ppo: PpoConfig,
+    pub bc: BcConfig,
 }
 
 /// The policy network and its parameter groups' optimizers.
@@ -237,6 +238,32 @@ pub struct PpoConfig {
     pub anneal_lr: bool,
 }
 
+/// Behaviour-cloning warm start (not in Algorithm 1; off by default): before the first
+/// iteration the policy maximises the log-likelihood of the expert's actions,
+/// −(1/B) Σ log π(a_E | s_E), with a fresh Adam per policy group at that group's learning
+/// rate × `lr_scale`. Algorithm 1 then corrects BC's compounding error (appendix A) by
+/// imitating whole trajectories. A resumed run does not repeat it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BcConfig {
+    /// Passes over the expert pairs (0 = no warm start, the paper's Algorithm 1).
+    pub epochs: usize,
+    /// Expert pairs per Adam step.
+    pub batch_size: usize,
+    /// Factor on each policy group's learning rate during the warm start.
+    pub lr_scale: f64,
+}
+
+impl Default for BcConfig {
+    fn default() -> Self {
+        Self {
+            epochs: 0,
+            batch_size: 256,
+            lr_scale: 1.0,
+        }
+    }
+}
+
 impl Default for GailConfig {
     fn default() -> Self {
         Self {
@@ -262,6 +289,7 @@ impl Default for GailConfig {
             value: ValueConfig::default(),
             disc: DiscConfig::default(),
             ppo: PpoConfig::default(),
+            bc: BcConfig::default(),
         }
     }
 }
@@ -466,6 +494,15 @@ impl GailConfig {
                     format!("learning rate must be finite and >= 0, got {lr}"),
                 );
             }
+        }
+        if self.bc.batch_size == 0 {
+            return bad("bc.batch_size", "must be at least 1".into());
+        }
+        if !(self.bc.lr_scale.is_finite() && self.bc.lr_scale > 0.0) {
+            return bad(
+                "bc.lr_scale",
+                format!("must be finite and > 0, got {}", self.bc.lr_scale),
+            );
         }
         if self.eval_episodes == 0 || self.final_eval_episodes == 0 {
             return bad(

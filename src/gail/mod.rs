@@ -1,11 +1,13 @@
 //! QGAIL and classical GAIL (Algorithm 1).
 //!
 //! - [`config`]: the TOML preset schema and `--set` overrides.
+//! - [`bc`]: the optional behaviour-cloning warm start of the policy.
 //! - [`discriminator`]: D(s, a) (eq 10), its BCE loss (eq 9, 22) and reward variants (eq 16).
 //! - [`run_dir`]: run directories, metrics, summaries, checkpoints and resume.
 //! - [`nets`]: the GAIL networks and optimizers on [`crate::nn`] (initialisation, Adam settings).
 //! - [`plot`]: learning-curve PNGs.
 
+pub mod bc;
 pub mod config;
 pub mod discriminator;
 pub mod expert;

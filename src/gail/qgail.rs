@@ -28,6 +28,7 @@ use std::collections::BTreeMap;
 use candle_core::{DType, Device, Result, Tensor};
 use rand::seq::SliceRandom;
 
+use super::bc::{self, BcStats};
 use super::config::GailConfig;
 use super::discriminator::{DiscStats, Discriminator, Pairs};
 use super::nets;
@@ -461,6 +462,20 @@ impl Gail {
         self.opt.load_state("opt.", &get)?;
         self.disc.opt.load_state("opt.disc.", &get)?;
         Ok(())
+    }
+
+    /// The behaviour-cloning warm start ([`bc`]) on the expert pairs, from its own seed
+    /// stream.
+    pub fn behaviour_clone(&mut self) -> anyhow::Result<BcStats> {
+        let mut rng = stream(self.cfg.seed, 1005);
+        bc::pretrain(
+            self.policy.as_ref(),
+            &self.cfg,
+            &self.expert,
+            &self.action_space,
+            &mut rng,
+            &self.dev,
+        )
     }
 
     /// Restart the environments from a fresh seed (used after a resume, since episodes in

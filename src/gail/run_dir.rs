@@ -19,6 +19,7 @@ use anyhow::{bail, Context, Result};
 use candle_core::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
+use super::bc::BcStats;
 use super::config::GailConfig;
 use crate::nn::checkpoint::{load_checkpoint, save_tensors, Checkpoint};
 
@@ -91,6 +92,9 @@ pub struct Summary {
     pub seconds_to_target: Option<f64>,
     pub steps_to_target: Option<u64>,
     pub iteration_to_target: Option<usize>,
+    /// The behaviour-cloning warm start, when `bc.epochs > 0`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bc: Option<BcStats>,
 }
 
 /// Training progress stored with a checkpoint.
@@ -105,6 +109,9 @@ pub struct CheckpointMeta {
     pub seconds_to_target: Option<f64>,
     pub steps_to_target: Option<u64>,
     pub iteration_to_target: Option<usize>,
+    /// The behaviour-cloning warm start (run before iteration 1, so kept for the summary).
+    #[serde(default)]
+    pub bc: Option<BcStats>,
 }
 
 /// A run directory on disk.

@@ -23,6 +23,7 @@ use crate::rng::{stream, Rng};
 const EVAL_STREAM: u64 = 2000;
 const FINAL_EVAL_STREAM: u64 = 9999;
 const RESUME_STREAM: u64 = 3000;
+const BC_EVAL_STREAM: u64 = 9998;
 
 /// One environment by id: the task registry, or the quantum sensor directly while the
 /// registry does not list it yet.
@@ -107,6 +108,22 @@ pub fn train(
             rand::Rng::random(&mut stream(cfg.seed, RESUME_STREAM + m.iteration as u64));
         gail.reset_envs(seed)?;
         meta = m;
+    } else if cfg.bc.epochs > 0 {
+        let mut stats = gail
+            .behaviour_clone()
+            .context("behaviour-cloning warm start")?;
+        let make = || make_env(&cfg.env);
+        let (r, q) = evaluate(
+            gail.policy.as_ref(),
+            &make,
+            cfg.final_eval_episodes,
+            rand::Rng::random(&mut stream(cfg.seed, BC_EVAL_STREAM)),
+            cfg.eval_deterministic,
+        )?;
+        stats.eval_return = Some(mean(&r));
+        let q: Vec<f64> = q.into_iter().filter(|x| x.is_finite()).collect();
+        stats.eval_qfi = (!q.is_empty()).then(|| mean(&q));
+        meta.bc = Some(stats);
     }
     let start_iteration = gail.iteration;
     let mut metrics =
@@ -264,6 +281,7 @@ fn final_summary(
         seconds_to_target: meta.seconds_to_target,
         steps_to_target: meta.steps_to_target,
         iteration_to_target: meta.iteration_to_target,
+        bc: meta.bc.clone(),
     };
     run.write_summary(&summary)?;
     write_curve(cfg, run)?;
