@@ -15,13 +15,12 @@ fn kernels(c: &mut Criterion) {
         let b = (1usize << 16 >> n).max(2);
         let x: Vec<f64> = (0..b * n).map(|i| (i as f64 * 0.37).sin()).collect();
         let (mut out, cot) = (vec![0.0; b], vec![1.0; b]);
-        let (mut dp, mut dx) = (vec![0.0; circ.num_params()], vec![0.0; b * n]);
         g.throughput(Throughput::Elements(b as u64));
         g.bench_with_input(BenchmarkId::new("forward", n), &n, |bch, _| {
             bch.iter(|| batch::forward(&circ, &p, &x, b, &mut out).unwrap())
         });
         g.bench_with_input(BenchmarkId::new("forward_vjp", n), &n, |bch, _| {
-            bch.iter(|| batch::vjp(&circ, &p, &x, b, &cot, &mut out, &mut dp, &mut dx).unwrap())
+            bch.iter(|| batch::vjp(&circ, &p, &x, b, &cot).unwrap())
         });
     }
     g.finish();

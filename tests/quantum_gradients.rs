@@ -6,7 +6,7 @@
 use proptest::prelude::*;
 use qgail::quantum::{
     batch, shift, state, Angle, AnsatzConfig, Axis, Circuit, Convention, EntanglerKind, Gate,
-    Observable, Scale, Topology,
+    Observable, Scale, Topology, Vjp,
 };
 use rand::Rng as _;
 
@@ -129,10 +129,16 @@ fn check_all(c: &Circuit, seed: u64) {
             assert!((a - w).abs() < 1e-12, "forward {a} vs {w}");
         }
     }
-    let (mut out, mut dp, mut dx) = (vec![0.0; bb * k], vec![0.0; np], vec![0.0; bb * ni]);
-    batch::vjp(c, &p, &x, bb, cot, &mut out, &mut dp, &mut dx).unwrap();
-    let (mut out2, mut dp2, mut dx2) = (vec![0.0; bb * k], vec![0.0; np], vec![0.0; bb * ni]);
-    shift::vjp(c, &p, &x, bb, cot, &mut out2, &mut dp2, &mut dx2).unwrap();
+    let Vjp {
+        out,
+        dparams: dp,
+        dinputs: dx,
+    } = batch::vjp(c, &p, &x, bb, cot).unwrap();
+    let Vjp {
+        dparams: dp2,
+        dinputs: dx2,
+        ..
+    } = shift::vjp(c, &p, &x, bb, cot).unwrap();
     let eps = 1e-5;
     let fd = |f: &dyn Fn(f64) -> f64| (f(eps) - f(-eps)) / (2.0 * eps);
     for j in 0..np {
@@ -175,19 +181,11 @@ fn check_all(c: &Circuit, seed: u64) {
         assert!((a - w).abs() < 1e-12);
     }
     // The scalar kernel (one sample at a time) agrees with the SIMD-lane kernel.
-    let (mut out3, mut dp3, mut dx3) = (vec![0.0; bb * k], vec![0.0; np], vec![0.0; bb * ni]);
-    batch::vjp_with(
-        batch::Kernel::Scalar,
-        c,
-        &p,
-        &x,
-        bb,
-        cot,
-        &mut out3,
-        &mut dp3,
-        &mut dx3,
-    )
-    .unwrap();
+    let Vjp {
+        out: out3,
+        dparams: dp3,
+        dinputs: dx3,
+    } = batch::vjp_with(batch::Kernel::Scalar, c, &p, &x, bb, cot).unwrap();
     for (a, w) in out3
         .iter()
         .zip(&out)
@@ -227,28 +225,18 @@ fn results_do_not_depend_on_thread_count() {
             .build()
             .unwrap();
         pool.install(|| {
-            let (mut o, mut dp, mut dx) =
-                (vec![0.0; b], vec![0.0; c.num_params()], vec![0.0; b * 4]);
-            batch::vjp(&c, &p, &x, b, &cot, &mut o, &mut dp, &mut dx).unwrap();
-            (o, dp, dx)
+            let r = batch::vjp(&c, &p, &x, b, &cot).unwrap();
+            (r.out, r.dparams, r.dinputs)
         })
     };
     let (o, dp, dx) = run(1);
     assert_eq!((o.clone(), dp.clone(), dx.clone()), run(3));
     // Many SIMD groups and a padded tail: the lane kernel equals the scalar kernel.
-    let (mut o2, mut dp2, mut dx2) = (vec![0.0; b], vec![0.0; c.num_params()], vec![0.0; b * 4]);
-    batch::vjp_with(
-        batch::Kernel::Scalar,
-        &c,
-        &p,
-        &x,
-        b,
-        &cot,
-        &mut o2,
-        &mut dp2,
-        &mut dx2,
-    )
-    .unwrap();
+    let Vjp {
+        out: o2,
+        dparams: dp2,
+        dinputs: dx2,
+    } = batch::vjp_with(batch::Kernel::Scalar, &c, &p, &x, b, &cot).unwrap();
     for (a, w) in o
         .iter()
         .zip(&o2)

@@ -37,7 +37,7 @@
 //! ```
 
 use qgail::quantum::{
-    batch, state, Angle, AnsatzConfig, Axis, Circuit, Gate, GradMethod, Observable,
+    batch, state, Angle, AnsatzConfig, Axis, Circuit, Gate, GradMethod, Observable, Vjp,
 };
 
 const PEER: f64 = -0.06911511108133057;
@@ -112,9 +112,11 @@ fn peer_circuit_matches_pennylane() {
     p.extend((0..16).map(|j| 1.0 + 0.05 * j as f64));
     let s = [0.3, -0.7, 1.1, 0.25];
     for m in [GradMethod::Adjoint, GradMethod::ParamShift] {
-        let (mut h, mut dp, mut dx) = ([0.0], vec![0.0; 52], vec![0.0; 4]);
-        m.vjp(&c, &p, &s, 1, &[1.0], &mut h, &mut dp, &mut dx)
-            .unwrap();
+        let Vjp {
+            out: h,
+            dparams: dp,
+            dinputs: dx,
+        } = m.vjp(&c, &p, &s, 1, &[1.0]).unwrap();
         assert!((h[0] - PEER).abs() < 1e-13, "{}", h[0]);
         for (a, w) in dp.iter().zip(DVAR.iter().chain(&DLAM)) {
             assert!((a - w).abs() < 1e-12, "{m:?}: {a} vs {w}");

@@ -8,6 +8,7 @@ use qgail::policy::quantum::{Head, QuantumPolicy, QuantumPolicyConfig};
 use qgail::policy::Policy;
 use qgail::quantum::{
     batch, expectations, expectations_with, AnsatzConfig, Convention, EntanglerKind, GradMethod,
+    Vjp,
 };
 
 fn sensor_like() -> Arc<qgail::quantum::Circuit> {
@@ -25,8 +26,11 @@ fn candle_gradients_equal_the_simulator() -> candle_core::Result<()> {
     let p0 = c.init_params(3);
     let x0: Vec<f64> = (0..b * 3).map(|i| ((i * 7) as f64 * 0.31).cos()).collect();
     let cot: Vec<f64> = (0..b * k).map(|i| ((i * 3) as f64 * 0.7).sin()).collect();
-    let (mut h, mut dp, mut dx) = (vec![0.0; b * k], vec![0.0; np], vec![0.0; b * 3]);
-    batch::vjp(&c, &p0, &x0, b, &cot, &mut h, &mut dp, &mut dx).unwrap();
+    let Vjp {
+        out: h,
+        dparams: dp,
+        dinputs: dx,
+    } = batch::vjp(&c, &p0, &x0, b, &cot).unwrap();
     for method in [GradMethod::Adjoint, GradMethod::ParamShift] {
         let x = Var::from_vec(x0.clone(), (b, 3), &dev)?;
         let p = Var::from_vec(p0.clone(), np, &dev)?;
@@ -150,8 +154,11 @@ fn softmax_head_follows_eq19() -> candle_core::Result<()> {
         .iter()
         .map(|&v| v as f64)
         .collect();
-    let (mut h, mut dh, mut dx) = ([0.0], vec![0.0; c.num_params()], vec![0.0; 4]);
-    batch::vjp(c, &p, &x, 1, &[1.0], &mut h, &mut dh, &mut dx).unwrap();
+    let Vjp {
+        out: h,
+        dparams: dh,
+        ..
+    } = batch::vjp(c, &p, &x, 1, &[1.0]).unwrap();
     let factor = beta * (w[a as usize] as f64 - (pi[0] * w[0] + pi[1] * w[1]) as f64);
     for (j, ga) in g_auto.iter().enumerate() {
         assert!(

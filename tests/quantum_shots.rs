@@ -1,6 +1,6 @@
 //! Shot estimates agree with exact values within their statistical error, and are seeded.
 
-use qgail::quantum::{batch, shift, shots, AnsatzConfig, EntanglerKind};
+use qgail::quantum::{batch, shift, shots, AnsatzConfig, EntanglerKind, Vjp};
 
 #[test]
 fn shot_estimates_are_within_statistical_error() {
@@ -31,18 +31,8 @@ fn shot_estimates_are_within_statistical_error() {
     // Shot-estimated parameter-shift gradient vs the exact one: each component is a sum
     // of ½-weighted differences of estimates, so its σ ≤ √(#gates using it / 2 / shots)·scale.
     let cot = [1.0, 0.0, 0.0].repeat(b);
-    let (mut o1, mut g1, mut d1) = (
-        vec![0.0; b * 3],
-        vec![0.0; c.num_params()],
-        vec![0.0; b * 3],
-    );
-    shift::vjp(&c, &p, &x, b, &cot, &mut o1, &mut g1, &mut d1).unwrap();
-    let (mut o2, mut g2, mut d2) = (
-        vec![0.0; b * 3],
-        vec![0.0; c.num_params()],
-        vec![0.0; b * 3],
-    );
-    shots::vjp(&c, &p, &x, b, &cot, &mut o2, &mut g2, &mut d2, n_shots, 5).unwrap();
+    let Vjp { dparams: g1, .. } = shift::vjp(&c, &p, &x, b, &cot).unwrap();
+    let Vjp { dparams: g2, .. } = shots::vjp(&c, &p, &x, b, &cot, n_shots, 5).unwrap();
     let sigma = (b as f64 / 2.0 / n_shots as f64).sqrt() * 2.5; // |λ s| scales enc entries up to ~2.5
     for (j, (a, e)) in g2.iter().zip(&g1).enumerate() {
         assert!(

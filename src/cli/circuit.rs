@@ -61,11 +61,9 @@ pub fn jacobian(
     for o in 0..k {
         let mut cot = vec![0.0; k];
         cot[o] = 1.0;
-        let (mut out, mut dp, mut dx) =
-            (vec![0.0; k], vec![0.0; c.num_params()], vec![0.0; x.len()]);
-        method.vjp(c, params, x, 1, &cot, &mut out, &mut dp, &mut dx)?;
-        jp.push(dp);
-        ji.push(dx);
+        let r = method.vjp(c, params, x, 1, &cot)?;
+        jp.push(r.dparams);
+        ji.push(r.dinputs);
     }
     Ok((h, jp, ji))
 }
@@ -206,7 +204,7 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
         pool.install(|| -> anyhow::Result<(f64, f64, f64, [Option<f64>; 2])> {
             let mut out = vec![0.0; b];
             let cot = vec![1.0; b];
-            let (mut dp, mut dx) = (vec![0.0; c.num_params()], vec![0.0; inputs.len()]);
+            let mut dp = Vec::new();
             // Each timed rep runs whole batches for at least ~50 ms.
             // Also samples per CPU-second over all reps: robust to other load on a shared machine.
             let time =
@@ -232,9 +230,8 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
                 };
             let (fwd, cf) = time(&mut || Ok(batch::forward(&c, &params, &inputs, b, &mut out)?))?;
             let (vjp, cv) = time(&mut || {
-                Ok(batch::vjp(
-                    &c, &params, &inputs, b, &cot, &mut out, &mut dp, &mut dx,
-                )?)
+                dp = batch::vjp(&c, &params, &inputs, b, &cot)?.dparams;
+                Ok(())
             })?;
             Ok((fwd, vjp, dp.iter().sum::<f64>(), [cf, cv]))
         })?;

@@ -298,34 +298,42 @@ pub fn forward_with(
     Ok(())
 }
 
-/// Forward and adjoint VJP. `cot` is `[batch, K]` (∂L/∂h); returns **h** in `out`,
-/// ∂L/∂params (summed over the batch) in `dparams` and ∂L/∂inputs in `dinputs`.
-#[allow(clippy::too_many_arguments)]
+/// What a batched vector–Jacobian product returns (every VJP in the simulator: adjoint,
+/// parameter shift, shots).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Vjp {
+    /// **h**, `[batch, K]`.
+    pub out: Vec<f64>,
+    /// ∂L/∂params summed over the batch, `[P]`.
+    pub dparams: Vec<f64>,
+    /// ∂L/∂inputs, `[batch, n_inputs]`.
+    pub dinputs: Vec<f64>,
+}
+
+impl Vjp {
+    /// Zeroed buffers for `batch` samples of `c`.
+    pub fn zeros(c: &Circuit, batch: usize) -> Self {
+        Self {
+            out: vec![0.0; batch * c.num_outputs()],
+            dparams: vec![0.0; c.num_params()],
+            dinputs: vec![0.0; batch * c.num_inputs()],
+        }
+    }
+}
+
+/// Forward and adjoint VJP. `cot` is `[batch, K]` (∂L/∂h); returns **h**, ∂L/∂params
+/// (summed over the batch) and ∂L/∂inputs.
 pub fn vjp(
     c: &Circuit,
     params: &[f64],
     inputs: &[f64],
     batch: usize,
     cot: &[f64],
-    out: &mut [f64],
-    dparams: &mut [f64],
-    dinputs: &mut [f64],
-) -> Result<(), QuantumError> {
-    vjp_with(
-        Kernel::auto(c),
-        c,
-        params,
-        inputs,
-        batch,
-        cot,
-        out,
-        dparams,
-        dinputs,
-    )
+) -> Result<Vjp, QuantumError> {
+    vjp_with(Kernel::auto(c), c, params, inputs, batch, cot)
 }
 
 /// [`vjp`] with a chosen kernel.
-#[allow(clippy::too_many_arguments)]
 pub fn vjp_with(
     kernel: Kernel,
     c: &Circuit,
@@ -333,18 +341,17 @@ pub fn vjp_with(
     inputs: &[f64],
     batch: usize,
     cot: &[f64],
-    out: &mut [f64],
-    dparams: &mut [f64],
-    dinputs: &mut [f64],
-) -> Result<(), QuantumError> {
+) -> Result<Vjp, QuantumError> {
     check(c, params, inputs, batch)?;
     let (ni, k, np) = (c.num_inputs(), c.num_outputs(), c.num_params());
-    assert!(
-        out.len() == batch * k
-            && cot.len() == batch * k
-            && dparams.len() == np
-            && dinputs.len() == inputs.len()
-    );
+    if cot.len() != batch * k {
+        return Err(QuantumError::Invalid(format!(
+            "cotangent: expected {batch} × {k} values, got {}",
+            cot.len()
+        )));
+    }
+    let mut r = Vjp::zeros(c, batch);
+    let (out, dinputs) = (&mut r.out, &mut r.dinputs);
     if let Some(i) = cot.iter().position(|v| !v.is_finite()) {
         return Err(QuantumError::NonFinite {
             what: format!("cotangent {i}"),
@@ -390,9 +397,9 @@ pub fn vjp_with(
             s.dparams
         })
         .collect();
-    dparams.fill(0.0);
     for part in partials {
-        dparams.iter_mut().zip(part).for_each(|(d, v)| *d += v);
+        r.dparams.iter_mut().zip(part).for_each(|(d, v)| *d += v);
     }
-    Ok(())
+    debug_assert_eq!(r.dparams.len(), np);
+    Ok(r)
 }

@@ -35,6 +35,7 @@ pub mod state;
 pub mod trig;
 
 pub use ansatz::{AnsatzConfig, Convention, EntanglerKind, Topology};
+pub use batch::Vjp;
 pub use circuit::{Circuit, GroupRange};
 pub use gates::{Angle, Axis, Gate, Scale};
 pub use observable::{Observable, PauliString};

@@ -8,6 +8,7 @@ use candle_core::{
 };
 use serde::{Deserialize, Serialize};
 
+use super::batch::Vjp;
 use super::{batch, shift, shots, Circuit};
 
 /// How the circuit's gradient (and, for shots, its value) is computed.
@@ -65,7 +66,6 @@ impl GradMethod {
     }
 
     /// Run forward + VJP with this method (the shot estimator uses `seed + 1` here).
-    #[allow(clippy::too_many_arguments)]
     pub fn vjp(
         &self,
         c: &Circuit,
@@ -73,25 +73,13 @@ impl GradMethod {
         inputs: &[f64],
         batch: usize,
         cot: &[f64],
-        out: &mut [f64],
-        dparams: &mut [f64],
-        dinputs: &mut [f64],
-    ) -> std::result::Result<(), super::QuantumError> {
+    ) -> std::result::Result<Vjp, super::QuantumError> {
         match self {
-            Self::Adjoint => batch::vjp(c, params, inputs, batch, cot, out, dparams, dinputs),
-            Self::ParamShift => shift::vjp(c, params, inputs, batch, cot, out, dparams, dinputs),
-            Self::Shots { shots, seed } => shots::vjp(
-                c,
-                params,
-                inputs,
-                batch,
-                cot,
-                out,
-                dparams,
-                dinputs,
-                *shots,
-                seed.wrapping_add(1),
-            ),
+            Self::Adjoint => batch::vjp(c, params, inputs, batch, cot),
+            Self::ParamShift => shift::vjp(c, params, inputs, batch, cot),
+            Self::Shots { shots, seed } => {
+                shots::vjp(c, params, inputs, batch, cot, *shots, seed.wrapping_add(1))
+            }
         }
     }
 }
@@ -178,15 +166,10 @@ impl CustomOp2 for CircuitOp {
             tensor_f64(params)?,
             tensor_f64(grad_res)?,
         );
-        let c = &self.circuit;
-        let mut out = vec![0.0; b * c.num_outputs()];
-        let mut dp = vec![0.0; c.num_params()];
-        let mut dx = vec![0.0; b * ni];
-        self.method
-            .vjp(c, &p, &x, b, &g, &mut out, &mut dp, &mut dx)?;
+        let r = self.method.vjp(&self.circuit, &p, &x, b, &g)?;
         let dev = inputs.device();
-        let dx = Tensor::from_vec(dx, (b, ni), dev)?.to_dtype(inputs.dtype())?;
-        let dp = Tensor::from_vec(dp, params.shape(), dev)?.to_dtype(params.dtype())?;
+        let dx = Tensor::from_vec(r.dinputs, (b, ni), dev)?.to_dtype(inputs.dtype())?;
+        let dp = Tensor::from_vec(r.dparams, params.shape(), dev)?.to_dtype(params.dtype())?;
         Ok((Some(dx), Some(dp)))
     }
 }

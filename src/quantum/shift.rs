@@ -6,6 +6,7 @@
 
 use rayon::prelude::*;
 
+use super::batch::Vjp;
 use super::circuit::Circuit;
 use super::gates::Angle;
 use super::state::simulate;
@@ -71,28 +72,16 @@ pub fn jacobian_one(
 }
 
 /// Parameter-shift VJP for a batch (same contract as [`super::batch::vjp`]).
-#[allow(clippy::too_many_arguments)]
 pub fn vjp(
     c: &Circuit,
     params: &[f64],
     inputs: &[f64],
     batch: usize,
     cot: &[f64],
-    out: &mut [f64],
-    dparams: &mut [f64],
-    dinputs: &mut [f64],
-) -> Result<(), QuantumError> {
-    vjp_with(
-        c,
-        params,
-        inputs,
-        batch,
-        cot,
-        out,
-        dparams,
-        dinputs,
-        &|_, p, x, sh| exact_eval(c, p, x, sh),
-    )
+) -> Result<Vjp, QuantumError> {
+    vjp_with(c, params, inputs, batch, cot, &|_, p, x, sh| {
+        exact_eval(c, p, x, sh)
+    })
 }
 
 /// Evaluator of one (possibly shifted) circuit run: `(sample index, params, inputs, shift, ) → h`.
@@ -101,18 +90,14 @@ pub type Eval<'a> = dyn Fn(usize, &[f64], &[f64], Option<(usize, f64)>) -> Vec<f
 
 /// Parameter-shift VJP with a custom evaluator (exact or shot-estimated). The evaluator
 /// is called for each sample first unshifted, then for every (gate, ±π/2) in gate order.
-#[allow(clippy::too_many_arguments)]
 pub fn vjp_with(
     c: &Circuit,
     params: &[f64],
     inputs: &[f64],
     batch: usize,
     cot: &[f64],
-    out: &mut [f64],
-    dparams: &mut [f64],
-    dinputs: &mut [f64],
     eval: &Eval,
-) -> Result<(), QuantumError> {
+) -> Result<Vjp, QuantumError> {
     let b = c.check_call(inputs, params)?;
     let (ni, k, np) = (c.num_inputs(), c.num_outputs(), c.num_params());
     if ni > 0 && b != batch {
@@ -120,6 +105,12 @@ pub fn vjp_with(
             n_inputs: ni,
             len: inputs.len(),
         });
+    }
+    if cot.len() != batch * k {
+        return Err(QuantumError::Invalid(format!(
+            "cotangent: expected {batch} × {k} values, got {}",
+            cot.len()
+        )));
     }
     if let Some(i) = cot.iter().position(|v| !v.is_finite()) {
         return Err(QuantumError::NonFinite {
@@ -142,11 +133,11 @@ pub fn vjp_with(
             (h, dp, di)
         })
         .collect();
-    dparams.fill(0.0);
+    let mut r = Vjp::zeros(c, batch);
     for (i, (h, dp, di)) in per.into_iter().enumerate() {
-        out[i * k..(i + 1) * k].copy_from_slice(&h);
-        dparams.iter_mut().zip(dp).for_each(|(d, v)| *d += v);
-        dinputs[i * ni..(i + 1) * ni].copy_from_slice(&di);
+        r.out[i * k..(i + 1) * k].copy_from_slice(&h);
+        r.dparams.iter_mut().zip(dp).for_each(|(d, v)| *d += v);
+        r.dinputs[i * ni..(i + 1) * ni].copy_from_slice(&di);
     }
-    Ok(())
+    Ok(r)
 }

@@ -13,6 +13,7 @@ use num_complex::Complex64 as C64;
 use rand::Rng as _;
 use rayon::prelude::*;
 
+use super::batch::Vjp;
 use super::circuit::Circuit;
 use super::gates::{apply_1q, hadamard, M2};
 use super::observable::PauliString;
@@ -163,22 +164,18 @@ pub fn forward(
 }
 
 /// Shot-estimated parameter-shift VJP (same contract as [`super::batch::vjp`]).
-#[allow(clippy::too_many_arguments)]
 pub fn vjp(
     c: &Circuit,
     params: &[f64],
     inputs: &[f64],
     batch: usize,
     cot: &[f64],
-    out: &mut [f64],
-    dparams: &mut [f64],
-    dinputs: &mut [f64],
     shots: u64,
     seed: u64,
-) -> Result<(), QuantumError> {
+) -> Result<Vjp, QuantumError> {
     check_shots(shots)?;
     let f = |i: usize, p: &[f64], x: &[f64], sh: Option<(usize, f64)>| {
         eval(c, p, x, i, sh, shots, seed)
     };
-    super::shift::vjp_with(c, params, inputs, batch, cot, out, dparams, dinputs, &f)
+    super::shift::vjp_with(c, params, inputs, batch, cot, &f)
 }
