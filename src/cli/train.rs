@@ -6,9 +6,10 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 
 use crate::gail::config::GailConfig;
+use crate::gail::evaluate::evaluate;
 use crate::gail::expert::{ensure_expert, load_expert};
 use crate::gail::policies::build_policy;
-use crate::gail::qgail::{evaluate, load_policy};
+use crate::gail::qgail::load_policy;
 use crate::gail::run_dir::RunDir;
 use crate::gail::runner::{make_env, train};
 
@@ -155,7 +156,7 @@ pub fn eval(args: EvalArgs) -> Result<()> {
     load_policy(policy.as_ref(), &|k| map.get(k).cloned())
         .context("loading the policy from the checkpoint")?;
     let make = || make_env(&cfg.env);
-    let (r, q) = evaluate(
+    let ev = evaluate(
         policy.as_ref(),
         &make,
         args.episodes,
@@ -163,18 +164,14 @@ pub fn eval(args: EvalArgs) -> Result<()> {
         !args.stochastic,
     )?;
     if let Some(path) = &args.controls {
-        write_controls(policy.as_ref(), &cfg.env, args.seed, !args.stochastic, path)?;
+        write_controls(&ev.first_episode_actions, &cfg.env, path)?;
     }
+    let r = &ev.returns;
     let mean = r.iter().sum::<f64>() / r.len() as f64;
     let std = (r.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / r.len() as f64).sqrt();
-    let q: Vec<f64> = q.into_iter().filter(|x| x.is_finite()).collect();
-    let qfi = if q.is_empty() {
-        String::new()
-    } else {
-        format!(
-            ", mean final QFI {:.4}",
-            q.iter().sum::<f64>() / q.len() as f64
-        )
+    let qfi = match ev.mean_qfi() {
+        Some(q) => format!(", mean final QFI {q:.4}"),
+        None => String::new(),
     };
     println!(
         "{} {} (checkpoint at iteration {}): mean return {mean:.2} ± {std:.2} over {} episodes{qfi}",
@@ -183,42 +180,20 @@ pub fn eval(args: EvalArgs) -> Result<()> {
     Ok(())
 }
 
-/// One episode's continuous actions as a CSV (`u0,u1,…` header, one row per step).
-fn write_controls(
-    policy: &dyn crate::policy::Policy,
-    env_id: &str,
-    seed: u64,
-    deterministic: bool,
-    path: &Path,
-) -> Result<()> {
+/// The evaluation's first episode's continuous actions as a CSV (`u0,u1,…` header, one row
+/// per step), so `qgail sensor qfi --controls` replays exactly the evaluated episode.
+fn write_controls(actions: &[crate::envs::Action], env_id: &str, path: &Path) -> Result<()> {
     use crate::envs::{Action, Space};
-    let mut env = make_env(env_id)?;
-    let Space::Box { low, .. } = env.action_space() else {
+    let Space::Box { low, .. } = make_env(env_id)?.action_space() else {
         bail!("--controls needs a continuous-action task, but {env_id} has discrete actions");
     };
-    let dev = candle_core::Device::Cpu;
-    let first: u64 = rand::Rng::random(&mut crate::rng::stream(seed, 0));
-    let mut obs = env.reset(Some(first))?;
-    let mut rng = crate::rng::stream(seed, 1 << 41);
     let header: Vec<String> = (0..low.len()).map(|i| format!("u{i}")).collect();
     let mut out = header.join(",") + "\n";
-    loop {
-        let dist = policy.dist(&crate::gail::qgail::obs_tensor(&obs, obs.len(), &dev)?)?;
-        let mut a = if deterministic {
-            dist.mode()?
-        } else {
-            dist.sample(&mut rng)?
-        };
-        let a = a.remove(0);
-        if let Action::Continuous(v) = &a {
+    for a in actions {
+        if let Action::Continuous(v) = a {
             let row: Vec<String> = v.iter().map(|x| format!("{x:e}")).collect();
             out += &(row.join(",") + "\n");
         }
-        let step = env.step(&a)?;
-        if step.terminated || step.truncated {
-            break;
-        }
-        obs = step.observation;
     }
     crate::nn::checkpoint::write_atomic(path, out.as_bytes())
         .with_context(|| format!("writing {}", path.display()))?;

@@ -2,6 +2,7 @@
 //!
 //! - [`config`]: the TOML preset schema and `--set` overrides.
 //! - [`bc`]: the optional behaviour-cloning warm start of the policy.
+//! - [`evaluate`]: evaluation episodes on the true reward.
 //! - [`discriminator`]: D(s, a) (eq 10), its BCE loss (eq 9, 22) and reward variants (eq 16).
 //! - [`run_dir`]: run directories, metrics, summaries, checkpoints and resume.
 //! - [`nets`]: the GAIL networks and optimizers on [`crate::nn`] (initialisation, Adam settings).
@@ -10,6 +11,7 @@
 pub mod bc;
 pub mod config;
 pub mod discriminator;
+pub mod evaluate;
 pub mod expert;
 pub mod nets;
 pub mod plot;

@@ -33,7 +33,7 @@ use super::config::GailConfig;
 use super::discriminator::{DiscStats, Discriminator, Pairs};
 use super::nets;
 use super::policies::{build_policy, group_lr};
-use crate::envs::{Action, Env, Space, VecEnv};
+use crate::envs::{Action, Space, VecEnv};
 use crate::nn::{Checkpoint, GroupOptimizer, Mlp};
 use crate::policy::{ParamGroup, Policy};
 use crate::rl::ppo::{clipped_surrogate_loss, value_loss};
@@ -550,55 +550,6 @@ pub fn gae(
     }
     let ret = adv.iter().zip(values).map(|(a, v)| a + v).collect();
     (adv, ret)
-}
-
-/// Mean true return (and final QFI, sensor) of `episodes` evaluation episodes of `policy`
-/// on fresh copies of an environment made by `make`, seeded from `seed`.
-pub fn evaluate(
-    policy: &dyn Policy,
-    make: &dyn Fn() -> anyhow::Result<Box<dyn Env>>,
-    episodes: usize,
-    seed: u64,
-    deterministic: bool,
-) -> anyhow::Result<(Vec<f64>, Vec<f64>)> {
-    let dev = Device::Cpu;
-    let mut envs: Vec<Box<dyn Env>> = (0..episodes)
-        .map(|_| make())
-        .collect::<anyhow::Result<_>>()?;
-    let mut obs: Vec<Vec<f64>> = Vec::with_capacity(episodes);
-    for (k, env) in envs.iter_mut().enumerate() {
-        let s: u64 = rand::Rng::random(&mut stream(seed, k as u64));
-        obs.push(env.reset(Some(s))?);
-    }
-    let dim = obs[0].len();
-    let mut rng = stream(seed, 1 << 40);
-    let mut returns = vec![0.0; episodes];
-    let mut qfis = vec![f64::NAN; episodes];
-    let mut live: Vec<usize> = (0..episodes).collect();
-    while !live.is_empty() {
-        let flat: Vec<f64> = live.iter().flat_map(|&k| obs[k].iter().copied()).collect();
-        let dist = policy.dist(&obs_tensor(&flat, dim, &dev)?)?;
-        let actions = if deterministic {
-            dist.mode()?
-        } else {
-            dist.sample(&mut rng)?
-        };
-        let mut still = Vec::with_capacity(live.len());
-        for (&k, a) in live.iter().zip(&actions) {
-            let step = envs[k].step(a)?;
-            returns[k] += step.reward;
-            if let Some(q) = step.info.qfi {
-                qfis[k] = q;
-            }
-            if step.terminated || step.truncated {
-                continue;
-            }
-            obs[k] = step.observation;
-            still.push(k);
-        }
-        live = still;
-    }
-    Ok((returns, qfis))
 }
 
 #[cfg(test)]

@@ -11,8 +11,9 @@ use plotters::style::RGBColor;
 
 use super::config::GailConfig;
 use super::discriminator::Pairs;
+use super::evaluate::evaluate;
 use super::plot::{plot_curves, Series};
-use super::qgail::{evaluate, Gail};
+use super::qgail::Gail;
 use super::run_dir::{
     read_metrics, CheckpointMeta, MetricsRow, MetricsWriter, RunDir, Summary, CURVE,
 };
@@ -113,16 +114,15 @@ pub fn train(
             .behaviour_clone()
             .context("behaviour-cloning warm start")?;
         let make = || make_env(&cfg.env);
-        let (r, q) = evaluate(
+        let ev = evaluate(
             gail.policy.as_ref(),
             &make,
             cfg.final_eval_episodes,
             rand::Rng::random(&mut stream(cfg.seed, BC_EVAL_STREAM)),
             cfg.eval_deterministic,
         )?;
-        stats.eval_return = Some(mean(&r));
-        let q: Vec<f64> = q.into_iter().filter(|x| x.is_finite()).collect();
-        stats.eval_qfi = (!q.is_empty()).then(|| mean(&q));
+        stats.eval_return = Some(mean(&ev.returns));
+        stats.eval_qfi = ev.mean_qfi();
         meta.bc = Some(stats);
     }
     let start_iteration = gail.iteration;
@@ -193,20 +193,15 @@ pub fn train(
         let mut reached = false;
         if cfg.eval_every > 0 && ((it + 1) % cfg.eval_every == 0 || last) {
             let t_eval = Instant::now();
-            let (r, q) = evaluate(
+            let ev = evaluate(
                 gail.policy.as_ref(),
                 &make,
                 cfg.eval_episodes,
                 rand::Rng::random(&mut stream(cfg.seed, EVAL_STREAM + it as u64)),
                 cfg.eval_deterministic,
             )?;
-            row.eval_return = mean(&r);
-            let qfi = mean(
-                &q.iter()
-                    .copied()
-                    .filter(|x| x.is_finite())
-                    .collect::<Vec<_>>(),
-            );
+            row.eval_return = mean(&ev.returns);
+            let qfi = ev.mean_qfi().unwrap_or(f64::NAN);
             if qfi.is_finite() {
                 row.qfi = qfi;
             }
@@ -253,14 +248,14 @@ fn final_summary(
 ) -> Result<Summary> {
     let make = || make_env(&cfg.env);
     let seed: u64 = rand::Rng::random(&mut stream(cfg.seed, FINAL_EVAL_STREAM));
-    let (r, q) = evaluate(
+    let ev = evaluate(
         gail.policy.as_ref(),
         &make,
         cfg.final_eval_episodes,
         seed,
         cfg.eval_deterministic,
     )?;
-    let q: Vec<f64> = q.into_iter().filter(|x| x.is_finite()).collect();
+    let r = &ev.returns;
     let counts: BTreeMap<String, usize> = gail.param_counts();
     let policy_params = gail.policy.num_params();
     let summary = Summary {
@@ -268,10 +263,10 @@ fn final_summary(
         algo: cfg.algo.clone(),
         seed: cfg.seed,
         policy: format!("{:?}", cfg.policy.kind).to_lowercase(),
-        mean_return: mean(&r),
-        std_return: std(&r),
+        mean_return: mean(r),
+        std_return: std(r),
         eval_episodes: r.len(),
-        final_qfi: if q.is_empty() { None } else { Some(mean(&q)) },
+        final_qfi: ev.mean_qfi(),
         param_counts: counts,
         policy_params,
         iterations: gail.iteration,
