@@ -1,6 +1,6 @@
 //! QGAIL and classical GAIL (Algorithm 1).
 //!
-//! - [`config`]: the TOML preset schema and `--set` overrides.
+//! - [`config`]: the TOML preset schema and `--set` overrides (checked in `overrides`).
 //! - [`bc`]: the optional behaviour-cloning warm start of the policy.
 //! - [`evaluate`]: evaluation episodes on the true reward.
 //! - [`discriminator`]: D(s, a) (eq 10), its BCE loss (eq 9, 22) and reward variants (eq 16).
@@ -14,6 +14,7 @@ pub mod discriminator;
 pub mod evaluate;
 pub mod expert;
 pub mod nets;
+mod overrides;
 pub mod plot;
 pub mod policies;
 pub mod qgail;
