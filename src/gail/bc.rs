@@ -21,8 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use super::config::{BcConfig, GailConfig};
 use super::discriminator::Pairs;
-use super::nets;
-use super::policies::group_lr;
+use super::policies::group_optimizers;
 use crate::envs::Space;
 use crate::nn::GroupOptimizer;
 use crate::policy::Policy;
@@ -135,16 +134,7 @@ pub fn pretrain(
         anyhow::bail!("bc.epochs = {epochs}: the expert file has no pairs to clone");
     }
     let discrete = matches!(space, Space::Discrete { .. });
-    let p = &cfg.policy;
-    let groups = policy
-        .param_groups()
-        .into_iter()
-        .map(|g| {
-            let lr = group_lr(cfg, &g.name) * lr_scale;
-            (g, nets::adam(lr, p.clip_value, p.max_grad_norm, 0.0))
-        })
-        .collect();
-    let mut opt = GroupOptimizer::new(groups)?;
+    let mut opt = GroupOptimizer::new(group_optimizers(cfg, policy, lr_scale))?;
     let (nll_before, _) = fit(policy, &obs, &acts, discrete)?;
     let mut idx: Vec<u32> = (0..n as u32).collect();
     let mut steps = 0;

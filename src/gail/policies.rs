@@ -194,6 +194,24 @@ fn quantum_policy(
     Ok(Box::new(CqcPolicy { pre, quantum }))
 }
 
+/// Each policy group with its Adam settings: the group's learning rate (× `lr_scale`) and the
+/// policy's element-wise clip and norm bound (section 5.1: one optimizer per group).
+pub fn group_optimizers(
+    cfg: &GailConfig,
+    policy: &dyn Policy,
+    lr_scale: f64,
+) -> Vec<(ParamGroup, crate::nn::AdamConfig)> {
+    let p = &cfg.policy;
+    policy
+        .param_groups()
+        .into_iter()
+        .map(|g| {
+            let lr = group_lr(cfg, &g.name) * lr_scale;
+            (g, nets::adam(lr, p.clip_value, p.max_grad_norm, 0.0))
+        })
+        .collect()
+}
+
 /// Learning rate, element-wise clip and norm bound of a policy parameter group.
 pub fn group_lr(cfg: &GailConfig, group: &str) -> f64 {
     let p = &cfg.policy;

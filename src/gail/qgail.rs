@@ -32,7 +32,7 @@ use super::bc::{self, BcStats};
 use super::config::GailConfig;
 use super::discriminator::{DiscStats, Discriminator, Pairs};
 use super::nets;
-use super::policies::{build_policy, group_lr};
+use super::policies::{build_policy, group_optimizers};
 use crate::envs::{Action, Space, VecEnv};
 use crate::nn::{Checkpoint, GroupOptimizer, Mlp};
 use crate::policy::{ParamGroup, Policy};
@@ -153,15 +153,7 @@ impl Gail {
         // reshuffle the others.
         let mut policy_rng = stream(cfg.seed, 1001);
         let policy = build_policy(&cfg, obs_dim, &action_space, &mut policy_rng, &dev)?;
-        let p = &cfg.policy;
-        let mut groups: Vec<_> = policy
-            .param_groups()
-            .into_iter()
-            .map(|g| {
-                let lr = group_lr(&cfg, &g.name);
-                (g, nets::adam(lr, p.clip_value, p.max_grad_norm, 0.0))
-            })
-            .collect();
+        let mut groups = group_optimizers(&cfg, policy.as_ref(), 1.0);
         let act = nets::activation("value.activation", &cfg.value.activation)?;
         let mut value_rng = stream(cfg.seed, 1002);
         let value = nets::mlp(
