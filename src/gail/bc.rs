@@ -8,9 +8,8 @@
 //! (cross-entropy for the softmax policy of eq 6, Gaussian log-density for eq 7). BC alone
 //! suffers from compounding error — small mistakes lead to states the expert never visited
 //! (appendix A) — so it is only a starting point: GAIL's discriminator then judges whole
-//! trajectories. It matters most where the adversarial game has no signal to start from,
-//! such as MountainCar, where a policy that never reaches the goal cannot learn that the
-//! expert ends its episodes there.
+//! trajectories. The README ("Behaviour-cloning warm start") lists what it measurably does
+//! per task, alone and followed by Algorithm 1.
 //!
 //! Every policy group gets a fresh Adam at its own learning rate × `lr_scale`, with the
 //! training run's clipping; the training optimizers' moments are left untouched.
