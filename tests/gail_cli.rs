@@ -350,7 +350,7 @@ fn behaviour_cloning_warm_start_is_recorded_and_survives_resume() {
     // 3 episodes of 40 steps: 120 expert pairs, so 8 minibatches of 16 per epoch.
     random_demos("MountainCar-v0", 3, 40, &expert);
     let out = dir.path().join("runs");
-    let extra = ["bc.epochs=2", "bc.batch_size=16"];
+    let extra = ["bc.epochs=2", "bc.batch_size=16", "bc.hold_iterations=1"];
     let o = train("configs/mountaincar_qgail.toml", &expert, &out, &extra);
     assert!(o.status.success(), "{}", stderr(&o));
     let run = only_run_dir(&out);
@@ -364,6 +364,21 @@ fn behaviour_cloning_warm_start_is_recorded_and_survives_resume() {
     let acc = bc["accuracy_after"].as_f64().unwrap();
     assert!((0.0..=1.0).contains(&acc), "{bc}");
     assert!(bc["eval_return"].as_f64().unwrap() <= -1.0, "{bc}");
+    // Iteration 1 is held (only value and D learn), so PPO's ratio stays exactly 1.
+    let csv = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    let (kl, var) = (col("approx_kl"), col("grad_norm_var"));
+    assert_eq!((rows[0][kl], rows[0][var]), (0.0, 0.0), "{csv}");
+    assert!(rows[1][kl] != 0.0 && rows[1][var] > 0.0, "{csv}");
 
     // A resumed run keeps the warm start's record and does not clone again.
     let cfg = std::fs::read_to_string(run.join("config.toml")).unwrap();

@@ -42,7 +42,7 @@ fn update(g: &mut Gail, batch: &qgail::gail::qgail::Batch) {
     g.update_discriminator(batch).unwrap();
     let (rewards, abs) = g.expert_rewards(batch).unwrap();
     let (adv, ret) = g.advantages(batch, &rewards, abs);
-    g.ppo_update(batch, &adv, &ret).unwrap();
+    g.ppo_update(batch, &adv, &ret, true).unwrap();
 }
 
 fn state(g: &Gail) -> BTreeMap<String, Vec<f64>> {

@@ -126,6 +126,7 @@ pub fn pretrain(
         epochs,
         batch_size,
         lr_scale,
+        ..
     } = cfg.bc;
     let (obs, acts) = expert_tensors(expert, space, dev)?;
     let n = obs.dim(0)?;

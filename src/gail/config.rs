@@ -254,6 +254,10 @@ pub struct BcConfig {
     pub batch_size: usize,
     /// Factor on each policy group's learning rate during the warm start.
     pub lr_scale: f64,
+    /// Iterations at the start of Algorithm 1 in which only the value network and D learn
+    /// and the policy stays as it is (cloned, with `epochs` > 0). A diagnostic: on
+    /// MountainCar it did not keep the clone (README, "Behaviour-cloning warm start").
+    pub hold_iterations: usize,
 }
 
 impl Default for BcConfig {
@@ -262,6 +266,7 @@ impl Default for BcConfig {
             epochs: 0,
             batch_size: 256,
             lr_scale: 1.0,
+            hold_iterations: 0,
         }
     }
 }

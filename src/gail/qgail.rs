@@ -345,8 +345,15 @@ impl Gail {
     }
 
     /// Lines 4–5: `epochs` passes of minibatch Adam steps on the clipped surrogate (each
-    /// policy group with its own optimizer) and on the value error.
-    pub fn ppo_update(&mut self, batch: &Batch, adv: &[f32], returns: &[f32]) -> Result<PpoStats> {
+    /// policy group with its own optimizer) and on the value error. With `train_policy`
+    /// false only the value step is taken (`bc.hold_iterations`).
+    pub fn ppo_update(
+        &mut self,
+        batch: &Batch,
+        adv: &[f32],
+        returns: &[f32],
+        train_policy: bool,
+    ) -> Result<PpoStats> {
         let cfg = self.cfg.ppo.clone();
         let total = adv.len();
         let obs_all = Tensor::from_vec(batch.obs.clone(), (total, self.obs_dim), &self.dev)?;
@@ -384,7 +391,11 @@ impl Gail {
                 // Eq 17: squared error of V against the GAE returns, halved (CleanRL).
                 let v = self.value.forward(&obs)?.squeeze(1)?;
                 let value_loss = (value_loss(&v, &ret_all.index_select(&mb_idx, 0)?)? * 0.5)?;
-                let loss = ((&policy_loss - (&entropy * cfg.ent_coef)?)? + &value_loss)?;
+                let loss = if train_policy {
+                    ((&policy_loss - (&entropy * cfg.ent_coef)?)? + &value_loss)?
+                } else {
+                    value_loss.clone()
+                };
                 let grads = loss.backward()?;
                 for g in self.opt.step(&grads)? {
                     *norm_sums.entry(g.name).or_default() += g.grad_norm;

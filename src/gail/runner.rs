@@ -162,7 +162,8 @@ pub fn train(
         let disc_s = t_disc.elapsed().as_secs_f64();
         let t_update = Instant::now();
         let (adv, ret) = gail.advantages(&batch, &rewards, abs);
-        let ppo = gail.ppo_update(&batch, &adv, &ret)?;
+        let train_policy = it >= cfg.bc.hold_iterations;
+        let ppo = gail.ppo_update(&batch, &adv, &ret, train_policy)?;
         let update_s = t_update.elapsed().as_secs_f64();
         gail.iteration = it + 1;
         let mut row = MetricsRow {
