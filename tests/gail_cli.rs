@@ -198,6 +198,18 @@ fn every_preset_trains_two_iterations_and_evaluates() {
     }
 }
 
+/// Raise a finished smoke run's `iterations` from 2 to `n` and resume it.
+fn resume_with_iterations(run: &Path, n: usize) -> Output {
+    let cfg = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(cfg.contains("iterations = 2"), "{cfg}");
+    std::fs::write(
+        run.join("config.toml"),
+        cfg.replace("iterations = 2", &format!("iterations = {n}")),
+    )
+    .unwrap();
+    qgail(&["train", "--resume", run.to_str().unwrap(), "--quiet"])
+}
+
 #[test]
 fn resume_continues_from_the_saved_iteration() {
     let dir = tempfile::tempdir().unwrap();
@@ -212,14 +224,7 @@ fn resume_continues_from_the_saved_iteration() {
     let mut csv = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
     csv.push_str("3,9999,0,,,,,,,,,,,,,0,0,0,0\n");
     std::fs::write(run.join("metrics.csv"), csv).unwrap();
-    let cfg = std::fs::read_to_string(run.join("config.toml")).unwrap();
-    std::fs::write(
-        run.join("config.toml"),
-        cfg.replace("iterations = 2", "iterations = 4"),
-    )
-    .unwrap();
-
-    let o = qgail(&["train", "--resume", run.to_str().unwrap(), "--quiet"]);
+    let o = resume_with_iterations(&run, 4);
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
     let its: Vec<&str> = csv
@@ -381,13 +386,7 @@ fn behaviour_cloning_warm_start_is_recorded_and_survives_resume() {
     assert!(rows[1][kl] != 0.0 && rows[1][var] > 0.0, "{csv}");
 
     // A resumed run keeps the warm start's record and does not clone again.
-    let cfg = std::fs::read_to_string(run.join("config.toml")).unwrap();
-    std::fs::write(
-        run.join("config.toml"),
-        cfg.replace("iterations = 2", "iterations = 3"),
-    )
-    .unwrap();
-    let o = qgail(&["train", "--resume", run.to_str().unwrap(), "--quiet"]);
+    let o = resume_with_iterations(&run, 3);
     assert!(o.status.success(), "{}", stderr(&o));
     let s = read();
     assert_eq!(s["iterations"], 3);
