@@ -107,15 +107,15 @@ pub struct Expert {
 
 impl Expert {
     /// Episodes recorded by an expert loaded with `--from` (no training, nothing to save).
-    fn loaded(episodes: Vec<Episode>) -> anyhow::Result<Self> {
-        Ok(Self {
+    fn loaded(episodes: Vec<Episode>) -> Self {
+        Self {
             episodes,
             checkpoint: None,
             train_wall_seconds: 0.0,
             train_env_steps: 0,
             reached_target: None,
             extra: Default::default(),
-        })
+        }
     }
 }
 
@@ -333,7 +333,7 @@ fn load_ppo(path: &Path, env: &str, device: &Device) -> anyhow::Result<(MlpPolic
     )?;
     ck.restore(&policy.named_vars())
         .with_context(|| path.display().to_string())?;
-    Ok((policy, Expert::loaded(Vec::new())?))
+    Ok((policy, Expert::loaded(Vec::new())))
 }
 
 /// GRAPE expert for the quantum sensor: optimise the controls with GRAPE (seeded restarts),
@@ -397,7 +397,11 @@ fn dqn_expert(args: &ExpertArgs, device: &Device) -> anyhow::Result<Expert> {
     single_threaded_matmuls();
     if let Some(path) = &args.from {
         check_checkpoint_env(path, &args.env)?;
-        return Expert::loaded(record_policy(args, &QNetwork::load(path)?, device)?);
+        return Ok(Expert::loaded(record_policy(
+            args,
+            &QNetwork::load(path)?,
+            device,
+        )?));
     }
     let (preset, sets) = split_preset(&args.set, "zoo");
     let mut base = DqnConfig::preset(&preset)?;
@@ -461,7 +465,11 @@ fn a3c_ppo_expert(args: &ExpertArgs, device: &Device) -> anyhow::Result<Expert> 
     single_threaded_matmuls();
     if let Some(path) = &args.from {
         check_checkpoint_env(path, &args.env)?;
-        return Expert::loaded(record_policy(args, &GaussianPolicy::load(path)?, device)?);
+        return Ok(Expert::loaded(record_policy(
+            args,
+            &GaussianPolicy::load(path)?,
+            device,
+        )?));
     }
     let (preset, sets) = split_preset(&args.set, "final-qfi");
     let mut base = A3cPpoConfig::preset(&preset)?;

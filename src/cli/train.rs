@@ -51,8 +51,8 @@ pub struct EvalArgs {
     /// Sample actions instead of taking the most likely one.
     #[arg(long)]
     pub stochastic: bool,
-    /// Continuous-control tasks (the sensor): also write the actions of one episode (seeded
-    /// like the first evaluation episode) to this CSV, one row per step, a column per control.
+    /// Continuous-control tasks (the sensor): also write the actions of the first evaluation
+    /// episode to this CSV, one row per step, a column per control.
     /// `qgail sensor qfi --controls FILE` reads it back, e.g. to compare with GRAPE.
     #[arg(long, value_name = "CSV")]
     pub controls: Option<PathBuf>,
@@ -180,22 +180,24 @@ pub fn eval(args: EvalArgs) -> Result<()> {
     Ok(())
 }
 
-/// The evaluation's first episode's continuous actions as a CSV (`u0,u1,…` header, one row
-/// per step), so `qgail sensor qfi --controls` replays exactly the evaluated episode.
+/// The evaluation's first episode's continuous actions as a controls CSV (`u0,u1,…` header,
+/// one row per step, written by [`crate::sensor::controls::write_controls`]), so
+/// `qgail sensor qfi --controls` replays exactly the evaluated episode.
 fn write_controls(actions: &[crate::envs::Action], env_id: &str, path: &Path) -> Result<()> {
     use crate::envs::{Action, Space};
     let Space::Box { low, .. } = make_env(env_id)?.action_space() else {
         bail!("--controls needs a continuous-action task, but {env_id} has discrete actions");
     };
     let header: Vec<String> = (0..low.len()).map(|i| format!("u{i}")).collect();
-    let mut out = header.join(",") + "\n";
-    for a in actions {
-        if let Action::Continuous(v) = a {
-            let row: Vec<String> = v.iter().map(|x| format!("{x:e}")).collect();
-            out += &(row.join(",") + "\n");
-        }
-    }
-    crate::nn::checkpoint::write_atomic(path, out.as_bytes())
+    let names: Vec<&str> = header.iter().map(String::as_str).collect();
+    let rows: Vec<Vec<f64>> = actions
+        .iter()
+        .filter_map(|a| match a {
+            Action::Continuous(v) => Some(v.clone()),
+            Action::Discrete(_) => None,
+        })
+        .collect();
+    crate::sensor::controls::write_controls(path, &names, &rows)
         .with_context(|| format!("writing {}", path.display()))?;
     eprintln!("controls of one episode -> {}", path.display());
     Ok(())

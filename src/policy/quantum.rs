@@ -70,7 +70,9 @@ pub struct QuantumPolicy {
     head: Head,
     method: GradMethod,
     calls: AtomicU64,
-    input_scale: Vec<f64>,
+    /// `config.input_scale` as `[1, n_inputs]` rows in f32 and f64 (the two observation
+    /// dtypes `dist` accepts), built once; `None`: all 1.
+    input_scale: Option<(Tensor, Tensor)>,
 }
 
 fn bad(msg: String) -> candle_core::Error {
@@ -112,6 +114,12 @@ impl QuantumPolicy {
         if let Some(x) = cfg.input_scale.iter().find(|x| !x.is_finite()) {
             return Err(bad(format!("input_scale entry {x} must be finite")));
         }
+        let input_scale = if cfg.input_scale.is_empty() {
+            None
+        } else {
+            let s64 = Tensor::from_vec(cfg.input_scale.clone(), (1, n), device)?;
+            Some((s64.to_dtype(DType::F32)?, s64))
+        };
         let p0 = circuit.init_params(cfg.seed);
         let mut groups = Vec::new();
         for g in circuit.groups() {
@@ -138,7 +146,7 @@ impl QuantumPolicy {
             head: cfg.head.clone(),
             method: cfg.method.clone(),
             calls: AtomicU64::new(0),
-            input_scale: cfg.input_scale.clone(),
+            input_scale,
         })
     }
 
@@ -190,12 +198,11 @@ impl Policy for QuantumPolicy {
         } else {
             obs.to_dtype(DType::F32)?
         };
-        let obs = if self.input_scale.is_empty() {
-            obs
-        } else {
-            let s = Tensor::from_vec(self.input_scale.clone(), (1, n), obs.device())?
-                .to_dtype(obs.dtype())?;
-            obs.broadcast_mul(&s)?
+        let obs = match &self.input_scale {
+            None => obs,
+            Some((s32, s64)) => {
+                obs.broadcast_mul(if obs.dtype() == DType::F64 { s64 } else { s32 })?
+            }
         };
         let v = self.action_values(&obs)?;
         Ok(match (&self.head, &self.log_std) {
