@@ -1,13 +1,33 @@
 //! Smoke run of `qgail expert --env sensor-dephasing --algo a3c-ppo` through the binary
 //! (two iterations of two workers) and `--from` reloading.
 
-use std::process::Command;
+use std::path::Path;
+use std::process::{Command, Output};
 
-fn qgail(args: &[&str]) -> std::process::Output {
+fn qgail(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_qgail"))
         .args(args)
         .output()
         .expect("run qgail")
+}
+
+/// `qgail expert --env sensor-dephasing --algo a3c-ppo --episodes N --out OUT --quiet`
+/// followed by `extra`.
+fn sensor_expert(episodes: &str, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "expert",
+        "--env",
+        "sensor-dephasing",
+        "--algo",
+        "a3c-ppo",
+        "--episodes",
+        episodes,
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ];
+    args.extend(extra);
+    qgail(&args)
 }
 
 #[test]
@@ -15,30 +35,24 @@ fn a3c_ppo_expert_trains_records_and_reloads() -> anyhow::Result<()> {
     let dir = tempfile::tempdir()?;
     let out = dir.path().join("s.npz");
     let out_s = out.to_str().unwrap();
-    let o = qgail(&[
-        "expert",
-        "--env",
-        "sensor-dephasing",
-        "--algo",
-        "a3c-ppo",
-        "--episodes",
+    let o = sensor_expert(
         "2",
-        "--out",
-        out_s,
-        "--seed",
-        "3",
-        "--quiet",
-        "--set",
-        "workers=2",
-        "--set",
-        "iterations=2",
-        "--set",
-        "epochs=2",
-        "--set",
-        "policy_hidden=[16]",
-        "--set",
-        "value_hidden=[16]",
-    ]);
+        &out,
+        &[
+            "--seed",
+            "3",
+            "--set",
+            "workers=2",
+            "--set",
+            "iterations=2",
+            "--set",
+            "epochs=2",
+            "--set",
+            "policy_hidden=[16]",
+            "--set",
+            "value_hidden=[16]",
+        ],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let d = qgail::rl::demos::Demonstrations::load(&out)?;
     assert_eq!(
@@ -71,47 +85,28 @@ fn a3c_ppo_expert_trains_records_and_reloads() -> anyhow::Result<()> {
 
     let again = dir.path().join("again.npz");
     let ck = dir.path().join("s.safetensors");
-    let o = qgail(&[
-        "expert",
-        "--env",
-        "sensor-dephasing",
-        "--algo",
-        "a3c-ppo",
-        "--episodes",
-        "2",
-        "--out",
-        again.to_str().unwrap(),
-        "--quiet",
-        "--from",
-        ck.to_str().unwrap(),
-    ]);
+    let o = sensor_expert("2", &again, &["--from", ck.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let d2 = qgail::rl::demos::Demonstrations::load(&again)?;
     assert_eq!(d.episode_returns, d2.episode_returns);
 
     let paper = dir.path().join("p.npz");
-    let o = qgail(&[
-        "expert",
-        "--env",
-        "sensor-dephasing",
-        "--algo",
-        "a3c-ppo",
-        "--episodes",
+    let o = sensor_expert(
         "1",
-        "--out",
-        paper.to_str().unwrap(),
-        "--quiet",
-        "--set",
-        "preset=paper",
-        "--set",
-        "workers=2",
-        "--set",
-        "iterations=1",
-        "--set",
-        "policy_hidden=[8]",
-        "--set",
-        "value_hidden=[8]",
-    ]);
+        &paper,
+        &[
+            "--set",
+            "preset=paper",
+            "--set",
+            "workers=2",
+            "--set",
+            "iterations=1",
+            "--set",
+            "policy_hidden=[8]",
+            "--set",
+            "value_hidden=[8]",
+        ],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("p.json"))?)?;

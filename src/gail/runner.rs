@@ -98,6 +98,8 @@ pub fn train(
     }
     let envs = make_vec_env(&cfg.env, cfg.num_envs)?;
     let mut gail = Gail::new(cfg.clone(), envs, expert)?;
+    // Fresh single environments for evaluation episodes.
+    let make = || make_env(&cfg.env);
     let mut meta = CheckpointMeta::default();
     if resume {
         let (map, m) = run.load_checkpoint()?;
@@ -113,7 +115,6 @@ pub fn train(
         let mut stats = gail
             .behaviour_clone()
             .context("behaviour-cloning warm start")?;
-        let make = || make_env(&cfg.env);
         let ev = evaluate(
             gail.policy.as_ref(),
             &make,
@@ -142,7 +143,6 @@ pub fn train(
     );
     bar.set_prefix(format!("{} {}", cfg.env, cfg.algo));
     bar.set_position(start_iteration as u64);
-    let make = || make_env(&cfg.env);
     let mut last_eval = f64::NAN;
     for it in start_iteration..cfg.iterations {
         if cfg.ppo.anneal_lr {
