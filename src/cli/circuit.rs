@@ -9,7 +9,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde_json::json;
 
 use crate::quantum::spec::CircuitSpec;
-use crate::quantum::{batch, qasm, AnsatzConfig, Circuit, GradMethod};
+use crate::quantum::{batch, jacobian, qasm, AnsatzConfig, Circuit, GradMethod};
 
 #[derive(Debug, Subcommand)]
 pub enum CircuitCmd {
@@ -43,31 +43,6 @@ pub fn run(cmd: CircuitCmd) -> anyhow::Result<()> {
     }
 }
 
-/// (**h**, ∂h/∂params `[K][P]`, ∂h/∂inputs `[K][n_inputs]`) of one sample.
-pub type Jacobian = (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>);
-
-/// Expectations and per-sample Jacobians for one input row, by `method` (one VJP per
-/// observable with a one-hot cotangent).
-pub fn jacobian(
-    c: &Circuit,
-    params: &[f64],
-    x: &[f64],
-    method: &GradMethod,
-) -> anyhow::Result<Jacobian> {
-    let k = c.num_outputs();
-    let mut h = vec![0.0; k];
-    method.forward(c, params, x, 1, &mut h)?;
-    let (mut jp, mut ji) = (Vec::new(), Vec::new());
-    for o in 0..k {
-        let mut cot = vec![0.0; k];
-        cot[o] = 1.0;
-        let r = method.vjp(c, params, x, 1, &cot)?;
-        jp.push(r.dparams);
-        ji.push(r.dinputs);
-    }
-    Ok((h, jp, ji))
-}
-
 fn eval(args: EvalArgs) -> anyhow::Result<()> {
     let spec = CircuitSpec::load(&args.spec)?;
     let l = spec
@@ -86,9 +61,8 @@ fn eval(args: EvalArgs) -> anyhow::Result<()> {
             },
             m => m.clone(),
         };
-        let (h, jp, ji) = jacobian(c, &l.params, x, &method)?;
-        samples
-            .push(json!({ "input": x, "expectations": h, "grad_params": jp, "grad_inputs": ji }));
+        let j = jacobian(c, &l.params, x, &method)?;
+        samples.push(json!({ "input": x, "expectations": j.expectations, "grad_params": j.d_params, "grad_inputs": j.d_inputs }));
     }
     if let Some(path) = &args.qasm {
         anyhow::ensure!(

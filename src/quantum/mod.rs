@@ -21,6 +21,7 @@ pub mod ansatz;
 pub mod batch;
 pub mod circuit;
 pub mod gates;
+pub mod jacobian;
 pub mod lanes;
 mod lanes_block;
 mod lanes_chunk;
@@ -38,6 +39,7 @@ pub use ansatz::{AnsatzConfig, Convention, EntanglerKind, Topology};
 pub use batch::Vjp;
 pub use circuit::{Circuit, GroupRange};
 pub use gates::{Angle, Axis, Gate, Scale};
+pub use jacobian::{jacobian, Jacobian};
 pub use observable::{Observable, PauliString};
 pub use op::{expectations, expectations_with, GradMethod};
 
