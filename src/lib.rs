@@ -8,14 +8,18 @@
 //! - [`policy`]: the [`policy::Policy`] trait, action distributions (eq 6–7, 19–20) and
 //!   the classical and quantum policies.
 //! - [`nn`]: MLPs, seeded initialisation, optimizers with per-group clipping.
-//! - [`rl`]: PPO, DQN, parallel-worker PPO, expert demonstrations.
+//! - [`rl`]: PPO (once), DQN, parallel-worker PPO, evaluation episodes, experts and their
+//!   demonstrations.
 //! - [`gail`]: QGAIL and classical GAIL (Algorithm 1).
-//! - [`cli`]: the `qgail` command line.
+//! - [`tasks`]: the one registry of environments (classic control and the sensor).
+//! - [`overrides`]: config files and `--set` overrides for every command.
+//! - [`cli`]: the `qgail` command line (parses, calls the library, prints; nothing imports it).
 
 pub mod cli;
 pub mod envs;
 pub mod gail;
 pub mod nn;
+pub mod overrides;
 pub mod policy;
 pub mod quantum;
 pub mod rl;

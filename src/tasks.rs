@@ -1,7 +1,7 @@
 //! One registry of every task qgail trains on: the classic-control environments
 //! ([`crate::envs::make`]) and the quantum sensor ([`crate::sensor`]).
 
-use crate::envs::{Env, EnvError, CLASSIC_IDS};
+use crate::envs::{Env, EnvError, VecEnv, CLASSIC_IDS};
 
 /// Ids of the quantum-sensor tasks.
 pub const SENSOR_IDS: [&str; 2] = ["sensor-dephasing", "sensor-emission"];
@@ -24,6 +24,22 @@ pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
         return Ok(Box::new(crate::sensor::make_env(id)?));
     }
     Err(EnvError::UnknownEnv(id.to_string(), ids().join(", ")))
+}
+
+/// Gymnasium's time limit of a classic-control task (`None` for the sensor, whose episodes
+/// always run to the horizon and end truncated).
+pub fn time_limit(id: &str) -> Option<usize> {
+    match id {
+        "CartPole-v1" => Some(crate::envs::cartpole::MAX_EPISODE_STEPS),
+        "MountainCar-v0" => Some(crate::envs::mountain_car::MAX_EPISODE_STEPS),
+        "Acrobot-v1" => Some(crate::envs::acrobot::MAX_EPISODE_STEPS),
+        _ => None,
+    }
+}
+
+/// `n` copies of `id` stepped together (see [`VecEnv`]).
+pub fn make_vec(id: &str, n: usize) -> Result<VecEnv, EnvError> {
+    VecEnv::new((0..n).map(|_| make(id)).collect::<Result<_, _>>()?)
 }
 
 /// Reward options [`make_with`] accepts for the sensor (eq 33): ξ and the final-step

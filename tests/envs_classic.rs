@@ -110,7 +110,9 @@ fn rollout(id: &str, parallel: bool, threads: usize) -> (Vec<f64>, Vec<f64>, usi
         .build()
         .unwrap();
     pool.install(|| {
-        let mut venv = VecEnv::make(id, 7).unwrap().with_parallel(parallel);
+        let mut venv = qgail::tasks::make_vec(id, 7)
+            .unwrap()
+            .with_parallel(parallel);
         let Space::Discrete { n } = venv.action_space() else {
             panic!()
         };

@@ -24,7 +24,7 @@ fn stderr(o: &Output) -> String {
 /// Record `episodes` short episodes of random actions on `env_id` (a stand-in expert: the
 /// smoke tests check plumbing, not imitation quality).
 fn random_demos(env_id: &str, episodes: usize, max_len: usize, path: &Path) {
-    let make = |id: &str| qgail::gail::runner::make_env(id).unwrap();
+    let make = |id: &str| qgail::tasks::make(id).unwrap();
     let mut env = make(env_id);
     let space = env.action_space();
     let mut rng = qgail::rng::rng(5);

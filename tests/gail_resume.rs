@@ -1,21 +1,22 @@
-//! A (Q)GAIL checkpoint restores everything the next update depends on: the policy, value
-//! and discriminator weights *and* every group's Adam state (step count and moments). A
-//! trainer restored from it, fed the same batch and RNG, takes exactly the same next step.
+//! A (Q)GAIL checkpoint restores everything the next iteration depends on: the policy, value
+//! and discriminator weights, every group's Adam state, the environments in the middle of
+//! their episodes and every RNG stream. A trainer of another seed restored from it takes
+//! exactly the same next iteration, rollout included.
 
 use std::collections::BTreeMap;
 
 use candle_core::DType;
 use qgail::envs::{Action, Space};
+use qgail::gail::algorithm::Gail;
 use qgail::gail::config::GailConfig;
-use qgail::gail::discriminator::Pairs;
-use qgail::gail::qgail::Gail;
-use qgail::gail::runner::make_vec_env;
+use qgail::gail::pairs::Pairs;
 use qgail::nn::Checkpoint;
 use rand::Rng as _;
 
 fn trainer(kind: &str, seed: u64) -> Gail {
     let sets: Vec<String> = [
         format!("policy.kind=\"{kind}\""),
+        "policy.hidden=[16]".into(),
         "num_envs=2".into(),
         "steps_per_iter=64".into(),
         "ppo.minibatch_size=32".into(),
@@ -33,16 +34,7 @@ fn trainer(kind: &str, seed: u64) -> Gail {
         let a = Action::Discrete(r.random_range(0..2));
         expert.push(&obs, &a, &Space::Discrete { n: 2 });
     }
-    let envs = make_vec_env(&cfg.env, cfg.num_envs).unwrap();
-    Gail::new(cfg, envs, expert).unwrap()
-}
-
-/// Lines 3–5 of Algorithm 1 on `batch`.
-fn update(g: &mut Gail, batch: &qgail::gail::qgail::Batch) {
-    g.update_discriminator(batch).unwrap();
-    let (rewards, abs) = g.expert_rewards(batch).unwrap();
-    let (adv, ret) = g.advantages(batch, &rewards, abs);
-    g.ppo_update(batch, &adv, &ret, true).unwrap();
+    Gail::new(cfg, expert).unwrap()
 }
 
 fn state(g: &Gail) -> BTreeMap<String, Vec<f64>> {
@@ -67,31 +59,35 @@ fn differing(a: &Gail, b: &Gail) -> Vec<String> {
 }
 
 #[test]
-fn restored_trainer_takes_the_same_next_step() {
+fn restored_trainer_takes_the_same_next_iteration() {
     for kind in ["qc", "mlp"] {
         let mut a = trainer(kind, 0);
-        let batch = a.collect().unwrap();
-        update(&mut a, &batch);
+        a.iteration().unwrap();
         let ckpt = Checkpoint {
             tensors: a.checkpoint_tensors().unwrap().into_iter().collect(),
             metadata: BTreeMap::new(),
         };
         assert!(ckpt.get("opt.value.step").is_some() && ckpt.get("opt.disc.m.0").is_some());
+        let resume = serde_json::to_string(&a.resume_state().unwrap()).unwrap();
 
         // Another seed: every weight differs until the checkpoint is restored.
         let mut b = trainer(kind, 1);
-        assert!(differing(&a, &b).contains(&"value.layer0.weight".to_string()));
-        b.restore(&ckpt).unwrap();
+        assert!(differing(&a, &b).contains(&"critic.layer0.weight".to_string()));
+        b.restore(&ckpt, &serde_json::from_str(&resume).unwrap())
+            .unwrap();
         assert_eq!(differing(&a, &b), Vec::<String>::new(), "{kind}: restore");
+        assert_eq!((b.iteration, b.env_steps()), (1, 64));
 
-        let batch = a.collect().unwrap();
-        b.rng = a.rng.clone();
-        update(&mut a, &batch);
-        update(&mut b, &batch);
+        let (sa, sb) = (a.iteration().unwrap(), b.iteration().unwrap());
+        assert_eq!(
+            sa.episode_returns, sb.episode_returns,
+            "{kind}: same episodes"
+        );
+        assert_eq!(sa.ppo.policy_loss, sb.ppo.policy_loss);
         assert_eq!(
             differing(&a, &b),
             Vec::<String>::new(),
-            "{kind}: the step after the restore"
+            "{kind}: the iteration after the restore"
         );
     }
 }

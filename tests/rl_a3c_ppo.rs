@@ -3,7 +3,9 @@
 
 use qgail::envs::{Action, Env, EnvError, Space, Step, StepInfo};
 use qgail::nn::Activation;
-use qgail::rl::a3c_ppo::{evaluate, train, A3cPpoConfig, A3cPpoError};
+use qgail::rl::a3c_ppo::{train, A3cPpoConfig, A3cPpoLogRow};
+use qgail::rl::episodes::{run_episodes, EpisodeOptions};
+use qgail::rl::ppo::{AdvNorm, Minibatches, PpoConfig};
 
 /// x₀ = 0, x ← x + 0.1·clip(a, −1, 1), reward −(x − 1)², 20 steps then truncation. Like the
 /// sensor it is deterministic and reports a figure of merit at every step (here `x`, in the
@@ -52,10 +54,8 @@ impl Env for Reach {
     }
 }
 
-fn envs(n: usize) -> Vec<Box<dyn Env>> {
-    (0..n)
-        .map(|_| Box::new(Reach { x: 0.0, t: 0 }) as Box<dyn Env>)
-        .collect()
+fn reach() -> Result<Box<dyn Env>, EnvError> {
+    Ok(Box::new(Reach { x: 0.0, t: 0 }))
 }
 
 fn small_config() -> A3cPpoConfig {
@@ -63,47 +63,67 @@ fn small_config() -> A3cPpoConfig {
         workers: 4,
         steps_per_worker: 20,
         iterations: 60,
-        gamma: 0.9,
-        gae_lambda: 1.0,
-        clip: 0.2,
-        epochs: 10,
-        entropy_coef: 1e-3,
-        value_coef: 0.5,
-        normalize_advantages: true,
+        ppo: PpoConfig {
+            gamma: 0.9,
+            gae_lambda: 1.0,
+            clip_coef: 0.2,
+            epochs: 10,
+            minibatches: Minibatches::PerEnv,
+            ent_coef: 1e-3,
+            vf_coef: 0.5,
+            norm_adv: AdvNorm::Batch,
+            ..PpoConfig::default()
+        },
         policy_hidden: vec![32],
         value_hidden: vec![32],
         activation: Activation::Relu,
         policy_lr: 3e-3,
         value_lr: 3e-3,
         log_std_init: -0.5,
-        log_std_final: None,
+        anneal_log_std: false,
+        log_std_final: -0.5,
         max_grad_norm: 0.5,
         eval_every: 5,
         seed: 1,
     }
 }
 
+/// One deterministic episode of `policy`: (return, final x).
+fn episode(policy: &dyn qgail::policy::Policy) -> (f64, f64) {
+    let ep = run_episodes(&reach, policy, &EpisodeOptions::evaluation(1, 0))
+        .unwrap()
+        .remove(0);
+    assert_eq!(ep.len(), 20);
+    (ep.total_reward(), ep.final_qfi().unwrap())
+}
+
+fn run(cfg: &A3cPpoConfig) -> (qgail::rl::a3c_ppo::A3cPpoOutcome, Vec<A3cPpoLogRow>) {
+    let mut log = Vec::new();
+    let out = train(cfg, &reach, |r| log.push(r.clone())).unwrap();
+    (out, log)
+}
+
 #[test]
 fn a3c_ppo_learns_to_reach_and_is_reproducible() {
     let cfg = small_config();
-    let mut eval_env = Reach { x: 0.0, t: 0 };
-    let (untrained_return, ..) = {
-        let p = qgail::rl::a3c_ppo::GaussianPolicy::new(
-            2,
-            &[32],
-            1,
-            Activation::Relu,
-            -0.5,
-            &mut qgail::rng::rng(0),
-        )
-        .unwrap();
-        evaluate(&p, &mut eval_env, 0, 100).unwrap()
-    };
-    let out = train(&cfg, envs(4), &mut eval_env, |_| {}).unwrap();
+    let untrained = qgail::policy::MlpPolicy::new(
+        2,
+        &reach().unwrap().action_space(),
+        &qgail::policy::MlpPolicyConfig {
+            hidden: vec![32],
+            activation: Activation::Relu,
+            init_log_std: -0.5,
+            init: qgail::policy::MlpInit::Orthogonal,
+        },
+        &mut qgail::rng::rng(0),
+        &candle_core::Device::Cpu,
+    )
+    .unwrap();
+    let (untrained_return, _) = episode(&untrained);
+    let (out, log) = run(&cfg);
     assert_eq!(out.env_steps, 4 * 20 * 60);
-    assert_eq!(out.log.len(), 60);
-    let (ret, final_x, steps) = evaluate(&out.policy, &mut eval_env, 0, 100).unwrap();
-    assert_eq!(steps, 20);
+    assert_eq!(log.len(), 60);
+    let (ret, final_x) = episode(&out.policy);
     assert_eq!(final_x, out.best_eval_final_qfi);
     assert_eq!(ret, out.best_eval_return);
     // Untrained: x stays near 0, return ≈ −20. Optimal: −(0.81+0.64+…+0) ≈ −2.85.
@@ -112,54 +132,44 @@ fn a3c_ppo_learns_to_reach_and_is_reproducible() {
         final_x > 0.8 && ret > -6.0,
         "final x {final_x}, return {ret}"
     );
-    let row = out.log.last().unwrap();
-    for v in [
-        row.policy_loss,
-        row.value_loss,
-        row.entropy,
-        row.approx_kl,
-        row.clip_fraction,
-        row.explained_variance,
-    ] {
-        assert!(v.is_finite(), "{row:?}");
-    }
+    let row = log.last().unwrap();
+    assert!(
+        row.clip_fraction > 0.0 && row.clip_fraction < 1.0,
+        "{row:?}"
+    );
+    assert!(
+        row.explained_variance > 0.5,
+        "the critic has learnt the return: {row:?}"
+    );
 
-    let again = train(&cfg, envs(4), &mut Reach { x: 0.0, t: 0 }, |_| {}).unwrap();
-    let strip = |log: &[qgail::rl::a3c_ppo::A3cPpoLogRow]| -> Vec<String> {
+    let (_, again) = run(&cfg);
+    let untimed = |log: &[A3cPpoLogRow]| -> Vec<String> {
         log.iter()
             .map(|r| {
                 format!(
-                    "{} {} {} {} {}",
-                    r.policy_loss, r.value_loss, r.approx_kl, r.episodic_return, r.eval_return
+                    "{:?}",
+                    A3cPpoLogRow {
+                        steps_per_second: 0.0,
+                        wall_seconds: 0.0,
+                        ..r.clone()
+                    }
                 )
             })
             .collect()
     };
     assert!(
-        strip(&out.log) == strip(&again.log),
+        untimed(&log) == untimed(&again),
         "a second run with the same seed differs"
     );
 }
 
 #[test]
-fn a3c_ppo_rejects_discrete_actions_and_worker_mismatch() {
+fn a3c_ppo_rejects_discrete_actions() {
     let mut cfg = small_config();
     cfg.iterations = 1;
-    let err = train(&cfg, envs(3), &mut Reach { x: 0.0, t: 0 }, |_| {})
-        .err()
-        .unwrap();
-    assert!(
-        err.to_string()
-            .contains("4 workers configured but 3 environments"),
-        "{err}"
-    );
-    let cart: Vec<Box<dyn Env>> = (0..4)
-        .map(|_| qgail::envs::make("CartPole-v1").unwrap())
-        .collect();
-    let err = train(&cfg, cart, &mut Reach { x: 0.0, t: 0 }, |_| {})
-        .err()
-        .unwrap();
-    assert!(matches!(err, A3cPpoError::Space { .. }), "{err}");
+    let cart = || qgail::envs::make("CartPole-v1");
+    let err = train(&cfg, &cart, |_| {}).err().unwrap().to_string();
+    assert!(err.contains("continuous (box) action space"), "{err}");
 }
 
 #[test]
@@ -167,9 +177,10 @@ fn annealed_log_std_follows_its_schedule() {
     let mut cfg = small_config();
     cfg.iterations = 3;
     cfg.eval_every = 1;
-    cfg.log_std_final = Some(-2.0);
-    let out = train(&cfg, envs(4), &mut Reach { x: 0.0, t: 0 }, |_| {}).unwrap();
-    let stds: Vec<f64> = out.log.iter().map(|r| r.std_mean).collect();
+    cfg.anneal_log_std = true;
+    cfg.log_std_final = -2.0;
+    let (_, log) = run(&cfg);
+    let stds: Vec<f64> = log.iter().map(|r| r.std_mean).collect();
     for (got, want) in stds.iter().zip([-0.5f64, -1.25, -2.0]) {
         assert!((got - want.exp()).abs() < 1e-6, "{stds:?}");
     }

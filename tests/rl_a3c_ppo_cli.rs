@@ -46,7 +46,7 @@ fn a3c_ppo_expert_trains_records_and_reloads() -> anyhow::Result<()> {
             "--set",
             "iterations=2",
             "--set",
-            "epochs=2",
+            "ppo.epochs=2",
             "--set",
             "policy_hidden=[16]",
             "--set",

@@ -110,9 +110,9 @@ fn bad_inputs_give_one_clear_line() {
                 "--algo",
                 "ppo",
                 "--set",
-                "update.num_epoch=3",
+                "ppo.num_epoch=3",
             ],
-            "num_epoch",
+            "`ppo.num_epoch`",
         ),
         (
             vec![
@@ -121,7 +121,7 @@ fn bad_inputs_give_one_clear_line() {
                 "--algo",
                 "ppo",
                 "--set",
-                "gamma=2.0",
+                "ppo.gamma=2.0",
             ],
             "gamma",
         ),

@@ -2,7 +2,8 @@
 //! classic-control environments.
 
 use qgail::envs::{Action, Env, EnvError, Space, Step, StepInfo};
-use qgail::rl::dqn::{evaluate, train, DqnConfig, DqnError, Exploration};
+use qgail::rl::dqn::{train, DqnConfig, Exploration};
+use qgail::rl::episodes::{mean_return, run_episodes, EpisodeOptions};
 
 /// States 0..len on a line, start at 0; action 1 moves right, 0 moves left (floor 0).
 /// Reward −1 per step, termination on reaching `len − 1`, truncation after 30 steps.
@@ -103,24 +104,34 @@ fn small_config() -> DqnConfig {
     }
 }
 
+fn chain(len: usize, continuous: bool) -> impl Fn() -> Result<Box<dyn Env>, EnvError> {
+    move || {
+        let mut c = Chain::new(len);
+        c.continuous = continuous;
+        Ok(Box::new(c) as Box<dyn Env>)
+    }
+}
+
 #[test]
 fn dqn_solves_the_chain_and_is_reproducible() {
     let cfg = small_config();
-    let (mut env, mut eval_env) = (Chain::new(6), Chain::new(6));
-    let out = train(&cfg, &mut env, &mut eval_env, |_| {}).unwrap();
+    let out = train(&cfg, &chain(6, false), |_| {}).unwrap();
     assert_eq!(out.env_steps, 3_000);
     assert_eq!(out.gradient_steps, (3_000 - 200) / 2);
     assert_eq!(out.log.len(), 6);
     assert_eq!(out.best_eval_return, -5.0);
-    assert_eq!(
-        evaluate(&out.q_net, &mut Chain::new(6), 3, 0).unwrap(),
-        -5.0
-    );
+    let eps = run_episodes(
+        &chain(6, false),
+        &out.q_net,
+        &EpisodeOptions::evaluation(3, 0),
+    )
+    .unwrap();
+    assert_eq!(mean_return(&eps), -5.0);
     // Q(s0, right) ≈ −(1 + γ + … + γ⁴) = −4.0951 for the optimal policy with γ = 0.9.
     let q = out.q_net.q_values(&Chain::new(6).obs()).unwrap();
     assert!((q[1] as f64 + 4.0951).abs() < 0.5, "Q(s0) = {q:?}");
 
-    let again = train(&cfg, &mut Chain::new(6), &mut Chain::new(6), |_| {}).unwrap();
+    let again = train(&cfg, &chain(6, false), |_| {}).unwrap();
     assert_eq!(
         out.log.iter().map(|r| r.loss).collect::<Vec<_>>(),
         again.log.iter().map(|r| r.loss).collect::<Vec<_>>()
@@ -129,18 +140,26 @@ fn dqn_solves_the_chain_and_is_reproducible() {
 
 #[test]
 fn dqn_rejects_continuous_actions_and_bad_config() {
-    let mut env = Chain::new(4);
-    env.continuous = true;
-    let err = train(&small_config(), &mut env, &mut Chain::new(4), |_| {})
+    let err = train(&small_config(), &chain(4, true), |_| {})
         .err()
         .unwrap();
-    assert!(matches!(err, DqnError::Space { .. }), "{err}");
-    assert!(err.to_string().contains("discrete action space"));
+    assert!(err.to_string().contains("discrete action space"), "{err}");
 
     let mut cfg = small_config();
     cfg.tau = 0.0;
-    let err = train(&cfg, &mut Chain::new(4), &mut Chain::new(4), |_| {})
-        .err()
-        .unwrap();
+    let err = train(&cfg, &chain(4, false), |_| {}).err().unwrap();
     assert!(err.to_string().contains("`tau`"), "{err}");
+}
+
+#[test]
+fn a_huge_learning_rate_stops_with_the_step_and_the_cause() {
+    let mut cfg = small_config();
+    cfg.learning_rate = 1e30;
+    cfg.max_grad_norm = 0.0;
+    let err = train(&cfg, &chain(6, false), |_| {})
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(err.starts_with("training diverged at iteration"), "{err}");
+    assert!(err.contains("learning_rate"), "{err}");
 }

@@ -202,6 +202,7 @@ fn expert_reward_options_and_eval_controls_round_trip() {
     args.extend(["--quiet".into(), "--out-dir".into(), p("runs")]);
     for s in [
         format!("expert={}", p("e.npz")),
+        "expert_episodes=0".into(),
         "iterations=2".into(),
         "num_envs=2".into(),
         "steps_per_iter=100".into(),

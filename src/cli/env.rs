@@ -9,7 +9,7 @@ use clap::{Args, Subcommand};
 use rand::Rng as _;
 use serde::Serialize;
 
-use crate::envs::{self, replay::replay_cases, Action, Space, VecEnv, CLASSIC_IDS};
+use crate::envs::{self, replay::replay_cases, Action, Space, CLASSIC_IDS};
 
 #[derive(Debug, Subcommand)]
 pub enum EnvCmd {
@@ -209,7 +209,7 @@ fn bench_single(id: &str, args: &BenchArgs) -> anyhow::Result<f64> {
 
 /// Environment steps per second (all copies together) of a vectorised environment.
 fn bench_vec(id: &str, args: &BenchArgs, parallel: bool) -> anyhow::Result<f64> {
-    let mut venv = VecEnv::make(id, args.num_envs)?.with_parallel(parallel);
+    let mut venv = crate::tasks::make_vec(id, args.num_envs)?.with_parallel(parallel);
     let Space::Discrete { n } = venv.action_space() else {
         bail!("{id}: only discrete actions are benchmarked")
     };

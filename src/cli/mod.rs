@@ -4,6 +4,7 @@
 pub mod circuit;
 pub mod env;
 pub mod expert;
+mod progress;
 pub mod sensor;
 pub mod train;
 

@@ -5,13 +5,15 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 
+use super::progress::{bar, reporter};
+use crate::envs::{Action, Space};
+use crate::gail::build::build_policy;
 use crate::gail::config::GailConfig;
-use crate::gail::evaluate::evaluate;
 use crate::gail::expert::{ensure_expert, load_expert};
-use crate::gail::policies::build_policy;
-use crate::gail::qgail::load_policy;
+use crate::gail::run::train;
 use crate::gail::run_dir::RunDir;
-use crate::gail::runner::{make_env, train};
+use crate::gail::state::load_policy;
+use crate::rl::episodes::{mean_final_qfi, mean_return, run_episodes, std_return, EpisodeOptions};
 
 /// Train QGAIL or classical GAIL.
 #[derive(Debug, Args)]
@@ -83,8 +85,16 @@ pub fn run(args: TrainArgs) -> Result<()> {
             (cfg, None)
         }
     };
-    ensure_expert(&cfg, args.quiet)?;
-    let probe = make_env(&cfg.env)?;
+    if existing.is_none() {
+        crate::rl::experts::check_output(&args.out_dir.join("probe"))
+            .with_context(|| format!("--out-dir {}", args.out_dir.display()))?;
+    }
+    {
+        let bar = bar(args.quiet, 0, "it", &format!("expert for {}", cfg.env));
+        ensure_expert(&cfg, &mut reporter(&bar))?;
+        bar.finish_and_clear();
+    }
+    let probe = crate::tasks::make(&cfg.env)?;
     let expert = load_expert(
         Path::new(&cfg.expert),
         &cfg.env,
@@ -97,7 +107,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
     let run = match existing {
         Some(run) => run,
         None => {
-            let run = RunDir::create(&args.out_dir, &cfg.env, &cfg.algo, cfg.seed)?;
+            let run = RunDir::create(&args.out_dir, &cfg.env, cfg.algo.name(), cfg.seed)?;
             run.write_config(&cfg)?;
             run
         }
@@ -112,9 +122,26 @@ pub fn run(args: TrainArgs) -> Result<()> {
             run.path.display()
         );
     }
-    let s = train(&cfg, expert.pairs, &run, resume, !args.quiet)?;
+    let bar = bar(
+        args.quiet,
+        cfg.iterations as u64,
+        "it",
+        &format!("{} {}", cfg.env, cfg.algo.name()),
+    );
+    let mut on_row = |r: &crate::gail::run_dir::MetricsRow| {
+        bar.set_position(r.iteration as u64);
+        bar.set_message(format!(
+            "eval {:.1}  train {:.1}  D(e) {:.2} D(π) {:.2}",
+            r.eval_return, r.train_return, r.d_expert, r.d_policy
+        ));
+    };
+    let s = train(&cfg, expert.pairs, &run, resume, &mut on_row)?;
+    bar.finish_and_clear();
     let to_target = match (s.seconds_to_target, s.steps_to_target) {
-        (Some(t), Some(n)) => format!("target {} reached after {t:.1} s, {n} steps", s.target),
+        (Some(t), Some(n)) => format!(
+            "target {} first reached after {t:.1} s, {n} steps",
+            s.target
+        ),
         _ => format!("target {} not reached", s.target),
     };
     let qfi = s
@@ -138,14 +165,11 @@ pub fn run(args: TrainArgs) -> Result<()> {
 }
 
 pub fn eval(args: EvalArgs) -> Result<()> {
-    if args.episodes == 0 {
-        bail!("--episodes must be at least 1");
-    }
     let run = RunDir::open(&args.run)?;
     let cfg = run.read_config()?;
     let (map, meta) = run.load_checkpoint()?;
-    let probe = make_env(&cfg.env)?;
-    let mut rng = crate::rng::stream(cfg.seed, 1001);
+    let probe = crate::tasks::make(&cfg.env)?;
+    let mut rng = crate::rng::stream(cfg.seed, crate::gail::algorithm::streams::POLICY_INIT);
     let policy = build_policy(
         &cfg,
         probe.observation_space().dim(),
@@ -155,27 +179,29 @@ pub fn eval(args: EvalArgs) -> Result<()> {
     )?;
     load_policy(policy.as_ref(), &|k| map.get(k).cloned())
         .context("loading the policy from the checkpoint")?;
-    let make = || make_env(&cfg.env);
-    let ev = evaluate(
-        policy.as_ref(),
-        &make,
-        args.episodes,
-        args.seed,
-        !args.stochastic,
-    )?;
+    let make = || crate::tasks::make(&cfg.env);
+    let opts = EpisodeOptions {
+        episodes: args.episodes,
+        seed: args.seed,
+        deterministic: !args.stochastic,
+        record: args.controls.is_some(),
+    };
+    let eps = run_episodes(&make, policy.as_ref(), &opts)?;
     if let Some(path) = &args.controls {
-        write_controls(&ev.first_episode_actions, &cfg.env, path)?;
+        write_controls(&eps[0].actions, &cfg.env, path)?;
     }
-    let r = &ev.returns;
-    let mean = r.iter().sum::<f64>() / r.len() as f64;
-    let std = (r.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / r.len() as f64).sqrt();
-    let qfi = match ev.mean_qfi() {
+    let qfi = match mean_final_qfi(&eps) {
         Some(q) => format!(", mean final QFI {q:.4}"),
         None => String::new(),
     };
     println!(
-        "{} {} (checkpoint at iteration {}): mean return {mean:.2} ± {std:.2} over {} episodes{qfi}",
-        cfg.env, cfg.algo, meta.iteration, args.episodes
+        "{} {} (checkpoint at iteration {}): mean return {:.2} ± {:.2} over {} episodes{qfi}",
+        cfg.env,
+        cfg.algo.name(),
+        meta.iteration,
+        mean_return(&eps),
+        std_return(&eps),
+        args.episodes
     );
     Ok(())
 }
@@ -183,9 +209,8 @@ pub fn eval(args: EvalArgs) -> Result<()> {
 /// The evaluation's first episode's continuous actions as a controls CSV (`u0,u1,…` header,
 /// one row per step, written by [`crate::sensor::controls::write_controls`]), so
 /// `qgail sensor qfi --controls` replays exactly the evaluated episode.
-fn write_controls(actions: &[crate::envs::Action], env_id: &str, path: &Path) -> Result<()> {
-    use crate::envs::{Action, Space};
-    let Space::Box { low, .. } = make_env(env_id)?.action_space() else {
+fn write_controls(actions: &[Action], env_id: &str, path: &Path) -> Result<()> {
+    let Space::Box { low, .. } = crate::tasks::make(env_id)?.action_space() else {
         bail!("--controls needs a continuous-action task, but {env_id} has discrete actions");
     };
     let header: Vec<String> = (0..low.len()).map(|i| format!("u{i}")).collect();

@@ -195,6 +195,19 @@ impl Env for Acrobot {
             info: StepInfo::default(),
         })
     }
+
+    fn snapshot(&self) -> Result<super::EnvSnapshot, EnvError> {
+        Ok(super::snapshot::classic(
+            ID,
+            &self.state,
+            &self.clock,
+            &self.rng,
+        ))
+    }
+
+    fn restore(&mut self, s: &super::EnvSnapshot) -> Result<(), EnvError> {
+        super::snapshot::restore_classic(s, ID, &mut self.state, &mut self.clock, &mut self.rng)
+    }
 }
 
 impl SetState for Acrobot {

@@ -87,17 +87,34 @@ pub trait Env: Send {
     fn reset(&mut self, seed: Option<u64>) -> Result<Vec<f64>, EnvError>;
     /// Advance one step.
     fn step(&mut self, action: &Action) -> Result<Step, EnvError>;
+    /// The environment's exact position (state, step counter, RNG), for checkpoints.
+    fn snapshot(&self) -> Result<EnvSnapshot, EnvError> {
+        Err(EnvError::Other(format!(
+            "{} cannot be snapshotted, so a run on it cannot be resumed exactly",
+            self.id()
+        )))
+    }
+    /// Continue from a [`Env::snapshot`] of the same environment.
+    fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError> {
+        Err(EnvError::Other(format!(
+            "{} cannot restore the snapshot of {}",
+            self.id(),
+            snapshot.id
+        )))
+    }
 }
 
 pub mod acrobot;
 pub mod cartpole;
 pub mod mountain_car;
 pub mod replay;
+pub mod snapshot;
 pub mod vec_env;
 
 pub use acrobot::Acrobot;
 pub use cartpole::CartPole;
 pub use mountain_car::MountainCar;
+pub use snapshot::EnvSnapshot;
 pub use vec_env::{VecEnv, VecStep};
 
 /// Environments whose internal state can be set directly, so an episode can be replayed

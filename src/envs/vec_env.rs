@@ -13,7 +13,9 @@
 use rand::Rng as _;
 use rayon::prelude::*;
 
-use super::{check_action, make, Action, Env, EnvError, Space, StepInfo};
+use serde::{Deserialize, Serialize};
+
+use super::{check_action, Action, Env, EnvError, EnvSnapshot, Space, StepInfo};
 use crate::rng::stream;
 
 /// The outcome of one [`VecEnv::step`]; index `i` refers to copy `i`.
@@ -45,6 +47,14 @@ pub struct EpisodeStats {
     pub copy: usize,
     pub episode_return: f64,
     pub length: usize,
+}
+
+/// Every copy's [`EnvSnapshot`] and its running episode return and length.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VecEnvSnapshot {
+    pub copies: Vec<EnvSnapshot>,
+    pub returns: Vec<f64>,
+    pub lengths: Vec<usize>,
 }
 
 /// A vectorised environment (see the module documentation).
@@ -148,11 +158,6 @@ impl VecEnv {
         })
     }
 
-    /// `num_envs` copies of the registered environment `id` (see [`super::make`]).
-    pub fn make(id: &str, num_envs: usize) -> Result<Self, EnvError> {
-        Self::new((0..num_envs).map(|_| make(id)).collect::<Result<_, _>>()?)
-    }
-
     /// Step the copies on rayon's thread pool (results are identical either way).
     pub fn with_parallel(mut self, parallel: bool) -> Self {
         self.parallel = parallel;
@@ -195,6 +200,37 @@ impl VecEnv {
         self.returns.iter_mut().for_each(|r| *r = 0.0);
         self.lengths.iter_mut().for_each(|l| *l = 0);
         Ok(observations)
+    }
+
+    /// Where every copy stands (for an exact resume).
+    pub fn snapshot(&self) -> Result<VecEnvSnapshot, EnvError> {
+        Ok(VecEnvSnapshot {
+            copies: self
+                .envs
+                .iter()
+                .enumerate()
+                .map(|(i, e)| e.snapshot().map_err(in_copy(i)))
+                .collect::<Result<_, _>>()?,
+            returns: self.returns.clone(),
+            lengths: self.lengths.clone(),
+        })
+    }
+
+    /// Continue from a [`VecEnv::snapshot`] of as many copies of the same environment.
+    pub fn restore(&mut self, s: &VecEnvSnapshot) -> Result<(), EnvError> {
+        let n = self.envs.len();
+        if s.copies.len() != n || s.returns.len() != n || s.lengths.len() != n {
+            return Err(EnvError::InvalidState {
+                env: format!("VecEnv({})", self.id()),
+                reason: format!("the snapshot has {} copies, not {n}", s.copies.len()),
+            });
+        }
+        for (i, (env, c)) in self.envs.iter_mut().zip(&s.copies).enumerate() {
+            env.restore(c).map_err(in_copy(i))?;
+        }
+        self.returns.clone_from(&s.returns);
+        self.lengths.clone_from(&s.lengths);
+        Ok(())
     }
 
     /// Step copy `i` with `actions[i]`; finished copies are reset automatically.
@@ -246,6 +282,14 @@ impl VecEnv {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn copies(id: &str, n: usize) -> Result<VecEnv, EnvError> {
+        VecEnv::new(
+            (0..n)
+                .map(|_| crate::envs::make(id))
+                .collect::<Result<_, _>>()?,
+        )
+    }
     use crate::envs::CartPole;
 
     fn run(parallel: bool, threads: usize) -> Vec<VecStep> {
@@ -254,9 +298,7 @@ mod tests {
             .build()
             .unwrap();
         pool.install(|| {
-            let mut venv = VecEnv::make("CartPole-v1", 5)
-                .unwrap()
-                .with_parallel(parallel);
+            let mut venv = copies("CartPole-v1", 5).unwrap().with_parallel(parallel);
             venv.reset(11).unwrap();
             (0..120)
                 .map(|t| {
@@ -278,7 +320,7 @@ mod tests {
 
     #[test]
     fn copies_use_stream_seeds_and_autoreset() {
-        let mut venv = VecEnv::make("CartPole-v1", 3).unwrap();
+        let mut venv = copies("CartPole-v1", 3).unwrap();
         let obs = venv.reset(5).unwrap();
         for i in 0..3 {
             let mut single = CartPole::new();
@@ -330,10 +372,12 @@ mod tests {
     #[test]
     fn errors_name_the_copy() {
         assert!(VecEnv::new(Vec::new()).is_err());
-        let mixed: Vec<Box<dyn Env>> =
-            vec![make("CartPole-v1").unwrap(), make("Acrobot-v1").unwrap()];
+        let mixed: Vec<Box<dyn Env>> = vec![
+            crate::envs::make("CartPole-v1").unwrap(),
+            crate::envs::make("Acrobot-v1").unwrap(),
+        ];
         assert!(VecEnv::new(mixed).is_err());
-        let mut venv = VecEnv::make("MountainCar-v0", 2).unwrap();
+        let mut venv = copies("MountainCar-v0", 2).unwrap();
         let e = venv
             .step(&[Action::Discrete(0), Action::Discrete(0)])
             .unwrap_err();
@@ -350,6 +394,6 @@ mod tests {
             "environment copy 1: invalid action for MountainCar-v0: action 5 is out of range 0..3"
         );
         assert!(venv.step(&[Action::Discrete(0)]).is_err());
-        assert!(VecEnv::make("Pong-v5", 2).is_err());
+        assert!(copies("Pong-v5", 2).is_err());
     }
 }

@@ -18,9 +18,9 @@ use candle_core::{DType, Device, Tensor};
 use rand::seq::SliceRandom;
 use serde::{Deserialize, Serialize};
 
+use super::build::group_optimizers;
 use super::config::{BcConfig, GailConfig};
-use super::discriminator::Pairs;
-use super::policies::group_optimizers;
+use super::pairs::Pairs;
 use crate::envs::Space;
 use crate::nn::GroupOptimizer;
 use crate::policy::Policy;
@@ -172,7 +172,7 @@ pub fn pretrain(
 mod tests {
     use super::*;
     use crate::envs::Action;
-    use crate::gail::policies::build_policy;
+    use crate::gail::build::build_policy;
 
     /// 400 CartPole-like observations labelled by the rule "push right iff θ + θ̇ > 0", plus
     /// two absorbing pairs that must be skipped.

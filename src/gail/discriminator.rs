@@ -16,81 +16,19 @@
 //! | `Logit`      | log(1−D) − log D   | −z               | either        |
 //! | `Log1mD`     | log(1−D)           | −softplus(z)     | < 0 (per-step cost) |
 //!
-//! Discrete actions enter D one-hot; continuous actions as they are. With
+//! Discrete actions enter D one-hot; continuous actions as they are ([`Pairs`]). With
 //! `absorbing = true` the input gets one more column, the absorbing-state flag (see
-//! [`Pairs::push_absorbing`] and `qgail.rs`).
+//! [`Pairs::push_absorbing`] and `algorithm.rs`).
 
 use candle_core::{DType, Device, Result, Tensor};
 use rand::Rng as _;
 
+use super::build;
 use super::config::{DiscConfig, RewardKind};
-use super::nets;
-use crate::envs::{Action, Space};
+use super::pairs::Pairs;
 use crate::nn::{Adam, Mlp};
+use crate::rl::RlError;
 use crate::rng::Rng;
-
-/// State–action pairs in D's input encoding (row-major).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Pairs {
-    pub obs_dim: usize,
-    pub act_dim: usize,
-    /// `[len, obs_dim]`.
-    pub obs: Vec<f32>,
-    /// `[len, act_dim]`: one-hot for discrete actions.
-    pub act: Vec<f32>,
-    /// 1 for an absorbing-state pair, 0 otherwise.
-    pub absorbing: Vec<f32>,
-}
-
-impl Pairs {
-    pub fn new(obs_dim: usize, act_dim: usize) -> Self {
-        Self {
-            obs_dim,
-            act_dim,
-            ..Default::default()
-        }
-    }
-
-    pub fn len(&self) -> usize {
-        self.absorbing.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.absorbing.is_empty()
-    }
-
-    /// Append an ordinary pair; `action` is encoded for `space`.
-    pub fn push(&mut self, obs: &[f64], action: &Action, space: &Space) {
-        debug_assert_eq!(obs.len(), self.obs_dim);
-        self.obs.extend(obs.iter().map(|&x| x as f32));
-        encode_action(action, space, &mut self.act);
-        self.absorbing.push(0.0);
-    }
-
-    /// Append the absorbing-state pair (zero observation and action, flag 1) that follows a
-    /// true termination.
-    pub fn push_absorbing(&mut self) {
-        self.obs.extend(std::iter::repeat_n(0.0, self.obs_dim));
-        self.act.extend(std::iter::repeat_n(0.0, self.act_dim));
-        self.absorbing.push(1.0);
-    }
-
-    /// Number of absorbing pairs.
-    pub fn num_absorbing(&self) -> usize {
-        self.absorbing.iter().filter(|&&f| f > 0.5).count()
-    }
-}
-
-/// Append the encoding of `action` (one-hot for a discrete space) to `out`.
-pub fn encode_action(action: &Action, space: &Space, out: &mut Vec<f32>) {
-    match (action, space) {
-        (Action::Discrete(a), Space::Discrete { n }) => {
-            out.extend((0..*n).map(|i| if i == *a { 1.0 } else { 0.0 }));
-        }
-        (Action::Continuous(v), _) => out.extend(v.iter().map(|&x| x as f32)),
-        (Action::Discrete(a), Space::Box { .. }) => out.push(*a as f32),
-    }
-}
 
 /// e_t from the logit z = logit D(s, a) (module table).
 pub fn reward_from_logit(kind: RewardKind, z: f64) -> f64 {
@@ -118,8 +56,10 @@ pub struct DiscStats {
     pub d_expert: f64,
     /// Mean D on the policy's pairs (→ 1 when D wins).
     pub d_policy: f64,
-    /// Gradient norm of D's parameters at the last step (before clipping).
+    /// Mean gradient norm of D's parameters over the iteration's steps (before clipping).
     pub grad_norm: f64,
+    /// The largest of those norms.
+    pub grad_norm_max: f64,
 }
 
 /// D(s, a) with its optimizer and input normalisation.
@@ -149,17 +89,25 @@ impl Discriminator {
     ) -> anyhow::Result<Self> {
         let (obs_dim, act_dim) = (expert.obs_dim, expert.act_dim);
         let in_dim = obs_dim + act_dim + usize::from(cfg.absorbing);
-        let act = nets::activation("disc.activation", &cfg.activation)?;
         // Output scale 0.1: D starts near ½.
-        let net = nets::mlp(in_dim, &cfg.hidden, 1, act, 0.1, rng, dev)?;
+        let net = build::mlp(in_dim, &cfg.hidden, 1, cfg.activation, 0.1, rng, dev)?;
         let opt = Adam::new(
             "disc",
             net.vars(),
-            nets::adam(cfg.lr, 0.0, 0.0, cfg.weight_decay),
+            build::adam(cfg.lr, 0.0, 0.0, cfg.weight_decay),
         )?;
         let (mut obs_mean, mut obs_std) = (vec![0f32; obs_dim], vec![1f32; obs_dim]);
         if cfg.normalize_obs {
             (obs_mean, obs_std) = obs_stats(expert);
+            if let Some(j) =
+                (0..obs_dim).find(|&j| !(obs_mean[j].is_finite() && obs_std[j].is_finite()))
+            {
+                anyhow::bail!(
+                    "the expert observations' column {j} has mean {} and standard deviation {}: an extreme value in the expert file overflows D's normalisation",
+                    obs_mean[j],
+                    obs_std[j]
+                );
+            }
         }
         Ok(Self {
             net,
@@ -233,25 +181,46 @@ impl Discriminator {
     }
 
     /// `updates_per_iter` Adam steps on minibatches of `batch_size` pairs drawn (with
-    /// replacement) from each side (Algorithm 1, line 3).
-    pub fn update(&mut self, policy: &Pairs, expert: &Pairs, rng: &mut Rng) -> Result<DiscStats> {
+    /// replacement) from each side (Algorithm 1, line 3). A non-finite loss or gradient stops
+    /// before the step ([`RlError::NonFinite`]).
+    pub fn update(
+        &mut self,
+        policy: &Pairs,
+        expert: &Pairs,
+        rng: &mut Rng,
+    ) -> std::result::Result<DiscStats, RlError> {
         let px = self.features(policy)?;
         let ex = self.features(expert)?;
         let mut stats = DiscStats::default();
+        let mut norm_sum = 0.0;
         for _ in 0..self.updates_per_iter {
             let pi = sample_idx(policy.len(), self.batch_size, rng, &self.dev)?;
             let ei = sample_idx(expert.len(), self.batch_size, rng, &self.dev)?;
             let (loss, d_policy, d_expert) =
                 self.loss(&px.index_select(&pi, 0)?, &ex.index_select(&ei, 0)?)?;
+            let loss_value = loss.to_dtype(DType::F64)?.to_scalar::<f64>()?;
+            if !loss_value.is_finite() {
+                return Err(RlError::NonFinite {
+                    what: "discriminator loss".into(),
+                });
+            }
             let grads = loss.backward()?;
+            if !crate::nn::optim::grad_norm(&grads, self.opt.vars())?.is_finite() {
+                return Err(RlError::NonFinite {
+                    what: "gradient of the discriminator (group `disc`)".into(),
+                });
+            }
             let grad_norm = self.opt.step(&grads)?.grad_norm;
+            norm_sum += grad_norm;
             stats = DiscStats {
-                loss: loss.to_dtype(DType::F64)?.to_scalar::<f64>()?,
+                loss: loss_value,
                 d_expert,
                 d_policy,
-                grad_norm,
+                grad_norm: norm_sum,
+                grad_norm_max: stats.grad_norm_max.max(grad_norm),
             };
         }
+        stats.grad_norm = norm_sum / self.updates_per_iter.max(1) as f64;
         Ok(stats)
     }
 
@@ -332,6 +301,7 @@ fn obs_stats(p: &Pairs) -> (Vec<f32>, Vec<f32>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::envs::{Action, Space};
 
     fn toy() -> (Pairs, Pairs) {
         // Expert always pushes right in state x>0, the policy always pushes left.
@@ -389,10 +359,12 @@ mod tests {
         let re = d.reward(&e)?;
         let rp = d.reward(&p)?;
         assert!(re.iter().sum::<f32>() > rp.iter().sum::<f32>());
-        assert!(
-            re.iter().chain(&rp).all(|&r| r >= 0.0),
-            "−log D is positive"
-        );
+        // Each reward is −log D = softplus(−z) of that pair's (clipped) logit.
+        let z = d.logits(&d.features(&e)?)?.to_vec1::<f32>()?;
+        for (r, z) in re.iter().zip(z) {
+            let want = softplus(-(z as f64).clamp(-10.0, 10.0));
+            assert!((*r as f64 - want).abs() < 1e-5, "{r} vs {want}");
+        }
         Ok(())
     }
 

@@ -1,22 +1,25 @@
 //! QGAIL and classical GAIL (Algorithm 1).
 //!
-//! - [`config`]: the TOML preset schema and `--set` overrides (checked in `overrides`).
+//! - [`algorithm`]: one iteration of Algorithm 1, read top to bottom, on [`crate::rl::ppo`].
+//! - [`run`]: the hooks around it: evaluation, metrics, checkpoints and exact resume, summary.
+//! - [`config`]: the TOML preset schema (every hyperparameter, documented).
+//! - [`build`]: the policy, value network and optimizers a preset describes.
+//! - [`discriminator`]: D(s, a) (eq 10), its BCE loss (eq 9, 22) and reward variants (eq 16);
+//!   [`pairs`]: the state–action pairs it judges.
+//! - [`expert`]: expert demonstrations as pairs (recorded first if missing).
 //! - [`bc`]: the optional behaviour-cloning warm start of the policy.
-//! - [`evaluate`]: evaluation episodes on the true reward.
-//! - [`discriminator`]: D(s, a) (eq 10), its BCE loss (eq 9, 22) and reward variants (eq 16).
-//! - [`run_dir`]: run directories, metrics, summaries, checkpoints and resume.
-//! - [`nets`]: the GAIL networks and optimizers on [`crate::nn`] (initialisation, Adam settings).
+//! - [`state`]: what a checkpoint holds.
+//! - [`run_dir`]: run directories, metrics, summaries, checkpoint files.
 //! - [`plot`]: learning-curve PNGs.
 
+pub mod algorithm;
 pub mod bc;
+pub mod build;
 pub mod config;
 pub mod discriminator;
-pub mod evaluate;
 pub mod expert;
-pub mod nets;
-mod overrides;
+pub mod pairs;
 pub mod plot;
-pub mod policies;
-pub mod qgail;
+pub mod run;
 pub mod run_dir;
-pub mod runner;
+pub mod state;

@@ -112,6 +112,10 @@ pub struct CheckpointMeta {
     /// The behaviour-cloning warm start (run before iteration 1, so kept for the summary).
     #[serde(default)]
     pub bc: Option<BcStats>,
+    /// Everything else the next iteration depends on (environments, RNG streams), as
+    /// `gail::state::ResumeState` JSON; `null` in checkpoints of older versions.
+    #[serde(default)]
+    pub state: serde_json::Value,
 }
 
 /// A run directory on disk.

@@ -18,4 +18,4 @@ pub use checkpoint::{
     load_checkpoint, load_mlp_checkpoint, save_checkpoint, Checkpoint, CheckpointError,
 };
 pub use mlp::{Activation, Init, Mlp, MlpConfig, NnError};
-pub use optim::{Adam, AdamConfig, GroupOptimizer, GroupStats, OptimError, Precision};
+pub use optim::{Adam, AdamConfig, GroupOptimizer, GroupStats, OptimError, ParamGroup, Precision};

@@ -7,34 +7,19 @@
 //! [`ParamGroup`]s, so each group can get its own optimizer, learning rate and
 //! gradient clipping (paper section 5.1, appendix D).
 
+pub mod cqc;
 pub mod dist;
 pub mod mlp;
 pub mod quantum;
 
+pub use cqc::CqcPolicy;
 pub use dist::ActionDist;
+pub use mlp::{MlpInit, MlpPolicy, MlpPolicyConfig};
+pub use quantum::{QuantumPolicy, QuantumPolicyConfig};
 
-use candle_core::{Result, Tensor, Var};
+use candle_core::{Result, Tensor};
 
-/// A named set of trainable variables (e.g. `var`, `ent`, `enc`, `out`, `log_std`).
-#[derive(Clone, Debug)]
-pub struct ParamGroup {
-    pub name: String,
-    pub vars: Vec<Var>,
-}
-
-impl ParamGroup {
-    pub fn new(name: impl Into<String>, vars: Vec<Var>) -> Self {
-        Self {
-            name: name.into(),
-            vars,
-        }
-    }
-
-    /// Number of scalar parameters in the group.
-    pub fn num_params(&self) -> usize {
-        self.vars.iter().map(|v| v.elem_count()).sum()
-    }
-}
+pub use crate::nn::ParamGroup;
 
 /// A stochastic policy π(a|s).
 pub trait Policy: Send + Sync {

@@ -3,8 +3,8 @@
 
 use candle_core::{Device, Result as CResult, Tensor, Var};
 
-use crate::nn::{Activation, Init, Mlp, MlpConfig, NnError};
-use crate::policy::ParamGroup;
+use crate::nn::{Activation, Mlp, MlpConfig, NnError};
+use crate::policy::{MlpInit, ParamGroup};
 use crate::rng::Rng;
 
 /// A state-value network.
@@ -14,22 +14,20 @@ pub struct Critic {
 }
 
 impl Critic {
-    /// `obs_dim → hidden… → 1`, orthogonal initialisation (gain √2, output gain 1).
+    /// `obs_dim → hidden… → 1`, hidden layers as `init` says and the output layer at scale 1
+    /// (orthogonal gain 1 for [`MlpInit::Orthogonal`], U(±1/√fan_in) for [`MlpInit::Uniform`]).
     pub fn new(
         obs_dim: usize,
         hidden: &[usize],
         activation: Activation,
+        init: MlpInit,
         rng: &mut Rng,
         device: &Device,
     ) -> Result<Self, NnError> {
+        let (h, out) = init.layers(1.0);
         let cfg = MlpConfig::new(obs_dim, hidden, 1)
             .with_activation(activation)
-            .with_init(
-                Init::Orthogonal {
-                    gain: std::f64::consts::SQRT_2,
-                },
-                Init::Orthogonal { gain: 1.0 },
-            );
+            .with_init(h, out);
         Ok(Self {
             net: Mlp::new(cfg, rng, device)?,
         })

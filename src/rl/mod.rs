@@ -1,20 +1,22 @@
-//! Classical reinforcement learning: PPO, DQN, parallel-worker PPO, expert demonstrations.
+//! Classical reinforcement learning: PPO (once, reused by every algorithm built on it), DQN,
+//! parallel-worker PPO, evaluation episodes, and the experts that record demonstrations.
 //!
-//! PPO is split into pieces that (Q)GAIL reuses unchanged (issue 6):
-//! [`rollout::RolloutCollector::collect`] samples a rollout with any `&dyn Policy` (the
-//! quantum policy included) → the caller may replace [`rollout::Rollout::rewards`] (GAIL's
-//! discriminator reward) → [`gae::gae`] → [`ppo::update`] over parameter groups with their
-//! own optimizers, returning the logged statistics. [`ppo::train`] is the classical loop.
+//! - [`ppo`]: rollout → GAE → the one clipped update; the classical PPO loop.
+//! - [`a3c_ppo`]: synchronous parallel workers on top of [`ppo`] (the sensor expert).
+//! - [`dqn`]: deep Q-learning with a replay memory (the MountainCar expert).
+//! - [`critic`]: the value network of eq 8.
+//! - [`episodes`]: whole episodes of a fixed policy (evaluation, recording).
+//! - [`demos`]: the expert demonstrations file (`.npz`).
+//! - [`experts`]: training an expert of any kind and recording its demonstrations.
 
 pub mod a3c_ppo;
 pub mod critic;
 pub mod demos;
 pub mod dqn;
 pub mod episodes;
-pub mod gae;
+pub mod experts;
 pub mod ppo;
 pub mod replay;
-pub mod rollout;
 
 use thiserror::Error;
 
@@ -31,10 +33,18 @@ pub enum RlError {
     Nn(#[from] crate::nn::NnError),
     #[error(transparent)]
     Optim(#[from] crate::nn::OptimError),
+    /// A loss or gradient became NaN or infinite; nothing was stepped with it.
+    #[error("non-finite {what}")]
+    NonFinite { what: String },
+    /// [`RlError::NonFinite`] with the iteration and the likely causes.
     #[error(
-        "non-finite {what} at iteration {iteration}; lower the learning rate or enable clipping"
+        "training diverged at iteration {iteration}: non-finite {what}; likely causes: {hint}"
     )]
-    NonFinite { what: String, iteration: usize },
+    Diverged {
+        iteration: usize,
+        what: String,
+        hint: String,
+    },
 }
 
 impl RlError {
@@ -42,6 +52,19 @@ impl RlError {
         RlError::Config {
             field: field.to_string(),
             reason: reason.into(),
+        }
+    }
+
+    /// Turn a [`RlError::NonFinite`] into a [`RlError::Diverged`] at `iteration` with the
+    /// likely causes `hint`; other errors pass through.
+    pub fn at_iteration(self, iteration: usize, hint: &str) -> Self {
+        match self {
+            RlError::NonFinite { what } => RlError::Diverged {
+                iteration,
+                what,
+                hint: hint.to_string(),
+            },
+            other => other,
         }
     }
 }

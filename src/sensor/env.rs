@@ -206,4 +206,36 @@ impl Env for SensorEnv {
             info: StepInfo { qfi: Some(f) },
         })
     }
+
+    /// The sensor has no RNG: its snapshot is the augmented state `(∂x, x)`, the step
+    /// counter and the last QFI.
+    fn snapshot(&self) -> Result<crate::envs::EnvSnapshot, EnvError> {
+        Ok(crate::envs::EnvSnapshot {
+            id: self.id.clone(),
+            state: self.state.clone().unwrap_or_default(),
+            elapsed: self.t,
+            started: self.state.is_some(),
+            finished: self.t >= self.steps,
+            rng: None,
+            extra: vec![self.last_qfi],
+        })
+    }
+
+    fn restore(&mut self, s: &crate::envs::EnvSnapshot) -> Result<(), EnvError> {
+        let len = self.dynamics.initial_real().len();
+        s.check(&self.id, &[0, len])?;
+        if s.elapsed > self.steps || s.extra.len() != 1 || s.started == s.state.is_empty() {
+            return Err(EnvError::InvalidState {
+                env: self.id.clone(),
+                reason: format!(
+                    "snapshot at step {} of {} is inconsistent",
+                    s.elapsed, self.steps
+                ),
+            });
+        }
+        self.state = s.started.then(|| s.state.clone());
+        self.t = s.elapsed;
+        self.last_qfi = s.extra[0];
+        Ok(())
+    }
 }

@@ -2,10 +2,30 @@
 //! trains ν, w, λ, the value network and the discriminator each with its own optimizer).
 
 use candle_core::backprop::GradStore;
-use candle_core::{Result as CResult, Tensor};
+use candle_core::{Result as CResult, Tensor, Var};
 
 use super::{Adam, AdamConfig, GroupStats, OptimError};
-use crate::policy::ParamGroup;
+
+/// A named set of trainable variables (e.g. `var`, `ent`, `enc`, `out`, `log_std`).
+#[derive(Clone, Debug)]
+pub struct ParamGroup {
+    pub name: String,
+    pub vars: Vec<Var>,
+}
+
+impl ParamGroup {
+    pub fn new(name: impl Into<String>, vars: Vec<Var>) -> Self {
+        Self {
+            name: name.into(),
+            vars,
+        }
+    }
+
+    /// Number of scalar parameters in the group.
+    pub fn num_params(&self) -> usize {
+        self.vars.iter().map(|v| v.elem_count()).sum()
+    }
+}
 
 /// One [`Adam`] per named parameter group.
 #[derive(Debug, Default)]
@@ -84,6 +104,35 @@ impl GroupOptimizer {
             g.set_state(s);
         }
         Ok(())
+    }
+
+    /// The name of the first group whose gradient in `grads` has a non-finite norm, checked
+    /// before any step so that a bad gradient never reaches the parameters.
+    pub fn non_finite_group(&self, grads: &GradStore) -> CResult<Option<String>> {
+        for g in &self.groups {
+            if !super::clip::grad_norm(grads, g.vars())?.is_finite() {
+                return Ok(Some(g.name().to_string()));
+            }
+        }
+        Ok(None)
+    }
+
+    /// The name of the first group with a non-finite parameter.
+    pub fn non_finite_params(&self) -> CResult<Option<String>> {
+        for g in &self.groups {
+            for v in g.vars() {
+                let sq = v
+                    .as_tensor()
+                    .to_dtype(candle_core::DType::F64)?
+                    .sqr()?
+                    .sum_all()?
+                    .to_scalar::<f64>()?;
+                if !sq.is_finite() {
+                    return Ok(Some(g.name().to_string()));
+                }
+            }
+        }
+        Ok(None)
     }
 
     /// Clip and step every group; returns per-group gradient norms.

@@ -34,7 +34,7 @@ use thiserror::Error;
 
 pub use adam::{Adam, GroupStats};
 pub use clip::{clip_grad_norm, clip_grad_value, grad_norm};
-pub use group::GroupOptimizer;
+pub use group::{GroupOptimizer, ParamGroup};
 
 /// Invalid optimizer settings; the message names the group and field.
 #[derive(Debug, Error, Clone, PartialEq)]

@@ -1,22 +1,27 @@
 //! Rollout buffer and collection over the vectorised environment.
 //!
 //! [`RolloutCollector::collect`] steps a [`VecEnv`] `num_steps` times with actions sampled
-//! from any [`Policy`], then evaluates — in one batch each — the old log-probabilities
-//! log π_old(a_t|s_t) (eq 11's denominator), the values V(s_t) and the bootstrap values
-//! V(s_{t+1}) that GAE (eq 16) needs. Only the policy's sampling runs per step.
+//! from any [`Policy`], keeping log π_old(a_t|s_t) (eq 11's denominator) of each sampled
+//! action from the same distribution, then evaluates in one batch the values V(s_t) and the
+//! bootstrap values V(s_{t+1}) that GAE (eq 16) needs.
 //!
 //! Layout is time-major: element `t * num_envs + i` is step `t` of copy `i`.
 //! The environment rewards are stored in [`Rollout::rewards`]; GAIL overwrites them with
-//! the discriminator reward before calling [`crate::rl::gae::gae`].
+//! the discriminator reward before building the [`super::Batch`].
+//!
+//! The collector keeps each copy's episode running across calls; its
+//! [`RolloutCollector::snapshot`] (environments, current observations, sampling RNG, step
+//! count) lets a checkpoint resume the very same episodes.
 
 use candle_core::{DType, Device, Tensor};
+use serde::{Deserialize, Serialize};
 
-use super::critic::Critic;
-use super::RlError;
-use crate::envs::vec_env::EpisodeStats;
+use crate::envs::vec_env::{EpisodeStats, VecEnvSnapshot};
 use crate::envs::{Action, StepInfo, VecEnv};
 use crate::policy::Policy;
-use crate::rng::{stream, Rng};
+use crate::rl::critic::Critic;
+use crate::rl::RlError;
+use crate::rng::{Rng, RngState};
 
 /// The actions of a rollout, in the layout [`crate::policy::ActionDist::log_prob`] takes.
 #[derive(Clone, Debug, PartialEq)]
@@ -28,6 +33,41 @@ pub enum RolloutActions {
 }
 
 impl RolloutActions {
+    /// Environment actions in this layout (all discrete or all continuous, as a policy's
+    /// distribution samples them).
+    pub fn from_actions(actions: &[Action]) -> Self {
+        match actions.first() {
+            Some(Action::Continuous(v)) => Self::Continuous {
+                dim: v.len(),
+                data: actions
+                    .iter()
+                    .flat_map(|a| match a {
+                        Action::Continuous(v) => v.iter().map(|&x| x as f32).collect(),
+                        Action::Discrete(i) => vec![*i as f32],
+                    })
+                    .collect(),
+            },
+            _ => Self::Discrete(
+                actions
+                    .iter()
+                    .map(|a| match a {
+                        Action::Discrete(i) => *i as u32,
+                        Action::Continuous(_) => 0,
+                    })
+                    .collect(),
+            ),
+        }
+    }
+
+    /// Append `other`, which must be of the same kind and width (one distribution's samples).
+    pub fn extend(&mut self, other: Self) {
+        match (self, other) {
+            (Self::Discrete(a), Self::Discrete(b)) => a.extend(b),
+            (Self::Continuous { data: a, .. }, Self::Continuous { data: b, .. }) => a.extend(b),
+            _ => unreachable!("one distribution samples one kind of action"),
+        }
+    }
+
     /// The actions as a tensor: `[B]` u32 or `[B, dim]` f32.
     pub fn to_tensor(&self, device: &Device) -> candle_core::Result<Tensor> {
         match self {
@@ -116,6 +156,15 @@ impl Rollout {
     }
 }
 
+/// Where a [`RolloutCollector`] stands: everything its next rollout depends on.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CollectorSnapshot {
+    pub envs: VecEnvSnapshot,
+    pub observations: Vec<f64>,
+    pub rng: RngState,
+    pub env_steps: u64,
+}
+
 /// Collects rollouts from a [`VecEnv`], keeping each copy's episode running across calls.
 pub struct RolloutCollector {
     venv: VecEnv,
@@ -126,16 +175,48 @@ pub struct RolloutCollector {
 }
 
 impl RolloutCollector {
-    /// Reset `venv` with `seed`; action sampling uses its own stream of the same seed.
-    pub fn new(mut venv: VecEnv, seed: u64, device: &Device) -> Result<Self, RlError> {
+    /// Reset `venv` with `seed`; actions are sampled from `rng`.
+    pub fn new(mut venv: VecEnv, seed: u64, rng: Rng, device: &Device) -> Result<Self, RlError> {
         let obs = venv.reset(seed)?;
         Ok(Self {
             venv,
             obs,
-            rng: stream(seed, 1 << 32),
+            rng,
             device: device.clone(),
             env_steps: 0,
         })
+    }
+
+    /// The environments, current observations, sampling RNG and step count.
+    pub fn snapshot(&self) -> Result<CollectorSnapshot, RlError> {
+        Ok(CollectorSnapshot {
+            envs: self.venv.snapshot()?,
+            observations: self.obs.clone(),
+            rng: RngState::of(&self.rng),
+            env_steps: self.env_steps,
+        })
+    }
+
+    /// Continue from a [`RolloutCollector::snapshot`] of a collector over the same task.
+    pub fn restore(&mut self, s: &CollectorSnapshot) -> Result<(), RlError> {
+        if s.observations.len() != self.obs.len() {
+            return Err(RlError::config(
+                "checkpoint",
+                format!(
+                    "the saved rollout state has {} observation values, the run needs {}",
+                    s.observations.len(),
+                    self.obs.len()
+                ),
+            ));
+        }
+        self.venv.restore(&s.envs)?;
+        self.obs.clone_from(&s.observations);
+        self.rng = s
+            .rng
+            .to_rng()
+            .map_err(|e| RlError::config("checkpoint", e))?;
+        self.env_steps = s.env_steps;
+        Ok(())
     }
 
     pub fn venv(&self) -> &VecEnv {
@@ -158,13 +239,12 @@ impl RolloutCollector {
         let d = self.venv.obs_dim();
         let total = num_steps * n;
         let mut observations = Vec::with_capacity(total * d);
-        let mut discrete = Vec::new();
-        let mut continuous = Vec::new();
-        let mut act_dim = 0;
+        let mut all_actions: Option<RolloutActions> = None;
         let mut rewards = Vec::with_capacity(total);
         let mut terminated = Vec::with_capacity(total);
         let mut truncated = Vec::with_capacity(total);
         let mut infos = Vec::with_capacity(total);
+        let mut log_probs = Vec::with_capacity(total);
         let mut episodes = Vec::new();
         // (step index k, final observation) of truncated episodes, for their bootstrap value.
         let mut finals: Vec<(usize, Vec<f64>)> = Vec::new();
@@ -177,15 +257,14 @@ impl RolloutCollector {
             }
             let obs_f32: Vec<f32> = self.obs.iter().map(|&x| x as f32).collect();
             let obs_t = Tensor::from_slice(&obs_f32, (n, d), &self.device)?;
-            let actions = policy.dist(&obs_t)?.sample(&mut self.rng)?;
-            for a in &actions {
-                match a {
-                    Action::Discrete(i) => discrete.push(*i as u32),
-                    Action::Continuous(v) => {
-                        act_dim = v.len();
-                        continuous.extend(v.iter().map(|&x| x as f32));
-                    }
-                }
+            let dist = policy.dist(&obs_t)?;
+            let actions = dist.sample(&mut self.rng)?;
+            let taken = RolloutActions::from_actions(&actions);
+            let lp = dist.log_prob(&taken.to_tensor(&self.device)?)?;
+            log_probs.extend(lp.to_dtype(DType::F32)?.to_vec1::<f32>()?);
+            match &mut all_actions {
+                Some(a) => a.extend(taken),
+                None => all_actions = Some(taken),
             }
             observations.extend(obs_f32);
             let step = self.venv.step(&actions)?;
@@ -204,22 +283,10 @@ impl RolloutCollector {
             self.obs = step.observations;
         }
         self.env_steps += total as u64;
-        let actions = if act_dim > 0 {
-            RolloutActions::Continuous {
-                dim: act_dim,
-                data: continuous,
-            }
-        } else {
-            RolloutActions::Discrete(discrete)
-        };
+        let actions = all_actions.unwrap_or(RolloutActions::Discrete(Vec::new()));
 
-        // Batched evaluation of log π_old, V(s_t), V(s_T) and the truncation bootstraps.
+        // Batched evaluation of V(s_t), V(s_T) and the truncation bootstraps.
         let obs_all = Tensor::from_slice(&observations, (total, d), &self.device)?;
-        let log_probs = policy
-            .dist(&obs_all)?
-            .log_prob(&actions.to_tensor(&self.device)?)?
-            .detach();
-        let log_probs = log_probs.to_dtype(DType::F32)?.to_vec1::<f32>()?;
         let values = critic.values(&obs_all)?.detach().to_vec1::<f32>()?;
         let last_obs: Vec<f32> = self.obs.iter().map(|&x| x as f32).collect();
         let last_values = critic

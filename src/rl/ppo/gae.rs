@@ -6,9 +6,10 @@
 //! The value target is R_t = Â_t + V(s_t) (the λ-return; λ = 1 gives eq 17's discounted
 //! sum of rewards).
 //!
-//! `next_values[t]` is V(s_{t+1}) as the caller decides it: 0 after a terminal state, the
-//! value of the final observation after a time-limit truncation, the next state's value
-//! otherwise. This keeps terminated and truncated episodes apart (Pardo et al. 2018).
+//! `next_values[t]` is V(s_{t+1}) as the caller decides it ([`super::Batch::from_rollout`]):
+//! 0 after a terminal state (or the absorbing state's value, with absorbing states), the value
+//! of the final observation after a time-limit truncation, the next state's value otherwise.
+//! This keeps terminated and truncated episodes apart (Pardo et al. 2018).
 //!
 //! Arrays are time-major: element `t * num_envs + i` is step `t` of environment copy `i`.
 

@@ -1,0 +1,241 @@
+//! [`GailConfig::validate`]: ranges, cross-field constraints, and every size that comes from
+//! the preset checked against what it would allocate, before anything is allocated (issue
+//! 11), each error naming the key.
+
+use super::{ConfigError, GailConfig, PolicyKind};
+use crate::envs::Space;
+
+/// Largest allocation a preset may ask for, in bytes (4 GiB); see [`bytes_limit`].
+const DEFAULT_LIMIT_MB: u64 = 4096;
+
+/// The allocation limit: `QGAIL_MAX_ALLOC_MB` if set to a number, else 4096 MB.
+pub fn bytes_limit() -> u64 {
+    std::env::var("QGAIL_MAX_ALLOC_MB")
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok())
+        .unwrap_or(DEFAULT_LIMIT_MB)
+        .saturating_mul(1 << 20)
+}
+
+fn bad(key: &str, reason: String) -> Result<(), ConfigError> {
+    Err(ConfigError::Invalid {
+        key: key.into(),
+        reason,
+    })
+}
+
+/// `what` would take `bytes`: fine below the limit, else an error naming `key`.
+fn check_bytes(key: &str, value: impl std::fmt::Display, bytes: u128) -> Result<(), ConfigError> {
+    let limit = bytes_limit() as u128;
+    if bytes > limit {
+        return bad(
+            key,
+            format!(
+                "{value} would need about {:.1} GB, more than the limit of {:.1} GB (raise it with QGAIL_MAX_ALLOC_MB)",
+                bytes as f64 / 1e9,
+                limit as f64 / 1e9
+            ),
+        );
+    }
+    Ok(())
+}
+
+/// Scalar parameters of an MLP `input → hidden… → output`.
+fn mlp_params(input: usize, hidden: &[usize], output: usize) -> u128 {
+    let mut widths = vec![input as u128];
+    widths.extend(hidden.iter().map(|&h| h as u128));
+    widths.push(output as u128);
+    widths.windows(2).map(|w| (w[0] + 1) * w[1]).sum()
+}
+
+impl GailConfig {
+    /// Check ranges, cross-field constraints and sizes; the error names the first bad key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let probe = crate::tasks::make(&self.env).map_err(|e| ConfigError::Invalid {
+            key: "env".into(),
+            reason: e.to_string(),
+        })?;
+        let obs_dim = probe.observation_space().dim();
+        let act_dim = match probe.action_space() {
+            Space::Discrete { n } => n,
+            Space::Box { low, .. } => low.len(),
+        };
+        let p = &self.policy;
+        if self.num_envs == 0 {
+            return bad("num_envs", "must be at least 1".into());
+        }
+        if self.steps_per_iter == 0 || !self.steps_per_iter.is_multiple_of(self.num_envs) {
+            return bad(
+                "steps_per_iter",
+                format!(
+                    "must be a positive multiple of num_envs = {}, got {}",
+                    self.num_envs, self.steps_per_iter
+                ),
+            );
+        }
+        // A rollout keeps about 16 numbers per observation entry and step (observations,
+        // features for D, minibatch copies) and one environment per copy.
+        let per_step = 16 * (obs_dim + act_dim + 8) as u128 * 4;
+        check_bytes(
+            "steps_per_iter",
+            self.steps_per_iter,
+            self.steps_per_iter as u128 * per_step,
+        )?;
+        check_bytes("num_envs", self.num_envs, self.num_envs as u128 * (1 << 16))?;
+        if self.ppo.minibatch_size > self.steps_per_iter {
+            return bad(
+                "ppo.minibatch_size",
+                format!("must be in 1..={} (steps_per_iter)", self.steps_per_iter),
+            );
+        }
+        self.ppo.validate("ppo.").map_err(|e| match e {
+            crate::rl::RlError::Config { field, reason } => {
+                ConfigError::Invalid { key: field, reason }
+            }
+            other => ConfigError::Invalid {
+                key: "ppo".into(),
+                reason: other.to_string(),
+            },
+        })?;
+        if self.ppo.gamma >= 1.0 && self.disc.absorbing {
+            return bad("ppo.gamma", "absorbing states need γ < 1".into());
+        }
+        if p.kind == PolicyKind::Mlp && !p.input_scale.is_empty() {
+            return bad(
+                "policy.input_scale",
+                "applies to the circuit's inputs; the mlp policy has no circuit".into(),
+            );
+        }
+        if p.kind != PolicyKind::Mlp {
+            if p.layers == 0 {
+                return bad(
+                    "policy.layers",
+                    "a VQC needs at least one variational layer".into(),
+                );
+            }
+            let qubits = if p.qubits == 0 { obs_dim } else { p.qubits };
+            // Per layer: three rotations, an entangler per pair and an encoding per qubit.
+            let params = p.layers as u128 * (qubits * qubits + 8 * qubits) as u128;
+            check_bytes("policy.layers", p.layers, params * 64)?;
+            if p.shots > 100_000_000 {
+                return bad(
+                    "policy.shots",
+                    format!("{} is more than 10⁸ shots per expectation", p.shots),
+                );
+            }
+        }
+        if p.kind == PolicyKind::Cqc && p.qubits == 0 {
+            return bad(
+                "policy.qubits",
+                "the CQC policy needs an explicit qubit count".into(),
+            );
+        }
+        for (key, input, hidden, output) in [
+            ("policy.hidden", obs_dim, &p.hidden, act_dim),
+            ("value.hidden", obs_dim, &self.value.hidden, 1),
+            ("disc.hidden", obs_dim + act_dim + 1, &self.disc.hidden, 1),
+        ] {
+            if hidden.contains(&0) {
+                return bad(key, "every layer width must be at least 1".into());
+            }
+            // Weights, gradients and two Adam moments, f32.
+            check_bytes(
+                key,
+                format!("{hidden:?}"),
+                mlp_params(input, hidden, output) * 16,
+            )?;
+        }
+        for (key, lr) in [
+            ("policy.lr_var", p.lr_var),
+            ("policy.lr_enc", p.lr_enc),
+            ("policy.lr_out", p.lr_out),
+            ("policy.lr_mlp", p.lr_mlp),
+            ("value.lr", self.value.lr),
+            ("disc.lr", self.disc.lr),
+        ] {
+            if !(lr.is_finite() && lr >= 0.0) {
+                return bad(
+                    key,
+                    format!("learning rate must be finite and >= 0, got {lr}"),
+                );
+            }
+        }
+        if self.disc.batch_size == 0 {
+            return bad("disc.batch_size", "must be at least 1".into());
+        }
+        let pair = (obs_dim + act_dim + 1) as u128 * 4;
+        check_bytes(
+            "disc.batch_size",
+            self.disc.batch_size,
+            self.disc.batch_size as u128 * pair * 8,
+        )?;
+        if self.bc.batch_size == 0 {
+            return bad("bc.batch_size", "must be at least 1".into());
+        }
+        if !(self.bc.lr_scale.is_finite() && self.bc.lr_scale > 0.0) {
+            return bad(
+                "bc.lr_scale",
+                format!("must be finite and > 0, got {}", self.bc.lr_scale),
+            );
+        }
+        let max_eps = crate::rl::episodes::MAX_EPISODES;
+        for (key, n) in [
+            ("eval_episodes", self.eval_episodes),
+            ("final_eval_episodes", self.final_eval_episodes),
+        ] {
+            if n == 0 || n > max_eps {
+                return bad(key, format!("must be in 1..={max_eps}, got {n}"));
+            }
+        }
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let max_threads = (4 * cores).max(16);
+        if self.threads > max_threads {
+            return bad(
+                "threads",
+                format!(
+                    "{} threads on {cores} cores; at most {max_threads} (0 = one per core)",
+                    self.threads
+                ),
+            );
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn err(text: &str, sets: &[&str]) -> String {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        GailConfig::from_toml_str(text, "t", &sets)
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn ranges_and_cross_field_constraints_name_the_key() {
+        assert!(err("num_envs = 3\nsteps_per_iter = 10\n", &[])
+            .starts_with("config key `steps_per_iter`"));
+        assert!(err("[policy]\nkind = \"cqc\"\n", &[]).starts_with("config key `policy.qubits`"));
+        assert!(err("", &["final_eval_episodes=0"]).starts_with("config key `final_eval_episodes`"));
+        assert!(err("", &["env=Pong-v5"]).starts_with("config key `env`"));
+        assert!(err("", &["disc.lr=inf"]).starts_with("config key `disc.lr`"));
+    }
+
+    #[test]
+    fn sizes_are_checked_before_anything_is_allocated() {
+        let e = err("", &["disc.batch_size=100000000000"]);
+        assert!(
+            e.starts_with("config key `disc.batch_size`") && e.contains("QGAIL_MAX_ALLOC_MB"),
+            "{e}"
+        );
+        assert!(err("", &["threads=100000"]).starts_with("config key `threads`"));
+        assert!(err("", &["value.hidden=[100000000, 100000000]"])
+            .starts_with("config key `value.hidden`"));
+        assert!(err("", &["steps_per_iter=80000000000", "num_envs=8"])
+            .starts_with("config key `steps_per_iter`"));
+        assert!(err("", &["policy.layers=4000000000"]).starts_with("config key `policy.layers`"));
+        assert!(err("", &["eval_episodes=100000000000"]).starts_with("config key `eval_episodes`"));
+    }
+}

@@ -1,0 +1,61 @@
+//! The GRAPE expert for the quantum sensor: optimise the controls with GRAPE (seeded
+//! restarts), then record episodes that apply them step by step. The sensor is
+//! deterministic, so every episode is the same trajectory; its final QFI is the GRAPE optimum.
+
+use std::time::Instant;
+
+use anyhow::bail;
+
+use super::spec::{ExpertSpec, Trained};
+use crate::envs::Action;
+use crate::rl::episodes::Episode;
+
+pub(super) fn train(spec: &ExpertSpec) -> anyhow::Result<Trained> {
+    if !crate::tasks::SENSOR_IDS.contains(&spec.env.as_str()) {
+        bail!(
+            "--algo grape is for the quantum sensor ({}), not `{}`",
+            crate::tasks::SENSOR_IDS.join(", "),
+            spec.env
+        );
+    }
+    if spec.from.is_some() {
+        bail!("--algo grape has no checkpoint to load; drop --from");
+    }
+    let cfg = crate::sensor::make_env(&spec.env)?.config().clone();
+    let opts = crate::sensor::GrapeOptions {
+        seed: spec.seed,
+        ..Default::default()
+    };
+    let t0 = Instant::now();
+    let result = crate::sensor::grape(&cfg, &opts)?;
+    let wall = t0.elapsed().as_secs_f64();
+    let mut episodes = Vec::with_capacity(spec.episodes);
+    for _ in 0..spec.episodes {
+        let mut env = crate::tasks::make_with(&spec.env, &spec.env_set)?;
+        let mut obs = env.reset(Some(spec.seed))?;
+        let mut ep = Episode::default();
+        for u in &result.controls {
+            let action = Action::Continuous(u.clone());
+            let step = env.step(&action)?;
+            ep.observations
+                .push(std::mem::replace(&mut obs, step.observation));
+            ep.actions.push(action);
+            ep.rewards.push(step.reward);
+            ep.qfi.extend(step.info.qfi);
+            ep.terminated = step.terminated;
+        }
+        episodes.push(ep);
+    }
+    let mut extra = serde_json::Map::new();
+    extra.insert("grape_qfi".into(), result.qfi.into());
+    extra.insert("no_control_qfi".into(), result.no_control_qfi.into());
+    extra.insert("noiseless_limit".into(), result.noiseless_limit.into());
+    Ok(Trained {
+        policy: None,
+        episodes,
+        train_wall_seconds: wall,
+        train_env_steps: 0,
+        reached_target: None,
+        extra,
+    })
+}
