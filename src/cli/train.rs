@@ -7,12 +7,10 @@ use clap::Args;
 
 use super::progress::{bar, reporter};
 use crate::envs::{Action, Space};
-use crate::gail::build::build_policy;
 use crate::gail::config::GailConfig;
-use crate::gail::expert::{ensure_expert, load_expert};
 use crate::gail::run::train;
 use crate::gail::run_dir::RunDir;
-use crate::gail::state::load_policy;
+use crate::gail::trained::{prepare_expert, TrainedRun};
 use crate::rl::episodes::{mean_final_qfi, mean_return, run_episodes, std_return, EpisodeOptions};
 
 /// Train QGAIL or classical GAIL.
@@ -89,20 +87,12 @@ pub fn run(args: TrainArgs) -> Result<()> {
         crate::rl::experts::check_output(&args.out_dir.join("probe"))
             .with_context(|| format!("--out-dir {}", args.out_dir.display()))?;
     }
-    {
+    let expert = {
         let bar = bar(args.quiet, 0, "it", &format!("expert for {}", cfg.env));
-        ensure_expert(&cfg, &mut reporter(&bar))?;
+        let e = prepare_expert(&cfg, &mut reporter(&bar))?;
         bar.finish_and_clear();
-    }
-    let probe = crate::tasks::make(&cfg.env)?;
-    let expert = load_expert(
-        Path::new(&cfg.expert),
-        &cfg.env,
-        probe.observation_space().dim(),
-        &probe.action_space(),
-        cfg.expert_episodes,
-        cfg.disc.absorbing,
-    )?;
+        e
+    };
     let resume = existing.is_some();
     let run = match existing {
         Some(run) => run,
@@ -165,20 +155,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
 }
 
 pub fn eval(args: EvalArgs) -> Result<()> {
-    let run = RunDir::open(&args.run)?;
-    let cfg = run.read_config()?;
-    let (map, meta) = run.load_checkpoint()?;
-    let probe = crate::tasks::make(&cfg.env)?;
-    let mut rng = crate::rng::stream(cfg.seed, crate::gail::algorithm::streams::POLICY_INIT);
-    let policy = build_policy(
-        &cfg,
-        probe.observation_space().dim(),
-        &probe.action_space(),
-        &mut rng,
-        &candle_core::Device::Cpu,
-    )?;
-    load_policy(policy.as_ref(), &|k| map.get(k).cloned())
-        .context("loading the policy from the checkpoint")?;
+    let TrainedRun { cfg, policy, meta, .. } = TrainedRun::open(&args.run)?;
     let make = || crate::tasks::make(&cfg.env);
     let opts = EpisodeOptions {
         episodes: args.episodes,

@@ -8,7 +8,8 @@
 //!   [`pairs`]: the state–action pairs it judges.
 //! - [`expert`]: expert demonstrations as pairs (recorded first if missing).
 //! - [`bc`]: the optional behaviour-cloning warm start of the policy.
-//! - [`state`]: what a checkpoint holds.
+//! - [`state`]: what a checkpoint holds; [`trained`]: preparing a run's expert and reopening a
+//!   trained run.
 //! - [`run_dir`]: run directories, metrics, summaries, checkpoint files.
 //! - [`plot`]: learning-curve PNGs.
 
@@ -23,3 +24,4 @@ pub mod plot;
 pub mod run;
 pub mod run_dir;
 pub mod state;
+pub mod trained;

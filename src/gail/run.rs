@@ -18,6 +18,7 @@ use super::run_dir::{
 };
 use super::state::ResumeState;
 use crate::envs::{Env, EnvError};
+use crate::policy::Policy;
 use crate::rl::episodes::{
     mean_final_qfi, mean_return, run_episodes, std_return, Episode, EpisodeOptions,
 };
@@ -35,10 +36,10 @@ fn score(cfg: &GailConfig, episodes: &[Episode]) -> f64 {
     }
 }
 
-/// `episodes` evaluation episodes of the current policy, seeded from stream `index` of the
-/// run's seed (disjoint from every training stream).
-pub fn evaluate(gail: &Gail, episodes: usize, index: u64) -> Result<Vec<Episode>> {
-    let cfg = &gail.cfg;
+/// `episodes` evaluation episodes of `policy` on `cfg`'s task, seeded from stream `index` of
+/// the run's seed (disjoint from every training stream; [`streams::FINAL_EVAL`] is the
+/// summary's).
+pub fn evaluate_policy(cfg: &GailConfig, policy: &dyn Policy, episodes: usize, index: u64) -> Result<Vec<Episode>> {
     let make = || crate::tasks::make(&cfg.env);
     let make: &dyn Fn() -> Result<Box<dyn Env>, EnvError> = &make;
     let opts = EpisodeOptions {
@@ -47,7 +48,11 @@ pub fn evaluate(gail: &Gail, episodes: usize, index: u64) -> Result<Vec<Episode>
         deterministic: cfg.eval_deterministic,
         record: false,
     };
-    Ok(run_episodes(make, gail.policy.as_ref(), &opts)?)
+    Ok(run_episodes(make, policy, &opts)?)
+}
+
+fn evaluate(gail: &Gail, episodes: usize, index: u64) -> Result<Vec<Episode>> {
+    evaluate_policy(&gail.cfg, gail.policy.as_ref(), episodes, index)
 }
 
 /// Column values of the gradient norms: `<group>` (mean over the iteration's steps) and
