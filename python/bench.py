@@ -1,0 +1,131 @@
+#!/usr/bin/env python3
+"""Speed of the Python package against its baselines, measured in one session, interleaved.
+
+1. ``Circuit.vjp`` (forward + adjoint VJP) on the CartPole policy circuit (4 qubits,
+   3 variational layers, CZ ring, Z on every qubit) at batch 4096, against
+   ``qgail bench circuit --json`` on the same circuit (its ``forward_vjp_samples_per_s``).
+   Target: Python ≥ 80 % of the binary.
+2. Gymnasium's own ``CartPole-v1`` (``gymnasium.make``, its default wrappers) against
+   ``qgail/CartPole-v1`` (``gymnasium.make`` after ``qgail.gym.register()``): steps/s of
+   one environment, random actions drawn beforehand, reset when an episode ends. Target ≥ 20×.
+3. ``gymnasium.make_vec("CartPole-v1", N, vectorization_mode="sync")`` (SyncVectorEnv)
+   against ``gymnasium.make_vec("qgail/CartPole-v1", N)`` (one native call per step), N = 16
+   copies, steps/s over all copies. Target ≥ 20×.
+
+Every figure is the median of ``--rounds`` measurements; the rounds alternate baseline and
+qgail so that load on a shared machine hits both alike. Use the release build
+(``pip install ./python``) and the release binary (``cargo build --release``)::
+
+    python python/bench.py --qgail-bin target/release/qgail [--threads 2] [--json]
+"""
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import qgail
+import qgail.gym
+
+
+def circuit_python(batch, reps):
+    """Forward+VJP samples/s of Circuit.vjp: median over `reps` timed calls (≥ 50 ms each)."""
+    c = qgail.Circuit({"qubits": 4, "layers": 3, "observables": ["Z0", "Z1", "Z2", "Z3"]})
+    x = np.random.default_rng(1).standard_normal((batch, 4))
+    cot = np.ones((batch, 4))
+    p = c.params
+    c.vjp(p, x, cot)
+    rates = []
+    for _ in range(reps):
+        t0, done = time.perf_counter(), 0
+        while done == 0 or time.perf_counter() - t0 < 0.05:
+            c.vjp(p, x, cot)
+            done += batch
+        rates.append(done / (time.perf_counter() - t0))
+    return statistics.median(rates)
+
+
+def circuit_binary(binary, batch, reps, threads):
+    cmd = [binary, "bench", "circuit", "--qubits", "4", "--layers", "3",
+           "--batch", str(batch), "--reps", str(reps), "--json"]
+    if threads:
+        cmd += ["--threads", str(threads)]
+    out = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
+    return out["forward_vjp_samples_per_s"]
+
+
+def single(env_id, steps, seed=0):
+    env = gym.make(env_id)
+    actions = [int(a) for a in np.random.default_rng(seed).integers(2, size=steps)]
+    env.reset(seed=seed)
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - t0)
+
+
+def vector(env_id, steps, num_envs, seed=0, **kw):
+    envs = gym.make_vec(env_id, num_envs=num_envs, **kw)
+    rows = np.random.default_rng(seed).integers(2, size=(max(steps // num_envs, 1), num_envs))
+    envs.reset(seed=seed)
+    t0 = time.perf_counter()
+    for row in rows:
+        envs.step(row)
+    return len(rows) * num_envs / (time.perf_counter() - t0)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--qgail-bin", default="target/release/qgail")
+    p.add_argument("--rounds", type=int, default=5)
+    p.add_argument("--batch", type=int, default=4096)
+    p.add_argument("--threads", type=int, default=0, help="rayon threads (0: all cores)")
+    p.add_argument("--gym-steps", type=int, default=20_000, help="Gymnasium's steps per measurement")
+    p.add_argument("--qgail-steps", type=int, default=200_000, help="qgail's steps per measurement")
+    p.add_argument("--num-envs", type=int, default=16)
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args()
+    if args.threads:
+        # The extension's rayon pool reads this when it first starts.
+        os.environ["RAYON_NUM_THREADS"] = str(args.threads)
+    qgail.gym.register()
+
+    r = {k: [] for k in ("vjp_python", "vjp_binary", "gym_single", "qgail_single",
+                         "gym_sync", "qgail_vec")}
+    for _ in range(args.rounds):
+        r["vjp_binary"].append(circuit_binary(args.qgail_bin, args.batch, 5, args.threads))
+        r["vjp_python"].append(circuit_python(args.batch, 5))
+        r["gym_single"].append(single("CartPole-v1", args.gym_steps))
+        r["qgail_single"].append(single("qgail/CartPole-v1", args.qgail_steps))
+        r["gym_sync"].append(vector("CartPole-v1", args.gym_steps, args.num_envs,
+                                    vectorization_mode="sync"))
+        r["qgail_vec"].append(vector("qgail/CartPole-v1", args.qgail_steps, args.num_envs))
+    med = {k: statistics.median(v) for k, v in r.items()}
+    ratios = {
+        "vjp_python_over_binary": med["vjp_python"] / med["vjp_binary"],
+        "single_qgail_over_gymnasium": med["qgail_single"] / med["gym_single"],
+        "vec_qgail_over_sync_vector_env": med["qgail_vec"] / med["gym_sync"],
+    }
+    if args.json:
+        print(json.dumps({"medians": med, "ratios": ratios, "rounds": r,
+                          "batch": args.batch, "num_envs": args.num_envs,
+                          "threads": args.threads or os.cpu_count()}))
+        return
+    print(f"medians of {args.rounds} interleaved rounds (rayon threads: {args.threads or 'all'})")
+    print(f"Circuit.vjp, batch {args.batch}:  python {med['vjp_python']:>12.0f} samples/s   "
+          f"qgail bench circuit {med['vjp_binary']:>12.0f}   ratio {ratios['vjp_python_over_binary']:.2f} (target ≥ 0.80)")
+    print(f"CartPole single env:  qgail {med['qgail_single']:>12.0f} steps/s   "
+          f"Gymnasium {med['gym_single']:>10.0f}   ratio {ratios['single_qgail_over_gymnasium']:.1f}× (target ≥ 20×)")
+    print(f"CartPole {args.num_envs} copies:    qgail {med['qgail_vec']:>12.0f} steps/s   "
+          f"SyncVectorEnv {med['gym_sync']:>6.0f}   ratio {ratios['vec_qgail_over_sync_vector_env']:.1f}× (target ≥ 20×)")
+
+
+if __name__ == "__main__":
+    main()

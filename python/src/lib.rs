@@ -1,0 +1,31 @@
+//! `qgail._native`: the compiled core of the `qgail` Python package (PyO3, abi3).
+//!
+//! - [`circuit`]: `Circuit` (values, VJPs, Jacobians, OpenQASM) over numpy arrays;
+//! - [`env`], [`vec_env`]: Rust environments behind the Gymnasium step API;
+//! - [`runs`]: training, trained runs and expert files (the only file that uses the
+//!   training library).
+//!
+//! The Python modules in `qgail/` wrap these into the public API (`docs/python.md`).
+
+use pyo3::prelude::*;
+
+mod arrays;
+mod circuit;
+mod env;
+mod errors;
+mod runs;
+mod vec_env;
+
+#[pymodule]
+#[pyo3(name = "_native")]
+fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<circuit::PyCircuit>()?;
+    m.add_class::<env::NativeEnv>()?;
+    m.add_class::<vec_env::NativeVecEnv>()?;
+    m.add_class::<runs::NativeRun>()?;
+    m.add_function(wrap_pyfunction!(runs::train, m)?)?;
+    m.add_function(wrap_pyfunction!(runs::save_npz, m)?)?;
+    let ids: Vec<&str> = qgail::tasks::ids();
+    m.add("TASK_IDS", ids)?;
+    Ok(())
+}

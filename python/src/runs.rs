@@ -1,0 +1,292 @@
+//! Training, trained runs and expert files: the ONLY file of the extension that calls into
+//! qgail's training library (`qgail::gail`, `qgail::rl`), so a change of that API is ported
+//! here alone. Everything crosses to Python as plain values (JSON text, vectors), which the
+//! Python side (`qgail/runs.py`, `qgail/experts.py`) turns into dicts and arrays.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context as _;
+use candle_core::Device;
+use numpy::{PyArrayDyn, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyAny;
+use qgail::envs::{Action, Space};
+use qgail::gail::config::GailConfig;
+use qgail::gail::evaluate::evaluate;
+use qgail::gail::expert::{ensure_expert, load_expert};
+use qgail::gail::policies::build_policy;
+use qgail::gail::qgail::{load_policy, obs_tensor};
+use qgail::gail::run_dir::{read_metrics, RunDir};
+use qgail::gail::runner::{make_env, train as run_training};
+use qgail::policy::Policy;
+use qgail::rl::demos::{DemoActions, Demonstrations};
+use qgail::rng::stream;
+
+use crate::arrays::{f64_array, slice, to_numpy};
+use crate::errors::{cli_error, guard, value_error};
+
+/// Seed stream of the final evaluation in `gail::runner` (private there: `FINAL_EVAL_STREAM`).
+const FINAL_EVAL_STREAM: u64 = 9999;
+/// Seed stream `cli::train::eval` builds the policy skeleton from (before loading weights).
+const POLICY_STREAM: u64 = 1001;
+
+/// What `qgail train` does for a new run: config (`config`: a preset path, or `None` for
+/// the defaults), `--set` overrides, `--seed`, the expert (recorded if missing), a fresh run
+/// directory under `out_dir`, training. Returns `(summary JSON, run directory)`.
+#[pyfunction]
+#[pyo3(signature = (config, sets, out_dir, seed = None, progress = false))]
+pub fn train(
+    py: Python<'_>,
+    config: Option<PathBuf>,
+    sets: Vec<String>,
+    out_dir: PathBuf,
+    seed: Option<u64>,
+    progress: bool,
+) -> PyResult<(String, String)> {
+    py.detach(|| {
+        guard(|| {
+            let run = || -> anyhow::Result<(String, String)> {
+                let mut cfg = match &config {
+                    Some(p) => GailConfig::load(&p.to_string_lossy(), &sets)?,
+                    None => GailConfig::from_toml_str("", "<defaults>", &sets)?,
+                };
+                if let Some(s) = seed {
+                    cfg.seed = s;
+                }
+                ensure_expert(&cfg, !progress)?;
+                let probe = make_env(&cfg.env)?;
+                let expert = load_expert(
+                    Path::new(&cfg.expert),
+                    &cfg.env,
+                    probe.observation_space().dim(),
+                    &probe.action_space(),
+                    cfg.expert_episodes,
+                    cfg.disc.absorbing,
+                )?;
+                let dir = RunDir::create(&out_dir, &cfg.env, &cfg.algo, cfg.seed)?;
+                dir.write_config(&cfg)?;
+                let summary = run_training(&cfg, expert.pairs, &dir, false, progress)?;
+                Ok((
+                    serde_json::to_string(&summary)?,
+                    dir.path.to_string_lossy().into_owned(),
+                ))
+            };
+            run().map_err(cli_error)
+        })
+    })
+}
+
+/// A trained run loaded from its directory: config, summary, metrics and the policy.
+#[pyclass(module = "qgail._native", name = "NativeRun", frozen)]
+pub struct NativeRun {
+    dir: RunDir,
+    cfg: GailConfig,
+    policy: Box<dyn Policy>,
+    obs_dim: usize,
+    action: Space,
+}
+
+#[pymethods]
+impl NativeRun {
+    /// Open `path` and rebuild its policy from `checkpoint.safetensors`, as `qgail eval`.
+    #[new]
+    fn new(path: PathBuf) -> PyResult<Self> {
+        guard(|| {
+            let load = || -> anyhow::Result<NativeRun> {
+                let dir = RunDir::open(&path)?;
+                let cfg = dir.read_config()?;
+                let (map, _) = dir.load_checkpoint()?;
+                let probe = make_env(&cfg.env)?;
+                let (obs_dim, action) = (probe.observation_space().dim(), probe.action_space());
+                let mut rng = stream(cfg.seed, POLICY_STREAM);
+                let policy = build_policy(&cfg, obs_dim, &action, &mut rng, &Device::Cpu)?;
+                load_policy(policy.as_ref(), &|k| map.get(k).cloned())
+                    .context("loading the policy from the checkpoint")?;
+                Ok(NativeRun {
+                    dir,
+                    cfg,
+                    policy,
+                    obs_dim,
+                    action,
+                })
+            };
+            load().map_err(cli_error)
+        })
+    }
+
+    #[getter]
+    fn path(&self) -> String {
+        self.dir.path.to_string_lossy().into_owned()
+    }
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+    /// The resolved configuration as JSON text.
+    fn config_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.cfg).map_err(value_error)
+    }
+    /// `summary.json` as JSON text.
+    fn summary_json(&self) -> PyResult<String> {
+        let s = self.dir.read_summary().map_err(cli_error)?;
+        serde_json::to_string(&s).map_err(value_error)
+    }
+    /// `metrics.csv`: column names and rows.
+    fn metrics(&self) -> PyResult<(Vec<String>, Vec<Vec<f64>>)> {
+        read_metrics(&self.dir).map_err(cli_error)
+    }
+
+    /// The most likely action for each row of `obs` `[B, obs_dim]`: `[B]` integers for a
+    /// discrete task, `[B, act_dim]` floats for the sensor.
+    fn act<'py>(&self, py: Python<'py>, obs: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let a = f64_array(obs, "obs", 2)?;
+        if a.shape()[1] != self.obs_dim {
+            return Err(value_error(format!(
+                "obs: expected rows of {} values, got shape {:?}",
+                self.obs_dim,
+                a.shape()
+            )));
+        }
+        let (x, b) = (slice(&a)?, a.shape()[0]);
+        let actions = py.detach(|| {
+            guard(|| {
+                let t = obs_tensor(x, self.obs_dim, &Device::Cpu).map_err(value_error)?;
+                let d = self.policy.dist(&t).map_err(value_error)?;
+                d.mode().map_err(value_error)
+            })
+        })?;
+        match &self.action {
+            Space::Discrete { .. } => {
+                let v: Vec<i64> = actions
+                    .iter()
+                    .map(|a| match a {
+                        Action::Discrete(i) => *i as i64,
+                        Action::Continuous(_) => -1,
+                    })
+                    .collect();
+                Ok(to_numpy(py, v, &[b])?.into_any())
+            }
+            Space::Box { low, .. } => {
+                let v: Vec<f64> = actions
+                    .into_iter()
+                    .flat_map(|a| match a {
+                        Action::Continuous(v) => v,
+                        Action::Discrete(i) => vec![i as f64],
+                    })
+                    .collect();
+                Ok(to_numpy(py, v, &[b, low.len()])?.into_any())
+            }
+        }
+    }
+
+    /// The seed and episode count of the run's own final evaluation (`summary.json`).
+    fn final_evaluation(&self) -> (u64, usize, bool) {
+        let seed: u64 = rand::Rng::random(&mut stream(self.cfg.seed, FINAL_EVAL_STREAM));
+        (
+            seed,
+            self.cfg.final_eval_episodes,
+            self.cfg.eval_deterministic,
+        )
+    }
+
+    /// Evaluation on the true reward as in training: `(returns, final QFIs, the reset seed
+    /// of every episode)`. Episode k resets with `stream(seed, k)`'s first draw.
+    #[allow(clippy::type_complexity)]
+    fn evaluate<'py>(
+        &self,
+        py: Python<'py>,
+        episodes: usize,
+        seed: u64,
+        deterministic: bool,
+    ) -> PyResult<(
+        Bound<'py, PyArrayDyn<f64>>,
+        Bound<'py, PyArrayDyn<f64>>,
+        Vec<u64>,
+    )> {
+        let env = self.cfg.env.clone();
+        let ev = py.detach(|| {
+            guard(|| {
+                let make = || make_env(&env);
+                evaluate(self.policy.as_ref(), &make, episodes, seed, deterministic)
+                    .map_err(cli_error)
+            })
+        })?;
+        let seeds = (0..episodes as u64)
+            .map(|k| rand::Rng::random(&mut stream(seed, k)))
+            .collect();
+        let n = ev.returns.len();
+        Ok((
+            to_numpy(py, ev.returns, &[n])?,
+            to_numpy(py, ev.qfis, &[n])?,
+            seeds,
+        ))
+    }
+}
+
+/// `obj` as a flat vector of i64 (any integer array-like).
+fn i64_vec(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<i64>> {
+    let arr = obj
+        .py()
+        .import("numpy")?
+        .call_method1("ascontiguousarray", (obj, "int64"))
+        .map_err(|e| value_error(format!("{name}: expected integers ({e})")))?
+        .cast_into::<numpy::PyArrayDyn<i64>>()
+        .map_err(value_error)?;
+    let ro = numpy::PyArrayMethods::try_readonly(&arr).map_err(value_error)?;
+    Ok(ro.as_array().iter().copied().collect())
+}
+
+/// A 1-D float array as a vector.
+fn f64_vec(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
+    Ok(slice(&f64_array(obj, name, 1)?)?.to_vec())
+}
+
+/// Write expert demonstrations in `qgail expert`'s `.npz` schema (`docs/expert-npz.md`),
+/// validated the same way. `observations` is `[steps, obs_dim]`; `actions` is `[steps]`
+/// integers (`discrete`) or `[steps, act_dim]` floats.
+#[pyfunction]
+#[pyo3(signature = (path, env_id, observations, actions, discrete, rewards, episode_lengths,
+    episode_returns, algo, seed, qfi))]
+#[allow(clippy::too_many_arguments)]
+pub fn save_npz(
+    path: PathBuf,
+    env_id: String,
+    observations: &Bound<'_, PyAny>,
+    actions: &Bound<'_, PyAny>,
+    discrete: bool,
+    rewards: &Bound<'_, PyAny>,
+    episode_lengths: &Bound<'_, PyAny>,
+    episode_returns: &Bound<'_, PyAny>,
+    algo: String,
+    seed: Option<i64>,
+    qfi: Option<&Bound<'_, PyAny>>,
+) -> PyResult<()> {
+    let obs = f64_array(observations, "observations", 2)?;
+    let obs_dim = obs.shape()[1];
+    let actions = if discrete {
+        DemoActions::Discrete(i64_vec(actions, "actions")?)
+    } else {
+        let a = f64_array(actions, "actions", 2)?;
+        DemoActions::Continuous {
+            dim: a.shape()[1],
+            data: slice(&a)?.to_vec(),
+        }
+    };
+    let lengths = i64_vec(episode_lengths, "episode_lengths")?
+        .into_iter()
+        .map(|l| usize::try_from(l).map_err(|_| value_error("`episode_lengths`: negative length")))
+        .collect::<PyResult<Vec<usize>>>()?;
+    let demos = Demonstrations {
+        env_id,
+        algo,
+        seed,
+        obs_dim,
+        observations: slice(&obs)?.to_vec(),
+        actions,
+        rewards: f64_vec(rewards, "rewards")?,
+        episode_lengths: lengths,
+        episode_returns: f64_vec(episode_returns, "episode_returns")?,
+        qfi: qfi.map(|q| f64_vec(q, "qfi")).transpose()?,
+    };
+    guard(|| demos.save(&path).map_err(value_error))
+}
