@@ -24,7 +24,13 @@ import json
 import os
 import statistics
 import subprocess
+import sys
 import time
+
+# Import the installed package, not the source folder beside this script (which has no
+# compiled extension unless `maturin develop` put one there).
+_here = os.path.dirname(os.path.abspath(__file__))
+sys.path = [p for p in sys.path if os.path.abspath(p or ".") != _here]
 
 import gymnasium as gym
 import numpy as np

@@ -6,22 +6,20 @@
 #
 # Knobs (environment):
 #   QGAIL_PY_VENV       the virtualenv (default: python/.venv, git-ignored; reused if present)
-#   QGAIL_PY_PROFILE    cargo profile of the extension (default: dev, see below)
-#   CARGO_TARGET_DIR    build directory (default: the root crate's target/, see below)
+#   QGAIL_PY_PROFILE    cargo profile of the extension (default: pytest, see below)
+#   CARGO_TARGET_DIR    build directory (default: python/target)
 #
-# Build cost: a cold optimised build of the extension compiles all of qgail's dependencies
-# (candle, nalgebra, …), which is most of this script's time. By default it therefore
-# builds in the root crate's target/ with the `dev` profile of python/Cargo.toml, whose
-# settings equal the root's dev/test profiles (dependencies at opt-level 3), and with
-# python/Cargo.lock pinning the root's versions: after `cargo test` at the root (as .ci/run
-# does first) the dependencies are reused and only qgail itself, PyO3 and the extension
-# compile. Set QGAIL_PY_PROFILE=release for the build `pip install ./python` makes.
+# Build cost: the extension links all of qgail's dependencies (candle, nalgebra, …), and
+# compiling them from cold is most of this script's time. The default profile `pytest`
+# (python/Cargo.toml) compiles without optimisation or debug info, the cheapest build;
+# the tests are small enough for the unoptimised simulator. QGAIL_PY_PROFILE=release
+# tests the build `pip install ./python` makes. (Sharing the root's target/ does not pay:
+# the dev-dependencies of the root's `cargo test` and PyO3 turn on different features of
+# shared crates, so cargo recompiles nearly all of them anyway.)
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
-ROOT="$(dirname "$HERE")"
 VENV="${QGAIL_PY_VENV:-$HERE/.venv}"
-PROFILE="${QGAIL_PY_PROFILE:-dev}"
-export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
+PROFILE="${QGAIL_PY_PROFILE:-pytest}"
 PYTHON="${PYTHON:-python3}"
 
 start=$(date +%s)

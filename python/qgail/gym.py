@@ -70,8 +70,9 @@ class Env(NativeEnv, gymnasium.Env):
         self._seeded = False
 
     def reset(self, *, seed=None, options=None):
-        gymnasium.Env.reset(self, seed=seed)
-        if seed is None and not self._seeded:
+        if seed is not None:
+            gymnasium.Env.reset(self, seed=seed)
+        elif not self._seeded:
             seed = int(self.np_random.integers(2**63))
         self._seeded = True
         return self._reset(seed), {}

@@ -47,11 +47,20 @@ pub fn slice<'a>(a: &'a PyReadonlyArrayDyn<'_, f64>) -> PyResult<&'a [f64]> {
     a.as_slice().map_err(value_error)
 }
 
-/// A `Vec` as a numpy array of `shape` (row-major), without copying the data.
-pub fn to_numpy<'py, T: Element>(
+/// Below this many bytes an output is copied into a numpy-owned buffer: cheaper than the
+/// extra Python object that lets numpy own a Rust `Vec`.
+const MOVE_BYTES: usize = 4096;
+
+/// A `Vec` as a numpy array of `shape` (row-major); large data is moved, not copied.
+pub fn to_numpy<'py, T: Element + Copy>(
     py: Python<'py>,
     data: Vec<T>,
     shape: &[usize],
 ) -> PyResult<Bound<'py, PyArrayDyn<T>>> {
-    PyArray1::from_vec(py, data).reshape(shape.to_vec())
+    let flat = if std::mem::size_of_val(data.as_slice()) < MOVE_BYTES {
+        PyArray1::from_slice(py, &data)
+    } else {
+        PyArray1::from_vec(py, data)
+    };
+    flat.reshape(shape.to_vec())
 }

@@ -7,7 +7,7 @@
 
 use std::sync::Mutex;
 
-use numpy::{PyArray1, PyArrayDyn};
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyAny, PyDict, PyTuple};
 use qgail::envs::{self, Action, Env, SetState, Space};
@@ -66,10 +66,20 @@ pub fn float32_obs(id: &str) -> bool {
     envs::CLASSIC_IDS.contains(&id)
 }
 
-/// An observation as a fresh numpy array of the env's dtype.
+/// An observation as a fresh numpy-owned array of the env's dtype (one allocation: for a
+/// handful of values a copy is cheaper than handing numpy a Rust buffer to own).
 pub fn obs_array<'py>(py: Python<'py>, obs: &[f64], f32_obs: bool) -> Bound<'py, PyAny> {
     if f32_obs {
-        PyArray1::from_iter(py, obs.iter().map(|&x| x as f32)).into_any()
+        // SAFETY: the array is fresh, 1-D and C-contiguous, and every element is written
+        // before it is handed to Python.
+        unsafe {
+            let a = PyArray1::<f32>::new(py, [obs.len()], false);
+            let out = a.as_slice_mut().expect("a fresh 1-D array is contiguous");
+            for (o, &x) in out.iter_mut().zip(obs) {
+                *o = x as f32;
+            }
+            a.into_any()
+        }
     } else {
         PyArray1::from_slice(py, obs).into_any()
     }
