@@ -7,7 +7,8 @@
    Target: Python ≥ 80 % of the binary.
 2. Gymnasium's own ``CartPole-v1`` (``gymnasium.make``, its default wrappers) against
    ``qgail/CartPole-v1`` (``gymnasium.make`` after ``qgail.gym.register()``): steps/s of
-   one environment, random actions drawn beforehand, reset when an episode ends. Target ≥ 20×.
+   one environment, random actions drawn beforehand, reset when an episode ends (the
+   workload of ``scripts/bench_gymnasium.py``, imported from there). Target ≥ 20×.
 3. ``gymnasium.make_vec("CartPole-v1", N, vectorization_mode="sync")`` (SyncVectorEnv)
    against ``gymnasium.make_vec("qgail/CartPole-v1", N)`` (one native call per step), N = 16
    copies, steps/s over all copies. Target ≥ 20×.
@@ -20,6 +21,7 @@ qgail so that load on a shared machine hits both alike. Use the release build
 """
 
 import argparse
+import importlib.util
 import json
 import os
 import statistics
@@ -32,7 +34,6 @@ import time
 _here = os.path.dirname(os.path.abspath(__file__))
 sys.path = [p for p in sys.path if os.path.abspath(p or ".") != _here]
 
-import gymnasium as gym
 import numpy as np
 
 import qgail
@@ -65,26 +66,14 @@ def circuit_binary(binary, batch, reps, threads):
     return out["forward_vjp_samples_per_s"]
 
 
-def single(env_id, steps, seed=0):
-    env = gym.make(env_id)
-    actions = [int(a) for a in np.random.default_rng(seed).integers(2, size=steps)]
-    env.reset(seed=seed)
-    t0 = time.perf_counter()
-    for a in actions:
-        _, _, terminated, truncated, _ = env.step(a)
-        if terminated or truncated:
-            env.reset()
-    return steps / (time.perf_counter() - t0)
-
-
-def vector(env_id, steps, num_envs, seed=0, **kw):
-    envs = gym.make_vec(env_id, num_envs=num_envs, **kw)
-    rows = np.random.default_rng(seed).integers(2, size=(max(steps // num_envs, 1), num_envs))
-    envs.reset(seed=seed)
-    t0 = time.perf_counter()
-    for row in rows:
-        envs.step(row)
-    return len(rows) * num_envs / (time.perf_counter() - t0)
+def gymnasium_workload():
+    """The environment workload of scripts/bench_gymnasium.py (the Gymnasium side of
+    `qgail bench env`): `bench_single` and `bench_vec`, reused as they are."""
+    path = os.path.join(os.path.dirname(_here), "scripts", "bench_gymnasium.py")
+    spec = importlib.util.spec_from_file_location("bench_gymnasium", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.bench_single, module.bench_vec
 
 
 def main():
@@ -102,17 +91,18 @@ def main():
         # The extension's rayon pool reads this when it first starts.
         os.environ["RAYON_NUM_THREADS"] = str(args.threads)
     qgail.gym.register()
+    single, vector = gymnasium_workload()
 
     r = {k: [] for k in ("vjp_python", "vjp_binary", "gym_single", "qgail_single",
                          "gym_sync", "qgail_vec")}
     for _ in range(args.rounds):
         r["vjp_binary"].append(circuit_binary(args.qgail_bin, args.batch, 5, args.threads))
         r["vjp_python"].append(circuit_python(args.batch, 5))
-        r["gym_single"].append(single("CartPole-v1", args.gym_steps))
-        r["qgail_single"].append(single("qgail/CartPole-v1", args.qgail_steps))
-        r["gym_sync"].append(vector("CartPole-v1", args.gym_steps, args.num_envs,
-                                    vectorization_mode="sync"))
-        r["qgail_vec"].append(vector("qgail/CartPole-v1", args.qgail_steps, args.num_envs))
+        r["gym_single"].append(single("CartPole-v1", args.gym_steps, 0))
+        r["qgail_single"].append(single("qgail/CartPole-v1", args.qgail_steps, 0))
+        r["gym_sync"].append(vector("CartPole-v1", args.gym_steps, args.num_envs, "sync", 0))
+        # No mode: Gymnasium takes the registered vector entry point, qgail.gym.VecEnv.
+        r["qgail_vec"].append(vector("qgail/CartPole-v1", args.qgail_steps, args.num_envs, None, 0))
     med = {k: statistics.median(v) for k, v in r.items()}
     ratios = {
         "vjp_python_over_binary": med["vjp_python"] / med["vjp_binary"],
