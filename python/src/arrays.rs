@@ -13,6 +13,9 @@ use pyo3::types::PyAny;
 
 use crate::errors::value_error;
 
+/// A float64 numpy array handed to Python.
+pub type F64Array<'py> = Bound<'py, PyArrayDyn<f64>>;
+
 /// `obj` as a read-only C-contiguous float64 array with `ndim` dimensions; the error names
 /// the argument `name`.
 pub fn f64_array<'py>(

@@ -5,13 +5,13 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use numpy::{PyArrayDyn, PyUntypedArrayMethods};
+use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
 use pyo3::types::{PyAny, PyDict};
 use qgail::quantum::spec::CircuitSpec;
 use qgail::quantum::{jacobian, qasm, Circuit, GradMethod};
 
-use crate::arrays::{f64_array, slice, to_numpy};
+use crate::arrays::{f64_array, slice, to_numpy, F64Array};
 use crate::errors::{cli_error, guard, value_error};
 
 /// A built circuit, its spec's parameter values and input rows, and a gradient method.
@@ -185,12 +185,12 @@ impl PyCircuit {
     }
     /// The spec's parameter values (or those drawn with its `params_seed`).
     #[getter]
-    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<F64Array<'py>> {
         to_numpy(py, self.params.clone(), &[self.params.len()])
     }
     /// The spec's input rows `[B, n_inputs]` (B = 0 when it gave none).
     #[getter]
-    fn inputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn inputs<'py>(&self, py: Python<'py>) -> PyResult<F64Array<'py>> {
         to_numpy(
             py,
             self.inputs.clone(),
@@ -205,7 +205,7 @@ impl PyCircuit {
         py: Python<'py>,
         params: Option<&Bound<'py, PyAny>>,
         inputs: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    ) -> PyResult<F64Array<'py>> {
         let p = self.params_of(params)?;
         let (x, b) = self.inputs_of(inputs)?;
         let k = self.circuit.num_outputs();
@@ -229,7 +229,7 @@ impl PyCircuit {
         params: Option<&Bound<'py, PyAny>>,
         inputs: Option<&Bound<'py, PyAny>>,
         cotangent: &Bound<'py, PyAny>,
-    ) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>)> {
+    ) -> PyResult<(F64Array<'py>, F64Array<'py>)> {
         let p = self.params_of(params)?;
         let (x, b) = self.inputs_of(inputs)?;
         let k = self.circuit.num_outputs();
@@ -254,17 +254,12 @@ impl PyCircuit {
     /// Per-sample Jacobians: `(h [B, K], dh/dparams [B, K, P], dh/dinputs [B, K, n_inputs])`.
     /// Shot runs give row i the seed `seed + 2i`, as `qgail circuit eval` does.
     #[pyo3(signature = (params, inputs = None))]
-    #[allow(clippy::type_complexity)]
     fn jacobian<'py>(
         &self,
         py: Python<'py>,
         params: Option<&Bound<'py, PyAny>>,
         inputs: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<(
-        Bound<'py, PyArrayDyn<f64>>,
-        Bound<'py, PyArrayDyn<f64>>,
-        Bound<'py, PyArrayDyn<f64>>,
-    )> {
+    ) -> PyResult<(F64Array<'py>, F64Array<'py>, F64Array<'py>)> {
         let p = self.params_of(params)?;
         let (x, b) = self.inputs_of(inputs)?;
         let c = &*self.circuit;

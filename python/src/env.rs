@@ -102,6 +102,9 @@ pub fn action_of(space: &Space, a: &Bound<'_, PyAny>) -> PyResult<Action> {
     }
 }
 
+/// Gymnasium's `(observation, reward, terminated, truncated, info)`.
+type StepTuple<'py> = (Bound<'py, PyAny>, f64, bool, bool, Bound<'py, PyDict>);
+
 #[pyclass(module = "qgail._native", name = "NativeEnv", subclass, frozen)]
 pub struct NativeEnv {
     inner: Mutex<Inner>,
@@ -163,11 +166,7 @@ impl NativeEnv {
 
     /// Gymnasium's step: `(observation, reward, terminated, truncated, info)`; the sensor's
     /// `info` holds `qfi`, the quantum Fisher information after the step.
-    fn step<'py>(
-        &self,
-        py: Python<'py>,
-        action: &Bound<'py, PyAny>,
-    ) -> PyResult<(Bound<'py, PyAny>, f64, bool, bool, Bound<'py, PyDict>)> {
+    fn step<'py>(&self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<StepTuple<'py>> {
         let a = action_of(&self.action, action)?;
         let s = guard(|| self.lock().env().step(&a).map_err(value_error))?;
         let info = PyDict::new(py);

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
 use candle_core::Device;
-use numpy::{PyArrayDyn, PyUntypedArrayMethods};
+use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
 use pyo3::types::PyAny;
 use qgail::envs::{Action, Space};
@@ -22,7 +22,7 @@ use qgail::policy::Policy;
 use qgail::rl::demos::{DemoActions, Demonstrations};
 use qgail::rng::stream;
 
-use crate::arrays::{f64_array, slice, to_numpy};
+use crate::arrays::{f64_array, slice, to_numpy, F64Array};
 use crate::errors::{cli_error, guard, value_error};
 
 /// Seed stream of the final evaluation in `gail::runner` (private there: `FINAL_EVAL_STREAM`).
@@ -191,18 +191,13 @@ impl NativeRun {
 
     /// Evaluation on the true reward as in training: `(returns, final QFIs, the reset seed
     /// of every episode)`. Episode k resets with `stream(seed, k)`'s first draw.
-    #[allow(clippy::type_complexity)]
     fn evaluate<'py>(
         &self,
         py: Python<'py>,
         episodes: usize,
         seed: u64,
         deterministic: bool,
-    ) -> PyResult<(
-        Bound<'py, PyArrayDyn<f64>>,
-        Bound<'py, PyArrayDyn<f64>>,
-        Vec<u64>,
-    )> {
+    ) -> PyResult<(F64Array<'py>, F64Array<'py>, Vec<u64>)> {
         let env = self.cfg.env.clone();
         let ev = py.detach(|| {
             guard(|| {
