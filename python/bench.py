@@ -2,7 +2,7 @@
 """Speed of the Python package against its baselines, measured in one session, interleaved.
 
 1. ``Circuit.vjp`` (forward + adjoint VJP) on the CartPole policy circuit (4 qubits,
-   3 variational layers, CZ ring, Z on every qubit) at batch 4096, against
+   3 variational layers, CZ ring, observable Z0 Z1 Z2 Z3) at batch 4096, against
    ``qgail bench circuit --json`` on the same circuit (its ``forward_vjp_samples_per_s``).
    Target: Python ≥ 80 % of the binary.
 2. Gymnasium's own ``CartPole-v1`` (``gymnasium.make``, its default wrappers) against
@@ -42,9 +42,10 @@ import qgail.gym
 
 def circuit_python(batch, reps):
     """Forward+VJP samples/s of Circuit.vjp: median over `reps` timed calls (≥ 50 ms each)."""
-    c = qgail.Circuit({"qubits": 4, "layers": 3, "observables": ["Z0", "Z1", "Z2", "Z3"]})
+    # The circuit of `qgail bench circuit` (its `peer_circuit`): one observable, Z on every qubit.
+    c = qgail.Circuit({"qubits": 4, "layers": 3, "observables": ["Z0 Z1 Z2 Z3"]})
     x = np.random.default_rng(1).standard_normal((batch, 4))
-    cot = np.ones((batch, 4))
+    cot = np.ones((batch, 1))
     p = c.params
     c.vjp(p, x, cot)
     rates = []
