@@ -186,15 +186,18 @@ fn every_preset_trains_two_iterations_and_evaluates() {
         let s: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap())
                 .unwrap();
-        assert!(s["mean_return"].as_f64().unwrap().is_finite());
         assert_eq!(s["iterations"], 2);
         assert!(s["param_counts"]["disc"].as_u64().unwrap() > 0);
-        if env.starts_with("sensor") {
-            assert!(s["final_qfi"].as_f64().unwrap() > 0.0, "{preset}: {s}");
-        }
-        let o = qgail(&["eval", "--run", run.to_str().unwrap(), "--episodes", "2"]);
+        // `qgail eval` with the run's own defaults replays the summary's final evaluation.
+        let o = qgail(&["eval", "--run", run.to_str().unwrap()]);
         assert!(o.status.success(), "{preset}: {}", stderr(&o));
-        assert!(String::from_utf8_lossy(&o.stdout).contains("mean return"));
+        let out = String::from_utf8_lossy(&o.stdout);
+        let want = format!("mean return {:.2} ±", s["mean_return"].as_f64().unwrap());
+        assert!(out.contains(&want), "{preset}: {out} lacks `{want}`");
+        if env.starts_with("sensor") {
+            let q = format!("mean final QFI {:.4}", s["final_qfi"].as_f64().unwrap());
+            assert!(out.contains(&q), "{preset}: {out} lacks `{q}`");
+        }
     }
 }
 

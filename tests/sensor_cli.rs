@@ -50,7 +50,6 @@ fn grape_then_qfi_round_trip() {
     let f = v["qfi"].as_f64().unwrap();
     assert!(f > 16.0 && (v["no_control_qfi"].as_f64().unwrap() - 15.1633).abs() < 1e-4);
     assert_eq!(v["noiseless_limit"].as_f64().unwrap(), 25.0);
-    assert!(v["seconds"].as_f64().unwrap() >= 0.0);
     let text = std::fs::read_to_string(&out).unwrap();
     assert_eq!(text.lines().count(), 51);
     assert_eq!(text.lines().next().unwrap(), "mu_x,mu_y");

@@ -11,24 +11,18 @@ use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
 use pyo3::types::PyAny;
 use qgail::envs::{Action, Space};
+use qgail::gail::algorithm::streams;
 use qgail::gail::config::GailConfig;
-use qgail::gail::evaluate::evaluate;
-use qgail::gail::expert::{ensure_expert, load_expert};
-use qgail::gail::policies::build_policy;
-use qgail::gail::qgail::{load_policy, obs_tensor};
+use qgail::gail::run::train as run_training;
 use qgail::gail::run_dir::{read_metrics, RunDir};
-use qgail::gail::runner::{make_env, train as run_training};
+use qgail::gail::trained::{prepare_expert, TrainedRun};
 use qgail::policy::Policy;
 use qgail::rl::demos::{DemoActions, Demonstrations};
+use qgail::rl::episodes::{run_episodes, EpisodeOptions};
 use qgail::rng::stream;
 
 use crate::arrays::{f64_array, slice, to_numpy, F64Array};
 use crate::errors::{cli_error, guard, value_error};
-
-/// Seed stream of the final evaluation in `gail::runner` (private there: `FINAL_EVAL_STREAM`).
-const FINAL_EVAL_STREAM: u64 = 9999;
-/// Seed stream `cli::train::eval` builds the policy skeleton from (before loading weights).
-const POLICY_STREAM: u64 = 1001;
 
 /// What `qgail train` does for a new run: config (`config`: a preset path, or `None` for
 /// the defaults), `--set` overrides, `--seed`, the expert (recorded if missing), a fresh run
@@ -53,19 +47,15 @@ pub fn train(
                 if let Some(s) = seed {
                     cfg.seed = s;
                 }
-                ensure_expert(&cfg, !progress)?;
-                let probe = make_env(&cfg.env)?;
-                let expert = load_expert(
-                    Path::new(&cfg.expert),
-                    &cfg.env,
-                    probe.observation_space().dim(),
-                    &probe.action_space(),
-                    cfg.expert_episodes,
-                    cfg.disc.absorbing,
-                )?;
-                let dir = RunDir::create(&out_dir, &cfg.env, &cfg.algo, cfg.seed)?;
+                let expert = prepare_expert(&cfg, &mut |_, _, _| {})?;
+                let dir = RunDir::create(&out_dir, &cfg.env, cfg.algo.name(), cfg.seed)?;
                 dir.write_config(&cfg)?;
-                let summary = run_training(&cfg, expert.pairs, &dir, false, progress)?;
+                let mut on_row = |r: &qgail::gail::run_dir::MetricsRow| {
+                    if progress {
+                        eprintln!("iteration {}: eval {:.2} train {:.2}", r.iteration, r.eval_return, r.train_return);
+                    }
+                };
+                let summary = run_training(&cfg, expert.pairs, &dir, false, &mut on_row)?;
                 Ok((
                     serde_json::to_string(&summary)?,
                     dir.path.to_string_lossy().into_owned(),
@@ -93,15 +83,9 @@ impl NativeRun {
     fn new(path: PathBuf) -> PyResult<Self> {
         guard(|| {
             let load = || -> anyhow::Result<NativeRun> {
-                let dir = RunDir::open(&path)?;
-                let cfg = dir.read_config()?;
-                let (map, _) = dir.load_checkpoint()?;
-                let probe = make_env(&cfg.env)?;
+                let TrainedRun { dir, cfg, policy, .. } = TrainedRun::open(&path)?;
+                let probe = qgail::tasks::make(&cfg.env)?;
                 let (obs_dim, action) = (probe.observation_space().dim(), probe.action_space());
-                let mut rng = stream(cfg.seed, POLICY_STREAM);
-                let policy = build_policy(&cfg, obs_dim, &action, &mut rng, &Device::Cpu)?;
-                load_policy(policy.as_ref(), &|k| map.get(k).cloned())
-                    .context("loading the policy from the checkpoint")?;
                 Ok(NativeRun {
                     dir,
                     cfg,
@@ -150,7 +134,9 @@ impl NativeRun {
         let (x, b) = (slice(&a)?, a.shape()[0]);
         let actions = py.detach(|| {
             guard(|| {
-                let t = obs_tensor(x, self.obs_dim, &Device::Cpu).map_err(value_error)?;
+                let rows: Vec<f32> = x.iter().map(|&v| v as f32).collect();
+                let t = candle_core::Tensor::from_vec(rows, (b, self.obs_dim), &Device::Cpu)
+                    .map_err(value_error)?;
                 let d = self.policy.dist(&t).map_err(value_error)?;
                 d.mode().map_err(value_error)
             })
@@ -181,7 +167,7 @@ impl NativeRun {
 
     /// The seed and episode count of the run's own final evaluation (`summary.json`).
     fn final_evaluation(&self) -> (u64, usize, bool) {
-        let seed: u64 = rand::Rng::random(&mut stream(self.cfg.seed, FINAL_EVAL_STREAM));
+        let seed: u64 = rand::Rng::random(&mut stream(self.cfg.seed, streams::FINAL_EVAL));
         (
             seed,
             self.cfg.final_eval_episodes,
@@ -201,20 +187,18 @@ impl NativeRun {
         let env = self.cfg.env.clone();
         let ev = py.detach(|| {
             guard(|| {
-                let make = || make_env(&env);
-                evaluate(self.policy.as_ref(), &make, episodes, seed, deterministic)
-                    .map_err(cli_error)
+                let make = || qgail::tasks::make(&env);
+                let opts = EpisodeOptions { episodes, seed, deterministic, record: false };
+                run_episodes(&make, self.policy.as_ref(), &opts).map_err(|e| cli_error(e.into()))
             })
         })?;
         let seeds = (0..episodes as u64)
             .map(|k| rand::Rng::random(&mut stream(seed, k)))
             .collect();
-        let n = ev.returns.len();
-        Ok((
-            to_numpy(py, ev.returns, &[n])?,
-            to_numpy(py, ev.qfis, &[n])?,
-            seeds,
-        ))
+        let n = ev.len();
+        let returns: Vec<f64> = ev.iter().map(|e| e.total_reward()).collect();
+        let qfis: Vec<f64> = ev.iter().map(|e| e.final_qfi().unwrap_or(f64::NAN)).collect();
+        Ok((to_numpy(py, returns, &[n])?, to_numpy(py, qfis, &[n])?, seeds))
     }
 }
 

@@ -7,6 +7,7 @@ use clap::Args;
 
 use super::progress::{bar, reporter};
 use crate::envs::{Action, Space};
+use crate::gail::algorithm::streams;
 use crate::gail::config::GailConfig;
 use crate::gail::run::train;
 use crate::gail::run_dir::RunDir;
@@ -42,12 +43,13 @@ pub struct EvalArgs {
     /// Run directory (holds `config.toml` and `checkpoint.safetensors`).
     #[arg(long = "run", value_name = "DIR")]
     pub run: PathBuf,
-    /// Evaluation episodes.
-    #[arg(long, default_value_t = 100)]
-    pub episodes: usize,
-    /// Seed of the evaluation episodes.
-    #[arg(long, default_value_t = 12345)]
-    pub seed: u64,
+    /// Evaluation episodes (default: the run's `final_eval_episodes`).
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Seed of the evaluation episodes (default: the run's own final-evaluation seed, so
+    /// `qgail eval --run DIR` reproduces `summary.json` exactly).
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Sample actions instead of taking the most likely one.
     #[arg(long)]
     pub stochastic: bool,
@@ -155,12 +157,16 @@ pub fn run(args: TrainArgs) -> Result<()> {
 }
 
 pub fn eval(args: EvalArgs) -> Result<()> {
-    let TrainedRun { cfg, policy, meta, .. } = TrainedRun::open(&args.run)?;
+    let TrainedRun {
+        cfg, policy, meta, ..
+    } = TrainedRun::open(&args.run)?;
     let make = || crate::tasks::make(&cfg.env);
+    let final_seed = rand::Rng::random(&mut crate::rng::stream(cfg.seed, streams::FINAL_EVAL));
+    let episodes = args.episodes.unwrap_or(cfg.final_eval_episodes);
     let opts = EpisodeOptions {
-        episodes: args.episodes,
-        seed: args.seed,
-        deterministic: !args.stochastic,
+        episodes,
+        seed: args.seed.unwrap_or(final_seed),
+        deterministic: cfg.eval_deterministic && !args.stochastic,
         record: args.controls.is_some(),
     };
     let eps = run_episodes(&make, policy.as_ref(), &opts)?;
@@ -178,7 +184,7 @@ pub fn eval(args: EvalArgs) -> Result<()> {
         meta.iteration,
         mean_return(&eps),
         std_return(&eps),
-        args.episodes
+        episodes
     );
     Ok(())
 }

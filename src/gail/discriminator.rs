@@ -324,9 +324,9 @@ mod tests {
             (reward_from_logit(RewardKind::Logit, z) - (0.75f64.ln() - 0.25f64.ln())).abs() < 1e-12
         );
         assert!((reward_from_logit(RewardKind::Log1mD, z) - 0.75f64.ln()).abs() < 1e-12);
-        // Large |z| stays finite.
-        assert!(reward_from_logit(RewardKind::NegLogD, -800.0).is_finite());
-        assert!(reward_from_logit(RewardKind::Log1mD, 800.0).is_finite());
+        // Large |z| neither overflows nor loses the value: softplus(800) = 800.
+        assert_eq!(reward_from_logit(RewardKind::NegLogD, -800.0), 800.0);
+        assert_eq!(reward_from_logit(RewardKind::Log1mD, 800.0), -800.0);
     }
 
     #[test]
@@ -385,7 +385,10 @@ mod tests {
         let last = x.get(64)?.to_vec1::<f32>()?;
         assert_eq!(last, vec![0.0, 0.0, 0.0, 1.0]);
         assert_eq!(p.num_absorbing(), 1);
-        assert!(d.absorbing_reward()?.is_finite());
+        let mut abs = Pairs::new(1, 2);
+        abs.push_absorbing();
+        let z = d.logits(&d.features(&abs)?)?.to_vec1::<f32>()?[0] as f64;
+        assert!((d.absorbing_reward()? as f64 - softplus(-z)).abs() < 1e-6);
         Ok(())
     }
 }

@@ -39,7 +39,12 @@ fn score(cfg: &GailConfig, episodes: &[Episode]) -> f64 {
 /// `episodes` evaluation episodes of `policy` on `cfg`'s task, seeded from stream `index` of
 /// the run's seed (disjoint from every training stream; [`streams::FINAL_EVAL`] is the
 /// summary's).
-pub fn evaluate_policy(cfg: &GailConfig, policy: &dyn Policy, episodes: usize, index: u64) -> Result<Vec<Episode>> {
+pub fn evaluate_policy(
+    cfg: &GailConfig,
+    policy: &dyn Policy,
+    episodes: usize,
+    index: u64,
+) -> Result<Vec<Episode>> {
     let make = || crate::tasks::make(&cfg.env);
     let make: &dyn Fn() -> Result<Box<dyn Env>, EnvError> = &make;
     let opts = EpisodeOptions {

@@ -55,8 +55,9 @@ impl TrainedRun {
             &mut rng,
             &Device::Cpu,
         )?;
-        load_policy(policy.as_ref(), &|k| ckpt.get(k).cloned())
-            .with_context(|| format!("{}: loading the policy from the checkpoint", path.display()))?;
+        load_policy(policy.as_ref(), &|k| ckpt.get(k).cloned()).with_context(|| {
+            format!("{}: loading the policy from the checkpoint", path.display())
+        })?;
         Ok(Self {
             dir,
             cfg,
