@@ -3,6 +3,7 @@
 
 pub mod circuit;
 pub mod env;
+pub mod eval;
 pub mod expert;
 mod progress;
 pub mod sensor;
@@ -34,7 +35,7 @@ pub enum Command {
     /// Train QGAIL or classical GAIL from a preset.
     Train(train::TrainArgs),
     /// Evaluate a trained run's checkpoint.
-    Eval(train::EvalArgs),
+    Eval(eval::EvalArgs),
     /// Benchmarks: simulator and environment throughput.
     #[command(subcommand)]
     Bench(BenchCmd),
@@ -56,7 +57,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sensor(cmd) => sensor::run(cmd),
         Command::Expert(args) => expert::run(args),
         Command::Train(args) => train::run(args),
-        Command::Eval(args) => train::eval(args),
+        Command::Eval(args) => eval::eval(args),
         Command::Bench(BenchCmd::Circuit(args)) => circuit::bench(args),
         Command::Bench(BenchCmd::Env(args)) => env::bench(args),
     }

@@ -1,4 +1,4 @@
-//! `qgail train` (QGAIL or classical GAIL from a preset) and `qgail eval` (a run's checkpoint).
+//! `qgail train`: QGAIL or classical GAIL from a preset.
 
 use std::path::{Path, PathBuf};
 
@@ -6,13 +6,10 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 
 use super::progress::{bar, reporter};
-use crate::envs::{Action, Space};
-use crate::gail::algorithm::streams;
 use crate::gail::config::GailConfig;
 use crate::gail::run::train;
 use crate::gail::run_dir::RunDir;
-use crate::gail::trained::{prepare_expert, TrainedRun};
-use crate::rl::episodes::{mean_final_qfi, mean_return, run_episodes, std_return, EpisodeOptions};
+use crate::gail::trained::prepare_expert;
 
 /// Train QGAIL or classical GAIL.
 #[derive(Debug, Args)]
@@ -32,32 +29,14 @@ pub struct TrainArgs {
     /// Continue the run in this directory from its last checkpoint (its config is reused).
     #[arg(long, value_name = "RUN_DIR")]
     pub resume: Option<PathBuf>,
+    /// Train into exactly this directory instead of a new one under `--out-dir`: a finished
+    /// run of the same config there is reported and left alone, an interrupted one is
+    /// resumed, an empty or missing directory starts the run (`qgail reproduce` uses this).
+    #[arg(long, value_name = "DIR", conflicts_with = "resume")]
+    pub run_dir: Option<PathBuf>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
-}
-
-/// Evaluate a trained run's checkpoint on the true reward.
-#[derive(Debug, Args)]
-pub struct EvalArgs {
-    /// Run directory (holds `config.toml` and `checkpoint.safetensors`).
-    #[arg(long = "run", value_name = "DIR")]
-    pub run: PathBuf,
-    /// Evaluation episodes (default: the run's `final_eval_episodes`).
-    #[arg(long)]
-    pub episodes: Option<usize>,
-    /// Seed of the evaluation episodes (default: the run's own final-evaluation seed, so
-    /// `qgail eval --run DIR` reproduces `summary.json` exactly).
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Sample actions instead of taking the most likely one.
-    #[arg(long)]
-    pub stochastic: bool,
-    /// Continuous-control tasks (the sensor): also write the actions of the first evaluation
-    /// episode to this CSV, one row per step, a column per control.
-    /// `qgail sensor qfi --controls FILE` reads it back, e.g. to compare with GRAPE.
-    #[arg(long, value_name = "CSV")]
-    pub controls: Option<PathBuf>,
 }
 
 pub fn run(args: TrainArgs) -> Result<()> {
@@ -82,7 +61,17 @@ pub fn run(args: TrainArgs) -> Result<()> {
             if let Some(seed) = args.seed {
                 cfg.seed = seed;
             }
-            (cfg, None)
+            match &args.run_dir {
+                Some(dir) => match fixed_run_dir(dir, &cfg)? {
+                    FixedRun::Finished(summary) => {
+                        println!("{}: finished before ({summary})", dir.display());
+                        return Ok(());
+                    }
+                    FixedRun::Resume(run) => (cfg, Some(run)),
+                    FixedRun::Fresh(run) => (cfg, Some(run)),
+                },
+                None => (cfg, None),
+            }
         }
     };
     if existing.is_none() {
@@ -95,7 +84,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         bar.finish_and_clear();
         e
     };
-    let resume = existing.is_some();
+    let resume = existing.as_ref().is_some_and(RunDir::has_checkpoint);
     let run = match existing {
         Some(run) => run,
         None => {
@@ -156,57 +145,42 @@ pub fn run(args: TrainArgs) -> Result<()> {
     Ok(())
 }
 
-pub fn eval(args: EvalArgs) -> Result<()> {
-    let TrainedRun {
-        cfg, policy, meta, ..
-    } = TrainedRun::open(&args.run)?;
-    let make = || crate::tasks::make(&cfg.env);
-    let final_seed = rand::Rng::random(&mut crate::rng::stream(cfg.seed, streams::FINAL_EVAL));
-    let episodes = args.episodes.unwrap_or(cfg.final_eval_episodes);
-    let opts = EpisodeOptions {
-        episodes,
-        seed: args.seed.unwrap_or(final_seed),
-        deterministic: cfg.eval_deterministic && !args.stochastic,
-        record: args.controls.is_some(),
-    };
-    let eps = run_episodes(&make, policy.as_ref(), &opts)?;
-    if let Some(path) = &args.controls {
-        write_controls(&eps[0].actions, &cfg.env, path)?;
-    }
-    let qfi = match mean_final_qfi(&eps) {
-        Some(q) => format!(", mean final QFI {q:.4}"),
-        None => String::new(),
-    };
-    println!(
-        "{} {} (checkpoint at iteration {}): mean return {:.2} ± {:.2} over {} episodes{qfi}",
-        cfg.env,
-        cfg.algo.name(),
-        meta.iteration,
-        mean_return(&eps),
-        std_return(&eps),
-        episodes
-    );
-    Ok(())
+/// What `--run-dir DIR` finds.
+enum FixedRun {
+    /// A finished run of this config (its summary's one-line form).
+    Finished(String),
+    /// An interrupted run of this config with a checkpoint.
+    Resume(RunDir),
+    /// A new run, its config written.
+    Fresh(RunDir),
 }
 
-/// The evaluation's first episode's continuous actions as a controls CSV (`u0,u1,…` header,
-/// one row per step, written by [`crate::sensor::controls::write_controls`]), so
-/// `qgail sensor qfi --controls` replays exactly the evaluated episode.
-fn write_controls(actions: &[Action], env_id: &str, path: &Path) -> Result<()> {
-    let Space::Box { low, .. } = crate::tasks::make(env_id)?.action_space() else {
-        bail!("--controls needs a continuous-action task, but {env_id} has discrete actions");
+/// Look into `dir` for `cfg` (see [`TrainArgs::run_dir`]); another config there is an error.
+fn fixed_run_dir(dir: &Path, cfg: &GailConfig) -> Result<FixedRun> {
+    let run = RunDir {
+        path: dir.to_path_buf(),
     };
-    let header: Vec<String> = (0..low.len()).map(|i| format!("u{i}")).collect();
-    let names: Vec<&str> = header.iter().map(String::as_str).collect();
-    let rows: Vec<Vec<f64>> = actions
-        .iter()
-        .filter_map(|a| match a {
-            Action::Continuous(v) => Some(v.clone()),
-            Action::Discrete(_) => None,
-        })
-        .collect();
-    crate::sensor::controls::write_controls(path, &names, &rows)
-        .with_context(|| format!("writing {}", path.display()))?;
-    eprintln!("controls of one episode -> {}", path.display());
-    Ok(())
+    if run.file(crate::gail::run_dir::CONFIG).is_file() {
+        let old = run.read_config()?;
+        if old != *cfg {
+            bail!(
+                "{} holds a run of another config; remove it or choose another --run-dir",
+                dir.display()
+            );
+        }
+        if let Ok(s) = run.read_summary() {
+            if s.iterations == cfg.iterations || cfg.stop_at_target {
+                return Ok(FixedRun::Finished(format!(
+                    "mean return {:.2}",
+                    s.mean_return
+                )));
+            }
+        }
+        if run.has_checkpoint() {
+            return Ok(FixedRun::Resume(run));
+        }
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    run.write_config(cfg)?;
+    Ok(FixedRun::Fresh(run))
 }
