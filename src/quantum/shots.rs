@@ -23,9 +23,9 @@ use super::QuantumError;
 /// Groups of qubit-wise commuting terms: per group the measurement letter of each qubit
 /// and the (observable, coefficient, string) terms it serves.
 /// A measurement basis (one letter per qubit) and the (observable, coefficient, string) terms it serves.
-type Group = (Vec<char>, Vec<(usize, f64, PauliString)>);
+pub(crate) type Group = (Vec<char>, Vec<(usize, f64, PauliString)>);
 
-fn groups(c: &Circuit) -> Vec<Group> {
+pub(crate) fn groups(c: &Circuit) -> Vec<Group> {
     let n = c.num_qubits();
     let mut gs: Vec<Group> = Vec::new();
     for (k, o) in c.observables().iter().enumerate() {
