@@ -16,6 +16,7 @@ pub mod cli;
 pub mod envs;
 pub mod gail;
 pub mod nn;
+pub mod noise;
 pub mod policy;
 pub mod quantum;
 pub mod rl;
