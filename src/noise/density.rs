@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use super::channels::{damp, depolarize};
 use super::sample::{basis_gates, cdf, draw_shot, readout_factor};
 use super::stats::Stats;
-use super::{bound_gates, row, Estimate, NoiseError, NoiseModel, Simulation};
+use super::{bound_gates, Estimate, Job, NoiseError, NoiseModel};
 use crate::quantum::gates::{Axis, Gate};
 use crate::quantum::observable::PauliString;
 use crate::quantum::state::apply_gate;
@@ -175,20 +175,14 @@ type Row = (Vec<f64>, Vec<f64>);
 
 /// [`super::estimate`] by the density matrix: rows in parallel, one matrix each; shots of
 /// row i draw from `crate::rng::stream(seed, i)`.
-pub(crate) fn run(
-    c: &Circuit,
-    params: &[f64],
-    inputs: &[f64],
-    batch: usize,
-    model: &NoiseModel,
-    sim: &Simulation,
-) -> Result<Estimate, NoiseError> {
+pub(crate) fn run(job: &Job) -> Result<Estimate, NoiseError> {
+    let (c, model, sim) = (job.c, job.model, job.sim);
     check_size(c.num_qubits())?;
     let k = c.num_outputs();
-    let rows: Result<Vec<Row>, NoiseError> = (0..batch)
+    let rows: Result<Vec<Row>, NoiseError> = (0..job.batch)
         .into_par_iter()
         .map(|i| {
-            let rho = simulate(c, params, row(c, inputs, i), model)?;
+            let rho = simulate(c, job.params, job.row(i), model)?;
             let (mut h, mut err) = (vec![0.0; k], vec![0.0; k]);
             match sim.shots() {
                 None => observe(c, &rho, model.readout(), &mut h),

@@ -76,9 +76,17 @@ pub fn estimate(
         }
         .into());
     }
+    let job = Job {
+        c: circuit,
+        params,
+        inputs,
+        batch,
+        model,
+        sim,
+    };
     match sim.method() {
-        Method::DensityMatrix => density::run(circuit, params, inputs, batch, model, sim),
-        Method::Trajectories(t) => trajectory::run(circuit, params, inputs, batch, model, t, sim),
+        Method::DensityMatrix => density::run(&job),
+        Method::Trajectories(t) => trajectory::run(&job, t),
     }
 }
 
@@ -94,10 +102,22 @@ pub fn expectations(
     Ok(estimate(circuit, params, inputs, batch, model, sim)?.values)
 }
 
-/// Row `i` of the inputs (empty when the circuit reads none).
-pub(crate) fn row<'a>(c: &Circuit, inputs: &'a [f64], i: usize) -> &'a [f64] {
-    let ni = c.num_inputs();
-    &inputs[i * ni..(i + 1) * ni]
+/// One checked call of [`estimate`], as the simulators receive it.
+pub(crate) struct Job<'a> {
+    pub c: &'a Circuit,
+    pub params: &'a [f64],
+    pub inputs: &'a [f64],
+    pub batch: usize,
+    pub model: &'a NoiseModel,
+    pub sim: &'a Simulation,
+}
+
+impl Job<'_> {
+    /// Row `i` of the inputs (empty when the circuit reads none).
+    pub fn row(&self, i: usize) -> &[f64] {
+        let ni = self.c.num_inputs();
+        &self.inputs[i * ni..(i + 1) * ni]
+    }
 }
 
 /// The gate list with every angle evaluated for `params` and one row `x`.

@@ -16,10 +16,9 @@ use rayon::prelude::*;
 
 use super::sample::{basis_gates, cdf, draw_shot, readout_factor};
 use super::stats::Stats;
-use super::{bound_gates, row, Estimate, NoiseError, NoiseModel, Simulation};
+use super::{bound_gates, Estimate, Job, NoiseError, NoiseModel};
 use crate::quantum::gates::{apply_1q, pauli_x, Gate, M2};
 use crate::quantum::state::apply_gate;
-use crate::quantum::Circuit;
 
 /// Trajectories per rayon task (and per random stream).
 pub const CHUNK: u64 = 64;
@@ -101,15 +100,8 @@ fn shots_of(t: u64, t_eff: u64, shots: u64) -> u64 {
 }
 
 /// [`super::estimate`] by trajectories: (row, chunk) tasks in parallel.
-pub(crate) fn run(
-    c: &Circuit,
-    params: &[f64],
-    inputs: &[f64],
-    batch: usize,
-    model: &NoiseModel,
-    count: u64,
-    sim: &Simulation,
-) -> Result<Estimate, NoiseError> {
+pub(crate) fn run(job: &Job, count: u64) -> Result<Estimate, NoiseError> {
+    let (c, model, sim, batch) = (job.c, job.model, job.sim, job.batch);
     let (n, k) = (c.num_qubits(), c.num_outputs());
     let t_eff = sim.shots().map_or(count, |s| count.min(s));
     let chunks = t_eff.div_ceil(CHUNK);
@@ -118,7 +110,7 @@ pub(crate) fn run(
         .into_par_iter()
         .map(|j| {
             let (i, ch) = (j / chunks, j % chunks);
-            let gates = bound_gates(c, params, row(c, inputs, i as usize));
+            let gates = bound_gates(c, job.params, job.row(i as usize));
             let mut rng = crate::rng::stream(sim.seed(), j);
             let mut psi = vec![C64::new(0.0, 0.0); 1 << n];
             let (mut phi, mut cdfs) = (Vec::new(), vec![Vec::new(); groups.len()]);
