@@ -130,7 +130,10 @@ mod tests {
     #[test]
     fn evaluates_with_precedence_and_signs() {
         let pi = std::f64::consts::PI;
-        assert_eq!(expr_value("2*(pi/4) - -1e-1").unwrap(), 2.0 * (pi / 4.0) + 0.1);
+        assert_eq!(
+            expr_value("2*(pi/4) - -1e-1").unwrap(),
+            2.0 * (pi / 4.0) + 0.1
+        );
         assert_eq!(expr_value(" -pi/2 ").unwrap(), -pi / 2.0);
         assert_eq!(expr_value("1 + 2 * 3").unwrap(), 7.0);
         assert_eq!(expr_value("6.5E+1").unwrap(), 65.0);
