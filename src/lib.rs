@@ -4,6 +4,8 @@
 //! - [`quantum`]: batched state-vector simulator, adjoint and parameter-shift gradients,
 //!   the paper's ansatz (eq 1–5) and its candle op. Knows nothing of RL.
 //! - [`envs`]: Gymnasium-exact classic-control environments behind the [`envs::Env`] trait.
+//! - [`noise`]: noise models for the policy circuit (depolarizing, amplitude damping, readout
+//!   flips): exact density matrices and Monte-Carlo trajectories, with finite shots.
 //! - [`sensor`]: Lindblad dynamics, exact QFI (eq 25–37), GRAPE and the sensor environment.
 //! - [`policy`]: the [`policy::Policy`] trait, action distributions (eq 6–7, 19–20) and
 //!   the classical and quantum policies.
@@ -19,6 +21,7 @@ pub mod cli;
 pub mod envs;
 pub mod gail;
 pub mod nn;
+pub mod noise;
 pub mod overrides;
 pub mod policy;
 pub mod quantum;
