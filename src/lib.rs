@@ -13,6 +13,7 @@
 //! - [`rl`]: PPO (once), DQN, parallel-worker PPO, evaluation episodes, experts and their
 //!   demonstrations.
 //! - [`gail`]: QGAIL and classical GAIL (Algorithm 1).
+//! - [`reproduce`]: the paper's figures and claims from one command (plan, executor, collect).
 //! - [`tasks`]: the one registry of environments (classic control and the sensor).
 //! - [`overrides`]: config files and `--set` overrides for every command.
 //! - [`cli`]: the `qgail` command line (parses, calls the library, prints; nothing imports it).
@@ -25,6 +26,7 @@ pub mod noise;
 pub mod overrides;
 pub mod policy;
 pub mod quantum;
+pub mod reproduce;
 pub mod rl;
 pub mod rng;
 pub mod sensor;

@@ -3,9 +3,8 @@
 //! here alone. Everything crosses to Python as plain values (JSON text, vectors), which the
 //! Python side (`qgail/runs.py`, `qgail/experts.py`) turns into dicts and arrays.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::Context as _;
 use candle_core::Device;
 use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;

@@ -6,6 +6,7 @@ pub mod env;
 pub mod eval;
 pub mod expert;
 mod progress;
+pub mod reproduce;
 pub mod sensor;
 pub mod train;
 
@@ -36,6 +37,10 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Evaluate a trained run's checkpoint.
     Eval(eval::EvalArgs),
+    /// Reproduce the paper's figures 3–5 and its claims (results.md) under a fixed protocol.
+    Reproduce(reproduce::ReproduceArgs),
+    /// Print figure 5's table: policy parameters of QGAIL and GAIL per task.
+    Params(reproduce::ParamsArgs),
     /// Benchmarks: simulator and environment throughput.
     #[command(subcommand)]
     Bench(BenchCmd),
@@ -58,6 +63,11 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Expert(args) => expert::run(args),
         Command::Train(args) => train::run(args),
         Command::Eval(args) => eval::eval(args),
+        Command::Reproduce(args) => {
+            let command = std::env::args().collect::<Vec<_>>().join(" ");
+            reproduce::run(args, command)
+        }
+        Command::Params(args) => reproduce::params(args),
         Command::Bench(BenchCmd::Circuit(args)) => circuit::bench(args),
         Command::Bench(BenchCmd::Env(args)) => env::bench(args),
     }

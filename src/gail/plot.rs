@@ -13,7 +13,8 @@ use plotters::style::FontStyle;
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
 
-fn register_font() {
+/// Register the embedded font once (every plotting module calls this first).
+pub fn register_font() {
     REGISTER.call_once(|| {
         // The font is embedded at compile time; failure would be a build defect.
         plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)

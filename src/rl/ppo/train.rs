@@ -50,6 +50,9 @@ pub struct PpoTrainConfig {
     /// Stop training once an evaluation's mean return reaches `target_return`.
     pub stop_at_target: bool,
     pub target_return: f64,
+    /// Return the policy of the best evaluation instead of the last one (an expert may be
+    /// chosen on the true return, as rl-baselines3-zoo's evaluation callback does).
+    pub keep_best: bool,
 }
 
 impl Default for PpoTrainConfig {
@@ -86,12 +89,14 @@ impl PpoTrainConfig {
             eval_episodes: 50,
             stop_at_target: true,
             target_return: 500.0,
+            keep_best: true,
         }
     }
 
     /// rl-baselines3-zoo's Acrobot-v1 settings (16 envs × 256 steps, 4 epochs, λ 0.94,
     /// γ 0.99, lr 3e-4) without observation normalisation, stopping once 50 deterministic
-    /// evaluation episodes average −80.
+    /// evaluation episodes average −75 (else keeping the best evaluated policy of the 1M
+    /// steps): the policy that first averaged −80 recorded −86.5 over 100 other episodes.
     pub fn acrobot() -> Self {
         Self {
             num_envs: 16,
@@ -108,7 +113,7 @@ impl PpoTrainConfig {
                 ..PpoConfig::default()
             },
             eval_every: 5,
-            target_return: -80.0,
+            target_return: -75.0,
             ..Self::cartpole()
         }
     }
@@ -229,6 +234,7 @@ pub fn train(
     let mut update_rng = stream(seed, 2 << 32);
     let iterations = (cfg.total_timesteps / (cfg.num_envs * cfg.num_steps) as u64) as usize;
     let mut reached_target = None;
+    let mut best: Option<(f64, MlpPolicy)> = None;
     for iteration in 1..=iterations {
         let frac = 1.0 - (iteration - 1) as f64 / iterations as f64;
         if cfg.anneal_lr {
@@ -282,6 +288,9 @@ pub fn train(
             eval_return,
             stats,
         });
+        if cfg.keep_best && eval_return > best.as_ref().map_or(f64::NEG_INFINITY, |b| b.0) {
+            best = Some((eval_return, policy.deep_copy()?));
+        }
         if eval_return >= cfg.target_return && reached_target.is_none() {
             reached_target = Some((collector.env_steps(), wall_seconds));
             if cfg.stop_at_target {
@@ -290,7 +299,7 @@ pub fn train(
         }
     }
     Ok(PpoOutcome {
-        policy,
+        policy: best.map_or(policy, |b| b.1),
         critic,
         env_steps: collector.env_steps(),
         wall_seconds: start.elapsed().as_secs_f64(),

@@ -1,0 +1,121 @@
+//! Reading a plan's finished runs back from their directories, wherever they were made: a
+//! job's run is `<root>/runs/<id>` or `<root>/<id>` under any of the given roots.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Result};
+
+use super::plan::Job;
+use crate::gail::config::GailConfig;
+use crate::gail::run_dir::{read_metrics, RunDir, Summary};
+
+/// One finished run, as the figures need it.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    pub dir: PathBuf,
+    pub config: GailConfig,
+    pub summary: Summary,
+    /// Evaluated iterations: `(iteration, env_steps, mean evaluation return, QFI)` (QFI NaN
+    /// for the classic tasks).
+    pub evals: Vec<(usize, f64, f64, f64)>,
+}
+
+impl RunResult {
+    /// The figure of merit of the final evaluation: the final QFI on the sensor, else the
+    /// mean return (100 episodes).
+    pub fn score(&self) -> f64 {
+        match self.summary.final_qfi {
+            Some(q) if self.config.is_sensor() => q,
+            _ => self.summary.mean_return,
+        }
+    }
+}
+
+/// The finished runs of a plan, and the ids of the jobs that have none.
+#[derive(Clone, Debug, Default)]
+pub struct Results {
+    pub runs: BTreeMap<String, RunResult>,
+    pub missing: Vec<String>,
+}
+
+impl Results {
+    /// The runs of `variant` (a job id without its seed), ordered by seed.
+    pub fn of<'a>(&'a self, jobs: &'a [Job], preset: &str, name: &str) -> Vec<&'a RunResult> {
+        let mut v: Vec<(u64, &RunResult)> = jobs
+            .iter()
+            .filter(|j| j.variant.preset == preset && j.variant.name == name)
+            .filter_map(|j| self.runs.get(&j.id).map(|r| (j.seed, r)))
+            .collect();
+        v.sort_by_key(|(s, _)| *s);
+        v.into_iter().map(|(_, r)| r).collect()
+    }
+}
+
+fn load(dir: &Path) -> Result<RunResult> {
+    let run = RunDir::open(dir)?;
+    let config = run.read_config()?;
+    let summary = run.read_summary()?;
+    let (names, rows) = read_metrics(&run)?;
+    let col = |n: &str| names.iter().position(|x| x == n);
+    let (Some(it), Some(steps), Some(ev), Some(q)) = (
+        col("iteration"),
+        col("env_steps"),
+        col("eval_return"),
+        col("qfi"),
+    ) else {
+        bail!("{}: metrics.csv lacks the expected columns", dir.display());
+    };
+    let evals = rows
+        .iter()
+        .filter(|r| r[ev].is_finite())
+        .map(|r| (r[it] as usize, r[steps], r[ev], r[q]))
+        .collect();
+    Ok(RunResult {
+        dir: dir.to_path_buf(),
+        config,
+        summary,
+        evals,
+    })
+}
+
+/// Find and read every job's run under `roots`.
+pub fn collect(jobs: &[Job], roots: &[PathBuf]) -> Results {
+    let mut out = Results::default();
+    for job in jobs {
+        let found = roots
+            .iter()
+            .flat_map(|r| [r.join("runs").join(&job.id), r.join(&job.id)])
+            .find(|d| d.join(crate::gail::run_dir::SUMMARY).is_file());
+        match found.map(|d| load(&d)) {
+            Some(Ok(r)) => {
+                out.runs.insert(job.id.clone(), r);
+            }
+            _ => out.missing.push(job.id.clone()),
+        }
+    }
+    out
+}
+
+/// Per evaluated iteration over several runs of one variant: `(env_steps, mean, std)` of
+/// `pick(eval)`, using the iterations every run evaluated.
+pub fn band(
+    runs: &[&RunResult],
+    pick: impl Fn(&(usize, f64, f64, f64)) -> f64,
+) -> Vec<(f64, f64, f64)> {
+    let Some(first) = runs.first() else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for e in &first.evals {
+        let vals: Vec<f64> = runs
+            .iter()
+            .filter_map(|r| r.evals.iter().find(|x| x.0 == e.0).map(&pick))
+            .filter(|v| v.is_finite())
+            .collect();
+        if vals.len() == runs.len() {
+            out.push((e.1, super::stats::mean(&vals), super::stats::std(&vals)));
+        }
+    }
+    out
+}

@@ -1,0 +1,144 @@
+//! `qgail reproduce`: the paper's figures 3–5 and a table of its claims (`results.md`) from
+//! one command, under the protocol of `docs/reproduce.md` — fixed budgets, reporting seeds
+//! that choose nothing, statistics over seeds with confidence intervals.
+//!
+//! A study is a [`plan`] of independent `qgail train` jobs, run by the local [`executor`]
+//! (a pool of processes; finished jobs are reused and interrupted ones resumed), read back
+//! by [`collect`] from wherever the runs were made, and drawn by [`figures`] and [`claims`].
+
+pub mod charts;
+pub mod claims;
+pub mod collect;
+pub mod executor;
+pub mod figures;
+pub mod plan;
+pub mod references;
+pub mod stats;
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+
+use collect::collect;
+use executor::{LocalExecutor, Outcome};
+use plan::{jobs, Figure, Job, PlanOptions};
+
+/// What `qgail reproduce` was asked to do.
+#[derive(Clone, Debug)]
+pub struct Options {
+    pub figure: Figure,
+    pub plan: PlanOptions,
+    /// The study's folder: `runs/`, `logs/`, `figures/`, `results.md`.
+    pub out: PathBuf,
+    /// Processes at once.
+    pub jobs: usize,
+    /// Draw from these folders' runs instead of training.
+    pub collect: Vec<PathBuf>,
+    /// The `qgail` binary for the jobs.
+    pub exe: PathBuf,
+    /// The command line, for the figures' provenance.
+    pub command: String,
+}
+
+/// What a study did.
+#[derive(Clone, Debug, Default)]
+pub struct Report {
+    pub trained: usize,
+    pub reused: usize,
+    pub failed: Vec<(String, String)>,
+    pub missing: Vec<String>,
+    pub wall_seconds: f64,
+    /// CPU seconds of the jobs trained now (sum of their wall times at one thread each).
+    pub job_seconds: f64,
+    pub written: Vec<PathBuf>,
+}
+
+/// The plan of `opts` as `(jobs, shell command lines)`.
+pub fn plan_lines(opts: &Options) -> Result<(Vec<Job>, Vec<String>)> {
+    let jobs = jobs(&[opts.figure], &opts.plan)?;
+    let exe = opts.exe.display().to_string();
+    let lines = jobs
+        .iter()
+        .map(|j| j.command_line(&exe, &opts.plan.configs, &opts.out))
+        .collect();
+    Ok((jobs, lines))
+}
+
+/// Run (or collect) the study and write its figures and `results.md`.
+pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<Report> {
+    let t0 = Instant::now();
+    let figures = opts.figure.expand();
+    let (jobs, _) = plan_lines(opts)?;
+    let mut report = Report::default();
+    let roots = if opts.collect.is_empty() {
+        let exec = LocalExecutor {
+            exe: opts.exe.clone(),
+            configs: opts.plan.configs.clone(),
+            out: opts.out.clone(),
+            jobs: opts.jobs,
+        };
+        for (job, outcome) in exec.run(&jobs, progress)? {
+            match outcome {
+                Outcome::Reused => report.reused += 1,
+                Outcome::Trained(s) => {
+                    report.trained += 1;
+                    report.job_seconds += s;
+                }
+                Outcome::Failed(why) => report.failed.push((job.id, why)),
+            }
+        }
+        vec![opts.out.clone()]
+    } else {
+        opts.collect.clone()
+    };
+    let res = collect(&jobs, &roots);
+    report.missing = res.missing.clone();
+    let dir = opts.out.join("figures");
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let (cfgs, seeds, quick) = (&opts.plan.configs, &opts.plan.seeds, opts.plan.quick);
+    for f in &figures {
+        let path = match f {
+            Figure::Fig3 => {
+                let p = dir.join("fig3.png");
+                figures::fig3(&p, &jobs, &res, cfgs, seeds, quick)?;
+                p
+            }
+            Figure::Fig4 => {
+                let p = dir.join("fig4.png");
+                figures::fig4(&p, &jobs, &res, cfgs, &opts.out, seeds, quick)?;
+                p
+            }
+            Figure::Fig5 => {
+                let p = dir.join("fig5.png");
+                figures::fig5(&p, cfgs)?;
+                p
+            }
+            Figure::Claims => {
+                let c = claims::claims(&jobs, &res, cfgs, &opts.out)?;
+                let p = opts.out.join("results.md");
+                let text = claims::markdown(&c, &opts.command, seeds, &res.missing, quick);
+                std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))?;
+                p
+            }
+            Figure::All => continue,
+        };
+        report.written.push(path);
+    }
+    report.wall_seconds = t0.elapsed().as_secs_f64();
+    if !report.failed.is_empty() {
+        let list: Vec<String> = report
+            .failed
+            .iter()
+            .map(|(id, why)| format!("{id} ({why})"))
+            .collect();
+        bail!(
+            "{} of {} jobs failed (logs in {}): {}",
+            report.failed.len(),
+            jobs.len(),
+            opts.out.join("logs").display(),
+            list.join("; ")
+        );
+    }
+    Ok(report)
+}

@@ -1,0 +1,354 @@
+//! The study as a list of independent training jobs (`qgail train` command lines), one per
+//! (variant of a preset, seed). A job's id names its run directory, so the same plan finds
+//! its runs again wherever they were made (`--collect`).
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+
+use crate::gail::config::GailConfig;
+
+/// A figure or table of the study.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum)]
+pub enum Figure {
+    /// Figure 3: classic control, QGAIL vs GAIL (a–c) and the layer sweeps (d–f).
+    Fig3,
+    /// Figure 4: the quantum sensor, QFI per iteration and the controls.
+    Fig4,
+    /// Figure 5: parameter counts against observation dimension (no training).
+    Fig5,
+    /// `results.md`: every claim of the results section, with the controls it needs.
+    Claims,
+    /// Everything above.
+    All,
+}
+
+impl Figure {
+    /// The figures `self` stands for.
+    pub fn expand(self) -> Vec<Figure> {
+        match self {
+            Figure::All => vec![Figure::Fig3, Figure::Fig4, Figure::Fig5, Figure::Claims],
+            f => vec![f],
+        }
+    }
+}
+
+/// The tasks of the study and their presets (`configs/<stem>_qgail.toml`, `…_gail.toml`).
+pub const CLASSIC: [&str; 3] = ["cartpole", "mountaincar", "acrobot"];
+pub const SENSORS: [&str; 2] = ["sensor_dephasing", "sensor_emission"];
+
+/// One configuration the study trains: a preset and the overrides that make the variant.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Variant {
+    /// Preset stem, e.g. `cartpole_qgail`.
+    pub preset: String,
+    /// Short name of the change (`preset` for the preset itself), part of the job id.
+    pub name: String,
+    pub sets: Vec<String>,
+}
+
+impl Variant {
+    pub fn preset(preset: &str) -> Self {
+        Self {
+            preset: preset.to_string(),
+            name: "preset".into(),
+            sets: Vec::new(),
+        }
+    }
+    /// The id of this variant's run on `seed`.
+    pub fn job_id(&self, seed: u64) -> String {
+        format!("{}__{}__s{seed}", self.preset, self.name)
+    }
+}
+
+/// One training run.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Job {
+    pub id: String,
+    pub variant: Variant,
+    pub seed: u64,
+}
+
+/// Where the plan reads presets and how long quick jobs run.
+#[derive(Clone, Debug)]
+pub struct PlanOptions {
+    /// The folder of the preset files.
+    pub configs: std::path::PathBuf,
+    pub seeds: Vec<u64>,
+    /// Fewer iterations and a smaller sweep (`--quick`).
+    pub quick: bool,
+    /// Override every job's iterations (the test suite's smoke run).
+    pub iterations: Option<usize>,
+}
+
+/// The preset `stem` as it resolves (for its layers, λ and sizes).
+pub fn load_preset(configs: &Path, stem: &str) -> Result<GailConfig> {
+    let path = configs.join(format!("{stem}.toml"));
+    GailConfig::load(&path.to_string_lossy(), &[]).with_context(|| format!("preset {stem}"))
+}
+
+/// Iterations of a quick job: a tenth of the preset's budget, at least 2.
+fn quick_iterations(cfg: &GailConfig) -> usize {
+    (cfg.iterations / 10).max(2)
+}
+
+/// The layer sweep of figure 3(d–f) for a classic task: L ∈ 1..=5 (1 and 2 when quick), λ
+/// trained and fixed. L = 1 needs the encode-first convention (the paper's convention has no
+/// encoding layer with one variational layer); the preset's own (L, λ) is the preset variant.
+fn sweep(cfg: &GailConfig, stem: &str, quick: bool) -> Vec<Variant> {
+    let preset = format!("{stem}_qgail");
+    let layers: Vec<usize> = if quick { vec![1, 2] } else { (1..=5).collect() };
+    let mut out = Vec::new();
+    for l in layers {
+        for trained in [true, false] {
+            if l == cfg.policy.layers && trained == cfg.policy.train_scaling {
+                out.push(Variant::preset(&preset));
+                continue;
+            }
+            let mut sets = vec![
+                format!("policy.layers={l}"),
+                format!("policy.train_scaling={trained}"),
+            ];
+            if l == 1 {
+                sets.push("policy.convention=encode-first".into());
+            }
+            let lam = if trained { "trained" } else { "fixed" };
+            out.push(Variant {
+                preset: preset.clone(),
+                name: format!("L{l}-{lam}"),
+                sets,
+            });
+        }
+    }
+    out
+}
+
+/// Figure 5's hidden width for a task (one hidden layer: 32, 64, 64, 128 for observation
+/// dimensions 2, 4, 6, 8 — MountainCar, CartPole, Acrobot, the sensor).
+pub fn fig5_width(obs_dim: usize) -> usize {
+    match obs_dim {
+        0..=2 => 32,
+        3..=6 => 64,
+        _ => 128,
+    }
+}
+
+/// The one-hidden-layer width whose MLP policy has about `params` parameters:
+/// (obs + 1)·w + (w + 1)·act ≈ params.
+pub fn matched_width(params: usize, obs_dim: usize, act_dim: usize) -> usize {
+    let w = (params as f64 - act_dim as f64) / (obs_dim + 1 + act_dim) as f64;
+    w.round().max(1.0) as usize
+}
+
+/// The parameter-count controls of a task (claims): classical GAIL with figure 5's small MLP
+/// and with a parameter-matched MLP.
+fn controls(configs: &Path, stem: &str) -> Result<Vec<Variant>> {
+    let q = load_preset(configs, &format!("{stem}_qgail"))?;
+    let probe = crate::tasks::make(&q.env)?;
+    let (obs, act) = (probe.observation_space().dim(), probe.action_space().dim());
+    let space = probe.action_space();
+    let policy = crate::gail::build::build_policy(
+        &q,
+        obs,
+        &space,
+        &mut crate::rng::rng(0),
+        &candle_core::Device::Cpu,
+    )?;
+    let matched = matched_width(policy.num_params(), obs, act);
+    let preset = format!("{stem}_gail");
+    Ok(vec![
+        Variant {
+            preset: preset.clone(),
+            name: format!("mlp{}", fig5_width(obs)),
+            sets: vec![format!("policy.hidden=[{}]", fig5_width(obs))],
+        },
+        Variant {
+            preset,
+            name: format!("matched{matched}"),
+            sets: vec![format!("policy.hidden=[{matched}]")],
+        },
+    ])
+}
+
+/// Every variant the figures need (deduplicated).
+pub fn variants(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Variant>> {
+    let mut set = BTreeSet::new();
+    for f in figures.iter().flat_map(|f| f.expand()) {
+        match f {
+            Figure::Fig3 => {
+                for stem in CLASSIC {
+                    set.insert(Variant::preset(&format!("{stem}_qgail")));
+                    set.insert(Variant::preset(&format!("{stem}_gail")));
+                    let cfg = load_preset(&opts.configs, &format!("{stem}_qgail"))?;
+                    set.extend(sweep(&cfg, stem, opts.quick));
+                }
+            }
+            Figure::Fig4 => {
+                for stem in SENSORS {
+                    set.insert(Variant::preset(&format!("{stem}_qgail")));
+                    set.insert(Variant::preset(&format!("{stem}_gail")));
+                }
+            }
+            Figure::Claims => {
+                let mut sub = variants(&[Figure::Fig3, Figure::Fig4], opts)?;
+                for stem in CLASSIC.iter().chain(SENSORS.iter()) {
+                    sub.extend(controls(&opts.configs, stem)?);
+                }
+                set.extend(sub);
+            }
+            Figure::Fig5 | Figure::All => {}
+        }
+    }
+    Ok(set.into_iter().collect())
+}
+
+/// The jobs: every variant on every seed, quick ones shortened.
+pub fn jobs(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Job>> {
+    let mut out = Vec::new();
+    for v in variants(figures, opts)? {
+        let mut v = v;
+        let iterations = match (opts.iterations, opts.quick) {
+            (Some(n), _) => Some(n),
+            (None, true) => Some(quick_iterations(&load_preset(&opts.configs, &v.preset)?)),
+            (None, false) => None,
+        };
+        if let Some(n) = iterations {
+            v.sets.push(format!("iterations={n}"));
+        }
+        for &seed in &opts.seeds {
+            out.push(Job {
+                id: v.job_id(seed),
+                variant: v.clone(),
+                seed,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// Seconds per iteration of each preset at one thread on the 2-core machine this project
+/// is developed on, measured from `metrics.csv` wall times of full runs (`qgail reproduce
+/// claims --seeds 0..4`); a variant's own layers and widths are not modelled.
+const SECONDS_PER_ITERATION: [(&str, f64); 10] = [
+    ("cartpole_qgail", 0.15),
+    ("cartpole_gail", 0.10),
+    ("mountaincar_qgail", 0.8),
+    ("mountaincar_gail", 0.6),
+    ("acrobot_qgail", 1.0),
+    ("acrobot_gail", 0.6),
+    ("sensor_dephasing_qgail", 0.4),
+    ("sensor_dephasing_gail", 0.3),
+    ("sensor_emission_qgail", 0.4),
+    ("sensor_emission_gail", 0.3),
+];
+
+/// The estimated CPU seconds of `jobs` (each job's iterations × its preset's cost).
+pub fn estimate_seconds(jobs: &[Job], configs: &Path) -> Result<f64> {
+    let mut total = 0.0;
+    for j in jobs {
+        let cfg = load_preset(configs, &j.variant.preset)?;
+        let iterations = j
+            .variant
+            .sets
+            .iter()
+            .find_map(|s| s.strip_prefix("iterations=").and_then(|n| n.parse().ok()))
+            .unwrap_or(cfg.iterations);
+        let per = SECONDS_PER_ITERATION
+            .iter()
+            .find(|(p, _)| *p == j.variant.preset)
+            .map_or(0.5, |(_, s)| *s);
+        total += per * iterations as f64;
+    }
+    Ok(total)
+}
+
+impl Job {
+    /// The `qgail train` arguments of this job, training into `runs/<id>` under `out`.
+    pub fn args(&self, configs: &Path, out: &Path) -> Vec<String> {
+        let mut a = vec![
+            "train".to_string(),
+            "--config".into(),
+            configs
+                .join(format!("{}.toml", self.variant.preset))
+                .display()
+                .to_string(),
+            "--seed".into(),
+            self.seed.to_string(),
+            "--run-dir".into(),
+            out.join("runs").join(&self.id).display().to_string(),
+            "--quiet".into(),
+        ];
+        for s in &self.variant.sets {
+            a.push("--set".into());
+            a.push(s.clone());
+        }
+        a
+    }
+
+    /// The job as one shell command line.
+    pub fn command_line(&self, exe: &str, configs: &Path, out: &Path) -> String {
+        let quote = |s: &str| {
+            if s.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_./=:".contains(c))
+            {
+                s.to_string()
+            } else {
+                format!("'{}'", s.replace('\'', "'\\''"))
+            }
+        };
+        let mut line = quote(exe);
+        for a in self.args(configs, out) {
+            line.push(' ');
+            line.push_str(&quote(&a));
+        }
+        line
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn opts(quick: bool) -> PlanOptions {
+        PlanOptions {
+            configs: Path::new(env!("CARGO_MANIFEST_DIR")).join("configs"),
+            seeds: vec![100, 101],
+            quick,
+            iterations: None,
+        }
+    }
+
+    #[test]
+    fn the_sweep_reuses_the_preset_and_l1_is_encode_first() {
+        let v = variants(&[Figure::Fig3], &opts(false)).unwrap();
+        let cart: Vec<&Variant> = v.iter().filter(|v| v.preset == "cartpole_qgail").collect();
+        // 5 layers × 2 λ, one of which is the preset itself.
+        assert_eq!(cart.len(), 10, "{cart:?}");
+        let l1 = cart.iter().find(|v| v.name == "L1-fixed").unwrap();
+        assert!(l1
+            .sets
+            .contains(&"policy.convention=encode-first".to_string()));
+        assert!(cart.iter().any(|v| v.name == "preset"));
+        let jobs = jobs(&[Figure::Fig3], &opts(false)).unwrap();
+        assert_eq!(jobs.len(), v.len() * 2);
+        let ids: BTreeSet<&str> = jobs.iter().map(|j| j.id.as_str()).collect();
+        assert_eq!(ids.len(), jobs.len(), "ids are unique");
+    }
+
+    #[test]
+    fn quick_jobs_are_short_and_command_lines_quote() {
+        let j = jobs(&[Figure::Fig4], &opts(true)).unwrap();
+        assert_eq!(j.len(), 8);
+        assert!(j
+            .iter()
+            .all(|j| j.variant.sets.iter().any(|s| s.starts_with("iterations="))));
+        let line = j[0].command_line("qgail", Path::new("configs"), Path::new("out dir"));
+        assert!(line.contains("--run-dir 'out dir/runs/"), "{line}");
+        assert_eq!(matched_width(54, 4, 2), 7);
+        assert_eq!(
+            (fig5_width(2), fig5_width(4), fig5_width(6), fig5_width(8)),
+            (32, 64, 64, 128)
+        );
+    }
+}

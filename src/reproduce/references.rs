@@ -1,0 +1,64 @@
+//! The reference levels of the figures, computed by the project itself: the expert's mean
+//! return (from its demonstrations file) and, for the sensor, the GRAPE optimum and the
+//! no-control QFI of the same piecewise-constant problem (cached in the study's folder).
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+
+use crate::gail::config::GailConfig;
+use crate::rl::demos::Demonstrations;
+
+/// The expert's level: its demonstrations' mean return (the final QFI for the sensor), if
+/// the file is there.
+pub fn expert_level(cfg: &GailConfig) -> Option<f64> {
+    let d = Demonstrations::load(Path::new(&cfg.expert)).ok()?;
+    if cfg.is_sensor() {
+        let q = d.qfi.as_ref()?;
+        let mut k = 0;
+        let finals: Vec<f64> = d
+            .episode_lengths
+            .iter()
+            .map(|&len| {
+                k += len;
+                q[k - 1]
+            })
+            .collect();
+        return Some(finals.iter().sum::<f64>() / finals.len() as f64);
+    }
+    Some(d.mean_return())
+}
+
+/// GRAPE's optimum of a sensor task.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Grape {
+    pub qfi: f64,
+    pub no_control_qfi: f64,
+    /// One row per step, one column per control.
+    pub controls: Vec<Vec<f64>>,
+}
+
+impl Grape {
+    /// GRAPE on `cfg`'s sensor (default options, seed 0), cached as
+    /// `out/grape_<env>.json` so a study computes it once.
+    pub fn cached(cfg: &GailConfig, out: &Path) -> Result<Self> {
+        let path = out.join(format!("grape_{}.json", cfg.env));
+        if let Ok(text) = std::fs::read_to_string(&path) {
+            if let Ok(g) = serde_json::from_str(&text) {
+                return Ok(g);
+            }
+        }
+        let sensor = crate::sensor::make_env(&cfg.env)?.config().clone();
+        let r = crate::sensor::grape(&sensor, &crate::sensor::GrapeOptions::default())?;
+        let g = Grape {
+            qfi: r.qfi,
+            no_control_qfi: r.no_control_qfi,
+            controls: r.controls,
+        };
+        std::fs::create_dir_all(out)?;
+        crate::nn::checkpoint::write_atomic(&path, serde_json::to_string(&g)?.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
+        Ok(g)
+    }
+}
