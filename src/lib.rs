@@ -15,6 +15,7 @@
 pub mod cli;
 pub mod envs;
 pub mod gail;
+pub mod limits;
 pub mod nn;
 pub mod policy;
 pub mod quantum;
