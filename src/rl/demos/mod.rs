@@ -4,18 +4,26 @@
 //! Written compressed (deflate), atomically. Read from compressed or uncompressed
 //! archives, accepting what `numpy.savez` produces from Gymnasium rollouts: float32 or
 //! float64 observations, int64/int32/uint8 discrete actions, strings as `<U`/`|S` arrays.
-//! A truncated or malformed file gives one error line naming the file and the problem.
+//! A truncated, corrupt or malformed file gives one error line naming the file, the array
+//! and the problem; sizes declared by the file are checked before allocating
+//! ([`crate::limits`]); every value is checked to be finite (and, for the network inputs,
+//! within float32's range) by [`Demonstrations::validate`], and against an environment's
+//! spaces by [`Demonstrations::validate_for`].
 
-use std::io::{Cursor, Read, Seek};
+mod archive;
+mod check;
+mod npy;
+mod npy_header;
+
+use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
 use ndarray::{ArrayD, IxDyn};
-use ndarray_npy::{
-    NpzReader, NpzWriter, ReadDataError, ReadableElement, WritableElement, WriteDataError,
-};
-use py_literal::Value as PyValue;
+use ndarray_npy::NpzWriter;
 use thiserror::Error;
 
+use self::archive::Archive;
+use self::npy::NpyStr;
 use super::episodes::Episode;
 use crate::envs::Action;
 
@@ -145,60 +153,6 @@ impl Demonstrations {
         }
     }
 
-    /// Consistency of shapes and values; the message names the array.
-    pub fn validate(&self) -> Result<(), String> {
-        let n = self.num_steps();
-        if self.obs_dim == 0 && n > 0 {
-            return Err("`observations` has zero columns".into());
-        }
-        if self.observations.len() != n * self.obs_dim {
-            return Err(format!(
-                "`observations` has {} rows but `rewards` has {n}",
-                self.observations.len() / self.obs_dim.max(1)
-            ));
-        }
-        let n_act = match &self.actions {
-            DemoActions::Discrete(a) => a.len(),
-            DemoActions::Continuous { dim, data } => data.len() / dim.max(&1),
-        };
-        if n_act != n {
-            return Err(format!("`actions` has {n_act} rows but `rewards` has {n}"));
-        }
-        if let DemoActions::Discrete(a) = &self.actions {
-            if let Some(bad) = a.iter().find(|&&x| x < 0) {
-                return Err(format!("`actions` contains the negative index {bad}"));
-            }
-        }
-        let total: usize = self.episode_lengths.iter().sum();
-        if total != n {
-            return Err(format!(
-                "`episode_lengths` sum to {total} but there are {n} steps"
-            ));
-        }
-        if self.episode_returns.len() != self.episode_lengths.len() {
-            return Err(format!(
-                "`episode_returns` has {} entries but `episode_lengths` has {}",
-                self.episode_returns.len(),
-                self.episode_lengths.len()
-            ));
-        }
-        if let Some(k) = self.observations.iter().position(|x| !x.is_finite()) {
-            return Err(format!(
-                "`observations` row {} is not finite",
-                k / self.obs_dim
-            ));
-        }
-        if let Some(q) = &self.qfi {
-            if q.len() != n {
-                return Err(format!(
-                    "`qfi` has {} entries but there are {n} steps",
-                    q.len()
-                ));
-            }
-        }
-        Ok(())
-    }
-
     /// Write a compressed `.npz` atomically.
     pub fn save(&self, path: &Path) -> Result<(), DemoError> {
         let err = |reason: String| DemoError {
@@ -253,22 +207,25 @@ impl Demonstrations {
         Ok(w.finish()?.into_inner())
     }
 
-    /// Read a compressed or uncompressed `.npz`.
+    /// Read a compressed or uncompressed `.npz` (its size first checked against the
+    /// memory budget, [`crate::limits`]).
     pub fn load(path: &Path) -> Result<Self, DemoError> {
         let err = |reason: String| DemoError {
             path: path.to_path_buf(),
             reason,
         };
+        let size = std::fs::metadata(path)
+            .map_err(|e| err(e.to_string()))?
+            .len();
+        crate::limits::check_bytes("the file's size", size).map_err(|e| err(e.to_string()))?;
         let bytes = std::fs::read(path).map_err(|e| err(e.to_string()))?;
-        let mut npz = NpzReader::new(Cursor::new(bytes)).map_err(|e| {
-            err(format!(
-                "not a readable .npz archive (truncated or corrupt?): {e}"
-            ))
-        })?;
-        let names = npz
-            .names()
-            .map_err(|e| err(format!("corrupt .npz archive: {e}")))?;
-        let has = |n: &str| names.iter().any(|x| x == n || x == &format!("{n}.npy"));
+        Self::from_npz_bytes(&bytes).map_err(err)
+    }
+
+    /// Parse and [`validate`](Self::validate) the bytes of an `.npz`; the error names the
+    /// array and the problem.
+    pub fn from_npz_bytes(bytes: &[u8]) -> Result<Self, String> {
+        let mut npz = Archive::open(bytes)?;
         for required in [
             "observations",
             "actions",
@@ -276,239 +233,93 @@ impl Demonstrations {
             "episode_lengths",
             "env_id",
         ] {
-            if !has(required) {
-                return Err(err(format!(
+            if !npz.has(required) {
+                return Err(format!(
                     "missing array `{required}` (found: {})",
-                    names.join(", ")
-                )));
+                    npz.names().join(", ")
+                ));
             }
         }
-        let obs = read_float(&mut npz, "observations").map_err(err)?;
-        if obs.ndim() != 2 {
-            return Err(err(format!(
-                "`observations` must be 2-D [steps, obs_dim], got shape {:?}",
-                obs.shape()
-            )));
+        let (shape, observations) = npz.floats("observations")?;
+        if shape.len() != 2 {
+            return Err(format!(
+                "`observations` must be 2-D [steps, obs_dim], got shape {shape:?}"
+            ));
         }
-        let obs_dim = obs.shape()[1];
-        let actions = match read_int(&mut npz, "actions") {
-            Ok(a) if a.ndim() == 1 => DemoActions::Discrete(a.iter().copied().collect()),
-            Ok(a) => {
-                return Err(err(format!(
-                    "integer `actions` must be 1-D, got shape {:?}",
-                    a.shape()
-                )))
-            }
-            Err(_) => {
-                let a = read_float(&mut npz, "actions").map_err(err)?;
-                match a.ndim() {
-                    1 => DemoActions::Continuous {
-                        dim: 1,
-                        data: a.iter().copied().collect(),
-                    },
-                    2 => DemoActions::Continuous {
-                        dim: a.shape()[1],
-                        data: a.iter().copied().collect(),
-                    },
-                    _ => {
-                        return Err(err(format!(
-                            "`actions` must be 1-D or 2-D, got shape {:?}",
-                            a.shape()
-                        )))
-                    }
+        let obs_dim = shape[1];
+        let actions = match npz.array("actions")? {
+            npy::Array {
+                shape,
+                values: npy::Values::Int(a),
+            } => match shape.len() {
+                1 => DemoActions::Discrete(a),
+                _ => {
+                    return Err(format!(
+                        "integer `actions` must be 1-D, got shape {shape:?}"
+                    ))
                 }
-            }
+            },
+            npy::Array {
+                shape,
+                values: npy::Values::Float(data),
+            } => match shape[..] {
+                [_] => DemoActions::Continuous { dim: 1, data },
+                [_, dim] => DemoActions::Continuous { dim, data },
+                _ => return Err(format!("`actions` must be 1-D or 2-D, got shape {shape:?}")),
+            },
+            _ => return Err("array `actions` must be numeric, not strings".into()),
         };
-        let rewards: Vec<f64> = read_float(&mut npz, "rewards")
-            .map_err(err)?
-            .iter()
-            .copied()
-            .collect();
-        let lengths = read_int(&mut npz, "episode_lengths").map_err(err)?;
+        let rewards = npz.floats("rewards")?.1;
+        let lengths = npz.ints("episode_lengths")?.1;
         if let Some(bad) = lengths.iter().find(|&&l| l <= 0) {
-            return Err(err(format!(
+            return Err(format!(
                 "`episode_lengths` contains {bad}; every episode needs at least one step"
-            )));
+            ));
         }
         let episode_lengths: Vec<usize> = lengths.iter().map(|&l| l as usize).collect();
-        let episode_returns = if has("episode_returns") {
-            read_float(&mut npz, "episode_returns")
-                .map_err(err)?
-                .iter()
-                .copied()
-                .collect()
+        check::lengths_match(&episode_lengths, rewards.len())?;
+        let episode_returns = if npz.has("episode_returns") {
+            npz.floats("episode_returns")?.1
         } else {
             let mut start = 0;
             episode_lengths
                 .iter()
                 .map(|&l| {
-                    let r = rewards
-                        .get(start..start + l)
-                        .map_or(f64::NAN, |s| s.iter().sum());
+                    let r = rewards[start..start + l].iter().sum();
                     start += l;
                     r
                 })
                 .collect()
         };
-        let qfi = if has("qfi") {
-            Some(
-                read_float(&mut npz, "qfi")
-                    .map_err(err)?
-                    .iter()
-                    .copied()
-                    .collect(),
-            )
-        } else {
-            None
+        let qfi = match npz.has("qfi") {
+            true => Some(npz.floats("qfi")?.1),
+            false => None,
         };
-        let env_id = read_str(&mut npz, "env_id").map_err(err)?;
-        let algo = if has("algo") {
-            read_str(&mut npz, "algo").map_err(err)?
-        } else {
-            "unknown".into()
+        let env_id = npz.string("env_id")?;
+        let algo = match npz.has("algo") {
+            true => npz.string("algo")?,
+            false => "unknown".into(),
         };
-        let seed = if has("seed") {
-            read_int(&mut npz, "seed")
-                .map_err(err)?
-                .iter()
-                .next()
-                .copied()
-        } else {
-            None
+        let seed = match npz.has("seed") {
+            true => npz.ints("seed")?.1.first().copied(),
+            false => None,
         };
         let demos = Self {
             env_id,
             algo,
             seed,
             obs_dim,
-            observations: obs.iter().copied().collect(),
+            observations,
             actions,
             rewards,
             episode_lengths,
             episode_returns,
             qfi,
         };
-        demos.validate().map_err(err)?;
+        demos.validate()?;
         Ok(demos)
     }
 }
-
-fn read_float<R: Read + Seek>(npz: &mut NpzReader<R>, name: &str) -> Result<ArrayD<f64>, String> {
-    if let Ok(a) = npz.by_name::<ndarray::OwnedRepr<f64>, IxDyn>(name) {
-        return Ok(a);
-    }
-    npz.by_name::<ndarray::OwnedRepr<f32>, IxDyn>(name)
-        .map(|a| a.mapv(f64::from))
-        .map_err(|e| format!("array `{name}` must be float32 or float64 ({e})"))
-}
-
-fn read_int<R: Read + Seek>(npz: &mut NpzReader<R>, name: &str) -> Result<ArrayD<i64>, String> {
-    if let Ok(a) = npz.by_name::<ndarray::OwnedRepr<i64>, IxDyn>(name) {
-        return Ok(a);
-    }
-    if let Ok(a) = npz.by_name::<ndarray::OwnedRepr<i32>, IxDyn>(name) {
-        return Ok(a.mapv(i64::from));
-    }
-    if let Ok(a) = npz.by_name::<ndarray::OwnedRepr<u8>, IxDyn>(name) {
-        return Ok(a.mapv(i64::from));
-    }
-    npz.by_name::<ndarray::OwnedRepr<u32>, IxDyn>(name)
-        .map(|a| a.mapv(i64::from))
-        .map_err(|e| format!("array `{name}` must be an integer array ({e})"))
-}
-
-fn read_str<R: Read + Seek>(npz: &mut NpzReader<R>, name: &str) -> Result<String, String> {
-    let a = npz
-        .by_name::<ndarray::OwnedRepr<NpyStr>, IxDyn>(name)
-        .map_err(|e| format!("array `{name}` must be a string ({e})"))?;
-    a.iter()
-        .next()
-        .map(|s| s.0.clone())
-        .ok_or_else(|| format!("array `{name}` is empty"))
-}
-
-/// A numpy string element: written as `<U64` (UTF-32), read from `<U{n}` or `|S{n}`.
-#[derive(Clone, Debug, PartialEq)]
-struct NpyStr(String);
-
-const NPY_STR_LEN: usize = 64;
-
-impl WritableElement for NpyStr {
-    fn type_descriptor() -> PyValue {
-        PyValue::String(format!("<U{NPY_STR_LEN}"))
-    }
-    fn write<W: std::io::Write>(&self, mut writer: W) -> Result<(), WriteDataError> {
-        let chars: Vec<char> = self.0.chars().collect();
-        if chars.len() > NPY_STR_LEN {
-            return Err(WriteDataError::FormatData(
-                format!(
-                    "string `{}` is longer than {NPY_STR_LEN} characters",
-                    self.0
-                )
-                .into(),
-            ));
-        }
-        for k in 0..NPY_STR_LEN {
-            let c = chars.get(k).map_or(0u32, |&c| c as u32);
-            writer.write_all(&c.to_le_bytes())?;
-        }
-        Ok(())
-    }
-    fn write_slice<W: std::io::Write>(slice: &[Self], mut writer: W) -> Result<(), WriteDataError> {
-        slice.iter().try_for_each(|s| s.write(&mut writer))
-    }
-}
-
-impl ReadableElement for NpyStr {
-    fn read_to_end_exact_vec<R: Read>(
-        mut reader: R,
-        type_desc: &PyValue,
-        len: usize,
-    ) -> Result<Vec<Self>, ReadDataError> {
-        let PyValue::String(desc) = type_desc else {
-            return Err(ReadDataError::WrongDescriptor(type_desc.clone()));
-        };
-        let (utf32, width) = if let Some(w) = desc.strip_prefix("<U") {
-            (true, w)
-        } else if let Some(w) = desc.strip_prefix("|S") {
-            (false, w)
-        } else {
-            return Err(ReadDataError::WrongDescriptor(type_desc.clone()));
-        };
-        let width: usize = width
-            .parse()
-            .map_err(|_| ReadDataError::WrongDescriptor(type_desc.clone()))?;
-        let unit = if utf32 { 4 } else { 1 };
-        let mut bytes = vec![0u8; len * width * unit];
-        reader
-            .read_exact(&mut bytes)
-            .map_err(|_| ReadDataError::MissingData)?;
-        let mut rest = Vec::new();
-        reader.read_to_end(&mut rest)?;
-        if !rest.is_empty() {
-            return Err(ReadDataError::ExtraBytes(rest.len()));
-        }
-        let out = bytes
-            .chunks(width * unit)
-            .map(|item| {
-                let s: String = if utf32 {
-                    item.chunks_exact(4)
-                        .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
-                        .take_while(|&c| c != 0)
-                        .map(|c| char::from_u32(c).unwrap_or('\u{FFFD}'))
-                        .collect()
-                } else {
-                    String::from_utf8_lossy(item)
-                        .trim_end_matches('\0')
-                        .to_string()
-                };
-                NpyStr(s)
-            })
-            .collect();
-        Ok(out)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
