@@ -5,9 +5,21 @@
 //! leaves the previous checkpoint intact. Files are plain safetensors (readable with
 //! `safetensors.numpy.load_file` or `safetensors.torch.load_file`); f32 and f64 tensors
 //! are supported.
+//!
+//! Integrity: every file carries, under the metadata key [`CHECKSUM_KEY`], a checksum of its
+//! tensors and of its other metadata entries ([`digest`]); loading recomputes it and refuses
+//! a file whose contents no longer match ("was modified or is corrupt"), and refuses a tensor
+//! holding NaN or ±inf (written by a run that diverged). Files without the key (written by
+//! an earlier qgail, or by another tool) still load, with a one-line warning on stderr that
+//! their integrity cannot be checked: refusing them would strand every existing run and
+//! expert, and saving again adds the checksum.
+
+mod atomic;
+pub mod digest;
+
+pub use atomic::write_atomic;
 
 use std::collections::{BTreeMap, HashMap};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use candle_core::{DType, Device, Tensor, Var};
@@ -30,6 +42,19 @@ pub enum CheckpointError {
         name: String,
         dtype: String,
     },
+    #[error("{path}: was modified or is corrupt (its checksum {stored} does not match its contents, {found}); use an intact copy or train again")]
+    Corrupt {
+        path: PathBuf,
+        stored: String,
+        found: String,
+    },
+    #[error("{path}: tensor `{name}` holds {value} at index {index} (the run that wrote it diverged); use an earlier checkpoint")]
+    NonFinite {
+        path: PathBuf,
+        name: String,
+        index: usize,
+        value: f64,
+    },
     #[error("checkpoint is missing tensor `{0}` (it has: {1})")]
     Missing(String, String),
     #[error("checkpoint tensor `{name}` has shape {found:?}, the model expects {expected:?}")]
@@ -41,6 +66,9 @@ pub enum CheckpointError {
     #[error(transparent)]
     Candle(#[from] candle_core::Error),
 }
+
+/// Metadata key of the checksum ([`digest::checksum`]) written by [`save_tensors`].
+pub const CHECKSUM_KEY: &str = "qgail.checksum";
 
 /// Tensors by name plus string metadata (e.g. the network config as JSON).
 #[derive(Debug, Default)]
@@ -180,7 +208,15 @@ pub fn save_tensors(
             path: path.to_path_buf(),
             reason: e.to_string(),
         })?;
-    let meta: HashMap<String, String> = metadata.clone().into_iter().collect();
+    let sum = digest::checksum(
+        owned
+            .iter()
+            .map(|(n, d, s, b)| (n.as_str(), dtype_name(*d), &s[..], &b[..])),
+        metadata,
+        CHECKSUM_KEY,
+    );
+    let mut meta: HashMap<String, String> = metadata.clone().into_iter().collect();
+    meta.insert(CHECKSUM_KEY.to_string(), sum);
     let bytes = safetensors::serialize(views, Some(meta)).map_err(|e| CheckpointError::Format {
         path: path.to_path_buf(),
         reason: e.to_string(),
@@ -188,60 +224,94 @@ pub fn save_tensors(
     write_atomic(path, &bytes).map_err(io)
 }
 
-/// Write `bytes` to `path` via a temporary sibling file and a rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&dir)?;
-    let file_name = path
-        .file_name()
-        .map(|f| f.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{file_name}.tmp.{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+fn dtype_name(d: Dtype) -> &'static str {
+    match d {
+        Dtype::F32 => "F32",
+        Dtype::F64 => "F64",
+        _ => "other",
     }
-    result
 }
 
-/// Load every tensor and the metadata of a safetensors file onto `device`.
+/// Load every tensor and the metadata of a safetensors file onto `device`, checking its
+/// checksum and that every value is finite (see the module doc).
 pub fn load_checkpoint(path: &Path, device: &Device) -> Result<Checkpoint, CheckpointError> {
-    let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io {
+    let io = |source| CheckpointError::Io {
         path: path.to_path_buf(),
         source,
-    })?;
+    };
+    let size = std::fs::metadata(path).map_err(io)?.len();
+    crate::limits::check_bytes("the checkpoint's size", size)
+        .map_err(|e| io(std::io::Error::other(e.to_string())))?;
+    let bytes = std::fs::read(path).map_err(io)?;
+    let ckpt = load_checkpoint_bytes(&bytes, path, device)?;
+    if !ckpt.metadata.contains_key(CHECKSUM_KEY) {
+        eprintln!(
+            "warning: {} has no checksum (written by an earlier qgail or another tool); its integrity cannot be checked",
+            path.display()
+        );
+    }
+    Ok(ckpt)
+}
+
+/// [`load_checkpoint`] of the bytes of a file; `path` is only used in messages. The
+/// checksum is checked when present (the caller decides what its absence means).
+pub fn load_checkpoint_bytes(
+    bytes: &[u8],
+    path: &Path,
+    device: &Device,
+) -> Result<Checkpoint, CheckpointError> {
     let format = |reason: String| CheckpointError::Format {
         path: path.to_path_buf(),
         reason,
     };
-    let (_, header) = SafeTensors::read_metadata(&bytes).map_err(|e| format(e.to_string()))?;
-    let st = SafeTensors::deserialize(&bytes).map_err(|e| format(e.to_string()))?;
+    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| format(e.to_string()))?;
+    let st = SafeTensors::deserialize(bytes).map_err(|e| format(e.to_string()))?;
+    let metadata: BTreeMap<String, String> = header
+        .metadata()
+        .clone()
+        .unwrap_or_default()
+        .into_iter()
+        .collect();
+    let views = st.tensors();
+    if let Some(stored) = metadata.get(CHECKSUM_KEY) {
+        let found = digest::checksum(
+            views
+                .iter()
+                .map(|(n, v)| (n.as_str(), dtype_name(v.dtype()), v.shape(), v.data())),
+            &metadata,
+            CHECKSUM_KEY,
+        );
+        if &found != stored {
+            return Err(CheckpointError::Corrupt {
+                path: path.to_path_buf(),
+                stored: stored.clone(),
+                found,
+            });
+        }
+    }
     let mut tensors = BTreeMap::new();
-    for (name, view) in st.tensors() {
+    for (name, view) in views {
         let shape = view.shape().to_vec();
         let data = view.data();
-        let t = match view.dtype() {
+        let (t, bad) = match view.dtype() {
             Dtype::F32 => {
                 let v: Vec<f32> = data
                     .chunks_exact(4)
-                    .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+                    .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")))
                     .collect();
-                Tensor::from_vec(v, shape, device)?
+                let bad = v
+                    .iter()
+                    .position(|x| !x.is_finite())
+                    .map(|i| (i, v[i] as f64));
+                (Tensor::from_vec(v, shape, device)?, bad)
             }
             Dtype::F64 => {
                 let v: Vec<f64> = data
                     .chunks_exact(8)
-                    .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+                    .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
                     .collect();
-                Tensor::from_vec(v, shape, device)?
+                let bad = v.iter().position(|x| !x.is_finite()).map(|i| (i, v[i]));
+                (Tensor::from_vec(v, shape, device)?, bad)
             }
             other => {
                 return Err(CheckpointError::Dtype {
@@ -251,14 +321,16 @@ pub fn load_checkpoint(path: &Path, device: &Device) -> Result<Checkpoint, Check
                 })
             }
         };
+        if let Some((index, value)) = bad {
+            return Err(CheckpointError::NonFinite {
+                path: path.to_path_buf(),
+                name,
+                index,
+                value,
+            });
+        }
         tensors.insert(name, t);
     }
-    let metadata = header
-        .metadata()
-        .clone()
-        .unwrap_or_default()
-        .into_iter()
-        .collect();
     Ok(Checkpoint { tensors, metadata })
 }
 
