@@ -9,11 +9,29 @@
 //!   leaves the last complete checkpoint;
 //! - `summary.json` ([`Summary`]) and `learning_curve.png` at the end.
 //!
+//! - `run.lock` while a process writes the directory ([`lock`]): a second writer stops at
+//!   once with a message naming the holder's pid.
+//!
 //! `train --resume DIR` reopens the directory, truncates `metrics.csv` to the
-//! checkpoint's iteration (rows written after the last checkpoint are replayed) and goes on.
+//! checkpoint's iteration (rows written after the last checkpoint are replayed; a missing
+//! or shorter file is an error, [`metrics`]) and goes on.
+//!
+//! Integrity: besides the checksum every checkpoint carries ([`crate::nn::checkpoint`]),
+//! the run's checkpoint records the hash of the config it was trained with
+//! ([`config_hash`]: every key except those that only say how long, how often and how to
+//! measure, [`UNHASHED_KEYS`]), and loading refuses a checkpoint of another config.
+//! Checkpoints without the hash (earlier versions) load with a warning.
+//!
+//! Every method that writes the directory takes its lock first ([`RunDir::lock`]); the
+//! lock lives as long as any clone of the [`RunDir`] or its [`MetricsWriter`].
+
+mod hash;
+pub mod lock;
+pub mod metrics;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 
 use anyhow::{bail, Context, Result};
 use candle_core::{Device, Tensor};
@@ -22,6 +40,9 @@ use serde::{Deserialize, Serialize};
 use super::bc::BcStats;
 use super::config::GailConfig;
 use crate::nn::checkpoint::{load_checkpoint, save_tensors, Checkpoint};
+pub use hash::{config_hash, UNHASHED_KEYS};
+pub use lock::{RunLock, LOCK};
+pub use metrics::{read_metrics, MetricsWriter};
 
 /// File names inside a run directory.
 pub const CONFIG: &str = "config.toml";
@@ -31,7 +52,8 @@ pub const SUMMARY: &str = "summary.json";
 pub const CURVE: &str = "learning_curve.png";
 /// Safetensors metadata key of the [`CheckpointMeta`] JSON.
 const META_KEY: &str = "gail";
-
+/// Safetensors metadata key of the [`config_hash`] of the run's config.
+pub const CONFIG_HASH_KEY: &str = "qgail.config_hash";
 /// One iteration's metrics (fixed columns of `metrics.csv`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct MetricsRow {
@@ -114,10 +136,11 @@ pub struct CheckpointMeta {
     pub bc: Option<BcStats>,
 }
 
-/// A run directory on disk.
+/// A run directory on disk. Clones share one lock.
 #[derive(Clone, Debug)]
 pub struct RunDir {
     pub path: PathBuf,
+    lock: Arc<Mutex<Option<Arc<RunLock>>>>,
 }
 
 impl RunDir {
@@ -138,7 +161,11 @@ impl RunDir {
             };
             let path = parent.join(name);
             match std::fs::create_dir(&path) {
-                Ok(()) => return Ok(Self { path }),
+                Ok(()) => {
+                    let run = Self::at(path);
+                    run.lock()?;
+                    return Ok(run);
+                }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
                 Err(e) => {
                     return Err(e).with_context(|| format!("cannot create {}", path.display()))
@@ -156,9 +183,28 @@ impl RunDir {
         if !path.join(CONFIG).is_file() {
             bail!("{} is not a run directory (no {CONFIG})", path.display());
         }
-        Ok(Self {
-            path: path.to_path_buf(),
-        })
+        Ok(Self::at(path.to_path_buf()))
+    }
+
+    fn at(path: PathBuf) -> Self {
+        Self {
+            path,
+            lock: Arc::default(),
+        }
+    }
+
+    /// Take the directory's exclusive lock now (every writing method takes it anyway): call
+    /// it right after [`open`](Self::open) to resume, so that a second process on a live
+    /// run stops at once. Idempotent; the lock is released when the last clone of this
+    /// `RunDir` (and of its [`MetricsWriter`]) is dropped.
+    pub fn lock(&self) -> Result<Arc<RunLock>> {
+        let mut held = self.lock.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(l) = held.as_ref() {
+            return Ok(l.clone());
+        }
+        let l = Arc::new(RunLock::acquire(&self.path)?);
+        *held = Some(l.clone());
+        Ok(l)
     }
 
     pub fn file(&self, name: &str) -> PathBuf {
@@ -166,6 +212,7 @@ impl RunDir {
     }
 
     pub fn write_config(&self, cfg: &GailConfig) -> Result<()> {
+        self.lock()?;
         write_atomic(&self.file(CONFIG), cfg.to_toml_string().as_bytes())
     }
 
@@ -174,13 +221,18 @@ impl RunDir {
         Ok(GailConfig::load(&p.to_string_lossy(), &[])?)
     }
 
-    /// Save named tensors and `meta` atomically.
+    /// Save named tensors and `meta` atomically, with the [`config_hash`] of the
+    /// directory's `config.toml` (when it has one).
     pub fn save_checkpoint(
         &self,
         tensors: Vec<(String, Tensor)>,
         meta: &CheckpointMeta,
     ) -> Result<()> {
-        let metadata = BTreeMap::from([(META_KEY.to_string(), serde_json::to_string(meta)?)]);
+        self.lock()?;
+        let mut metadata = BTreeMap::from([(META_KEY.to_string(), serde_json::to_string(meta)?)]);
+        if self.file(CONFIG).is_file() {
+            metadata.insert(CONFIG_HASH_KEY.into(), config_hash(&self.read_config()?)?);
+        }
         save_tensors(&self.file(CHECKPOINT), &tensors, &metadata)?;
         Ok(())
     }
@@ -190,11 +242,30 @@ impl RunDir {
         self.file(CHECKPOINT).is_file()
     }
 
-    /// Load the checkpoint's tensors and metadata.
+    /// Load the checkpoint's tensors and metadata, refusing a checkpoint whose recorded
+    /// [`config_hash`] is not that of the directory's `config.toml`.
     pub fn load_checkpoint(&self) -> Result<(Checkpoint, CheckpointMeta)> {
         let p = self.file(CHECKPOINT);
-        let ckpt = load_checkpoint(&p, &Device::Cpu)
-            .with_context(|| format!("cannot read checkpoint {}", p.display()))?;
+        let ckpt = load_checkpoint(&p, &Device::Cpu)?;
+        match ckpt.metadata.get(CONFIG_HASH_KEY) {
+            Some(saved) => {
+                let now = config_hash(&self.read_config()?)?;
+                if *saved != now {
+                    bail!(
+                        "{} belongs to another config ({saved}; {} hashes to {now}): {CONFIG} \
+                         was changed in a key other than {}, or the checkpoint was copied \
+                         from another run; undo the change, or start a new run",
+                        p.display(),
+                        self.file(CONFIG).display(),
+                        UNHASHED_KEYS.join(", ")
+                    );
+                }
+            }
+            None => eprintln!(
+                "warning: {} records no config hash (written by an earlier qgail); it cannot be checked against {CONFIG}",
+                p.display()
+            ),
+        }
         let json = ckpt.metadata.get(META_KEY).with_context(|| {
             format!(
                 "{} has no training metadata (written by an older qgail?)",
@@ -206,6 +277,7 @@ impl RunDir {
     }
 
     pub fn write_summary(&self, s: &Summary) -> Result<()> {
+        self.lock()?;
         write_atomic(
             &self.file(SUMMARY),
             serde_json::to_string_pretty(s)?.as_bytes(),
@@ -224,138 +296,6 @@ impl RunDir {
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     crate::nn::checkpoint::write_atomic(path, bytes)
         .with_context(|| format!("cannot write {}", path.display()))
-}
-
-/// Appends rows to `metrics.csv`: the [`MetricsRow`] columns then `grad_norm_<group>`.
-pub struct MetricsWriter {
-    writer: csv::Writer<std::fs::File>,
-    groups: Vec<String>,
-}
-
-fn header(groups: &[String]) -> Vec<String> {
-    let mut h: Vec<String> = [
-        "iteration",
-        "env_steps",
-        "wall_s",
-        "eval_return",
-        "train_return",
-        "qfi",
-        "disc_loss",
-        "d_expert",
-        "d_policy",
-        "expert_reward",
-        "policy_loss",
-        "value_loss",
-        "entropy",
-        "approx_kl",
-        "clip_fraction",
-        "collect_s",
-        "disc_s",
-        "update_s",
-        "eval_s",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    h.extend(groups.iter().map(|g| format!("grad_norm_{g}")));
-    h
-}
-
-fn fields(r: &MetricsRow) -> Vec<String> {
-    let f = |x: f64| {
-        if x.is_nan() {
-            String::new()
-        } else {
-            format!("{x:.6}")
-        }
-    };
-    vec![
-        r.iteration.to_string(),
-        r.env_steps.to_string(),
-        format!("{:.3}", r.wall_s),
-        f(r.eval_return),
-        f(r.train_return),
-        f(r.qfi),
-        f(r.disc_loss),
-        f(r.d_expert),
-        f(r.d_policy),
-        f(r.expert_reward),
-        f(r.policy_loss),
-        f(r.value_loss),
-        f(r.entropy),
-        f(r.approx_kl),
-        f(r.clip_fraction),
-        format!("{:.4}", r.collect_s),
-        format!("{:.4}", r.disc_s),
-        format!("{:.4}", r.update_s),
-        format!("{:.4}", r.eval_s),
-    ]
-}
-
-impl MetricsWriter {
-    /// Start `metrics.csv`, or — when `resume_from` is `Some(iteration)` — keep the rows with
-    /// `iteration <= resume_from` and append after them.
-    pub fn open(run: &RunDir, groups: &[String], resume_from: Option<usize>) -> Result<Self> {
-        let path = run.file(METRICS);
-        let mut kept: Vec<csv::StringRecord> = Vec::new();
-        if let (Some(last), true) = (resume_from, path.is_file()) {
-            let mut rdr = csv::ReaderBuilder::new().flexible(true).from_path(&path)?;
-            for rec in rdr.records() {
-                let rec = rec?;
-                let it: usize = rec.get(0).unwrap_or("").parse().unwrap_or(usize::MAX);
-                if it <= last {
-                    kept.push(rec);
-                }
-            }
-        }
-        let tmp = path.with_extension("tmp");
-        {
-            let mut w = csv::Writer::from_path(&tmp)?;
-            w.write_record(header(groups))?;
-            for rec in &kept {
-                w.write_record(rec)?;
-            }
-            w.flush()?;
-        }
-        std::fs::rename(&tmp, &path)?;
-        let file = std::fs::OpenOptions::new().append(true).open(&path)?;
-        let writer = csv::WriterBuilder::new()
-            .has_headers(false)
-            .from_writer(file);
-        Ok(Self {
-            writer,
-            groups: groups.to_vec(),
-        })
-    }
-
-    /// Append one row; `grad_norms` maps group name → norm (missing → empty cell).
-    pub fn write(&mut self, row: &MetricsRow, grad_norms: &BTreeMap<String, f64>) -> Result<()> {
-        let mut rec = fields(row);
-        for g in &self.groups {
-            rec.push(
-                grad_norms
-                    .get(g)
-                    .map(|x| format!("{x:.6}"))
-                    .unwrap_or_default(),
-            );
-        }
-        self.writer.write_record(&rec)?;
-        self.writer.flush()?;
-        Ok(())
-    }
-}
-
-/// Read `metrics.csv` back as (column names, rows of f64; empty cells are NaN).
-pub fn read_metrics(run: &RunDir) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
-    let mut rdr = csv::ReaderBuilder::new()
-        .flexible(true)
-        .from_path(run.file(METRICS))?;
-    let names = rdr.headers()?.iter().map(|s| s.to_string()).collect();
-    let mut rows = Vec::new();
-    for rec in rdr.records() {
-        rows.push(rec?.iter().map(|c| c.parse().unwrap_or(f64::NAN)).collect());
-    }
-    Ok((names, rows))
 }
 
 #[cfg(test)]

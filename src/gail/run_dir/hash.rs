@@ -1,0 +1,79 @@
+//! The hash of a run's config that its checkpoint records (see [`super`]).
+
+use anyhow::{Context, Result};
+
+use crate::gail::config::GailConfig;
+use crate::nn::checkpoint::digest::Fnv64;
+
+/// Top-level config keys left out of [`config_hash`]: raising `iterations` extends a run,
+/// and the others only decide how often to evaluate and checkpoint, how to measure, and
+/// how many threads compute the (thread-count independent) result.
+pub const UNHASHED_KEYS: &[&str] = &[
+    "iterations",
+    "eval_every",
+    "eval_episodes",
+    "final_eval_episodes",
+    "eval_deterministic",
+    "target",
+    "stop_at_target",
+    "checkpoint_every",
+    "threads",
+];
+
+/// Hash of everything in `cfg` a checkpoint depends on (all keys but [`UNHASHED_KEYS`]),
+/// as `fnv1a64:` and 16 hex digits.
+pub fn config_hash(cfg: &GailConfig) -> Result<String> {
+    let mut table: toml::Table = toml::from_str(&cfg.to_toml_string())
+        .context("the resolved config does not read back as TOML")?;
+    for k in UNHASHED_KEYS {
+        table.remove(*k);
+    }
+    let mut lines = Vec::new();
+    flatten("", &toml::Value::Table(table), &mut lines);
+    lines.sort();
+    let mut h = Fnv64::default();
+    for l in &lines {
+        h.field(l.as_bytes());
+    }
+    Ok(h.tag())
+}
+
+/// `dotted.key = value` lines of every leaf of `v` (independent of key order in the file).
+fn flatten(prefix: &str, v: &toml::Value, out: &mut Vec<String>) {
+    match v {
+        toml::Value::Table(t) => {
+            for (k, x) in t {
+                let key = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                flatten(&key, x, out);
+            }
+        }
+        leaf => out.push(format!("{prefix} = {leaf}")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hash_ignores_run_length_keys_but_not_training_keys() -> Result<()> {
+        let base = GailConfig::default();
+        let h = config_hash(&base)?;
+        assert!(h.starts_with("fnv1a64:") && h.len() == 24, "{h}");
+        let mut longer = base.clone();
+        longer.iterations += 10;
+        longer.threads = 3;
+        assert_eq!(config_hash(&longer)?, h);
+        let mut other = base.clone();
+        other.disc.lr *= 2.0;
+        assert_ne!(config_hash(&other)?, h);
+        let mut seed = base;
+        seed.seed += 1;
+        assert_ne!(config_hash(&seed)?, h);
+        Ok(())
+    }
+}

@@ -1,0 +1,129 @@
+//! The exclusive lock of a run directory: `run.lock`, holding the pid of the process that
+//! writes the directory, locked with the operating system's advisory file lock for as long
+//! as that process holds it.
+//!
+//! The OS drops the lock when the process ends in any way (even SIGKILL), so a lock file
+//! left behind by a process that died is simply taken over by the next one; a process that
+//! ends normally (or with an error, or a panic) also removes the file. A second process
+//! finds the lock held and stops at once with a message naming the holder's pid.
+
+use std::fs::{File, OpenOptions};
+use std::io::{Read, Seek, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+
+/// File name of the lock inside a run directory.
+pub const LOCK: &str = "run.lock";
+
+/// A held lock; released (and its file removed) on drop.
+#[derive(Debug)]
+pub struct RunLock {
+    path: PathBuf,
+    file: File,
+}
+
+impl RunLock {
+    /// Take the lock of directory `dir`, or fail naming the pid that holds it.
+    pub fn acquire(dir: &Path) -> Result<Self> {
+        let path = dir.join(LOCK);
+        // A holder that is just finishing removes the file after we opened it: retry then.
+        for _ in 0..16 {
+            let mut file = OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(&path)
+                .with_context(|| format!("cannot open the lock file {}", path.display()))?;
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    let mut text = String::new();
+                    let _ = file.read_to_string(&mut text);
+                    let pid = text.trim();
+                    let pid = if pid.is_empty() { "unknown" } else { pid };
+                    bail!(
+                        "{} is in use: another qgail process (pid {pid}) is writing it \
+                         (lock {}); wait for it to end, or stop it",
+                        dir.display(),
+                        path.display()
+                    );
+                }
+                Err(std::fs::TryLockError::Error(e)) => {
+                    return Err(e).with_context(|| format!("cannot lock {}", path.display()))
+                }
+            }
+            if !names_this_file(&path, &file) {
+                continue;
+            }
+            file.set_len(0)?;
+            file.rewind()?;
+            writeln!(file, "{}", std::process::id())?;
+            file.flush()?;
+            return Ok(Self { path, file });
+        }
+        bail!(
+            "cannot take the lock {} (it keeps changing)",
+            path.display()
+        )
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+/// Whether `path` still names the open `file` (not a file removed or replaced meanwhile).
+#[cfg(unix)]
+fn names_this_file(path: &Path, file: &File) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(path), file.metadata()) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn names_this_file(path: &Path, _file: &File) -> bool {
+    path.is_file()
+}
+
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        // Remove the file while still holding the lock; closing the file then releases it.
+        let _ = std::fs::remove_file(&self.path);
+        let _ = self.file.unlock();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn second_holder_is_refused_until_the_first_drops() -> Result<()> {
+        let dir = tempfile::tempdir()?;
+        let a = RunLock::acquire(dir.path())?;
+        let text = std::fs::read_to_string(a.path())?;
+        assert_eq!(text.trim(), std::process::id().to_string());
+        let e = RunLock::acquire(dir.path()).unwrap_err().to_string();
+        assert!(
+            e.contains(&format!(
+                "another qgail process (pid {})",
+                std::process::id()
+            )),
+            "{e}"
+        );
+        drop(a);
+        assert!(!dir.path().join(LOCK).exists());
+        // A lock file left by a process that died (no OS lock on it) is taken over.
+        std::fs::write(dir.path().join(LOCK), "999999999\n")?;
+        let b = RunLock::acquire(dir.path())?;
+        assert_eq!(
+            std::fs::read_to_string(b.path())?.trim(),
+            std::process::id().to_string()
+        );
+        Ok(())
+    }
+}
