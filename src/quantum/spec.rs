@@ -68,6 +68,13 @@ pub struct Loaded {
     pub batch: usize,
 }
 
+/// Check a size from the spec against the memory budget ([`crate::limits`]).
+fn limit(field: &str, count: f64, each: usize) -> Result<(), QuantumError> {
+    crate::limits::check_alloc(field, count, each)
+        .map(|_| ())
+        .map_err(|e| QuantumError::Invalid(e.to_string()))
+}
+
 impl CircuitSpec {
     /// Read a `.json` or `.toml` file (by extension; anything else is tried as TOML).
     pub fn load(path: &Path) -> anyhow::Result<Self> {
@@ -128,6 +135,16 @@ impl CircuitSpec {
                 .build()?
             }
         };
+        // What evaluating one row allocates: a diagonal per observable over the 2^n basis
+        // states, and the Jacobian (a gradient row per observable).
+        let (n_obs, np) = (circuit.observables().len(), circuit.num_params());
+        let states = n_obs as f64 * 2f64.powi(circuit.num_qubits() as i32);
+        limit("observables × 2^qubits (observable diagonals)", states, 8)?;
+        limit(
+            "observables × parameters (the Jacobian)",
+            n_obs as f64 * np.max(1) as f64,
+            8,
+        )?;
         let params = match &self.params {
             Some(p) => p.clone(),
             None => circuit.init_params(self.params_seed.unwrap_or(0)),
@@ -193,14 +210,14 @@ impl CircuitSpec {
                 }
                 (Some(a), None, None) if g.scale.is_none() => Some(Angle::Const(a)),
                 (None, Some(p), None) if g.scale.is_none() => {
-                    np = np.max(p + 1);
+                    np = np.max(p.saturating_add(1));
                     Some(Angle::Param(p))
                 }
                 (None, p, Some(input)) if !(p.is_some() && g.scale.is_some()) => {
-                    ni = ni.max(input + 1);
+                    ni = ni.max(input.saturating_add(1));
                     let scale = match p {
                         Some(p) => {
-                            np = np.max(p + 1);
+                            np = np.max(p.saturating_add(1));
                             Scale::Param(p)
                         }
                         None => Scale::Fixed(g.scale.unwrap_or(1.0)),
@@ -257,6 +274,16 @@ impl CircuitSpec {
             Some(v) => v,
             None => ni,
         };
+        limit(
+            "the parameter count (1 + the largest `param`, or `num_params`)",
+            np as f64,
+            8,
+        )?;
+        limit(
+            "the input length (1 + the largest `input`, or `num_inputs`)",
+            ni as f64,
+            8,
+        )?;
         let obs = self
             .observables
             .iter()
