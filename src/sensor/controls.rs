@@ -55,7 +55,8 @@ pub fn parse_controls(
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
         .from_reader(text.as_bytes());
-    let mut rows = Vec::new();
+    // Rows beyond `steps` are counted for the message, not kept.
+    let (mut rows, mut found) = (Vec::new(), 0usize);
     for (i, record) in reader.records().enumerate() {
         let record = record.map_err(|e| ControlsError::Io {
             path: path.into(),
@@ -105,13 +106,16 @@ pub fn parse_controls(
             }
             row.push(v);
         }
-        rows.push(row);
+        found += 1;
+        if rows.len() < steps {
+            rows.push(row);
+        }
     }
-    if rows.len() != steps {
+    if found != steps {
         return Err(ControlsError::Rows {
             path: path.into(),
             expected: steps,
-            found: rows.len(),
+            found,
         });
     }
     Ok(rows)
@@ -124,10 +128,15 @@ pub fn read_controls(
     steps: usize,
 ) -> Result<Vec<Vec<f64>>, ControlsError> {
     let shown = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| ControlsError::Io {
+    let io = |reason: String| ControlsError::Io {
         path: shown.clone(),
-        reason: e.to_string(),
-    })?;
+        reason,
+    };
+    let size = std::fs::metadata(path)
+        .map_err(|e| io(e.to_string()))?
+        .len();
+    crate::limits::check_bytes("the file's size", size).map_err(|e| io(e.to_string()))?;
+    let text = std::fs::read_to_string(path).map_err(|e| io(e.to_string()))?;
     parse_controls(&text, &shown, names, steps)
 }
 

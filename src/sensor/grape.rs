@@ -169,6 +169,17 @@ pub fn grape_with_progress(
     }
     let dynamics = cfg.dynamics()?;
     let steps = cfg.steps()?;
+    // Every restart's controls are kept until the best is chosen.
+    let kept = opts.restarts as f64 * steps as f64;
+    crate::limits::check_alloc(
+        "restarts × steps (controls kept)",
+        kept,
+        8 * cfg.n_controls(),
+    )
+    .map_err(|e| SensorError::InvalidConfig {
+        field: "restarts".into(),
+        reason: e.to_string(),
+    })?;
     let runs: Vec<(Vec<f64>, RestartReport)> = (0..opts.restarts)
         .into_par_iter()
         .map(|r| {

@@ -100,6 +100,12 @@ pub struct SensorConfig {
     pub final_factor: f64,
 }
 
+/// Bytes per control step of the largest buffer a task allocates: the trajectory of
+/// `(ρ_k, ∂ωρ_k)` kept for the adjoint gradient and by [`crate::sensor::qfi_trajectory`]
+/// (two 2×2 complex matrices per step with their headers). `T/Δt` times this must fit the
+/// memory budget of [`crate::limits`].
+pub const STEP_BYTES: usize = 80;
+
 impl Default for SensorConfig {
     fn default() -> Self {
         Self {
@@ -165,6 +171,12 @@ impl SensorConfig {
                 ),
             );
         }
+        crate::limits::check_alloc("steps = T/Δt", steps, STEP_BYTES).map_err(|e| {
+            SensorError::InvalidConfig {
+                field: "time".into(),
+                reason: format!("T = {}, Δt = {}: {e}", self.time, self.dt),
+            }
+        })?;
         if !self.omega0.is_finite() {
             return bad("omega0", "must be finite".into());
         }
