@@ -79,7 +79,16 @@ fn describe(space: &Space) -> String {
     }
 }
 
+/// Memory a parsed JSON value takes per byte of its text, at most (a one-digit number in
+/// an array is 2 bytes of text and a 32-byte `serde_json::Value`).
+const JSON_BYTES_PER_BYTE: usize = 16;
+
 fn replay(args: ReplayArgs) -> anyhow::Result<()> {
+    let size = std::fs::metadata(&args.input)
+        .with_context(|| format!("cannot read --input {}", args.input.display()))?
+        .len();
+    crate::limits::check_alloc("--input's size in bytes", size as f64, JSON_BYTES_PER_BYTE)
+        .with_context(|| format!("--input {}", args.input.display()))?;
     let text = std::fs::read_to_string(&args.input)
         .with_context(|| format!("cannot read --input {}", args.input.display()))?;
     let cases: serde_json::Value = serde_json::from_str(&text).with_context(|| {
@@ -230,6 +239,13 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
     if args.steps == 0 || args.repeats == 0 || args.num_envs == 0 {
         bail!("--steps, --repeats and --num-envs must be at least 1");
     }
+    // The actions of a measurement are drawn before it starts.
+    let action = std::mem::size_of::<Action>();
+    crate::limits::check_alloc("--steps", args.steps as f64, action)?;
+    // 4 KiB per copy: a generous bound on one environment's state, RNG and buffers.
+    crate::limits::check_alloc("--num-envs", args.num_envs as f64, 4096)?;
+    crate::limits::check_alloc("--repeats", args.repeats as f64, 8)?;
+    crate::limits::check_threads("--threads", args.threads)?;
     for id in &args.envs {
         envs::make(id)?;
     }

@@ -39,8 +39,20 @@ pub fn replay(id: &str, state: &[f64], actions: &[Action]) -> Result<Trajectory,
         truncated: Vec::new(),
         final_state: env.state(),
     };
-    for a in actions {
+    for (t, a) in actions.iter().enumerate() {
         let step = env.step(a)?;
+        let next = env.state();
+        let bad = |what: &str, v: &[f64]| match v.iter().position(|x| !x.is_finite()) {
+            Some(i) => Err(EnvError::Other(format!(
+                "step {t}: {what} component {i} is {} (from state {state:?}): the state is \
+                 too large for {id}'s dynamics or its float32 observations",
+                v[i]
+            ))),
+            None => Ok(()),
+        };
+        bad("the observation", &step.observation)?;
+        bad("the reward", &[step.reward])?;
+        bad("the next state", &next)?;
         traj.observations.push(step.observation);
         traj.rewards.push(step.reward);
         traj.terminated.push(step.terminated);
@@ -203,5 +215,12 @@ mod tests {
             "case 0: missing field `env`"
         );
         assert!(err(json!({"env": "CartPole-v1"})).contains("JSON array of cases"));
+        // A finite state whose observation overflows float32 is an error, not `null`.
+        let e =
+            err(json!([{"env": "CartPole-v1", "state": [1e308, 0.0, 0.0, 0.0], "actions": [0]}]));
+        assert!(
+            e.starts_with("case 0: step 0: the observation component 0 is inf (from state [1e308"),
+            "{e}"
+        );
     }
 }
