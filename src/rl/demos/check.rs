@@ -219,6 +219,67 @@ mod tests {
         assert_eq!(accepted(0.0, f64::INFINITY), (0.0, 1e6));
     }
 
+    fn cartpole(obs: Vec<f64>, actions: Vec<i64>) -> Demonstrations {
+        let n = actions.len();
+        Demonstrations {
+            env_id: "CartPole-v1".into(),
+            algo: "test".into(),
+            seed: None,
+            obs_dim: 4,
+            observations: obs,
+            actions: DemoActions::Discrete(actions),
+            rewards: vec![1.0; n],
+            episode_lengths: vec![n],
+            episode_returns: vec![n as f64],
+            qfi: None,
+        }
+    }
+
+    #[test]
+    fn validate_for_checks_bounds_width_and_actions() {
+        let high = vec![4.8, f64::INFINITY, 0.418, f64::INFINITY];
+        let obs = Space::Box {
+            low: high.iter().map(|h| -h).collect(),
+            high,
+        };
+        let act = Space::Discrete { n: 2 };
+        let ok = cartpole(vec![0.1, 2.0, -0.05, 30.0, 2.5, -1.0, 0.2, 0.0], vec![0, 1]);
+        assert_eq!(ok.validate_for(&obs, &act), Ok(()));
+        let far = cartpole(vec![0.1, 2.0, -0.05, 0.0, 50.0, -1.0, 0.2, 0.0], vec![0, 1]);
+        let e = far.validate_for(&obs, &act).unwrap_err();
+        assert!(
+            e.starts_with(
+                "`observations` row 1 column 0 is 50, far outside CartPole-v1's bounds [-4.8, 4.8]"
+            ),
+            "{e}"
+        );
+        let fast = cartpole(vec![0.1, 2e7, -0.05, 0.0, 0.0, -1.0, 0.2, 0.0], vec![0, 1]);
+        let e = fast.validate_for(&obs, &act).unwrap_err();
+        assert!(
+            e.starts_with("`observations` row 0 column 1 is 2e7, far outside"),
+            "{e}"
+        );
+        let bad = cartpole(vec![0.0; 8], vec![0, 2]);
+        let e = bad.validate_for(&obs, &act).unwrap_err();
+        assert_eq!(
+            e,
+            "`actions` row 1 is 2, outside CartPole-v1's actions 0..2"
+        );
+        let e = cartpole(vec![0.0; 8], vec![0, 1])
+            .validate_for(
+                &Space::Box {
+                    low: vec![-1.0; 3],
+                    high: vec![1.0; 3],
+                },
+                &act,
+            )
+            .unwrap_err();
+        assert_eq!(
+            e,
+            "`observations` has 4 columns but CartPole-v1's observations have 3"
+        );
+    }
+
     #[test]
     fn messages_name_array_row_and_column() {
         let e = finite("observations", &[0.0, 1.0, 2.0, 1e200], 2, true).unwrap_err();
