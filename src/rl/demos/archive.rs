@@ -102,7 +102,7 @@ impl<'a> Archive<'a> {
 }
 
 fn corrupt(name: &str, e: &str) -> String {
-    format!("array `{name}`: {e}")
+    format!("array `{name}` is corrupt: {e}")
 }
 
 #[cfg(test)]

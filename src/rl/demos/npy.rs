@@ -52,7 +52,7 @@ pub fn read_data<R: Read>(
     let mut raw = Vec::new();
     r.take(bytes + 1)
         .read_to_end(&mut raw)
-        .map_err(|e| format!("the data of `{name}` is corrupt ({e})"))?;
+        .map_err(|e| format!("the data of `{name}` is corrupt (zip: {e})"))?;
     if raw.len() as u64 != bytes {
         return Err(format!(
             "{field} declares {bytes} bytes of data but {} are there (truncated or corrupt)",
