@@ -25,7 +25,7 @@ fn stderr(o: &Output) -> String {
 
 /// Three short CartPole episodes of alternating actions.
 fn expert(path: &Path) {
-    let mut env = qgail::gail::runner::make_env("CartPole-v1").unwrap();
+    let mut env = qgail::tasks::make("CartPole-v1").unwrap();
     let episodes: Vec<Episode> = (0..3)
         .map(|e| {
             let mut o = env.reset(Some(e)).unwrap();

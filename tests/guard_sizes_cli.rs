@@ -116,10 +116,9 @@ fn npz_header_far_larger_than_the_file() {
             ],
         );
     }
-    assert!(
-        !dir.path().join("runs").exists(),
-        "no run directory is left behind"
-    );
+    let runs = dir.path().join("runs");
+    let left = std::fs::read_dir(&runs).map_or(0, |d| d.count());
+    assert_eq!(left, 0, "no run directory is left behind");
 }
 
 #[test]
