@@ -119,6 +119,20 @@ pub fn check_bytes(field: &str, bytes: u64) -> Result<usize, LimitError> {
     check_alloc(field, bytes as f64, 1)
 }
 
+/// Read a whole file whose size is first checked against the budget; a file over it is
+/// an `io::Error` carrying the [`LimitError`]'s line.
+pub fn read_file(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
+    let size = std::fs::metadata(path)?.len();
+    check_bytes("the file's size", size).map_err(|e| std::io::Error::other(e.to_string()))?;
+    std::fs::read(path)
+}
+
+/// [`read_file`] of a UTF-8 text file.
+pub fn read_text(path: &std::path::Path) -> std::io::Result<String> {
+    String::from_utf8(read_file(path)?)
+        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e))
+}
+
 /// The thread limit (`QGAIL_MAX_THREADS`, else the default).
 pub fn max_threads() -> Result<usize, LimitError> {
     static THREADS: OnceLock<Result<u64, String>> = OnceLock::new();

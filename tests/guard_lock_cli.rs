@@ -3,24 +3,19 @@
 //! as it was; a lock left by a dead process is taken over; a deleted `metrics.csv` is an
 //! error, not a silent restart.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod guard_common;
 
+use std::path::{Path, PathBuf};
+use std::process::Output;
+
+use guard_common::{one_line_error, qgail_env, stderr};
 use qgail::envs::Action;
 use qgail::gail::run_dir::RunDir;
 use qgail::rl::demos::Demonstrations;
 use qgail::rl::episodes::Episode;
 
 fn qgail(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_qgail"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run qgail")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
+    qgail_env(args, &[])
 }
 
 /// Three short CartPole episodes of alternating actions.
@@ -118,17 +113,8 @@ fn second_process_on_a_locked_run_fails_at_once() {
     let held = RunDir::open(&run).unwrap();
     held.lock().unwrap();
     let before = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
-    let r = resume();
-    assert_eq!(r.status.code(), Some(2), "{}", stderr(&r));
-    let err = stderr(&r);
-    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-    assert!(
-        err.contains(&format!(
-            "another qgail process (pid {})",
-            std::process::id()
-        )),
-        "{err}"
-    );
+    let pid = format!("another qgail process (pid {})", std::process::id());
+    one_line_error(&resume(), &[&pid]);
     assert_eq!(
         std::fs::read_to_string(run.join("metrics.csv")).unwrap(),
         before
@@ -144,11 +130,6 @@ fn second_process_on_a_locked_run_fails_at_once() {
     // A deleted metrics.csv is an error, not a history silently started again.
     set_iterations(&run, 2, 3);
     std::fs::remove_file(run.join("metrics.csv")).unwrap();
-    let r = resume();
-    assert_eq!(r.status.code(), Some(2), "{}", stderr(&r));
-    assert!(
-        stderr(&r).contains("metrics.csv is missing but the checkpoint is at iteration 2"),
-        "{}",
-        stderr(&r)
-    );
+    let missing = "metrics.csv is missing but the checkpoint is at iteration 2";
+    one_line_error(&resume(), &[missing]);
 }

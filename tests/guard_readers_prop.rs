@@ -9,6 +9,8 @@
 //!
 //! Cases per property: `PROPTEST_CASES` (default 48), so the suite stays fast.
 
+mod guard_common;
+
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::path::Path;
@@ -16,6 +18,8 @@ use std::path::Path;
 use candle_core::Device;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
+
+use guard_common::npy;
 
 struct Counting;
 
@@ -175,16 +179,7 @@ fn npz_reader_lying_shapes() {
                 1 => format!("({},)", shape[0]),
                 _ => format!("({})", shape.join(", ")),
             };
-            let npy = |s: &str| {
-                let dict = format!("{{'descr': '<f8', 'fortran_order': False, 'shape': {s}, }}");
-                let mut out = b"\x93NUMPY\x01\x00".to_vec();
-                out.extend_from_slice(&(dict.len() as u16 + 1).to_le_bytes());
-                out.extend_from_slice(dict.as_bytes());
-                out.push(b'\n');
-                out.extend_from_slice(&[0u8; 256]);
-                out
-            };
-            let bytes = replace_entry(&valid, "observations.npy", &npy(&tuple));
+            let bytes = replace_entry(&valid, "observations.npy", &npy("<f8", &tuple, &[0; 256]));
             let r = bounded("lying shape", || Demonstrations::from_npz_bytes(&bytes))?;
             let fits = dims
                 .iter()

@@ -90,13 +90,16 @@ fn resume_refuses_missing_or_truncated_metrics() {
     assert_eq!(rows[0][col("policy_loss")], f64::NEG_INFINITY);
     assert!(rows[0][col("grad_norm_mlp")].is_nan());
 
+    let resume_error = || {
+        MetricsWriter::open(&run, &groups, Some(3))
+            .err()
+            .unwrap()
+            .to_string()
+    };
     // Truncated: two rows for a checkpoint at iteration 3.
     let two: String = full.lines().take(3).map(|l| format!("{l}\n")).collect();
     std::fs::write(&metrics, &two).unwrap();
-    let e = MetricsWriter::open(&run, &groups, Some(3))
-        .err()
-        .unwrap()
-        .to_string();
+    let e = resume_error();
     assert!(
         e.contains("is truncated: it has 2 rows but the checkpoint is at iteration 3"),
         "{e}"
@@ -108,20 +111,14 @@ fn resume_refuses_missing_or_truncated_metrics() {
     );
     // A partial last line (a kill mid-write) that reads as another iteration is corrupt.
     std::fs::write(&metrics, format!("{two}1")).unwrap();
-    let e = MetricsWriter::open(&run, &groups, Some(3))
-        .err()
-        .unwrap()
-        .to_string();
+    let e = resume_error();
     assert!(
         e.contains("data row 3 has iteration `1`, expected 3"),
         "{e}"
     );
     // Missing.
     std::fs::remove_file(&metrics).unwrap();
-    let e = MetricsWriter::open(&run, &groups, Some(3))
-        .err()
-        .unwrap()
-        .to_string();
+    let e = resume_error();
     assert!(
         e.contains("metrics.csv is missing but the checkpoint is at iteration 3"),
         "{e}"

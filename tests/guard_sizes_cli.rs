@@ -3,40 +3,13 @@
 //! values went through. Each must now stop with exit 2 and one line naming the field, the
 //! limit and `QGAIL_MAX_ALLOC_MB`.
 
+mod guard_common;
+
 use std::io::Write as _;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn qgail(args: &[&str], envs: &[(&str, &str)]) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_qgail"));
-    c.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
-    for (k, v) in envs {
-        c.env(k, v);
-    }
-    c.output().expect("run qgail")
-}
-
-/// Exit 2 and exactly one stderr line containing every piece of `wanted`.
-fn one_line_error(o: &Output, wanted: &[&str]) -> String {
-    let err = String::from_utf8_lossy(&o.stderr).to_string();
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-    for w in wanted {
-        assert!(err.contains(w), "missing `{w}` in: {err}");
-    }
-    err
-}
-
-/// An `.npy` with the given header fields and raw data.
-fn npy(descr: &str, shape: &str, data: &[u8]) -> Vec<u8> {
-    let dict = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
-    let mut out = b"\x93NUMPY\x01\x00".to_vec();
-    out.extend_from_slice(&(dict.len() as u16 + 1).to_le_bytes());
-    out.extend_from_slice(dict.as_bytes());
-    out.push(b'\n');
-    out.extend_from_slice(data);
-    out
-}
+use guard_common::{npy, one_line_error, qgail_env as qgail};
 
 fn utf32(s: &str, width: usize) -> Vec<u8> {
     let mut v: Vec<u8> = s.chars().flat_map(|c| (c as u32).to_le_bytes()).collect();

@@ -128,15 +128,10 @@ pub fn read_controls(
     steps: usize,
 ) -> Result<Vec<Vec<f64>>, ControlsError> {
     let shown = path.display().to_string();
-    let io = |reason: String| ControlsError::Io {
+    let text = crate::limits::read_text(path).map_err(|e| ControlsError::Io {
         path: shown.clone(),
-        reason,
-    };
-    let size = std::fs::metadata(path)
-        .map_err(|e| io(e.to_string()))?
-        .len();
-    crate::limits::check_bytes("the file's size", size).map_err(|e| io(e.to_string()))?;
-    let text = std::fs::read_to_string(path).map_err(|e| io(e.to_string()))?;
+        reason: e.to_string(),
+    })?;
     parse_controls(&text, &shown, names, steps)
 }
 

@@ -239,10 +239,7 @@ pub fn load_checkpoint(path: &Path, device: &Device) -> Result<Checkpoint, Check
         path: path.to_path_buf(),
         source,
     };
-    let size = std::fs::metadata(path).map_err(io)?.len();
-    crate::limits::check_bytes("the checkpoint's size", size)
-        .map_err(|e| io(std::io::Error::other(e.to_string())))?;
-    let bytes = std::fs::read(path).map_err(io)?;
+    let bytes = crate::limits::read_file(path).map_err(io)?;
     let ckpt = load_checkpoint_bytes(&bytes, path, device)?;
     if !ckpt.metadata.contains_key(CHECKSUM_KEY) {
         eprintln!(

@@ -214,11 +214,7 @@ impl Demonstrations {
             path: path.to_path_buf(),
             reason,
         };
-        let size = std::fs::metadata(path)
-            .map_err(|e| err(e.to_string()))?
-            .len();
-        crate::limits::check_bytes("the file's size", size).map_err(|e| err(e.to_string()))?;
-        let bytes = std::fs::read(path).map_err(|e| err(e.to_string()))?;
+        let bytes = crate::limits::read_file(path).map_err(|e| err(e.to_string()))?;
         Self::from_npz_bytes(&bytes).map_err(err)
     }
 
