@@ -21,6 +21,7 @@
 pub mod cli;
 pub mod envs;
 pub mod gail;
+pub mod limits;
 pub mod nn;
 pub mod noise;
 pub mod overrides;

@@ -1,7 +1,8 @@
 //! Expert demonstrations as the discriminator sees them.
 //!
 //! Reads the `.npz` schema of `qgail expert` ([`Demonstrations`], `docs/expert-npz.md`),
-//! checks it was recorded on the environment being trained and holds sane values, and turns
+//! checks it was recorded on the environment being trained and holds sane values
+//! ([`Demonstrations::validate_for`]: finite, within the task's bounds), and turns
 //! the first `episodes` episodes into [`Pairs`], with one absorbing pair after every episode
 //! that truly terminated when absorbing states are on. The schema has no per-episode
 //! termination flag, so an episode counts as terminated when it is shorter than the task's
@@ -16,7 +17,7 @@ use anyhow::{bail, Context, Result};
 
 use super::config::{ExpertChoice, GailConfig};
 use super::pairs::Pairs;
-use crate::envs::{Action, Space};
+use crate::envs::Space;
 use crate::rl::demos::Demonstrations;
 use crate::rl::experts::{record, ExpertAlgo, ExpertSpec, Progress};
 
@@ -68,28 +69,6 @@ pub fn ensure_expert(cfg: &GailConfig, progress: Progress<'_>) -> Result<()> {
     Ok(())
 }
 
-/// The row of the first observation whose distance from its column's median exceeds 10⁴ times
-/// the column's robust scale (and 10³ in absolute value): a value no trajectory of the task
-/// produces, such as a corrupted entry.
-fn extreme_row(demos: &Demonstrations) -> Option<(usize, usize, f64)> {
-    let (d, n) = (demos.obs_dim, demos.num_steps());
-    for j in 0..d {
-        let mut col: Vec<f64> = (0..n).map(|k| demos.observations[k * d + j]).collect();
-        col.sort_by(f64::total_cmp);
-        let median = col[n / 2];
-        let mut dev: Vec<f64> = col.iter().map(|x| (x - median).abs()).collect();
-        dev.sort_by(f64::total_cmp);
-        let scale = dev[n / 2] + 1e-3 * median.abs() + 1e-6;
-        for k in 0..n {
-            let x = demos.observations[k * d + j];
-            if x.abs() > 1e3 && (x - median).abs() > 1e4 * scale {
-                return Some((k, j, x));
-            }
-        }
-    }
-    None
-}
-
 /// Load `path` for environment `env_id` with the given spaces.
 ///
 /// `max_episodes = 0` uses every episode; asking for more episodes than the file holds is an
@@ -125,42 +104,16 @@ pub fn load_expert(
     } else {
         max_episodes
     };
-    if let Some(k) = demos.observations.iter().position(|x| !x.is_finite()) {
-        bail!(
-            "expert file {file}: array `observations` row {} holds {}",
-            k / obs_dim,
-            demos.observations[k]
-        );
-    }
-    if let Some((row, col, x)) = extreme_row(&demos) {
-        bail!("expert file {file}: array `observations` row {row}, column {col} holds {x:e}, far outside every other value of that column");
-    }
+    let probe = crate::tasks::make(env_id)?;
+    demos
+        .validate_for(&probe.observation_space(), action)
+        .map_err(|e| anyhow::anyhow!("expert file {file}: {e}"))?;
     let limit = crate::tasks::time_limit(env_id);
     let mut pairs = Pairs::new(obs_dim, action.dim());
     let (mut k, mut n_term) = (0, 0);
     for &len in &demos.episode_lengths[..episodes] {
         for _ in 0..len {
             let a = demos.action(k);
-            match (&a, action) {
-                (Action::Discrete(i), Space::Discrete { n }) if i >= n => {
-                    bail!("expert file {file}: array `actions` row {k} is {i}, not one of 0..{n} for {env_id}")
-                }
-                (Action::Continuous(v), Space::Box { low, .. }) if v.len() != low.len() => {
-                    bail!(
-                        "expert file {file}: actions have {} components, {env_id} needs {}",
-                        v.len(),
-                        low.len()
-                    )
-                }
-                (Action::Continuous(v), _) if v.iter().any(|x| !x.is_finite()) => {
-                    bail!("expert file {file}: array `actions` row {k} holds a non-finite value")
-                }
-                (Action::Discrete(_), Space::Box { .. })
-                | (Action::Continuous(_), Space::Discrete { .. }) => {
-                    bail!("expert file {file}: action type does not match {env_id}'s action space")
-                }
-                _ => {}
-            }
             pairs.push(demos.observation(k), &a, action);
             k += 1;
         }
@@ -179,37 +132,4 @@ pub fn load_expert(
         mean_return,
         terminated: n_term,
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::rl::demos::DemoActions;
-
-    fn demos(obs: Vec<f64>) -> Demonstrations {
-        let n = obs.len();
-        Demonstrations {
-            env_id: "MountainCar-v0".into(),
-            algo: "test".into(),
-            seed: None,
-            obs_dim: 1,
-            observations: obs,
-            actions: DemoActions::Discrete(vec![0; n]),
-            rewards: vec![-1.0; n],
-            episode_lengths: vec![n],
-            episode_returns: vec![-(n as f64)],
-            qfi: None,
-        }
-    }
-
-    #[test]
-    fn an_extreme_outlier_is_found_and_ordinary_spread_is_not() {
-        let ok: Vec<f64> = (0..200).map(|i| (i as f64 * 0.1).sin() * 0.07).collect();
-        assert_eq!(extreme_row(&demos(ok.clone())), None);
-        let mut bad = ok;
-        bad[37] = 1e200;
-        assert_eq!(extreme_row(&demos(bad)), Some((37, 0, 1e200)));
-        let wide: Vec<f64> = (0..200).map(|i| i as f64 * 50.0).collect();
-        assert_eq!(extreme_row(&demos(wide)), None);
-    }
 }

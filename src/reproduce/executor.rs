@@ -36,9 +36,7 @@ pub enum Outcome {
 
 /// Whether `job`'s run directory holds a finished run.
 pub fn finished(out: &Path, job: &Job) -> bool {
-    let run = RunDir {
-        path: out.join("runs").join(&job.id),
-    };
+    let run = RunDir::at(out.join("runs").join(&job.id));
     run.file(SUMMARY).is_file() && run.read_summary().is_ok()
 }
 
