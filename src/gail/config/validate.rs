@@ -5,6 +5,9 @@
 use super::{ConfigError, GailConfig, PolicyKind};
 use crate::envs::Space;
 
+/// The largest learning rate a config accepts (any group): see the check in `validate`.
+pub const MAX_LR: f64 = 10.0;
+
 fn bad(key: &str, reason: String) -> Result<(), ConfigError> {
     Err(ConfigError::Invalid {
         key: key.into(),
@@ -134,10 +137,15 @@ impl GailConfig {
             ("value.lr", self.value.lr),
             ("disc.lr", self.disc.lr),
         ] {
-            if !(lr.is_finite() && lr >= 0.0) {
+            // Adam moves every parameter by about `lr` per step whatever the gradient's scale,
+            // so a learning rate above MAX_LR throws the weights far outside any useful range
+            // (with disc.lr = 1e30 the discriminator's loss reached 1e31 and its reward was noise).
+            if !(lr.is_finite() && (0.0..=MAX_LR).contains(&lr)) {
                 return bad(
                     key,
-                    format!("learning rate must be finite and >= 0, got {lr}"),
+                    format!(
+                        "learning rate must be in [0, {MAX_LR}] (Adam steps each parameter by about lr), got {lr}"
+                    ),
                 );
             }
         }
@@ -196,6 +204,12 @@ mod tests {
         assert!(err("", &["final_eval_episodes=0"]).starts_with("config key `final_eval_episodes`"));
         assert!(err("", &["env=Pong-v5"]).starts_with("config key `env`"));
         assert!(err("", &["disc.lr=inf"]).starts_with("config key `disc.lr`"));
+        let e = err("", &["disc.lr=1e30"]);
+        assert!(
+            e.starts_with("config key `disc.lr`") && e.contains("[0, 10]"),
+            "{e}"
+        );
+        assert!(err("", &["policy.lr_var=11"]).starts_with("config key `policy.lr_var`"));
     }
 
     #[test]

@@ -141,6 +141,18 @@ pub fn update(
     rng: &mut Rng,
 ) -> Result<UpdateStats, RlError> {
     let dev = Device::Cpu;
+    // Advantages and returns are built from the critic's estimates: a non-finite one means the
+    // value network diverged, which would otherwise surface as a non-finite *policy* loss.
+    if !(batch
+        .values
+        .iter()
+        .chain(&batch.advantages)
+        .all(|v| v.is_finite()))
+    {
+        return Err(RlError::NonFinite {
+            what: "value estimate (advantages from the critic)".into(),
+        });
+    }
     let mut adv = batch.advantages.clone();
     if cfg.norm_adv == AdvNorm::Batch {
         standardise(&mut adv);
