@@ -62,6 +62,14 @@ fn describe(x: &[f64], digits: usize) -> String {
     )
 }
 
+/// `value [lo, hi]` of an estimate over `x`, or "no runs".
+fn interval(x: &[f64], e: &Estimate, digits: usize) -> String {
+    if x.is_empty() {
+        return "no runs".into();
+    }
+    format!("{:.d$} [{:.d$}, {:.d$}]", e.value, e.lo, e.hi, d = digits)
+}
+
 /// Reproduced when the IQM reaches `target`, partly when the CI's upper end does.
 fn reach(x: &[f64], target: f64) -> Verdict {
     if x.is_empty() {
@@ -169,10 +177,15 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result
             section: "5.2, fig 3(d–f)",
             says,
             ours: format!(
-                "λ trained by L (IQM): {}; at L = {}: λ trained {:.1} [{:.1}, {:.1}], λ fixed {:.1} [{:.1}, {:.1}]",
-                by_layer.join(", "),
+                "λ trained by L (IQM): {}; at L = {}: λ trained {}, λ fixed {}",
+                if by_layer.is_empty() {
+                    "no runs".to_string()
+                } else {
+                    by_layer.join(", ")
+                },
                 cfg.policy.layers,
-                et.value, et.lo, et.hi, ef.value, ef.lo, ef.hi
+                interval(&t, &et, 1),
+                interval(&f, &ef, 1),
             ),
             verdict,
         });
@@ -184,8 +197,8 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result
                 section: "5.2, fig 3(b)",
                 says: format!("QGAIL converges faster than GAIL on MountainCar (steps to {})", cfg.target),
                 ours: format!(
-                    "steps to target (IQM, unreached runs count as their budget): QGAIL {:.0} [{:.0}, {:.0}] ({qn}/{} reached), GAIL {:.0} [{:.0}, {:.0}] ({gn}/{} reached)",
-                    eq.value, eq.lo, eq.hi, q.len(), eg.value, eg.lo, eg.hi, g.len()
+                    "steps to target (IQM, unreached runs count as their budget): QGAIL {} ({qn}/{} reached), GAIL {} ({gn}/{} reached)",
+                    interval(&q, &eq, 0), q.len(), interval(&g, &eg, 0), g.len()
                 ),
                 verdict: if q.is_empty() || g.is_empty() { Verdict::NoData } else if eq.hi < eg.lo { Verdict::Reproduced } else if eq.value < eg.value { Verdict::Partly } else { Verdict::Not },
             });
@@ -206,11 +219,20 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result
                 .iter()
                 .map(|(n, x)| format!("{n}: {} ({})", describe(x, 1), reach(x, cfg.target).word()))
                 .collect();
+            // QGAIL's parameter advantage is more than size when classical GAIL with as many
+            // policy parameters (the `matched…` control) does not reach the target.
+            let matched = controls.iter().find(|(n, _)| n.starts_with("matched"));
+            let verdict = match matched.map(|(_, x)| reach(x, cfg.target)) {
+                None | Some(Verdict::NoData) => Verdict::NoData,
+                Some(Verdict::Reproduced) => Verdict::Not,
+                Some(Verdict::Partly) => Verdict::Partly,
+                Some(Verdict::Not) => Verdict::Reproduced,
+            };
             c.push(Claim {
                 section: "5.2, fig 5 control",
-                says: format!("small classical policies on {} (one hidden layer: figure 5's width, and as many parameters as QGAIL's)", cfg.env),
+                says: format!("QGAIL's few parameters matter on {}: classical GAIL with as many policy parameters (one hidden layer, `matched…`) does not reach {}; figure 5's width (`mlp…`) shown beside it", cfg.env, cfg.target),
                 ours: solved.join("; "),
-                verdict: Verdict::Reproduced,
+                verdict,
             });
         }
     }
@@ -242,9 +264,24 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result
         let (eq, eg) = (iqm_ci(&q, 2000, 0), iqm_ci(&g, 2000, 0));
         c.push(Claim {
             section: "5.3, fig 4",
-            says: format!("QGAIL converges slightly faster than GAIL on {} (steps to 0.98 × GRAPE)", cfg.env),
-            ours: format!("QGAIL {:.0} [{:.0}, {:.0}] ({qn}/{} reached), GAIL {:.0} [{:.0}, {:.0}] ({gn}/{} reached)", eq.value, eq.lo, eq.hi, q.len(), eg.value, eg.lo, eg.hi, g.len()),
-            verdict: if q.is_empty() || g.is_empty() { Verdict::NoData } else if eq.value < eg.value { Verdict::Reproduced } else { Verdict::Not },
+            says: format!(
+                "QGAIL converges slightly faster than GAIL on {} (steps to 0.98 × GRAPE)",
+                cfg.env
+            ),
+            ours: format!(
+                "QGAIL {} ({qn}/{} reached), GAIL {} ({gn}/{} reached)",
+                interval(&q, &eq, 0),
+                q.len(),
+                interval(&g, &eg, 0),
+                g.len()
+            ),
+            verdict: if q.is_empty() || g.is_empty() {
+                Verdict::NoData
+            } else if eq.value < eg.value {
+                Verdict::Reproduced
+            } else {
+                Verdict::Not
+            },
         });
     }
     let params = param_table(configs)?;

@@ -1,0 +1,88 @@
+//! `qgail reproduce` end to end at a toy budget (two iterations, one seed): figure 4 trains its
+//! four sensor runs and draws the figure, a second invocation reuses every run, `--collect`
+//! from another folder draws the same figure, and `results.md` from those runs fills the
+//! sensor rows with numbers and says "no data" (never a number or NaN) where runs are missing.
+//! Runs in a temporary directory, so the GRAPE experts are recorded there, not in the repo.
+
+use std::path::Path;
+use std::process::Output;
+
+fn reproduce(cwd: &Path, args: &[&str]) -> Output {
+    let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_qgail"))
+        .current_dir(cwd)
+        .arg("reproduce")
+        .args(args)
+        .args([
+            "--quick",
+            "--iterations",
+            "2",
+            "--seeds",
+            "100",
+            "--jobs",
+            "2",
+        ])
+        .args(["--configs", configs.to_str().unwrap()])
+        .env("RAYON_NUM_THREADS", "1")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    o
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).to_string()
+}
+
+#[test]
+fn figure_4_trains_reuses_collects_and_the_claims_table_never_invents_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let cwd = dir.path();
+    let o = reproduce(cwd, &["fig4", "--out", "st"]);
+    assert!(stdout(&o).contains("4 jobs trained"), "{}", stdout(&o));
+    let runs: Vec<String> = std::fs::read_dir(cwd.join("st/runs"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    assert_eq!(runs.len(), 4, "{runs:?}");
+    for r in &runs {
+        let s = std::fs::read_to_string(cwd.join("st/runs").join(r).join("summary.json"));
+        let s: serde_json::Value = serde_json::from_str(&s.unwrap()).unwrap();
+        assert_eq!(s["iterations"], 2, "{r}");
+        let qfi = s["final_qfi"].as_f64().unwrap();
+        assert!(
+            qfi > 0.0 && qfi < 16.2,
+            "{r}: a QFI below the GRAPE optimum, got {qfi}"
+        );
+    }
+    let fig = std::fs::read(cwd.join("st/figures/fig4.png")).unwrap();
+    assert_eq!(&fig[1..4], b"PNG");
+
+    let o = reproduce(cwd, &["fig4", "--out", "st"]);
+    assert!(stdout(&o).contains("0 jobs trained"), "{}", stdout(&o));
+    assert!(stdout(&o).contains("4 reused"), "{}", stdout(&o));
+
+    reproduce(cwd, &["fig4", "--out", "drawn", "--collect", "st"]);
+    assert_eq!(
+        std::fs::read(cwd.join("drawn/figures/fig4.png")).unwrap(),
+        fig
+    );
+
+    reproduce(cwd, &["claims", "--out", "table", "--collect", "st"]);
+    let md = std::fs::read_to_string(cwd.join("table/results.md")).unwrap();
+    assert!(md.contains("QUICK RUN"), "{md}");
+    assert!(!md.contains("NaN"), "{md}");
+    let rows: Vec<&str> = md.lines().filter(|l| l.starts_with("| 5.")).collect();
+    let sensor: Vec<&&str> = rows.iter().filter(|l| l.starts_with("| 5.3")).collect();
+    assert_eq!(sensor.len(), 6, "{md}");
+    for l in &sensor {
+        assert!(l.contains("(n = 1)") || l.contains("reached"), "{l}");
+        assert!(!l.ends_with("| no data |"), "{l}");
+    }
+    for l in rows
+        .iter()
+        .filter(|l| l.contains("CartPole-v1") && !l.contains("5.4"))
+    {
+        assert!(l.ends_with("| no data |"), "{l}");
+    }
+}
