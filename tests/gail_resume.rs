@@ -3,39 +3,14 @@
 //! their episodes and every RNG stream. A trainer of another seed restored from it takes
 //! exactly the same next iteration, rollout included.
 
+mod guard_common;
+
 use std::collections::BTreeMap;
 
 use candle_core::DType;
-use qgail::envs::{Action, Space};
+use guard_common::tiny_gail;
 use qgail::gail::algorithm::Gail;
-use qgail::gail::config::GailConfig;
-use qgail::gail::pairs::Pairs;
 use qgail::nn::Checkpoint;
-use rand::Rng as _;
-
-fn trainer(kind: &str, seed: u64) -> Gail {
-    let sets: Vec<String> = [
-        format!("policy.kind=\"{kind}\""),
-        "policy.hidden=[16]".into(),
-        "num_envs=2".into(),
-        "steps_per_iter=64".into(),
-        "ppo.minibatch_size=32".into(),
-        "ppo.epochs=2".into(),
-        "disc.batch_size=32".into(),
-        "disc.updates_per_iter=2".into(),
-        format!("seed={seed}"),
-    ]
-    .into();
-    let cfg = GailConfig::from_toml_str("", "test", &sets).unwrap();
-    let mut expert = Pairs::new(4, 2);
-    let mut r = qgail::rng::rng(7);
-    for _ in 0..100 {
-        let obs: Vec<f64> = (0..4).map(|_| r.random_range(-0.1..0.1)).collect();
-        let a = Action::Discrete(r.random_range(0..2));
-        expert.push(&obs, &a, &Space::Discrete { n: 2 });
-    }
-    Gail::new(cfg, expert).unwrap()
-}
 
 fn state(g: &Gail) -> BTreeMap<String, Vec<f64>> {
     g.checkpoint_tensors()
@@ -61,7 +36,7 @@ fn differing(a: &Gail, b: &Gail) -> Vec<String> {
 #[test]
 fn restored_trainer_takes_the_same_next_iteration() {
     for kind in ["qc", "mlp"] {
-        let mut a = trainer(kind, 0);
+        let mut a = tiny_gail(kind, 0);
         a.iteration().unwrap();
         let ckpt = Checkpoint {
             tensors: a.checkpoint_tensors().unwrap().into_iter().collect(),
@@ -71,7 +46,7 @@ fn restored_trainer_takes_the_same_next_iteration() {
         let resume = serde_json::to_string(&a.resume_state().unwrap()).unwrap();
 
         // Another seed: every weight differs until the checkpoint is restored.
-        let mut b = trainer(kind, 1);
+        let mut b = tiny_gail(kind, 1);
         assert!(differing(&a, &b).contains(&"critic.layer0.weight".to_string()));
         b.restore(&ckpt, &serde_json::from_str(&resume).unwrap())
             .unwrap();

@@ -8,37 +8,10 @@ mod guard_common;
 use std::collections::BTreeMap;
 
 use candle_core::DType;
-use guard_common::{one_line_error, qgail_env};
-use qgail::envs::{Action, Space};
+use guard_common::{one_line_error, qgail_env, tiny_gail};
 use qgail::gail::algorithm::Gail;
-use qgail::gail::config::GailConfig;
-use qgail::gail::pairs::Pairs;
 use qgail::nn::Checkpoint;
 use qgail::rl::demos::{DemoActions, Demonstrations};
-use rand::Rng as _;
-
-fn trainer(kind: &str) -> Gail {
-    let sets: Vec<String> = [
-        format!("policy.kind=\"{kind}\""),
-        "policy.hidden=[16]".into(),
-        "num_envs=2".into(),
-        "steps_per_iter=64".into(),
-        "ppo.minibatch_size=32".into(),
-        "ppo.epochs=2".into(),
-        "disc.batch_size=32".into(),
-        "disc.updates_per_iter=2".into(),
-    ]
-    .into();
-    let cfg = GailConfig::from_toml_str("", "test", &sets).unwrap();
-    let mut expert = Pairs::new(4, 2);
-    let mut r = qgail::rng::rng(7);
-    for _ in 0..100 {
-        let obs: Vec<f64> = (0..4).map(|_| r.random_range(-0.1..0.1)).collect();
-        let a = Action::Discrete(r.random_range(0..2));
-        expert.push(&obs, &a, &Space::Discrete { n: 2 });
-    }
-    Gail::new(cfg, expert).unwrap()
-}
 
 fn snapshot(g: &Gail) -> (Checkpoint, String) {
     let ckpt = Checkpoint {
@@ -79,12 +52,12 @@ fn divergence_names_iteration_loss_and_key_and_the_last_good_checkpoint_trains_o
             ("critic.", "non-finite value", "value.lr"),
             ("disc.layer", "discriminator", "disc.lr"),
         ] {
-            let mut a = trainer(kind);
+            let mut a = tiny_gail(kind, 0);
             a.iteration().unwrap();
             let (good, state) = snapshot(&a);
             let state = serde_json::from_str(&state).unwrap();
 
-            let mut b = trainer(kind);
+            let mut b = tiny_gail(kind, 0);
             b.restore(&poisoned(&good, prefix), &state).unwrap();
             let e = b.iteration().unwrap_err().to_string();
             assert!(
@@ -96,7 +69,7 @@ fn divergence_names_iteration_loss_and_key_and_the_last_good_checkpoint_trains_o
 
             // The last good checkpoint is untouched by the failure and takes the same step as
             // the run that never diverged.
-            let mut c = trainer(kind);
+            let mut c = tiny_gail(kind, 0);
             c.restore(&good, &state).unwrap();
             let (sa, sc) = (a.iteration().unwrap(), c.iteration().unwrap());
             assert_eq!(sa.ppo.policy_loss, sc.ppo.policy_loss, "{kind} {prefix}");

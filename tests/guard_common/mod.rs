@@ -38,3 +38,31 @@ pub fn one_line_error(o: &Output, wanted: &[&str]) -> String {
     }
     err
 }
+
+/// A tiny (Q)GAIL trainer on CartPole-v1 (`kind` = `qc` or `mlp`) against 100 random
+/// near-upright expert pairs, for tests of its state and guards.
+pub fn tiny_gail(kind: &str, seed: u64) -> qgail::gail::algorithm::Gail {
+    use qgail::envs::{Action, Space};
+    use rand::Rng as _;
+    let sets: Vec<String> = [
+        format!("policy.kind=\"{kind}\""),
+        "policy.hidden=[16]".into(),
+        "num_envs=2".into(),
+        "steps_per_iter=64".into(),
+        "ppo.minibatch_size=32".into(),
+        "ppo.epochs=2".into(),
+        "disc.batch_size=32".into(),
+        "disc.updates_per_iter=2".into(),
+        format!("seed={seed}"),
+    ]
+    .into();
+    let cfg = qgail::gail::config::GailConfig::from_toml_str("", "test", &sets).unwrap();
+    let mut expert = qgail::gail::pairs::Pairs::new(4, 2);
+    let mut r = qgail::rng::rng(7);
+    for _ in 0..100 {
+        let obs: Vec<f64> = (0..4).map(|_| r.random_range(-0.1..0.1)).collect();
+        let a = Action::Discrete(r.random_range(0..2));
+        expert.push(&obs, &a, &Space::Discrete { n: 2 });
+    }
+    qgail::gail::algorithm::Gail::new(cfg, expert).unwrap()
+}
