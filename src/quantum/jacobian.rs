@@ -47,7 +47,9 @@ mod tests {
     #[test]
     fn rows_agree_with_the_vjp_of_a_weighted_cotangent() {
         // J^T c = Σ_k c_k J_k: the Jacobian's rows recombine into the VJP of c.
-        let c = AnsatzConfig::new(3, 2, "Z0 Z1 Z2").build().unwrap();
+        let mut cfg = AnsatzConfig::new(3, 2, "Z0");
+        cfg.observables = vec!["Z0".into(), "X1 Z2".into(), "0.5*Y2".into()];
+        let c = cfg.build().unwrap();
         let p = c.init_params(4);
         let x = [0.3, -0.7, 1.1];
         let j = jacobian(&c, &p, &x, &GradMethod::Adjoint).unwrap();
