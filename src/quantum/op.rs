@@ -39,7 +39,10 @@ impl GradMethod {
                 let shots = it.next().and_then(|v| v.parse().ok()).filter(|&v| v > 0);
                 let seed = it.next().map_or(Some(0), |v| v.parse().ok());
                 match (shots, seed, it.next()) {
-                    (Some(shots), Some(seed), None) => Ok(Self::Shots { shots, seed }),
+                    (Some(shots), Some(seed), None) => {
+                        shots::check_shots(shots).map_err(|e| format!("`{s}`: {e}"))?;
+                        Ok(Self::Shots { shots, seed })
+                    }
                     _ => Err(format!(
                         "bad shots method `{s}` (expected shots:N[:SEED] with N ≥ 1)"
                     )),
@@ -194,4 +197,20 @@ pub fn expectations_with(
         method: method.clone(),
     };
     inputs.contiguous()?.apply_op2(&params.contiguous()?, op)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shot_counts_are_bounded_before_anything_runs() {
+        assert_eq!(
+            GradMethod::parse("shots:1000:7"),
+            Ok(GradMethod::Shots { shots: 1000, seed: 7 })
+        );
+        let e = GradMethod::parse("shots:100000000000").unwrap_err();
+        assert!(e.contains("shots = 100000000000") && e.contains("limit of 100000000"), "{e}");
+        assert!(GradMethod::parse("shots:0").is_err());
+    }
 }

@@ -107,9 +107,19 @@ fn run_index(c: &Circuit, i: usize, shift: Option<(usize, f64)>) -> u64 {
     (i * (2 * c.gates().len() + 1) + r) as u64
 }
 
-fn check_shots(shots: u64) -> Result<(), QuantumError> {
+/// Most shots per expectation: each shot is drawn one by one, so 10⁸ already takes seconds
+/// per expectation and sample, with a standard error below 10⁻⁴.
+pub const MAX_SHOTS: u64 = 100_000_000;
+
+/// Check a shot count: at least 1, at most [`MAX_SHOTS`].
+pub fn check_shots(shots: u64) -> Result<(), QuantumError> {
     if shots == 0 {
         return Err(QuantumError::Invalid("shots must be at least 1".into()));
+    }
+    if shots > MAX_SHOTS {
+        return Err(QuantumError::Invalid(format!(
+            "shots = {shots} is above the limit of {MAX_SHOTS} shots per expectation (standard error already below 1e-4); average runs with different seeds for more, or use the exact `adjoint` method"
+        )));
     }
     Ok(())
 }
