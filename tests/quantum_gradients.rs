@@ -1,11 +1,13 @@
 //! Property tests: on random circuits (every gate kind, topology, convention and angle
 //! kind, random inputs) the adjoint VJP, the parameter-shift VJP and central finite
-//! differences agree to 1e-8; the fused batch kernels agree with the gate-by-gate
-//! simulator; the state norm stays 1.
+//! differences agree to 1e-8; every fused batch kernel (scalar, SIMD lanes, product
+//! state) agrees with the gate-by-gate reference adjoint (`quantum::adjoint_ref`) to
+//! 1e-10; the state norm stays 1.
 
 use proptest::prelude::*;
+use qgail::quantum::batch::Kernel;
 use qgail::quantum::{
-    batch, shift, state, Angle, AnsatzConfig, Axis, Circuit, Convention, EntanglerKind, Gate,
+    adjoint_ref, batch, shift, state, Angle, AnsatzConfig, Axis, Circuit, Convention, EntanglerKind, Gate,
     Observable, Scale, Topology, Vjp,
 };
 use rand::Rng as _;
@@ -38,20 +40,21 @@ fn random_pauli_obs(rng: &mut qgail::rng::Rng, n: usize) -> Observable {
     Observable::parse(&text.join(" + "), n).unwrap()
 }
 
-/// A random gate-list circuit over every gate kind.
-fn random_circuit(seed: u64) -> Circuit {
+/// A random gate-list circuit over every gate kind (`max_n` qubits at most, `max_g` gates;
+/// `two` = whether two-qubit gates may occur).
+fn random_circuit_with(seed: u64, max_n: usize, max_g: usize, two: bool) -> Circuit {
     let mut rng = qgail::rng::rng(seed);
-    let n = rng.random_range(1..=4usize);
+    let n = rng.random_range(1..=max_n);
     let ni = rng.random_range(0..=3usize);
     let np = rng.random_range(1..=5usize);
     let mut gates = Vec::new();
-    for _ in 0..rng.random_range(1..24) {
+    for _ in 0..rng.random_range(1..max_g) {
         let q = rng.random_range(0..n);
         let mut r = rng.random_range(0..n.max(2) - 1);
         if r >= q {
             r += 1;
         }
-        let two = n >= 2;
+        let two = two && n >= 2;
         let axis = [Axis::X, Axis::Y, Axis::Z][rng.random_range(0..3)];
         gates.push(match rng.random_range(0..8) {
             5 if two => Gate::Cz(q, r),
@@ -72,9 +75,13 @@ fn random_circuit(seed: u64) -> Circuit {
     Circuit::from_gates(n, ni, np, gates, obs, Vec::new()).unwrap()
 }
 
+fn random_circuit(seed: u64) -> Circuit {
+    random_circuit_with(seed, 4, 24, true)
+}
+
 fn random_ansatz(seed: u64) -> Circuit {
     let mut rng = qgail::rng::rng(seed);
-    let n = rng.random_range(1..=4usize);
+    let n = rng.random_range(1..=6usize);
     let obs: Vec<String> = (0..rng.random_range(1..=2))
         .map(|_| random_pauli_obs(&mut rng, n).to_text(n))
         .collect();
@@ -180,20 +187,40 @@ fn check_all(c: &Circuit, seed: u64) {
     for (a, w) in out.iter().zip(&h) {
         assert!((a - w).abs() < 1e-12);
     }
-    // The scalar kernel (one sample at a time) agrees with the SIMD-lane kernel.
-    let Vjp {
-        out: out3,
-        dparams: dp3,
-        dinputs: dx3,
-    } = batch::vjp_with(batch::Kernel::Scalar, c, &p, &x, bb, cot).unwrap();
-    for (a, w) in out3
-        .iter()
-        .zip(&out)
-        .chain(dp3.iter().zip(&dp))
-        .chain(dx3.iter().zip(&dx))
-    {
-        assert!((a - w).abs() < 1e-12, "scalar {a} vs lanes {w}");
+    check_kernels(c, &p, &x, bb, cot);
+}
+
+/// Every kernel against the reference adjoint, to 1e-10.
+fn check_kernels(c: &Circuit, p: &[f64], x: &[f64], b: usize, cot: &[f64]) {
+    let want = adjoint_ref::vjp(c, p, x, b, cot).unwrap();
+    for kernel in [Kernel::Scalar, Kernel::Lanes, Kernel::Product] {
+        let got = batch::vjp_with(kernel, c, p, x, b, cot).unwrap();
+        let mut fwd = vec![0.0; want.out.len()];
+        batch::forward_with(kernel, c, p, x, b, &mut fwd).unwrap();
+        let pairs = [
+            ("h", &got.out, &want.out),
+            ("forward h", &fwd, &want.out),
+            ("dparams", &got.dparams, &want.dparams),
+            ("dinputs", &got.dinputs, &want.dinputs),
+        ];
+        for (what, g, w) in pairs {
+            assert_eq!(g.len(), w.len());
+            for (i, (a, r)) in g.iter().zip(w.iter()).enumerate() {
+                assert!((a - r).abs() < 1e-10, "{kernel:?} {what}[{i}]: {a} vs reference {r}");
+            }
+        }
     }
+}
+
+/// Random inputs, parameters and cotangents for `check_kernels`.
+fn check_kernels_random(c: &Circuit, seed: u64, b: usize) {
+    let mut rng = qgail::rng::stream(seed, 7);
+    let (ni, k, np) = (c.num_inputs(), c.num_outputs(), c.num_params());
+    let b = if ni == 0 { 1 } else { b };
+    let p: Vec<f64> = (0..np).map(|_| rng.random_range(-3.2..3.2)).collect();
+    let x: Vec<f64> = (0..b * ni).map(|_| rng.random_range(-2.0..2.0)).collect();
+    let cot: Vec<f64> = (0..b * k).map(|_| rng.random_range(-1.0..1.0)).collect();
+    check_kernels(c, &p, &x, b, &cot);
 }
 
 proptest! {
@@ -209,6 +236,31 @@ proptest! {
     fn gradients_agree_on_random_ansatz(seed in any::<u64>()) {
         let c = random_ansatz(seed);
         check_all(&c, seed);
+    }
+
+    /// Larger gate lists (up to 7 qubits, so two-qubit passes meet every pair of bit
+    /// positions, and batches that pad the last SIMD group).
+    #[test]
+    fn kernels_agree_with_the_reference_on_larger_circuits(seed in any::<u64>(), b in 1usize..20) {
+        let c = random_circuit_with(seed, 7, 60, true);
+        check_kernels_random(&c, seed, b);
+    }
+
+    /// Circuits without two-qubit gates (product states: the product kernel), some with a
+    /// trailing diagonal that compilation drops for diagonal observables.
+    #[test]
+    fn kernels_agree_with_the_reference_on_product_circuits(seed in any::<u64>(), b in 1usize..12) {
+        let c = random_circuit_with(seed, 6, 30, false);
+        check_kernels_random(&c, seed, b);
+        let mut gates = c.gates().to_vec();
+        let n = c.num_qubits();
+        if n >= 2 {
+            gates.push(Gate::Cz(0, n - 1));
+            gates.push(Gate::Rzz(n - 1, 0, Angle::Param(0)));
+        }
+        let obs: Vec<Observable> = (0..n).map(|q| Observable::parse(&format!("Z{q}"), n).unwrap()).collect();
+        let d = Circuit::from_gates(n, c.num_inputs(), c.num_params(), gates, obs, Vec::new()).unwrap();
+        check_kernels_random(&d, seed, b);
     }
 }
 

@@ -1,15 +1,13 @@
 //! A validated circuit: gates over a flat parameter vector, the observables, the named
 //! parameter groups, and the compiled block form the fast simulator runs.
 //!
-//! Compilation fuses every run of single-qubit gates on one qubit (between two-qubit
-//! gates touching it) into one 2×2 block, and every run of consecutive diagonal two-qubit
-//! gates (CZ, RZZ) into one diagonal. Within a fused block the trailing gates whose angles
-//! are the same for the whole batch form a *suffix* whose matrix is computed once per
-//! batch; only the leading encoding gates are evaluated per sample.
+//! The compiled form (fused blocks scheduled into stages) is built by
+//! [`super::compile`].
 
 use std::ops::Range;
 
-use super::gates::{Angle, Axis, Gate, Scale};
+use super::compile::{compile, Schedule};
+use super::gates::{Angle, Gate, Scale};
 use super::observable::Observable;
 use super::{QuantumError, MAX_QUBITS};
 
@@ -18,35 +16,6 @@ use super::{QuantumError, MAX_QUBITS};
 pub struct GroupRange {
     pub name: String,
     pub range: Range<usize>,
-}
-
-/// A single-qubit operation inside a fused block.
-#[derive(Clone, Copy, Debug)]
-pub(crate) enum Op1 {
-    Rot(Axis, Angle),
-    H,
-    X,
-}
-
-#[derive(Clone, Debug)]
-pub(crate) enum Block {
-    /// Fused single-qubit ops on `q`, applied in order; `ops[split..]` are batch-constant.
-    /// `slot` indexes this block's per-sample matrix, `prefix_slot` its prefix cos/sin.
-    Single {
-        q: usize,
-        ops: Vec<Op1>,
-        split: usize,
-        slot: usize,
-        prefix_slot: usize,
-    },
-    /// Product of commuting diagonal gates.
-    Diag {
-        cz: Vec<(usize, usize)>,
-        zz: Vec<(usize, usize, Angle)>,
-        constant: bool,
-    },
-    /// CNOT (control, target).
-    Cnot(usize, usize),
 }
 
 /// A circuit ready to simulate. Build it with [`Circuit::from_gates`] or, for the paper's
@@ -59,9 +28,7 @@ pub struct Circuit {
     gates: Vec<Gate>,
     observables: Vec<Observable>,
     groups: Vec<GroupRange>,
-    pub(crate) blocks: Vec<Block>,
-    pub(crate) n_single: usize,
-    pub(crate) n_prefix: usize,
+    pub(crate) sched: Schedule,
     /// `Some(d)` when every observable is diagonal: `d[k][x] = ⟨x|O_k|x⟩`.
     pub(crate) obs_diag: Option<Vec<Vec<f64>>>,
 }
@@ -162,12 +129,11 @@ impl Circuit {
                 "parameter groups must tile the parameter vector".into(),
             ));
         }
-        let (blocks, n_single, n_prefix) = compile(n, &gates);
         let dim = 1usize << n;
-        let obs_diag = observables
-            .iter()
-            .all(Observable::is_diagonal)
-            .then(|| observables.iter().map(|o| o.diagonal(dim)).collect());
+        let diagonal = observables.iter().all(Observable::is_diagonal);
+        let sched = compile(n, &gates, diagonal);
+        let obs_diag =
+            diagonal.then(|| observables.iter().map(|o| o.diagonal(dim)).collect());
         Ok(Self {
             n,
             n_inputs,
@@ -175,9 +141,7 @@ impl Circuit {
             gates,
             observables,
             groups,
-            blocks,
-            n_single,
-            n_prefix,
+            sched,
             obs_diag,
         })
     }
@@ -220,6 +184,11 @@ impl Circuit {
             .iter()
             .find(|g| g.name == name)
             .map(|g| g.range.clone())
+    }
+
+    /// The compiled stages the batch kernels run.
+    pub(crate) fn schedule(&self) -> &Schedule {
+        &self.sched
     }
 
     /// Check one call's shapes and values: `inputs` is `[B, n_inputs]` row-major.
@@ -284,69 +253,6 @@ fn check_angle(a: &Angle, i: usize, n_inputs: usize, n_params: usize) -> Result<
         }
         _ => Ok(()),
     }
-}
-
-fn compile(n: usize, gates: &[Gate]) -> (Vec<Block>, usize, usize) {
-    let mut blocks: Vec<Block> = Vec::new();
-    let mut pending: Vec<Vec<Op1>> = vec![Vec::new(); n];
-    let (mut n_single, mut n_prefix) = (0, 0);
-    let mut flush = |q: usize, pending: &mut Vec<Vec<Op1>>, blocks: &mut Vec<Block>| -> bool {
-        let ops = std::mem::take(&mut pending[q]);
-        if ops.is_empty() {
-            return false;
-        }
-        let split = ops
-            .iter()
-            .rposition(|o| matches!(o, Op1::Rot(_, a) if !a.is_batch_constant()))
-            .map_or(0, |i| i + 1);
-        blocks.push(Block::Single {
-            q,
-            ops,
-            split,
-            slot: n_single,
-            prefix_slot: n_prefix,
-        });
-        n_single += 1;
-        n_prefix += split;
-        true
-    };
-    for g in gates {
-        match *g {
-            Gate::Rot { axis, q, angle } => pending[q].push(Op1::Rot(axis, angle)),
-            Gate::H(q) => pending[q].push(Op1::H),
-            Gate::X(q) => pending[q].push(Op1::X),
-            Gate::Cnot(c, t) => {
-                flush(c, &mut pending, &mut blocks);
-                flush(t, &mut pending, &mut blocks);
-                blocks.push(Block::Cnot(c, t));
-            }
-            Gate::Cz(a, b) | Gate::Rzz(a, b, _) => {
-                flush(a, &mut pending, &mut blocks);
-                flush(b, &mut pending, &mut blocks);
-                if !matches!(blocks.last(), Some(Block::Diag { .. })) {
-                    blocks.push(Block::Diag {
-                        cz: Vec::new(),
-                        zz: Vec::new(),
-                        constant: true,
-                    });
-                }
-                if let Some(Block::Diag { cz, zz, constant }) = blocks.last_mut() {
-                    match *g {
-                        Gate::Cz(..) => cz.push((a, b)),
-                        Gate::Rzz(_, _, angle) => {
-                            *constant &= angle.is_batch_constant();
-                            zz.push((a, b, angle))
-                        }
-                        _ => unreachable!(),
-                    }
-                }
-            }
-        }
-    }
-    for q in 0..n {
-        flush(q, &mut pending, &mut blocks);
-    }
-    (blocks, n_single, n_prefix)
 }
 
 impl Circuit {

@@ -1,119 +1,81 @@
-//! Per-lane block matrices and encoding-gate gradients for the lane kernels
-//! ([`super::lanes`]): the prefix rotations of a fused block from each lane's input (sines
-//! and cosines lane-wise), and the τ recursion of `adjoint.md` across them.
+//! Per-lane block matrices and encoding-gate gradients for the lane kernels: the prefix
+//! rotations of a fused block from each lane's input (sines and cosines lane-wise), and
+//! the τ recursion of `adjoint.md` back across them.
 
 #![allow(clippy::needless_range_loop)] // explicit lane loops are what vectorises
 
-use super::circuit::Op1;
+use super::compile::{Op1, Single};
 use super::gates::Axis;
-use super::lanes::W;
+use super::lanes::{C, M, V, W};
+use super::lanes_ops::Tau;
 use super::prepared::Prepared;
 use super::trig::sin_cos_lanes;
-
-type L = [f64; W];
 
 /// Per-lane fused matrix of a single-qubit block: prefix ops from the lanes' inputs
 /// (half-angle cos/sin stored in `cs`), times the batch-constant suffix.
 #[inline(always)]
-pub(super) fn block_lanes(
+pub(super) fn block_lanes<const F: bool>(
     p: &Prepared,
-    ops: &[Op1],
-    split: usize,
-    slot: usize,
-    cs: &mut [(L, L)],
+    b: &Single,
+    cs: &mut [(V, V)],
     xs: &[&[f64]; W],
-    u: &mut [L; 8],
+    u: &mut M,
 ) {
-    let suf = &p.singles[slot].suffix;
-    if split == 0 {
-        for e in 0..4 {
-            u[2 * e] = [suf[e].re; W];
-            u[2 * e + 1] = [suf[e].im; W];
-        }
+    let suf = &p.singles[b.slot].suffix;
+    if b.split == 0 {
+        *u = suf.map(|e| C::splat(e.re, e.im));
         return;
     }
-    // m = identity, then m ← G m for each prefix op (lanes: real, imaginary parts).
-    let mut m = [[0.0; W]; 8];
-    m[0] = [1.0; W];
-    m[6] = [1.0; W];
-    for (k, op) in ops[..split].iter().enumerate() {
+    // m = identity, then m ← G m for each prefix op.
+    let mut m: M = [C::splat(1.0, 0.0), C::ZERO, C::ZERO, C::splat(1.0, 0.0)];
+    for (k, op) in b.ops[..b.split].iter().enumerate() {
         let (c, s) = match op {
             Op1::Rot(_, a) => {
-                let mut half = [0.0; W];
-                for l in 0..W {
-                    half[l] = 0.5 * a.value(p.params, xs[l]);
-                }
+                let half: [f64; W] = std::array::from_fn(|l| 0.5 * a.value(p.params, xs[l]));
                 let (s, c) = sin_cos_lanes(&half);
-                (c, s)
+                (V(c), V(s))
             }
-            _ => ([1.0; W], [0.0; W]),
+            _ => (V::ONE, V::ZERO),
         };
         cs[k] = (c, s);
-        let o = m;
-        match op {
+        let [r00, r01, r10, r11] = m;
+        m = match op {
+            // diag(c − is, c + is)
             Op1::Rot(Axis::Z, _) => {
-                // row 0 × (c − i s), row 1 × (c + i s).
-                for e in 0..2 {
-                    for l in 0..W {
-                        let (r0, i0) = (o[2 * e][l], o[2 * e + 1][l]);
-                        m[2 * e][l] = r0 * c[l] + i0 * s[l];
-                        m[2 * e + 1][l] = i0 * c[l] - r0 * s[l];
-                        let (r1, i1) = (o[4 + 2 * e][l], o[5 + 2 * e][l]);
-                        m[4 + 2 * e][l] = r1 * c[l] - i1 * s[l];
-                        m[5 + 2 * e][l] = i1 * c[l] + r1 * s[l];
-                    }
-                }
+                let (e0, e1) = (C { re: c, im: s.neg() }, C { re: c, im: s });
+                [e0.mul::<F>(r00), e0.mul::<F>(r01), e1.mul::<F>(r10), e1.mul::<F>(r11)]
             }
+            // [[c, −s], [s, c]]
             Op1::Rot(Axis::Y, _) => {
-                for j in 0..4 {
-                    for l in 0..W {
-                        m[j][l] = o[j][l] * c[l] - o[4 + j][l] * s[l];
-                        m[4 + j][l] = o[j][l] * s[l] + o[4 + j][l] * c[l];
-                    }
-                }
+                let lin = |x: C, y: C, a: V, b: V| C {
+                    re: a.fma::<F>(x.re, b.mul(y.re)),
+                    im: a.fma::<F>(x.im, b.mul(y.im)),
+                };
+                let ns = s.neg();
+                [lin(r00, r10, c, ns), lin(r01, r11, c, ns), lin(r00, r10, s, c), lin(r01, r11, s, c)]
             }
+            // [[c, −is], [−is, c]]: c·x − i s·y = (c x_re + s y_im) + i (c x_im − s y_re).
             Op1::Rot(Axis::X, _) => {
-                // row0' = c row0 − i s row1, row1' = −i s row0 + c row1; −i s (a + ib) = s b − i s a.
-                for e in 0..2 {
-                    for l in 0..W {
-                        let (ar, ai, br, bi) = (
-                            o[2 * e][l],
-                            o[2 * e + 1][l],
-                            o[4 + 2 * e][l],
-                            o[5 + 2 * e][l],
-                        );
-                        m[2 * e][l] = c[l] * ar + s[l] * bi;
-                        m[2 * e + 1][l] = c[l] * ai - s[l] * br;
-                        m[4 + 2 * e][l] = c[l] * br + s[l] * ai;
-                        m[5 + 2 * e][l] = c[l] * bi - s[l] * ar;
-                    }
-                }
+                let f = |x: C, y: C| C {
+                    re: c.fma::<F>(x.re, s.mul(y.im)),
+                    im: c.fma::<F>(x.im, s.mul(y.re).neg()),
+                };
+                [f(r00, r10), f(r01, r11), f(r10, r00), f(r11, r01)]
             }
             Op1::H => {
-                let h = std::f64::consts::FRAC_1_SQRT_2;
-                for j in 0..4 {
-                    for l in 0..W {
-                        m[j][l] = h * (o[j][l] + o[4 + j][l]);
-                        m[4 + j][l] = h * (o[j][l] - o[4 + j][l]);
-                    }
-                }
+                let h = V::splat(std::f64::consts::FRAC_1_SQRT_2);
+                let sum = |x: C, y: C| C { re: x.re.add(y.re).mul(h), im: x.im.add(y.im).mul(h) };
+                let dif = |x: C, y: C| C { re: x.re.sub(y.re).mul(h), im: x.im.sub(y.im).mul(h) };
+                [sum(r00, r10), sum(r01, r11), dif(r00, r10), dif(r01, r11)]
             }
-            Op1::X => {
-                m[..4].copy_from_slice(&o[4..]);
-                m[4..].copy_from_slice(&o[..4]);
-            }
-        }
+            Op1::X => [r10, r11, r00, r01],
+        };
     }
     // u = suffix · m.
+    let s = suf.map(|e| C::splat(e.re, e.im));
     for r in 0..2 {
         for col in 0..2 {
-            let (a0, a1) = (suf[2 * r], suf[2 * r + 1]);
-            let (b0r, b0i, b1r, b1i) = (m[2 * col], m[2 * col + 1], m[4 + 2 * col], m[5 + 2 * col]);
-            let e = 2 * r + col;
-            for l in 0..W {
-                u[2 * e][l] = a0.re * b0r[l] - a0.im * b0i[l] + a1.re * b1r[l] - a1.im * b1i[l];
-                u[2 * e + 1][l] = a0.re * b0i[l] + a0.im * b0r[l] + a1.re * b1i[l] + a1.im * b1r[l];
-            }
+            u[2 * r + col] = s[2 * r].mul_add::<F>(m[col], s[2 * r + 1].mul::<F>(m[2 + col]));
         }
     }
 }
@@ -121,29 +83,26 @@ pub(super) fn block_lanes(
 /// Gradients of the per-sample prefix ops of a block, all lanes at once; τ is in the
 /// frame after the block (see `adjoint.md`).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 pub(super) fn prefix_grads_lanes(
     p: &Prepared,
-    ops: &[Op1],
-    split: usize,
-    slot: usize,
-    cs: &[(L, L)],
-    tau: &[L; 3],
+    b: &Single,
+    cs: &[(V, V)],
+    tau: &Tau,
     xs: &[&[f64]; W],
     dparams: &mut [f64],
     dx: &mut [&mut [f64]],
 ) {
-    let cols = &p.singles[slot].cols;
+    let cols = &p.singles[b.slot].cols;
     let mut t = [[0.0; W]; 3];
     for (j, col) in cols.iter().enumerate() {
         for i in 0..3 {
             for l in 0..W {
-                t[i][l] += col[i] * tau[j][l];
+                t[i][l] += col[i] * tau[j].0[l];
             }
         }
     }
-    for k in (0..split).rev() {
-        let op = &ops[k];
+    for k in (0..b.split).rev() {
+        let op = &b.ops[k];
         if let Op1::Rot(axis, a) = op {
             let g = t[*axis as usize];
             for l in 0..W {
@@ -162,7 +121,8 @@ pub(super) fn prefix_grads_lanes(
                     Axis::Y => (2, 0),
                 };
                 for l in 0..W {
-                    let (cf, sf) = (c[l] * c[l] - s[l] * s[l], 2.0 * c[l] * s[l]);
+                    let (c, s) = (c.0[l], s.0[l]);
+                    let (cf, sf) = (c * c - s * s, 2.0 * c * s);
                     let (a, b) = (t[i][l], t[j][l]);
                     t[i][l] = cf * a + sf * b;
                     t[j][l] = cf * b - sf * a;

@@ -1,7 +1,10 @@
-//! Chunk drivers of the lane kernels: groups of [`W`] samples (the last one padded with a
-//! zero cotangent), and the run-time choice of the AVX-512, AVX2+FMA or portable build.
+//! Chunk drivers of the lane kernels: groups of [`W`] samples (the last one padded by
+//! repeating its last sample with a zero cotangent; padded lanes are discarded), and the
+//! run-time choice of the AVX-512, AVX2+FMA or portable build.
 
-use super::lanes::{backward_lanes, forward_lanes, simd_level, Lanes, Simd, W};
+use super::lanes::{simd_level, Simd, V, W};
+pub(super) use super::lanes_sweep::Lanes;
+use super::lanes_sweep::{backward_lanes, forward_lanes};
 use super::prepared::{Prepared, Scratch};
 
 fn row(inputs: &[f64], ni: usize, i: usize) -> &[f64] {
@@ -19,13 +22,13 @@ fn forward_chunk_impl<const F: bool>(
 ) {
     let (ni, k) = (p.circuit.num_inputs(), p.circuit.num_outputs());
     let m = oc.len() / k;
-    let mut h = vec![[0.0; W]; k];
+    let mut h = vec![V::ZERO; k];
     for g in (0..m).step_by(W) {
         let xs: [&[f64]; W] = std::array::from_fn(|l| row(inputs, ni, first + (g + l).min(m - 1)));
         forward_lanes::<F>(p, s, ls, &xs, &mut h);
         for l in 0..W.min(m - g) {
             for (kk, hk) in h.iter().enumerate() {
-                oc[(g + l) * k + kk] = hk[l];
+                oc[(g + l) * k + kk] = hk.0[l];
             }
         }
     }
@@ -45,15 +48,15 @@ fn vjp_chunk_impl<const F: bool>(
 ) {
     let (ni, k) = (p.circuit.num_inputs(), p.circuit.num_outputs());
     let m = oc.len() / k;
-    let mut h = vec![[0.0; W]; k];
-    let mut cl = vec![[0.0; W]; k];
+    let mut h = vec![V::ZERO; k];
+    let mut cl = vec![V::ZERO; k];
     let mut dxbuf = vec![0.0; W * ni.max(1)];
     for g in (0..m).step_by(W) {
         let active = W.min(m - g);
         let xs: [&[f64]; W] = std::array::from_fn(|l| row(inputs, ni, first + (g + l).min(m - 1)));
         forward_lanes::<F>(p, s, ls, &xs, &mut h);
         for (kk, c) in cl.iter_mut().enumerate() {
-            for (l, v) in c.iter_mut().enumerate() {
+            for (l, v) in c.0.iter_mut().enumerate() {
                 *v = if l < active {
                     cot[(first + g + l) * k + kk]
                 } else {
@@ -73,7 +76,7 @@ fn vjp_chunk_impl<const F: bool>(
         }
         for l in 0..active {
             for (kk, hk) in h.iter().enumerate() {
-                oc[(g + l) * k + kk] = hk[l];
+                oc[(g + l) * k + kk] = hk.0[l];
             }
             if ni > 0 {
                 dc[(g + l) * ni..(g + l + 1) * ni].copy_from_slice(&dxbuf[l * ni..(l + 1) * ni]);

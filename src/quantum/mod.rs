@@ -17,18 +17,25 @@
 //! `R_P(θ) = exp(−iθP/2)`; gates written "RX·RY·RZ" are applied in that order (RX first),
 //! as in the figures and the peer scripts.
 
+pub mod adjoint_ref;
 pub mod ansatz;
 pub mod batch;
 pub mod circuit;
+mod compile;
+pub mod flops;
 pub mod gates;
 pub mod jacobian;
 pub mod lanes;
 mod lanes_block;
 mod lanes_chunk;
+mod lanes_ops;
+mod lanes_sweep;
 pub mod observable;
 pub mod op;
 mod prepared;
+mod product;
 pub mod qasm;
+mod scalar;
 pub mod shift;
 pub mod shots;
 pub mod spec;

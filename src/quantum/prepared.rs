@@ -1,11 +1,12 @@
-//! Per-batch precomputation shared by the scalar and the lane kernels: the constant
+//! Per-batch precomputation shared by the scalar, product and lane kernels: the constant
 //! suffix matrix of every fused single-qubit block, the τ maps across it (`adjoint.md`),
-//! the constant diagonals of CZ/RZZ layers, per-chunk scratch buffers, and the per-sample
-//! block matrix and encoding-gate gradients of the scalar kernel.
+//! the constant diagonals of CZ/RZZ stages, per-chunk scratch buffers, and the per-sample
+//! block matrix and encoding-gate gradients of the scalar kernels.
 
 use num_complex::Complex64 as C64;
 
-use super::circuit::{Block, Circuit, Op1};
+use super::circuit::Circuit;
+use super::compile::{Diag, Op1, Single, Stage};
 use super::gates::{frame_rot, hadamard, mul, pauli_x, rot, Angle, Axis, I2, M2};
 
 type Cols = [[f64; 3]; 3];
@@ -87,23 +88,17 @@ fn half_cs(theta: f64) -> (f64, f64) {
     (c, s)
 }
 
-pub(super) fn diag_phases(
-    n: usize,
-    cz: &[(usize, usize)],
-    zz: &[(usize, usize, Angle)],
-    params: &[f64],
-    inputs: &[f64],
-    out: &mut [C64],
-) {
+/// The phases of a diagonal stage for one sample.
+pub(super) fn diag_phases(n: usize, d: &Diag, params: &[f64], inputs: &[f64], out: &mut [C64]) {
     for (x, o) in out.iter_mut().enumerate().take(1 << n) {
         *o = C64::new(1.0, 0.0);
-        for &(a, b) in cz {
+        for &(a, b) in &d.cz {
             if (x >> a) & 1 == 1 && (x >> b) & 1 == 1 {
                 *o = -*o;
             }
         }
     }
-    for &(a, b, angle) in zz {
+    for &(a, b, angle) in &d.zz {
         let (c, s) = half_cs(angle.value(params, inputs));
         let (same, diff) = (C64::new(c, -s), C64::new(c, s));
         for (x, o) in out.iter_mut().enumerate().take(1 << n) {
@@ -116,55 +111,57 @@ pub(super) fn diag_phases(
     }
 }
 
+impl PrepSingle {
+    fn new(b: &Single, params: &[f64]) -> Self {
+        let mut suffix = I2;
+        for op in &b.ops[b.split..] {
+            suffix = mul(&op_matrix(op, const_cs(op, params)), &suffix);
+        }
+        let mut cols: Cols = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let mut rows = Vec::new();
+        for op in b.ops[b.split..].iter().rev() {
+            if let Op1::Rot(axis, a) = op {
+                let ax = *axis as usize;
+                rows.push(([cols[0][ax], cols[1][ax], cols[2][ax]], *a));
+            }
+            for c in cols.iter_mut() {
+                frame_op(c, op, const_cs(op, params));
+            }
+        }
+        Self { suffix, cols, rows }
+    }
+}
+
+fn const_cs(op: &Op1, params: &[f64]) -> (f64, f64) {
+    match op {
+        Op1::Rot(_, a) => half_cs(a.value(params, &[])),
+        _ => (1.0, 0.0),
+    }
+}
+
 impl<'a> Prepared<'a> {
     /// Precompute the batch-constant parts. `params` must have been checked.
     pub fn new(circuit: &'a Circuit, params: &'a [f64]) -> Self {
         let n = circuit.num_qubits();
-        let mut singles = Vec::with_capacity(circuit.n_single);
-        let mut diags = Vec::with_capacity(circuit.blocks.len());
-        for b in &circuit.blocks {
-            match b {
-                Block::Single { ops, split, .. } => {
-                    let mut suffix = I2;
-                    for op in &ops[*split..] {
-                        let cs = match op {
-                            Op1::Rot(_, a) => half_cs(a.value(params, &[])),
-                            _ => (1.0, 0.0),
-                        };
-                        suffix = mul(&op_matrix(op, cs), &suffix);
-                    }
-                    let mut cols: Cols = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-                    let mut rows = Vec::new();
-                    for op in ops[*split..].iter().rev() {
-                        let cs = match op {
-                            Op1::Rot(axis, a) => {
-                                let ax = *axis as usize;
-                                rows.push(([cols[0][ax], cols[1][ax], cols[2][ax]], *a));
-                                half_cs(a.value(params, &[]))
-                            }
-                            _ => (1.0, 0.0),
-                        };
-                        for c in cols.iter_mut() {
-                            frame_op(c, op, cs);
-                        }
-                    }
-                    singles.push(PrepSingle { suffix, cols, rows });
-                    diags.push(PrepDiag::None);
-                }
-                Block::Diag { cz, zz, constant } => diags.push(if !*constant {
-                    PrepDiag::PerSample
-                } else {
-                    let mut d = vec![C64::new(0.0, 0.0); 1 << n];
-                    diag_phases(n, cz, zz, params, &[], &mut d);
-                    if zz.is_empty() {
-                        PrepDiag::Signs(d.iter().map(|v| v.re).collect())
+        let sched = circuit.schedule();
+        let singles = sched.singles().map(|b| PrepSingle::new(b, params)).collect();
+        let diags = sched
+            .stages
+            .iter()
+            .map(|st| match st {
+                Stage::Diag(d) if !d.constant => PrepDiag::PerSample,
+                Stage::Diag(d) => {
+                    let mut v = vec![C64::new(0.0, 0.0); 1 << n];
+                    diag_phases(n, d, params, &[], &mut v);
+                    if d.zz.is_empty() {
+                        PrepDiag::Signs(v.iter().map(|v| v.re).collect())
                     } else {
-                        PrepDiag::Phases(d)
+                        PrepDiag::Phases(v)
                     }
-                }),
-                Block::Cnot(..) => diags.push(PrepDiag::None),
-            }
-        }
+                }
+                _ => PrepDiag::None,
+            })
+            .collect();
         Self {
             circuit,
             params,
@@ -184,21 +181,30 @@ pub(super) struct Scratch {
     pub(super) tau_sum: Vec<[f64; 3]>,
     pub(super) dparams: Vec<f64>,
     pub(super) wdiag: Vec<f64>,
+    /// Per qubit: the Bloch vector of the product kernel.
+    pub(super) bloch: Vec<[f64; 3]>,
 }
 
 impl Scratch {
+    /// Zero the per-chunk gradient accumulators (the buffers are reused across chunks).
+    pub(super) fn reset(&mut self) {
+        self.tau_sum.fill([0.0; 3]);
+        self.dparams.fill(0.0);
+    }
+
     pub(super) fn new(c: &Circuit) -> Self {
         let dim = 1 << c.num_qubits();
         let z = C64::new(0.0, 0.0);
         Self {
             psi: vec![z; dim],
             lam: vec![z; dim],
-            us: vec![I2; c.n_single],
-            cs: vec![(1.0, 0.0); c.n_prefix],
+            us: vec![I2; c.schedule().n_single],
+            cs: vec![(1.0, 0.0); c.schedule().n_prefix],
             tmp: vec![z; dim],
-            tau_sum: vec![[0.0; 3]; c.n_single],
+            tau_sum: vec![[0.0; 3]; c.schedule().n_single],
             dparams: vec![0.0; c.num_params()],
             wdiag: vec![0.0; dim],
+            bloch: vec![[0.0; 3]; c.num_qubits()],
         }
     }
 }
@@ -206,20 +212,13 @@ impl Scratch {
 /// The fused matrix of a single-qubit block for one sample; stores the prefix
 /// half-angle (cos, sin) pairs in `cs`.
 #[inline]
-pub(super) fn block_matrix(
-    p: &Prepared,
-    ops: &[Op1],
-    split: usize,
-    slot: usize,
-    inputs: &[f64],
-    cs: &mut [(f64, f64)],
-) -> M2 {
-    let ps = &p.singles[slot];
-    if split == 0 {
+pub(super) fn block_matrix(p: &Prepared, b: &Single, inputs: &[f64], cs: &mut [(f64, f64)]) -> M2 {
+    let ps = &p.singles[b.slot];
+    if b.split == 0 {
         return ps.suffix;
     }
     let mut m = I2;
-    for (k, op) in ops[..split].iter().enumerate() {
+    for (k, op) in b.ops[..b.split].iter().enumerate() {
         let v = match op {
             Op1::Rot(_, a) => half_cs(a.value(p.params, inputs)),
             _ => (1.0, 0.0),
@@ -232,19 +231,17 @@ pub(super) fn block_matrix(
 
 /// Gradients of a block's per-sample prefix ops from τ in the frame after the block.
 #[inline]
-#[allow(clippy::too_many_arguments)]
 pub(super) fn prefix_grads(
     p: &Prepared,
-    ops: &[Op1],
-    split: usize,
-    slot: usize,
+    b: &Single,
     cs: &[(f64, f64)],
     tau: [f64; 3],
     inputs: &[f64],
     dparams: &mut [f64],
     dinputs: &mut [f64],
 ) {
-    let cols = &p.singles[slot].cols;
+    let (ops, split) = (&b.ops, b.split);
+    let cols = &p.singles[b.slot].cols;
     let mut t = [0.0; 3];
     for (j, col) in cols.iter().enumerate() {
         for i in 0..3 {
