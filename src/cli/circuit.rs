@@ -9,7 +9,11 @@ use rand_distr::{Distribution, StandardNormal};
 use serde_json::json;
 
 use crate::quantum::spec::CircuitSpec;
-use crate::quantum::{batch, jacobian, qasm, AnsatzConfig, Circuit, GradMethod};
+use crate::quantum::batch::Kernel;
+use crate::quantum::circuit::human_bytes;
+use crate::quantum::{
+    batch, flops, jacobian, lanes, qasm, AnsatzConfig, Circuit, Convention, GradMethod,
+};
 
 #[derive(Debug, Subcommand)]
 pub enum CircuitCmd {
@@ -113,14 +117,54 @@ fn print_line(text: &str) -> anyhow::Result<()> {
     }
 }
 
+/// Which observables the bench circuit reads out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchObs {
+    /// One observable, Z⊗…⊗Z on every qubit (the peer scripts' circuit).
+    Parity,
+    /// One observable per qubit, Z0 … Z(n−1) (the sensor policy's read-out).
+    Each,
+}
+
+/// Ready-made bench circuits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchPreset {
+    /// The sensor policy of `configs/sensor_dephasing_qgail.toml`: 8 qubits, one layer,
+    /// encode-first, CZ ring, Z0 … Z7, frozen λ.
+    Sensor,
+}
+
+/// Which kernel the bench runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchKernel {
+    /// The library's default for the circuit.
+    Auto,
+    Scalar,
+    Lanes,
+    Product,
+}
+
 #[derive(Debug, Args)]
 pub struct BenchArgs {
-    /// Qubits n (the observable is Z⊗…⊗Z on all of them).
-    #[arg(long, default_value_t = 4)]
-    pub qubits: usize,
-    /// Variational layers L in the paper's convention (L−1 encoding layers between them).
-    #[arg(long, default_value_t = 3)]
-    pub layers: usize,
+    /// Qubits n (default 4; 8 with `--preset sensor`).
+    #[arg(long)]
+    pub qubits: Option<usize>,
+    /// Variational layers L (default 3; 1 with `--preset sensor`).
+    #[arg(long)]
+    pub layers: Option<usize>,
+    /// Placement of the encoding layers (`paper`: L−1 between the variational layers;
+    /// `encode-first`: one before each). Default paper; encode-first with `--preset sensor`.
+    #[arg(long, value_enum)]
+    pub convention: Option<Convention>,
+    /// Read-out observables (default parity; each with `--preset sensor`).
+    #[arg(long, value_enum)]
+    pub observables: Option<BenchObs>,
+    /// A ready-made circuit; the flags above override its parts.
+    #[arg(long, value_enum)]
+    pub preset: Option<BenchPreset>,
+    /// Kernel to time.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub kernel: BenchKernel,
     /// Samples per batch.
     #[arg(long, default_value_t = 4096)]
     pub batch: usize,
@@ -134,6 +178,11 @@ pub struct BenchArgs {
     #[arg(long)]
     pub json: bool,
 }
+
+/// The bench's buffers (inputs, outputs, cotangents, input gradients) may take this much.
+const MAX_BENCH_BYTES: u128 = 2 << 30;
+const MAX_REPS: usize = 10_000;
+const MAX_THREADS: usize = 1024;
 
 /// Process CPU time (user + system) in seconds, from `/proc/self/stat` (Linux only).
 fn cpu_seconds() -> Option<f64> {
@@ -155,29 +204,78 @@ pub fn peer_circuit(qubits: usize, layers: usize) -> anyhow::Result<Circuit> {
     Ok(AnsatzConfig::new(qubits, layers, &obs.join(" ")).build()?)
 }
 
-pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
+/// The circuit the bench arguments describe.
+fn bench_config(args: &BenchArgs) -> AnsatzConfig {
+    let sensor = args.preset == Some(BenchPreset::Sensor);
+    let n = args.qubits.unwrap_or(if sensor { 8 } else { 4 });
+    let mut cfg = AnsatzConfig::new(n, args.layers.unwrap_or(if sensor { 1 } else { 3 }), "Z0");
+    cfg.convention = args.convention.unwrap_or(if sensor {
+        Convention::EncodeFirst
+    } else {
+        Convention::Paper
+    });
+    let z: Vec<String> = (0..n).map(|q| format!("Z{q}")).collect();
+    let each = if sensor { BenchObs::Each } else { BenchObs::Parity };
+    cfg.observables = match args.observables.unwrap_or(each) {
+        BenchObs::Parity => vec![z.join(" ")],
+        BenchObs::Each => z,
+    };
+    cfg.freeze_lambda = sensor;
+    cfg
+}
+
+fn check_bench_args(args: &BenchArgs, c: &Circuit) -> anyhow::Result<()> {
+    anyhow::ensure!(args.batch > 0, "--batch must be at least 1");
+    let per_sample = 8 * (2 * c.num_inputs() + 3 * c.num_outputs()) as u128;
+    let need = args.batch as u128 * per_sample;
     anyhow::ensure!(
-        args.batch > 0 && args.reps > 0,
-        "--batch and --reps must be at least 1"
+        need <= MAX_BENCH_BYTES,
+        "--batch {}: its buffers would take {}, above the bench's limit of {} ({} samples of this circuit); pass a smaller --batch (throughput stops growing after a few thousand samples)",
+        args.batch,
+        human_bytes(need),
+        human_bytes(MAX_BENCH_BYTES),
+        MAX_BENCH_BYTES / per_sample
     );
-    let c = peer_circuit(args.qubits, args.layers)?;
+    anyhow::ensure!(
+        (1..=MAX_REPS).contains(&args.reps),
+        "--reps {}: must be between 1 and {MAX_REPS} (each rep runs for about 50 ms); pass fewer",
+        args.reps
+    );
+    if let Some(t) = args.threads {
+        anyhow::ensure!(
+            (1..=MAX_THREADS).contains(&t),
+            "--threads {t}: must be between 1 and {MAX_THREADS}; pass at most the number of cores"
+        );
+    }
+    Ok(())
+}
+
+pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
+    let cfg = bench_config(&args);
+    let c = cfg.build()?;
+    check_bench_args(&args, &c)?;
+    let kernel = match args.kernel {
+        BenchKernel::Auto => Kernel::auto(&c),
+        BenchKernel::Scalar => Kernel::Scalar,
+        BenchKernel::Lanes => Kernel::Lanes,
+        BenchKernel::Product => Kernel::Product,
+    };
     let params = c.init_params(0);
     let mut rng = crate::rng::rng(1);
     let inputs: Vec<f64> = (0..args.batch * c.num_inputs())
         .map(|_| StandardNormal.sample(&mut rng))
         .collect();
-    let b = args.batch;
+    let (b, k) = (args.batch, c.num_outputs());
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(t) = args.threads {
-        anyhow::ensure!(t > 0, "--threads must be at least 1");
         pool = pool.num_threads(t);
     }
     let pool = pool.build()?;
     let threads = pool.current_num_threads();
     let (fwd, vjp, checksum, cpu) =
         pool.install(|| -> anyhow::Result<(f64, f64, f64, [Option<f64>; 2])> {
-            let mut out = vec![0.0; b];
-            let cot = vec![1.0; b];
+            let mut out = vec![0.0; b * k];
+            let cot = vec![1.0; b * k];
             let mut dp = Vec::new();
             // Each timed rep runs whole batches for at least ~50 ms.
             // Also samples per CPU-second over all reps: robust to other load on a shared machine.
@@ -202,34 +300,53 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
                         .map(|d| total as f64 / d);
                     Ok((median(rates), cpu))
                 };
-            let (fwd, cf) = time(&mut || Ok(batch::forward(&c, &params, &inputs, b, &mut out)?))?;
+            let (fwd, cf) = time(&mut || {
+                Ok(batch::forward_with(kernel, &c, &params, &inputs, b, &mut out)?)
+            })?;
             let (vjp, cv) = time(&mut || {
-                dp = batch::vjp(&c, &params, &inputs, b, &cot)?.dparams;
+                dp = batch::vjp_with(kernel, &c, &params, &inputs, b, &cot)?.dparams;
                 Ok(())
             })?;
             Ok((fwd, vjp, dp.iter().sum::<f64>(), [cf, cv]))
         })?;
+    let fl = flops::per_sample(&c, kernel);
+    let (gf, gv) = (fwd * fl.forward as f64 * 1e-9, vjp * fl.vjp as f64 * 1e-9);
+    let kernel_name = format!("{kernel:?}").to_lowercase();
+    let conv = match cfg.convention {
+        Convention::Paper => "paper",
+        Convention::EncodeFirst => "encode-first",
+    };
     if args.json {
         let o = json!({
-            "qubits": args.qubits, "layers": args.layers, "encoding_layers": args.layers.saturating_sub(1),
+            "qubits": cfg.qubits, "layers": cfg.layers, "encoding_layers": cfg.encoding_layers(),
+            "convention": conv, "observables": cfg.observables, "freeze_lambda": cfg.freeze_lambda,
+            "kernel": kernel_name, "simd": format!("{:?}", lanes::simd_level()).to_lowercase(),
             "batch": b, "threads": threads, "reps": args.reps, "num_params": c.num_params(),
             "forward_samples_per_s": fwd, "forward_vjp_samples_per_s": vjp, "grad_checksum": checksum,
             "forward_samples_per_cpu_s": cpu[0], "forward_vjp_samples_per_cpu_s": cpu[1],
+            "forward_flops_per_sample": fl.forward, "forward_vjp_flops_per_sample": fl.vjp,
+            "forward_gflops": gf, "forward_vjp_gflops": gv,
         });
         println!("{o}");
     } else {
+        let obs = if cfg.observables.len() == 1 {
+            "Z⊗…⊗Z".to_string()
+        } else {
+            format!("Z0…Z{}", cfg.qubits - 1)
+        };
         println!(
-            "circuit: {} qubits, {} variational + {} encoding layers, CZ ring, {} parameters; batch {b}, {threads} thread(s), median of {}",
-            args.qubits,
-            args.layers,
-            args.layers.saturating_sub(1),
+            "circuit: {} qubits, {} variational + {} encoding layers ({conv}), CZ ring, {obs}, {} parameters; {kernel_name} kernel; batch {b}, {threads} thread(s), median of {}",
+            cfg.qubits,
+            cfg.layers,
+            cfg.encoding_layers(),
             c.num_params(),
             args.reps
         );
         let per_cpu =
             |v: Option<f64>| v.map_or(String::new(), |v| format!("   ({v:.0} per CPU-second)"));
-        println!("forward:      {fwd:>14.0} samples/s{}", per_cpu(cpu[0]));
-        println!("forward+VJP:  {vjp:>14.0} samples/s{}", per_cpu(cpu[1]));
+        println!("forward:      {fwd:>14.0} samples/s {gf:>7.2} GFLOP/s{}", per_cpu(cpu[0]));
+        println!("forward+VJP:  {vjp:>14.0} samples/s {gv:>7.2} GFLOP/s{}", per_cpu(cpu[1]));
+        println!("(GFLOP/s: state-vector arithmetic the kernel executes, {} + {} flops per sample; see quantum::flops)", fl.forward, fl.vjp - fl.forward);
     }
     Ok(())
 }
