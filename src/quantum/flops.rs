@@ -51,7 +51,9 @@ pub fn per_sample(c: &Circuit, kernel: Kernel) -> Flops {
             }
             Stage::Singles(bs) => {
                 fwd += bs.len() as u64 * pairs * PAIR;
-                bwd += bs.len() as u64 * pairs * (TAU_PAIR + 2 * PAIR);
+                // Lanes: τ from the checkpoint, then undo on λ; scalar: undo on ψ and λ.
+                let undo = if lanes { PAIR } else { 2 * PAIR };
+                bwd += bs.len() as u64 * pairs * (TAU_PAIR + undo);
             }
             Stage::Diag(d) => {
                 let per = match p.diags[si] {
@@ -60,7 +62,8 @@ pub fn per_sample(c: &Circuit, kernel: Kernel) -> Flops {
                 };
                 fwd += dim * per;
                 let zz = d.zz.iter().filter(|z| !matches!(z.2, super::Angle::Const(_))).count();
-                bwd += dim * (2 * per + if zz > 0 { 3 + zz as u64 } else { 0 });
+                let undo = if lanes { per } else { 2 * per };
+                bwd += dim * (undo + if zz > 0 { 3 + zz as u64 } else { 0 });
             }
             Stage::Cnot(..) => {}
         }

@@ -47,26 +47,30 @@ pub(super) fn block_lanes<const F: bool>(
             }
             // [[c, −s], [s, c]]
             Op1::Rot(Axis::Y, _) => {
-                let lin = |x: C, y: C, a: V, b: V| C {
-                    re: a.fma::<F>(x.re, b.mul(y.re)),
-                    im: a.fma::<F>(x.im, b.mul(y.im)),
-                };
                 let ns = s.neg();
-                [lin(r00, r10, c, ns), lin(r01, r11, c, ns), lin(r00, r10, s, c), lin(r01, r11, s, c)]
+                [
+                    lin::<F>(r00, r10, c, ns),
+                    lin::<F>(r01, r11, c, ns),
+                    lin::<F>(r00, r10, s, c),
+                    lin::<F>(r01, r11, s, c),
+                ]
             }
-            // [[c, −is], [−is, c]]: c·x − i s·y = (c x_re + s y_im) + i (c x_im − s y_re).
-            Op1::Rot(Axis::X, _) => {
-                let f = |x: C, y: C| C {
-                    re: c.fma::<F>(x.re, s.mul(y.im)),
-                    im: c.fma::<F>(x.im, s.mul(y.re).neg()),
-                };
-                [f(r00, r10), f(r01, r11), f(r10, r00), f(r11, r01)]
-            }
+            // [[c, −is], [−is, c]]
+            Op1::Rot(Axis::X, _) => [
+                rx_row::<F>(r00, r10, c, s),
+                rx_row::<F>(r01, r11, c, s),
+                rx_row::<F>(r10, r00, c, s),
+                rx_row::<F>(r11, r01, c, s),
+            ],
             Op1::H => {
                 let h = V::splat(std::f64::consts::FRAC_1_SQRT_2);
-                let sum = |x: C, y: C| C { re: x.re.add(y.re).mul(h), im: x.im.add(y.im).mul(h) };
-                let dif = |x: C, y: C| C { re: x.re.sub(y.re).mul(h), im: x.im.sub(y.im).mul(h) };
-                [sum(r00, r10), sum(r01, r11), dif(r00, r10), dif(r01, r11)]
+                let (one, minus) = (V::ONE, V::ONE.neg());
+                [
+                    lin::<F>(r00, r10, one, one).scale(h),
+                    lin::<F>(r01, r11, one, one).scale(h),
+                    lin::<F>(r00, r10, one, minus).scale(h),
+                    lin::<F>(r01, r11, one, minus).scale(h),
+                ]
             }
             Op1::X => [r10, r11, r00, r01],
         };
@@ -77,6 +81,27 @@ pub(super) fn block_lanes<const F: bool>(
         for col in 0..2 {
             u[2 * r + col] = s[2 * r].mul_add::<F>(m[col], s[2 * r + 1].mul::<F>(m[2 + col]));
         }
+    }
+}
+
+// Helpers are functions, not closures: a closure is compiled without the kernel's
+// AVX-512/FMA features and, when not inlined, calls the software fma.
+
+/// `a·x + b·y` for real lane factors.
+#[inline(always)]
+fn lin<const F: bool>(x: C, y: C, a: V, b: V) -> C {
+    C {
+        re: a.fma::<F>(x.re, b.mul(y.re)),
+        im: a.fma::<F>(x.im, b.mul(y.im)),
+    }
+}
+
+/// `c·x − i s·y` = (c x_re + s y_im) + i (c x_im − s y_re).
+#[inline(always)]
+fn rx_row<const F: bool>(x: C, y: C, c: V, s: V) -> C {
+    C {
+        re: c.fma::<F>(x.re, s.mul(y.im)),
+        im: c.fma::<F>(x.im, s.mul(y.re).neg()),
     }
 }
 

@@ -1,11 +1,10 @@
 //! State passes of the lane kernels over `[C]` arrays (one complex per lane per basis
-//! state): single-qubit blocks one or two qubits per pass, the adjoint pass that measures
-//! τ and undoes the blocks, the product-state start, diagonals and CNOT.
+//! state): single-qubit blocks one or two qubits per pass, the read-only pass that
+//! measures τ of one or two qubits, the product-state start, diagonals and CNOT.
 //!
 //! Two blocks on distinct qubits a < b are applied in one pass over the quadruples
 //! (x, x+2^a, x+2^b, x+2^a+2^b): the same arithmetic as two passes with half the memory
-//! traffic. In the adjoint pass both τ vectors are taken in the frame after both blocks,
-//! which is allowed because the blocks commute (`adjoint.md`).
+//! traffic. τ of both qubits is read in one pass too.
 
 use super::lanes::{mat_vec, C, M, V};
 
@@ -14,52 +13,74 @@ pub(super) type Tau = [V; 3];
 
 pub(super) const TAU0: Tau = [V::ZERO; 3];
 
-/// Calls `f` on every pair (x, x + 2^q) of `v`.
-#[inline(always)]
-fn pairs<T>(v: &mut [T], q: usize, mut f: impl FnMut(&mut T, &mut T)) {
-    let s = 1usize << q;
-    for blk in v.chunks_exact_mut(2 * s) {
-        let (lo, hi) = blk.split_at_mut(s);
-        lo.iter_mut().zip(hi).for_each(|(a, b)| f(a, b));
-    }
+// The iteration helpers are macros, not functions taking closures: a closure is compiled
+// as a function of its own, without the AVX-512/FMA features of the kernel that calls it,
+// and when it is not inlined every `mul_add` becomes a call to the software fma.
+
+/// Runs `$body` with `$x0`, `$x1` bound to every pair (x, x + 2^q) of the slice `$v`.
+macro_rules! for_pairs {
+    ($v:expr, $q:expr, |$x0:ident, $x1:ident| $body:block) => {{
+        let s = 1usize << $q;
+        for blk in $v.chunks_exact_mut(2 * s) {
+            let (lo, hi) = blk.split_at_mut(s);
+            for ($x0, $x1) in lo.iter_mut().zip(hi.iter_mut()) $body
+        }
+    }};
 }
 
-/// Calls `f` on every quadruple (x, x+2^a, x+2^b, x+2^a+2^b) of `v`, a < b.
-#[inline(always)]
-fn quads<T>(v: &mut [T], a: usize, b: usize, mut f: impl FnMut([&mut T; 4])) {
-    debug_assert!(a < b);
-    let (sa, sb) = (1usize << a, 1usize << b);
-    for blk in v.chunks_exact_mut(2 * sb) {
-        let (lo, hi) = blk.split_at_mut(sb);
-        for (l2, h2) in lo.chunks_exact_mut(2 * sa).zip(hi.chunks_exact_mut(2 * sa)) {
-            let (x00, x01) = l2.split_at_mut(sa);
-            let (x10, x11) = h2.split_at_mut(sa);
-            for (((p, q), r), s) in x00.iter_mut().zip(x01).zip(x10).zip(x11) {
-                f([p, q, r, s]);
+/// Runs `$body` on every quadruple (x, x+2^a, x+2^b, x+2^a+2^b) of `$v`, a < b.
+macro_rules! for_quads {
+    ($v:expr, $a:expr, $b:expr, |$x0:ident, $x1:ident, $x2:ident, $x3:ident| $body:block) => {{
+        let (sa, sb) = (1usize << $a, 1usize << $b);
+        debug_assert!(sa < sb);
+        for blk in $v.chunks_exact_mut(2 * sb) {
+            let (lo, hi) = blk.split_at_mut(sb);
+            for (l2, h2) in lo.chunks_exact_mut(2 * sa).zip(hi.chunks_exact_mut(2 * sa)) {
+                let (y00, y01) = l2.split_at_mut(sa);
+                let (y10, y11) = h2.split_at_mut(sa);
+                for ((($x0, $x1), $x2), $x3) in y00.iter_mut().zip(y01.iter_mut()).zip(y10.iter_mut()).zip(y11.iter_mut()) $body
             }
         }
-    }
+    }};
 }
 
-/// A basis-state amplitude of ψ and of λ side by side (the adjoint passes touch both).
-#[derive(Clone, Copy, Debug)]
-#[repr(C)]
-pub(super) struct PL {
-    pub p: C,
-    pub l: C,
+/// Binds `$p0..$p3` and `$l0..$l3` to the quadruple (x, x+2^a, x+2^b, x+2^a+2^b) of the
+/// read-only slices `$p` and `$l` for every x, a < b, and runs `$body`.
+macro_rules! for_quads_ro {
+    ($p:expr, $l:expr, $a:expr, $b:expr, |$p0:ident, $p1:ident, $p2:ident, $p3:ident, $l0:ident, $l1:ident, $l2:ident, $l3:ident| $body:block) => {{
+        let (sa, sb) = (1usize << $a, 1usize << $b);
+        debug_assert!(sa < sb);
+        for (pb, lb) in $p.chunks_exact(2 * sb).zip($l.chunks_exact(2 * sb)) {
+            let (plo, phi) = pb.split_at(sb);
+            let (llo, lhi) = lb.split_at(sb);
+            let quads = plo.chunks_exact(2 * sa).zip(phi.chunks_exact(2 * sa));
+            for ((pl2, ph2), (ll2, lh2)) in quads.zip(llo.chunks_exact(2 * sa).zip(lhi.chunks_exact(2 * sa))) {
+                // Slices of exactly `sa` entries, so the indexing below is checked once.
+                let (q00, q01, q10, q11) = (&pl2[..sa], &pl2[sa..2 * sa], &ph2[..sa], &ph2[sa..2 * sa]);
+                let (m00, m01, m10, m11) = (&ll2[..sa], &ll2[sa..2 * sa], &lh2[..sa], &lh2[sa..2 * sa]);
+                for i in 0..sa {
+                    let ($p0, $p1, $p2, $p3) = (q00[i], q01[i], q10[i], q11[i]);
+                    let ($l0, $l1, $l2, $l3) = (m00[i], m01[i], m10[i], m11[i]);
+                    $body
+                }
+            }
+        }
+    }};
 }
 
 /// ψ ← U ψ on qubit `q`.
 #[inline(always)]
 pub(super) fn apply1<const F: bool>(psi: &mut [C], q: usize, u: &M) {
-    pairs(psi, q, |a, b| (*a, *b) = mat_vec::<F>(u, *a, *b));
+    for_pairs!(psi, q, |a, b| {
+        (*a, *b) = mat_vec::<F>(u, *a, *b);
+    });
 }
 
 /// ψ ← (U_b ⊗ U_a) ψ for blocks on qubits a ≠ b, in one pass.
 #[inline(always)]
 pub(super) fn apply2<const F: bool>(psi: &mut [C], (a, ua): (usize, &M), (b, ub): (usize, &M)) {
     let ((a, ua), (b, ub)) = if a < b { ((a, ua), (b, ub)) } else { ((b, ub), (a, ua)) };
-    quads(psi, a, b, |[x0, x1, x2, x3]| {
+    for_quads!(psi, a, b, |x0, x1, x2, x3| {
         let (y0, y1) = mat_vec::<F>(ua, *x0, *x1);
         let (y2, y3) = mat_vec::<F>(ua, *x2, *x3);
         (*x0, *x2) = mat_vec::<F>(ub, y0, y2);
@@ -70,62 +91,54 @@ pub(super) fn apply2<const F: bool>(psi: &mut [C], (a, ua): (usize, &M), (b, ub)
 /// τ contributions of one pair (0 = bit clear, 1 = bit set) of ψ and λ; `d0`, `d1` are
 /// Im(conj λ_x ψ_x) of the pair's two states.
 #[inline(always)]
-fn tau_pair<const F: bool>(t: &mut Tau, x0: &PL, x1: &PL, d0: V, d1: V) {
-    let a = x0.l.conj_mul::<F>(x1.p);
-    let b = x1.l.conj_mul::<F>(x0.p);
+fn tau_pair<const F: bool>(t: &mut Tau, (p0, p1): (C, C), (l0, l1): (C, C), d0: V, d1: V) {
+    let a = l0.conj_mul::<F>(p1);
+    let b = l1.conj_mul::<F>(p0);
     t[0] = t[0].add(a.im.add(b.im));
     t[1] = t[1].add(b.re.sub(a.re));
     t[2] = t[2].add(d0.sub(d1));
 }
 
+/// τ_P = Im⟨λ|P_q|ψ⟩ of qubit `q` (P = X, Y, Z).
 #[inline(always)]
-fn undo<const F: bool>(x0: &mut PL, x1: &mut PL, ud: &M) {
-    (x0.p, x1.p) = mat_vec::<F>(ud, x0.p, x1.p);
-    (x0.l, x1.l) = mat_vec::<F>(ud, x0.l, x1.l);
-}
-
-/// τ of qubit `q` (τ_P = Im⟨λ|P_q|ψ⟩), then ψ ← U†ψ and λ ← U†λ when `ud` is given.
-#[inline(always)]
-pub(super) fn back1<const F: bool>(v: &mut [PL], q: usize, ud: Option<&M>) -> Tau {
+pub(super) fn tau1<const F: bool>(psi: &[C], lam: &[C], q: usize) -> Tau {
     let mut t = TAU0;
-    pairs(v, q, |x0, x1| {
-        let (d0, d1) = (x0.l.conj_mul_im::<F>(x0.p), x1.l.conj_mul_im::<F>(x1.p));
-        tau_pair::<F>(&mut t, x0, x1, d0, d1);
-        if let Some(ud) = ud {
-            undo::<F>(x0, x1, ud);
+    let s = 1usize << q;
+    for (pb, lb) in psi.chunks_exact(2 * s).zip(lam.chunks_exact(2 * s)) {
+        let (p_lo, p_hi, l_lo, l_hi) = (&pb[..s], &pb[s..2 * s], &lb[..s], &lb[s..2 * s]);
+        for i in 0..s {
+            let (p0, p1, l0, l1) = (p_lo[i], p_hi[i], l_lo[i], l_hi[i]);
+            let (d0, d1) = (l0.conj_mul_im::<F>(p0), l1.conj_mul_im::<F>(p1));
+            tau_pair::<F>(&mut t, (p0, p1), (l0, l1), d0, d1);
         }
-    });
+    }
     t
 }
 
-/// τ of qubits a ≠ b, both in the frame after both blocks, then (when `ud` = (U_a†, U_b†)
-/// is given) the two blocks undone: ψ ← (U_b ⊗ U_a)†ψ, λ likewise. Returns (τ_a, τ_b).
+/// τ of qubits a ≠ b in one read-only pass. Returns (τ_a, τ_b).
 #[inline(always)]
-pub(super) fn back2<const F: bool>(
-    v: &mut [PL],
-    a: usize,
-    b: usize,
-    ud: Option<(&M, &M)>,
-) -> (Tau, Tau) {
-    if a > b {
-        let (tb, ta) = back2::<F>(v, b, a, ud.map(|(x, y)| (y, x)));
-        return (ta, tb);
-    }
+pub(super) fn tau2<const F: bool>(psi: &[C], lam: &[C], a: usize, b: usize) -> (Tau, Tau) {
+    // Not recursive (a recursive function cannot be inlined into the kernel's build).
+    let swapped = a > b;
+    let (a, b) = if swapped { (b, a) } else { (a, b) };
     let (mut ta, mut tb) = (TAU0, TAU0);
-    quads(v, a, b, |[x0, x1, x2, x3]| {
-        let d = [&*x0, &*x1, &*x2, &*x3].map(|x| x.l.conj_mul_im::<F>(x.p));
-        tau_pair::<F>(&mut ta, x0, x1, d[0], d[1]);
-        tau_pair::<F>(&mut ta, x2, x3, d[2], d[3]);
-        tau_pair::<F>(&mut tb, x0, x2, d[0], d[2]);
-        tau_pair::<F>(&mut tb, x1, x3, d[1], d[3]);
-        if let Some((uda, udb)) = ud {
-            undo::<F>(x0, x1, uda);
-            undo::<F>(x2, x3, uda);
-            undo::<F>(x0, x2, udb);
-            undo::<F>(x1, x3, udb);
-        }
+    for_quads_ro!(psi, lam, a, b, |p0, p1, p2, p3, l0, l1, l2, l3| {
+        let d = [
+            l0.conj_mul_im::<F>(p0),
+            l1.conj_mul_im::<F>(p1),
+            l2.conj_mul_im::<F>(p2),
+            l3.conj_mul_im::<F>(p3),
+        ];
+        tau_pair::<F>(&mut ta, (p0, p1), (l0, l1), d[0], d[1]);
+        tau_pair::<F>(&mut ta, (p2, p3), (l2, l3), d[2], d[3]);
+        tau_pair::<F>(&mut tb, (p0, p2), (l0, l2), d[0], d[2]);
+        tau_pair::<F>(&mut tb, (p1, p3), (l1, l3), d[1], d[3]);
     });
-    (ta, tb)
+    if swapped {
+        (tb, ta)
+    } else {
+        (ta, tb)
+    }
 }
 
 /// ψ = ⊗_q φ_q with φ_q = (φ_q0, φ_q1) (qubit q is bit q of the index).
@@ -148,16 +161,6 @@ pub(super) fn product_state<const F: bool>(psi: &mut [C], phis: &[(C, C)]) {
 pub(super) fn scale_signs(v: &mut [C], d: &[f64]) {
     for (a, &s) in v.iter_mut().zip(d) {
         *a = a.scale(V::splat(s));
-    }
-}
-
-/// Multiply ψ and λ by ±1 signs.
-#[inline(always)]
-pub(super) fn scale_signs_pl(v: &mut [PL], d: &[f64]) {
-    for (a, &s) in v.iter_mut().zip(d) {
-        let s = V::splat(s);
-        a.p = a.p.scale(s);
-        a.l = a.l.scale(s);
     }
 }
 

@@ -1,11 +1,14 @@
 //! The forward and adjoint sweeps of the lane kernels, stage by stage, on [`W`] samples at
 //! once (the last group of a chunk is padded by repeating a sample with a zero cotangent).
 //!
-//! Beyond the scalar sweep ([`super::scalar`]) they take two shortcuts, both exact:
+//! Beyond the scalar sweep ([`super::scalar`]) they take these shortcuts, all exact:
 //! - the first stage of single-qubit blocks acts on |0…0⟩, so its state is the product
-//!   ⊗_q U_q|0⟩, built in one pass; in the adjoint sweep its τ are read in the frame after
-//!   the stage (the blocks commute) and nothing is undone, since ψ_0 is never needed;
-//! - blocks are applied and undone two qubits per pass ([`super::lanes_ops`]).
+//!   ⊗_q U_q|0⟩, built in one pass;
+//! - the forward sweep keeps ψ at the start of every stage (a checkpoint), so the adjoint
+//!   sweep never undoes ψ: for each stage it reads the τ of all its blocks in the frame
+//!   after the stage (they commute, `adjoint.md`) from the checkpoint after it and λ, then
+//!   undoes the stage on λ alone (and not at all for the first stage);
+//! - blocks are applied, undone and measured two qubits per pass ([`super::lanes_ops`]).
 
 use num_complex::Complex64 as C64;
 
@@ -13,13 +16,15 @@ use super::compile::{Diag, Single, Stage};
 use super::gates::Angle;
 use super::lanes::{dagger, C, M, V, W};
 use super::lanes_block::{block_lanes, prefix_grads_lanes};
-use super::lanes_ops::{apply1, apply2, back1, back2, cnot, product_state, scale_signs, scale_signs_pl, Tau, PL};
+use super::lanes_ops::{apply1, apply2, cnot, product_state, scale_signs, tau1, tau2, Tau};
 use super::prepared::{diag_phases, PrepDiag, Prepared, Scratch};
 
 /// Lane-major scratch buffers of one chunk.
 pub(super) struct Lanes {
     psi: Vec<C>,
-    pl: Vec<PL>,
+    lam: Vec<C>,
+    /// `ckpt[k]`: ψ at the start of stage k (k ≥ 1).
+    ckpt: Vec<Vec<C>>,
     /// Per single block: its matrix per lane.
     us: Vec<M>,
     /// Per prefix op: the half-angle (cos, sin) per lane.
@@ -34,7 +39,10 @@ impl Lanes {
         let s = c.schedule();
         Self {
             psi: vec![C::ZERO; dim],
-            pl: vec![PL { p: C::ZERO, l: C::ZERO }; dim],
+            lam: vec![C::ZERO; dim],
+            ckpt: (0..s.stages.len())
+                .map(|k| if k == 0 { Vec::new() } else { vec![C::ZERO; dim] })
+                .collect(),
             us: vec![[C::ZERO; 4]; s.n_single],
             cs: vec![(V::ONE, V::ZERO); s.n_prefix],
             phis: vec![(C::ZERO, C::ZERO); c.num_qubits()],
@@ -42,6 +50,7 @@ impl Lanes {
     }
 }
 
+#[inline(always)]
 fn matrices<const F: bool>(p: &Prepared, ls: &mut Lanes, bs: &[Single], xs: &[&[f64]; W]) {
     for b in bs {
         let cs = &mut ls.cs[b.prefix_slot..b.prefix_slot + b.split];
@@ -99,6 +108,9 @@ pub(super) fn forward_lanes<const F: bool>(
         ls.psi[0] = C::splat(1.0, 0.0);
     }
     for (si, st) in stages.iter().enumerate() {
+        if si > 0 {
+            ls.ckpt[si].copy_from_slice(&ls.psi);
+        }
         match st {
             Stage::Singles(_) if si == 0 => {}
             Stage::Singles(bs) => {
@@ -163,63 +175,87 @@ pub(super) fn backward_lanes<const F: bool>(
 ) {
     let c = p.circuit;
     init_lambda::<F>(p, s, ls, cot);
-    for (si, st) in c.schedule().stages.iter().enumerate().rev() {
+    let stages = &c.schedule().stages;
+    let Lanes {
+        psi,
+        lam,
+        ckpt,
+        us,
+        cs,
+        ..
+    } = ls;
+    for (si, st) in stages.iter().enumerate().rev() {
+        let after: &[C] = if si + 1 < stages.len() { &ckpt[si + 1] } else { &psi[..] };
         match st {
             Stage::Singles(bs) => {
-                let undo = si > 0;
-                for pair in bs.chunks(2).rev() {
+                for pair in bs.chunks(2) {
                     match pair {
                         [a, b] => {
-                            let (ua, ub) = (dagger(&ls.us[a.slot]), dagger(&ls.us[b.slot]));
-                            let ud = undo.then_some((&ua, &ub));
-                            let (ta, tb) = back2::<F>(&mut ls.pl, a.q, b.q, ud);
-                            block_grads(p, s, a, &ls.cs, &ta, xs, dx);
-                            block_grads(p, s, b, &ls.cs, &tb, xs, dx);
+                            let (ta, tb) = tau2::<F>(after, lam, a.q, b.q);
+                            block_grads(p, s, a, cs, &ta, xs, dx);
+                            block_grads(p, s, b, cs, &tb, xs, dx);
                         }
                         [a] => {
-                            let ua = dagger(&ls.us[a.slot]);
-                            let t = back1::<F>(&mut ls.pl, a.q, undo.then_some(&ua));
-                            block_grads(p, s, a, &ls.cs, &t, xs, dx);
+                            let t = tau1::<F>(after, lam, a.q);
+                            block_grads(p, s, a, cs, &t, xs, dx);
                         }
+                        _ => unreachable!(),
+                    }
+                }
+                if si == 0 {
+                    continue;
+                }
+                for pair in bs.chunks(2) {
+                    match pair {
+                        [a, b] => {
+                            let (ua, ub) = (dagger(&us[a.slot]), dagger(&us[b.slot]));
+                            apply2::<F>(lam, (a.q, &ua), (b.q, &ub));
+                        }
+                        [a] => apply1::<F>(lam, a.q, &dagger(&us[a.slot])),
                         _ => unreachable!(),
                     }
                 }
             }
             Stage::Diag(d) => {
-                let zz: Vec<(usize, usize, Angle)> = d.zz.iter().copied().filter(|z| !matches!(z.2, Angle::Const(_))).collect();
-                if !zz.is_empty() {
-                    let mut g = vec![V::ZERO; zz.len()];
-                    for (x, a) in ls.pl.iter().enumerate() {
-                        let im = a.l.conj_mul_im::<F>(a.p);
-                        for (gz, &(qa, qb, _)) in g.iter_mut().zip(&zz) {
-                            *gz = if ((x >> qa) ^ (x >> qb)) & 1 == 0 { gz.add(im) } else { gz.sub(im) };
-                        }
-                    }
-                    for (gz, (_, _, angle)) in g.iter().zip(&zz) {
-                        for l in 0..W {
-                            angle.accumulate(gz.0[l], p.params, xs[l], &mut s.dparams, dx[l]);
-                        }
-                    }
-                }
+                zz_grads::<F>(p, s, d, after, lam, xs, dx);
                 match &p.diags[si] {
-                    PrepDiag::Signs(d) => scale_signs_pl(&mut ls.pl, d),
+                    PrepDiag::Signs(d) => scale_signs(lam, d),
                     PrepDiag::Phases(d) => {
-                        for (a, ph) in ls.pl.iter_mut().zip(d) {
-                            let ph = C::splat(ph.re, -ph.im);
-                            a.p = a.p.mul::<F>(ph);
-                            a.l = a.l.mul::<F>(ph);
+                        for (a, ph) in lam.iter_mut().zip(d) {
+                            *a = a.mul::<F>(C::splat(ph.re, -ph.im));
                         }
                     }
-                    _ => {
-                        let mul = |a: &mut PL, l, ph| {
-                            mul_lane(&mut a.p, l, ph);
-                            mul_lane(&mut a.l, l, ph);
-                        };
-                        per_sample_diag(p, s, &mut ls.pl, mul, d, xs, true)
-                    }
+                    _ => per_sample_diag(p, s, lam, mul_lane, d, xs, true),
                 }
             }
-            Stage::Cnot(ctl, t) => cnot(&mut ls.pl, *ctl, *t),
+            Stage::Cnot(ctl, t) => cnot(lam, *ctl, *t),
+        }
+    }
+}
+
+/// Derivatives of the sample-dependent or trainable RZZ angles of a diagonal stage:
+/// Im⟨λ|Z_aZ_b|ψ⟩ in the frame after the stage (every Z_aZ_b commutes with it).
+#[inline(always)]
+fn zz_grads<const F: bool>(
+    p: &Prepared,
+    s: &mut Scratch,
+    d: &Diag,
+    psi: &[C],
+    lam: &[C],
+    xs: &[&[f64]; W],
+    dx: &mut [&mut [f64]],
+) {
+    for &(qa, qb, angle) in &d.zz {
+        if matches!(angle, Angle::Const(_)) {
+            continue;
+        }
+        let mut g = V::ZERO;
+        for (x, (a, l)) in psi.iter().zip(lam).enumerate() {
+            let im = l.conj_mul_im::<F>(*a);
+            g = if ((x >> qa) ^ (x >> qb)) & 1 == 0 { g.add(im) } else { g.sub(im) };
+        }
+        for l in 0..W {
+            angle.accumulate(g.0[l], p.params, xs[l], &mut s.dparams, dx[l]);
         }
     }
 }
@@ -246,24 +282,21 @@ fn block_grads(
     }
 }
 
-/// ψ and λ = O_c ψ side by side into `ls.pl`, O_c = Σ_k cot_k O_k.
+/// λ = O_c ψ into `ls.lam`, O_c = Σ_k cot_k O_k.
 #[inline(always)]
 fn init_lambda<const F: bool>(p: &Prepared, s: &mut Scratch, ls: &mut Lanes, cot: &[V]) {
     let c = p.circuit;
     match &c.obs_diag {
         Some(d) => {
-            for (x, (a, dst)) in ls.psi.iter().zip(ls.pl.iter_mut()).enumerate() {
+            for (x, (a, dst)) in ls.psi.iter().zip(ls.lam.iter_mut()).enumerate() {
                 let mut w = V::ZERO;
                 for (ck, dk) in cot.iter().zip(d) {
                     w = ck.fma::<F>(V::splat(dk[x]), w);
                 }
-                *dst = PL { p: *a, l: a.scale(w) };
+                *dst = a.scale(w);
             }
         }
         None => {
-            for (a, dst) in ls.psi.iter().zip(ls.pl.iter_mut()) {
-                dst.p = *a;
-            }
             for l in 0..W {
                 lane_to_scalar(&ls.psi, l, &mut s.psi);
                 s.lam.fill(C64::new(0.0, 0.0));
@@ -272,8 +305,8 @@ fn init_lambda<const F: bool>(p: &Prepared, s: &mut Scratch, ls: &mut Lanes, cot
                         ps.apply_add(ck.0[l] * coef, &s.psi, &mut s.lam);
                     }
                 }
-                for (dst, v) in ls.pl.iter_mut().zip(&s.lam) {
-                    (dst.l.re.0[l], dst.l.im.0[l]) = (v.re, v.im);
+                for (dst, v) in ls.lam.iter_mut().zip(&s.lam) {
+                    (dst.re.0[l], dst.im.0[l]) = (v.re, v.im);
                 }
             }
         }
