@@ -10,7 +10,11 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use qgail::quantum::batch::Kernel;
 use qgail::quantum::{batch, flops, AnsatzConfig, Circuit, Convention};
 
-fn bench_circuit(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>, name: &str, circ: &Circuit) {
+fn bench_circuit(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    circ: &Circuit,
+) {
     let n = circ.num_qubits();
     let p = circ.init_params(0);
     // Keep the work per iteration roughly constant across n.

@@ -107,15 +107,31 @@ fn bad_specs_give_one_error_line() {
 #[test]
 fn bench_prints_json_for_the_circuit_asked_for() {
     let run = |extra: &[&str]| {
-        let mut args = vec!["bench", "circuit", "--batch", "20", "--reps", "1", "--threads", "1", "--json"];
+        let mut args = vec![
+            "bench",
+            "circuit",
+            "--batch",
+            "20",
+            "--reps",
+            "1",
+            "--threads",
+            "1",
+            "--json",
+        ];
         args.extend_from_slice(extra);
         let (ok, out, err) = qgail(&args);
         assert!(ok, "{err}");
         serde_json::from_str::<serde_json::Value>(&out).unwrap()
     };
     let v = run(&[]);
-    assert_eq!((v["qubits"].as_u64(), v["layers"].as_u64()), (Some(4), Some(3)));
-    assert_eq!((v["kernel"].as_str(), v["num_params"].as_u64()), (Some("lanes"), Some(52)));
+    assert_eq!(
+        (v["qubits"].as_u64(), v["layers"].as_u64()),
+        (Some(4), Some(3))
+    );
+    assert_eq!(
+        (v["kernel"].as_str(), v["num_params"].as_u64()),
+        (Some("lanes"), Some(52))
+    );
     let flops = v["forward_vjp_flops_per_sample"].as_f64().unwrap();
     let rate = v["forward_vjp_samples_per_s"].as_f64().unwrap();
     let g = v["forward_vjp_gflops"].as_f64().unwrap();
@@ -123,23 +139,50 @@ fn bench_prints_json_for_the_circuit_asked_for() {
     // The sensor's circuit: 8 qubits, one encode-first layer, Z0…Z7, λ frozen: 24
     // parameters, and a product state.
     let v = run(&["--preset", "sensor"]);
-    assert_eq!((v["qubits"].as_u64(), v["num_params"].as_u64()), (Some(8), Some(24)));
+    assert_eq!(
+        (v["qubits"].as_u64(), v["num_params"].as_u64()),
+        (Some(8), Some(24))
+    );
     assert_eq!(v["kernel"].as_str(), Some("product"));
     assert_eq!(v["observables"].as_array().unwrap().len(), 8);
     let v = run(&["--preset", "sensor", "--layers", "2", "--kernel", "scalar"]);
-    assert_eq!((v["kernel"].as_str(), v["convention"].as_str()), (Some("scalar"), Some("encode-first")));
+    assert_eq!(
+        (v["kernel"].as_str(), v["convention"].as_str()),
+        (Some("scalar"), Some("encode-first"))
+    );
 }
 
 #[test]
 fn sizes_are_checked_before_anything_is_allocated() {
     for (args, want) in [
-        (vec!["bench", "circuit", "--batch", "100000000000"], "--batch 100000000000: its buffers would take"),
-        (vec!["bench", "circuit", "--threads", "100000"], "--threads 100000: must be between 1 and 1024"),
+        (
+            vec!["bench", "circuit", "--batch", "100000000000"],
+            "--batch 100000000000: its buffers would take",
+        ),
+        (
+            vec!["bench", "circuit", "--threads", "100000"],
+            "--threads 100000: must be between 1 and 1024",
+        ),
         (vec!["bench", "circuit", "--reps", "0"], "--reps 0"),
-        (vec!["circuit", "eval", "x.toml", "--method", "shots:100000000000"], "limit of 100000000 shots"),
+        (
+            vec![
+                "circuit",
+                "eval",
+                "x.toml",
+                "--method",
+                "shots:100000000000",
+            ],
+            "limit of 100000000 shots",
+        ),
     ] {
         let (ok, _, err) = qgail(&args);
-        assert!(!ok && err.contains(want) && !err.contains("panicked"), "{args:?}: {err}");
-        assert!(err.lines().filter(|l| !l.trim().is_empty()).count() <= 2, "{err}");
+        assert!(
+            !ok && err.contains(want) && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+        assert!(
+            err.lines().filter(|l| !l.trim().is_empty()).count() <= 2,
+            "{err}"
+        );
     }
 }

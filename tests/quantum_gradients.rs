@@ -7,8 +7,8 @@
 use proptest::prelude::*;
 use qgail::quantum::batch::Kernel;
 use qgail::quantum::{
-    adjoint_ref, batch, shift, state, Angle, AnsatzConfig, Axis, Circuit, Convention, EntanglerKind, Gate,
-    Observable, Scale, Topology, Vjp,
+    adjoint_ref, batch, shift, state, Angle, AnsatzConfig, Axis, Circuit, Convention,
+    EntanglerKind, Gate, Observable, Scale, Topology, Vjp,
 };
 use rand::Rng as _;
 
@@ -206,7 +206,10 @@ fn check_kernels(c: &Circuit, p: &[f64], x: &[f64], b: usize, cot: &[f64]) {
         for (what, g, w) in pairs {
             assert_eq!(g.len(), w.len());
             for (i, (a, r)) in g.iter().zip(w.iter()).enumerate() {
-                assert!((a - r).abs() < 1e-10, "{kernel:?} {what}[{i}]: {a} vs reference {r}");
+                assert!(
+                    (a - r).abs() < 1e-10,
+                    "{kernel:?} {what}[{i}]: {a} vs reference {r}"
+                );
             }
         }
     }

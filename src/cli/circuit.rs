@@ -8,9 +8,9 @@ use clap::{Args, Subcommand};
 use rand_distr::{Distribution, StandardNormal};
 use serde_json::json;
 
-use crate::quantum::spec::CircuitSpec;
 use crate::quantum::batch::Kernel;
 use crate::quantum::circuit::human_bytes;
+use crate::quantum::spec::CircuitSpec;
 use crate::quantum::{
     batch, flops, jacobian, lanes, qasm, AnsatzConfig, Circuit, Convention, GradMethod,
 };
@@ -215,7 +215,11 @@ fn bench_config(args: &BenchArgs) -> AnsatzConfig {
         Convention::Paper
     });
     let z: Vec<String> = (0..n).map(|q| format!("Z{q}")).collect();
-    let each = if sensor { BenchObs::Each } else { BenchObs::Parity };
+    let each = if sensor {
+        BenchObs::Each
+    } else {
+        BenchObs::Parity
+    };
     cfg.observables = match args.observables.unwrap_or(each) {
         BenchObs::Parity => vec![z.join(" ")],
         BenchObs::Each => z,
@@ -301,7 +305,9 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
                     Ok((median(rates), cpu))
                 };
             let (fwd, cf) = time(&mut || {
-                Ok(batch::forward_with(kernel, &c, &params, &inputs, b, &mut out)?)
+                Ok(batch::forward_with(
+                    kernel, &c, &params, &inputs, b, &mut out,
+                )?)
             })?;
             let (vjp, cv) = time(&mut || {
                 dp = batch::vjp_with(kernel, &c, &params, &inputs, b, &cot)?.dparams;
@@ -344,8 +350,14 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
         );
         let per_cpu =
             |v: Option<f64>| v.map_or(String::new(), |v| format!("   ({v:.0} per CPU-second)"));
-        println!("forward:      {fwd:>14.0} samples/s {gf:>7.2} GFLOP/s{}", per_cpu(cpu[0]));
-        println!("forward+VJP:  {vjp:>14.0} samples/s {gv:>7.2} GFLOP/s{}", per_cpu(cpu[1]));
+        println!(
+            "forward:      {fwd:>14.0} samples/s {gf:>7.2} GFLOP/s{}",
+            per_cpu(cpu[0])
+        );
+        println!(
+            "forward+VJP:  {vjp:>14.0} samples/s {gv:>7.2} GFLOP/s{}",
+            per_cpu(cpu[1])
+        );
         println!("(GFLOP/s: state-vector arithmetic the kernel executes, {} + {} flops per sample; see quantum::flops)", fl.forward, fl.vjp - fl.forward);
     }
     Ok(())

@@ -16,10 +16,16 @@ fn generator(g: &Gate) -> Option<PauliString> {
     match *g {
         Gate::Rot { axis, q, .. } => Some(match axis {
             Axis::X => PauliString { x: 1 << q, z: 0 },
-            Axis::Y => PauliString { x: 1 << q, z: 1 << q },
+            Axis::Y => PauliString {
+                x: 1 << q,
+                z: 1 << q,
+            },
             Axis::Z => PauliString { x: 0, z: 1 << q },
         }),
-        Gate::Rzz(a, b, _) => Some(PauliString { x: 0, z: (1 << a) | (1 << b) }),
+        Gate::Rzz(a, b, _) => Some(PauliString {
+            x: 0,
+            z: (1 << a) | (1 << b),
+        }),
         _ => None,
     }
 }
@@ -27,7 +33,11 @@ fn generator(g: &Gate) -> Option<PauliString> {
 /// **h**, ∂L/∂params and ∂L/∂inputs of one sample with cotangent `cot` (= ∂L/∂h).
 pub fn vjp_one(c: &Circuit, params: &[f64], inputs: &[f64], cot: &[f64]) -> Vjp {
     let mut psi = simulate(c, params, inputs, None);
-    let h: Vec<f64> = c.observables().iter().map(|o| o.expectation(&psi)).collect();
+    let h: Vec<f64> = c
+        .observables()
+        .iter()
+        .map(|o| o.expectation(&psi))
+        .collect();
     // λ = O_c ψ with O_c = Σ_k cot_k O_k.
     let mut lam = vec![C64::new(0.0, 0.0); psi.len()];
     for (ck, o) in cot.iter().zip(c.observables()) {
@@ -69,10 +79,18 @@ pub fn vjp(
     let (ni, k) = (c.num_inputs(), c.num_outputs());
     let mut r = Vjp::zeros(c, batch);
     for i in 0..batch {
-        let one = vjp_one(c, params, &inputs[i * ni..(i + 1) * ni], &cot[i * k..(i + 1) * k]);
+        let one = vjp_one(
+            c,
+            params,
+            &inputs[i * ni..(i + 1) * ni],
+            &cot[i * k..(i + 1) * k],
+        );
         r.out[i * k..(i + 1) * k].copy_from_slice(&one.out);
         r.dinputs[i * ni..(i + 1) * ni].copy_from_slice(&one.dinputs);
-        r.dparams.iter_mut().zip(&one.dparams).for_each(|(d, v)| *d += v);
+        r.dparams
+            .iter_mut()
+            .zip(&one.dparams)
+            .for_each(|(d, v)| *d += v);
     }
     Ok(r)
 }

@@ -132,8 +132,7 @@ impl Circuit {
         let dim = 1usize << n;
         let diagonal = observables.iter().all(Observable::is_diagonal);
         let sched = compile(n, &gates, diagonal);
-        let obs_diag =
-            diagonal.then(|| observables.iter().map(|o| o.diagonal(dim)).collect());
+        let obs_diag = diagonal.then(|| observables.iter().map(|o| o.diagonal(dim)).collect());
         Ok(Self {
             n,
             n_inputs,

@@ -81,10 +81,7 @@ impl Schedule {
     /// True when the circuit is one layer of single-qubit blocks on |0…0⟩: its state is
     /// a product state.
     pub fn is_product(&self) -> bool {
-        match self.stages.as_slice() {
-            [] | [Stage::Singles(_)] => true,
-            _ => false,
-        }
+        matches!(self.stages.as_slice(), [] | [Stage::Singles(_)])
     }
 
     /// Every single-qubit block, in execution order.
@@ -153,7 +150,10 @@ fn schedule(raw: Vec<Raw>) -> Vec<Stage> {
     for r in raw {
         match r {
             Raw::Single(q, ops) => {
-                let after = stages.iter().rposition(|s| s.touches(q)).map_or(0, |j| j + 1);
+                let after = stages
+                    .iter()
+                    .rposition(|s| s.touches(q))
+                    .map_or(0, |j| j + 1);
                 let block = Single {
                     q,
                     ops,
@@ -170,7 +170,12 @@ fn schedule(raw: Vec<Raw>) -> Vec<Stage> {
                 }
             }
             Raw::Diag(d) => {
-                let qs: Vec<usize> = d.cz.iter().map(|p| [p.0, p.1]).chain(d.zz.iter().map(|p| [p.0, p.1])).flatten().collect();
+                let qs: Vec<usize> =
+                    d.cz.iter()
+                        .map(|p| [p.0, p.1])
+                        .chain(d.zz.iter().map(|p| [p.0, p.1]))
+                        .flatten()
+                        .collect();
                 let after = stages
                     .iter()
                     .rposition(|s| !matches!(s, Stage::Diag(_)) && qs.iter().any(|&q| s.touches(q)))

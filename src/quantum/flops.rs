@@ -61,7 +61,10 @@ pub fn per_sample(c: &Circuit, kernel: Kernel) -> Flops {
                     _ => 6,
                 };
                 fwd += dim * per;
-                let zz = d.zz.iter().filter(|z| !matches!(z.2, super::Angle::Const(_))).count();
+                let zz =
+                    d.zz.iter()
+                        .filter(|z| !matches!(z.2, super::Angle::Const(_)))
+                        .count();
                 let undo = if lanes { per } else { 2 * per };
                 bwd += dim * (undo + if zz > 0 { 3 + zz as u64 } else { 0 });
             }

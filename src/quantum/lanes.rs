@@ -36,7 +36,7 @@ impl V {
         V([v; W])
     }
     #[inline(always)]
-    pub fn add(self, o: V) -> V {
+    pub fn plus(self, o: V) -> V {
         let mut r = self;
         for l in 0..W {
             r.0[l] += o.0[l];
@@ -44,7 +44,7 @@ impl V {
         r
     }
     #[inline(always)]
-    pub fn sub(self, o: V) -> V {
+    pub fn minus(self, o: V) -> V {
         let mut r = self;
         for l in 0..W {
             r.0[l] -= o.0[l];
@@ -52,7 +52,7 @@ impl V {
         r
     }
     #[inline(always)]
-    pub fn mul(self, o: V) -> V {
+    pub fn times(self, o: V) -> V {
         let mut r = self;
         for l in 0..W {
             r.0[l] *= o.0[l];
@@ -60,7 +60,7 @@ impl V {
         r
     }
     #[inline(always)]
-    pub fn neg(self) -> V {
+    pub fn negate(self) -> V {
         let mut r = self;
         for l in 0..W {
             r.0[l] = -r.0[l];
@@ -83,7 +83,7 @@ impl V {
     /// `c − self·b`.
     #[inline(always)]
     pub fn fnma<const F: bool>(self, b: V, c: V) -> V {
-        self.neg().fma::<F>(b, c)
+        self.negate().fma::<F>(b, c)
     }
     /// Sum over lanes.
     #[inline(always)]
@@ -109,16 +109,16 @@ impl C {
     #[inline(always)]
     pub fn scale(self, s: V) -> C {
         C {
-            re: self.re.mul(s),
-            im: self.im.mul(s),
+            re: self.re.times(s),
+            im: self.im.times(s),
         }
     }
     /// `self · b`.
     #[inline(always)]
-    pub fn mul<const F: bool>(self, b: C) -> C {
+    pub fn cmul<const F: bool>(self, b: C) -> C {
         C {
-            re: self.re.fma::<F>(b.re, self.im.mul(b.im).neg()),
-            im: self.re.fma::<F>(b.im, self.im.mul(b.re)),
+            re: self.re.fma::<F>(b.re, self.im.times(b.im).negate()),
+            im: self.re.fma::<F>(b.im, self.im.times(b.re)),
         }
     }
     /// `self · b + c`.
@@ -133,19 +133,19 @@ impl C {
     #[inline(always)]
     pub fn conj_mul<const F: bool>(self, b: C) -> C {
         C {
-            re: self.re.fma::<F>(b.re, self.im.mul(b.im)),
-            im: self.re.fma::<F>(b.im, self.im.mul(b.re).neg()),
+            re: self.re.fma::<F>(b.re, self.im.times(b.im)),
+            im: self.re.fma::<F>(b.im, self.im.times(b.re).negate()),
         }
     }
     /// `Im(conj(self) · b)`.
     #[inline(always)]
     pub fn conj_mul_im<const F: bool>(self, b: C) -> V {
-        self.re.fma::<F>(b.im, self.im.mul(b.re).neg())
+        self.re.fma::<F>(b.im, self.im.times(b.re).negate())
     }
     /// `|self|²`.
     #[inline(always)]
     pub fn norm_sqr<const F: bool>(self) -> V {
-        self.re.fma::<F>(self.re, self.im.mul(self.im))
+        self.re.fma::<F>(self.re, self.im.times(self.im))
     }
 }
 
@@ -153,8 +153,8 @@ impl C {
 #[inline(always)]
 pub fn mat_vec<const F: bool>(m: &M, a: C, b: C) -> (C, C) {
     (
-        m[0].mul_add::<F>(a, m[1].mul::<F>(b)),
-        m[2].mul_add::<F>(a, m[3].mul::<F>(b)),
+        m[0].mul_add::<F>(a, m[1].cmul::<F>(b)),
+        m[2].mul_add::<F>(a, m[3].cmul::<F>(b)),
     )
 }
 
@@ -163,7 +163,7 @@ pub fn mat_vec<const F: bool>(m: &M, a: C, b: C) -> (C, C) {
 pub fn dagger(m: &M) -> M {
     let cj = |c: C| C {
         re: c.re,
-        im: c.im.neg(),
+        im: c.im.negate(),
     };
     [cj(m[0]), cj(m[2]), cj(m[1]), cj(m[3])]
 }
@@ -202,10 +202,15 @@ mod tests {
     fn complex_lane_arithmetic() {
         let a = C::splat(0.3, -1.2);
         let b = C::splat(-0.7, 0.4);
-        let (x, y) = (num_complex::Complex64::new(0.3, -1.2), num_complex::Complex64::new(-0.7, 0.4));
-        let close = |c: C, z: num_complex::Complex64| (c.re.0[3] - z.re).abs() < 1e-15 && (c.im.0[5] - z.im).abs() < 1e-15;
-        assert!(close(a.mul::<true>(b), x * y));
-        assert!(close(a.mul::<false>(b), x * y));
+        let (x, y) = (
+            num_complex::Complex64::new(0.3, -1.2),
+            num_complex::Complex64::new(-0.7, 0.4),
+        );
+        let close = |c: C, z: num_complex::Complex64| {
+            (c.re.0[3] - z.re).abs() < 1e-15 && (c.im.0[5] - z.im).abs() < 1e-15
+        };
+        assert!(close(a.cmul::<true>(b), x * y));
+        assert!(close(a.cmul::<false>(b), x * y));
         assert!(close(a.mul_add::<true>(b, a), x * y + x));
         assert!(close(a.conj_mul::<true>(b), x.conj() * y));
         assert!((a.conj_mul_im::<false>(b).0[0] - (x.conj() * y).im).abs() < 1e-15);

@@ -42,12 +42,23 @@ pub(super) fn block_lanes<const F: bool>(
         m = match op {
             // diag(c − is, c + is)
             Op1::Rot(Axis::Z, _) => {
-                let (e0, e1) = (C { re: c, im: s.neg() }, C { re: c, im: s });
-                [e0.mul::<F>(r00), e0.mul::<F>(r01), e1.mul::<F>(r10), e1.mul::<F>(r11)]
+                let (e0, e1) = (
+                    C {
+                        re: c,
+                        im: s.negate(),
+                    },
+                    C { re: c, im: s },
+                );
+                [
+                    e0.cmul::<F>(r00),
+                    e0.cmul::<F>(r01),
+                    e1.cmul::<F>(r10),
+                    e1.cmul::<F>(r11),
+                ]
             }
             // [[c, −s], [s, c]]
             Op1::Rot(Axis::Y, _) => {
-                let ns = s.neg();
+                let ns = s.negate();
                 [
                     lin::<F>(r00, r10, c, ns),
                     lin::<F>(r01, r11, c, ns),
@@ -64,7 +75,7 @@ pub(super) fn block_lanes<const F: bool>(
             ],
             Op1::H => {
                 let h = V::splat(std::f64::consts::FRAC_1_SQRT_2);
-                let (one, minus) = (V::ONE, V::ONE.neg());
+                let (one, minus) = (V::ONE, V::ONE.negate());
                 [
                     lin::<F>(r00, r10, one, one).scale(h),
                     lin::<F>(r01, r11, one, one).scale(h),
@@ -79,7 +90,7 @@ pub(super) fn block_lanes<const F: bool>(
     let s = suf.map(|e| C::splat(e.re, e.im));
     for r in 0..2 {
         for col in 0..2 {
-            u[2 * r + col] = s[2 * r].mul_add::<F>(m[col], s[2 * r + 1].mul::<F>(m[2 + col]));
+            u[2 * r + col] = s[2 * r].mul_add::<F>(m[col], s[2 * r + 1].cmul::<F>(m[2 + col]));
         }
     }
 }
@@ -91,8 +102,8 @@ pub(super) fn block_lanes<const F: bool>(
 #[inline(always)]
 fn lin<const F: bool>(x: C, y: C, a: V, b: V) -> C {
     C {
-        re: a.fma::<F>(x.re, b.mul(y.re)),
-        im: a.fma::<F>(x.im, b.mul(y.im)),
+        re: a.fma::<F>(x.re, b.times(y.re)),
+        im: a.fma::<F>(x.im, b.times(y.im)),
     }
 }
 
@@ -100,8 +111,8 @@ fn lin<const F: bool>(x: C, y: C, a: V, b: V) -> C {
 #[inline(always)]
 fn rx_row<const F: bool>(x: C, y: C, c: V, s: V) -> C {
     C {
-        re: c.fma::<F>(x.re, s.mul(y.im)),
-        im: c.fma::<F>(x.im, s.mul(y.re).neg()),
+        re: c.fma::<F>(x.re, s.times(y.im)),
+        im: c.fma::<F>(x.im, s.times(y.re).negate()),
     }
 }
 

@@ -54,10 +54,14 @@ macro_rules! for_quads_ro {
             let (plo, phi) = pb.split_at(sb);
             let (llo, lhi) = lb.split_at(sb);
             let quads = plo.chunks_exact(2 * sa).zip(phi.chunks_exact(2 * sa));
-            for ((pl2, ph2), (ll2, lh2)) in quads.zip(llo.chunks_exact(2 * sa).zip(lhi.chunks_exact(2 * sa))) {
+            for ((pl2, ph2), (ll2, lh2)) in
+                quads.zip(llo.chunks_exact(2 * sa).zip(lhi.chunks_exact(2 * sa)))
+            {
                 // Slices of exactly `sa` entries, so the indexing below is checked once.
-                let (q00, q01, q10, q11) = (&pl2[..sa], &pl2[sa..2 * sa], &ph2[..sa], &ph2[sa..2 * sa]);
-                let (m00, m01, m10, m11) = (&ll2[..sa], &ll2[sa..2 * sa], &lh2[..sa], &lh2[sa..2 * sa]);
+                let (q00, q01, q10, q11) =
+                    (&pl2[..sa], &pl2[sa..2 * sa], &ph2[..sa], &ph2[sa..2 * sa]);
+                let (m00, m01, m10, m11) =
+                    (&ll2[..sa], &ll2[sa..2 * sa], &lh2[..sa], &lh2[sa..2 * sa]);
                 for i in 0..sa {
                     let ($p0, $p1, $p2, $p3) = (q00[i], q01[i], q10[i], q11[i]);
                     let ($l0, $l1, $l2, $l3) = (m00[i], m01[i], m10[i], m11[i]);
@@ -79,7 +83,11 @@ pub(super) fn apply1<const F: bool>(psi: &mut [C], q: usize, u: &M) {
 /// ψ ← (U_b ⊗ U_a) ψ for blocks on qubits a ≠ b, in one pass.
 #[inline(always)]
 pub(super) fn apply2<const F: bool>(psi: &mut [C], (a, ua): (usize, &M), (b, ub): (usize, &M)) {
-    let ((a, ua), (b, ub)) = if a < b { ((a, ua), (b, ub)) } else { ((b, ub), (a, ua)) };
+    let ((a, ua), (b, ub)) = if a < b {
+        ((a, ua), (b, ub))
+    } else {
+        ((b, ub), (a, ua))
+    };
     for_quads!(psi, a, b, |x0, x1, x2, x3| {
         let (y0, y1) = mat_vec::<F>(ua, *x0, *x1);
         let (y2, y3) = mat_vec::<F>(ua, *x2, *x3);
@@ -94,9 +102,9 @@ pub(super) fn apply2<const F: bool>(psi: &mut [C], (a, ua): (usize, &M), (b, ub)
 fn tau_pair<const F: bool>(t: &mut Tau, (p0, p1): (C, C), (l0, l1): (C, C), d0: V, d1: V) {
     let a = l0.conj_mul::<F>(p1);
     let b = l1.conj_mul::<F>(p0);
-    t[0] = t[0].add(a.im.add(b.im));
-    t[1] = t[1].add(b.re.sub(a.re));
-    t[2] = t[2].add(d0.sub(d1));
+    t[0] = t[0].plus(a.im.plus(b.im));
+    t[1] = t[1].plus(b.re.minus(a.re));
+    t[2] = t[2].plus(d0.minus(d1));
 }
 
 /// τ_P = Im⟨λ|P_q|ψ⟩ of qubit `q` (P = X, Y, Z).
@@ -149,8 +157,8 @@ pub(super) fn product_state<const F: bool>(psi: &mut [C], phis: &[(C, C)]) {
     for (a, b) in phis {
         let (lo, hi) = psi[..2 * size].split_at_mut(size);
         for (x, y) in lo.iter_mut().zip(hi) {
-            *y = x.mul::<F>(*b);
-            *x = x.mul::<F>(*a);
+            *y = x.cmul::<F>(*b);
+            *x = x.cmul::<F>(*a);
         }
         size *= 2;
     }

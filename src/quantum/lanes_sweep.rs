@@ -41,7 +41,13 @@ impl Lanes {
             psi: vec![C::ZERO; dim],
             lam: vec![C::ZERO; dim],
             ckpt: (0..s.stages.len())
-                .map(|k| if k == 0 { Vec::new() } else { vec![C::ZERO; dim] })
+                .map(|k| {
+                    if k == 0 {
+                        Vec::new()
+                    } else {
+                        vec![C::ZERO; dim]
+                    }
+                })
                 .collect(),
             us: vec![[C::ZERO; 4]; s.n_single],
             cs: vec![(V::ONE, V::ZERO); s.n_prefix],
@@ -117,7 +123,9 @@ pub(super) fn forward_lanes<const F: bool>(
                 matrices::<F>(p, ls, bs, xs);
                 for pair in bs.chunks(2) {
                     match pair {
-                        [a, b] => apply2::<F>(&mut ls.psi, (a.q, &ls.us[a.slot]), (b.q, &ls.us[b.slot])),
+                        [a, b] => {
+                            apply2::<F>(&mut ls.psi, (a.q, &ls.us[a.slot]), (b.q, &ls.us[b.slot]))
+                        }
                         [a] => apply1::<F>(&mut ls.psi, a.q, &ls.us[a.slot]),
                         _ => unreachable!(),
                     }
@@ -127,7 +135,7 @@ pub(super) fn forward_lanes<const F: bool>(
                 PrepDiag::Signs(d) => scale_signs(&mut ls.psi, d),
                 PrepDiag::Phases(d) => {
                     for (a, ph) in ls.psi.iter_mut().zip(d) {
-                        *a = a.mul::<F>(C::splat(ph.re, ph.im));
+                        *a = a.cmul::<F>(C::splat(ph.re, ph.im));
                     }
                 }
                 _ => per_sample_diag(p, s, &mut ls.psi, mul_lane, d, xs, false),
@@ -185,7 +193,11 @@ pub(super) fn backward_lanes<const F: bool>(
         ..
     } = ls;
     for (si, st) in stages.iter().enumerate().rev() {
-        let after: &[C] = if si + 1 < stages.len() { &ckpt[si + 1] } else { &psi[..] };
+        let after: &[C] = if si + 1 < stages.len() {
+            &ckpt[si + 1]
+        } else {
+            &psi[..]
+        };
         match st {
             Stage::Singles(bs) => {
                 for pair in bs.chunks(2) {
@@ -222,7 +234,7 @@ pub(super) fn backward_lanes<const F: bool>(
                     PrepDiag::Signs(d) => scale_signs(lam, d),
                     PrepDiag::Phases(d) => {
                         for (a, ph) in lam.iter_mut().zip(d) {
-                            *a = a.mul::<F>(C::splat(ph.re, -ph.im));
+                            *a = a.cmul::<F>(C::splat(ph.re, -ph.im));
                         }
                     }
                     _ => per_sample_diag(p, s, lam, mul_lane, d, xs, true),
@@ -252,7 +264,11 @@ fn zz_grads<const F: bool>(
         let mut g = V::ZERO;
         for (x, (a, l)) in psi.iter().zip(lam).enumerate() {
             let im = l.conj_mul_im::<F>(*a);
-            g = if ((x >> qa) ^ (x >> qb)) & 1 == 0 { g.add(im) } else { g.sub(im) };
+            g = if ((x >> qa) ^ (x >> qb)) & 1 == 0 {
+                g.plus(im)
+            } else {
+                g.minus(im)
+            };
         }
         for l in 0..W {
             angle.accumulate(g.0[l], p.params, xs[l], &mut s.dparams, dx[l]);

@@ -207,10 +207,16 @@ mod tests {
     fn shot_counts_are_bounded_before_anything_runs() {
         assert_eq!(
             GradMethod::parse("shots:1000:7"),
-            Ok(GradMethod::Shots { shots: 1000, seed: 7 })
+            Ok(GradMethod::Shots {
+                shots: 1000,
+                seed: 7
+            })
         );
         let e = GradMethod::parse("shots:100000000000").unwrap_err();
-        assert!(e.contains("shots = 100000000000") && e.contains("limit of 100000000"), "{e}");
+        assert!(
+            e.contains("shots = 100000000000") && e.contains("limit of 100000000"),
+            "{e}"
+        );
         assert!(GradMethod::parse("shots:0").is_err());
     }
 }

@@ -144,7 +144,10 @@ impl<'a> Prepared<'a> {
     pub fn new(circuit: &'a Circuit, params: &'a [f64]) -> Self {
         let n = circuit.num_qubits();
         let sched = circuit.schedule();
-        let singles = sched.singles().map(|b| PrepSingle::new(b, params)).collect();
+        let singles = sched
+            .singles()
+            .map(|b| PrepSingle::new(b, params))
+            .collect();
         let diags = sched
             .stages
             .iter()

@@ -55,12 +55,22 @@ fn product(p: &PauliString, r: &[[f64; 3]], skip: usize) -> f64 {
 pub(super) fn forward_one(p: &Prepared, s: &mut Scratch, inputs: &[f64], h: &mut [f64]) {
     bloch(p, s, inputs);
     for (hk, o) in h.iter_mut().zip(p.circuit.observables()) {
-        *hk = o.terms.iter().map(|(c, ps)| c * product(ps, &s.bloch, usize::MAX)).sum();
+        *hk = o
+            .terms
+            .iter()
+            .map(|(c, ps)| c * product(ps, &s.bloch, usize::MAX))
+            .sum();
     }
 }
 
 /// The adjoint sweep of one sample after `forward_one`.
-pub(super) fn backward_one(p: &Prepared, s: &mut Scratch, inputs: &[f64], cot: &[f64], dinputs: &mut [f64]) {
+pub(super) fn backward_one(
+    p: &Prepared,
+    s: &mut Scratch,
+    inputs: &[f64],
+    cot: &[f64],
+    dinputs: &mut [f64],
+) {
     for b in blocks(p) {
         let q = b.q;
         let mut tau = [0.0; 3];

@@ -118,7 +118,11 @@ pub(super) fn backward_one(
                     let mut g = 0.0;
                     for (x, (l, v)) in s.lam.iter().zip(&s.psi).enumerate() {
                         let im = (l.conj() * v).im;
-                        g += if ((x >> a) ^ (x >> bq)) & 1 == 0 { im } else { -im };
+                        g += if ((x >> a) ^ (x >> bq)) & 1 == 0 {
+                            im
+                        } else {
+                            -im
+                        };
                     }
                     angle.accumulate(g, p.params, inputs, &mut s.dparams, dinputs);
                 }
@@ -142,7 +146,10 @@ pub(super) fn backward_one(
 fn single_back(psi: &mut [C64], lam: &mut [C64], q: usize, ud: &M2) -> [f64; 3] {
     let stride = 1usize << q;
     let (mut tx, mut ty, mut tz) = (0.0, 0.0, 0.0);
-    for (pb, lb) in psi.chunks_exact_mut(2 * stride).zip(lam.chunks_exact_mut(2 * stride)) {
+    for (pb, lb) in psi
+        .chunks_exact_mut(2 * stride)
+        .zip(lam.chunks_exact_mut(2 * stride))
+    {
         let (p_lo, p_hi) = pb.split_at_mut(stride);
         let (l_lo, l_hi) = lb.split_at_mut(stride);
         for (((p0, p1), l0), l1) in p_lo.iter_mut().zip(p_hi).zip(l_lo).zip(l_hi) {
