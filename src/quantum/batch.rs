@@ -13,6 +13,7 @@
 //! [`super::lanes_chunk`] (W samples in SIMD lanes) up to [`LANES_MAX_QUBITS`] qubits, and
 //! [`super::scalar`] above. Their oracle in the tests is [`super::adjoint_ref`].
 
+use num_complex::Complex64 as C64;
 use rayon::prelude::*;
 
 use super::circuit::Circuit;
@@ -195,7 +196,7 @@ pub fn vjp_with(
     };
     din_chunks.truncate(n_chunks);
     let kernel = valid(kernel, c);
-    let partials: Vec<Vec<f64>> = out
+    let partials: Vec<(Vec<f64>, Option<Vec<C64>>)> = out
         .par_chunks_mut(CHUNK * k)
         .zip(din_chunks.into_par_iter())
         .enumerate()
@@ -225,17 +226,23 @@ pub fn vjp_with(
                         }
                     }
                 }
-                for (ps, ts) in p.singles.iter().zip(&s.tau_sum) {
-                    for (r, a) in &ps.rows {
-                        let g = r[0] * ts[0] + r[1] * ts[1] + r[2] * ts[2];
-                        a.accumulate(g, params, &[], &mut s.dparams, &mut []);
-                    }
-                }
-                s.dparams.clone()
+                p.suffix_grads(s);
+                (s.dparams.clone(), ls.is_some().then(|| s.lam_sum.clone()))
             },
         )
         .collect();
-    for part in partials {
+    let mut lam_sum: Option<Vec<C64>> = None;
+    for (part, lam) in partials {
+        r.dparams.iter_mut().zip(part).for_each(|(d, v)| *d += v);
+        if let Some(lam) = lam {
+            match &mut lam_sum {
+                Some(acc) => acc.iter_mut().zip(lam).for_each(|(a, v)| *a += v),
+                None => lam_sum = Some(lam),
+            }
+        }
+    }
+    if let Some(lam) = lam_sum.filter(|_| c.schedule().const_prefix > 0) {
+        let part = scalar::const_prefix_grads(&p, lam);
         r.dparams.iter_mut().zip(part).for_each(|(d, v)| *d += v);
     }
     debug_assert_eq!(r.dparams.len(), np);

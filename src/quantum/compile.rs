@@ -75,6 +75,9 @@ pub(crate) struct Schedule {
     pub stages: Vec<Stage>,
     pub n_single: usize,
     pub n_prefix: usize,
+    /// How many leading stages are the same for every sample (no encoded angle): their
+    /// output state is computed once per batch.
+    pub const_prefix: usize,
 }
 
 impl Schedule {
@@ -220,10 +223,19 @@ pub(crate) fn compile(n: usize, gates: &[Gate], diagonal_obs: bool) -> Schedule 
             }
         }
     }
+    let const_prefix = stages
+        .iter()
+        .take_while(|st| match st {
+            Stage::Singles(bs) => bs.iter().all(|b| b.split == 0),
+            Stage::Diag(d) => d.constant,
+            Stage::Cnot(..) => true,
+        })
+        .count();
     Schedule {
         stages,
         n_single,
         n_prefix,
+        const_prefix,
     }
 }
 

@@ -42,7 +42,12 @@ pub fn per_sample(c: &Circuit, kernel: Kernel) -> Flops {
     let p = Prepared::new(c, &params);
     let lanes = kernel == Kernel::Lanes;
     let (mut fwd, mut bwd) = (0u64, 0u64);
-    for (si, st) in c.schedule().stages.iter().enumerate() {
+    // Lanes: the batch-constant leading stages run once per batch; λ is summed there.
+    let k0 = if lanes { c.schedule().const_prefix } else { 0 };
+    if k0 > 0 {
+        bwd += 2 * dim;
+    }
+    for (si, st) in c.schedule().stages.iter().enumerate().skip(k0) {
         match st {
             Stage::Singles(bs) if si == 0 && lanes => {
                 // Product start; τ read without undoing.
@@ -114,13 +119,19 @@ mod tests {
 
     #[test]
     fn counts_follow_the_kernel() {
-        // 4 qubits, L = 2: product start (12·15), CZ signs (2·16), 4 blocks (4·8·28),
-        // one diagonal observable (16·5); the last CZ ring is dropped.
-        let c = AnsatzConfig::new(4, 2, "Z0 Z1 Z2 Z3").build().unwrap();
+        // 4 qubits, L = 2, encode-first: product start (12·15), CZ signs (2·16), 4 blocks
+        // (4·8·28), one diagonal observable (16·5); the last CZ ring is dropped.
+        let mut cfg = AnsatzConfig::new(4, 2, "Z0 Z1 Z2 Z3");
+        cfg.convention = crate::quantum::Convention::EncodeFirst;
+        let c = cfg.build().unwrap();
         let f = per_sample(&c, Kernel::Lanes);
         assert_eq!(f.forward, 12 * 15 + 2 * 16 + 4 * 8 * 28 + 16 * 5);
         let s = per_sample(&c, Kernel::Scalar);
         assert_eq!(s.forward, 8 * 8 * 28 + 2 * 16 + 16 * 5);
         assert!(s.vjp > f.vjp && f.vjp > f.forward);
+        // Paper convention: the first variational layer and its CZ ring are the same for
+        // every sample, so the lanes do only the second layer per sample.
+        let c = AnsatzConfig::new(4, 2, "Z0 Z1 Z2 Z3").build().unwrap();
+        assert_eq!(per_sample(&c, Kernel::Lanes).forward, 4 * 8 * 28 + 16 * 5);
     }
 }

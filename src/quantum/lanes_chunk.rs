@@ -25,7 +25,7 @@ fn forward_chunk_impl<const F: bool>(
     let mut h = vec![V::ZERO; k];
     for g in (0..m).step_by(W) {
         let xs: [&[f64]; W] = std::array::from_fn(|l| row(inputs, ni, first + (g + l).min(m - 1)));
-        forward_lanes::<F>(p, s, ls, &xs, &mut h);
+        forward_lanes::<F>(p, s, ls, &xs, &mut h, false);
         for l in 0..W.min(m - g) {
             for (kk, hk) in h.iter().enumerate() {
                 oc[(g + l) * k + kk] = hk.0[l];
@@ -54,7 +54,7 @@ fn vjp_chunk_impl<const F: bool>(
     for g in (0..m).step_by(W) {
         let active = W.min(m - g);
         let xs: [&[f64]; W] = std::array::from_fn(|l| row(inputs, ni, first + (g + l).min(m - 1)));
-        forward_lanes::<F>(p, s, ls, &xs, &mut h);
+        forward_lanes::<F>(p, s, ls, &xs, &mut h, true);
         for (kk, c) in cl.iter_mut().enumerate() {
             for (l, v) in c.0.iter_mut().enumerate() {
                 *v = if l < active {

@@ -8,7 +8,10 @@
 //!   sweep never undoes ψ: for each stage it reads the τ of all its blocks in the frame
 //!   after the stage (they commute, `adjoint.md`) from the checkpoint after it and λ, then
 //!   undoes the stage on λ alone (and not at all for the first stage);
-//! - blocks are applied, undone and measured two qubits per pass ([`super::lanes_ops`]).
+//! - blocks are applied, undone and measured two qubits per pass ([`super::lanes_ops`]);
+//! - the leading stages without encoded angles are the same for every sample: the forward
+//!   sweep starts from their output state (`Prepared::psi_const`), and the adjoint sweep
+//!   stops there and adds λ over the lanes, to be swept back once per batch.
 
 use num_complex::Complex64 as C64;
 
@@ -90,7 +93,8 @@ fn per_sample_diag<T>(
     }
 }
 
-/// Forward sweep of the lanes; `xs[l]` is lane l's input row. Leaves ψ in `ls`.
+/// Forward sweep of the lanes; `xs[l]` is lane l's input row. Leaves ψ in `ls`, and with
+/// `keep` the checkpoints the adjoint sweep reads.
 #[inline(always)]
 pub(super) fn forward_lanes<const F: bool>(
     p: &Prepared,
@@ -98,10 +102,16 @@ pub(super) fn forward_lanes<const F: bool>(
     ls: &mut Lanes,
     xs: &[&[f64]; W],
     h: &mut [V],
+    keep: bool,
 ) {
     let c = p.circuit;
     let stages = &c.schedule().stages;
-    if let Some(Stage::Singles(bs)) = stages.first() {
+    let k0 = c.schedule().const_prefix;
+    if k0 > 0 {
+        for (a, v) in ls.psi.iter_mut().zip(&p.psi_const) {
+            *a = C::splat(v.re, v.im);
+        }
+    } else if let Some(Stage::Singles(bs)) = stages.first() {
         matrices::<F>(p, ls, bs, xs);
         ls.phis.fill((C::splat(1.0, 0.0), C::ZERO));
         for b in bs {
@@ -113,8 +123,8 @@ pub(super) fn forward_lanes<const F: bool>(
         ls.psi.fill(C::ZERO);
         ls.psi[0] = C::splat(1.0, 0.0);
     }
-    for (si, st) in stages.iter().enumerate() {
-        if si > 0 {
+    for (si, st) in stages.iter().enumerate().skip(k0) {
+        if keep && si > k0 {
             ls.ckpt[si].copy_from_slice(&ls.psi);
         }
         match st {
@@ -184,6 +194,7 @@ pub(super) fn backward_lanes<const F: bool>(
     let c = p.circuit;
     init_lambda::<F>(p, s, ls, cot);
     let stages = &c.schedule().stages;
+    let k0 = c.schedule().const_prefix;
     let Lanes {
         psi,
         lam,
@@ -192,7 +203,7 @@ pub(super) fn backward_lanes<const F: bool>(
         cs,
         ..
     } = ls;
-    for (si, st) in stages.iter().enumerate().rev() {
+    for (si, st) in stages.iter().enumerate().skip(k0).rev() {
         let after: &[C] = if si + 1 < stages.len() {
             &ckpt[si + 1]
         } else {
@@ -241,6 +252,12 @@ pub(super) fn backward_lanes<const F: bool>(
                 }
             }
             Stage::Cnot(ctl, t) => cnot(lam, *ctl, *t),
+        }
+    }
+    if k0 > 0 {
+        // The batch-constant stages are swept once per batch (`scalar::const_prefix_grads`).
+        for (acc, v) in s.lam_sum.iter_mut().zip(lam.iter()) {
+            *acc += C64::new(v.re.sum(), v.im.sum());
         }
     }
 }

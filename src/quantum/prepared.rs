@@ -7,7 +7,7 @@ use num_complex::Complex64 as C64;
 
 use super::circuit::Circuit;
 use super::compile::{Diag, Op1, Single, Stage};
-use super::gates::{frame_rot, hadamard, mul, pauli_x, rot, Angle, Axis, I2, M2};
+use super::gates::{apply_1q, frame_rot, hadamard, mul, pauli_x, rot, Angle, Axis, I2, M2};
 
 type Cols = [[f64; 3]; 3];
 
@@ -32,6 +32,8 @@ pub struct Prepared<'a> {
     pub(super) params: &'a [f64],
     pub(super) singles: Vec<PrepSingle>,
     pub(super) diags: Vec<PrepDiag>,
+    /// The state after the batch-constant leading stages (`Schedule::const_prefix`).
+    pub(super) psi_const: Vec<C64>,
 }
 
 fn frame_op(t: &mut [f64; 3], op: &Op1, cs: (f64, f64)) {
@@ -165,11 +167,56 @@ impl<'a> Prepared<'a> {
                 _ => PrepDiag::None,
             })
             .collect();
-        Self {
+        let mut p = Self {
             circuit,
             params,
             singles,
             diags,
+            psi_const: Vec::new(),
+        };
+        p.psi_const = p.const_state();
+        p
+    }
+
+    /// ψ after the batch-constant leading stages, once per batch.
+    fn const_state(&self) -> Vec<C64> {
+        let sched = self.circuit.schedule();
+        let mut psi = vec![C64::new(0.0, 0.0); 1 << self.circuit.num_qubits()];
+        psi[0] = C64::new(1.0, 0.0);
+        for (si, st) in sched.stages[..sched.const_prefix].iter().enumerate() {
+            match (st, &self.diags[si]) {
+                (Stage::Singles(bs), _) => {
+                    for b in bs {
+                        apply_1q(&mut psi, b.q, &self.singles[b.slot].suffix);
+                    }
+                }
+                (Stage::Diag(_), PrepDiag::Signs(d)) => {
+                    psi.iter_mut().zip(d).for_each(|(v, d)| *v *= *d)
+                }
+                (Stage::Diag(_), PrepDiag::Phases(d)) => {
+                    psi.iter_mut().zip(d).for_each(|(v, d)| *v *= *d)
+                }
+                (Stage::Cnot(ctl, t), _) => {
+                    for x in 0..psi.len() {
+                        if (x >> ctl) & 1 == 1 && (x >> t) & 1 == 0 {
+                            psi.swap(x, x | (1 << t));
+                        }
+                    }
+                }
+                _ => unreachable!("a constant diagonal has prepared phases"),
+            }
+        }
+        psi
+    }
+
+    /// Add the gradients of every block's batch-constant suffix from Σ_samples τ
+    /// (`s.tau_sum`, frame after the block) into `s.dparams`.
+    pub(super) fn suffix_grads(&self, s: &mut Scratch) {
+        for (ps, ts) in self.singles.iter().zip(&s.tau_sum) {
+            for (r, a) in &ps.rows {
+                let g = r[0] * ts[0] + r[1] * ts[1] + r[2] * ts[2];
+                a.accumulate(g, self.params, &[], &mut s.dparams, &mut []);
+            }
         }
     }
 }
@@ -186,6 +233,8 @@ pub(super) struct Scratch {
     pub(super) wdiag: Vec<f64>,
     /// Per qubit: the Bloch vector of the product kernel.
     pub(super) bloch: Vec<[f64; 3]>,
+    /// Σ_samples λ in the frame after the batch-constant stages (lane kernel).
+    pub(super) lam_sum: Vec<C64>,
 }
 
 impl Scratch {
@@ -193,6 +242,7 @@ impl Scratch {
     pub(super) fn reset(&mut self) {
         self.tau_sum.fill([0.0; 3]);
         self.dparams.fill(0.0);
+        self.lam_sum.fill(C64::new(0.0, 0.0));
     }
 
     pub(super) fn new(c: &Circuit) -> Self {
@@ -208,6 +258,7 @@ impl Scratch {
             dparams: vec![0.0; c.num_params()],
             wdiag: vec![0.0; dim],
             bloch: vec![[0.0; 3]; c.num_qubits()],
+            lam_sum: vec![z; dim],
         }
     }
 }

@@ -75,7 +75,6 @@ pub(super) fn backward_one(
     dinputs: &mut [f64],
 ) {
     let c = p.circuit;
-    let n = c.num_qubits();
     // λ = O_c ψ with O_c = Σ_k cot_k O_k.
     match &c.obs_diag {
         Some(d) => {
@@ -96,7 +95,14 @@ pub(super) fn backward_one(
             }
         }
     }
-    for (si, st) in c.schedule().stages.iter().enumerate().rev() {
+    backward_stages(p, s, c.schedule().stages.len(), inputs, dinputs);
+}
+
+/// The adjoint sweep over stages `0..end` (in reverse) from `s.psi` and `s.lam` in the
+/// frame after stage `end − 1`; block matrices in `s.us`.
+fn backward_stages(p: &Prepared, s: &mut Scratch, end: usize, inputs: &[f64], dinputs: &mut [f64]) {
+    let n = p.circuit.num_qubits();
+    for (si, st) in p.circuit.schedule().stages[..end].iter().enumerate().rev() {
         match st {
             Stage::Singles(bs) => {
                 for b in bs.iter().rev() {
@@ -138,6 +144,22 @@ pub(super) fn backward_one(
             }
         }
     }
+}
+
+/// Parameter gradients of the batch-constant leading stages (`Schedule::const_prefix`)
+/// from Λ = Σ_samples λ in the frame after them: τ is linear in λ and ψ is the same for
+/// every sample there, so one sweep of (ψ_const, Λ) gives the sum over the batch.
+pub(super) fn const_prefix_grads(p: &Prepared, lam_sum: Vec<C64>) -> Vec<f64> {
+    let c = p.circuit;
+    let mut s = Scratch::new(c);
+    s.psi.copy_from_slice(&p.psi_const);
+    s.lam = lam_sum;
+    for b in c.schedule().singles() {
+        s.us[b.slot] = p.singles[b.slot].suffix;
+    }
+    backward_stages(p, &mut s, c.schedule().const_prefix, &[], &mut []);
+    p.suffix_grads(&mut s);
+    s.dparams
 }
 
 /// One pass over qubit `q`'s amplitude pairs: τ_P = Im⟨λ|P_q|ψ⟩ for P = X, Y, Z, then
