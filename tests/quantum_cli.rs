@@ -157,11 +157,11 @@ fn sizes_are_checked_before_anything_is_allocated() {
     for (args, want) in [
         (
             vec!["bench", "circuit", "--batch", "100000000000"],
-            "--batch 100000000000: its buffers would take",
+            "--batch = 100000000000 would allocate",
         ),
         (
             vec!["bench", "circuit", "--threads", "100000"],
-            "--threads 100000: must be between 1 and 1024",
+            "--threads = 100000 is over the limit of 1024 threads",
         ),
         (vec!["bench", "circuit", "--reps", "0"], "--reps 0"),
         (

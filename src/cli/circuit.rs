@@ -9,7 +9,6 @@ use rand_distr::{Distribution, StandardNormal};
 use serde_json::json;
 
 use crate::quantum::batch::Kernel;
-use crate::quantum::circuit::human_bytes;
 use crate::quantum::spec::CircuitSpec;
 use crate::quantum::{
     batch, flops, jacobian, lanes, qasm, AnsatzConfig, Circuit, Convention, GradMethod,
@@ -179,10 +178,7 @@ pub struct BenchArgs {
     pub json: bool,
 }
 
-/// The bench's buffers (inputs, outputs, cotangents, input gradients) may take this much.
-const MAX_BENCH_BYTES: u128 = 2 << 30;
 const MAX_REPS: usize = 10_000;
-const MAX_THREADS: usize = 1024;
 
 /// Process CPU time (user + system) in seconds, from `/proc/self/stat` (Linux only).
 fn cpu_seconds() -> Option<f64> {
@@ -230,26 +226,17 @@ fn bench_config(args: &BenchArgs) -> AnsatzConfig {
 
 fn check_bench_args(args: &BenchArgs, c: &Circuit) -> anyhow::Result<()> {
     anyhow::ensure!(args.batch > 0, "--batch must be at least 1");
-    let per_sample = 8 * (2 * c.num_inputs() + 3 * c.num_outputs()) as u128;
-    let need = args.batch as u128 * per_sample;
-    anyhow::ensure!(
-        need <= MAX_BENCH_BYTES,
-        "--batch {}: its buffers would take {}, above the bench's limit of {} ({} samples of this circuit); pass a smaller --batch (throughput stops growing after a few thousand samples)",
-        args.batch,
-        human_bytes(need),
-        human_bytes(MAX_BENCH_BYTES),
-        MAX_BENCH_BYTES / per_sample
-    );
+    // The largest per-sample buffer is the inputs (or their gradients) or the outputs.
+    let each = 8 * c.num_inputs().max(c.num_outputs()).max(1);
+    crate::limits::check_alloc("--batch", args.batch as f64, each)?;
     anyhow::ensure!(
         (1..=MAX_REPS).contains(&args.reps),
         "--reps {}: must be between 1 and {MAX_REPS} (each rep runs for about 50 ms); pass fewer",
         args.reps
     );
     if let Some(t) = args.threads {
-        anyhow::ensure!(
-            (1..=MAX_THREADS).contains(&t),
-            "--threads {t}: must be between 1 and {MAX_THREADS}; pass at most the number of cores"
-        );
+        anyhow::ensure!(t >= 1, "--threads must be at least 1");
+        crate::limits::check_threads("--threads", t)?;
     }
     Ok(())
 }

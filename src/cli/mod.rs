@@ -3,7 +3,10 @@
 
 pub mod circuit;
 pub mod env;
+pub mod eval;
 pub mod expert;
+mod progress;
+pub mod reproduce;
 pub mod sensor;
 pub mod train;
 
@@ -33,7 +36,11 @@ pub enum Command {
     /// Train QGAIL or classical GAIL from a preset.
     Train(train::TrainArgs),
     /// Evaluate a trained run's checkpoint.
-    Eval(train::EvalArgs),
+    Eval(eval::EvalArgs),
+    /// Reproduce the paper's figures 3–5 and its claims (results.md) under a fixed protocol.
+    Reproduce(reproduce::ReproduceArgs),
+    /// Print figure 5's table: policy parameters of QGAIL and GAIL per task.
+    Params(reproduce::ParamsArgs),
     /// Benchmarks: simulator and environment throughput.
     #[command(subcommand)]
     Bench(BenchCmd),
@@ -55,7 +62,12 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sensor(cmd) => sensor::run(cmd),
         Command::Expert(args) => expert::run(args),
         Command::Train(args) => train::run(args),
-        Command::Eval(args) => train::eval(args),
+        Command::Eval(args) => eval::eval(args),
+        Command::Reproduce(args) => {
+            let command = std::env::args().collect::<Vec<_>>().join(" ");
+            reproduce::run(args, command)
+        }
+        Command::Params(args) => reproduce::params(args),
         Command::Bench(BenchCmd::Circuit(args)) => circuit::bench(args),
         Command::Bench(BenchCmd::Env(args)) => env::bench(args),
     }

@@ -1,17 +1,15 @@
-//! `qgail train` (QGAIL or classical GAIL from a preset) and `qgail eval` (a run's checkpoint).
+//! `qgail train`: QGAIL or classical GAIL from a preset.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
 
+use super::progress::{bar, reporter};
 use crate::gail::config::GailConfig;
-use crate::gail::evaluate::evaluate;
-use crate::gail::expert::{ensure_expert, load_expert};
-use crate::gail::policies::build_policy;
-use crate::gail::qgail::load_policy;
+use crate::gail::run::train;
 use crate::gail::run_dir::RunDir;
-use crate::gail::runner::{make_env, train};
+use crate::gail::trained::prepare_expert;
 
 /// Train QGAIL or classical GAIL.
 #[derive(Debug, Args)]
@@ -31,31 +29,14 @@ pub struct TrainArgs {
     /// Continue the run in this directory from its last checkpoint (its config is reused).
     #[arg(long, value_name = "RUN_DIR")]
     pub resume: Option<PathBuf>,
+    /// Train into exactly this directory instead of a new one under `--out-dir`: a finished
+    /// run of the same config there is reported and left alone, an interrupted one is
+    /// resumed, an empty or missing directory starts the run (`qgail reproduce` uses this).
+    #[arg(long, value_name = "DIR", conflicts_with = "resume")]
+    pub run_dir: Option<PathBuf>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
-}
-
-/// Evaluate a trained run's checkpoint on the true reward.
-#[derive(Debug, Args)]
-pub struct EvalArgs {
-    /// Run directory (holds `config.toml` and `checkpoint.safetensors`).
-    #[arg(long = "run", value_name = "DIR")]
-    pub run: PathBuf,
-    /// Evaluation episodes.
-    #[arg(long, default_value_t = 100)]
-    pub episodes: usize,
-    /// Seed of the evaluation episodes.
-    #[arg(long, default_value_t = 12345)]
-    pub seed: u64,
-    /// Sample actions instead of taking the most likely one.
-    #[arg(long)]
-    pub stochastic: bool,
-    /// Continuous-control tasks (the sensor): also write the actions of the first evaluation
-    /// episode to this CSV, one row per step, a column per control.
-    /// `qgail sensor qfi --controls FILE` reads it back, e.g. to compare with GRAPE.
-    #[arg(long, value_name = "CSV")]
-    pub controls: Option<PathBuf>,
 }
 
 pub fn run(args: TrainArgs) -> Result<()> {
@@ -67,6 +48,8 @@ pub fn run(args: TrainArgs) -> Result<()> {
                 bail!("--resume continues a run with its saved config; --set and --seed are not allowed with it");
             }
             let run = RunDir::open(dir)?;
+            // Fail at once when another process is writing the run.
+            run.lock()?;
             if !run.has_checkpoint() {
                 bail!(
                     "{} has no checkpoint yet; start a new run instead",
@@ -80,24 +63,34 @@ pub fn run(args: TrainArgs) -> Result<()> {
             if let Some(seed) = args.seed {
                 cfg.seed = seed;
             }
-            (cfg, None)
+            match &args.run_dir {
+                Some(dir) => match fixed_run_dir(dir, &cfg)? {
+                    FixedRun::Finished(summary) => {
+                        println!("{}: finished before ({summary})", dir.display());
+                        return Ok(());
+                    }
+                    FixedRun::Resume(run) => (cfg, Some(run)),
+                    FixedRun::Fresh(run) => (cfg, Some(run)),
+                },
+                None => (cfg, None),
+            }
         }
     };
-    ensure_expert(&cfg, args.quiet)?;
-    let probe = make_env(&cfg.env)?;
-    let expert = load_expert(
-        Path::new(&cfg.expert),
-        &cfg.env,
-        probe.observation_space().dim(),
-        &probe.action_space(),
-        cfg.expert_episodes,
-        cfg.disc.absorbing,
-    )?;
-    let resume = existing.is_some();
+    if existing.is_none() {
+        crate::rl::experts::check_output(&args.out_dir.join("probe"))
+            .with_context(|| format!("--out-dir {}", args.out_dir.display()))?;
+    }
+    let expert = {
+        let bar = bar(args.quiet, 0, "it", &format!("expert for {}", cfg.env));
+        let e = prepare_expert(&cfg, &mut reporter(&bar))?;
+        bar.finish_and_clear();
+        e
+    };
+    let resume = existing.as_ref().is_some_and(RunDir::has_checkpoint);
     let run = match existing {
         Some(run) => run,
         None => {
-            let run = RunDir::create(&args.out_dir, &cfg.env, &cfg.algo, cfg.seed)?;
+            let run = RunDir::create(&args.out_dir, &cfg.env, cfg.algo.name(), cfg.seed)?;
             run.write_config(&cfg)?;
             run
         }
@@ -112,9 +105,26 @@ pub fn run(args: TrainArgs) -> Result<()> {
             run.path.display()
         );
     }
-    let s = train(&cfg, expert.pairs, &run, resume, !args.quiet)?;
+    let bar = bar(
+        args.quiet,
+        cfg.iterations as u64,
+        "it",
+        &format!("{} {}", cfg.env, cfg.algo.name()),
+    );
+    let mut on_row = |r: &crate::gail::run_dir::MetricsRow| {
+        bar.set_position(r.iteration as u64);
+        bar.set_message(format!(
+            "eval {:.1}  train {:.1}  D(e) {:.2} D(π) {:.2}",
+            r.eval_return, r.train_return, r.d_expert, r.d_policy
+        ));
+    };
+    let s = train(&cfg, expert.pairs, &run, resume, &mut on_row)?;
+    bar.finish_and_clear();
     let to_target = match (s.seconds_to_target, s.steps_to_target) {
-        (Some(t), Some(n)) => format!("target {} reached after {t:.1} s, {n} steps", s.target),
+        (Some(t), Some(n)) => format!(
+            "target {} first reached after {t:.1} s, {n} steps",
+            s.target
+        ),
         _ => format!("target {} not reached", s.target),
     };
     let qfi = s
@@ -137,68 +147,41 @@ pub fn run(args: TrainArgs) -> Result<()> {
     Ok(())
 }
 
-pub fn eval(args: EvalArgs) -> Result<()> {
-    if args.episodes == 0 {
-        bail!("--episodes must be at least 1");
-    }
-    let run = RunDir::open(&args.run)?;
-    let cfg = run.read_config()?;
-    let (map, meta) = run.load_checkpoint()?;
-    let probe = make_env(&cfg.env)?;
-    let mut rng = crate::rng::stream(cfg.seed, 1001);
-    let policy = build_policy(
-        &cfg,
-        probe.observation_space().dim(),
-        &probe.action_space(),
-        &mut rng,
-        &candle_core::Device::Cpu,
-    )?;
-    load_policy(policy.as_ref(), &|k| map.get(k).cloned())
-        .context("loading the policy from the checkpoint")?;
-    let make = || make_env(&cfg.env);
-    let ev = evaluate(
-        policy.as_ref(),
-        &make,
-        args.episodes,
-        args.seed,
-        !args.stochastic,
-    )?;
-    if let Some(path) = &args.controls {
-        write_controls(&ev.first_episode_actions, &cfg.env, path)?;
-    }
-    let r = &ev.returns;
-    let mean = r.iter().sum::<f64>() / r.len() as f64;
-    let std = (r.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / r.len() as f64).sqrt();
-    let qfi = match ev.mean_qfi() {
-        Some(q) => format!(", mean final QFI {q:.4}"),
-        None => String::new(),
-    };
-    println!(
-        "{} {} (checkpoint at iteration {}): mean return {mean:.2} ± {std:.2} over {} episodes{qfi}",
-        cfg.env, cfg.algo, meta.iteration, args.episodes
-    );
-    Ok(())
+/// What `--run-dir DIR` finds.
+enum FixedRun {
+    /// A finished run of this config (its summary's one-line form).
+    Finished(String),
+    /// An interrupted run of this config with a checkpoint.
+    Resume(RunDir),
+    /// A new run, its config written.
+    Fresh(RunDir),
 }
 
-/// The evaluation's first episode's continuous actions as a controls CSV (`u0,u1,…` header,
-/// one row per step, written by [`crate::sensor::controls::write_controls`]), so
-/// `qgail sensor qfi --controls` replays exactly the evaluated episode.
-fn write_controls(actions: &[crate::envs::Action], env_id: &str, path: &Path) -> Result<()> {
-    use crate::envs::{Action, Space};
-    let Space::Box { low, .. } = make_env(env_id)?.action_space() else {
-        bail!("--controls needs a continuous-action task, but {env_id} has discrete actions");
-    };
-    let header: Vec<String> = (0..low.len()).map(|i| format!("u{i}")).collect();
-    let names: Vec<&str> = header.iter().map(String::as_str).collect();
-    let rows: Vec<Vec<f64>> = actions
-        .iter()
-        .filter_map(|a| match a {
-            Action::Continuous(v) => Some(v.clone()),
-            Action::Discrete(_) => None,
-        })
-        .collect();
-    crate::sensor::controls::write_controls(path, &names, &rows)
-        .with_context(|| format!("writing {}", path.display()))?;
-    eprintln!("controls of one episode -> {}", path.display());
-    Ok(())
+/// Look into `dir` for `cfg` (see [`TrainArgs::run_dir`]); another config there is an error.
+fn fixed_run_dir(dir: &Path, cfg: &GailConfig) -> Result<FixedRun> {
+    let run = RunDir::at(dir.to_path_buf());
+    if run.file(crate::gail::run_dir::CONFIG).is_file() {
+        run.lock()?;
+        let old = run.read_config()?;
+        if old != *cfg {
+            bail!(
+                "{} holds a run of another config; remove it or choose another --run-dir",
+                dir.display()
+            );
+        }
+        if let Ok(s) = run.read_summary() {
+            if s.iterations == cfg.iterations || cfg.stop_at_target {
+                return Ok(FixedRun::Finished(format!(
+                    "mean return {:.2}",
+                    s.mean_return
+                )));
+            }
+        }
+        if run.has_checkpoint() {
+            return Ok(FixedRun::Resume(run));
+        }
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    run.write_config(cfg)?;
+    Ok(FixedRun::Fresh(run))
 }
