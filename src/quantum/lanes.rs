@@ -1,50 +1,171 @@
-//! The same forward and adjoint sweeps as [`super::batch`], run on `W` samples at once:
-//! every amplitude is stored as `[f64; W]` (real and imaginary parts apart), one lane per
-//! sample, so the state loops are plain element-wise loops that the compiler turns into
-//! SIMD (AVX-512 or AVX2+FMA when the CPU has it, chosen at run time). Per-sample 2×2 matrices and
-//! the encoding-gate gradients are computed per lane with the scalar helpers. A chunk
-//! whose length is not a multiple of `W` pads the last group by repeating its last sample
-//! with a zero cotangent; padded lanes are discarded.
+//! Lane types of the SIMD kernels: [`V`] holds one f64 per sample of a group of [`W`]
+//! samples (one AVX-512 register), [`C`] a complex amplitude of every lane (real and
+//! imaginary parts apart). Every operation is an element-wise loop over lanes that the
+//! compiler turns into one vector instruction in the AVX-512 / AVX2+FMA builds.
+//!
+//! The const parameter `F` of the arithmetic says whether the build has FMA: `a·b + c` is
+//! fused then and plain otherwise, so the portable build never calls the slow software fma.
 
 #![allow(clippy::needless_range_loop)] // explicit lane loops are what vectorises
-use num_complex::Complex64 as C64;
-
-use super::circuit::Block;
-use super::gates::Angle;
-use super::lanes_block::{block_lanes, prefix_grads_lanes};
-use super::prepared::{diag_phases, PrepDiag, Prepared, Scratch};
 
 /// Samples per SIMD group.
 pub const W: usize = 8;
-type L = [f64; W];
 
-/// Lane-major scratch buffers of one chunk.
-pub(super) struct Lanes {
-    re: Vec<L>,
-    im: Vec<L>,
-    lre: Vec<L>,
-    lim: Vec<L>,
-    /// Per single block: the matrix entries (re, im) × 4, per lane.
-    us: Vec<[L; 8]>,
-    /// Per prefix op: the half-angle (cos, sin) per lane.
-    cs: Vec<(L, L)>,
-    w: Vec<L>,
+/// One value per lane, 64-byte aligned (a whole cache line, one AVX-512 register).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+pub struct V(pub [f64; W]);
+
+/// One complex amplitude per lane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub struct C {
+    pub re: V,
+    pub im: V,
 }
 
-impl Lanes {
-    pub(super) fn new(p: &Prepared) -> Self {
-        let c = p.circuit;
-        let dim = 1 << c.num_qubits();
-        Self {
-            re: vec![[0.0; W]; dim],
-            im: vec![[0.0; W]; dim],
-            lre: vec![[0.0; W]; dim],
-            lim: vec![[0.0; W]; dim],
-            us: vec![[[0.0; W]; 8]; c.n_single],
-            cs: vec![([1.0; W], [0.0; W]); c.n_prefix],
-            w: vec![[0.0; W]; dim],
+/// A 2×2 complex matrix per lane, row-major.
+pub type M = [C; 4];
+
+impl V {
+    pub const ZERO: V = V([0.0; W]);
+    pub const ONE: V = V([1.0; W]);
+
+    #[inline(always)]
+    pub fn splat(v: f64) -> V {
+        V([v; W])
+    }
+    #[inline(always)]
+    pub fn plus(self, o: V) -> V {
+        let mut r = self;
+        for l in 0..W {
+            r.0[l] += o.0[l];
+        }
+        r
+    }
+    #[inline(always)]
+    pub fn minus(self, o: V) -> V {
+        let mut r = self;
+        for l in 0..W {
+            r.0[l] -= o.0[l];
+        }
+        r
+    }
+    #[inline(always)]
+    pub fn times(self, o: V) -> V {
+        let mut r = self;
+        for l in 0..W {
+            r.0[l] *= o.0[l];
+        }
+        r
+    }
+    #[inline(always)]
+    pub fn negate(self) -> V {
+        let mut r = self;
+        for l in 0..W {
+            r.0[l] = -r.0[l];
+        }
+        r
+    }
+    /// `self·b + c`.
+    #[inline(always)]
+    pub fn fma<const F: bool>(self, b: V, c: V) -> V {
+        let mut r = c;
+        for l in 0..W {
+            r.0[l] = if F {
+                self.0[l].mul_add(b.0[l], c.0[l])
+            } else {
+                self.0[l] * b.0[l] + c.0[l]
+            };
+        }
+        r
+    }
+    /// `c − self·b`.
+    #[inline(always)]
+    pub fn fnma<const F: bool>(self, b: V, c: V) -> V {
+        self.negate().fma::<F>(b, c)
+    }
+    /// Sum over lanes.
+    #[inline(always)]
+    pub fn sum(self) -> f64 {
+        self.0.iter().sum()
+    }
+}
+
+impl C {
+    pub const ZERO: C = C {
+        re: V::ZERO,
+        im: V::ZERO,
+    };
+
+    /// The same constant in every lane.
+    #[inline(always)]
+    pub fn splat(re: f64, im: f64) -> C {
+        C {
+            re: V::splat(re),
+            im: V::splat(im),
         }
     }
+    #[inline(always)]
+    pub fn scale(self, s: V) -> C {
+        C {
+            re: self.re.times(s),
+            im: self.im.times(s),
+        }
+    }
+    /// `self · b`.
+    #[inline(always)]
+    pub fn cmul<const F: bool>(self, b: C) -> C {
+        C {
+            re: self.re.fma::<F>(b.re, self.im.times(b.im).negate()),
+            im: self.re.fma::<F>(b.im, self.im.times(b.re)),
+        }
+    }
+    /// `self · b + c`.
+    #[inline(always)]
+    pub fn mul_add<const F: bool>(self, b: C, c: C) -> C {
+        C {
+            re: self.re.fma::<F>(b.re, self.im.fnma::<F>(b.im, c.re)),
+            im: self.re.fma::<F>(b.im, self.im.fma::<F>(b.re, c.im)),
+        }
+    }
+    /// `conj(self) · b`.
+    #[inline(always)]
+    pub fn conj_mul<const F: bool>(self, b: C) -> C {
+        C {
+            re: self.re.fma::<F>(b.re, self.im.times(b.im)),
+            im: self.re.fma::<F>(b.im, self.im.times(b.re).negate()),
+        }
+    }
+    /// `Im(conj(self) · b)`.
+    #[inline(always)]
+    pub fn conj_mul_im<const F: bool>(self, b: C) -> V {
+        self.re.fma::<F>(b.im, self.im.times(b.re).negate())
+    }
+    /// `|self|²`.
+    #[inline(always)]
+    pub fn norm_sqr<const F: bool>(self) -> V {
+        self.re.fma::<F>(self.re, self.im.times(self.im))
+    }
+}
+
+/// `(m00 a + m01 b, m10 a + m11 b)`.
+#[inline(always)]
+pub fn mat_vec<const F: bool>(m: &M, a: C, b: C) -> (C, C) {
+    (
+        m[0].mul_add::<F>(a, m[1].cmul::<F>(b)),
+        m[2].mul_add::<F>(a, m[3].cmul::<F>(b)),
+    )
+}
+
+/// Conjugate transpose of a lane matrix.
+#[inline(always)]
+pub fn dagger(m: &M) -> M {
+    let cj = |c: C| C {
+        re: c.re,
+        im: c.im.negate(),
+    };
+    [cj(m[0]), cj(m[2]), cj(m[1]), cj(m[3])]
 }
 
 /// The instruction set the lane kernels were built for, picked at run time.
@@ -73,443 +194,26 @@ pub fn simd_level() -> Simd {
     Simd::None
 }
 
-/// `a·b + c`, fused when the build has FMA (`F`), plain otherwise (so the portable build
-/// never calls the slow software `fma`).
-#[inline(always)]
-fn fma<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
-    if F {
-        a.mul_add(b, c)
-    } else {
-        a * b + c
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn complex_lane_arithmetic() {
+        let a = C::splat(0.3, -1.2);
+        let b = C::splat(-0.7, 0.4);
+        let (x, y) = (
+            num_complex::Complex64::new(0.3, -1.2),
+            num_complex::Complex64::new(-0.7, 0.4),
+        );
+        let close = |c: C, z: num_complex::Complex64| {
+            (c.re.0[3] - z.re).abs() < 1e-15 && (c.im.0[5] - z.im).abs() < 1e-15
+        };
+        assert!(close(a.cmul::<true>(b), x * y));
+        assert!(close(a.cmul::<false>(b), x * y));
+        assert!(close(a.mul_add::<true>(b, a), x * y + x));
+        assert!(close(a.conj_mul::<true>(b), x.conj() * y));
+        assert!((a.conj_mul_im::<false>(b).0[0] - (x.conj() * y).im).abs() < 1e-15);
+        assert!((a.norm_sqr::<true>().0[7] - x.norm_sqr()).abs() < 1e-15);
     }
 }
-
-/// `ψ ← U ψ` on qubit `q`, a different `U` per lane.
-#[inline(always)]
-fn apply<const F: bool>(re: &mut [L], im: &mut [L], q: usize, u: &[L; 8]) {
-    let stride = 1usize << q;
-    let half = re.len() / 2;
-    for j in 0..half {
-        let i0 = ((j >> q) << (q + 1)) | (j & (stride - 1));
-        let i1 = i0 | stride;
-        let (a_r, a_i, b_r, b_i) = (re[i0], im[i0], re[i1], im[i1]);
-        let (mut x0r, mut x0i, mut x1r, mut x1i) = ([0.0; W], [0.0; W], [0.0; W], [0.0; W]);
-        for l in 0..W {
-            x0r[l] = fma::<F>(
-                u[0][l],
-                a_r[l],
-                fma::<F>(
-                    -u[1][l],
-                    a_i[l],
-                    fma::<F>(u[2][l], b_r[l], -u[3][l] * b_i[l]),
-                ),
-            );
-            x0i[l] = fma::<F>(
-                u[0][l],
-                a_i[l],
-                fma::<F>(u[1][l], a_r[l], fma::<F>(u[2][l], b_i[l], u[3][l] * b_r[l])),
-            );
-            x1r[l] = fma::<F>(
-                u[4][l],
-                a_r[l],
-                fma::<F>(
-                    -u[5][l],
-                    a_i[l],
-                    fma::<F>(u[6][l], b_r[l], -u[7][l] * b_i[l]),
-                ),
-            );
-            x1i[l] = fma::<F>(
-                u[4][l],
-                a_i[l],
-                fma::<F>(u[5][l], a_r[l], fma::<F>(u[6][l], b_i[l], u[7][l] * b_r[l])),
-            );
-        }
-        re[i0] = x0r;
-        im[i0] = x0i;
-        re[i1] = x1r;
-        im[i1] = x1i;
-    }
-}
-
-/// τ_P = Im⟨λ|P_q|ψ⟩ per lane, then ψ ← U†ψ and λ ← U†λ (`ud` = U†).
-#[inline(always)]
-fn back<const F: bool>(
-    re: &mut [L],
-    im: &mut [L],
-    lre: &mut [L],
-    lim: &mut [L],
-    q: usize,
-    ud: &[L; 8],
-) -> [L; 3] {
-    let stride = 1usize << q;
-    let half = re.len() / 2;
-    let (mut tx, mut ty, mut tz) = ([0.0; W], [0.0; W], [0.0; W]);
-    for j in 0..half {
-        let i0 = ((j >> q) << (q + 1)) | (j & (stride - 1));
-        let i1 = i0 | stride;
-        let (p0r, p0i, p1r, p1i) = (re[i0], im[i0], re[i1], im[i1]);
-        let (l0r, l0i, l1r, l1i) = (lre[i0], lim[i0], lre[i1], lim[i1]);
-        for l in 0..W {
-            // a = conj(l0) p1, b = conj(l1) p0.
-            let (ar, ai) = (
-                fma::<F>(l0r[l], p1r[l], l0i[l] * p1i[l]),
-                fma::<F>(l0r[l], p1i[l], -l0i[l] * p1r[l]),
-            );
-            let (br, bi) = (
-                fma::<F>(l1r[l], p0r[l], l1i[l] * p0i[l]),
-                fma::<F>(l1r[l], p0i[l], -l1i[l] * p0r[l]),
-            );
-            tx[l] += ai + bi;
-            ty[l] += br - ar;
-            tz[l] += fma::<F>(l0r[l], p0i[l], -l0i[l] * p0r[l])
-                - fma::<F>(l1r[l], p1i[l], -l1i[l] * p1r[l]);
-        }
-        let mut o = [[0.0; W]; 8];
-        for l in 0..W {
-            o[0][l] = fma::<F>(
-                ud[0][l],
-                p0r[l],
-                fma::<F>(
-                    -ud[1][l],
-                    p0i[l],
-                    fma::<F>(ud[2][l], p1r[l], -ud[3][l] * p1i[l]),
-                ),
-            );
-            o[1][l] = fma::<F>(
-                ud[0][l],
-                p0i[l],
-                fma::<F>(
-                    ud[1][l],
-                    p0r[l],
-                    fma::<F>(ud[2][l], p1i[l], ud[3][l] * p1r[l]),
-                ),
-            );
-            o[2][l] = fma::<F>(
-                ud[4][l],
-                p0r[l],
-                fma::<F>(
-                    -ud[5][l],
-                    p0i[l],
-                    fma::<F>(ud[6][l], p1r[l], -ud[7][l] * p1i[l]),
-                ),
-            );
-            o[3][l] = fma::<F>(
-                ud[4][l],
-                p0i[l],
-                fma::<F>(
-                    ud[5][l],
-                    p0r[l],
-                    fma::<F>(ud[6][l], p1i[l], ud[7][l] * p1r[l]),
-                ),
-            );
-            o[4][l] = fma::<F>(
-                ud[0][l],
-                l0r[l],
-                fma::<F>(
-                    -ud[1][l],
-                    l0i[l],
-                    fma::<F>(ud[2][l], l1r[l], -ud[3][l] * l1i[l]),
-                ),
-            );
-            o[5][l] = fma::<F>(
-                ud[0][l],
-                l0i[l],
-                fma::<F>(
-                    ud[1][l],
-                    l0r[l],
-                    fma::<F>(ud[2][l], l1i[l], ud[3][l] * l1r[l]),
-                ),
-            );
-            o[6][l] = fma::<F>(
-                ud[4][l],
-                l0r[l],
-                fma::<F>(
-                    -ud[5][l],
-                    l0i[l],
-                    fma::<F>(ud[6][l], l1r[l], -ud[7][l] * l1i[l]),
-                ),
-            );
-            o[7][l] = fma::<F>(
-                ud[4][l],
-                l0i[l],
-                fma::<F>(
-                    ud[5][l],
-                    l0r[l],
-                    fma::<F>(ud[6][l], l1i[l], ud[7][l] * l1r[l]),
-                ),
-            );
-        }
-        re[i0] = o[0];
-        im[i0] = o[1];
-        re[i1] = o[2];
-        im[i1] = o[3];
-        lre[i0] = o[4];
-        lim[i0] = o[5];
-        lre[i1] = o[6];
-        lim[i1] = o[7];
-    }
-    [tx, ty, tz]
-}
-
-#[inline(always)]
-fn scale_diag(re: &mut [L], im: &mut [L], d: &[C64], conj: bool) {
-    for ((r, i), d) in re.iter_mut().zip(im.iter_mut()).zip(d) {
-        let (dr, di) = (d.re, if conj { -d.im } else { d.im });
-        for l in 0..W {
-            let (a, b) = (r[l], i[l]);
-            r[l] = a * dr - b * di;
-            i[l] = a * di + b * dr;
-        }
-    }
-}
-
-#[inline(always)]
-fn swap_cnot(v: &mut [L], ctl: usize, t: usize) {
-    for x in 0..v.len() {
-        if (x >> ctl) & 1 == 1 && (x >> t) & 1 == 0 {
-            v.swap(x, x | (1 << t));
-        }
-    }
-}
-
-fn lane_to_scalar(re: &[L], im: &[L], l: usize, out: &mut [C64]) {
-    for (x, o) in out.iter_mut().enumerate() {
-        *o = C64::new(re[x][l], im[x][l]);
-    }
-}
-
-/// Forward sweep of the lanes; `xs[l]` is lane l's input row. Leaves ψ in `ls`.
-#[inline(always)]
-pub(super) fn forward_lanes<const F: bool>(
-    p: &Prepared,
-    s: &mut Scratch,
-    ls: &mut Lanes,
-    xs: &[&[f64]; W],
-    h: &mut [L],
-) {
-    let c = p.circuit;
-    let n = c.num_qubits();
-    for v in ls.re.iter_mut().chain(ls.im.iter_mut()) {
-        *v = [0.0; W];
-    }
-    ls.re[0] = [1.0; W];
-    for (bi, b) in c.blocks.iter().enumerate() {
-        match b {
-            Block::Single {
-                q,
-                ops,
-                split,
-                slot,
-                prefix_slot,
-            } => {
-                block_lanes(
-                    p,
-                    ops,
-                    *split,
-                    *slot,
-                    &mut ls.cs[*prefix_slot..*prefix_slot + *split],
-                    xs,
-                    &mut ls.us[*slot],
-                );
-                apply::<F>(&mut ls.re, &mut ls.im, *q, &ls.us[*slot]);
-            }
-            Block::Diag { cz, zz, .. } => match &p.diags[bi] {
-                PrepDiag::Signs(d) => {
-                    for ((r, i), d) in ls.re.iter_mut().zip(ls.im.iter_mut()).zip(d) {
-                        for l in 0..W {
-                            r[l] *= d;
-                            i[l] *= d;
-                        }
-                    }
-                }
-                PrepDiag::Phases(d) => scale_diag(&mut ls.re, &mut ls.im, d, false),
-                _ => {
-                    for (l, x) in xs.iter().enumerate() {
-                        diag_phases(n, cz, zz, p.params, x, &mut s.tmp);
-                        for (xi, d) in s.tmp.iter().enumerate() {
-                            let (a, bb) = (ls.re[xi][l], ls.im[xi][l]);
-                            ls.re[xi][l] = a * d.re - bb * d.im;
-                            ls.im[xi][l] = a * d.im + bb * d.re;
-                        }
-                    }
-                }
-            },
-            Block::Cnot(ctl, t) => {
-                swap_cnot(&mut ls.re, *ctl, *t);
-                swap_cnot(&mut ls.im, *ctl, *t);
-            }
-        }
-    }
-    match &c.obs_diag {
-        Some(d) => {
-            for (hk, dk) in h.iter_mut().zip(d) {
-                let mut acc = [0.0; W];
-                for ((r, i), w) in ls.re.iter().zip(&ls.im).zip(dk) {
-                    for l in 0..W {
-                        acc[l] += (r[l] * r[l] + i[l] * i[l]) * w;
-                    }
-                }
-                *hk = acc;
-            }
-        }
-        None => {
-            for l in 0..W {
-                lane_to_scalar(&ls.re, &ls.im, l, &mut s.psi);
-                for (hk, o) in h.iter_mut().zip(c.observables()) {
-                    hk[l] = o.expectation(&s.psi);
-                }
-            }
-        }
-    }
-}
-
-/// Adjoint sweep of the lanes after `forward_lanes`; `cot[k][l]`, `dx[l]` lane l's input gradient.
-#[inline(always)]
-pub(super) fn backward_lanes<const F: bool>(
-    p: &Prepared,
-    s: &mut Scratch,
-    ls: &mut Lanes,
-    xs: &[&[f64]; W],
-    cot: &[L],
-    dx: &mut [&mut [f64]],
-) {
-    let c = p.circuit;
-    let n = c.num_qubits();
-    match &c.obs_diag {
-        Some(d) => {
-            for v in ls.w.iter_mut() {
-                *v = [0.0; W];
-            }
-            for (ck, dk) in cot.iter().zip(d) {
-                for (w, v) in ls.w.iter_mut().zip(dk) {
-                    for l in 0..W {
-                        w[l] += ck[l] * v;
-                    }
-                }
-            }
-            for x in 0..ls.re.len() {
-                for l in 0..W {
-                    ls.lre[x][l] = ls.w[x][l] * ls.re[x][l];
-                    ls.lim[x][l] = ls.w[x][l] * ls.im[x][l];
-                }
-            }
-        }
-        None => {
-            for l in 0..W {
-                lane_to_scalar(&ls.re, &ls.im, l, &mut s.psi);
-                s.lam.fill(C64::new(0.0, 0.0));
-                for (ck, o) in cot.iter().zip(c.observables()) {
-                    for (coef, ps) in &o.terms {
-                        ps.apply_add(ck[l] * coef, &s.psi, &mut s.lam);
-                    }
-                }
-                for (x, v) in s.lam.iter().enumerate() {
-                    ls.lre[x][l] = v.re;
-                    ls.lim[x][l] = v.im;
-                }
-            }
-        }
-    }
-    for (bi, b) in c.blocks.iter().enumerate().rev() {
-        match b {
-            Block::Single {
-                q,
-                ops,
-                split,
-                slot,
-                prefix_slot,
-            } => {
-                let u = &ls.us[*slot];
-                // U† entries: [conj u00, conj u10, conj u01, conj u11].
-                let mut ud = [[0.0; W]; 8];
-                for (dst, (src, sign)) in [
-                    (0, 1.0),
-                    (0, -1.0),
-                    (2, 1.0),
-                    (2, -1.0),
-                    (1, 1.0),
-                    (1, -1.0),
-                    (3, 1.0),
-                    (3, -1.0),
-                ]
-                .iter()
-                .enumerate()
-                {
-                    let e = 2 * src + usize::from(*sign < 0.0);
-                    for l in 0..W {
-                        ud[dst][l] = sign * u[e][l];
-                    }
-                }
-                let tau = back::<F>(&mut ls.re, &mut ls.im, &mut ls.lre, &mut ls.lim, *q, &ud);
-                let ts = &mut s.tau_sum[*slot];
-                for l in 0..W {
-                    ts[0] += tau[0][l];
-                    ts[1] += tau[1][l];
-                    ts[2] += tau[2][l];
-                }
-                if *split > 0 {
-                    let cs = &ls.cs[*prefix_slot..*prefix_slot + *split];
-                    prefix_grads_lanes(p, ops, *split, *slot, cs, &tau, xs, &mut s.dparams, dx);
-                }
-            }
-            Block::Diag { cz, zz, .. } => {
-                for &(a, bq, angle) in zz {
-                    if matches!(angle, Angle::Const(_)) {
-                        continue;
-                    }
-                    let mut g = [0.0; W];
-                    for x in 0..ls.re.len() {
-                        let sign = if ((x >> a) ^ (x >> bq)) & 1 == 0 {
-                            1.0
-                        } else {
-                            -1.0
-                        };
-                        for l in 0..W {
-                            g[l] +=
-                                sign * (ls.lre[x][l] * ls.im[x][l] - ls.lim[x][l] * ls.re[x][l]);
-                        }
-                    }
-                    for l in 0..W {
-                        angle.accumulate(g[l], p.params, xs[l], &mut s.dparams, dx[l]);
-                    }
-                }
-                match &p.diags[bi] {
-                    PrepDiag::Signs(d) => {
-                        for x in 0..ls.re.len() {
-                            for l in 0..W {
-                                ls.re[x][l] *= d[x];
-                                ls.im[x][l] *= d[x];
-                                ls.lre[x][l] *= d[x];
-                                ls.lim[x][l] *= d[x];
-                            }
-                        }
-                    }
-                    PrepDiag::Phases(d) => {
-                        scale_diag(&mut ls.re, &mut ls.im, d, true);
-                        scale_diag(&mut ls.lre, &mut ls.lim, d, true);
-                    }
-                    _ => {
-                        for (l, x) in xs.iter().enumerate() {
-                            diag_phases(n, cz, zz, p.params, x, &mut s.tmp);
-                            for (xi, d) in s.tmp.iter().enumerate() {
-                                let (a, bb) = (ls.re[xi][l], ls.im[xi][l]);
-                                ls.re[xi][l] = a * d.re + bb * d.im;
-                                ls.im[xi][l] = -a * d.im + bb * d.re;
-                                let (a, bb) = (ls.lre[xi][l], ls.lim[xi][l]);
-                                ls.lre[xi][l] = a * d.re + bb * d.im;
-                                ls.lim[xi][l] = -a * d.im + bb * d.re;
-                            }
-                        }
-                    }
-                }
-            }
-            Block::Cnot(ctl, t) => {
-                for v in [&mut ls.re, &mut ls.im, &mut ls.lre, &mut ls.lim] {
-                    swap_cnot(v, *ctl, *t);
-                }
-            }
-        }
-    }
-}
-
-pub(super) use super::lanes_chunk::{forward_chunk, vjp_chunk};
