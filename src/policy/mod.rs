@@ -9,7 +9,9 @@
 
 pub mod cqc;
 pub mod dist;
+pub mod export;
 pub mod mlp;
+pub mod noisy;
 pub mod quantum;
 
 pub use cqc::CqcPolicy;
