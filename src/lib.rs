@@ -13,11 +13,13 @@
 //! - [`rl`]: PPO (once), DQN, parallel-worker PPO, evaluation episodes, experts and their
 //!   demonstrations.
 //! - [`gail`]: QGAIL and classical GAIL (Algorithm 1).
+//! - [`device`]: a trained quantum policy exported, evaluated under noise, robustness study.
 //! - [`tasks`]: the one registry of environments (classic control and the sensor).
 //! - [`overrides`]: config files and `--set` overrides for every command.
 //! - [`cli`]: the `qgail` command line (parses, calls the library, prints; nothing imports it).
 
 pub mod cli;
+pub mod device;
 pub mod envs;
 pub mod gail;
 pub mod nn;

@@ -1,17 +1,21 @@
-//! `qgail eval`: a trained run's policy on the true reward.
+//! `qgail eval`: a trained run's policy on the true reward, optionally with its circuit on
+//! a noisy device (`--noise`, `--shots`; QC and CQC runs).
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use clap::Args;
+use clap::{ArgGroup, Args};
 
+use crate::device::{final_eval_seed, QuantumRun};
 use crate::envs::{Action, Space};
-use crate::gail::algorithm::streams;
 use crate::gail::trained::TrainedRun;
+use crate::noise::{Method, NoiseModel, Simulation};
+use crate::policy::Policy;
 use crate::rl::episodes::{mean_final_qfi, mean_return, run_episodes, std_return, EpisodeOptions};
 
 /// Evaluate a trained run's checkpoint on the true reward.
 #[derive(Debug, Args)]
+#[command(group(ArgGroup::new("noisy").args(["noise", "shots"]).multiple(true)))]
 pub struct EvalArgs {
     /// Run directory (holds `config.toml` and `checkpoint.safetensors`).
     #[arg(long = "run", value_name = "DIR")]
@@ -31,14 +35,57 @@ pub struct EvalArgs {
     /// `qgail sensor qfi --controls FILE` reads it back, e.g. to compare with GRAPE.
     #[arg(long, value_name = "CSV")]
     pub controls: Option<PathBuf>,
+    /// Run the policy circuit under this noise model, e.g. `depolarizing:0.01`,
+    /// `depolarizing:0.001/0.01,amplitude-damping:0.002,readout:0.02` (docs/noise.md).
+    /// QC and CQC runs only.
+    #[arg(long, value_name = "MODEL", value_parser = NoiseModel::parse)]
+    pub noise: Option<NoiseModel>,
+    /// Estimate every expectation from N shots per measurement basis (with or without
+    /// `--noise`).
+    #[arg(long, value_name = "N")]
+    pub shots: Option<u64>,
+    /// How the noisy circuit is simulated: `density-matrix` (exact) or `trajectories:T`.
+    #[arg(long, value_name = "METHOD", value_parser = Method::parse, requires = "noisy")]
+    pub noise_method: Option<Method>,
+    /// Seed of the trajectories and shots.
+    #[arg(long, value_name = "S", requires = "noisy")]
+    pub noise_seed: Option<u64>,
+}
+
+impl EvalArgs {
+    fn is_noisy(&self) -> bool {
+        self.noise.is_some() || self.shots.is_some()
+    }
+
+    /// The noise model and simulation of `--noise`, `--shots`, `--noise-method`, `--noise-seed`.
+    fn device(&self) -> Result<(NoiseModel, Simulation)> {
+        let method = self.noise_method.unwrap_or(Method::DensityMatrix);
+        let mut sim = Simulation::density_matrix()
+            .with_method(method)?
+            .with_seed(self.noise_seed.unwrap_or(0));
+        if let Some(s) = self.shots {
+            sim = sim.with_shots(s).context("--shots")?;
+        }
+        Ok((self.noise.clone().unwrap_or_else(NoiseModel::ideal), sim))
+    }
 }
 
 pub fn eval(args: EvalArgs) -> Result<()> {
-    let TrainedRun {
-        cfg, policy, meta, ..
-    } = TrainedRun::open(&args.run)?;
+    let (cfg, meta, policy, device) = if args.is_noisy() {
+        let (model, sim) = args.device()?;
+        let qr = QuantumRun::open(&args.run)?;
+        let noisy: Box<dyn Policy> = Box::new(qr.noisy(model.clone(), sim));
+        let shots = sim.shots().map_or("exact".into(), |s| format!("{s} shots"));
+        let how = format!(", noise {model} ({}, {shots})", sim.method());
+        (qr.run.cfg, qr.run.meta, noisy, how)
+    } else {
+        let TrainedRun {
+            cfg, policy, meta, ..
+        } = TrainedRun::open(&args.run)?;
+        (cfg, meta, policy, String::new())
+    };
     let make = || crate::tasks::make(&cfg.env);
-    let final_seed = rand::Rng::random(&mut crate::rng::stream(cfg.seed, streams::FINAL_EVAL));
+    let final_seed = final_eval_seed(&cfg);
     let episodes = args.episodes.unwrap_or(cfg.final_eval_episodes);
     let opts = EpisodeOptions {
         episodes,
@@ -55,7 +102,7 @@ pub fn eval(args: EvalArgs) -> Result<()> {
         None => String::new(),
     };
     println!(
-        "{} {} (checkpoint at iteration {}): mean return {:.2} ± {:.2} over {} episodes{qfi}",
+        "{} {} (checkpoint at iteration {}): mean return {:.2} ± {:.2} over {} episodes{qfi}{device}",
         cfg.env,
         cfg.algo.name(),
         meta.iteration,

@@ -25,7 +25,9 @@ fn bad(msg: String) -> candle_core::Error {
     candle_core::Error::Msg(msg)
 }
 
-/// The parts of a trained quantum policy (see the module docs).
+/// The parts of a trained quantum policy (see the module docs). Clones share the front
+/// end's variables.
+#[derive(Clone)]
 pub struct QuantumParts {
     pre: Option<Mlp>,
     circuit: Arc<Circuit>,

@@ -1,0 +1,185 @@
+//! The robustness plot: two panels, the metric against noise strength (left) and against
+//! shots on a log axis (right), each with the noiseless level (dashed) and the
+//! random-policy level (dotted); points carry ± one standard error. Headless (plotters'
+//! bitmap backend) with the embedded DejaVu Sans font, as `gail::plot`.
+
+use std::ops::Range;
+use std::path::Path;
+use std::sync::Once;
+
+use anyhow::{anyhow, Result};
+use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use super::study::{Level, RobustnessTable};
+
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
+
+/// The y range covering every mean ± error and both levels, padded by 5 %.
+fn y_range(t: &RobustnessTable) -> Range<f64> {
+    let pts = t.vs_strength.iter().chain(&t.vs_shots);
+    let ys = pts
+        .flat_map(|l| [l.mean - l.std_err, l.mean + l.std_err])
+        .chain([t.noiseless.mean, t.random.mean])
+        .filter(|y| y.is_finite());
+    let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+        (a.min(y), b.max(y))
+    });
+    if !lo.is_finite() {
+        return 0.0..1.0;
+    }
+    let pad = 0.05 * (hi - lo).max(1e-9);
+    (lo - pad)..(hi + pad)
+}
+
+/// One panel: `points` against x in `xs`, the two levels across it.
+fn panel<DB: DrawingBackend, X>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    t: &RobustnessTable,
+    xs: X,
+    x_span: (f64, f64),
+    log: bool,
+    x_label: &str,
+    points: &[Level],
+) -> Result<()>
+where
+    X: AsRangedCoord<Value = f64>,
+    X::CoordDescType: ValueFormatter<f64>,
+{
+    let err = |e: &dyn std::fmt::Display| anyhow!("drawing the robustness plot: {e}");
+    let mut chart = ChartBuilder::on(area)
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(xs, y_range(t))
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(format!("mean {}", t.metric))
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| err(&e))?;
+    let (x0, x1) = x_span;
+    for (level, name, style) in [
+        (t.noiseless.mean, "noiseless", BLACK.stroke_width(2)),
+        (t.random.mean, "random policy", RGBColor(200, 30, 30).stroke_width(2)),
+    ] {
+        let dash = if name == "noiseless" { 30 } else { 80 };
+        let segs: Vec<PathElement<(f64, f64)>> = (0..dash)
+            .filter(|k| k % 2 == 0)
+            .map(|k| {
+                let f = |j: usize| {
+                    let u = j as f64 / dash as f64;
+                    if log {
+                        x0 * (x1 / x0).powf(u)
+                    } else {
+                        x0 + (x1 - x0) * u
+                    }
+                };
+                PathElement::new(vec![(f(k), level), (f(k + 1), level)], style)
+            })
+            .collect();
+        chart
+            .draw_series(segs)
+            .map_err(|e| err(&e))?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+    }
+    let blue = RGBColor(30, 80, 200);
+    let line: Vec<(f64, f64)> = points.iter().map(|l| (l.x, l.mean)).collect();
+    chart
+        .draw_series(LineSeries::new(line, blue.stroke_width(2)))
+        .map_err(|e| err(&e))?
+        .label("trained policy")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], blue.stroke_width(2)));
+    let bars = points.iter().filter(|l| l.std_err.is_finite()).map(|l| {
+        let (lo, hi) = (l.mean - l.std_err, l.mean + l.std_err);
+        PathElement::new(vec![(l.x, lo), (l.x, hi)], blue.stroke_width(1))
+    });
+    chart.draw_series(bars).map_err(|e| err(&e))?;
+    let dots = points.iter().map(|l| Circle::new((l.x, l.mean), 3, blue.filled()));
+    chart.draw_series(dots).map_err(|e| err(&e))?;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(SeriesLabelPosition::LowerLeft)
+        .draw()
+        .map_err(|e| err(&e))?;
+    Ok(())
+}
+
+fn span(points: &[Level], log: bool) -> (f64, f64) {
+    let xs = points.iter().map(|l| l.x).filter(|x| !log || *x > 0.0);
+    let (a, b) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    match (a.is_finite(), log) {
+        (false, true) => (1.0, 10.0),
+        (false, false) => (0.0, 1.0),
+        (true, true) if b <= a => (a / 2.0, b * 2.0),
+        (true, false) if b <= a => (a - 0.5, b + 0.5),
+        _ => (a, b),
+    }
+}
+
+/// Draw `t` into `path` (PNG, 1200×520).
+pub fn plot_robustness(t: &RobustnessTable, path: &Path) -> Result<()> {
+    REGISTER.call_once(|| {
+        // Embedded at compile time; failure would be a build defect.
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+            .map_err(|_| ())
+            .expect("embedded DejaVu Sans is a valid TTF");
+    });
+    let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw {}: {e}", path.display());
+    let root = BitMapBackend::new(path, (1200, 520)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let title = format!(
+        "{}: trained QGAIL policy on a noisy device ({} episodes per point)",
+        t.env, t.episodes
+    );
+    let root = root
+        .titled(&title, ("sans-serif", 20))
+        .map_err(|e| err(&e))?;
+    let (left, right) = root.split_horizontally(600);
+    let (a, b) = span(&t.vs_strength, false);
+    let label = format!("{} rate p per gate (exact expectations)", t.family.name());
+    panel(&left, t, a..b, (a, b), false, &label, &t.vs_strength)?;
+    let (a, b) = span(&t.vs_shots, true);
+    let label = "shots per measurement basis (noiseless gates)";
+    panel(&right, t, (a..b).log_scale(), (a, b), true, label, &t.vs_shots)?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::device::study::NoiseFamily;
+
+    #[test]
+    fn writes_a_png_with_and_without_points() -> Result<()> {
+        let l = |x: f64, mean: f64| Level { x, mean, std_err: 2.0 };
+        let mut t = RobustnessTable {
+            env: "CartPole-v1".into(),
+            metric: "return".into(),
+            family: NoiseFamily::Depolarizing,
+            episodes: 10,
+            noiseless: l(f64::NAN, 480.0),
+            random: l(f64::NAN, 22.0),
+            vs_strength: vec![l(0.0, 480.0), l(0.1, 300.0), l(0.3, 40.0)],
+            vs_shots: vec![l(10.0, 100.0), l(1000.0, 470.0)],
+        };
+        let dir = tempfile::tempdir()?;
+        for (i, name) in ["a.png", "b.png"].iter().enumerate() {
+            let p = dir.path().join(name);
+            plot_robustness(&t, &p)?;
+            let bytes = std::fs::read(&p)?;
+            assert_eq!(&bytes[1..4], b"PNG", "case {i}");
+            (t.vs_strength, t.vs_shots) = (vec![], vec![]);
+        }
+        Ok(())
+    }
+}

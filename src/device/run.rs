@@ -1,0 +1,106 @@
+//! A trained run reopened as a quantum policy's parts, ready for export or a noisy device.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use candle_core::Device;
+use rand::Rng as _;
+
+use crate::envs::Env;
+use crate::gail::algorithm::streams;
+use crate::gail::build::{mlp, quantum_config};
+use crate::gail::config::{GailConfig, PolicyKind};
+use crate::gail::trained::TrainedRun;
+use crate::noise::{NoiseModel, Simulation};
+use crate::policy::export::QuantumParts;
+use crate::policy::noisy::NoisyPolicy;
+use crate::policy::Policy;
+use crate::rl::episodes::{run_episodes, Episode, EpisodeOptions};
+
+/// The run's policy is not a quantum one.
+#[derive(Debug, thiserror::Error)]
+#[error("{dir}: policy.kind = \"mlp\" has no circuit to export or to run on a noisy device (QC and CQC runs do)")]
+pub struct NotQuantum {
+    pub dir: String,
+}
+
+/// A QC or CQC run with its policy's [`QuantumParts`].
+pub struct QuantumRun {
+    pub run: TrainedRun,
+    pub parts: QuantumParts,
+}
+
+impl QuantumRun {
+    /// Open `path` ([`TrainedRun::open`]) and take its policy apart; an MLP run is refused
+    /// with [`NotQuantum`].
+    pub fn open(path: &Path) -> Result<Self> {
+        let run = TrainedRun::open(path)?;
+        let cfg = &run.cfg;
+        let p = &cfg.policy;
+        if p.kind == PolicyKind::Mlp {
+            return Err(NotQuantum {
+                dir: path.display().to_string(),
+            }
+            .into());
+        }
+        let probe = crate::tasks::make(&cfg.env)?;
+        let obs_dim = probe.observation_space().dim();
+        let qubits = if p.qubits == 0 { obs_dim } else { p.qubits };
+        let qc = quantum_config(cfg, qubits, &probe.action_space(), 0);
+        // The architecture only: QuantumParts::new overwrites the weights with the run's.
+        let pre = match p.kind {
+            PolicyKind::Cqc => Some(mlp(
+                obs_dim,
+                &p.hidden,
+                qubits,
+                p.activation,
+                1.0,
+                &mut crate::rng::rng(0),
+                &Device::Cpu,
+            )?),
+            _ => None,
+        };
+        let parts = QuantumParts::new(&qc, pre, &run.policy.param_groups())
+            .with_context(|| format!("{}: taking the quantum policy apart", path.display()))?;
+        Ok(Self { run, parts })
+    }
+
+    /// The policy on a device with `model` and `sim`.
+    pub fn noisy(&self, model: NoiseModel, sim: Simulation) -> NoisyPolicy {
+        NoisyPolicy::new(self.parts.clone(), model, sim)
+    }
+
+    /// `episodes` evaluation episodes of `policy` on the run's task from `seed`.
+    pub fn episodes(
+        &self,
+        policy: &dyn Policy,
+        episodes: usize,
+        seed: u64,
+        deterministic: bool,
+    ) -> Result<Vec<Episode>> {
+        evaluate(&self.run.cfg, policy, episodes, seed, deterministic)
+    }
+}
+
+/// The seed of a run's final evaluation (so evaluating with it repeats `summary.json`).
+pub fn final_eval_seed(cfg: &GailConfig) -> u64 {
+    crate::rng::stream(cfg.seed, streams::FINAL_EVAL).random()
+}
+
+/// `episodes` episodes of `policy` on `cfg.env` (recording nothing).
+pub fn evaluate(
+    cfg: &GailConfig,
+    policy: &dyn Policy,
+    episodes: usize,
+    seed: u64,
+    deterministic: bool,
+) -> Result<Vec<Episode>> {
+    let make = || -> Result<Box<dyn Env>, crate::envs::EnvError> { crate::tasks::make(&cfg.env) };
+    let opts = EpisodeOptions {
+        episodes,
+        seed,
+        deterministic,
+        record: false,
+    };
+    Ok(run_episodes(&make, policy, &opts)?)
+}
