@@ -13,6 +13,7 @@
 //! - [`rl`]: PPO (once), DQN, parallel-worker PPO, evaluation episodes, experts and their
 //!   demonstrations.
 //! - [`gail`]: QGAIL and classical GAIL (Algorithm 1).
+//! - [`reproduce`]: the paper's figures and claims from one command (plan, executor, collect).
 //! - [`device`]: a trained quantum policy exported, evaluated under noise, robustness study.
 //! - [`tasks`]: the one registry of environments (classic control and the sensor).
 //! - [`overrides`]: config files and `--set` overrides for every command.
@@ -22,11 +23,13 @@ pub mod cli;
 pub mod device;
 pub mod envs;
 pub mod gail;
+pub mod limits;
 pub mod nn;
 pub mod noise;
 pub mod overrides;
 pub mod policy;
 pub mod quantum;
+pub mod reproduce;
 pub mod rl;
 pub mod rng;
 pub mod sensor;

@@ -48,6 +48,8 @@ pub fn run(args: TrainArgs) -> Result<()> {
                 bail!("--resume continues a run with its saved config; --set and --seed are not allowed with it");
             }
             let run = RunDir::open(dir)?;
+            // Fail at once when another process is writing the run.
+            run.lock()?;
             if !run.has_checkpoint() {
                 bail!(
                     "{} has no checkpoint yet; start a new run instead",
@@ -157,10 +159,9 @@ enum FixedRun {
 
 /// Look into `dir` for `cfg` (see [`TrainArgs::run_dir`]); another config there is an error.
 fn fixed_run_dir(dir: &Path, cfg: &GailConfig) -> Result<FixedRun> {
-    let run = RunDir {
-        path: dir.to_path_buf(),
-    };
+    let run = RunDir::at(dir.to_path_buf());
     if run.file(crate::gail::run_dir::CONFIG).is_file() {
+        run.lock()?;
         let old = run.read_config()?;
         if old != *cfg {
             bail!(

@@ -5,18 +5,6 @@
 use super::{ConfigError, GailConfig, PolicyKind};
 use crate::envs::Space;
 
-/// Largest allocation a preset may ask for, in bytes (4 GiB); see [`bytes_limit`].
-const DEFAULT_LIMIT_MB: u64 = 4096;
-
-/// The allocation limit: `QGAIL_MAX_ALLOC_MB` if set to a number, else 4096 MB.
-pub fn bytes_limit() -> u64 {
-    std::env::var("QGAIL_MAX_ALLOC_MB")
-        .ok()
-        .and_then(|v| v.trim().parse::<u64>().ok())
-        .unwrap_or(DEFAULT_LIMIT_MB)
-        .saturating_mul(1 << 20)
-}
-
 fn bad(key: &str, reason: String) -> Result<(), ConfigError> {
     Err(ConfigError::Invalid {
         key: key.into(),
@@ -24,20 +12,15 @@ fn bad(key: &str, reason: String) -> Result<(), ConfigError> {
     })
 }
 
-/// `what` would take `bytes`: fine below the limit, else an error naming `key`.
-fn check_bytes(key: &str, value: impl std::fmt::Display, bytes: u128) -> Result<(), ConfigError> {
-    let limit = bytes_limit() as u128;
-    if bytes > limit {
-        return bad(
-            key,
-            format!(
-                "{value} would need about {:.1} GB, more than the limit of {:.1} GB (raise it with QGAIL_MAX_ALLOC_MB)",
-                bytes as f64 / 1e9,
-                limit as f64 / 1e9
-            ),
-        );
-    }
-    Ok(())
+/// `count` items of `each` bytes checked against the allocation budget of
+/// [`crate::limits`]; the error names `key` and how to raise the budget.
+fn check_alloc(key: &str, count: u128, each: usize) -> Result<(), ConfigError> {
+    crate::limits::check_alloc(key, count as f64, each)
+        .map(|_| ())
+        .map_err(|e| ConfigError::Invalid {
+            key: key.into(),
+            reason: e.to_string(),
+        })
 }
 
 /// Scalar parameters of an MLP `input → hidden… → output`.
@@ -75,13 +58,12 @@ impl GailConfig {
         }
         // A rollout keeps about 16 numbers per observation entry and step (observations,
         // features for D, minibatch copies) and one environment per copy.
-        let per_step = 16 * (obs_dim + act_dim + 8) as u128 * 4;
-        check_bytes(
+        check_alloc(
             "steps_per_iter",
-            self.steps_per_iter,
-            self.steps_per_iter as u128 * per_step,
+            self.steps_per_iter as u128,
+            16 * (obs_dim + act_dim + 8) * 4,
         )?;
-        check_bytes("num_envs", self.num_envs, self.num_envs as u128 * (1 << 16))?;
+        check_alloc("num_envs", self.num_envs as u128, 1 << 16)?;
         if self.ppo.minibatch_size > self.steps_per_iter {
             return bad(
                 "ppo.minibatch_size",
@@ -115,8 +97,11 @@ impl GailConfig {
             }
             let qubits = if p.qubits == 0 { obs_dim } else { p.qubits };
             // Per layer: three rotations, an entangler per pair and an encoding per qubit.
-            let params = p.layers as u128 * (qubits * qubits + 8 * qubits) as u128;
-            check_bytes("policy.layers", p.layers, params * 64)?;
+            check_alloc(
+                "policy.layers",
+                p.layers as u128,
+                (qubits * qubits + 8 * qubits) * 64,
+            )?;
             if p.shots > 100_000_000 {
                 return bad(
                     "policy.shots",
@@ -139,11 +124,7 @@ impl GailConfig {
                 return bad(key, "every layer width must be at least 1".into());
             }
             // Weights, gradients and two Adam moments, f32.
-            check_bytes(
-                key,
-                format!("{hidden:?}"),
-                mlp_params(input, hidden, output) * 16,
-            )?;
+            check_alloc(key, mlp_params(input, hidden, output), 16)?;
         }
         for (key, lr) in [
             ("policy.lr_var", p.lr_var),
@@ -163,11 +144,10 @@ impl GailConfig {
         if self.disc.batch_size == 0 {
             return bad("disc.batch_size", "must be at least 1".into());
         }
-        let pair = (obs_dim + act_dim + 1) as u128 * 4;
-        check_bytes(
+        check_alloc(
             "disc.batch_size",
-            self.disc.batch_size,
-            self.disc.batch_size as u128 * pair * 8,
+            self.disc.batch_size as u128,
+            (obs_dim + act_dim + 1) * 32,
         )?;
         if self.bc.batch_size == 0 {
             return bad("bc.batch_size", "must be at least 1".into());
@@ -187,17 +167,12 @@ impl GailConfig {
                 return bad(key, format!("must be in 1..={max_eps}, got {n}"));
             }
         }
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let max_threads = (4 * cores).max(16);
-        if self.threads > max_threads {
-            return bad(
-                "threads",
-                format!(
-                    "{} threads on {cores} cores; at most {max_threads} (0 = one per core)",
-                    self.threads
-                ),
-            );
-        }
+        crate::limits::check_threads("threads", self.threads).map_err(|e| {
+            ConfigError::Invalid {
+                key: "threads".into(),
+                reason: e.to_string(),
+            }
+        })?;
         Ok(())
     }
 }
