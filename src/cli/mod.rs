@@ -5,6 +5,7 @@ pub mod circuit;
 pub mod env;
 pub mod eval;
 pub mod expert;
+pub mod policy;
 mod progress;
 pub mod reproduce;
 pub mod sensor;
@@ -37,6 +38,11 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Evaluate a trained run's checkpoint.
     Eval(eval::EvalArgs),
+    /// A trained quantum policy exported as OpenQASM 2.0.
+    #[command(subcommand)]
+    Policy(policy::PolicyCmd),
+    /// Robustness of a trained quantum policy against noise and shots (PNG and CSV).
+    NoiseStudy(policy::NoiseStudyArgs),
     /// Reproduce the paper's figures 3–5 and its claims (results.md) under a fixed protocol.
     Reproduce(reproduce::ReproduceArgs),
     /// Print figure 5's table: policy parameters of QGAIL and GAIL per task.
@@ -63,6 +69,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Expert(args) => expert::run(args),
         Command::Train(args) => train::run(args),
         Command::Eval(args) => eval::eval(args),
+        Command::Policy(cmd) => policy::run(cmd),
+        Command::NoiseStudy(args) => policy::noise_study(args),
         Command::Reproduce(args) => {
             let command = std::env::args().collect::<Vec<_>>().join(" ");
             reproduce::run(args, command)

@@ -1,0 +1,187 @@
+//! `qgail policy qasm`: a trained QC/CQC policy bound to observations as OpenQASM 2.0;
+//! `qgail noise-study`: its robustness against noise strength and shots, as a PNG and a CSV
+//! (temporary home of the study until `qgail reproduce noise`). The work is in
+//! `policy::export` and `device`; this file parses and prints.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand};
+
+use crate::device::{plot_robustness, robustness, NoiseFamily, QuantumRun, StudyOptions};
+use crate::noise::Method;
+
+#[derive(Debug, Subcommand)]
+pub enum PolicyCmd {
+    /// The policy circuit bound to one observation (or one per CSV row) as OpenQASM 2.0,
+    /// with the observables, read-out, head and action rule in the comment header.
+    Qasm(QasmArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct QasmArgs {
+    /// Run directory of a QC or CQC run.
+    #[arg(long = "run", value_name = "DIR")]
+    pub run: PathBuf,
+    /// One observation, comma-separated, e.g. `0.01,-0.02,0.03,0.0`.
+    #[arg(
+        long,
+        value_name = "X1,X2,…",
+        allow_hyphen_values = true,
+        conflicts_with = "batch",
+        required_unless_present = "batch"
+    )]
+    pub obs: Option<String>,
+    /// A CSV of observations, one per row (an optional header row is skipped); writes one
+    /// file per row, `row_0000.qasm`, … into the directory `--out`.
+    #[arg(long, value_name = "OBS.csv")]
+    pub batch: Option<PathBuf>,
+    /// Output file (`--obs`; default: standard output) or directory (`--batch`, required).
+    #[arg(long, value_name = "PATH")]
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(cmd: PolicyCmd) -> Result<()> {
+    match cmd {
+        PolicyCmd::Qasm(args) => qasm(args),
+    }
+}
+
+/// Comma-separated finite numbers; `what` names the source in an error.
+fn parse_row(text: &str, what: &str) -> Result<Vec<f64>> {
+    text.split(',')
+        .enumerate()
+        .map(|(i, s)| {
+            let s = s.trim();
+            s.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .with_context(|| format!("{what}: entry {} `{s}` is not a finite number", i + 1))
+        })
+        .collect()
+}
+
+/// The observation rows of a CSV: blank lines are skipped, a first row that is not all
+/// numbers is a header.
+fn read_rows(path: &Path) -> Result<Vec<Vec<f64>>> {
+    let text =
+        crate::limits::read_text(path).with_context(|| format!("--batch {}", path.display()))?;
+    let mut rows = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let what = format!("{} line {}", path.display(), i + 1);
+        match parse_row(line, &what) {
+            Ok(r) => rows.push(r),
+            Err(_) if rows.is_empty() && i == 0 => {}
+            Err(e) => return Err(e),
+        }
+    }
+    if rows.is_empty() {
+        bail!("--batch {}: no observation rows", path.display());
+    }
+    Ok(rows)
+}
+
+fn qasm(args: QasmArgs) -> Result<()> {
+    let qr = QuantumRun::open(&args.run)?;
+    let cfg = &qr.run.cfg;
+    let title = format!(
+        "{} {} policy of run {} (checkpoint at iteration {})",
+        cfg.env,
+        format!("{:?}", cfg.policy.kind).to_lowercase(),
+        args.run.display(),
+        qr.run.meta.iteration
+    );
+    let dim = qr.parts.obs_dim();
+    let export = |obs: &[f64], what: &str| -> Result<String> {
+        if obs.len() != dim {
+            bail!("{what}: {} entries, the policy reads {dim}", obs.len());
+        }
+        Ok(qr
+            .parts
+            .bound_qasm(obs, &title)
+            .with_context(|| what.to_string())?)
+    };
+    match (&args.obs, &args.batch) {
+        (Some(text), _) => {
+            let q = export(&parse_row(text, "--obs")?, "--obs")?;
+            match &args.out {
+                Some(p) => write(p, &q)?,
+                None => print!("{q}"),
+            }
+        }
+        (None, Some(csv)) => {
+            let Some(dir) = &args.out else {
+                bail!("--out: --batch writes one file per row into a directory; name it");
+            };
+            let rows = read_rows(csv)?;
+            std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;
+            for (i, r) in rows.iter().enumerate() {
+                let q = export(r, &format!("{} row {}", csv.display(), i + 1))?;
+                write(&dir.join(format!("row_{i:04}.qasm")), &q)?;
+            }
+            println!("wrote {} files to {}", rows.len(), dir.display());
+        }
+        (None, None) => unreachable!("clap requires --obs or --batch"),
+    }
+    Ok(())
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Robustness of a trained QC/CQC run's policy against noise strength and shots.
+#[derive(Debug, Args)]
+pub struct NoiseStudyArgs {
+    /// Run directory of a QC or CQC run.
+    #[arg(long = "run", value_name = "DIR")]
+    pub run: PathBuf,
+    /// The plot (PNG); the table is written beside it as `.csv`.
+    #[arg(long, value_name = "PNG")]
+    pub out: PathBuf,
+    /// Noise strengths p, comma-separated (exact expectations).
+    #[arg(long, value_delimiter = ',', default_values_t = StudyOptions::default().strengths)]
+    pub strengths: Vec<f64>,
+    /// Shot counts, comma-separated (noiseless gates).
+    #[arg(long, value_delimiter = ',', default_values_t = StudyOptions::default().shots)]
+    pub shots: Vec<u64>,
+    /// Channel the strength sets: depolarizing, amplitude-damping or readout.
+    #[arg(long, default_value = "depolarizing", value_parser = NoiseFamily::parse)]
+    pub family: NoiseFamily,
+    /// Episodes per point (default: the run's `final_eval_episodes`).
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Seed of the episodes (default: the run's final-evaluation seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// `density-matrix` (exact) or `trajectories:T` for the strength sweep.
+    #[arg(long, default_value = "density-matrix", value_parser = Method::parse)]
+    pub noise_method: Method,
+    /// Seed of trajectories and shots.
+    #[arg(long, default_value_t = 0)]
+    pub noise_seed: u64,
+}
+
+pub fn noise_study(args: NoiseStudyArgs) -> Result<()> {
+    let opts = StudyOptions {
+        strengths: args.strengths,
+        shots: args.shots,
+        episodes: args.episodes,
+        seed: args.seed,
+        family: args.family,
+        method: args.noise_method,
+        noise_seed: args.noise_seed,
+    };
+    let mut show = |name: &str, l: &crate::device::Level| {
+        eprintln!("{name}: {:.4} ± {:.4}", l.mean, l.std_err);
+    };
+    let table = robustness(&args.run, &opts, &mut show)?;
+    plot_robustness(&table, &args.out)?;
+    let csv = args.out.with_extension("csv");
+    write(&csv, &table.to_csv())?;
+    println!("wrote {} and {}", args.out.display(), csv.display());
+    Ok(())
+}
