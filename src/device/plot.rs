@@ -65,7 +65,11 @@ where
     let (x0, x1) = x_span;
     for (level, name, style) in [
         (t.noiseless.mean, "noiseless", BLACK.stroke_width(2)),
-        (t.random.mean, "random policy", RGBColor(200, 30, 30).stroke_width(2)),
+        (
+            t.random.mean,
+            "random policy",
+            RGBColor(200, 30, 30).stroke_width(2),
+        ),
     ] {
         let dash = if name == "noiseless" { 30 } else { 80 };
         let segs: Vec<PathElement<(f64, f64)>> = (0..dash)
@@ -100,7 +104,9 @@ where
         PathElement::new(vec![(l.x, lo), (l.x, hi)], blue.stroke_width(1))
     });
     chart.draw_series(bars).map_err(|e| err(&e))?;
-    let dots = points.iter().map(|l| Circle::new((l.x, l.mean), 3, blue.filled()));
+    let dots = points
+        .iter()
+        .map(|l| Circle::new((l.x, l.mean), 3, blue.filled()));
     chart.draw_series(dots).map_err(|e| err(&e))?;
     chart
         .configure_series_labels()
@@ -115,7 +121,9 @@ where
 
 fn span(points: &[Level], log: bool) -> (f64, f64) {
     let xs = points.iter().map(|l| l.x).filter(|x| !log || *x > 0.0);
-    let (a, b) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let (a, b) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
     match (a.is_finite(), log) {
         (false, true) => (1.0, 10.0),
         (false, false) => (0.0, 1.0),
@@ -149,7 +157,15 @@ pub fn plot_robustness(t: &RobustnessTable, path: &Path) -> Result<()> {
     panel(&left, t, a..b, (a, b), false, &label, &t.vs_strength)?;
     let (a, b) = span(&t.vs_shots, true);
     let label = "shots per measurement basis (noiseless gates)";
-    panel(&right, t, (a..b).log_scale(), (a, b), true, label, &t.vs_shots)?;
+    panel(
+        &right,
+        t,
+        (a..b).log_scale(),
+        (a, b),
+        true,
+        label,
+        &t.vs_shots,
+    )?;
     root.present().map_err(|e| err(&e))?;
     Ok(())
 }
@@ -161,7 +177,11 @@ mod tests {
 
     #[test]
     fn writes_a_png_with_and_without_points() -> Result<()> {
-        let l = |x: f64, mean: f64| Level { x, mean, std_err: 2.0 };
+        let l = |x: f64, mean: f64| Level {
+            x,
+            mean,
+            std_err: 2.0,
+        };
         let mut t = RobustnessTable {
             env: "CartPole-v1".into(),
             metric: "return".into(),

@@ -55,17 +55,36 @@ mod tests {
     #[test]
     fn uniform_logits_and_the_boxes_moments() {
         let obs = Tensor::zeros((3, 2), DType::F32, &Device::Cpu).unwrap();
-        let d = RandomPolicy::new(Space::Discrete { n: 4 }).dist(&obs).unwrap();
-        let ActionDist::Categorical { logits } = d else { panic!() };
+        let d = RandomPolicy::new(Space::Discrete { n: 4 })
+            .dist(&obs)
+            .unwrap();
+        let ActionDist::Categorical { logits } = d else {
+            panic!()
+        };
         assert_eq!(logits.dims(), [3, 4]);
-        assert_eq!(logits.abs().unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap(), 0.0);
-        let space = Space::Box { low: vec![-4.0, 0.0], high: vec![4.0, f64::INFINITY] };
+        assert_eq!(
+            logits
+                .abs()
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .to_scalar::<f32>()
+                .unwrap(),
+            0.0
+        );
+        let space = Space::Box {
+            low: vec![-4.0, 0.0],
+            high: vec![4.0, f64::INFINITY],
+        };
         let ActionDist::Gaussian { mean, log_std } = RandomPolicy::new(space).dist(&obs).unwrap()
         else {
             panic!()
         };
         assert_eq!(mean.to_vec2::<f32>().unwrap(), vec![vec![0.0, 0.0]; 3]);
         let s: Vec<f32> = log_std.exp().unwrap().to_vec1().unwrap();
-        assert!((s[0] as f64 - 8.0 / 12f64.sqrt()).abs() < 1e-6 && s[1] == 1.0, "{s:?}");
+        assert!(
+            (s[0] as f64 - 8.0 / 12f64.sqrt()).abs() < 1e-6 && s[1] == 1.0,
+            "{s:?}"
+        );
     }
 }

@@ -121,7 +121,11 @@ impl RobustnessTable {
     pub fn to_csv(&self) -> String {
         let mut s = String::from("sweep,x,mean,std_err\n");
         let mut row = |name: &str, l: &Level| {
-            let x = if l.x.is_nan() { String::new() } else { l.x.to_string() };
+            let x = if l.x.is_nan() {
+                String::new()
+            } else {
+                l.x.to_string()
+            };
             let _ = writeln!(s, "{name},{x},{},{}", l.mean, l.std_err);
         };
         row("noiseless", &self.noiseless);
@@ -176,7 +180,11 @@ pub fn robustness(
     let sims: Vec<Simulation> = opts
         .shots
         .iter()
-        .map(|&s| Simulation::density_matrix().with_shots(s).map(|m| m.with_seed(opts.noise_seed)))
+        .map(|&s| {
+            Simulation::density_matrix()
+                .with_shots(s)
+                .map(|m| m.with_seed(opts.noise_seed))
+        })
         .collect::<Result<_, _>>()?;
     let mut eval = |name: String, x: f64, policy: &dyn Policy, det: bool| -> Result<Level> {
         let l = level(x, &qr.episodes(policy, episodes, seed, det)?);
