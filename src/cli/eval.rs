@@ -93,7 +93,16 @@ pub fn eval(args: EvalArgs) -> Result<()> {
         deterministic: cfg.eval_deterministic && !args.stochastic,
         record: args.controls.is_some(),
     };
+    let start = std::time::Instant::now();
     let eps = run_episodes(&make, policy.as_ref(), &opts)?;
+    let secs = start.elapsed().as_secs_f64();
+    let steps: usize = eps.iter().map(|e| e.len()).sum();
+    // Timing on stderr, so that standard output stays the same from run to run.
+    eprintln!(
+        "{steps} steps in {secs:.3} s ({:.1} µs per step{})",
+        1e6 * secs / steps.max(1) as f64,
+        if device.is_empty() { "" } else { " on the noisy device" }
+    );
     if let Some(path) = &args.controls {
         write_controls(&eps[0].actions, &cfg.env, path)?;
     }
