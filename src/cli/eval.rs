@@ -66,7 +66,7 @@ impl EvalArgs {
         if let Some(s) = self.shots {
             sim = sim.with_shots(s).context("--shots")?;
         }
-        Ok((self.noise.clone().unwrap_or_else(NoiseModel::ideal), sim))
+        Ok((self.noise.unwrap_or_else(NoiseModel::ideal), sim))
     }
 }
 
@@ -74,7 +74,7 @@ pub fn eval(args: EvalArgs) -> Result<()> {
     let (cfg, meta, policy, device) = if args.is_noisy() {
         let (model, sim) = args.device()?;
         let qr = QuantumRun::open(&args.run)?;
-        let noisy: Box<dyn Policy> = Box::new(qr.noisy(model.clone(), sim));
+        let noisy: Box<dyn Policy> = Box::new(qr.noisy(model, sim));
         let shots = sim.shots().map_or("exact".into(), |s| format!("{s} shots"));
         let how = format!(", noise {model} ({}, {shots})", sim.method());
         (qr.run.cfg, qr.run.meta, noisy, how)
@@ -101,7 +101,11 @@ pub fn eval(args: EvalArgs) -> Result<()> {
     eprintln!(
         "{steps} steps in {secs:.3} s ({:.1} µs per step{})",
         1e6 * secs / steps.max(1) as f64,
-        if device.is_empty() { "" } else { " on the noisy device" }
+        if device.is_empty() {
+            ""
+        } else {
+            " on the noisy device"
+        }
     );
     if let Some(path) = &args.controls {
         write_controls(&eps[0].actions, &cfg.env, path)?;

@@ -99,10 +99,9 @@ fn qasm(args: QasmArgs) -> Result<()> {
         if obs.len() != dim {
             bail!("{what}: {} entries, the policy reads {dim}", obs.len());
         }
-        Ok(qr
-            .parts
+        qr.parts
             .bound_qasm(obs, &title)
-            .with_context(|| what.to_string())?)
+            .with_context(|| what.to_string())
     };
     match (&args.obs, &args.batch) {
         (Some(text), _) => {
