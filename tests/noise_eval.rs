@@ -6,11 +6,10 @@
 mod policy_common;
 
 use candle_core::{DType, Device, Tensor};
-use policy_common::{ok, tiny_run};
+use policy_common::{cartpole_run, ok, probabilities};
 use qgail::device::QuantumRun;
 use qgail::envs::Action;
 use qgail::noise::{NoiseModel, Simulation};
-use qgail::policy::{ActionDist, Policy};
 
 /// The line before the `, noise …` suffix.
 fn result_line(out: &str) -> String {
@@ -21,13 +20,7 @@ fn result_line(out: &str) -> String {
 #[test]
 fn zero_noise_evaluation_equals_the_plain_one() {
     let dir = tempfile::tempdir().unwrap();
-    let run = tiny_run(
-        "configs/cartpole_qgail.toml",
-        "CartPole-v1",
-        dir.path(),
-        &[],
-    );
-    let run = run.display().to_string();
+    let run = cartpole_run(dir.path(), &[]);
     let plain = ok(&["eval", "--run", &run, "--episodes", "4"]);
     assert!(plain.contains("mean return"), "{plain}");
     for noise in ["none", "depolarizing:0,amplitude-damping:0,readout:0"] {
@@ -53,14 +46,6 @@ fn cartpole_states(n: usize) -> Tensor {
     Tensor::from_vec(rows, (n, 4), &Device::Cpu).unwrap()
 }
 
-fn probabilities(p: &dyn Policy, obs: &Tensor) -> Vec<Vec<f64>> {
-    let ActionDist::Categorical { logits } = p.dist(obs).unwrap() else {
-        panic!("softmax head")
-    };
-    let pr = candle_nn::ops::softmax(&logits, 1).unwrap();
-    pr.to_dtype(DType::F64).unwrap().to_vec2().unwrap()
-}
-
 /// After the last gate on an observable's support, depolarizing of rate p multiplies that
 /// Pauli string's expectation by (1 − p), and nothing later touches it, so
 /// |h_k| ≤ (1 − p) Σ_t |c_kt| (docs/noise.md). With β and w this bounds |π(a|s) − 1/2|.
@@ -69,13 +54,8 @@ fn strong_depolarizing_makes_the_cartpole_policy_near_random() {
     let dir = tempfile::tempdir().unwrap();
     // More training steps so that the noiseless policy is clearly not uniform.
     let extra = ["iterations=4", "steps_per_iter=256"];
-    let run = tiny_run(
-        "configs/cartpole_qgail.toml",
-        "CartPole-v1",
-        dir.path(),
-        &extra,
-    );
-    let qr = QuantumRun::open(&run).unwrap();
+    let run = cartpole_run(dir.path(), &extra);
+    let qr = QuantumRun::open(std::path::Path::new(&run)).unwrap();
     let obs = cartpole_states(64);
     let x = qr
         .parts
@@ -149,14 +129,9 @@ fn strong_depolarizing_makes_the_cartpole_policy_near_random() {
 #[test]
 fn noise_study_writes_the_plot_and_a_table_whose_zero_point_is_the_noiseless_level() {
     let dir = tempfile::tempdir().unwrap();
-    let run = tiny_run(
-        "configs/cartpole_qgail.toml",
-        "CartPole-v1",
-        dir.path(),
-        &[],
-    );
+    let run_s = cartpole_run(dir.path(), &[]);
     let png = dir.path().join("study.png");
-    let (run_s, png_s) = (run.display().to_string(), png.display().to_string());
+    let png_s = png.display().to_string();
     let args = [
         "noise-study",
         "--run",

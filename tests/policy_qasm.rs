@@ -6,9 +6,8 @@
 mod policy_common;
 
 use candle_core::{Device, Tensor};
-use policy_common::{ok, qgail, tiny_run};
+use policy_common::{cartpole_run, ok, probabilities, qgail, tiny_run};
 use qgail::gail::trained::TrainedRun;
-use qgail::policy::ActionDist;
 use qgail::quantum::{batch, qasm};
 use serde_json::Value;
 
@@ -33,15 +32,7 @@ fn floats(v: &Value) -> Vec<f64> {
 fn run_probabilities(run: &std::path::Path, s: &[f64]) -> Vec<f64> {
     let r = TrainedRun::open(run).unwrap();
     let obs = Tensor::from_vec(s.to_vec(), (1, s.len()), &Device::Cpu).unwrap();
-    let ActionDist::Categorical { logits } = r.policy.dist(&obs).unwrap() else {
-        panic!("CartPole has a softmax head")
-    };
-    let p = candle_nn::ops::softmax(&logits, 1).unwrap();
-    p.to_dtype(candle_core::DType::F64)
-        .unwrap()
-        .to_vec2::<f64>()
-        .unwrap()[0]
-        .clone()
+    probabilities(r.policy.as_ref(), &obs).remove(0)
 }
 
 /// Expectations of the parsed file, and π from them with the header's w and β.
@@ -70,13 +61,8 @@ fn close(a: &[f64], b: &[f64], what: &str) {
 #[test]
 fn exported_policy_simulates_to_the_runs_probabilities() {
     let dir = tempfile::tempdir().unwrap();
-    let run = tiny_run(
-        "configs/cartpole_qgail.toml",
-        "CartPole-v1",
-        dir.path(),
-        &[],
-    );
-    let run_s = run.display().to_string();
+    let run_s = cartpole_run(dir.path(), &[]);
+    let run = std::path::PathBuf::from(&run_s);
     let s = [0.03, -0.4, 0.05, 0.7];
     let text = ok(&[
         "policy",
@@ -146,13 +132,7 @@ fn mlp_runs_and_bad_observations_are_one_line_errors() {
         "policy.kind = \"mlp\"",
     );
     let qc_dir = tempfile::tempdir().unwrap();
-    let qc = tiny_run(
-        "configs/cartpole_qgail.toml",
-        "CartPole-v1",
-        qc_dir.path(),
-        &[],
-    );
-    let qc = qc.display().to_string();
+    let qc = cartpole_run(qc_dir.path(), &[]);
     one_line_error(
         &["policy", "qasm", "--run", &qc, "--obs", "1,2"],
         "--obs: 2 entries, the policy reads 4",

@@ -6,7 +6,9 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use candle_core::{DType, Tensor};
 use qgail::envs::Action;
+use qgail::policy::{ActionDist, Policy};
 use qgail::rl::demos::{DemoActions, Demonstrations};
 use rand::Rng as _;
 
@@ -104,4 +106,19 @@ pub fn tiny_run(config: &str, env_id: &str, dir: &Path, extra: &[&str]) -> PathB
         .collect();
     assert_eq!(runs.len(), 1, "{runs:?}");
     runs.pop().unwrap()
+}
+
+/// A tiny QGAIL CartPole run under `dir` ([`tiny_run`]), as a path string.
+pub fn cartpole_run(dir: &Path, extra: &[&str]) -> String {
+    let run = tiny_run("configs/cartpole_qgail.toml", "CartPole-v1", dir, extra);
+    run.display().to_string()
+}
+
+/// π(·|s) of a softmax-head policy for each row of `obs`, in f64.
+pub fn probabilities(p: &dyn Policy, obs: &Tensor) -> Vec<Vec<f64>> {
+    let ActionDist::Categorical { logits } = p.dist(obs).unwrap() else {
+        panic!("not a softmax head")
+    };
+    let pr = candle_nn::ops::softmax(&logits, 1).unwrap();
+    pr.to_dtype(DType::F64).unwrap().to_vec2().unwrap()
 }
