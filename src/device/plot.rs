@@ -152,9 +152,23 @@ pub fn plot_robustness(t: &RobustnessTable, path: &Path) -> Result<()> {
         .titled(&title, ("sans-serif", 20))
         .map_err(|e| err(&e))?;
     let (left, right) = root.split_horizontally(600);
-    let (a, b) = span(&t.vs_strength, false);
+    // A log axis for strengths when every one is positive (p = 0 has no place on it).
+    let log = !t.vs_strength.is_empty() && t.vs_strength.iter().all(|l| l.x > 0.0);
+    let (a, b) = span(&t.vs_strength, log);
     let label = format!("{} rate p per gate (exact expectations)", t.family.name());
-    panel(&left, t, a..b, (a, b), false, &label, &t.vs_strength)?;
+    if log {
+        panel(
+            &left,
+            t,
+            (a..b).log_scale(),
+            (a, b),
+            true,
+            &label,
+            &t.vs_strength,
+        )?;
+    } else {
+        panel(&left, t, a..b, (a, b), false, &label, &t.vs_strength)?;
+    }
     let (a, b) = span(&t.vs_shots, true);
     let label = "shots per measurement basis (noiseless gates)";
     panel(
