@@ -10,16 +10,17 @@
 //! bound to x (eq 4–5), action values v_a = Σ_k h_k w_{k,a}, then softmax(β v) (eq 6) or
 //! N(v, σ²) (eq 7).
 
-use std::fmt::Write as _;
 use std::sync::Arc;
 
-use candle_core::{DType, Device, Result, Tensor};
-use serde_json::json;
+use candle_core::{DType, Result, Tensor};
 
 use super::quantum::{Head, QuantumPolicyConfig};
 use super::{ActionDist, ParamGroup};
 use crate::nn::Mlp;
-use crate::quantum::{batch, qasm, Circuit};
+use crate::quantum::Circuit;
+
+mod bound;
+pub use bound::BoundEval;
 
 fn bad(msg: String) -> candle_core::Error {
     candle_core::Error::Msg(msg)
@@ -208,175 +209,16 @@ impl QuantumParts {
             (Head::Gaussian { .. }, None) => unreachable!("QuantumParts::new checks log_std"),
         })
     }
-
-    /// One observation's circuit inputs, noiseless **h**, and the head's output:
-    /// probabilities (softmax head) or action means (Gaussian head).
-    pub fn evaluate(&self, obs: &[f64]) -> Result<BoundEval> {
-        if let Some(i) = obs.iter().position(|v| !v.is_finite()) {
-            return Err(bad(format!(
-                "observation entry {i} is {} (must be finite)",
-                obs[i]
-            )));
-        }
-        let dtype = if self.pre.is_some() {
-            DType::F32
-        } else {
-            DType::F64
-        };
-        let s = Tensor::from_vec(obs.to_vec(), (1, obs.len()), &Device::Cpu)?.to_dtype(dtype)?;
-        let x = self
-            .circuit_inputs(&s)?
-            .to_dtype(DType::F64)?
-            .flatten_all()?
-            .to_vec1::<f64>()?;
-        let mut h = vec![0.0; self.circuit.num_outputs()];
-        batch::forward(&self.circuit, &self.params, &x, 1, &mut h)
-            .map_err(|e| bad(e.to_string()))?;
-        let ht = Tensor::from_vec(h.clone(), (1, h.len()), &Device::Cpu)?;
-        let head = match self.dist_from(&ht)? {
-            ActionDist::Categorical { logits } => {
-                candle_nn::ops::softmax(&logits, candle_core::D::Minus1)?
-            }
-            ActionDist::Gaussian { mean, .. } => mean,
-        };
-        Ok(BoundEval {
-            inputs: x,
-            expectations: h,
-            head: head.flatten_all()?.to_vec1::<f64>()?,
-        })
-    }
-
-    /// The circuit bound to one observation `obs` (input scale, front end and λ applied)
-    /// as OpenQASM 2.0, with a header of `key: JSON` comment lines: the observation, the
-    /// circuit inputs, the observables in Qiskit's label order, the read-out **w**, the
-    /// head (β or log σ), the action rule, and the noiseless expectations and action
-    /// probabilities (or means) qgail computes for it. `title` is the first header line.
-    pub fn bound_qasm(&self, obs: &[f64], title: &str) -> Result<String> {
-        let e = self.evaluate(obs)?;
-        let n = self.circuit.num_qubits();
-        let labels: Vec<Vec<(String, f64)>> = self
-            .circuit
-            .observables()
-            .iter()
-            .map(|o| {
-                let label = |p: &crate::quantum::PauliString| -> String {
-                    (0..n).rev().map(|q| p.letter(q)).collect()
-                };
-                o.terms.iter().map(|(c, p)| (label(p), *c)).collect()
-            })
-            .collect();
-        let mut h = String::new();
-        let mut line = |k: &str, v: serde_json::Value| {
-            let _ = writeln!(h, "{k}: {v}");
-        };
-        line("qgail_policy", json!(title));
-        line("observation", json!(obs));
-        line("circuit_input", json!(e.inputs));
-        line("qiskit_observables", json!(labels));
-        line("readout_w", json!(self.readout()?));
-        let rule = match &self.head {
-            Head::Softmax { beta } => {
-                line("head", json!("softmax"));
-                line("beta", json!(beta));
-                line("probabilities", json!(e.head));
-                "v[a] = sum_k h[k] * readout_w[k][a]; pi(a|s) = softmax_a(beta * v[a]); the deterministic policy takes argmax_a v[a]"
-            }
-            Head::Gaussian { .. } => {
-                let ls = self.log_std.as_ref().expect("Gaussian head has log_std");
-                line("head", json!("gaussian"));
-                line("log_std", json!(ls.to_dtype(DType::F64)?.to_vec1::<f64>()?));
-                line("action_mean", json!(e.head));
-                "v[a] = sum_k h[k] * readout_w[k][a]; a ~ N(v, exp(log_std)^2) per dimension; the deterministic policy takes a = v (the environment clips it to its bounds)"
-            }
-        };
-        line("expectations", json!(e.expectations));
-        line("action_rule", json!(rule));
-        qasm::to_qasm_with_header(&self.circuit, &self.params, &e.inputs, &h)
-            .map_err(|e| bad(e.to_string()))
-    }
 }
 
-/// What [`QuantumParts::evaluate`] returns for one observation.
-#[derive(Clone, Debug, PartialEq)]
-pub struct BoundEval {
-    /// The circuit inputs x (after the front end and the input scale).
-    pub inputs: Vec<f64>,
-    /// Noiseless **h**.
-    pub expectations: Vec<f64>,
-    /// π(a|s) for a softmax head, the action means for a Gaussian head.
-    pub head: Vec<f64>,
-}
-
-/// Small QC and CQC policies and their parts, shared by this module's and `noisy`'s tests.
 #[cfg(test)]
-pub(crate) mod fixtures {
-    use super::*;
-    use crate::nn::{Activation, MlpConfig};
-    use crate::policy::{CqcPolicy, Policy, QuantumPolicy};
-    use crate::quantum::{AnsatzConfig, Convention, GradMethod};
-
-    pub fn config(qubits: usize, head: Head, n_actions: usize) -> QuantumPolicyConfig {
-        let obs: Vec<String> = (0..qubits).map(|q| format!("Z{q}")).collect();
-        let mut circuit = AnsatzConfig::new(qubits, 2, &obs.join(" "));
-        circuit.observables = vec![obs.join(" "), "Z0".into(), "0.5*X1 + Y0".into()];
-        circuit.convention = Convention::EncodeFirst;
-        circuit.freeze_lambda = false;
-        QuantumPolicyConfig {
-            circuit,
-            head,
-            n_actions,
-            method: GradMethod::Adjoint,
-            out_init: 1.0,
-            seed: 11,
-            input_scale: (0..qubits).map(|i| 0.5 + i as f64).collect(),
-        }
-    }
-
-    fn front(seed: u64) -> Mlp {
-        let cfg = MlpConfig::new(5, &[6], 3).with_activation(Activation::Tanh);
-        Mlp::new(cfg, &mut crate::rng::rng(seed), &Device::Cpu).unwrap()
-    }
-
-    /// A trained-looking QC (`cqc = false`) or CQC policy on 3 qubits and its parts
-    /// (a CQC front end of other initial weights receives the policy's).
-    pub fn policy(head: Head, cqc: bool) -> (Box<dyn Policy>, QuantumParts) {
-        let cfg = config(3, head, 2);
-        let q = QuantumPolicy::new(&cfg, &Device::Cpu).unwrap();
-        let p: Box<dyn Policy> = if cqc {
-            Box::new(CqcPolicy::new(front(1), q).unwrap())
-        } else {
-            Box::new(q)
-        };
-        let pre = cqc.then(|| front(2));
-        let parts = QuantumParts::new(&cfg, pre, &p.param_groups()).unwrap();
-        (p, parts)
-    }
-
-    pub fn observations(dtype: DType, cqc: bool) -> Tensor {
-        let d = if cqc { 5 } else { 3 };
-        let v: Vec<f64> = (0..4 * d)
-            .map(|i| ((i * 7 % 11) as f64 - 5.0) / 4.0)
-            .collect();
-        Tensor::from_vec(v, (4, d), &Device::Cpu)
-            .unwrap()
-            .to_dtype(dtype)
-            .unwrap()
-    }
-
-    pub fn values(d: &ActionDist) -> Vec<Vec<f64>> {
-        let t = match d {
-            ActionDist::Categorical { logits } => logits,
-            ActionDist::Gaussian { mean, .. } => mean,
-        };
-        t.to_dtype(DType::F64).unwrap().to_vec2().unwrap()
-    }
-}
+pub(crate) mod fixtures;
 
 #[cfg(test)]
 mod tests {
     use super::fixtures::*;
     use super::*;
-    use crate::quantum::qasm;
+    use candle_core::Device;
 
     #[test]
     fn parts_reproduce_the_policy_bit_for_bit() {
@@ -407,34 +249,6 @@ mod tests {
                 assert_eq!(values(&a), values(&b), "{head:?} cqc={cqc} {dt:?}");
             }
         }
-    }
-
-    #[test]
-    fn bound_qasm_simulates_to_the_policy_probabilities() {
-        let (p, parts) = policy(Head::Softmax { beta: 1.7 }, false);
-        let s = [0.3, -1.2, 0.05];
-        let text = parts.bound_qasm(&s, "test").unwrap();
-        let back = qasm::parse(&text).unwrap().circuit().unwrap();
-        let mut h = vec![0.0; 3];
-        batch::forward(&back, &[], &[], 1, &mut h).unwrap();
-        let obs = Tensor::from_vec(s.to_vec(), (1, 3), &Device::Cpu).unwrap();
-        let ActionDist::Categorical { logits } = p.dist(&obs).unwrap() else {
-            panic!("softmax head")
-        };
-        let want = candle_nn::ops::softmax(&logits, 1)
-            .unwrap()
-            .to_vec2::<f64>()
-            .unwrap();
-        let w = parts.readout().unwrap();
-        let v: Vec<f64> = (0..2)
-            .map(|a| (0..3).map(|k| h[k] * w[k][a]).sum())
-            .collect();
-        let z: f64 = v.iter().map(|x| (1.7 * x).exp()).sum();
-        for a in 0..2 {
-            assert!(((1.7 * v[a]).exp() / z - want[0][a]).abs() < 1e-12);
-        }
-        assert!(text.contains("// beta: 1.7\n"), "{text}");
-        assert!(text.contains("\"ZZZ\""), "Qiskit labels: {text}");
     }
 
     #[test]
