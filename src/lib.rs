@@ -14,11 +14,13 @@
 //!   demonstrations.
 //! - [`gail`]: QGAIL and classical GAIL (Algorithm 1).
 //! - [`reproduce`]: the paper's figures and claims from one command (plan, executor, collect).
+//! - [`device`]: a trained quantum policy exported, evaluated under noise, robustness study.
 //! - [`tasks`]: the one registry of environments (classic control and the sensor).
 //! - [`overrides`]: config files and `--set` overrides for every command.
 //! - [`cli`]: the `qgail` command line (parses, calls the library, prints; nothing imports it).
 
 pub mod cli;
+pub mod device;
 pub mod envs;
 pub mod gail;
 pub mod limits;
