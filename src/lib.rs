@@ -13,6 +13,7 @@
 //! - [`gail`]: QGAIL and classical GAIL (Algorithm 1).
 //! - [`tasks`]: the one registry of environments (classic control and the sensor).
 //! - [`overrides`]: config files and `--set` overrides for every command.
+//! - [`presets`]: the presets of `qgail train` (`configs/*.toml`), compiled in.
 //! - [`cli`]: the `qgail` command line (parses, calls the library, prints; nothing imports it).
 
 pub mod cli;
@@ -21,6 +22,7 @@ pub mod gail;
 pub mod nn;
 pub mod overrides;
 pub mod policy;
+pub mod presets;
 pub mod quantum;
 pub mod rl;
 pub mod rng;

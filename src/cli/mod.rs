@@ -2,13 +2,15 @@
 //! documented argument struct; this file only dispatches.
 
 pub mod circuit;
+pub mod completions;
 pub mod env;
 pub mod expert;
+pub mod presets;
 mod progress;
 pub mod sensor;
 pub mod train;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
 /// qgail: quantum generative adversarial imitation learning.
 #[derive(Debug, Parser)]
@@ -33,11 +35,16 @@ pub enum Command {
     Expert(expert::ExpertArgs),
     /// Train QGAIL or classical GAIL from a preset.
     Train(train::TrainArgs),
+    /// List the built-in presets (task, algorithm, the paper's and the measured result),
+    /// or print one with `presets show NAME`.
+    Presets(presets::PresetsArgs),
     /// Evaluate a trained run's checkpoint.
     Eval(train::EvalArgs),
     /// Benchmarks: simulator and environment throughput.
     #[command(subcommand)]
     Bench(BenchCmd),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
+    Completions(completions::CompletionsArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -56,8 +63,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sensor(cmd) => sensor::run(cmd),
         Command::Expert(args) => expert::run(args),
         Command::Train(args) => train::run(args),
+        Command::Presets(args) => presets::run(args),
         Command::Eval(args) => train::eval(args),
         Command::Bench(BenchCmd::Circuit(args)) => circuit::bench(args),
         Command::Bench(BenchCmd::Env(args)) => env::bench(args),
+        Command::Completions(args) => completions::run(args, Cli::command()),
     }
 }

@@ -8,18 +8,19 @@ use clap::Args;
 use super::progress::{bar, reporter};
 use crate::envs::{Action, Space};
 use crate::gail::algorithm::streams;
-use crate::gail::config::GailConfig;
+use crate::gail::expert::{expert_algo, expert_path};
 use crate::gail::run::train;
 use crate::gail::run_dir::RunDir;
-use crate::gail::trained::{prepare_expert, TrainedRun};
+use crate::gail::trained::{pin_expert, TrainedRun};
 use crate::rl::episodes::{mean_final_qfi, mean_return, run_episodes, std_return, EpisodeOptions};
 
 /// Train QGAIL or classical GAIL.
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// Preset TOML (see `configs/`; every key is documented in `src/gail/config.rs`).
-    #[arg(long, default_value = "configs/cartpole_qgail.toml")]
-    pub config: PathBuf,
+    /// A built-in preset's name (`qgail presets` lists them) or a TOML file (a path with a
+    /// `/` or the `.toml` extension; every key is documented in `src/gail/config/`).
+    #[arg(long, value_name = "NAME|FILE", default_value = crate::presets::DEFAULT)]
+    pub config: String,
     /// Seed (overrides the preset's `seed`).
     #[arg(long)]
     pub seed: Option<u64>,
@@ -32,6 +33,10 @@ pub struct TrainArgs {
     /// Continue the run in this directory from its last checkpoint (its config is reused).
     #[arg(long, value_name = "RUN_DIR")]
     pub resume: Option<PathBuf>,
+    /// Where the presets' experts are recorded and reused (default: `$QGAIL_EXPERTS`, else
+    /// the user data directory's `qgail/experts`, e.g. `~/.local/share/qgail/experts`).
+    #[arg(long, value_name = "DIR")]
+    pub experts_dir: Option<PathBuf>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -63,7 +68,7 @@ pub struct EvalArgs {
 pub fn run(args: TrainArgs) -> Result<()> {
     // Config first, then the expert, and only then a new run directory, so a bad config or
     // expert leaves nothing behind.
-    let (cfg, existing) = match &args.resume {
+    let (mut cfg, existing) = match &args.resume {
         Some(dir) => {
             if !args.sets.is_empty() || args.seed.is_some() {
                 bail!("--resume continues a run with its saved config; --set and --seed are not allowed with it");
@@ -78,7 +83,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
             (run.read_config()?, Some(run))
         }
         None => {
-            let mut cfg = GailConfig::load(&args.config.to_string_lossy(), &args.sets)?;
+            let mut cfg = super::presets::load_config(&args.config, &args.sets)?;
             if let Some(seed) = args.seed {
                 cfg.seed = seed;
             }
@@ -90,8 +95,19 @@ pub fn run(args: TrainArgs) -> Result<()> {
             .with_context(|| format!("--out-dir {}", args.out_dir.display()))?;
     }
     let expert = {
+        let dir = args.experts_dir.as_deref();
+        let path = expert_path(&cfg, dir)?;
+        if !args.quiet && !path.is_file() && cfg.expert_checksum.is_empty() {
+            eprintln!(
+                "{}: recording the {} expert (seed {}) into {}",
+                cfg.env,
+                expert_algo(&cfg).name(),
+                cfg.expert_seed,
+                path.display()
+            );
+        }
         let bar = bar(args.quiet, 0, "it", &format!("expert for {}", cfg.env));
-        let e = prepare_expert(&cfg, &mut reporter(&bar))?;
+        let (e, _) = pin_expert(&mut cfg, dir, &mut reporter(&bar))?;
         bar.finish_and_clear();
         e
     };

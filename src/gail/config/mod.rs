@@ -63,8 +63,15 @@ pub struct GailConfig {
     pub algo: Algo,
     /// Base seed (policy/discriminator init, environment resets, sampling).
     pub seed: u64,
-    /// Expert demonstrations (`.npz`); generated with the task's expert if missing.
+    /// Expert demonstrations (`.npz`); generated with the task's expert if missing. The
+    /// presets' value `experts/<env>.npz` names the task's expert in the experts cache
+    /// (`gail::expert::expert_path`); any other value is a path. A run's `config.toml`
+    /// holds the absolute path of the file it used.
     pub expert: String,
+    /// Checksum of the expert file (`fnv1a64:…`), written by `qgail train` into a run's
+    /// `config.toml`; when set, a run refuses an expert file with another checksum. Empty
+    /// in the presets.
+    pub expert_checksum: String,
     /// Number of expert episodes used (0 = all in the file; also how many are recorded when
     /// the file is generated). The paper uses 100.
     pub expert_episodes: usize,
@@ -117,6 +124,7 @@ impl Default for GailConfig {
             algo: Algo::Qgail,
             seed: 0,
             expert: "experts/CartPole-v1.npz".into(),
+            expert_checksum: String::new(),
             expert_episodes: 100,
             expert_algo: ExpertChoice::Auto,
             expert_seed: 0,

@@ -1,0 +1,116 @@
+//! `qgail presets` (list the built-in presets, print one) and how `train --config` picks a
+//! built-in preset or reads a file.
+
+use std::io::Write as _;
+use std::path::Path;
+
+use anyhow::{bail, Result};
+use clap::builder::PossibleValuesParser;
+use clap::{Args, Subcommand};
+
+use crate::gail::config::{ConfigError, GailConfig};
+use crate::gail::expert::experts_dir;
+use crate::presets::{find, names, PRESETS};
+
+/// List the built-in presets of `qgail train`, or print one.
+#[derive(Debug, Args)]
+pub struct PresetsArgs {
+    #[command(subcommand)]
+    pub cmd: Option<PresetsCmd>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum PresetsCmd {
+    /// Print a preset's TOML, header included (save it, edit it, train it with
+    /// `qgail train --config FILE`: unchanged, it trains exactly as `--config NAME`).
+    Show {
+        /// Preset name, as `qgail presets` lists it.
+        #[arg(value_parser = PossibleValuesParser::new(names()))]
+        name: String,
+    },
+}
+
+pub fn run(args: PresetsArgs) -> Result<()> {
+    match args.cmd {
+        None => write_stdout(&listing()),
+        Some(PresetsCmd::Show { name }) => match find(&name) {
+            Some(p) => write_stdout(p.text),
+            None => bail!("no preset `{name}` (presets: {})", names().join(", ")),
+        },
+    }
+}
+
+/// One line per preset (name, task, algorithm, its `# summary:` line), then where their
+/// experts are cached.
+fn listing() -> String {
+    let mut out = format!("{:<24} {:<17} {:<6} summary\n", "preset", "task", "algo");
+    for p in PRESETS {
+        let default = if p.name == crate::presets::DEFAULT {
+            " *"
+        } else {
+            ""
+        };
+        out.push_str(&format!(
+            "{:<24} {:<17} {:<6} {}\n",
+            format!("{}{default}", p.name),
+            p.key("env").unwrap_or_default(),
+            p.key("algo").unwrap_or_default(),
+            p.summary()
+        ));
+    }
+    out.push_str(&format!(
+        "\n* the default of `qgail train`. `qgail train --config NAME` runs a preset, \
+         `qgail presets show NAME` prints it.\n"
+    ));
+    let cache = match experts_dir(None) {
+        Ok(dir) => dir.display().to_string(),
+        Err(e) => format!("unknown ({e})"),
+    };
+    out.push_str(&format!(
+        "Experts are recorded once into {cache} and reused (--experts-dir DIR or QGAIL_EXPERTS=DIR to change).\n"
+    ));
+    out
+}
+
+/// The config `train --config SPEC` names, with `sets` applied: the built-in preset of that
+/// name when SPEC has no `/` and no `.toml` extension and is a preset's name, else the file
+/// SPEC.
+pub fn load_config(spec: &str, sets: &[String]) -> Result<GailConfig> {
+    let as_name = !spec.contains(['/', '\\']) && !spec.ends_with(".toml");
+    if as_name {
+        if let Some(p) = find(spec) {
+            return Ok(GailConfig::from_toml_str(
+                p.text,
+                &format!("preset {spec}"),
+                sets,
+            )?);
+        }
+        if !Path::new(spec).is_file() {
+            bail!(
+                "--config {spec}: no preset of that name (presets: {}) and no such file",
+                names().join(", ")
+            );
+        }
+    }
+    match GailConfig::load(spec, sets) {
+        Err(ConfigError::Read { path, reason }) => {
+            let stem = Path::new(spec).file_stem().and_then(|s| s.to_str());
+            match stem.and_then(find) {
+                Some(p) => bail!(
+                    "cannot read config {path}: {reason} (the built-in preset is `--config {}`)",
+                    p.name
+                ),
+                None => bail!("cannot read config {path}: {reason}"),
+            }
+        }
+        other => Ok(other?),
+    }
+}
+
+/// Write `text` to standard output; a closed pipe (`qgail presets | head`) is not an error.
+pub(super) fn write_stdout(text: &str) -> Result<()> {
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => Ok(other?),
+    }
+}
