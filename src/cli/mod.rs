@@ -4,9 +4,11 @@
 pub mod circuit;
 pub mod completions;
 pub mod env;
+pub mod eval;
 pub mod expert;
 pub mod presets;
 mod progress;
+pub mod reproduce;
 pub mod sensor;
 pub mod train;
 
@@ -39,7 +41,11 @@ pub enum Command {
     /// or print one with `presets show NAME`.
     Presets(presets::PresetsArgs),
     /// Evaluate a trained run's checkpoint.
-    Eval(train::EvalArgs),
+    Eval(eval::EvalArgs),
+    /// Reproduce the paper's figures 3–5 and its claims (results.md) under a fixed protocol.
+    Reproduce(reproduce::ReproduceArgs),
+    /// Print figure 5's table: policy parameters of QGAIL and GAIL per task.
+    Params(reproduce::ParamsArgs),
     /// Benchmarks: simulator and environment throughput.
     #[command(subcommand)]
     Bench(BenchCmd),
@@ -64,7 +70,12 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Expert(args) => expert::run(args),
         Command::Train(args) => train::run(args),
         Command::Presets(args) => presets::run(args),
-        Command::Eval(args) => train::eval(args),
+        Command::Eval(args) => eval::eval(args),
+        Command::Reproduce(args) => {
+            let command = std::env::args().collect::<Vec<_>>().join(" ");
+            reproduce::run(args, command)
+        }
+        Command::Params(args) => reproduce::params(args),
         Command::Bench(BenchCmd::Circuit(args)) => circuit::bench(args),
         Command::Bench(BenchCmd::Env(args)) => env::bench(args),
         Command::Completions(args) => completions::run(args, Cli::command()),
