@@ -279,4 +279,21 @@ fn train_in_an_empty_directory_records_the_expert_once_and_reuses_it() {
     assert!(o.status.success(), "{}", stderr(&o));
     let (_, rows) = read_metrics(&RunDir::open(&first).unwrap()).unwrap();
     assert_eq!(rows.len(), 3);
+
+    // 5. `--run-dir` (what `qgail reproduce` runs): its config, expert pinned, equals the
+    //    second time's, so the finished run is reported and left alone.
+    let fixed = s.work.path().join("fixed");
+    let fixed_run = || {
+        let mut c = s.cmd(&["train", "--quiet", "--run-dir", fixed.to_str().unwrap()]);
+        for set in SHORT {
+            c.args(["--set", set]);
+        }
+        c.output().unwrap()
+    };
+    let o = fixed_run();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(config_key(&fixed, "expert_checksum"), checksum);
+    let o = fixed_run();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("finished before"), "{}", stdout(&o));
 }

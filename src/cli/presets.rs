@@ -58,10 +58,10 @@ fn listing() -> String {
             p.summary()
         ));
     }
-    out.push_str(&format!(
+    out.push_str(
         "\n* the default of `qgail train`. `qgail train --config NAME` runs a preset, \
-         `qgail presets show NAME` prints it.\n"
-    ));
+         `qgail presets show NAME` prints it.\n",
+    );
     let cache = match experts_dir(None) {
         Ok(dir) => dir.display().to_string(),
         Err(e) => format!("unknown ({e})"),
