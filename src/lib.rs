@@ -17,6 +17,7 @@
 //! - [`device`]: a trained quantum policy exported, evaluated under noise, robustness study.
 //! - [`tasks`]: the one registry of environments (classic control and the sensor).
 //! - [`overrides`]: config files and `--set` overrides for every command.
+//! - [`presets`]: the presets of `qgail train` (`configs/*.toml`), compiled in.
 //! - [`cli`]: the `qgail` command line (parses, calls the library, prints; nothing imports it).
 
 pub mod cli;
@@ -28,6 +29,7 @@ pub mod nn;
 pub mod noise;
 pub mod overrides;
 pub mod policy;
+pub mod presets;
 pub mod quantum;
 pub mod reproduce;
 pub mod rl;

@@ -2,7 +2,8 @@
 //! four sensor runs and draws the figure, a second invocation reuses every run, `--collect`
 //! from another folder draws the same figure, and `results.md` from those runs fills the
 //! sensor rows with numbers and says "no data" (never a number or NaN) where runs are missing.
-//! Runs in a temporary directory, so the GRAPE experts are recorded there, not in the repo.
+//! Runs in a temporary directory with its own expert cache (`QGAIL_EXPERTS`), where the GRAPE
+//! experts are recorded.
 
 use std::path::Path;
 use std::process::Output;
@@ -24,6 +25,7 @@ fn reproduce(cwd: &Path, args: &[&str]) -> Output {
         ])
         .args(["--configs", configs.to_str().unwrap()])
         .env("RAYON_NUM_THREADS", "1")
+        .env("QGAIL_EXPERTS", cwd.join("experts"))
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -2,16 +2,18 @@
 //! documented argument struct; this file only dispatches.
 
 pub mod circuit;
+pub mod completions;
 pub mod env;
 pub mod eval;
 pub mod expert;
 pub mod policy;
+pub mod presets;
 mod progress;
 pub mod reproduce;
 pub mod sensor;
 pub mod train;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
 /// qgail: quantum generative adversarial imitation learning.
 #[derive(Debug, Parser)]
@@ -36,6 +38,9 @@ pub enum Command {
     Expert(expert::ExpertArgs),
     /// Train QGAIL or classical GAIL from a preset.
     Train(train::TrainArgs),
+    /// List the built-in presets (task, algorithm, the paper's and the measured result),
+    /// or print one with `presets show NAME`.
+    Presets(presets::PresetsArgs),
     /// Evaluate a trained run's checkpoint.
     Eval(eval::EvalArgs),
     /// A trained quantum policy exported as OpenQASM 2.0.
@@ -50,6 +55,8 @@ pub enum Command {
     /// Benchmarks: simulator and environment throughput.
     #[command(subcommand)]
     Bench(BenchCmd),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
+    Completions(completions::CompletionsArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -68,6 +75,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sensor(cmd) => sensor::run(cmd),
         Command::Expert(args) => expert::run(args),
         Command::Train(args) => train::run(args),
+        Command::Presets(args) => presets::run(args),
         Command::Eval(args) => eval::eval(args),
         Command::Policy(cmd) => policy::run(cmd),
         Command::NoiseStudy(args) => policy::noise_study(args),
@@ -78,5 +86,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Params(args) => reproduce::params(args),
         Command::Bench(BenchCmd::Circuit(args)) => circuit::bench(args),
         Command::Bench(BenchCmd::Env(args)) => env::bench(args),
+        Command::Completions(args) => completions::run(args, Cli::command()),
     }
 }

@@ -7,16 +7,18 @@ use clap::Args;
 
 use super::progress::{bar, reporter};
 use crate::gail::config::GailConfig;
+use crate::gail::expert::{expert_algo, expert_path};
 use crate::gail::run::train;
 use crate::gail::run_dir::RunDir;
-use crate::gail::trained::prepare_expert;
+use crate::gail::trained::pin_expert;
 
 /// Train QGAIL or classical GAIL.
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// Preset TOML (see `configs/`; every key is documented in `src/gail/config.rs`).
-    #[arg(long, default_value = "configs/cartpole_qgail.toml")]
-    pub config: PathBuf,
+    /// A built-in preset's name (`qgail presets` lists them) or a TOML file (a path with a
+    /// `/` or the `.toml` extension; every key is documented in `src/gail/config/`).
+    #[arg(long, value_name = "NAME|FILE", default_value = crate::presets::DEFAULT)]
+    pub config: String,
     /// Seed (overrides the preset's `seed`).
     #[arg(long)]
     pub seed: Option<u64>,
@@ -34,6 +36,10 @@ pub struct TrainArgs {
     /// resumed, an empty or missing directory starts the run (`qgail reproduce` uses this).
     #[arg(long, value_name = "DIR", conflicts_with = "resume")]
     pub run_dir: Option<PathBuf>,
+    /// Where the presets' experts are recorded and reused (default: `$QGAIL_EXPERTS`, else
+    /// the user data directory's `qgail/experts`, e.g. `~/.local/share/qgail/experts`).
+    #[arg(long, value_name = "DIR")]
+    pub experts_dir: Option<PathBuf>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -41,8 +47,9 @@ pub struct TrainArgs {
 
 pub fn run(args: TrainArgs) -> Result<()> {
     // Config first, then the expert, and only then a new run directory, so a bad config or
-    // expert leaves nothing behind.
-    let (cfg, existing) = match &args.resume {
+    // expert leaves nothing behind. The expert comes before `--run-dir`'s comparison of
+    // configs, as a run's config names its expert file and checksum.
+    let (mut cfg, mut existing) = match &args.resume {
         Some(dir) => {
             if !args.sets.is_empty() || args.seed.is_some() {
                 bail!("--resume continues a run with its saved config; --set and --seed are not allowed with it");
@@ -59,33 +66,43 @@ pub fn run(args: TrainArgs) -> Result<()> {
             (run.read_config()?, Some(run))
         }
         None => {
-            let mut cfg = GailConfig::load(&args.config.to_string_lossy(), &args.sets)?;
+            let mut cfg = super::presets::load_config(&args.config, &args.sets)?;
             if let Some(seed) = args.seed {
                 cfg.seed = seed;
             }
-            match &args.run_dir {
-                Some(dir) => match fixed_run_dir(dir, &cfg)? {
-                    FixedRun::Finished(summary) => {
-                        println!("{}: finished before ({summary})", dir.display());
-                        return Ok(());
-                    }
-                    FixedRun::Resume(run) => (cfg, Some(run)),
-                    FixedRun::Fresh(run) => (cfg, Some(run)),
-                },
-                None => (cfg, None),
-            }
+            (cfg, None)
         }
     };
-    if existing.is_none() {
+    if existing.is_none() && args.run_dir.is_none() {
         crate::rl::experts::check_output(&args.out_dir.join("probe"))
             .with_context(|| format!("--out-dir {}", args.out_dir.display()))?;
     }
     let expert = {
+        let dir = args.experts_dir.as_deref();
+        let path = expert_path(&cfg, dir)?;
+        if !args.quiet && !path.is_file() && cfg.expert_checksum.is_empty() {
+            eprintln!(
+                "{}: recording the {} expert (seed {}) into {}",
+                cfg.env,
+                expert_algo(&cfg).name(),
+                cfg.expert_seed,
+                path.display()
+            );
+        }
         let bar = bar(args.quiet, 0, "it", &format!("expert for {}", cfg.env));
-        let e = prepare_expert(&cfg, &mut reporter(&bar))?;
+        let (e, _) = pin_expert(&mut cfg, dir, &mut reporter(&bar))?;
         bar.finish_and_clear();
         e
     };
+    if let (None, Some(dir)) = (&existing, &args.run_dir) {
+        existing = match fixed_run_dir(dir, &cfg)? {
+            FixedRun::Finished(summary) => {
+                println!("{}: finished before ({summary})", dir.display());
+                return Ok(());
+            }
+            FixedRun::Resume(run) | FixedRun::Fresh(run) => Some(run),
+        };
+    }
     let resume = existing.as_ref().is_some_and(RunDir::has_checkpoint);
     let run = match existing {
         Some(run) => run,

@@ -11,9 +11,10 @@ use crate::gail::config::GailConfig;
 use crate::rl::demos::Demonstrations;
 
 /// The expert's level: its demonstrations' mean return (the final QFI for the sensor), if
-/// the file is there.
+/// the file is there (a preset's expert is the one in the default experts cache).
 pub fn expert_level(cfg: &GailConfig) -> Option<f64> {
-    let d = Demonstrations::load(Path::new(&cfg.expert)).ok()?;
+    let path = crate::gail::expert::expert_path(cfg, None).ok()?;
+    let d = Demonstrations::load(&path).ok()?;
     if cfg.is_sensor() {
         let q = d.qfi.as_ref()?;
         let mut k = 0;
