@@ -7,7 +7,18 @@ use clap::Args;
 
 use super::progress::{bar, reporter};
 use crate::reproduce::plan::{Figure, PlanOptions};
+use crate::reproduce::slurm::script::{parse_partition, parse_time};
+use crate::reproduce::slurm::{SlurmExecutor, SlurmOptions};
 use crate::reproduce::{plan_lines, run as run_study, Options};
+
+/// Where the training jobs run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExecutorKind {
+    /// A pool of `--jobs` processes on this machine.
+    Local,
+    /// One Slurm job array, submitted with `sbatch` and followed with `squeue`.
+    Slurm,
+}
 
 #[derive(Debug, Args)]
 pub struct ReproduceArgs {
@@ -40,6 +51,50 @@ pub struct ReproduceArgs {
     /// Give every job this many iterations (a smoke test of the pipeline).
     #[arg(long, hide = true)]
     pub iterations: Option<usize>,
+    /// Where the jobs run: here (`local`) or as a Slurm job array (`slurm`; the study's
+    /// folder must be on a file system the nodes share).
+    #[arg(long, value_enum, default_value_t = ExecutorKind::Local)]
+    pub executor: ExecutorKind,
+    /// Slurm: the partition(s) of the array.
+    #[arg(long, value_parser = parse_partition)]
+    pub partition: Option<String>,
+    /// Slurm: the time limit of each array task.
+    #[arg(long, value_name = "HH:MM:SS", value_parser = parse_time)]
+    pub time: Option<String>,
+    /// Slurm: CPUs of each array task (also its RAYON_NUM_THREADS unless that is set).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub cpus_per_task: Option<u32>,
+    /// Slurm: at most K array tasks at once (`--array=0-N%K`).
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..))]
+    pub array_parallelism: Option<u32>,
+    /// Slurm: write the array script and its task table and print the sbatch line, submit
+    /// nothing.
+    #[arg(long)]
+    pub dry_run: bool,
+}
+
+/// The Slurm options of `args`, or an error naming a Slurm flag given without
+/// `--executor slurm`.
+fn slurm_options(args: &ReproduceArgs) -> Result<Option<SlurmOptions>> {
+    if args.executor == ExecutorKind::Local {
+        let given = [
+            ("--partition", args.partition.is_some()),
+            ("--time", args.time.is_some()),
+            ("--cpus-per-task", args.cpus_per_task.is_some()),
+            ("--array-parallelism", args.array_parallelism.is_some()),
+            ("--dry-run", args.dry_run),
+        ];
+        if let Some((flag, _)) = given.iter().find(|(_, g)| *g) {
+            bail!("{flag} needs --executor slurm");
+        }
+        return Ok(None);
+    }
+    Ok(Some(SlurmOptions {
+        partition: args.partition.clone(),
+        time: args.time.clone(),
+        cpus_per_task: args.cpus_per_task.unwrap_or(1),
+        array_parallelism: args.array_parallelism,
+    }))
 }
 
 /// `100..109` or `100,101,105`.
@@ -71,6 +126,7 @@ pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
     if args.jobs == 0 || args.jobs > 256 {
         bail!("--jobs must be in 1..=256, got {}", args.jobs);
     }
+    let slurm = slurm_options(&args)?;
     let mut seeds = args.seeds.clone();
     if args.quick && !command.contains("--seeds") {
         seeds.truncate(2);
@@ -85,6 +141,7 @@ pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
         },
         out: args.out.clone(),
         jobs: args.jobs,
+        slurm: slurm.clone(),
         collect: args.collect.clone(),
         exe: std::env::current_exe()?,
         command,
@@ -104,6 +161,9 @@ pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
         );
         return Ok(());
     }
+    if args.dry_run {
+        return dry_run(&opts, slurm.unwrap_or_default());
+    }
     let bar = bar(false, 0, "jobs", "reproduce");
     let r = run_study(&opts, &mut reporter(&bar))?;
     bar.finish_and_clear();
@@ -118,6 +178,32 @@ pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
     for p in &r.written {
         println!("  {}", p.display());
     }
+    Ok(())
+}
+
+/// `--executor slurm --dry-run`: write the array, print how to submit it.
+fn dry_run(opts: &Options, slurm: SlurmOptions) -> Result<()> {
+    let (jobs, _) = plan_lines(opts)?;
+    let exec = SlurmExecutor {
+        exe: opts.exe.clone(),
+        configs: opts.plan.configs.clone(),
+        out: opts.out.clone(),
+        opts: slurm,
+        poll: std::time::Duration::from_secs(1),
+    };
+    let prep = exec.prepare(&jobs)?;
+    let Some(files) = &prep.files else {
+        println!("all {} jobs are finished; nothing to submit", jobs.len());
+        return Ok(());
+    };
+    println!(
+        "{} array tasks ({} jobs finished before): {} with its task table {}",
+        prep.tasks.len(),
+        prep.reused.len(),
+        files.script.display(),
+        files.table.display()
+    );
+    println!("submit with: {}", prep.submit);
     Ok(())
 }
 
@@ -150,5 +236,25 @@ mod tests {
         assert_eq!(parse_seeds("0,4").unwrap(), vec![0, 4]);
         assert!(parse_seeds("5..1").unwrap_err().contains("upwards"));
         assert!(parse_seeds("x").unwrap_err().contains("--seeds `x`"));
+    }
+
+    #[test]
+    fn slurm_flags_need_the_slurm_executor() {
+        use clap::Parser;
+        #[derive(Parser)]
+        struct Cli {
+            #[command(flatten)]
+            args: ReproduceArgs,
+        }
+        let parse = |a: &[&str]| Cli::try_parse_from([&["x", "fig4"], a].concat()).map(|c| c.args);
+        let local = parse(&["--time", "01:00:00"]).unwrap();
+        let err = slurm_options(&local).unwrap_err().to_string();
+        assert_eq!(err, "--time needs --executor slurm");
+        let s = parse(&["--executor", "slurm", "--array-parallelism", "3"]).unwrap();
+        let o = slurm_options(&s).unwrap().unwrap();
+        assert_eq!((o.cpus_per_task, o.array_parallelism), (1, Some(3)));
+        assert!(parse(&["--executor", "slurm", "--cpus-per-task", "0"]).is_err());
+        assert!(parse(&["--executor", "slurm", "--time", "1h"]).is_err());
+        assert!(slurm_options(&parse(&[]).unwrap()).unwrap().is_none());
     }
 }

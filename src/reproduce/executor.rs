@@ -2,6 +2,7 @@
 //! line of the plan. A job whose run directory holds a finished summary is not started
 //! again; an interrupted one resumes from its checkpoint (`train --run-dir`), so the study
 //! can be killed and re-run at any time. Each child's output goes to `logs/<id>.log`.
+//! [`finished`] and [`Outcome`] are shared with the Slurm executor (`super::slurm`).
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -40,7 +41,8 @@ pub fn finished(out: &Path, job: &Job) -> bool {
     run.file(SUMMARY).is_file() && run.read_summary().is_ok()
 }
 
-fn last_line(log: &Path) -> String {
+/// The last non-empty line of a job's log (why it failed).
+pub fn last_line(log: &Path) -> String {
     std::fs::read_to_string(log)
         .unwrap_or_default()
         .lines()

@@ -3,7 +3,8 @@
 //! that choose nothing, statistics over seeds with confidence intervals.
 //!
 //! A study is a [`plan`] of independent `qgail train` jobs, run by the local [`executor`]
-//! (a pool of processes; finished jobs are reused and interrupted ones resumed), read back
+//! (a pool of processes; finished jobs are reused and interrupted ones resumed) or as a
+//! [`slurm`] job array on a cluster (the same reuse and resume), read back
 //! by [`collect`] from wherever the runs were made, and drawn by [`figures`] and [`claims`].
 
 pub mod charts;
@@ -13,6 +14,7 @@ pub mod executor;
 pub mod figures;
 pub mod plan;
 pub mod references;
+pub mod slurm;
 pub mod stats;
 
 use std::path::PathBuf;
@@ -33,6 +35,8 @@ pub struct Options {
     pub out: PathBuf,
     /// Processes at once.
     pub jobs: usize,
+    /// Submit the jobs as a Slurm job array instead of running them here.
+    pub slurm: Option<slurm::SlurmOptions>,
     /// Draw from these folders' runs instead of training.
     pub collect: Vec<PathBuf>,
     /// The `qgail` binary for the jobs.
@@ -72,13 +76,24 @@ pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<R
     let (jobs, _) = plan_lines(opts)?;
     let mut report = Report::default();
     let roots = if opts.collect.is_empty() {
-        let exec = LocalExecutor {
-            exe: opts.exe.clone(),
-            configs: opts.plan.configs.clone(),
-            out: opts.out.clone(),
-            jobs: opts.jobs,
+        let outcomes = match &opts.slurm {
+            Some(s) => slurm::SlurmExecutor {
+                exe: opts.exe.clone(),
+                configs: opts.plan.configs.clone(),
+                out: opts.out.clone(),
+                opts: s.clone(),
+                poll: std::time::Duration::from_secs(1),
+            }
+            .run(&jobs, progress)?,
+            None => LocalExecutor {
+                exe: opts.exe.clone(),
+                configs: opts.plan.configs.clone(),
+                out: opts.out.clone(),
+                jobs: opts.jobs,
+            }
+            .run(&jobs, progress)?,
         };
-        for (job, outcome) in exec.run(&jobs, progress)? {
+        for (job, outcome) in outcomes {
             match outcome {
                 Outcome::Reused => report.reused += 1,
                 Outcome::Trained(s) => {
