@@ -33,8 +33,7 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// `qgail reproduce fig4 --quick …` into `out`, from the repository root (where the presets'
-/// expert paths resolve), with `extra` flags.
+/// `qgail reproduce fig4 --quick …` into `out`, from the repository root, with `extra` flags.
 fn reproduce(out: &Path, extra: &[&str]) -> Command {
     let mut c = Command::new(EXE);
     c.current_dir(root())
@@ -52,7 +51,10 @@ fn reproduce(out: &Path, extra: &[&str]) -> Command {
         .arg("--configs")
         .arg(root().join("configs"))
         .args(extra)
-        .env("RAYON_NUM_THREADS", "1");
+        .env("RAYON_NUM_THREADS", "1")
+        // The sensor experts (GRAPE) are recorded once into the build folder, not the user's
+        // cache; sbatch exports the environment to the array tasks.
+        .env("QGAIL_EXPERTS", root().join("target").join("test-experts"));
     c
 }
 
