@@ -216,10 +216,14 @@ fn a_non_finite_advantage_stops_the_update_before_any_step() -> anyhow::Result<(
         &mut qgail::rng::rng(0),
     )
     .unwrap_err();
-    assert_eq!(e.to_string(), "non-finite policy loss");
+    // A NaN advantage comes from the critic's estimates: named as such, before any step.
+    assert_eq!(
+        e.to_string(),
+        "non-finite value estimate (advantages from the critic)"
+    );
     assert_eq!(policy.logits.as_tensor().to_vec1::<f32>()?, [0.0, 0.0]);
     let e = e.at_iteration(7, "lower the learning rate");
-    assert_eq!(e.to_string(), "training diverged at iteration 7: non-finite policy loss; likely causes: lower the learning rate");
+    assert_eq!(e.to_string(), "training diverged at iteration 7: non-finite value estimate (advantages from the critic); likely causes: lower the learning rate");
     Ok(())
 }
 
