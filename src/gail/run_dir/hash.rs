@@ -28,9 +28,24 @@ pub const UNHASHED_KEYS: &[&str] = &[
 /// Hash of everything in `cfg` a checkpoint depends on (all keys but [`UNHASHED_KEYS`]),
 /// as `fnv1a64:` and 16 hex digits.
 pub fn config_hash(cfg: &GailConfig) -> Result<String> {
+    hash_without(cfg, UNHASHED_KEYS)
+}
+
+/// The hash checkpoints recorded before experts were pinned: `expert` (then always the
+/// preset's relative path) was part of it. Accepted on load so that earlier runs still open.
+pub fn legacy_config_hash(cfg: &GailConfig) -> Result<String> {
+    let keys: Vec<&str> = UNHASHED_KEYS
+        .iter()
+        .copied()
+        .filter(|k| *k != "expert")
+        .collect();
+    hash_without(cfg, &keys)
+}
+
+fn hash_without(cfg: &GailConfig, keys: &[&str]) -> Result<String> {
     let mut table: toml::Table = toml::from_str(&cfg.to_toml_string())
         .context("the resolved config does not read back as TOML")?;
-    for k in UNHASHED_KEYS {
+    for k in keys {
         table.remove(*k);
     }
     let mut lines = Vec::new();

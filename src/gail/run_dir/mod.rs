@@ -254,8 +254,9 @@ impl RunDir {
         let ckpt = load_checkpoint(&p, &Device::Cpu)?;
         match ckpt.metadata.get(CONFIG_HASH_KEY) {
             Some(saved) => {
-                let now = config_hash(&self.read_config()?)?;
-                if *saved != now {
+                let cfg = self.read_config()?;
+                let now = config_hash(&cfg)?;
+                if *saved != now && *saved != hash::legacy_config_hash(&cfg)? {
                     bail!(
                         "{} belongs to another config ({saved}; {} hashes to {now}): {CONFIG} \
                          was changed in a key other than {}, or the checkpoint was copied \
