@@ -96,4 +96,19 @@ mod tests {
         assert_ne!(config_hash(&seed)?, h);
         Ok(())
     }
+
+    #[test]
+    fn the_pinned_expert_is_outside_the_hash_and_inside_the_legacy_one() -> Result<()> {
+        let base = GailConfig::default();
+        let mut pinned = base.clone();
+        pinned.expert = "/home/u/.local/share/qgail/experts/CartPole-v1__ppo__0.npz".into();
+        pinned.expert_checksum = "fnv1a64:0123456789abcdef".into();
+        assert_eq!(config_hash(&pinned)?, config_hash(&base)?);
+        // The legacy hash (written before pinning) still tells experts apart, never checksums.
+        assert_ne!(legacy_config_hash(&pinned)?, legacy_config_hash(&base)?);
+        let mut summed = base.clone();
+        summed.expert_checksum = pinned.expert_checksum.clone();
+        assert_eq!(legacy_config_hash(&summed)?, legacy_config_hash(&base)?);
+        Ok(())
+    }
 }
