@@ -78,24 +78,22 @@ fn divergence_names_iteration_loss_and_key_and_the_last_good_checkpoint_trains_o
     }
 }
 
+/// `qgail train --quiet --config PRESET --out-dir OUT --set S...`.
+fn train(preset: &str, out: &std::path::Path, sets: &[&str]) -> std::process::Output {
+    let out = out.to_str().unwrap();
+    let mut args = vec!["train", "--quiet", "--config", preset, "--out-dir", out];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    qgail_env(&args, &[])
+}
+
 #[test]
 fn a_huge_learning_rate_is_refused_before_training_for_gail_and_qgail() {
     let dir = tempfile::tempdir().unwrap();
     for preset in ["configs/cartpole_gail.toml", "configs/cartpole_qgail.toml"] {
         for set in ["disc.lr=1e30", "value.lr=1e30"] {
-            let o = qgail_env(
-                &[
-                    "train",
-                    "--quiet",
-                    "--config",
-                    preset,
-                    "--out-dir",
-                    dir.path().to_str().unwrap(),
-                    "--set",
-                    set,
-                ],
-                &[],
-            );
+            let o = train(preset, dir.path(), &[set]);
             let key = set.split('=').next().unwrap();
             one_line_error(
                 &o,
@@ -130,20 +128,11 @@ fn an_expert_outlier_is_refused_naming_the_array_and_row() {
     let path = dir.path().join("outlier.npz");
     d.save(&path).unwrap();
     for preset in ["configs/cartpole_gail.toml", "configs/cartpole_qgail.toml"] {
-        let o = qgail_env(
-            &[
-                "train",
-                "--quiet",
-                "--config",
-                preset,
-                "--out-dir",
-                dir.path().join("runs").to_str().unwrap(),
-                "--set",
-                &format!("expert={}", path.display()),
-                "--set",
-                "expert_episodes=0",
-            ],
-            &[],
+        let expert = format!("expert={}", path.display());
+        let o = train(
+            preset,
+            &dir.path().join("runs"),
+            &[&expert, "expert_episodes=0"],
         );
         one_line_error(
             &o,
