@@ -228,19 +228,22 @@ pub fn jobs(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Job>> {
 }
 
 /// Seconds per iteration of each preset at one thread on the 2-core machine this project
-/// is developed on, measured from `metrics.csv` wall times of full runs (`qgail reproduce
-/// claims --seeds 0..4`); a variant's own layers and widths are not modelled.
+/// is developed on: the fastest of the five tuning-seed runs of `scripts/presets-seeds.sh`
+/// (`wall_seconds / iterations` in their `summary.json`, commit 2dbb733, other jobs sharing
+/// the machine). Those runs predate the simulator speed-up of the `sim` merge, which makes a
+/// sensor QGAIL iteration about 3× faster, so the sensor QGAIL figures overestimate; a
+/// variant's own layers and widths are not modelled.
 const SECONDS_PER_ITERATION: [(&str, f64); 10] = [
-    ("cartpole_qgail", 0.15),
-    ("cartpole_gail", 0.10),
-    ("mountaincar_qgail", 0.8),
-    ("mountaincar_gail", 0.6),
-    ("acrobot_qgail", 1.0),
-    ("acrobot_gail", 0.6),
-    ("sensor_dephasing_qgail", 0.4),
-    ("sensor_dephasing_gail", 0.3),
-    ("sensor_emission_qgail", 0.4),
-    ("sensor_emission_gail", 0.3),
+    ("cartpole_qgail", 0.11),
+    ("cartpole_gail", 0.23),
+    ("mountaincar_qgail", 0.37),
+    ("mountaincar_gail", 0.31),
+    ("acrobot_qgail", 0.34),
+    ("acrobot_gail", 0.61),
+    ("sensor_dephasing_qgail", 0.68),
+    ("sensor_dephasing_gail", 0.14),
+    ("sensor_emission_qgail", 0.50),
+    ("sensor_emission_gail", 0.13),
 ];
 
 /// The estimated CPU seconds of `jobs` (each job's iterations × its preset's cost).
