@@ -2,6 +2,8 @@
 //! iterations, resume of an interrupted run, and one-line errors for a bad key, a type
 //! mismatch and an expert file recorded on the wrong environment.
 
+mod smoke_common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -86,20 +88,13 @@ fn random_demos(env_id: &str, episodes: usize, max_len: usize, path: &Path) {
 }
 
 /// Settings that make any preset run two tiny iterations.
-const SMOKE: &[&str] = &[
-    "iterations=2",
-    "num_envs=2",
-    "steps_per_iter=64",
-    "eval_every=1",
-    "eval_episodes=1",
-    "final_eval_episodes=2",
-    "checkpoint_every=1",
-    "expert_episodes=0",
-    "ppo.epochs=1",
-    "ppo.minibatch_size=32",
-    "disc.batch_size=32",
-    "disc.updates_per_iter=1",
-];
+/// [`smoke_common::TINY`] plus the expert episodes this file's tests use.
+fn smoke() -> impl Iterator<Item = &'static str> {
+    smoke_common::TINY
+        .iter()
+        .copied()
+        .chain(std::iter::once("expert_episodes=0"))
+}
 
 fn train(config: &str, expert: &Path, out: &Path, extra: &[&str]) -> Output {
     let mut args: Vec<String> = vec![
@@ -110,8 +105,11 @@ fn train(config: &str, expert: &Path, out: &Path, extra: &[&str]) -> Output {
     ];
     args.extend(["--out-dir".into(), out.to_string_lossy().to_string()]);
     args.extend(["--set".into(), format!("expert={}", expert.display())]);
-    for s in SMOKE.iter().chain(extra) {
-        args.extend(["--set".into(), s.to_string()]);
+    for s in smoke()
+        .map(str::to_string)
+        .chain(extra.iter().map(|s| s.to_string()))
+    {
+        args.extend(["--set".into(), s]);
     }
     let refs: Vec<&str> = args.iter().map(String::as_str).collect();
     qgail(&refs)

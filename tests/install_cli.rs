@@ -5,6 +5,8 @@
 //! written out with `show` trains exactly as the built-in one, and a resumed run refuses an
 //! expert whose checksum changed.
 
+mod smoke_common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -12,20 +14,13 @@ use qgail::gail::run_dir::{read_metrics, RunDir};
 
 /// Settings that make the CartPole preset train two tiny iterations (the expert is real:
 /// the preset's PPO, recorded into the cache on first use).
-const SHORT: &[&str] = &[
-    "iterations=2",
-    "num_envs=2",
-    "steps_per_iter=64",
-    "eval_every=1",
-    "eval_episodes=1",
-    "final_eval_episodes=2",
-    "checkpoint_every=1",
-    "expert_episodes=5",
-    "ppo.epochs=1",
-    "ppo.minibatch_size=32",
-    "disc.batch_size=32",
-    "disc.updates_per_iter=1",
-];
+/// [`smoke_common::TINY`] plus the expert episodes this file's tests use.
+fn short() -> impl Iterator<Item = &'static str> {
+    smoke_common::TINY
+        .iter()
+        .copied()
+        .chain(std::iter::once("expert_episodes=5"))
+}
 
 /// An empty working directory and a separate HOME.
 struct Sandbox {
@@ -60,7 +55,7 @@ impl Sandbox {
     /// `qgail train ARGS --set SHORT… --out-dir OUT`, which must succeed; its run directory.
     fn train(&self, cmd: Command, out: &str) -> (PathBuf, String) {
         let mut cmd = cmd;
-        for s in SHORT {
+        for s in short() {
             cmd.args(["--set", s]);
         }
         let o = cmd.args(["--out-dir", out]).output().unwrap();
@@ -285,7 +280,7 @@ fn train_in_an_empty_directory_records_the_expert_once_and_reuses_it() {
     let fixed = s.work.path().join("fixed");
     let fixed_run = || {
         let mut c = s.cmd(&["train", "--quiet", "--run-dir", fixed.to_str().unwrap()]);
-        for set in SHORT {
+        for set in short() {
             c.args(["--set", set]);
         }
         c.output().unwrap()
