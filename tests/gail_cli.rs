@@ -295,6 +295,32 @@ fn bad_config_and_wrong_expert_give_one_clear_line() {
         e.contains("config key `ppo.epochs`: expected an integer, got the string \"ten\""),
         "{e}"
     );
+    // Model selection chooses among the periodic evaluations, on the expert data only.
+    let o = qgail(&[
+        "train",
+        "--quiet",
+        "--out-dir",
+        out,
+        "--set",
+        "select=expert-nll",
+        "--set",
+        "eval_every=0",
+    ]);
+    let e = one_error_line(&o);
+    assert!(
+        e.contains("config key `select`") && e.contains("eval_every"),
+        "{e}"
+    );
+    let o = qgail(&[
+        "train",
+        "--quiet",
+        "--out-dir",
+        out,
+        "--set",
+        "select=best-return",
+    ]);
+    let e = one_error_line(&o);
+    assert!(e.contains("`select`"), "{e}");
     let bad = dir.path().join("bad.toml");
     std::fs::write(&bad, "env = \"CartPole-v1\"\n[disc]\nlr = \"fast\"\n").unwrap();
     let o = qgail(&[

@@ -1,7 +1,7 @@
 //! Issue 11, finding 5: a run killed with SIGKILL at any point and started again with the same
 //! command (`train --run-dir`, which resumes an interrupted run) writes the same `metrics.csv`
 //! as the run that was never interrupted, wall-time columns aside, and the same final
-//! evaluation. (A second process on a live directory: tests/guard_lock_cli.rs.)
+//! evaluation, and the same selected policy (`select = "expert-nll"`). (A second process on a live directory: tests/guard_lock_cli.rs.)
 
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -53,6 +53,8 @@ fn command(expert: &Path, run: &Path) -> Command {
         "ppo.epochs=2".into(),
         "ppo.minibatch_size=64".into(),
         "disc.batch_size=64".into(),
+        // Model selection's state (the selected policy so far) must resume exactly too.
+        "select=expert-action".into(),
     ] {
         c.args(["--set", &s]);
     }
@@ -87,14 +89,43 @@ fn metrics(run: &Path) -> Vec<Vec<String>> {
         .collect()
 }
 
+/// FNV-1a of bytes (to compare the selected policies of two runs).
+fn fnv(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf29ce484222325, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x100000001b3)
+    })
+}
+
 fn final_eval(run: &Path) -> serde_json::Value {
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["checkpoint"], "selected", "{s}");
+    // The file's header is a hash map (its byte order varies); compare what it holds.
+    let ckpt = qgail::nn::checkpoint::load_checkpoint(
+        &run.join("selected.safetensors"),
+        &candle_core::Device::Cpu,
+    )
+    .unwrap();
+    let mut selected = format!("{:?}", ckpt.metadata).into_bytes();
+    for (k, t) in &ckpt.tensors {
+        selected.extend(k.bytes());
+        let v = t
+            .flatten_all()
+            .unwrap()
+            .to_dtype(candle_core::DType::F64)
+            .unwrap();
+        for x in v.to_vec1::<f64>().unwrap() {
+            selected.extend(x.to_le_bytes());
+        }
+    }
     serde_json::json!([
         s["mean_return"],
         s["std_return"],
         s["env_steps"],
-        s["iterations"]
+        s["iterations"],
+        s["selected"],
+        s["last_policy"],
+        format!("{:016x}", fnv(&selected)),
     ])
 }
 

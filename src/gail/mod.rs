@@ -8,6 +8,7 @@
 //!   [`pairs`]: the state–action pairs it judges.
 //! - [`expert`]: expert demonstrations as pairs (recorded first if missing).
 //! - [`bc`]: the optional behaviour-cloning warm start of the policy.
+//! - [`select`]: which of a run's policies it reports (model selection on the expert data).
 //! - [`state`]: what a checkpoint holds; [`trained`]: preparing a run's expert and reopening a
 //!   trained run.
 //! - [`run_dir`]: run directories, metrics, summaries, checkpoint files.
@@ -23,5 +24,6 @@ pub mod pairs;
 pub mod plot;
 pub mod run;
 pub mod run_dir;
+pub mod select;
 pub mod state;
 pub mod trained;

@@ -10,13 +10,15 @@ use plotters::style::RGBColor;
 use rand::Rng as _;
 
 use super::algorithm::{streams, Gail, IterationStats};
+use super::build::build_policy;
 use super::config::GailConfig;
 use super::pairs::Pairs;
 use super::plot::{plot_curves, Series};
 use super::run_dir::{
-    read_metrics, CheckpointMeta, MetricsRow, MetricsWriter, RunDir, Summary, CURVE,
+    read_metrics, CheckpointMeta, MetricsRow, MetricsWriter, PolicyEval, RunDir, Summary, CURVE,
 };
-use super::state::ResumeState;
+use super::select::{improves, ExpertProbe, SelectedMeta};
+use super::state::{load_policy, ResumeState};
 use crate::envs::{Env, EnvError};
 use crate::policy::Policy;
 use crate::rl::episodes::{
@@ -89,6 +91,7 @@ pub fn train(
             .num_threads(cfg.threads)
             .build_global();
     }
+    let probe = ExpertProbe::new(&expert, &crate::tasks::make(&cfg.env)?.action_space())?;
     let mut gail = Gail::new(cfg.clone(), expert)?;
     let mut meta = CheckpointMeta::default();
     if resume {
@@ -140,6 +143,8 @@ pub fn train(
             collect_s: stats.collect_s,
             disc_s: stats.disc_s,
             update_s: stats.update_s,
+            expert_nll: f64::NAN,
+            expert_mode_err: f64::NAN,
             ..Default::default()
         };
         let last = it == cfg.iterations;
@@ -150,6 +155,19 @@ pub fn train(
             row.eval_return = mean_return(&ev);
             if let Some(q) = mean_final_qfi(&ev) {
                 row.qfi = q;
+            }
+            // Model selection looks at the expert data only, never at `ev`.
+            let fit = probe.fit(gail.policy.as_ref())?;
+            row.expert_nll = fit.nll;
+            row.expert_mode_err = fit.mode_err;
+            if improves(&fit, meta.selected.as_ref(), cfg.select) {
+                let sel = SelectedMeta {
+                    iteration: it,
+                    expert_nll: fit.nll,
+                    expert_mode_err: fit.mode_err,
+                };
+                run.save_selected(gail.checkpoint_tensors()?, &sel)?;
+                meta.selected = Some(sel);
             }
             row.eval_s = t.elapsed().as_secs_f64();
             // Time to target is only measured: the run goes on unless `stop_at_target`.
@@ -186,7 +204,25 @@ fn final_summary(
     wall_seconds: f64,
 ) -> Result<Summary> {
     let cfg = &gail.cfg;
-    let ev = evaluate(gail, cfg.final_eval_episodes, streams::FINAL_EVAL)?;
+    let mut ev = evaluate(gail, cfg.final_eval_episodes, streams::FINAL_EVAL)?;
+    let (mut checkpoint, mut last_policy) = ("last".to_string(), None);
+    let selected = meta.selected.clone().filter(|_| cfg.select.selects());
+    if selected.is_some() {
+        let policy = selected_policy(cfg, run)?;
+        let sel = evaluate_policy(
+            cfg,
+            policy.as_ref(),
+            cfg.final_eval_episodes,
+            streams::FINAL_EVAL,
+        )?;
+        last_policy = Some(PolicyEval {
+            mean_return: mean_return(&ev),
+            std_return: std_return(&ev),
+            final_qfi: mean_final_qfi(&ev),
+        });
+        ev = sel;
+        checkpoint = "selected".into();
+    }
     let summary = Summary {
         env: cfg.env.clone(),
         algo: cfg.algo.name().into(),
@@ -206,10 +242,30 @@ fn final_summary(
         steps_to_target: meta.steps_to_target,
         iteration_to_target: meta.iteration_to_target,
         bc: meta.bc.clone(),
+        checkpoint,
+        selected,
+        last_policy,
     };
     run.write_summary(&summary)?;
     write_curve(cfg, run)?;
     Ok(summary)
+}
+
+/// The policy of the run's `selected.safetensors`.
+pub fn selected_policy(cfg: &GailConfig, run: &RunDir) -> Result<Box<dyn Policy>> {
+    let (ckpt, _) = run.load_selected()?;
+    let probe = crate::tasks::make(&cfg.env)?;
+    let mut rng = stream(cfg.seed, streams::POLICY_INIT);
+    let policy = build_policy(
+        cfg,
+        probe.observation_space().dim(),
+        &probe.action_space(),
+        &mut rng,
+        &candle_core::Device::Cpu,
+    )?;
+    load_policy(policy.as_ref(), &|k| ckpt.get(k).cloned())
+        .with_context(|| format!("{}: loading the selected policy", run.path.display()))?;
+    Ok(policy)
 }
 
 /// Draw `learning_curve.png` from the run's `metrics.csv`.

@@ -11,7 +11,9 @@ use super::algorithm::streams;
 use super::build::build_policy;
 use super::config::GailConfig;
 use super::expert::{ensure_expert, expert_path, file_checksum, load_expert, ExpertData};
+use super::run::selected_policy;
 use super::run_dir::{CheckpointMeta, RunDir};
+use super::select::SelectedMeta;
 use super::state::load_policy;
 use crate::policy::Policy;
 use crate::rl::experts::Progress;
@@ -65,18 +67,33 @@ pub fn pin_expert(
     Ok((data, recorded))
 }
 
-/// A run directory reopened with its config and the policy of its last checkpoint.
+/// A run directory reopened with its config and the policy it reports.
 pub struct TrainedRun {
     pub dir: RunDir,
     pub cfg: GailConfig,
     pub policy: Box<dyn Policy>,
     /// The checkpoint's training progress (iteration, steps, time to target…).
     pub meta: CheckpointMeta,
+    /// `Some` when `policy` is the run's selected one (`select` other than `last`), not the
+    /// last checkpoint's.
+    pub selected: Option<SelectedMeta>,
 }
 
 impl TrainedRun {
-    /// Open `path` and rebuild its policy from `checkpoint.safetensors`.
+    /// Open `path` and rebuild the policy the run reports: `selected.safetensors` when the
+    /// run selects one ([`crate::gail::select`]), else the last `checkpoint.safetensors`.
     pub fn open(path: &Path) -> Result<Self> {
+        let mut run = Self::open_last(path)?;
+        if run.cfg.select.selects() && run.dir.has_selected() {
+            let (_, sel) = run.dir.load_selected()?;
+            run.policy = selected_policy(&run.cfg, &run.dir)?;
+            run.selected = Some(sel);
+        }
+        Ok(run)
+    }
+
+    /// Open `path` with the policy of its last checkpoint, whatever the run selects.
+    pub fn open_last(path: &Path) -> Result<Self> {
         let dir = RunDir::open(path)?;
         let cfg = dir.read_config()?;
         let (ckpt, meta) = dir.load_checkpoint()?;
@@ -97,6 +114,7 @@ impl TrainedRun {
             cfg,
             policy,
             meta,
+            selected: None,
         })
     }
 }

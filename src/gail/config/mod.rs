@@ -17,7 +17,8 @@ use serde::{Deserialize, Serialize};
 pub use crate::overrides::ConfigError;
 pub use crate::rl::ppo::PpoConfig;
 pub use sections::{
-    BcConfig, CircuitGradient, DiscConfig, PolicyConfig, PolicyKind, RewardKind, ValueConfig,
+    BcConfig, CircuitGradient, DiscConfig, PolicyConfig, PolicyKind, RewardKind, Selection,
+    ValueConfig,
 };
 
 /// The algorithm label of a run (its directory name and summary).
@@ -102,6 +103,10 @@ pub struct GailConfig {
     /// Stop training as soon as a periodic evaluation reaches `target`. Off in every preset:
     /// a reported result must never stop on the true return.
     pub stop_at_target: bool,
+    /// Which policy the run reports: `last`, `expert-nll` (the periodic evaluation's policy
+    /// that makes the expert data most likely) or `expert-action` (the one whose most likely
+    /// action is closest to the expert's); both need `eval_every > 0`. Never the true return.
+    pub select: Selection,
     /// Write a checkpoint every this many iterations (and always at the end).
     pub checkpoint_every: usize,
     /// Rayon threads (0 = rayon's default, one per core).
@@ -137,6 +142,7 @@ impl Default for GailConfig {
             eval_deterministic: true,
             target: 475.0,
             stop_at_target: false,
+            select: Selection::Last,
             checkpoint_every: 10,
             threads: 0,
             anneal_lr: false,

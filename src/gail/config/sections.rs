@@ -31,6 +31,33 @@ pub enum CircuitGradient {
     ParamShift,
 }
 
+/// Which policy a run reports (its `summary.json`, `qgail eval --run`, the study's figures).
+/// Neither choice looks at the true return: that would tune the result on the test.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Selection {
+    /// The policy after the last iteration.
+    #[default]
+    Last,
+    /// Of the policies at the periodic evaluations, the one under which the expert's
+    /// demonstrations are most likely (lowest −mean log π(a_E|s_E), `expert_nll` in
+    /// `metrics.csv`); kept in `selected.safetensors` (see `gail::select`). Suits sampled
+    /// evaluation (`eval_deterministic = false`): a shrinking σ dominates it otherwise.
+    ExpertNll,
+    /// Of the same policies, the one whose most likely action is closest to the expert's on
+    /// the expert's states (lowest `expert_mode_err`: 1 − accuracy for discrete actions, RMS
+    /// distance of the mean for continuous ones): the policy that deterministic evaluation
+    /// runs.
+    ExpertAction,
+}
+
+impl Selection {
+    /// Whether the run keeps a selected policy.
+    pub fn selects(self) -> bool {
+        self != Selection::Last
+    }
+}
+
 /// How the discriminator output becomes the per-step expert reward e_t.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

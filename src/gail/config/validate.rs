@@ -47,6 +47,14 @@ impl GailConfig {
             Space::Box { low, .. } => low.len(),
         };
         let p = &self.policy;
+        if self.select.selects() && self.eval_every == 0 {
+            return bad(
+                "select",
+                "`expert-nll` and `expert-action` choose among the periodic evaluations' \
+                 policies; set eval_every > 0"
+                    .into(),
+            );
+        }
         if self.num_envs == 0 {
             return bad("num_envs", "must be at least 1".into());
         }

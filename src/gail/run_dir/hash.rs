@@ -7,7 +7,7 @@ use crate::nn::checkpoint::digest::Fnv64;
 
 /// Top-level config keys left out of [`config_hash`]: raising `iterations` extends a run,
 /// and the others only decide how often to evaluate and checkpoint, how to measure, and
-/// how many threads compute the (thread-count independent) result. `expert` and
+/// which checkpoint is reported, how many threads compute the (thread-count independent) result. `expert` and
 /// `expert_checksum` say where the expert file is and pin its content; the pin is checked on
 /// its own when a run resumes, so a run keeps its hash when its expert path is resolved
 /// (runs made before experts were pinned still open).
@@ -19,6 +19,7 @@ pub const UNHASHED_KEYS: &[&str] = &[
     "eval_deterministic",
     "target",
     "stop_at_target",
+    "select",
     "checkpoint_every",
     "threads",
     "expert",

@@ -41,6 +41,8 @@ fn header(groups: &[String]) -> Vec<String> {
         "disc_s",
         "update_s",
         "eval_s",
+        "expert_nll",
+        "expert_mode_err",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -83,6 +85,8 @@ fn fields(r: &MetricsRow) -> Vec<String> {
         s(r.disc_s),
         s(r.update_s),
         s(r.eval_s),
+        f(r.expert_nll),
+        f(r.expert_mode_err),
     ]
 }
 

@@ -28,6 +28,7 @@
 mod hash;
 pub mod lock;
 pub mod metrics;
+mod selected;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -39,10 +40,12 @@ use serde::{Deserialize, Serialize};
 
 use super::bc::BcStats;
 use super::config::GailConfig;
+use super::select::SelectedMeta;
 use crate::nn::checkpoint::{load_checkpoint, save_tensors, Checkpoint};
 pub use hash::{config_hash, UNHASHED_KEYS};
 pub use lock::{RunLock, LOCK};
 pub use metrics::{read_metrics, MetricsWriter};
+pub use selected::PolicyEval;
 
 /// File names inside a run directory.
 pub const CONFIG: &str = "config.toml";
@@ -88,6 +91,12 @@ pub struct MetricsRow {
     pub disc_s: f64,
     pub update_s: f64,
     pub eval_s: f64,
+    /// −mean log π(a_E|s_E) over the expert's pairs at the periodic evaluation (NaN
+    /// otherwise): the model-selection score of [`crate::gail::select`].
+    pub expert_nll: f64,
+    /// The policy's most likely action against the expert's there: 1 − accuracy (discrete)
+    /// or RMS distance (continuous).
+    pub expert_mode_err: f64,
 }
 
 /// What `summary.json` holds.
@@ -117,6 +126,20 @@ pub struct Summary {
     /// The behaviour-cloning warm start, when `bc.epochs > 0`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bc: Option<BcStats>,
+    /// The policy the evaluation above is of: `last` (after the final iteration) or
+    /// `selected` (`select = "expert-nll"`; [`crate::gail::select`]).
+    #[serde(default = "last")]
+    pub checkpoint: String,
+    /// When `selected`: its iteration and expert fit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub selected: Option<SelectedMeta>,
+    /// When `selected`: the last policy's final evaluation, for comparison.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub last_policy: Option<PolicyEval>,
+}
+
+fn last() -> String {
+    "last".into()
 }
 
 /// Training progress stored with a checkpoint.
@@ -138,6 +161,9 @@ pub struct CheckpointMeta {
     /// `gail::state::ResumeState` JSON; `null` in checkpoints of older versions.
     #[serde(default)]
     pub state: serde_json::Value,
+    /// The policy selected so far (`select = "expert-nll"`).
+    #[serde(default)]
+    pub selected: Option<SelectedMeta>,
 }
 
 /// A run directory on disk. Clones share one lock.
