@@ -8,10 +8,13 @@
 # iteration and the last policy's figures beside it.
 #
 #   bash scripts/presets-seeds.sh [OUT=study-tune] [SEEDS="0 1 2 3 4"]
+#
+# SEEDS "-" trains nothing and only prints the table of the runs already in OUT.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-study-tune}
 seeds=${2:-0 1 2 3 4}
+[ "$seeds" = "-" ] && seeds=""
 exe=${QGAIL:-target/release/qgail}
 [ -x "$exe" ] || cargo build --release --bin qgail
 export RAYON_NUM_THREADS=1

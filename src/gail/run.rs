@@ -47,13 +47,24 @@ pub fn evaluate_policy(
     episodes: usize,
     index: u64,
 ) -> Result<Vec<Episode>> {
+    run_evaluation(cfg, policy, episodes, index, false)
+}
+
+/// [`evaluate_policy`], keeping the episodes' observations and actions when `record`.
+fn run_evaluation(
+    cfg: &GailConfig,
+    policy: &dyn Policy,
+    episodes: usize,
+    index: u64,
+    record: bool,
+) -> Result<Vec<Episode>> {
     let make = || crate::tasks::make(&cfg.env);
     let make: &dyn Fn() -> Result<Box<dyn Env>, EnvError> = &make;
     let opts = EpisodeOptions {
         episodes,
         seed: stream(cfg.seed, index).random(),
         deterministic: cfg.eval_deterministic,
-        record: false,
+        record,
     };
     Ok(run_episodes(make, policy, &opts)?)
 }
@@ -145,26 +156,37 @@ pub fn train(
             update_s: stats.update_s,
             expert_nll: f64::NAN,
             expert_mode_err: f64::NAN,
+            expert_state_dist: f64::NAN,
             ..Default::default()
         };
         let last = it == cfg.iterations;
         let mut reached = false;
         if cfg.eval_every > 0 && (it % cfg.eval_every == 0 || last) {
             let t = Instant::now();
-            let ev = evaluate(&gail, cfg.eval_episodes, streams::EVAL + it as u64 - 1)?;
+            // Recorded: model selection compares the visited states with the expert's.
+            let ev = run_evaluation(
+                cfg,
+                gail.policy.as_ref(),
+                cfg.eval_episodes,
+                streams::EVAL + it as u64 - 1,
+                true,
+            )?;
             row.eval_return = mean_return(&ev);
             if let Some(q) = mean_final_qfi(&ev) {
                 row.qfi = q;
             }
-            // Model selection looks at the expert data only, never at `ev`.
-            let fit = probe.fit(gail.policy.as_ref())?;
+            // Model selection looks at the expert data and the states the evaluation
+            // visited, never at its rewards.
+            let fit = probe.fit(gail.policy.as_ref(), &ev)?;
             row.expert_nll = fit.nll;
             row.expert_mode_err = fit.mode_err;
+            row.expert_state_dist = fit.state_dist;
             if improves(&fit, meta.selected.as_ref(), cfg.select) {
                 let sel = SelectedMeta {
                     iteration: it,
                     expert_nll: fit.nll,
                     expert_mode_err: fit.mode_err,
+                    expert_state_dist: fit.state_dist,
                 };
                 run.save_selected(gail.checkpoint_tensors()?, &sel)?;
                 meta.selected = Some(sel);

@@ -12,10 +12,14 @@
 //! (the behaviour-cloning loss of [`super::bc`], measured, never minimised) and keeps the
 //! lowest in `selected.safetensors`; `select = "expert-action"` keeps instead the policy whose
 //! most likely action is closest to the expert's on the expert's states (`expert_mode_err`,
-//! below), the policy a deterministic evaluation runs. Only the expert data decides: the true return of those
+//! below), the policy a deterministic evaluation runs; `select = "expert-states"` the policy
+//! whose evaluation episodes visited the states closest to the expert's ([`chamfer`]
+//! distance, each coordinate in units of the expert's standard deviation): GAIL's own
+//! objective, occupancy matching, measured directly. Only the expert data decides: the true return of those
 //! evaluations is logged beside it but never consulted. The pairs are the ones D is trained
 //! on; the policy itself never fits them (unless a BC warm start ran before iteration 1), so
-//! they act as held-out data for the policy.
+//! they act as held-out data for the policy. The state distance uses the observations of the
+//! periodic evaluation and nothing else of it (no reward, no return, no QFI).
 //!
 //! `expert_mode_err` is logged beside the NLL: the fraction of expert states where the policy's
 //! most likely action differs from the expert's (discrete actions), or the RMS distance of
@@ -33,9 +37,14 @@ use super::config::Selection;
 use super::pairs::Pairs;
 use crate::envs::{Action, Space};
 use crate::policy::Policy;
+use crate::rl::episodes::Episode;
 
 /// Name of the selected policy's file in a run directory.
 pub const SELECTED: &str = "selected.safetensors";
+
+/// At most this many states of each side enter the state distance (evenly strided, so the
+/// choice is deterministic): 2048² distances per evaluation.
+pub const MAX_STATES: usize = 2048;
 
 /// How well a policy explains the expert's pairs.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -44,6 +53,9 @@ pub struct ExpertFit {
     pub nll: f64,
     /// 1 − greedy accuracy (discrete) or RMS(mode − a_E) (continuous).
     pub mode_err: f64,
+    /// Two-sided nearest-neighbour distance between the evaluation's states and the
+    /// expert's ([`chamfer`]); NaN without recorded evaluation episodes.
+    pub state_dist: f64,
 }
 
 /// The selected policy's record in a checkpoint (so a resumed run keeps selecting exactly
@@ -54,6 +66,8 @@ pub struct SelectedMeta {
     pub iteration: usize,
     pub expert_nll: f64,
     pub expert_mode_err: f64,
+    #[serde(default)]
+    pub expert_state_dist: f64,
 }
 
 /// The expert's non-absorbing pairs, ready to score policies on.
@@ -61,6 +75,10 @@ pub struct ExpertProbe {
     obs: Tensor,
     acts: Tensor,
     discrete: bool,
+    /// At most [`MAX_STATES`] expert states, each coordinate divided by `scale`.
+    states: Vec<Vec<f64>>,
+    /// The expert's standard deviation per coordinate (1 where it is 0).
+    scale: Vec<f64>,
 }
 
 impl ExpertProbe {
@@ -69,16 +87,36 @@ impl ExpertProbe {
         if obs.dim(0)? == 0 {
             anyhow::bail!("config key `select`: the expert file has no pairs to score policies on");
         }
+        let rows: Vec<Vec<f64>> = obs.to_dtype(DType::F64)?.to_vec2::<f64>()?;
+        let scale = spread(&rows);
+        let states = strided(&rows, MAX_STATES)
+            .map(|r| normalise(r, &scale))
+            .collect();
         Ok(Self {
             obs,
             acts,
             discrete: matches!(space, Space::Discrete { .. }),
+            states,
+            scale,
         })
     }
 
-    /// Score `policy` (a non-finite NLL, from a policy that gives an expert action zero
-    /// probability, is reported as +inf: never selected).
-    pub fn fit(&self, policy: &dyn Policy) -> anyhow::Result<ExpertFit> {
+    /// [`chamfer`] distance between the states `episodes` visited (recorded episodes) and
+    /// the expert's, in units of the expert's spread; NaN when nothing was recorded.
+    pub fn state_dist(&self, episodes: &[Episode]) -> f64 {
+        let visited: Vec<&Vec<f64>> = episodes.iter().flat_map(|e| &e.observations).collect();
+        if visited.is_empty() {
+            return f64::NAN;
+        }
+        let ours: Vec<Vec<f64>> = strided(&visited, MAX_STATES)
+            .map(|r| normalise(r, &self.scale))
+            .collect();
+        chamfer(&ours, &self.states)
+    }
+
+    /// Score `policy`, whose evaluation produced `episodes` (a non-finite NLL, from a policy
+    /// that gives an expert action zero probability, is reported as +inf: never selected).
+    pub fn fit(&self, policy: &dyn Policy, episodes: &[Episode]) -> anyhow::Result<ExpertFit> {
         let dist = policy.dist(&self.obs)?;
         let nll = dist
             .log_prob(&self.acts)?
@@ -109,8 +147,53 @@ impl ExpertProbe {
         Ok(ExpertFit {
             nll: if nll.is_finite() { nll } else { f64::INFINITY },
             mode_err,
+            state_dist: self.state_dist(episodes),
         })
     }
+}
+
+/// Per-coordinate standard deviation of `rows` (1 where it is 0 or not finite).
+fn spread(rows: &[Vec<f64>]) -> Vec<f64> {
+    let (n, d) = (rows.len().max(1) as f64, rows.first().map_or(0, Vec::len));
+    (0..d)
+        .map(|j| {
+            let m = rows.iter().map(|r| r[j]).sum::<f64>() / n;
+            let v = rows.iter().map(|r| (r[j] - m) * (r[j] - m)).sum::<f64>() / n;
+            let s = v.sqrt();
+            if s > 1e-12 && s.is_finite() {
+                s
+            } else {
+                1.0
+            }
+        })
+        .collect()
+}
+
+/// At most `max` of `rows`, evenly strided from the first.
+fn strided<T>(rows: &[T], max: usize) -> impl Iterator<Item = &T> {
+    let step = rows.len().div_ceil(max).max(1);
+    rows.iter().step_by(step)
+}
+
+fn normalise(r: &[f64], scale: &[f64]) -> Vec<f64> {
+    r.iter().zip(scale).map(|(x, s)| x / s).collect()
+}
+
+/// Chamfer distance: the mean Euclidean distance from each point of `a` to its nearest
+/// point of `b`, plus the same from `b` to `a`. Zero only when the two sets coincide; the
+/// first term grows when the policy goes where the expert never was, the second when it
+/// never goes where the expert went (a MountainCar policy that never leaves the valley).
+pub fn chamfer(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    let nearest = |p: &Vec<f64>, set: &[Vec<f64>]| {
+        set.iter()
+            .map(|q| p.iter().zip(q).map(|(x, y)| (x - y) * (x - y)).sum::<f64>())
+            .fold(f64::INFINITY, f64::min)
+            .sqrt()
+    };
+    let one_way = |from: &[Vec<f64>], to: &[Vec<f64>]| {
+        from.iter().map(|p| nearest(p, to)).sum::<f64>() / from.len() as f64
+    };
+    one_way(a, b) + one_way(b, a)
 }
 
 impl ExpertFit {
@@ -120,6 +203,7 @@ impl ExpertFit {
             Selection::Last => f64::INFINITY,
             Selection::ExpertNll => self.nll,
             Selection::ExpertAction => self.mode_err,
+            Selection::ExpertStates => self.state_dist,
         }
     }
 }
@@ -129,6 +213,7 @@ impl SelectedMeta {
         ExpertFit {
             nll: self.expert_nll,
             mode_err: self.expert_mode_err,
+            state_dist: self.expert_state_dist,
         }
         .score(select)
     }
@@ -173,7 +258,8 @@ mod tests {
                 v.set(&v.as_tensor().zeros_like().unwrap()).unwrap();
             }
         }
-        let fit = probe.fit(&policy).unwrap();
+        let fit = probe.fit(&policy, &[]).unwrap();
+        assert!(fit.state_dist.is_nan(), "nothing recorded: {fit:?}");
         assert!((fit.nll - std::f64::consts::LN_2).abs() < 1e-6, "{fit:?}");
         // argmax of a tie is action 0: two of four expert actions missed.
         assert!((fit.mode_err - 0.5).abs() < 1e-12, "{fit:?}");
@@ -185,19 +271,83 @@ mod tests {
             iteration: 5,
             expert_nll: 0.3,
             expert_mode_err: 0.1,
+            expert_state_dist: 2.0,
         };
         let nll = Selection::ExpertNll;
-        let fit = |nll| ExpertFit { nll, mode_err: 0.0 };
+        let fit = |nll| ExpertFit {
+            nll,
+            mode_err: 0.0,
+            state_dist: 0.0,
+        };
         assert!(improves(&fit(0.2), Some(&best), nll));
         assert!(!improves(&fit(0.3), Some(&best), nll));
         assert!(!improves(&fit(f64::INFINITY), None, nll));
         assert!(improves(&fit(5.0), None, nll));
         // `expert-action` compares the mode error only; `last` never selects.
         let act = Selection::ExpertAction;
-        let fit = |nll, mode_err| ExpertFit { nll, mode_err };
-        assert!(improves(&fit(9.0, 0.05), Some(&best), act));
-        assert!(!improves(&fit(0.1, 0.1), Some(&best), act));
-        assert!(!improves(&fit(0.0, 0.0), None, Selection::Last));
+        let fit = |nll, mode_err, state_dist| ExpertFit {
+            nll,
+            mode_err,
+            state_dist,
+        };
+        assert!(improves(&fit(9.0, 0.05, 9.0), Some(&best), act));
+        assert!(!improves(&fit(0.1, 0.1, 0.0), Some(&best), act));
+        assert!(improves(
+            &fit(9.0, 0.9, 1.5),
+            Some(&best),
+            Selection::ExpertStates
+        ));
+        assert!(!improves(
+            &fit(0.0, 0.0, f64::NAN),
+            None,
+            Selection::ExpertStates
+        ));
+        assert!(!improves(&fit(0.0, 0.0, 0.0), None, Selection::Last));
+    }
+
+    #[test]
+    fn chamfer_distance_known_values() {
+        let p = |x: f64, y: f64| vec![x, y];
+        // Identical sets: 0. {(0,0)} vs {(3,4)}: 5 each way.
+        assert_eq!(
+            chamfer(&[p(0., 0.), p(1., 0.)], &[p(1., 0.), p(0., 0.)]),
+            0.0
+        );
+        assert_eq!(chamfer(&[p(0., 0.)], &[p(3., 4.)]), 10.0);
+        // A subset that covers only part of the other: 0 one way, (0 + 1)/2 the other.
+        assert_eq!(chamfer(&[p(0., 0.)], &[p(0., 0.), p(1., 0.)]), 0.5);
+    }
+
+    #[test]
+    fn visited_states_are_measured_in_units_of_the_expert_spread() {
+        let space = Space::Discrete { n: 2 };
+        let pairs = cartpole_pairs(&[0, 1, 1, 0]);
+        let probe = ExpertProbe::new(&pairs, &space).unwrap();
+        let expert_states: Vec<Vec<f64>> = (0..4)
+            .map(|i| {
+                let x = i as f64 * 0.1;
+                vec![x, -x, 0.5 * x, 0.0]
+            })
+            .collect();
+        let replay = |states: Vec<Vec<f64>>| Episode {
+            rewards: vec![1.0; states.len()],
+            observations: states,
+            ..Default::default()
+        };
+        let same = probe.state_dist(&[replay(expert_states.clone())]);
+        assert!(same.abs() < 1e-6, "{same}");
+        // Shifting coordinate 0 by its spread moves every state one unit away.
+        let sd0 = probe.scale[0];
+        let shifted: Vec<Vec<f64>> = expert_states
+            .iter()
+            .map(|s| {
+                let mut s = s.clone();
+                s[0] += sd0;
+                s
+            })
+            .collect();
+        let d = probe.state_dist(&[replay(shifted)]);
+        assert!(d > 0.5 && d <= 2.0 + 1e-9, "{d}");
     }
 
     #[test]

@@ -306,13 +306,29 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result
     Ok(c)
 }
 
-/// `results.md` from the claims, with the command, the seeds and what is missing.
+/// Each preset's reported policy, as `name: select` (for `results.md`'s header).
+pub fn selection(configs: &Path) -> Result<Vec<String>> {
+    let mut out = Vec::new();
+    for stem in CLASSIC.iter().chain(SENSORS.iter()) {
+        for algo in ["qgail", "gail"] {
+            let name = format!("{stem}_{algo}");
+            let cfg = load_preset(configs, &name)?;
+            let how = serde_json::to_value(cfg.select)?;
+            out.push(format!("`{name}` {}", how.as_str().unwrap_or("?")));
+        }
+    }
+    Ok(out)
+}
+
+/// `results.md` from the claims, with the command, the seeds, each preset's reported policy
+/// and what is missing.
 pub fn markdown(
     claims: &[Claim],
     command: &str,
     seeds: &[u64],
     missing: &[String],
     quick: bool,
+    selection: &[String],
 ) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# Reproduction of the paper's results\n");
@@ -323,7 +339,7 @@ pub fn markdown(
         );
     }
     let _ = writeln!(s, "Command: `{command}`. Seeds: {seeds:?} (reporting seeds never choose anything; see docs/reproduce.md).");
-    let _ = writeln!(s, "Numbers are final policies at each preset's fixed budget: the interquartile mean over seeds with its 95 % bootstrap confidence interval (2000 resamples), then mean ± standard deviation.\n");
+    let _ = writeln!(s, "Numbers are each run's reported policy at its preset's fixed budget (the policy after the last iteration, or where the preset says `select`, the periodic evaluation's policy chosen on the expert data, never on the true return: {}): the interquartile mean over seeds with its 95 % bootstrap confidence interval (2000 resamples), then mean ± standard deviation.\n", selection.join(", "));
     let _ = writeln!(s, "| section | the paper says | ours | verdict |");
     let _ = writeln!(s, "|---|---|---|---|");
     for c in claims {

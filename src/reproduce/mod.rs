@@ -132,7 +132,8 @@ pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<R
             Figure::Claims => {
                 let c = claims::claims(&jobs, &res, cfgs, &opts.out)?;
                 let p = opts.out.join("results.md");
-                let text = claims::markdown(&c, &opts.command, seeds, &res.missing, quick);
+                let sel = claims::selection(cfgs)?;
+                let text = claims::markdown(&c, &opts.command, seeds, &res.missing, quick, &sel);
                 std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))?;
                 p
             }

@@ -228,22 +228,21 @@ pub fn jobs(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Job>> {
 }
 
 /// Seconds per iteration of each preset at one thread on the 2-core machine this project
-/// is developed on: the fastest of the five tuning-seed runs of `scripts/presets-seeds.sh`
-/// (`wall_seconds / iterations` in their `summary.json`, commit 2dbb733, other jobs sharing
-/// the machine). Those runs predate the simulator speed-up of the `sim` merge, which makes a
-/// sensor QGAIL iteration about 3× faster, so the sensor QGAIL figures overestimate; a
-/// variant's own layers and widths are not modelled.
+/// is developed on, two jobs at a time (as `--jobs 2` runs them): the median of the five
+/// tuning-seed runs (`wall_seconds / iterations` in their `summary.json`, commit 4a0db6a with
+/// the `sim` simulator, `select = "expert-states"`, two `xargs -P 2` workers; periodic
+/// evaluation included). A variant's own layers and widths are not modelled.
 const SECONDS_PER_ITERATION: [(&str, f64); 10] = [
-    ("cartpole_qgail", 0.11),
-    ("cartpole_gail", 0.23),
-    ("mountaincar_qgail", 0.37),
-    ("mountaincar_gail", 0.31),
-    ("acrobot_qgail", 0.34),
-    ("acrobot_gail", 0.61),
-    ("sensor_dephasing_qgail", 0.68),
-    ("sensor_dephasing_gail", 0.14),
-    ("sensor_emission_qgail", 0.50),
-    ("sensor_emission_gail", 0.13),
+    ("cartpole_qgail", 0.102),
+    ("cartpole_gail", 0.186),
+    ("mountaincar_qgail", 0.197),
+    ("mountaincar_gail", 0.265),
+    ("acrobot_qgail", 0.139),
+    ("acrobot_gail", 0.214),
+    ("sensor_dephasing_qgail", 0.111),
+    ("sensor_dephasing_gail", 0.126),
+    ("sensor_emission_qgail", 0.111),
+    ("sensor_emission_gail", 0.135),
 ];
 
 /// The estimated CPU seconds of `jobs` (each job's iterations × its preset's cost).

@@ -103,9 +103,11 @@ pub struct GailConfig {
     /// Stop training as soon as a periodic evaluation reaches `target`. Off in every preset:
     /// a reported result must never stop on the true return.
     pub stop_at_target: bool,
-    /// Which policy the run reports: `last`, `expert-nll` (the periodic evaluation's policy
-    /// that makes the expert data most likely) or `expert-action` (the one whose most likely
-    /// action is closest to the expert's); both need `eval_every > 0`. Never the true return.
+    /// Which policy the run reports: `last`, or among the periodic evaluations' policies
+    /// (`eval_every > 0`) `expert-nll` (the one that makes the expert's actions most likely),
+    /// `expert-action` (whose most likely action is closest to the expert's) or
+    /// `expert-states` (whose visited states are closest to the expert's). Never the true
+    /// return.
     pub select: Selection,
     /// Write a checkpoint every this many iterations (and always at the end).
     pub checkpoint_every: usize,

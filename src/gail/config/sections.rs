@@ -49,6 +49,11 @@ pub enum Selection {
     /// distance of the mean for continuous ones): the policy that deterministic evaluation
     /// runs.
     ExpertAction,
+    /// Of the same policies, the one whose evaluation visited the states closest to the
+    /// expert's (lowest `expert_state_dist`, a two-sided nearest-neighbour distance between
+    /// the two sets of observations): occupancy matching, GAIL's own objective, measured
+    /// without its discriminator. Uses the evaluation's observations, never its rewards.
+    ExpertStates,
 }
 
 impl Selection {

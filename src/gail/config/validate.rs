@@ -50,8 +50,8 @@ impl GailConfig {
         if self.select.selects() && self.eval_every == 0 {
             return bad(
                 "select",
-                "`expert-nll` and `expert-action` choose among the periodic evaluations' \
-                 policies; set eval_every > 0"
+                "`expert-nll`, `expert-action` and `expert-states` choose among the periodic \
+                 evaluations' policies; set eval_every > 0"
                     .into(),
             );
         }

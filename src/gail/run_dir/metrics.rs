@@ -43,6 +43,7 @@ fn header(groups: &[String]) -> Vec<String> {
         "eval_s",
         "expert_nll",
         "expert_mode_err",
+        "expert_state_dist",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -87,6 +88,7 @@ fn fields(r: &MetricsRow) -> Vec<String> {
         s(r.eval_s),
         f(r.expert_nll),
         f(r.expert_mode_err),
+        f(r.expert_state_dist),
     ]
 }
 

@@ -97,6 +97,9 @@ pub struct MetricsRow {
     /// The policy's most likely action against the expert's there: 1 − accuracy (discrete)
     /// or RMS distance (continuous).
     pub expert_mode_err: f64,
+    /// Chamfer distance between the evaluation's visited states and the expert's (in units
+    /// of the expert's per-coordinate spread; [`crate::gail::select`]).
+    pub expert_state_dist: f64,
 }
 
 /// What `summary.json` holds.
