@@ -3,8 +3,15 @@
 
 use crate::envs::{Env, EnvError, VecEnv, CLASSIC_IDS};
 
-/// Ids of the quantum-sensor tasks.
+/// Ids of the quantum-sensor tasks at the paper's T = 5, Δt = 0.1 (other times and steps:
+/// `sensor-dephasing-T10`, `sensor-emission-T10-dt0.05`; [`is_sensor`]).
 pub const SENSOR_IDS: [&str; 2] = ["sensor-dephasing", "sensor-emission"];
+
+/// Whether `id` is a quantum-sensor task (one of [`SENSOR_IDS`], possibly with `-T<time>`
+/// and `-dt<step>`).
+pub fn is_sensor(id: &str) -> bool {
+    crate::sensor::is_sensor_id(id)
+}
 
 /// Every id [`make`] accepts.
 pub fn ids() -> Vec<&'static str> {
@@ -20,7 +27,8 @@ pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
     if CLASSIC_IDS.contains(&id) {
         return crate::envs::make(id);
     }
-    if SENSOR_IDS.contains(&id) {
+    if SENSOR_IDS.iter().any(|b| id.starts_with(b)) {
+        // Reports a malformed `-T…`/`-dt…` suffix as such.
         return Ok(Box::new(crate::sensor::make_env(id)?));
     }
     Err(EnvError::UnknownEnv(id.to_string(), ids().join(", ")))
@@ -57,7 +65,7 @@ pub fn make_with(id: &str, options: &[String]) -> Result<Box<dyn Env>, EnvError>
         env: id.to_string(),
         reason,
     };
-    if !SENSOR_IDS.contains(&id) {
+    if !is_sensor(id) {
         make(id)?;
         return Err(bad(format!(
             "only the sensor tasks take --env-set options, got `{}`",

@@ -212,3 +212,42 @@ fn grape_controls_replayed_in_the_env_give_the_grape_qfi() {
     }
     assert!((last - r.qfi).abs() < 1e-12 * r.qfi, "{last} vs {}", r.qfi);
 }
+
+/// Appendix D's T = 10 runs: the task id carries the evolution time and step. The
+/// uncontrolled QFI at T = 10 is the one `qgail sensor grape --time 10` prints beside GRAPE's
+/// (dephasing 21.981, emission 36.788; `no_control_qfi` of the same config).
+#[test]
+fn task_ids_carry_the_evolution_time_and_step() {
+    for (id, steps, f_nc) in [
+        ("sensor-dephasing-T10", 100, 21.981),
+        ("sensor-emission-T10", 100, 36.788),
+        ("sensor-dephasing-T10-dt0.05", 200, f64::NAN),
+        ("sensor-emission", 50, f64::NAN),
+    ] {
+        let env = make_env(id).unwrap();
+        assert_eq!((env.id(), env.steps()), (id, steps), "{id}");
+        let last = *env.no_control_qfi().last().unwrap();
+        assert!(f_nc.is_nan() || (last - f_nc).abs() < 5e-4, "{id}: {last}");
+        assert!(qgail::tasks::is_sensor(id), "{id}");
+        assert_eq!(qgail::tasks::make(id).unwrap().id(), id);
+    }
+    for (id, says) in [
+        (
+            "sensor-dephasing-T10.0",
+            "write this task as `sensor-dephasing-T10`",
+        ),
+        (
+            "sensor-dephasing-T5",
+            "write this task as `sensor-dephasing`",
+        ),
+        ("sensor-dephasing-T-1", "`T`: expected a positive number"),
+        ("sensor-dephasing-X3", "takes `-T<time>` and `-dt<step>`"),
+        ("sensor-dephasing-Tabc", "expected a positive number"),
+    ] {
+        let e = make_env(id).err().unwrap().to_string();
+        assert!(e.contains(says), "{id}: {e}");
+        assert!(!qgail::tasks::is_sensor(id), "{id}");
+    }
+    assert!(!qgail::tasks::is_sensor("sensor-dephasingT10"));
+    assert!(!qgail::tasks::is_sensor("CartPole-v1"));
+}

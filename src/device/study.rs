@@ -204,7 +204,7 @@ pub fn robustness(
         let policy = qr.noisy(NoiseModel::ideal(), sim);
         vs_shots.push(eval(format!("shots={s}"), s as f64, &policy, det)?);
     }
-    let metric = if crate::tasks::SENSOR_IDS.contains(&cfg.env.as_str()) {
+    let metric = if crate::tasks::is_sensor(&cfg.env) {
         "final QFI"
     } else {
         "return"

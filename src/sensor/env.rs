@@ -31,26 +31,90 @@ pub struct SensorEnv {
 }
 
 /// The paper's environment `id` with default settings (ω0 = 1, ρ0 = |+⟩⟨+|, Δt = 0.1,
-/// T = 5, bound 4, ξ = 1.001, C = 10). To change them use [`SensorEnv::new`] with a
-/// modified [`SensorConfig`].
+/// T = 5, bound 4, ξ = 1.001, C = 10), or with another evolution time and step when the id
+/// says so: `sensor-dephasing-T10`, `sensor-emission-T10-dt0.05` ([`task_id`]; appendix D's
+/// T = 10 runs). To change anything else use [`SensorEnv::new`] with a modified
+/// [`SensorConfig`].
 pub fn make_env(id: &str) -> Result<SensorEnv, EnvError> {
     SensorEnv::new(default_config(id)?)
 }
 
 /// The default [`SensorConfig`] of the paper's environment `id`.
 pub fn default_config(id: &str) -> Result<SensorConfig, EnvError> {
-    let noise = match id {
-        "sensor-dephasing" => Noise::dephasing(),
-        "sensor-emission" => Noise::emission(),
-        other => return Err(EnvError::UnknownEnv(other.to_string(), ENV_IDS.join(", "))),
+    let unknown = || {
+        EnvError::UnknownEnv(
+            id.to_string(),
+            format!(
+                "{} (optionally with -T<time> and -dt<step>)",
+                ENV_IDS.join(", ")
+            ),
+        )
     };
-    Ok(SensorConfig::with_noise(noise))
+    let (base, suffix) = ENV_IDS
+        .iter()
+        .find_map(|b| id.strip_prefix(b).map(|rest| (*b, rest)))
+        .ok_or_else(unknown)?;
+    let mut cfg = SensorConfig::with_noise(match base {
+        "sensor-dephasing" => Noise::dephasing(),
+        _ => Noise::emission(),
+    });
+    if suffix.is_empty() {
+        return Ok(cfg);
+    }
+    let bad = |reason: String| EnvError::InvalidConfig {
+        env: id.to_string(),
+        reason,
+    };
+    let Some(suffix) = suffix.strip_prefix('-') else {
+        return Err(unknown());
+    };
+    for part in suffix.split('-') {
+        let (slot, digits) = if let Some(d) = part.strip_prefix("dt") {
+            (&mut cfg.dt, d)
+        } else if let Some(d) = part.strip_prefix('T') {
+            (&mut cfg.time, d)
+        } else {
+            return Err(bad(format!(
+                "`{part}`: a sensor id takes `-T<time>` and `-dt<step>`, e.g. {base}-T10"
+            )));
+        };
+        *slot = digits
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite() && *v > 0.0)
+            .ok_or_else(|| bad(format!("`{part}`: expected a positive number")))?;
+    }
+    cfg.validate().map_err(|e| bad(e.to_string()))?;
+    let canonical = task_id(&cfg);
+    if canonical != id {
+        return Err(bad(format!("write this task as `{canonical}`")));
+    }
+    Ok(cfg)
+}
+
+/// The task id of `cfg`: `sensor-<noise>`, then `-T<time>` and `-dt<Δt>` where they differ
+/// from the paper's T = 5 and Δt = 0.1 (other settings are not part of the id).
+pub fn task_id(cfg: &SensorConfig) -> String {
+    let d = SensorConfig::default();
+    let mut id = format!("sensor-{}", cfg.noise.name());
+    if cfg.time != d.time {
+        id.push_str(&format!("-T{}", cfg.time));
+    }
+    if cfg.dt != d.dt {
+        id.push_str(&format!("-dt{}", cfg.dt));
+    }
+    id
+}
+
+/// Whether `id` names a sensor task ([`default_config`] accepts it).
+pub fn is_sensor_id(id: &str) -> bool {
+    default_config(id).is_ok()
 }
 
 impl SensorEnv {
     /// Environment for any valid configuration; its id is `sensor-<noise>`.
     pub fn new(cfg: SensorConfig) -> Result<Self, EnvError> {
-        let id = format!("sensor-{}", cfg.noise.name());
+        let id = task_id(&cfg);
         let err = |e: super::SensorError| EnvError::InvalidConfig {
             env: id.clone(),
             reason: e.to_string(),

@@ -26,7 +26,7 @@ pub mod qfi;
 use thiserror::Error;
 
 pub use dynamics::Dynamics;
-pub use env::{default_config, make_env, SensorEnv, ENV_IDS};
+pub use env::{default_config, is_sensor_id, make_env, task_id, SensorEnv, ENV_IDS};
 pub use grape::{grape, GrapeOptions, GrapeResult};
 pub use presets::{Noise, SensorConfig};
 

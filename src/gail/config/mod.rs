@@ -182,7 +182,7 @@ impl GailConfig {
 
     /// Whether the task is the quantum sensor (scored by its final QFI).
     pub fn is_sensor(&self) -> bool {
-        crate::tasks::SENSOR_IDS.contains(&self.env.as_str())
+        crate::tasks::is_sensor(&self.env)
     }
 }
 

@@ -15,7 +15,7 @@ use crate::rl::a3c_ppo::{self, A3cPpoConfig};
 /// The sensor reward options the expert trains with: the spec's, or `final_factor=1000` for
 /// the `final-qfi` preset on a sensor task (see [`A3cPpoConfig::final_qfi`]).
 fn train_env_set(env: &str, preset: &str, given: &[String]) -> Vec<String> {
-    if given.is_empty() && preset == "final-qfi" && crate::tasks::SENSOR_IDS.contains(&env) {
+    if given.is_empty() && preset == "final-qfi" && crate::tasks::is_sensor(env) {
         vec!["final_factor=1000".to_string()]
     } else {
         given.to_vec()

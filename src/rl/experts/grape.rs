@@ -11,7 +11,7 @@ use crate::envs::Action;
 use crate::rl::episodes::Episode;
 
 pub(super) fn train(spec: &ExpertSpec) -> anyhow::Result<Trained> {
-    if !crate::tasks::SENSOR_IDS.contains(&spec.env.as_str()) {
+    if !crate::tasks::is_sensor(&spec.env) {
         bail!(
             "--algo grape is for the quantum sensor ({}), not `{}`",
             crate::tasks::SENSOR_IDS.join(", "),

@@ -39,7 +39,7 @@ impl ExpertAlgo {
     pub fn paper_choice(env_id: &str) -> Self {
         match env_id {
             "MountainCar-v0" => Self::Dqn,
-            id if crate::tasks::SENSOR_IDS.contains(&id) => Self::A3cPpo,
+            id if crate::tasks::is_sensor(id) => Self::A3cPpo,
             _ => Self::Ppo,
         }
     }
