@@ -157,9 +157,22 @@ impl Gail {
     pub fn iteration(&mut self) -> Result<IterationStats, RlError> {
         let cfg = &self.cfg;
         let i = self.iteration;
-        if cfg.anneal_lr {
-            self.optimizer
-                .set_lr_fraction(&self.base_lrs, 1.0 - i as f64 / cfg.iterations as f64);
+        // Learning-rate schedules: linear annealing (all groups) and exponential decay per
+        // policy group, lr_g(i) = lr_g · (1 − i/iterations) · γ_g^i.
+        let decays: Vec<f64> = self
+            .optimizer
+            .names()
+            .iter()
+            .map(|n| super::build::group_decay(cfg, n))
+            .collect();
+        if cfg.anneal_lr || decays.iter().any(|&g| g != 1.0) {
+            let linear = if cfg.anneal_lr {
+                1.0 - i as f64 / cfg.iterations as f64
+            } else {
+                1.0
+            };
+            let factors: Vec<f64> = decays.iter().map(|g| linear * g.powi(i as i32)).collect();
+            self.optimizer.set_lr_factors(&self.base_lrs, &factors);
         }
         let diverged = |e: RlError| {
             let hint = divergence_hint(cfg, &e);
@@ -260,6 +273,16 @@ impl Gail {
     }
 
     /// Names of the groups whose gradient norms are logged (policy groups, value, disc).
+    /// The learning rate each optimizer group used in the last iteration (policy groups,
+    /// then `value`), after the schedules.
+    pub fn learning_rates(&self) -> Vec<(String, f64)> {
+        self.optimizer
+            .names()
+            .into_iter()
+            .zip(self.optimizer.learning_rates())
+            .collect()
+    }
+
     pub fn group_names(&self) -> Vec<String> {
         let mut v: Vec<String> = self
             .optimizer

@@ -163,6 +163,19 @@ pub fn group_lr(cfg: &GailConfig, group: &str) -> f64 {
     }
 }
 
+/// The per-iteration learning-rate decay γ of an optimizer group (`policy.lr_decay_*`; the
+/// value network's is 1), grouped as [`group_lr`] groups the rates.
+pub fn group_decay(cfg: &GailConfig, group: &str) -> f64 {
+    let p = &cfg.policy;
+    match group {
+        "value" => 1.0,
+        "var" | "ent" => p.lr_decay_var,
+        "enc" | "scaling" | "lambda" => p.lr_decay_enc,
+        "out" | "w" | "log_std" if p.kind != PolicyKind::Mlp => p.lr_decay_out,
+        _ => p.lr_decay_mlp,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

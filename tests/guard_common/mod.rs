@@ -42,9 +42,14 @@ pub fn one_line_error(o: &Output, wanted: &[&str]) -> String {
 /// A tiny (Q)GAIL trainer on CartPole-v1 (`kind` = `qc` or `mlp`) against 100 random
 /// near-upright expert pairs, for tests of its state and guards.
 pub fn tiny_gail(kind: &str, seed: u64) -> qgail::gail::algorithm::Gail {
+    tiny_gail_with(kind, seed, &[])
+}
+
+/// [`tiny_gail`] with further `--set` overrides.
+pub fn tiny_gail_with(kind: &str, seed: u64, extra: &[&str]) -> qgail::gail::algorithm::Gail {
     use qgail::envs::{Action, Space};
     use rand::Rng as _;
-    let sets: Vec<String> = [
+    let mut sets: Vec<String> = [
         format!("policy.kind=\"{kind}\""),
         "policy.hidden=[16]".into(),
         "num_envs=2".into(),
@@ -56,6 +61,7 @@ pub fn tiny_gail(kind: &str, seed: u64) -> qgail::gail::algorithm::Gail {
         format!("seed={seed}"),
     ]
     .into();
+    sets.extend(extra.iter().map(|s| s.to_string()));
     let cfg = qgail::gail::config::GailConfig::from_toml_str("", "test", &sets).unwrap();
     let mut expert = qgail::gail::pairs::Pairs::new(4, 2);
     let mut r = qgail::rng::rng(7);

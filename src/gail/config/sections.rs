@@ -123,6 +123,13 @@ pub struct PolicyConfig {
     pub lr_out: f64,
     /// Adam learning rate of classical policy layers (MLP policy, CQC front end; 3e-4).
     pub lr_mlp: f64,
+    /// Exponential learning-rate decay per iteration of the ν, λ, w/log σ and classical
+    /// groups (appendix D, figure D1): iteration i uses lr · γ^i (times the linear factor of
+    /// `anneal_lr` when that is on); 1 keeps the rate constant. In (0, 1].
+    pub lr_decay_var: f64,
+    pub lr_decay_enc: f64,
+    pub lr_decay_out: f64,
+    pub lr_decay_mlp: f64,
     /// Clip each gradient entry to [−v, v] (table D1: 2; 0 = off).
     pub clip_value: f64,
     /// Clip each parameter group's gradient to this global L2 norm (appendix D: 3; 0 = off).
@@ -228,6 +235,10 @@ impl Default for PolicyConfig {
             lr_enc: 0.1,
             lr_out: 0.1,
             lr_mlp: 3e-4,
+            lr_decay_var: 1.0,
+            lr_decay_enc: 1.0,
+            lr_decay_out: 1.0,
+            lr_decay_mlp: 1.0,
             clip_value: 2.0,
             max_grad_norm: 0.0,
         }

@@ -137,6 +137,21 @@ impl GailConfig {
             // Weights, gradients and two Adam moments, f32.
             check_alloc(key, mlp_params(input, hidden, output), 16)?;
         }
+        for (key, g) in [
+            ("policy.lr_decay_var", p.lr_decay_var),
+            ("policy.lr_decay_enc", p.lr_decay_enc),
+            ("policy.lr_decay_out", p.lr_decay_out),
+            ("policy.lr_decay_mlp", p.lr_decay_mlp),
+        ] {
+            if !(g > 0.0 && g <= 1.0) {
+                return bad(
+                    key,
+                    format!(
+                        "a per-iteration decay factor must be in (0, 1] (1 = constant), got {g}"
+                    ),
+                );
+            }
+        }
         for (key, lr) in [
             ("policy.lr_var", p.lr_var),
             ("policy.lr_enc", p.lr_enc),
@@ -218,6 +233,10 @@ mod tests {
             "{e}"
         );
         assert!(err("", &["policy.lr_var=11"]).starts_with("config key `policy.lr_var`"));
+        for bad in ["0", "1.5", "-0.9", "nan"] {
+            let e = err("", &[&format!("policy.lr_decay_enc={bad}")]);
+            assert!(e.starts_with("config key `policy.lr_decay_enc`"), "{e}");
+        }
     }
 
     #[test]

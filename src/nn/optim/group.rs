@@ -74,6 +74,18 @@ impl GroupOptimizer {
         }
     }
 
+    /// Set group k's learning rate to `initial[k] · factors[k]` (per-group schedules).
+    pub fn set_lr_factors(&mut self, initial: &[f64], factors: &[f64]) {
+        for ((g, lr0), f) in self.groups.iter_mut().zip(initial).zip(factors) {
+            g.set_learning_rate(lr0 * f);
+        }
+    }
+
+    /// Group names in order.
+    pub fn names(&self) -> Vec<String> {
+        self.groups.iter().map(|g| g.name().to_string()).collect()
+    }
+
     /// Learning rates in group order.
     pub fn learning_rates(&self) -> Vec<f64> {
         self.groups.iter().map(Adam::learning_rate).collect()

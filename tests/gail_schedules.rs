@@ -1,0 +1,54 @@
+//! Learning-rate schedules of the GAIL loop (appendix D, figure D1): linear annealing of
+//! every group and exponential decay per policy group, lr_g(i) = lr_g · (1 − i/iterations) ·
+//! γ_g^i at iteration i (counted from 0).
+
+mod guard_common;
+
+use guard_common::tiny_gail_with;
+
+fn rate(g: &qgail::gail::algorithm::Gail, group: &str) -> f64 {
+    g.learning_rates()
+        .into_iter()
+        .find(|(n, _)| n == group)
+        .unwrap_or_else(|| panic!("no group {group}"))
+        .1
+}
+
+#[test]
+fn exponential_decay_per_group_times_linear_annealing() {
+    let mut g = tiny_gail_with(
+        "qc",
+        0,
+        &[
+            "iterations=4",
+            "anneal_lr=true",
+            "policy.lr_decay_var=0.5",
+            "policy.lr_decay_out=0.9",
+        ],
+    );
+    let (var0, out0, value0) = (rate(&g, "var"), rate(&g, "out"), rate(&g, "value"));
+    for i in 0..3 {
+        g.iteration().unwrap();
+        let linear = 1.0 - i as f64 / 4.0;
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+        assert!(
+            close(rate(&g, "var"), var0 * linear * 0.5f64.powi(i)),
+            "iteration {i}"
+        );
+        assert!(
+            close(rate(&g, "out"), out0 * linear * 0.9f64.powi(i)),
+            "iteration {i}"
+        );
+        // No decay key for λ: linear only; the value network follows anneal_lr alone.
+        assert!(close(rate(&g, "value"), value0 * linear), "iteration {i}");
+    }
+}
+
+#[test]
+fn without_schedules_the_rates_stay_as_configured() {
+    let mut g = tiny_gail_with("mlp", 0, &["iterations=3", "anneal_lr=false"]);
+    let before = g.learning_rates();
+    g.iteration().unwrap();
+    g.iteration().unwrap();
+    assert_eq!(g.learning_rates(), before);
+}
