@@ -71,18 +71,18 @@ impl EvalArgs {
 }
 
 pub fn eval(args: EvalArgs) -> Result<()> {
-    let (cfg, meta, policy, device) = if args.is_noisy() {
+    let (cfg, which, policy, device) = if args.is_noisy() {
         let (model, sim) = args.device()?;
         let qr = QuantumRun::open(&args.run)?;
         let noisy: Box<dyn Policy> = Box::new(qr.noisy(model, sim));
         let shots = sim.shots().map_or("exact".into(), |s| format!("{s} shots"));
         let how = format!(", noise {model} ({}, {shots})", sim.method());
-        (qr.run.cfg, qr.run.meta, noisy, how)
+        let which = which_policy(&qr.run);
+        (qr.run.cfg, which, noisy, how)
     } else {
-        let TrainedRun {
-            cfg, policy, meta, ..
-        } = TrainedRun::open(&args.run)?;
-        (cfg, meta, policy, String::new())
+        let run = TrainedRun::open(&args.run)?;
+        let which = which_policy(&run);
+        (run.cfg, which, run.policy, String::new())
     };
     let make = || crate::tasks::make(&cfg.env);
     let final_seed = final_eval_seed(&cfg);
@@ -115,10 +115,9 @@ pub fn eval(args: EvalArgs) -> Result<()> {
         None => String::new(),
     };
     println!(
-        "{} {} (checkpoint at iteration {}): mean return {:.2} ± {:.2} over {} episodes{qfi}{device}",
+        "{} {} ({which}): mean return {:.2} ± {:.2} over {} episodes{qfi}{device}",
         cfg.env,
         cfg.algo.name(),
-        meta.iteration,
         mean_return(&eps),
         std_return(&eps),
         episodes
@@ -146,4 +145,16 @@ fn write_controls(actions: &[Action], env_id: &str, path: &Path) -> Result<()> {
         .with_context(|| format!("writing {}", path.display()))?;
     eprintln!("controls of one episode -> {}", path.display());
     Ok(())
+}
+
+/// Which of the run's policies is evaluated: the selected one (`select`) or the last
+/// checkpoint's.
+fn which_policy(run: &TrainedRun) -> String {
+    match &run.selected {
+        Some(s) => format!(
+            "selected policy of iteration {}, {} iterations trained",
+            s.iteration, run.meta.iteration
+        ),
+        None => format!("checkpoint at iteration {}", run.meta.iteration),
+    }
 }

@@ -26,8 +26,18 @@ pub const UNHASHED_KEYS: &[&str] = &[
     "expert_checksum",
 ];
 
-/// Hash of everything in `cfg` a checkpoint depends on (all keys but [`UNHASHED_KEYS`]),
-/// as `fnv1a64:` and 16 hex digits.
+/// Keys added after checkpoints began to record the hash, with their defaults: a key at
+/// its default is left out of the hash, so a config written before the key existed keeps
+/// its hash (and its runs still resume and open); any other value is hashed.
+pub const LATER_KEYS: &[(&str, &str)] = &[
+    ("policy.lr_decay_var", "1.0"),
+    ("policy.lr_decay_enc", "1.0"),
+    ("policy.lr_decay_out", "1.0"),
+    ("policy.lr_decay_mlp", "1.0"),
+];
+
+/// Hash of everything in `cfg` a checkpoint depends on (all keys but [`UNHASHED_KEYS`], and
+/// [`LATER_KEYS`] at their defaults), as `fnv1a64:` and 16 hex digits.
 pub fn config_hash(cfg: &GailConfig) -> Result<String> {
     hash_without(cfg, UNHASHED_KEYS)
 }
@@ -51,6 +61,7 @@ fn hash_without(cfg: &GailConfig, keys: &[&str]) -> Result<String> {
     }
     let mut lines = Vec::new();
     flatten("", &toml::Value::Table(table), &mut lines);
+    lines.retain(|l| !LATER_KEYS.iter().any(|(k, d)| *l == format!("{k} = {d}")));
     lines.sort();
     let mut h = Fnv64::default();
     for l in &lines {
@@ -95,6 +106,21 @@ mod tests {
         let mut seed = base;
         seed.seed += 1;
         assert_ne!(config_hash(&seed)?, h);
+        Ok(())
+    }
+
+    #[test]
+    fn keys_added_later_keep_old_hashes_at_their_defaults() -> Result<()> {
+        // A run's config.toml written before `policy.lr_decay_*` existed, and the hash its
+        // checkpoint recorded (`qgail train --set iterations=1` with the binary of commit
+        // 300ff76): runs made then must still resume and open.
+        let text = include_str!("../../../tests/fixtures/config_before_lr_decay.toml");
+        let old = GailConfig::from_toml_str(text, "config.toml", &[])?;
+        assert_eq!(config_hash(&old)?, "fnv1a64:8b1754b4b23ff691");
+        let base = GailConfig::default();
+        let mut decayed = base.clone();
+        decayed.policy.lr_decay_var = 0.99;
+        assert_ne!(config_hash(&decayed)?, config_hash(&base)?);
         Ok(())
     }
 
