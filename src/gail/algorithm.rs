@@ -89,6 +89,8 @@ pub struct Gail {
     /// Iterations completed.
     pub iteration: usize,
     base_lrs: Vec<f64>,
+    /// Per-iteration learning-rate decay of each group, in group order.
+    lr_decays: Vec<f64>,
 }
 
 impl Gail {
@@ -132,6 +134,11 @@ impl Gail {
             Discriminator::new(&cfg.disc, &expert, &mut stream(s, streams::DISC_INIT), &dev)?;
         let collector = RolloutCollector::new(envs, s, stream(s, streams::SAMPLING), &dev)?;
         let base_lrs = optimizer.learning_rates();
+        let lr_decays = optimizer
+            .names()
+            .iter()
+            .map(|n| super::build::group_decay(&cfg, n))
+            .collect();
         Ok(Self {
             action_space,
             policy,
@@ -144,6 +151,7 @@ impl Gail {
             update_rng: stream(s, streams::PPO_MINIBATCHES),
             iteration: 0,
             base_lrs,
+            lr_decays,
             cfg,
         })
     }
@@ -159,12 +167,7 @@ impl Gail {
         let i = self.iteration;
         // Learning-rate schedules: linear annealing (all groups) and exponential decay per
         // policy group, lr_g(i) = lr_g · (1 − i/iterations) · γ_g^i.
-        let decays: Vec<f64> = self
-            .optimizer
-            .names()
-            .iter()
-            .map(|n| super::build::group_decay(cfg, n))
-            .collect();
+        let decays = &self.lr_decays;
         if cfg.anneal_lr || decays.iter().any(|&g| g != 1.0) {
             let linear = if cfg.anneal_lr {
                 1.0 - i as f64 / cfg.iterations as f64

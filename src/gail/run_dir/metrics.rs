@@ -11,7 +11,54 @@ use std::sync::Arc;
 use anyhow::{bail, Context, Result};
 
 use super::lock::RunLock;
-use super::{MetricsRow, RunDir, METRICS};
+use serde::{Deserialize, Serialize};
+
+use super::{RunDir, METRICS};
+
+/// One iteration's metrics (fixed columns of `metrics.csv`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MetricsRow {
+    pub iteration: usize,
+    /// Environment steps so far (all copies).
+    pub env_steps: u64,
+    /// Wall seconds since the start of training (resumed runs continue the clock).
+    pub wall_s: f64,
+    /// Mean true return of the periodic evaluation (NaN when not evaluated this iteration).
+    /// Never used for training.
+    pub eval_return: f64,
+    /// Mean true return of the training episodes that finished this iteration (NaN if none).
+    pub train_return: f64,
+    /// Mean final QFI of the finished training episodes (sensor only; NaN otherwise).
+    pub qfi: f64,
+    /// Discriminator BCE loss.
+    pub disc_loss: f64,
+    /// Mean D on expert pairs.
+    pub d_expert: f64,
+    /// Mean D on policy pairs.
+    pub d_policy: f64,
+    /// Mean expert reward e_t over the batch.
+    pub expert_reward: f64,
+    pub policy_loss: f64,
+    pub value_loss: f64,
+    pub entropy: f64,
+    pub approx_kl: f64,
+    pub clip_fraction: f64,
+    /// Seconds spent this iteration sampling (line 2), on D (line 3 and the relabelling),
+    /// on the PPO/value update (lines 4–5) and on evaluation: where the time goes.
+    pub collect_s: f64,
+    pub disc_s: f64,
+    pub update_s: f64,
+    pub eval_s: f64,
+    /// −mean log π(a_E|s_E) over the expert's pairs at the periodic evaluation (NaN
+    /// otherwise): the model-selection score of [`crate::gail::select`].
+    pub expert_nll: f64,
+    /// The policy's most likely action against the expert's there: 1 − accuracy (discrete)
+    /// or RMS distance (continuous).
+    pub expert_mode_err: f64,
+    /// Chamfer distance between the evaluation's visited states and the expert's (in units
+    /// of the expert's per-coordinate spread; [`crate::gail::select`]).
+    pub expert_state_dist: f64,
+}
 
 /// Appends rows to `metrics.csv` (holding the run directory's lock while it lives).
 pub struct MetricsWriter {

@@ -44,7 +44,7 @@ use super::select::SelectedMeta;
 use crate::nn::checkpoint::{load_checkpoint, save_tensors, Checkpoint};
 pub use hash::{config_hash, UNHASHED_KEYS};
 pub use lock::{RunLock, LOCK};
-pub use metrics::{read_metrics, MetricsWriter};
+pub use metrics::{read_metrics, MetricsRow, MetricsWriter};
 pub use selected::PolicyEval;
 
 /// File names inside a run directory.
@@ -57,51 +57,6 @@ pub const CURVE: &str = "learning_curve.png";
 const META_KEY: &str = "gail";
 /// Safetensors metadata key of the [`config_hash`] of the run's config.
 pub const CONFIG_HASH_KEY: &str = "qgail.config_hash";
-/// One iteration's metrics (fixed columns of `metrics.csv`).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct MetricsRow {
-    pub iteration: usize,
-    /// Environment steps so far (all copies).
-    pub env_steps: u64,
-    /// Wall seconds since the start of training (resumed runs continue the clock).
-    pub wall_s: f64,
-    /// Mean true return of the periodic evaluation (NaN when not evaluated this iteration).
-    /// Never used for training.
-    pub eval_return: f64,
-    /// Mean true return of the training episodes that finished this iteration (NaN if none).
-    pub train_return: f64,
-    /// Mean final QFI of the finished training episodes (sensor only; NaN otherwise).
-    pub qfi: f64,
-    /// Discriminator BCE loss.
-    pub disc_loss: f64,
-    /// Mean D on expert pairs.
-    pub d_expert: f64,
-    /// Mean D on policy pairs.
-    pub d_policy: f64,
-    /// Mean expert reward e_t over the batch.
-    pub expert_reward: f64,
-    pub policy_loss: f64,
-    pub value_loss: f64,
-    pub entropy: f64,
-    pub approx_kl: f64,
-    pub clip_fraction: f64,
-    /// Seconds spent this iteration sampling (line 2), on D (line 3 and the relabelling),
-    /// on the PPO/value update (lines 4–5) and on evaluation: where the time goes.
-    pub collect_s: f64,
-    pub disc_s: f64,
-    pub update_s: f64,
-    pub eval_s: f64,
-    /// −mean log π(a_E|s_E) over the expert's pairs at the periodic evaluation (NaN
-    /// otherwise): the model-selection score of [`crate::gail::select`].
-    pub expert_nll: f64,
-    /// The policy's most likely action against the expert's there: 1 − accuracy (discrete)
-    /// or RMS distance (continuous).
-    pub expert_mode_err: f64,
-    /// Chamfer distance between the evaluation's visited states and the expert's (in units
-    /// of the expert's per-coordinate spread; [`crate::gail::select`]).
-    pub expert_state_dist: f64,
-}
-
 /// What `summary.json` holds.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
@@ -276,26 +231,31 @@ impl RunDir {
         self.file(CHECKPOINT).is_file()
     }
 
+    /// Refuse the file `p` whose recorded config hash `saved` is neither the [`config_hash`]
+    /// of the directory's `config.toml` nor its legacy hash.
+    fn check_belongs(&self, p: &Path, saved: &str) -> Result<()> {
+        let cfg = self.read_config()?;
+        let now = config_hash(&cfg)?;
+        if saved != now && saved != hash::legacy_config_hash(&cfg)? {
+            bail!(
+                "{} belongs to another config ({saved}; {} hashes to {now}): {CONFIG} \
+                 was changed in a key other than {}, or the file was copied \
+                 from another run; undo the change, or start a new run",
+                p.display(),
+                self.file(CONFIG).display(),
+                UNHASHED_KEYS.join(", ")
+            );
+        }
+        Ok(())
+    }
+
     /// Load the checkpoint's tensors and metadata, refusing a checkpoint whose recorded
     /// [`config_hash`] is not that of the directory's `config.toml`.
     pub fn load_checkpoint(&self) -> Result<(Checkpoint, CheckpointMeta)> {
         let p = self.file(CHECKPOINT);
         let ckpt = load_checkpoint(&p, &Device::Cpu)?;
         match ckpt.metadata.get(CONFIG_HASH_KEY) {
-            Some(saved) => {
-                let cfg = self.read_config()?;
-                let now = config_hash(&cfg)?;
-                if *saved != now && *saved != hash::legacy_config_hash(&cfg)? {
-                    bail!(
-                        "{} belongs to another config ({saved}; {} hashes to {now}): {CONFIG} \
-                         was changed in a key other than {}, or the checkpoint was copied \
-                         from another run; undo the change, or start a new run",
-                        p.display(),
-                        self.file(CONFIG).display(),
-                        UNHASHED_KEYS.join(", ")
-                    );
-                }
-            }
+            Some(saved) => self.check_belongs(&p, saved)?,
             None => eprintln!(
                 "warning: {} records no config hash (written by an earlier qgail); it cannot be checked against {CONFIG}",
                 p.display()

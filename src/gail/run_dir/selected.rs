@@ -4,11 +4,11 @@
 
 use std::collections::BTreeMap;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use candle_core::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
-use super::{config_hash, RunDir, CONFIG};
+use super::{config_hash, RunDir};
 use crate::gail::select::{SelectedMeta, SELECTED};
 use crate::nn::checkpoint::{load_checkpoint, save_tensors, Checkpoint};
 
@@ -42,18 +42,16 @@ impl RunDir {
         self.file(SELECTED).is_file()
     }
 
-    /// Load the selected policy, refusing one saved under another config.
+    /// Load the selected policy, refusing one saved under another config
+    /// ([`RunDir::load_checkpoint`]'s check).
     pub fn load_selected(&self) -> Result<(Checkpoint, SelectedMeta)> {
         let p = self.file(SELECTED);
         let ckpt = load_checkpoint(&p, &Device::Cpu)?;
-        let now = config_hash(&self.read_config()?)?;
-        if ckpt.metadata.get(HASH_KEY) != Some(&now) {
-            bail!(
-                "{} does not belong to {} (its config hash differs): it was copied from another run, or the config changed",
-                p.display(),
-                self.file(CONFIG).display()
-            );
-        }
+        let saved = ckpt
+            .metadata
+            .get(HASH_KEY)
+            .with_context(|| format!("{} records no config hash", p.display()))?;
+        self.check_belongs(&p, saved)?;
         let json = ckpt
             .metadata
             .get(META_KEY)
