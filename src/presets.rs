@@ -34,6 +34,7 @@ pub const PRESETS: &[Preset] = &[
     preset!("mountaincar_gail"),
     preset!("sensor_dephasing_qgail"),
     preset!("sensor_dephasing_gail"),
+    preset!("sensor_dephasing_cqc"),
     preset!("sensor_emission_qgail"),
     preset!("sensor_emission_gail"),
 ];

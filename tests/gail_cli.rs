@@ -295,6 +295,37 @@ fn bad_config_and_wrong_expert_give_one_clear_line() {
         e.contains("config key `ppo.epochs`: expected an integer, got the string \"ten\""),
         "{e}"
     );
+    // Per-group clipping names groups the policy has; one optimizer has no groups to name.
+    for (set, says) in [
+        (
+            "policy.max_grad_norm_groups=[\"foo\"]",
+            "config key `policy.max_grad_norm_groups`: this policy has no group `foo` (its groups: var, enc, out)",
+        ),
+        (
+            "policy.lr_decay_single=0",
+            "config key `policy.lr_decay_single`: a per-iteration decay factor must be in (0, 1]",
+        ),
+    ] {
+        let o = qgail(&["train", "--quiet", "--out-dir", out, "--set", set]);
+        assert_eq!(o.status.code(), Some(2), "{set}");
+        let e = one_error_line(&o);
+        assert!(e.contains(says), "{e}");
+    }
+    let o = qgail(&[
+        "train",
+        "--quiet",
+        "--out-dir",
+        out,
+        "--set",
+        "policy.single_optimizer=true",
+        "--set",
+        "policy.clip_value_groups=[\"var\"]",
+    ]);
+    let e = one_error_line(&o);
+    assert!(
+        e.contains("policy.single_optimizer puts every policy parameter in one group"),
+        "{e}"
+    );
     // Model selection chooses among the periodic evaluations, on the expert data only.
     let o = qgail(&[
         "train",

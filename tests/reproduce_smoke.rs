@@ -88,3 +88,48 @@ fn figure_4_trains_reuses_collects_and_the_claims_table_never_invents_numbers() 
         assert!(l.ends_with("| no data |"), "{l}");
     }
 }
+
+#[test]
+fn figure_d4_trains_the_cqc_runs_and_results_md_gains_the_appendix_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let cwd = dir.path();
+    let o = reproduce(cwd, &["figD4", "--out", "st", "--appendix-seeds", "100"]);
+    assert!(stdout(&o).contains("3 jobs trained"), "{}", stdout(&o));
+    let fig = std::fs::read(cwd.join("st/figures/figD4.png")).unwrap();
+    assert_eq!(&fig[1..4], b"PNG");
+    let cfg = std::fs::read_to_string(
+        cwd.join("st/runs/sensor_dephasing_cqc__L10-trained__s100/config.toml"),
+    )
+    .unwrap();
+    assert!(
+        cfg.contains("kind = \"cqc\"") && cfg.contains("layers = 10"),
+        "{cfg}"
+    );
+
+    reproduce(
+        cwd,
+        &[
+            "claims",
+            "--out",
+            "table",
+            "--collect",
+            "st",
+            "--appendix-seeds",
+            "100",
+        ],
+    );
+    let md = std::fs::read_to_string(cwd.join("table/results.md")).unwrap();
+    let appendix = &md[md.find("## Appendix D").expect("an appendix section")..];
+    let rows: Vec<&str> = appendix.lines().filter(|l| l.starts_with("| D")).collect();
+    assert_eq!(rows.len(), 6, "{appendix}");
+    let d4 = rows.iter().find(|l| l.contains("fig D4")).unwrap();
+    assert!(
+        !d4.ends_with("| no data |") && d4.contains("× GRAPE"),
+        "{d4}"
+    );
+    for l in rows.iter().filter(|l| !l.contains("fig D4")) {
+        assert!(l.ends_with("| no data |"), "{l}");
+    }
+    assert!(!appendix.contains("NaN"), "{appendix}");
+    assert!(appendix.contains("Missing appendix runs"), "{appendix}");
+}

@@ -22,13 +22,20 @@ pub enum ExecutorKind {
 
 #[derive(Debug, Args)]
 pub struct ReproduceArgs {
-    /// What to regenerate: fig3, fig4, fig5, claims (results.md) or all.
+    /// What to regenerate: fig3, fig4, fig5, claims (results.md), all (the main text), one of
+    /// appendix D's figures figD1 … figD5, or appendix (all five and results.md).
     #[arg(value_enum)]
     pub figure: Figure,
     /// Seeds: a range `100..109` (inclusive) or a list `100,101`. The reporting seeds are
     /// 100–109; 0–4 are the tuning seeds.
     #[arg(long, default_value = "100..109", value_parser = parse_seeds)]
     pub seeds: std::vec::Vec<u64>,
+    /// Seeds of the appendix figures' own variants (figD1–figD5), as --seeds. Three by
+    /// default: the appendix's 36 variants on all ten reporting seeds would cost about
+    /// 9 CPU hours on a 2-core machine (`qgail reproduce appendix --plan --appendix-seeds
+    /// 100..109`); the presets the appendix shares with figures 3–4 keep --seeds.
+    #[arg(long, default_value = "100..102", value_parser = parse_seeds)]
+    pub appendix_seeds: std::vec::Vec<u64>,
     /// A short version (a tenth of every budget, two seeds unless --seeds is given, L ∈ {1, 2}
     /// in the sweeps) that finishes in minutes; every figure says "QUICK".
     #[arg(long)]
@@ -136,6 +143,11 @@ pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
         plan: PlanOptions {
             configs: args.configs.clone(),
             seeds,
+            appendix_seeds: if args.quick && !command.contains("--appendix-seeds") {
+                args.appendix_seeds.iter().copied().take(1).collect()
+            } else {
+                args.appendix_seeds.clone()
+            },
             quick: args.quick,
             iterations: args.iterations,
         },
@@ -151,7 +163,7 @@ pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
         for l in &lines {
             println!("{l}");
         }
-        let est = crate::reproduce::plan::estimate_seconds(&jobs, &opts.plan.configs)?;
+        let est = crate::reproduce::cost::estimate_seconds(&jobs, &opts.plan.configs)?;
         eprintln!(
             "{} jobs; estimated {:.1} CPU hours on this machine ({:.1} h of wall time with --jobs {})",
             jobs.len(),

@@ -134,20 +134,40 @@ pub fn quantum_config(
     }
 }
 
+/// The name of the one optimizer group of `policy.single_optimizer`.
+pub const SINGLE_GROUP: &str = "policy";
+
 /// Each policy group with its Adam settings: the group's learning rate (× `lr_scale`) and the
-/// policy's element-wise clip and norm bound (section 5.1: one optimizer per group).
+/// policy's element-wise clip and norm bound where `policy.clip_value_groups` and
+/// `policy.max_grad_norm_groups` name the group (section 5.1: one optimizer per group); with
+/// `policy.single_optimizer` every policy parameter in one group, [`SINGLE_GROUP`] (figure D1).
 pub fn group_optimizers(
     cfg: &GailConfig,
     policy: &dyn Policy,
     lr_scale: f64,
 ) -> Vec<(ParamGroup, AdamConfig)> {
     let p = &cfg.policy;
-    policy
-        .param_groups()
+    let applies = |list: &[String], group: &str| list.is_empty() || list.iter().any(|g| g == group);
+    let mut groups = policy.param_groups();
+    if p.single_optimizer {
+        let vars = groups.drain(..).flat_map(|g| g.vars).collect();
+        groups.push(ParamGroup::new(SINGLE_GROUP, vars));
+    }
+    groups
         .into_iter()
         .map(|g| {
             let lr = group_lr(cfg, &g.name) * lr_scale;
-            (g, adam(lr, p.clip_value, p.max_grad_norm, 0.0))
+            let clip = if applies(&p.clip_value_groups, &g.name) {
+                p.clip_value
+            } else {
+                0.0
+            };
+            let norm = if applies(&p.max_grad_norm_groups, &g.name) {
+                p.max_grad_norm
+            } else {
+                0.0
+            };
+            (g, adam(lr, clip, norm, 0.0))
         })
         .collect()
 }
@@ -156,6 +176,7 @@ pub fn group_optimizers(
 pub fn group_lr(cfg: &GailConfig, group: &str) -> f64 {
     let p = &cfg.policy;
     match group {
+        SINGLE_GROUP => p.lr_single,
         "var" | "ent" => p.lr_var,
         "enc" | "scaling" | "lambda" => p.lr_enc,
         "out" | "w" | "log_std" if p.kind != PolicyKind::Mlp => p.lr_out,
@@ -169,6 +190,7 @@ pub fn group_decay(cfg: &GailConfig, group: &str) -> f64 {
     let p = &cfg.policy;
     match group {
         "value" => 1.0,
+        SINGLE_GROUP => p.lr_decay_single,
         "var" | "ent" => p.lr_decay_var,
         "enc" | "scaling" | "lambda" => p.lr_decay_enc,
         "out" | "w" | "log_std" if p.kind != PolicyKind::Mlp => p.lr_decay_out,
@@ -233,5 +255,77 @@ mod tests {
             "policy.observables=[\"Z0\"]",
         ]);
         assert_eq!(cqc[0], "pre");
+    }
+
+    #[test]
+    fn group_names_match_the_built_policies() {
+        for (sets, continuous) in [
+            (vec![], false),
+            (
+                vec!["policy.entangler=zz", "policy.train_scaling=false"],
+                false,
+            ),
+            (vec!["policy.kind=mlp", "policy.hidden=[8]"], true),
+            (
+                vec![
+                    "policy.kind=cqc",
+                    "policy.qubits=3",
+                    "policy.hidden=[8]",
+                    "policy.observables=[\"Z0\"]",
+                ],
+                true,
+            ),
+        ] {
+            let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+            let cfg = GailConfig::from_toml_str("", "t", &sets).unwrap();
+            let space = if continuous {
+                Space::Box {
+                    low: vec![-1.0; 2],
+                    high: vec![1.0; 2],
+                }
+            } else {
+                Space::Discrete { n: 2 }
+            };
+            let p = build_policy(&cfg, 4, &space, &mut crate::rng::rng(0), &Device::Cpu).unwrap();
+            let built: Vec<String> = p.param_groups().into_iter().map(|g| g.name).collect();
+            assert_eq!(built, cfg.policy.group_names(continuous), "{sets:?}");
+        }
+    }
+
+    #[test]
+    fn clipping_follows_the_group_lists_and_single_merges_every_group() {
+        let space = Space::Discrete { n: 2 };
+        let opts = |sets: &[&str]| {
+            let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+            let cfg = GailConfig::from_toml_str("", "t", &sets).unwrap();
+            let p = build_policy(&cfg, 4, &space, &mut crate::rng::rng(0), &Device::Cpu).unwrap();
+            group_optimizers(&cfg, p.as_ref(), 1.0)
+                .into_iter()
+                .map(|(g, a)| (g.name, a.clip_value, a.max_grad_norm, a.lr, g.vars.len()))
+                .collect::<Vec<_>>()
+        };
+        let per = opts(&[
+            "policy.entangler=zz",
+            "policy.clip_value=2",
+            "policy.clip_value_groups=[\"var\"]",
+            "policy.max_grad_norm=3",
+            "policy.max_grad_norm_groups=[\"ent\", \"enc\"]",
+        ]);
+        let by = |n: &str| per.iter().find(|g| g.0 == n).unwrap().clone();
+        assert_eq!((by("var").1, by("var").2), (Some(2.0), None));
+        assert_eq!((by("ent").1, by("ent").2), (None, Some(3.0)));
+        assert_eq!((by("enc").1, by("enc").2), (None, Some(3.0)));
+        assert_eq!((by("out").1, by("out").2), (None, None));
+        let single = opts(&[
+            "policy.single_optimizer=true",
+            "policy.lr_single=0.1",
+            "policy.entangler=zz",
+        ]);
+        assert_eq!(single.len(), 1);
+        let (name, clip, _, lr, vars) = single[0].clone();
+        assert_eq!(
+            (name.as_str(), clip, lr, vars),
+            (SINGLE_GROUP, Some(2.0), 0.1, 4)
+        );
     }
 }

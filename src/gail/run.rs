@@ -14,6 +14,7 @@ use super::build::build_policy;
 use super::config::GailConfig;
 use super::pairs::Pairs;
 use super::plot::{plot_curves, Series};
+use super::run_dir::grad_steps::GradStepsWriter;
 use super::run_dir::{
     read_metrics, CheckpointMeta, MetricsRow, MetricsWriter, PolicyEval, RunDir, Summary, CURVE,
 };
@@ -131,6 +132,16 @@ pub fn train(
         groups.insert(groups.len() - 1, g);
     }
     let mut metrics = MetricsWriter::open(run, &groups, resume.then_some(gail.iteration))?;
+    let mut steps = if cfg.log_grad_steps {
+        let names = gail.optimizer.names();
+        Some(GradStepsWriter::open(
+            run,
+            &names,
+            resume.then_some(gail.iteration),
+        )?)
+    } else {
+        None
+    };
     let clock = Instant::now();
     let wall0 = meta.wall_s;
     while gail.iteration < cfg.iterations {
@@ -202,6 +213,9 @@ pub fn train(
         }
         row.wall_s = wall0 + clock.elapsed().as_secs_f64();
         metrics.write(&row, &norm_columns(&stats))?;
+        if let Some(w) = &mut steps {
+            w.write(it, &stats.ppo.grad_norms)?;
+        }
         on_row(&row);
         let stop = reached && cfg.stop_at_target;
         if last || stop || (cfg.checkpoint_every > 0 && it % cfg.checkpoint_every == 0) {

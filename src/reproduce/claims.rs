@@ -41,11 +41,11 @@ pub struct Claim {
     pub verdict: Verdict,
 }
 
-fn scores(runs: &[&RunResult]) -> Vec<f64> {
+pub(super) fn scores(runs: &[&RunResult]) -> Vec<f64> {
     runs.iter().map(|r| r.score()).collect()
 }
 
-fn describe(x: &[f64], digits: usize) -> String {
+pub(super) fn describe(x: &[f64], digits: usize) -> String {
     if x.is_empty() {
         return "no runs".into();
     }
@@ -71,7 +71,7 @@ fn interval(x: &[f64], e: &Estimate, digits: usize) -> String {
 }
 
 /// Reproduced when the IQM reaches `target`, partly when the CI's upper end does.
-fn reach(x: &[f64], target: f64) -> Verdict {
+pub(super) fn reach(x: &[f64], target: f64) -> Verdict {
     if x.is_empty() {
         return Verdict::NoData;
     }
@@ -356,6 +356,34 @@ pub fn markdown(
         let _ = writeln!(
             s,
             "\nMissing runs ({}): {}",
+            missing.len(),
+            missing.join(", ")
+        );
+    }
+    s
+}
+
+/// The appendix-D section of `results.md`: its table and the appendix runs still missing.
+pub fn appendix_markdown(claims: &[Claim], seeds: &[u64], missing: &[String]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "\n## Appendix D\n");
+    let _ = writeln!(s, "Figures D1–D5 (`qgail reproduce appendix`), seeds {seeds:?} for the appendix's own variants (the presets they share with figures 3–4 use the seeds above); the same protocol: fixed budgets, the preset's reported policy.\n");
+    let _ = writeln!(s, "| section | the paper says | ours | verdict |");
+    let _ = writeln!(s, "|---|---|---|---|");
+    for c in claims {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} |",
+            c.section,
+            c.says,
+            c.ours,
+            c.verdict.word()
+        );
+    }
+    if !missing.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nMissing appendix runs ({}): {}",
             missing.len(),
             missing.join(", ")
         );

@@ -7,11 +7,15 @@
 //! [`slurm`] job array on a cluster (the same reuse and resume), read back
 //! by [`collect`] from wherever the runs were made, and drawn by [`figures`] and [`claims`].
 
+pub mod appendix;
 pub mod charts;
 pub mod claims;
+pub mod claims_d;
 pub mod collect;
+pub mod cost;
 pub mod executor;
 pub mod figures;
+pub mod figures_d;
 pub mod plan;
 pub mod references;
 pub mod slurm;
@@ -69,6 +73,36 @@ pub fn plan_lines(opts: &Options) -> Result<(Vec<Job>, Vec<String>)> {
     Ok((jobs, lines))
 }
 
+/// `results.md`: the main claims from the main plan's runs and appendix D's from the
+/// appendix plan's, both read from `roots` (whichever command trained them).
+fn write_results(opts: &Options, roots: &[PathBuf]) -> Result<PathBuf> {
+    let cfgs = &opts.plan.configs;
+    let main_jobs = jobs(&[Figure::Claims], &opts.plan)?;
+    let main = collect(&main_jobs, roots);
+    let c = claims::claims(&main_jobs, &main, cfgs, &opts.out)?;
+    let sel = claims::selection(cfgs)?;
+    let seeds = &opts.plan.seeds;
+    let mut text = claims::markdown(
+        &c,
+        &opts.command,
+        seeds,
+        &main.missing,
+        opts.plan.quick,
+        &sel,
+    );
+    let app_jobs = jobs(&[Figure::Appendix], &opts.plan)?;
+    let app = collect(&app_jobs, roots);
+    let d = claims_d::claims(&app_jobs, &app, cfgs, &opts.out)?;
+    text.push_str(&claims::appendix_markdown(
+        &d,
+        &opts.plan.appendix_seeds,
+        &app.missing,
+    ));
+    let p = opts.out.join("results.md");
+    std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))?;
+    Ok(p)
+}
+
 /// Run (or collect) the study and write its figures and `results.md`.
 pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<Report> {
     let t0 = Instant::now();
@@ -112,34 +146,50 @@ pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<R
     let dir = opts.out.join("figures");
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let (cfgs, seeds, quick) = (&opts.plan.configs, &opts.plan.seeds, opts.plan.quick);
+    let label = figures_d::seeds_label(quick, &opts.plan.appendix_seeds);
+    let png = |name: &str| dir.join(format!("{name}.png"));
     for f in &figures {
         let path = match f {
             Figure::Fig3 => {
-                let p = dir.join("fig3.png");
-                figures::fig3(&p, &jobs, &res, cfgs, seeds, quick)?;
-                p
+                figures::fig3(&png("fig3"), &jobs, &res, cfgs, seeds, quick)?;
+                png("fig3")
             }
             Figure::Fig4 => {
-                let p = dir.join("fig4.png");
-                figures::fig4(&p, &jobs, &res, cfgs, &opts.out, seeds, quick)?;
-                p
+                figures::fig4(&png("fig4"), &jobs, &res, cfgs, &opts.out, seeds, quick)?;
+                png("fig4")
             }
             Figure::Fig5 => {
-                let p = dir.join("fig5.png");
-                figures::fig5(&p, cfgs)?;
-                p
+                figures::fig5(&png("fig5"), cfgs)?;
+                png("fig5")
             }
-            Figure::Claims => {
-                let c = claims::claims(&jobs, &res, cfgs, &opts.out)?;
-                let p = opts.out.join("results.md");
-                let sel = claims::selection(cfgs)?;
-                let text = claims::markdown(&c, &opts.command, seeds, &res.missing, quick, &sel);
-                std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))?;
-                p
+            Figure::FigD1 => {
+                figures_d::fig_d1(&png("figD1"), &jobs, &res, cfgs, &label)?;
+                png("figD1")
             }
-            Figure::All => continue,
+            Figure::FigD2 | Figure::FigD3 => {
+                let (name, clipped) = if *f == Figure::FigD2 {
+                    ("figD2", false)
+                } else {
+                    ("figD3", true)
+                };
+                figures_d::fig_d2(&png(name), &jobs, &res, clipped, &label)?;
+                png(name)
+            }
+            Figure::FigD4 => {
+                figures_d::fig_d4(&png("figD4"), &jobs, &res, cfgs, &opts.out, &label)?;
+                png("figD4")
+            }
+            Figure::FigD5 => {
+                figures_d::fig_d5(&png("figD5"), &jobs, &res, cfgs, &opts.out, &label)?;
+                png("figD5")
+            }
+            Figure::Claims => continue,
+            Figure::All | Figure::Appendix => continue,
         };
         report.written.push(path);
+    }
+    if figures.contains(&Figure::Claims) || opts.figure == Figure::Appendix {
+        report.written.push(write_results(opts, &roots)?);
     }
     report.wall_seconds = t0.elapsed().as_secs_f64();
     if !report.failed.is_empty() {

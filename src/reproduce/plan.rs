@@ -20,15 +20,47 @@ pub enum Figure {
     Fig5,
     /// `results.md`: every claim of the results section, with the controls it needs.
     Claims,
-    /// Everything above.
+    /// Everything above (the main text; the appendix is `appendix`).
     All,
+    /// Figure D1: Acrobot-v1 with one optimizer for every policy group.
+    #[value(name = "figD1", alias = "figd1")]
+    FigD1,
+    /// Figure D2: gradient norms per group with trainable ZZ entanglers, no clipping.
+    #[value(name = "figD2", alias = "figd2")]
+    FigD2,
+    /// Figure D3: the same with clipping (element-wise [−2, 2]; norm bound 3 on ent and λ).
+    #[value(name = "figD3", alias = "figd3")]
+    FigD3,
+    /// Figure D4: the CQC policy on the dephasing sensor.
+    #[value(name = "figD4", alias = "figd4")]
+    FigD4,
+    /// Figure D5: the QC policy on the sensors over L, λ fixed/trained and T ∈ {5, 10}.
+    #[value(name = "figD5", alias = "figd5")]
+    FigD5,
+    /// Figures D1–D5 and the appendix rows of `results.md`.
+    Appendix,
 }
 
 impl Figure {
+    /// Whether `self` is one of appendix D's figures.
+    pub fn is_appendix(self) -> bool {
+        matches!(
+            self,
+            Figure::FigD1 | Figure::FigD2 | Figure::FigD3 | Figure::FigD4 | Figure::FigD5
+        )
+    }
+
     /// The figures `self` stands for.
     pub fn expand(self) -> Vec<Figure> {
         match self {
             Figure::All => vec![Figure::Fig3, Figure::Fig4, Figure::Fig5, Figure::Claims],
+            Figure::Appendix => vec![
+                Figure::FigD1,
+                Figure::FigD2,
+                Figure::FigD3,
+                Figure::FigD4,
+                Figure::FigD5,
+            ],
             f => vec![f],
         }
     }
@@ -76,6 +108,9 @@ pub struct PlanOptions {
     /// The folder of the preset files.
     pub configs: std::path::PathBuf,
     pub seeds: Vec<u64>,
+    /// Seeds of the appendix figures' own variants (D1–D5; the presets they share with the
+    /// main figures keep `seeds`).
+    pub appendix_seeds: Vec<u64>,
     /// Fewer iterations and a smaller sweep (`--quick`).
     pub quick: bool,
     /// Override every job's iterations (the test suite's smoke run).
@@ -197,17 +232,31 @@ pub fn variants(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Variant>> 
                 }
                 set.extend(sub);
             }
-            Figure::Fig5 | Figure::All => {}
+            Figure::Fig5 | Figure::All | Figure::Appendix => {}
+            d => set.extend(super::appendix::variants(d)),
         }
     }
     Ok(set.into_iter().collect())
 }
 
-/// The jobs: every variant on every seed, quick ones shortened.
+/// The jobs: every variant on every seed (the appendix figures' own variants on the
+/// appendix seeds), quick ones shortened.
 pub fn jobs(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Job>> {
-    let mut out = Vec::new();
-    for v in variants(figures, opts)? {
-        let mut v = v;
+    let expanded: Vec<Figure> = figures.iter().flat_map(|f| f.expand()).collect();
+    let (appendix, main): (Vec<Figure>, Vec<Figure>) =
+        expanded.into_iter().partition(|f| f.is_appendix());
+    let main_variants = variants(&main, opts)?;
+    let mut planned: Vec<(Variant, &[u64])> = main_variants
+        .iter()
+        .map(|v| (v.clone(), opts.seeds.as_slice()))
+        .collect();
+    for v in variants(&appendix, opts)? {
+        if !main_variants.contains(&v) {
+            planned.push((v, opts.appendix_seeds.as_slice()));
+        }
+    }
+    let mut out = BTreeSet::new();
+    for (mut v, seeds) in planned {
         let iterations = match (opts.iterations, opts.quick) {
             (Some(n), _) => Some(n),
             (None, true) => Some(quick_iterations(&load_preset(&opts.configs, &v.preset)?)),
@@ -216,53 +265,15 @@ pub fn jobs(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Job>> {
         if let Some(n) = iterations {
             v.sets.push(format!("iterations={n}"));
         }
-        for &seed in &opts.seeds {
-            out.push(Job {
+        for &seed in seeds {
+            out.insert(Job {
                 id: v.job_id(seed),
                 variant: v.clone(),
                 seed,
             });
         }
     }
-    Ok(out)
-}
-
-/// Seconds per iteration of each preset at one thread on the 2-core machine this project
-/// is developed on, two jobs at a time (as `--jobs 2` runs them): the median of the five
-/// tuning-seed runs (`wall_seconds / iterations` in their `summary.json`, commit 4a0db6a with
-/// the `sim` simulator, `select = "expert-states"`, two `xargs -P 2` workers; periodic
-/// evaluation included). A variant's own layers and widths are not modelled.
-const SECONDS_PER_ITERATION: [(&str, f64); 10] = [
-    ("cartpole_qgail", 0.102),
-    ("cartpole_gail", 0.186),
-    ("mountaincar_qgail", 0.197),
-    ("mountaincar_gail", 0.265),
-    ("acrobot_qgail", 0.139),
-    ("acrobot_gail", 0.214),
-    ("sensor_dephasing_qgail", 0.111),
-    ("sensor_dephasing_gail", 0.126),
-    ("sensor_emission_qgail", 0.111),
-    ("sensor_emission_gail", 0.135),
-];
-
-/// The estimated CPU seconds of `jobs` (each job's iterations × its preset's cost).
-pub fn estimate_seconds(jobs: &[Job], configs: &Path) -> Result<f64> {
-    let mut total = 0.0;
-    for j in jobs {
-        let cfg = load_preset(configs, &j.variant.preset)?;
-        let iterations = j
-            .variant
-            .sets
-            .iter()
-            .find_map(|s| s.strip_prefix("iterations=").and_then(|n| n.parse().ok()))
-            .unwrap_or(cfg.iterations);
-        let per = SECONDS_PER_ITERATION
-            .iter()
-            .find(|(p, _)| *p == j.variant.preset)
-            .map_or(0.5, |(_, s)| *s);
-        total += per * iterations as f64;
-    }
-    Ok(total)
+    Ok(out.into_iter().collect())
 }
 
 impl Job {
@@ -316,6 +327,7 @@ mod tests {
         PlanOptions {
             configs: Path::new(env!("CARGO_MANIFEST_DIR")).join("configs"),
             seeds: vec![100, 101],
+            appendix_seeds: vec![100],
             quick,
             iterations: None,
         }

@@ -113,6 +113,10 @@ pub struct GailConfig {
     pub checkpoint_every: usize,
     /// Rayon threads (0 = rayon's default, one per core).
     pub threads: usize,
+    /// Also write `grad_steps.csv`: every PPO minibatch step's gradient norm per group
+    /// (before clipping), the data of figures D2–D3 (metrics.csv keeps each iteration's mean
+    /// and maximum).
+    pub log_grad_steps: bool,
     /// Decay the policy's and value network's learning rates linearly to 0 over
     /// `iterations` (CleanRL's `anneal_lr`): the adversarial game keeps moving, and without
     /// it the final policy is wherever the last oscillation left it.
@@ -147,6 +151,7 @@ impl Default for GailConfig {
             select: Selection::Last,
             checkpoint_every: 10,
             threads: 0,
+            log_grad_steps: false,
             anneal_lr: false,
             policy: PolicyConfig::default(),
             value: ValueConfig::default(),

@@ -130,10 +130,23 @@ pub struct PolicyConfig {
     pub lr_decay_enc: f64,
     pub lr_decay_out: f64,
     pub lr_decay_mlp: f64,
+    /// One Adam for every policy group at `lr_single` (figure D1: "a single optimizer fails")
+    /// instead of one per group at the group's rate (section 5.1, the default).
+    pub single_optimizer: bool,
+    /// The learning rate of the single optimizer.
+    pub lr_single: f64,
+    /// The single optimizer's per-iteration decay γ, as `lr_decay_*`.
+    pub lr_decay_single: f64,
     /// Clip each gradient entry to [−v, v] (table D1: 2; 0 = off).
     pub clip_value: f64,
+    /// The policy groups `clip_value` applies to (`var`, `ent`, `enc`, `out`, `log_std`,
+    /// `mlp`, `pre`); empty = every group.
+    pub clip_value_groups: Vec<String>,
     /// Clip each parameter group's gradient to this global L2 norm (appendix D: 3; 0 = off).
     pub max_grad_norm: f64,
+    /// The policy groups `max_grad_norm` applies to (appendix D bounds the entangling and λ
+    /// groups: `["ent", "enc"]`); empty = every group.
+    pub max_grad_norm_groups: Vec<String>,
 }
 
 /// The value network V(s) (eq 8, 17, 24).
@@ -239,8 +252,13 @@ impl Default for PolicyConfig {
             lr_decay_enc: 1.0,
             lr_decay_out: 1.0,
             lr_decay_mlp: 1.0,
+            single_optimizer: false,
+            lr_single: 0.01,
+            lr_decay_single: 1.0,
             clip_value: 2.0,
+            clip_value_groups: Vec::new(),
             max_grad_norm: 0.0,
+            max_grad_norm_groups: Vec::new(),
         }
     }
 }

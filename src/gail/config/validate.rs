@@ -34,6 +34,34 @@ fn mlp_params(input: usize, hidden: &[usize], output: usize) -> u128 {
     widths.windows(2).map(|w| (w[0] + 1) * w[1]).sum()
 }
 
+impl super::PolicyConfig {
+    /// The names of the parameter groups this policy has, in the policy's order (a Gaussian
+    /// head for continuous actions adds `log_std`): MLP `mlp`; QC `var`, `ent` (trainable ZZ
+    /// entanglers), `enc` (trained λ), `out`; CQC `pre` and then the QC groups.
+    pub fn group_names(&self, continuous: bool) -> Vec<&'static str> {
+        let mut g = Vec::new();
+        if self.kind == PolicyKind::Mlp {
+            g.push("mlp");
+        } else {
+            if self.kind == PolicyKind::Cqc {
+                g.push("pre");
+            }
+            g.push("var");
+            if self.entangler == crate::quantum::EntanglerKind::Zz {
+                g.push("ent");
+            }
+            if self.train_scaling {
+                g.push("enc");
+            }
+            g.push("out");
+        }
+        if continuous {
+            g.push("log_std");
+        }
+        g
+    }
+}
+
 impl GailConfig {
     /// Check ranges, cross-field constraints and sizes; the error names the first bad key.
     pub fn validate(&self) -> Result<(), ConfigError> {
@@ -137,7 +165,29 @@ impl GailConfig {
             // Weights, gradients and two Adam moments, f32.
             check_alloc(key, mlp_params(input, hidden, output), 16)?;
         }
+        let groups = p.group_names(matches!(probe.action_space(), Space::Box { .. }));
+        for (key, list) in [
+            ("policy.clip_value_groups", &p.clip_value_groups),
+            ("policy.max_grad_norm_groups", &p.max_grad_norm_groups),
+        ] {
+            if p.single_optimizer && !list.is_empty() {
+                return bad(
+                    key,
+                    "names groups, but policy.single_optimizer puts every policy parameter in one group; leave it empty".into(),
+                );
+            }
+            if let Some(g) = list.iter().find(|g| !groups.contains(&g.as_str())) {
+                return bad(
+                    key,
+                    format!(
+                        "this policy has no group `{g}` (its groups: {})",
+                        groups.join(", ")
+                    ),
+                );
+            }
+        }
         for (key, g) in [
+            ("policy.lr_decay_single", p.lr_decay_single),
             ("policy.lr_decay_var", p.lr_decay_var),
             ("policy.lr_decay_enc", p.lr_decay_enc),
             ("policy.lr_decay_out", p.lr_decay_out),
@@ -157,6 +207,7 @@ impl GailConfig {
             ("policy.lr_enc", p.lr_enc),
             ("policy.lr_out", p.lr_out),
             ("policy.lr_mlp", p.lr_mlp),
+            ("policy.lr_single", p.lr_single),
             ("value.lr", self.value.lr),
             ("disc.lr", self.disc.lr),
         ] {

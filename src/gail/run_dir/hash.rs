@@ -34,6 +34,12 @@ pub const LATER_KEYS: &[(&str, &str)] = &[
     ("policy.lr_decay_enc", "1.0"),
     ("policy.lr_decay_out", "1.0"),
     ("policy.lr_decay_mlp", "1.0"),
+    ("policy.single_optimizer", "false"),
+    ("policy.lr_single", "0.01"),
+    ("policy.lr_decay_single", "1.0"),
+    ("policy.clip_value_groups", "[]"),
+    ("policy.max_grad_norm_groups", "[]"),
+    ("log_grad_steps", "false"),
 ];
 
 /// Hash of everything in `cfg` a checkpoint depends on (all keys but [`UNHASHED_KEYS`], and

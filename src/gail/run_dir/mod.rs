@@ -7,6 +7,8 @@
 //!   metadata entry `gail` (iteration, env steps, RNG position), written by
 //!   [`crate::nn::checkpoint`] to a temporary file and renamed, so a killed run always
 //!   leaves the last complete checkpoint;
+//! - `grad_steps.csv` with `log_grad_steps`: every minibatch step's gradient norms
+//!   ([`grad_steps`]);
 //! - `summary.json` ([`Summary`]) and `learning_curve.png` at the end.
 //!
 //! - `run.lock` while a process writes the directory ([`lock`]): a second writer stops at
@@ -25,6 +27,7 @@
 //! Every method that writes the directory takes its lock first ([`RunDir::lock`]); the
 //! lock lives as long as any clone of the [`RunDir`] or its [`MetricsWriter`].
 
+pub mod grad_steps;
 mod hash;
 pub mod lock;
 pub mod metrics;

@@ -1,0 +1,346 @@
+//! The appendix-D rows of `results.md`: "a single optimizer fails" (D1), "gradient anomalies
+//! in the entangling and λ groups precede return drops, and clipping removes them" (D2–D3),
+//! "CQC works on the sensor, L = 10 no better than L = 4" (D4), "more layers do not help the
+//! sensor" and "at T = 10 one layer reaches GRAPE" (D5), each as a number over seeds.
+
+use std::path::Path;
+
+use anyhow::Result;
+
+use super::appendix::{D2_TASKS, D5_GRID};
+use super::claims::{describe, reach, scores, Claim, Verdict};
+use super::collect::{Results, RunResult};
+use super::figures_d::{d2_variants, d5_name, metric_series, variant_config};
+use super::plan::Job;
+use super::references::Grape;
+use super::stats::mean;
+
+/// A gradient spike: an iteration whose maximum step norm in the group exceeds this factor
+/// times the median of the previous [`SPIKE_WINDOW`] iterations' maxima.
+pub const SPIKE_FACTOR: f64 = 5.0;
+pub const SPIKE_WINDOW: usize = 10;
+/// A return drop: within [`DROP_WITHIN`] iterations after iteration i, the training return
+/// falls below its mean over iterations i−4 … i by more than this fraction of the run's
+/// range (the largest minus the first iteration's training return).
+pub const DROP_FRACTION: f64 = 0.25;
+pub const DROP_WITHIN: usize = 10;
+
+/// What [`spikes_and_drops`] counts over one or more runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SpikeStats {
+    /// Iterations that could be judged (a full window before, [`DROP_WITHIN`] after).
+    pub iterations: usize,
+    pub spikes: usize,
+    /// Spikes followed by a drop.
+    pub spikes_then_drop: usize,
+    /// Iterations without a spike followed by a drop (the base rate's numerator).
+    pub calm_then_drop: usize,
+}
+
+impl SpikeStats {
+    pub fn add(&mut self, o: SpikeStats) {
+        self.iterations += o.iterations;
+        self.spikes += o.spikes;
+        self.spikes_then_drop += o.spikes_then_drop;
+        self.calm_then_drop += o.calm_then_drop;
+    }
+    /// P(drop | spike) and P(drop | no spike).
+    pub fn rates(&self) -> (f64, f64) {
+        let calm = self.iterations - self.spikes;
+        (
+            self.spikes_then_drop as f64 / self.spikes.max(1) as f64,
+            self.calm_then_drop as f64 / calm.max(1) as f64,
+        )
+    }
+}
+
+fn median(x: &[f64]) -> f64 {
+    let mut v = x.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Spikes in any of `grads` (per-iteration maxima, one series per group, indexed by
+/// iteration − 1) and drops of `ret` (training return per iteration) after them.
+pub fn spikes_and_drops(ret: &[f64], grads: &[Vec<f64>]) -> SpikeStats {
+    let mut s = SpikeStats::default();
+    let n = ret.len();
+    if n < SPIKE_WINDOW + DROP_WITHIN + 1 {
+        return s;
+    }
+    let top = ret.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let range = (top - ret[0]).abs().max(1e-12);
+    for i in SPIKE_WINDOW..n - DROP_WITHIN {
+        let spike = grads.iter().any(|g| {
+            g.len() == n && g[i] > SPIKE_FACTOR * median(&g[i - SPIKE_WINDOW..i]).max(1e-12)
+        });
+        let before = mean(&ret[i.saturating_sub(4)..=i]);
+        let after = ret[i + 1..=i + DROP_WITHIN]
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        let drop = after < before - DROP_FRACTION * range;
+        s.iterations += 1;
+        if spike {
+            s.spikes += 1;
+            s.spikes_then_drop += drop as usize;
+        } else {
+            s.calm_then_drop += drop as usize;
+        }
+    }
+    s
+}
+
+/// [`spikes_and_drops`] over runs, in the entangling and λ groups.
+fn anomaly(runs: &[&RunResult]) -> SpikeStats {
+    let mut total = SpikeStats::default();
+    for r in runs {
+        let ret: Vec<f64> = metric_series(r, "train_return")
+            .iter()
+            .map(|p| p.1)
+            .collect();
+        let grads: Vec<Vec<f64>> = ["ent", "enc"]
+            .iter()
+            .map(|g| {
+                metric_series(r, &format!("grad_norm_{g}_max"))
+                    .iter()
+                    .map(|p| p.1)
+                    .collect()
+            })
+            .collect();
+        total.add(spikes_and_drops(&ret, &grads));
+    }
+    total
+}
+
+/// The mean of `x` over `scale` to `digits` decimals, or "no runs".
+fn ratio(x: &[f64], scale: f64, digits: usize) -> String {
+    if x.is_empty() {
+        return "no runs".into();
+    }
+    format!("{:.digits$}", mean(x) / scale)
+}
+
+fn verdict_if(ok: bool) -> Verdict {
+    if ok {
+        Verdict::Reproduced
+    } else {
+        Verdict::Not
+    }
+}
+
+/// The appendix rows, from the runs of `jobs`.
+pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result<Vec<Claim>> {
+    let mut c = Vec::new();
+    // D1.
+    let a = "acrobot_qgail";
+    let target = super::plan::load_preset(configs, a)?.target;
+    let per = scores(&res.of(jobs, a, "preset"));
+    let singles: Vec<(&str, Vec<f64>)> = ["single-fixed", "single-decay"]
+        .iter()
+        .map(|n| (*n, scores(&res.of(jobs, a, n))))
+        .collect();
+    let ok = !per.is_empty()
+        && singles.iter().all(|(_, s)| {
+            !s.is_empty() && mean(s) < mean(&per) && reach(s, target) == Verdict::Not
+        });
+    let mut ours = format!("per-group (preset): {}", describe(&per, 2));
+    for (n, s) in &singles {
+        ours.push_str(&format!("; {n}: {}", describe(s, 2)));
+    }
+    c.push(Claim {
+        section: "D, fig D1",
+        says: "one Adam for every PQC group fails on Acrobot-v1, with a fixed or an exponentially decaying rate".into(),
+        ours,
+        verdict: if per.is_empty() || singles.iter().any(|s| s.1.is_empty()) { Verdict::NoData } else { verdict_if(ok) },
+    });
+    // D2–D3.
+    for (preset, layers) in D2_TASKS {
+        let no = anomaly(&res.of(jobs, preset, "zz-noclip"));
+        let (p_spike, p_calm) = no.rates();
+        let mut ours = format!(
+            "no clipping: {} spikes in {} iterations, P(drop | spike) = {:.2}, P(drop | no spike) = {:.2}",
+            no.spikes, no.iterations, p_spike, p_calm
+        );
+        let mut clipped_drops = Vec::new();
+        for (name, legend) in d2_variants(true) {
+            let s = anomaly(&res.of(jobs, preset, name));
+            let (ps, pc) = s.rates();
+            ours.push_str(&format!(
+                "; {legend}: {} spikes, P(drop | spike) = {ps:.2}, P(drop | no spike) = {pc:.2}",
+                s.spikes
+            ));
+            clipped_drops.push((s, pc));
+        }
+        let finals: Vec<String> = ["zz-noclip", "zz-clip2", "zz-norm3"]
+            .iter()
+            .map(|n| format!("{n} {}", ratio(&scores(&res.of(jobs, preset, n)), 1.0, 2)))
+            .collect();
+        ours.push_str(&format!(" (final returns, means: {})", finals.join(", ")));
+        let precede = no.spikes >= 3 && p_spike >= 2.0 * p_calm && p_spike > 0.0;
+        // Removed: with clipping no spike is followed by a drop more often than twice the base
+        // rate (or no spike is followed by a drop at all).
+        let removes = clipped_drops
+            .iter()
+            .all(|(s, pc)| s.spikes_then_drop == 0 || s.rates().0 < 2.0 * pc);
+        let task = if preset.starts_with("acrobot") {
+            "Acrobot-v1"
+        } else {
+            "MountainCar-v0"
+        };
+        c.push(Claim {
+            section: "D, figs D2–D3",
+            says: format!("{task} (L = {layers}, trainable ZZ): a gradient spike in θ_ent or λ precedes a return drop, and clipping removes it (spike: {SPIKE_FACTOR}× the median of the previous {SPIKE_WINDOW} iterations; drop: within {DROP_WITHIN} iterations, by {DROP_FRACTION} of the run's return range)"),
+            ours,
+            verdict: if no.iterations == 0 {
+                Verdict::NoData
+            } else {
+                match (precede, removes) {
+                    (true, true) => Verdict::Reproduced,
+                    (false, false) => Verdict::Not,
+                    _ => Verdict::Partly,
+                }
+            },
+        });
+    }
+    // D4.
+    let p = "sensor_dephasing_cqc";
+    let grape = Grape::cached(&variant_config(configs, jobs, p, "preset")?, out)?;
+    let cqc: Vec<(&str, Vec<f64>)> = [
+        ("λ fixed L = 4", "preset"),
+        ("λ trained L = 4", "L4-trained"),
+        ("λ trained L = 10", "L10-trained"),
+    ]
+    .iter()
+    .map(|(l, n)| (*l, scores(&res.of(jobs, p, n))))
+    .collect();
+    let ours: Vec<String> = cqc
+        .iter()
+        .map(|(l, s)| {
+            format!(
+                "{l}: {} = {} × GRAPE",
+                describe(s, 3),
+                ratio(s, grape.qfi, 3)
+            )
+        })
+        .collect();
+    let reached = cqc[..2]
+        .iter()
+        .all(|(_, s)| reach(s, 0.98 * grape.qfi) == Verdict::Reproduced);
+    let deeper_worse = mean(&cqc[2].1) <= mean(&cqc[1].1);
+    c.push(Claim {
+        section: "D, fig D4",
+        says: "the CQC policy reaches the optimal QFI with L = 4 (λ fixed or trained); L = 10 is worse than L = 4".into(),
+        ours: ours.join("; "),
+        verdict: if cqc.iter().any(|s| s.1.is_empty()) { Verdict::NoData } else {
+            match (reached, deeper_worse) {
+                (true, true) => Verdict::Reproduced,
+                (false, false) => Verdict::Not,
+                _ => Verdict::Partly,
+            }
+        },
+    });
+    // D5.
+    let mut deeper = Vec::new();
+    let (mut any_missing, mut helps) = (false, false);
+    let mut t10 = Vec::new();
+    let mut t10_ok = true;
+    for (preset, layers) in D5_GRID {
+        let noise = if preset.contains("dephasing") {
+            "dephasing"
+        } else {
+            "emission"
+        };
+        for t in [5, 10] {
+            let g = Grape::cached(
+                &variant_config(configs, jobs, preset, &d5_name(t, 1, true))?,
+                out,
+            )?;
+            for trained in [false, true] {
+                let base = scores(&res.of(jobs, preset, &d5_name(t, 1, trained)));
+                any_missing |= base.is_empty();
+                let lam = if trained { "trained" } else { "fixed" };
+                let mut row = format!("{noise} T = {t} λ {lam}: L = 1 {}", ratio(&base, g.qfi, 3));
+                for &l in &layers[1..] {
+                    let s = scores(&res.of(jobs, preset, &d5_name(t, l, trained)));
+                    any_missing |= s.is_empty();
+                    row.push_str(&format!(", L = {l} {}", ratio(&s, g.qfi, 3)));
+                    helps |= !s.is_empty() && mean(&s) > mean(&base) + 0.01 * g.qfi;
+                }
+                deeper.push(row);
+                if t == 10 {
+                    let ok = reach(&base, 0.98 * g.qfi) == Verdict::Reproduced;
+                    t10_ok &= ok;
+                    t10.push(format!(
+                        "{noise} λ {lam}: {} = {} × GRAPE {:.4}",
+                        describe(&base, 3),
+                        ratio(&base, g.qfi, 3),
+                        g.qfi
+                    ));
+                }
+            }
+        }
+    }
+    c.push(Claim {
+        section: "D, fig D5",
+        says:
+            "more variational layers (L = 4, 6, 10) do not give a larger final QFI than one layer"
+                .into(),
+        ours: format!(
+            "mean final QFI / GRAPE at the panel's T: {}",
+            deeper.join("; ")
+        ),
+        verdict: if any_missing {
+            Verdict::NoData
+        } else {
+            verdict_if(!helps)
+        },
+    });
+    c.push(Claim {
+        section: "D, fig D5",
+        says: "at T = 10 one layer reaches (the paper: surpasses) the GRAPE optimum; ours is the optimum of the same piecewise-constant problem, so it cannot be surpassed: we test IQM ≥ 0.98 × GRAPE".into(),
+        ours: t10.join("; "),
+        verdict: if any_missing { Verdict::NoData } else { verdict_if(t10_ok) },
+    });
+    Ok(c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_spike_before_a_drop_counts_and_a_calm_run_has_none() {
+        // Return climbs to 100, holds, and collapses to 0 three iterations after a spike at 30.
+        let ret: Vec<f64> = (0..60)
+            .map(|i| {
+                if i < 20 {
+                    i as f64 * 5.0
+                } else if i < 33 {
+                    100.0
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let mut g = vec![1.0; 60];
+        g[30] = 50.0;
+        let s = spikes_and_drops(&ret, &[g.clone()]);
+        assert_eq!((s.spikes, s.spikes_then_drop), (1, 1), "{s:?}");
+        assert!(
+            s.calm_then_drop > 0,
+            "the iterations just before the fall see it too"
+        );
+        let (ps, pc) = s.rates();
+        assert!(ps > pc, "{ps} {pc}");
+        let calm = spikes_and_drops(&vec![5.0; 60], &[vec![1.0; 60]]);
+        assert_eq!(
+            (calm.spikes, calm.spikes_then_drop, calm.calm_then_drop),
+            (0, 0, 0)
+        );
+        assert_eq!(
+            spikes_and_drops(&ret[..15], &[g[..15].to_vec()]).iterations,
+            0
+        );
+    }
+}

@@ -1,0 +1,62 @@
+//! What a study costs: seconds per iteration of each preset on the machine the project is
+//! developed on, and the estimate `qgail reproduce --plan` prints.
+
+use std::path::Path;
+
+use anyhow::Result;
+
+use super::plan::{load_preset, Job};
+
+/// Seconds per iteration of each preset at one thread on the 2-core machine this project
+/// is developed on, two jobs at a time (as `--jobs 2` runs them): the median of the five
+/// tuning-seed runs (`wall_seconds / iterations` in their `summary.json`, commit 4a0db6a with
+/// the `sim` simulator, `select = "expert-states"`, two `xargs -P 2` workers; periodic
+/// evaluation included). A variant's own layers and widths are not modelled.
+const SECONDS_PER_ITERATION: [(&str, f64); 11] = [
+    ("cartpole_qgail", 0.102),
+    ("cartpole_gail", 0.186),
+    ("mountaincar_qgail", 0.197),
+    ("mountaincar_gail", 0.265),
+    ("acrobot_qgail", 0.139),
+    ("acrobot_gail", 0.214),
+    ("sensor_dephasing_qgail", 0.111),
+    ("sensor_dephasing_gail", 0.126),
+    ("sensor_emission_qgail", 0.111),
+    ("sensor_emission_gail", 0.135),
+    // Not from the tuning runs: 60 iterations of seed 0 beside two study jobs.
+    ("sensor_dephasing_cqc", 0.21),
+];
+
+/// Extra seconds per iteration for each variational layer a variant adds to its preset's
+/// (`policy.layers=`), on 8 qubits (the sensor) and on fewer (the classic tasks): one sensor
+/// iteration took 0.107 s at L = 1 and 0.555 s at L = 10 (`qgail train --config
+/// configs/sensor_dephasing_qgail.toml --set policy.layers=10 --set iterations=6`).
+const SECONDS_PER_LAYER: [f64; 2] = [0.05, 0.01];
+
+/// A `--set key=value` of a job, parsed.
+fn set_value<T: std::str::FromStr>(job: &Job, key: &str) -> Option<T> {
+    job.variant
+        .sets
+        .iter()
+        .find_map(|s| s.strip_prefix(key)?.strip_prefix('=')?.parse().ok())
+}
+
+/// The estimated CPU seconds of `jobs` (each job's iterations × its preset's cost, plus the
+/// layers it adds).
+pub fn estimate_seconds(jobs: &[Job], configs: &Path) -> Result<f64> {
+    let mut total = 0.0;
+    for j in jobs {
+        let cfg = load_preset(configs, &j.variant.preset)?;
+        let iterations = set_value(j, "iterations").unwrap_or(cfg.iterations);
+        let mut per = SECONDS_PER_ITERATION
+            .iter()
+            .find(|(p, _)| *p == j.variant.preset)
+            .map_or(0.5, |(_, s)| *s);
+        if let Some(l) = set_value::<usize>(j, "policy.layers") {
+            let each = SECONDS_PER_LAYER[usize::from(!cfg.is_sensor())];
+            per += each * (l as f64 - cfg.policy.layers as f64);
+        }
+        total += per.max(0.01) * iterations as f64;
+    }
+    Ok(total)
+}

@@ -1,0 +1,316 @@
+//! Appendix D's figures from a study's runs: D1 (one optimizer for every policy group), D2–D3
+//! (gradient norm per group with the return below it, without and with clipping), D4 (the
+//! CQC policy on the sensor) and D5 (the QC policy on the sensors over L, λ and T), each
+//! panel with its reference levels (the expert's return; GRAPE and no control for the sensor
+//! at the panel's T).
+
+use std::path::Path;
+
+use anyhow::Result;
+
+use super::appendix::{D1_DECAY, D1_LR, D2_TASKS, D5_GRID};
+use super::charts::{draw, Line, Panel, PALETTE};
+use super::collect::{band, Results, RunResult};
+use super::plan::{load_preset, Job};
+use super::references::{expert_level, Grape};
+use crate::gail::config::GailConfig;
+use crate::gail::run_dir::{read_metrics, RunDir};
+
+/// The gradient-norm groups of figures D2–D3 (θ_var, θ_ent, λ, w).
+pub const D2_GROUPS: [(&str, &str); 4] = [
+    ("var", "θ_var"),
+    ("ent", "θ_ent"),
+    ("enc", "λ"),
+    ("out", "w"),
+];
+
+/// "seeds a–b" (or "QUICK …") for a figure's title.
+pub fn seeds_label(quick: bool, seeds: &[u64]) -> String {
+    let s = match (seeds.first(), seeds.last()) {
+        (Some(a), Some(b)) if a != b => format!("seeds {a}–{b}"),
+        (Some(a), _) => format!("seed {a}"),
+        _ => String::new(),
+    };
+    if quick {
+        format!("{s}, QUICK (shortened budgets, not a result)")
+    } else {
+        s
+    }
+}
+
+/// A panel of banded curves (mean ± std over seeds) of the evaluation return or QFI.
+fn banded(title: &str, x_label: &str, runs: &[(String, Vec<&RunResult>)], qfi: bool) -> Panel {
+    let pick = |e: &(usize, f64, f64, f64)| if qfi { e.3 } else { e.2 };
+    let lines = runs
+        .iter()
+        .enumerate()
+        .filter(|(_, (_, r))| !r.is_empty())
+        .map(|(i, (name, r))| {
+            Line::banded(
+                format!("{name} (n = {})", r.len()),
+                PALETTE[i % PALETTE.len()],
+                &band(r, pick),
+            )
+        })
+        .collect();
+    Panel {
+        title: title.into(),
+        x_label: x_label.into(),
+        y_label: if qfi { "QFI" } else { "evaluation return" }.into(),
+        lines,
+        ..Default::default()
+    }
+}
+
+/// Dashed levels across the panel's x range.
+fn add_levels(p: &mut Panel, levels: &[(String, f64)]) {
+    let xs = p.lines.iter().flat_map(|l| l.points.iter().map(|q| q.0));
+    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
+    let (x0, x1) = if x0.is_finite() { (x0, x1) } else { (0.0, 1.0) };
+    for (k, (name, y)) in levels.iter().enumerate() {
+        p.lines
+            .push(Line::level(name.clone(), PALETTE[3 + k], *y, x0, x1));
+    }
+}
+
+/// GRAPE and no-control levels of a sensor config.
+fn sensor_levels(cfg: &GailConfig, out: &Path) -> Result<Vec<(String, f64)>> {
+    let g = Grape::cached(cfg, out)?;
+    Ok(vec![
+        (format!("GRAPE {:.4}", g.qfi), g.qfi),
+        (
+            format!("no control {:.4}", g.no_control_qfi),
+            g.no_control_qfi,
+        ),
+    ])
+}
+
+/// The config a variant resolves to (preset + its overrides).
+pub fn variant_config(
+    configs: &Path,
+    jobs: &[Job],
+    preset: &str,
+    name: &str,
+) -> Result<GailConfig> {
+    let sets = jobs
+        .iter()
+        .find(|j| j.variant.preset == preset && j.variant.name == name)
+        .map(|j| j.variant.sets.clone())
+        .unwrap_or_default();
+    let path = configs.join(format!("{preset}.toml"));
+    Ok(GailConfig::load(&path.to_string_lossy(), &sets)?)
+}
+
+/// Figure D1: Acrobot-v1, per-group optimizers against one Adam for every group.
+pub fn fig_d1(path: &Path, jobs: &[Job], res: &Results, configs: &Path, label: &str) -> Result<()> {
+    let p = "acrobot_qgail";
+    let runs = vec![
+        (
+            "per-group Adam (preset, table D1)".to_string(),
+            res.of(jobs, p, "preset"),
+        ),
+        (
+            format!("single Adam, lr {D1_LR} fixed"),
+            res.of(jobs, p, "single-fixed"),
+        ),
+        (
+            format!("single Adam, lr {D1_LR} × {D1_DECAY}^i"),
+            res.of(jobs, p, "single-decay"),
+        ),
+    ];
+    let mut panel = banded("Acrobot-v1 (L = 2)", "environment steps", &runs, false);
+    if let Some(e) = expert_level(&load_preset(configs, p)?) {
+        add_levels(&mut panel, &[(format!("expert {e:.1}"), e)]);
+    }
+    draw(
+        path,
+        &format!("Figure D1: one optimizer for every policy group ({label})"),
+        &[panel],
+        1,
+    )
+}
+
+/// Per iteration of one run: `(iteration, value of column name)` from its metrics.csv.
+pub fn metric_series(run: &RunResult, column: &str) -> Vec<(f64, f64)> {
+    let Ok((names, rows)) = read_metrics(&RunDir::at(run.dir.clone())) else {
+        return Vec::new();
+    };
+    let (Some(i), Some(c)) = (
+        names.iter().position(|n| n == "iteration"),
+        names.iter().position(|n| n == column),
+    ) else {
+        return Vec::new();
+    };
+    rows.iter()
+        .filter(|r| r[c].is_finite())
+        .map(|r| (r[i], r[c]))
+        .collect()
+}
+
+/// The variants of figure D2 (`clipped = false`) or D3, with their legends.
+pub fn d2_variants(clipped: bool) -> Vec<(&'static str, &'static str)> {
+    if clipped {
+        vec![
+            ("zz-clip2", "clip to [−2, 2]"),
+            ("zz-norm3", "‖g‖₂ ≤ 3 on θ_ent and λ"),
+        ]
+    } else {
+        vec![("zz-noclip", "no clipping")]
+    }
+}
+
+/// Figures D2 / D3: per task and clipping variant, the per-iteration maximum gradient norm of
+/// each group on the first seed (log scale), and the evaluation return over every seed.
+pub fn fig_d2(path: &Path, jobs: &[Job], res: &Results, clipped: bool, label: &str) -> Result<()> {
+    let mut panels = Vec::new();
+    let mut k = 0u8;
+    for (preset, layers) in D2_TASKS {
+        for (name, legend) in d2_variants(clipped) {
+            let runs = res.of(jobs, preset, name);
+            let task = if preset.starts_with("acrobot") {
+                "Acrobot-v1"
+            } else {
+                "MountainCar-v0"
+            };
+            let mut lines = Vec::new();
+            if let Some(first) = runs.first() {
+                for (j, (g, shown)) in D2_GROUPS.iter().enumerate() {
+                    let s = metric_series(first, &format!("grad_norm_{g}_max"));
+                    if !s.is_empty() {
+                        lines.push(Line::new(*shown, PALETTE[j], s));
+                    }
+                }
+            }
+            let seed = runs
+                .first()
+                .map_or(String::new(), |r| format!(", seed {}", r.config.seed));
+            panels.push(Panel {
+                title: format!(
+                    "({}) {task}, L = {layers}, {legend}: ‖g‖₂{seed}",
+                    (b'a' + k) as char
+                ),
+                x_label: "iteration".into(),
+                y_label: "max gradient norm per iteration".into(),
+                lines,
+                log_y: true,
+                ..Default::default()
+            });
+            panels.push(banded(
+                &format!("({}) {task}: average return", (b'a' + k + 1) as char),
+                "environment steps",
+                &[(legend.to_string(), runs)],
+                false,
+            ));
+            k += 2;
+        }
+    }
+    let what = if clipped {
+        "D3: with clipping"
+    } else {
+        "D2: without clipping"
+    };
+    draw(
+        path,
+        &format!("Figure {what}, trainable ZZ entanglers ({label})"),
+        &panels,
+        2,
+    )
+}
+
+/// Figure D4: the CQC policy on the dephasing sensor.
+pub fn fig_d4(
+    path: &Path,
+    jobs: &[Job],
+    res: &Results,
+    configs: &Path,
+    out: &Path,
+    label: &str,
+) -> Result<()> {
+    let p = "sensor_dephasing_cqc";
+    let levels = sensor_levels(&load_preset(configs, p)?, out)?;
+    let mut panels = Vec::new();
+    for (k, (name, title)) in [
+        ("preset", "λ fixed, L = 4"),
+        ("L4-trained", "λ trained, L = 4"),
+        ("L10-trained", "λ trained, L = 10"),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let mut panel = banded(
+            &format!("({}) CQC, {title}", (b'a' + k as u8) as char),
+            "environment steps",
+            &[("QGAIL (CQC)".to_string(), res.of(jobs, p, name))],
+            true,
+        );
+        add_levels(&mut panel, &levels);
+        panels.push(panel);
+    }
+    draw(
+        path,
+        &format!("Figure D4: CQC policy, dephasing sensor, T = 5 ({label})"),
+        &panels,
+        3,
+    )
+}
+
+/// The variant name of a figure-D5 cell.
+pub fn d5_name(t: usize, l: usize, trained: bool) -> String {
+    if t == 5 && l == 1 && !trained {
+        return "preset".into();
+    }
+    format!("T{t}-L{l}-{}", if trained { "trained" } else { "fixed" })
+}
+
+/// Figure D5: one panel per (sensor, T, L), λ fixed and trained in each.
+pub fn fig_d5(
+    path: &Path,
+    jobs: &[Job],
+    res: &Results,
+    configs: &Path,
+    out: &Path,
+    label: &str,
+) -> Result<()> {
+    let mut panels = Vec::new();
+    let mut k = 0u8;
+    for (preset, layers) in D5_GRID {
+        for t in [5, 10] {
+            let levels = sensor_levels(
+                &variant_config(configs, jobs, preset, &d5_name(t, 1, true))?,
+                out,
+            )?;
+            for &l in layers {
+                let runs: Vec<(String, Vec<&RunResult>)> = [false, true]
+                    .iter()
+                    .map(|&tr| {
+                        let lam = if tr { "λ trained" } else { "λ fixed" };
+                        (lam.to_string(), res.of(jobs, preset, &d5_name(t, l, tr)))
+                    })
+                    .collect();
+                let noise = if preset.contains("dephasing") {
+                    "dephasing"
+                } else {
+                    "emission"
+                };
+                let letter = (b'a' + k) as char;
+                let mut panel = banded(
+                    &format!("({letter}) {noise}, T = {t}, L = {l}"),
+                    "environment steps",
+                    &runs,
+                    true,
+                );
+                add_levels(&mut panel, &levels);
+                panels.push(panel);
+                k += 1;
+            }
+        }
+    }
+    draw(
+        path,
+        &format!("Figure D5: QC policy on the sensors over L, λ and T ({label})"),
+        &panels,
+        4,
+    )
+}
