@@ -142,8 +142,8 @@ fn every_preset_trains_two_iterations_and_evaluates() {
     presets.sort();
     assert_eq!(
         presets.len(),
-        10,
-        "QGAIL and GAIL for five tasks: {presets:?}"
+        11,
+        "QGAIL and GAIL for five tasks, and the CQC sensor preset: {presets:?}"
     );
     for preset in &presets {
         let env = env_of(preset);
@@ -156,10 +156,10 @@ fn every_preset_trains_two_iterations_and_evaluates() {
         assert!(o.status.success(), "{preset}: {}", stderr(&o));
         let run = only_run_dir(&out);
         let name = run.file_name().unwrap().to_string_lossy().to_string();
-        let algo = if preset.contains("qgail") {
-            "qgail"
-        } else {
+        let algo = if preset.contains("_gail.toml") {
             "gail"
+        } else {
+            "qgail"
         };
         assert!(name.starts_with(&format!("{env}__{algo}__0__")), "{name}");
         for f in [
@@ -467,4 +467,67 @@ fn behaviour_cloning_warm_start_is_recorded_and_survives_resume() {
     );
     let e = one_error_line(&o);
     assert!(e.contains("bc.lr_scale"), "{e}");
+}
+
+#[test]
+fn grad_steps_csv_has_one_row_per_minibatch_step_and_per_group_bounds_apply() {
+    let dir = tempfile::tempdir().unwrap();
+    let expert = dir.path().join("cart.npz");
+    random_demos("CartPole-v1", 3, 40, &expert);
+    let out = dir.path().join("zz");
+    let o = train(
+        "configs/cartpole_qgail.toml",
+        &expert,
+        &out,
+        &[
+            "policy.entangler=zz",
+            "log_grad_steps=true",
+            "policy.max_grad_norm=3",
+            "policy.max_grad_norm_groups=[\"ent\", \"enc\"]",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run = only_run_dir(&out);
+    let text = std::fs::read_to_string(run.join("grad_steps.csv")).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("iteration,step,var,ent,enc,out,value"));
+    // Two iterations of 64 steps in minibatches of 32, one epoch: two steps each.
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let keys: Vec<(&str, &str)> = rows.iter().map(|r| (r[0], r[1])).collect();
+    assert_eq!(keys, [("1", "1"), ("1", "2"), ("2", "1"), ("2", "2")]);
+    for r in &rows {
+        assert!(
+            r[2..].iter().all(|c| c.parse::<f64>().unwrap() > 0.0),
+            "{r:?}"
+        );
+    }
+    // metrics.csv's per-iteration maximum is the largest step.
+    let m = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    let header: Vec<&str> = m.lines().next().unwrap().split(',').collect();
+    let col = header
+        .iter()
+        .position(|h| *h == "grad_norm_ent_max")
+        .unwrap();
+    let first: Vec<&str> = m.lines().nth(1).unwrap().split(',').collect();
+    let step_max = rows[..2]
+        .iter()
+        .map(|r| r[3].parse::<f64>().unwrap())
+        .fold(0.0, f64::max);
+    assert!((first[col].parse::<f64>().unwrap() - step_max).abs() < 1e-5);
+
+    let out = dir.path().join("single");
+    let o = train(
+        "configs/cartpole_qgail.toml",
+        &expert,
+        &out,
+        &["policy.single_optimizer=true", "policy.lr_single=0.1"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m = std::fs::read_to_string(only_run_dir(&out).join("metrics.csv")).unwrap();
+    let header = m.lines().next().unwrap();
+    assert!(
+        header.contains("grad_norm_policy,grad_norm_policy_max"),
+        "{header}"
+    );
+    assert!(!header.contains("grad_norm_var"), "{header}");
 }
