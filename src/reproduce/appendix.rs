@@ -3,7 +3,7 @@
 //! reproduces any single run, and the job ids (`<preset>__<name>__s<seed>`) find runs made by
 //! an earlier study in the same folder (the presets themselves are shared with figures 3–4).
 
-use super::plan::{Figure, Variant};
+use super::variant::Variant;
 
 /// A variant of `preset` named `name` with overrides `sets`.
 fn variant(preset: &str, name: &str, sets: &[String]) -> Variant {
@@ -160,18 +160,6 @@ pub fn d5() -> Vec<Variant> {
         }
     }
     out
-}
-
-/// The variants of one appendix figure (empty for the main figures).
-pub fn variants(f: Figure) -> Vec<Variant> {
-    match f {
-        Figure::FigD1 => d1(),
-        Figure::FigD2 => d2_d3(false),
-        Figure::FigD3 => d2_d3(true),
-        Figure::FigD4 => d4(),
-        Figure::FigD5 => d5(),
-        _ => Vec::new(),
-    }
 }
 
 #[cfg(test)]

@@ -20,6 +20,7 @@ pub mod plan;
 pub mod references;
 pub mod slurm;
 pub mod stats;
+pub mod variant;
 
 use std::path::PathBuf;
 use std::time::Instant;

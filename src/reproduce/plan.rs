@@ -70,29 +70,7 @@ impl Figure {
 pub const CLASSIC: [&str; 3] = ["cartpole", "mountaincar", "acrobot"];
 pub const SENSORS: [&str; 2] = ["sensor_dephasing", "sensor_emission"];
 
-/// One configuration the study trains: a preset and the overrides that make the variant.
-#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub struct Variant {
-    /// Preset stem, e.g. `cartpole_qgail`.
-    pub preset: String,
-    /// Short name of the change (`preset` for the preset itself), part of the job id.
-    pub name: String,
-    pub sets: Vec<String>,
-}
-
-impl Variant {
-    pub fn preset(preset: &str) -> Self {
-        Self {
-            preset: preset.to_string(),
-            name: "preset".into(),
-            sets: Vec::new(),
-        }
-    }
-    /// The id of this variant's run on `seed`.
-    pub fn job_id(&self, seed: u64) -> String {
-        format!("{}__{}__s{seed}", self.preset, self.name)
-    }
-}
+pub use super::variant::Variant;
 
 /// One training run.
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -233,10 +211,23 @@ pub fn variants(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Variant>> 
                 set.extend(sub);
             }
             Figure::Fig5 | Figure::All | Figure::Appendix => {}
-            d => set.extend(super::appendix::variants(d)),
+            d => set.extend(appendix_variants(d)),
         }
     }
     Ok(set.into_iter().collect())
+}
+
+/// The variants of one of appendix D's figures (empty for the main figures).
+fn appendix_variants(f: Figure) -> Vec<Variant> {
+    use super::appendix as d;
+    match f {
+        Figure::FigD1 => d::d1(),
+        Figure::FigD2 => d::d2_d3(false),
+        Figure::FigD3 => d::d2_d3(true),
+        Figure::FigD4 => d::d4(),
+        Figure::FigD5 => d::d5(),
+        _ => Vec::new(),
+    }
 }
 
 /// The jobs: every variant on every seed (the appendix figures' own variants on the
