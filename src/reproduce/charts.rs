@@ -223,7 +223,8 @@ pub fn draw(path: &Path, title: &str, panels: &[Panel], cols: usize) -> Result<(
     crate::gail::plot::register_font();
     let cols = cols.max(1);
     let rows = panels.len().div_ceil(cols).max(1);
-    let (w, h) = (560 * cols as u32, 420 * rows as u32 + 40);
+    let title_w = 12 * title.chars().count() as u32 + 40;
+    let (w, h) = ((560 * cols as u32).max(title_w), 420 * rows as u32 + 40);
     let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
     let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw {}: {e}", path.display());
     root.fill(&WHITE).map_err(|e| err(&e))?;

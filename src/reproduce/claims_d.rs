@@ -10,7 +10,7 @@ use anyhow::Result;
 use super::appendix::{D2_TASKS, D5_GRID};
 use super::claims::{describe, reach, scores, Claim, Verdict};
 use super::collect::{Results, RunResult};
-use super::figures_d::{d2_variants, d5_name, metric_series, variant_config};
+use super::figures_d::{d2_variants, d5_name, metric_columns, variant_config};
 use super::plan::Job;
 use super::references::Grape;
 use super::stats::mean;
@@ -44,7 +44,7 @@ impl SpikeStats {
         self.spikes_then_drop += o.spikes_then_drop;
         self.calm_then_drop += o.calm_then_drop;
     }
-    /// P(drop | spike) and P(drop | no spike).
+    /// P(drop after a spike) and P(drop otherwise).
     pub fn rates(&self) -> (f64, f64) {
         let calm = self.iterations - self.spikes;
         (
@@ -95,18 +95,28 @@ pub fn spikes_and_drops(ret: &[f64], grads: &[Vec<f64>]) -> SpikeStats {
 fn anomaly(runs: &[&RunResult]) -> SpikeStats {
     let mut total = SpikeStats::default();
     for r in runs {
-        let ret: Vec<f64> = metric_series(r, "train_return")
+        // Every iteration's row: the training return is NaN in iterations that finished no
+        // episode, and holds its last value there; iterations before the first are dropped.
+        let cols = metric_columns(
+            r,
+            &["train_return", "grad_norm_ent_max", "grad_norm_enc_max"],
+        );
+        let Some(first) = cols
+            .first()
+            .and_then(|c| c.iter().position(|v| v.is_finite()))
+        else {
+            continue;
+        };
+        let mut ret = cols[0][first..].to_vec();
+        for i in 1..ret.len() {
+            if !ret[i].is_finite() {
+                ret[i] = ret[i - 1];
+            }
+        }
+        let grads: Vec<Vec<f64>> = cols[1..]
             .iter()
-            .map(|p| p.1)
-            .collect();
-        let grads: Vec<Vec<f64>> = ["ent", "enc"]
-            .iter()
-            .map(|g| {
-                metric_series(r, &format!("grad_norm_{g}_max"))
-                    .iter()
-                    .map(|p| p.1)
-                    .collect()
-            })
+            .filter(|c| c.iter().any(|v| v.is_finite()))
+            .map(|c| c[first..].to_vec())
             .collect();
         total.add(spikes_and_drops(&ret, &grads));
     }
@@ -120,6 +130,41 @@ fn ratio(x: &[f64], scale: f64, digits: usize) -> String {
     }
     format!("{:.digits$}", mean(x) / scale)
 }
+
+/// Over the runs' `grad_steps.csv`: the minibatch steps in which some policy group's gradient
+/// norm exceeds `bound`, and all steps. An element can exceed the clip only where its group's
+/// norm does.
+fn steps_over(runs: &[&RunResult], bound: f64) -> (usize, usize) {
+    let (mut over, mut all) = (0, 0);
+    for r in runs {
+        let path = r.dir.join(crate::gail::run_dir::grad_steps::GRAD_STEPS);
+        let Ok(mut rdr) = csv::Reader::from_path(&path) else {
+            continue;
+        };
+        let Ok(header) = rdr.headers().cloned() else {
+            continue;
+        };
+        let cols: Vec<usize> = header
+            .iter()
+            .enumerate()
+            .filter(|(_, h)| D2_POLICY_GROUPS.contains(h))
+            .map(|(i, _)| i)
+            .collect();
+        for rec in rdr.records().flatten() {
+            all += 1;
+            let big = cols.iter().any(|&i| {
+                rec.get(i)
+                    .and_then(|c| c.parse::<f64>().ok())
+                    .is_some_and(|v| v > bound)
+            });
+            over += big as usize;
+        }
+    }
+    (over, all)
+}
+
+/// The policy groups of the ZZ circuits of figures D2–D3.
+const D2_POLICY_GROUPS: [&str; 4] = ["var", "ent", "enc", "out"];
 
 fn verdict_if(ok: bool) -> Verdict {
     if ok {
@@ -158,8 +203,9 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result
     for (preset, layers) in D2_TASKS {
         let no = anomaly(&res.of(jobs, preset, "zz-noclip"));
         let (p_spike, p_calm) = no.rates();
+        let (over, steps) = steps_over(&res.of(jobs, preset, "zz-noclip"), 2.0);
         let mut ours = format!(
-            "no clipping: {} spikes in {} iterations, P(drop | spike) = {:.2}, P(drop | no spike) = {:.2}",
+            "no clipping: {} spikes in {} iterations, P(drop after a spike) = {:.2}, P(drop otherwise) = {:.2}; {over} of {steps} minibatch steps had a policy group's gradient norm above 2 (the only steps the element-wise clip to [−2, 2] can change)",
             no.spikes, no.iterations, p_spike, p_calm
         );
         let mut clipped_drops = Vec::new();
@@ -167,7 +213,7 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result
             let s = anomaly(&res.of(jobs, preset, name));
             let (ps, pc) = s.rates();
             ours.push_str(&format!(
-                "; {legend}: {} spikes, P(drop | spike) = {ps:.2}, P(drop | no spike) = {pc:.2}",
+                "; {legend}: {} spikes, P(drop after a spike) = {ps:.2}, P(drop otherwise) = {pc:.2}",
                 s.spikes
             ));
             clipped_drops.push((s, pc));

@@ -149,6 +149,21 @@ pub fn metric_series(run: &RunResult, column: &str) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// Whole columns of one run's metrics.csv, one value per iteration (NaN where a cell is
+/// NaN or the column is missing).
+pub fn metric_columns(run: &RunResult, columns: &[&str]) -> Vec<Vec<f64>> {
+    let Ok((names, rows)) = read_metrics(&RunDir::at(run.dir.clone())) else {
+        return Vec::new();
+    };
+    columns
+        .iter()
+        .map(|c| {
+            let i = names.iter().position(|n| n == c);
+            rows.iter().map(|r| i.map_or(f64::NAN, |i| r[i])).collect()
+        })
+        .collect()
+}
+
 /// The variants of figure D2 (`clipped = false`) or D3, with their legends.
 pub fn d2_variants(clipped: bool) -> Vec<(&'static str, &'static str)> {
     if clipped {
