@@ -2,6 +2,9 @@
 //! line of the plan. A job whose run directory holds a finished summary is not started
 //! again; an interrupted one resumes from its checkpoint (`train --run-dir`), so the study
 //! can be killed and re-run at any time. Each child's output goes to `logs/<id>.log`.
+//! A job whose expert file is missing records it before training; while one job records an
+//! expert, the jobs that need the same file wait and other jobs take the free slots, so no
+//! two children train the same expert.
 //! [`finished`] and [`Outcome`] are shared with the Slurm executor (`super::slurm`).
 
 use std::path::{Path, PathBuf};
@@ -11,6 +14,8 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 
 use super::plan::Job;
+use crate::gail::config::GailConfig;
+use crate::gail::expert::expert_path;
 use crate::gail::run_dir::{RunDir, SUMMARY};
 
 /// How the local pool runs.
@@ -52,6 +57,23 @@ pub fn last_line(log: &Path) -> String {
         .to_string()
 }
 
+/// The expert file `job`'s training reads (and records first when it is missing), or `None`
+/// where its config does not resolve (the child then reports why).
+pub fn job_expert(configs: &Path, job: &Job) -> Option<PathBuf> {
+    let path = configs.join(format!("{}.toml", job.variant.preset));
+    let cfg = GailConfig::load(&path.to_string_lossy(), &job.variant.sets).ok()?;
+    expert_path(&cfg, None).ok()
+}
+
+/// The position in `queue` (taken from the end) of the next job that may start: its expert
+/// is on disk, or no running job is recording it (`recording`).
+fn next_ready(queue: &[(Job, Option<PathBuf>)], recording: &[PathBuf]) -> Option<usize> {
+    queue.iter().rposition(|(_, expert)| match expert {
+        Some(p) => p.is_file() || !recording.contains(p),
+        None => true,
+    })
+}
+
 impl LocalExecutor {
     fn spawn(&self, job: &Job) -> Result<Child> {
         let logs = self.out.join("logs");
@@ -78,30 +100,36 @@ impl LocalExecutor {
         progress: &mut dyn FnMut(u64, u64, &str),
     ) -> Result<Vec<(Job, Outcome)>> {
         let mut results: Vec<(Job, Outcome)> = Vec::with_capacity(plan.len());
-        let mut queue: Vec<Job> = Vec::new();
+        let mut queue: Vec<(Job, Option<PathBuf>)> = Vec::new();
         for job in plan {
             if finished(&self.out, job) {
                 results.push((job.clone(), Outcome::Reused));
             } else {
-                queue.push(job.clone());
+                queue.push((job.clone(), job_expert(&self.configs, job)));
             }
         }
         queue.reverse();
         let total = plan.len() as u64;
-        let mut running: Vec<(Job, Child, Instant)> = Vec::new();
+        // Running children, with the expert each one is recording (missing when it started).
+        let mut running: Vec<(Job, Child, Instant, Option<PathBuf>)> = Vec::new();
         progress(results.len() as u64, total, "starting");
         while !queue.is_empty() || !running.is_empty() {
             while running.len() < self.jobs.max(1) {
-                let Some(job) = queue.pop() else { break };
+                let recording: Vec<PathBuf> = running.iter().filter_map(|r| r.3.clone()).collect();
+                let Some(k) = next_ready(&queue, &recording) else {
+                    break;
+                };
+                let (job, expert) = queue.remove(k);
                 let child = self.spawn(&job)?;
-                running.push((job, child, Instant::now()));
+                let records = expert.filter(|p| !p.is_file());
+                running.push((job, child, Instant::now(), records));
             }
             let mut i = 0;
             while i < running.len() {
                 match running[i].1.try_wait()? {
                     None => i += 1,
                     Some(status) => {
-                        let (job, _, t0) = running.swap_remove(i);
+                        let (job, _, t0, _) = running.swap_remove(i);
                         let log = self.out.join("logs").join(format!("{}.log", job.id));
                         let outcome = if status.success() && finished(&self.out, &job) {
                             Outcome::Trained(t0.elapsed().as_secs_f64())
@@ -125,5 +153,55 @@ impl LocalExecutor {
             std::thread::sleep(Duration::from_millis(100));
         }
         Ok(results)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reproduce::variant::Variant;
+
+    fn job(name: &str) -> Job {
+        let variant = Variant::preset(name);
+        Job {
+            id: variant.job_id(0),
+            variant,
+            seed: 0,
+        }
+    }
+
+    #[test]
+    fn jobs_wait_for_an_expert_another_job_records() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = dir.path().join("missing.npz");
+        let there = dir.path().join("there.npz");
+        std::fs::write(&there, b"x").unwrap();
+        // Taken from the end: "b" is next, then "a".
+        let queue = vec![
+            (job("a"), Some(there.clone())),
+            (job("b"), Some(missing.clone())),
+        ];
+        assert_eq!(next_ready(&queue, &[]), Some(1));
+        // While a running job records `missing`, "b" waits and "a" goes first.
+        assert_eq!(next_ready(&queue, std::slice::from_ref(&missing)), Some(0));
+        let waiting = vec![(job("b"), Some(missing.clone()))];
+        assert_eq!(next_ready(&waiting, std::slice::from_ref(&missing)), None);
+        // Once the file is there, nothing waits.
+        std::fs::write(&missing, b"x").unwrap();
+        assert_eq!(
+            next_ready(&waiting, std::slice::from_ref(&missing)),
+            Some(0)
+        );
+        // A job whose config does not resolve starts (and reports its own error).
+        assert_eq!(next_ready(&[(job("c"), None)], &[]), Some(0));
+    }
+
+    #[test]
+    fn a_preset_job_names_its_cached_expert() {
+        let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+        let p = job_expert(&configs, &job("cartpole_qgail")).unwrap();
+        let name = p.file_name().unwrap().to_string_lossy().to_string();
+        assert!(name.starts_with("CartPole-v1__"), "{name}");
+        assert!(job_expert(&configs, &job("no_such_preset")).is_none());
     }
 }
