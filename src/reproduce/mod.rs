@@ -19,6 +19,7 @@ pub mod figures_d;
 pub mod plan;
 pub mod references;
 pub mod slurm;
+pub mod spikes;
 pub mod stats;
 pub mod variant;
 
