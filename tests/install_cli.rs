@@ -135,7 +135,7 @@ fn presets_are_listed_and_shown_from_any_directory() {
     }
     assert_eq!(
         list.lines().filter(|l| l.contains("measured: ")).count(),
-        10
+        qgail::presets::PRESETS.len()
     );
     // The listing says where experts go: by default under HOME (the XDG rule on Linux)…
     if cfg!(target_os = "linux") {
