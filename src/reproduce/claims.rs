@@ -340,26 +340,7 @@ pub fn markdown(
     }
     let _ = writeln!(s, "Command: `{command}`. Seeds: {seeds:?} (reporting seeds never choose anything; see docs/reproduce.md).");
     let _ = writeln!(s, "Numbers are each run's reported policy at its preset's fixed budget (the policy after the last iteration, or where the preset says `select`, the periodic evaluation's policy chosen on the expert data, never on the true return: {}): the interquartile mean over seeds with its 95 % bootstrap confidence interval (2000 resamples), then mean ± standard deviation.\n", selection.join(", "));
-    let _ = writeln!(s, "| section | the paper says | ours | verdict |");
-    let _ = writeln!(s, "|---|---|---|---|");
-    for c in claims {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} |",
-            c.section,
-            c.says,
-            c.ours,
-            c.verdict.word()
-        );
-    }
-    if !missing.is_empty() {
-        let _ = writeln!(
-            s,
-            "\nMissing runs ({}): {}",
-            missing.len(),
-            missing.join(", ")
-        );
-    }
+    table(&mut s, claims, "runs", missing);
     s
 }
 
@@ -368,25 +349,24 @@ pub fn appendix_markdown(claims: &[Claim], seeds: &[u64], missing: &[String]) ->
     let mut s = String::new();
     let _ = writeln!(s, "\n## Appendix D\n");
     let _ = writeln!(s, "Figures D1–D5 (`qgail reproduce appendix`), seeds {seeds:?} for the appendix's own variants (the presets they share with figures 3–4 use the seeds above); the same protocol: fixed budgets, the preset's reported policy.\n");
+    table(&mut s, claims, "appendix runs", missing);
+    s
+}
+
+/// The claims' table, then the runs still missing (`what` names them).
+fn table(s: &mut String, claims: &[Claim], what: &str, missing: &[String]) {
     let _ = writeln!(s, "| section | the paper says | ours | verdict |");
     let _ = writeln!(s, "|---|---|---|---|");
     for c in claims {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} |",
-            c.section,
-            c.says,
-            c.ours,
-            c.verdict.word()
-        );
+        let verdict = c.verdict.word();
+        let _ = writeln!(s, "| {} | {} | {} | {verdict} |", c.section, c.says, c.ours);
     }
     if !missing.is_empty() {
         let _ = writeln!(
             s,
-            "\nMissing appendix runs ({}): {}",
+            "\nMissing {what} ({}): {}",
             missing.len(),
             missing.join(", ")
         );
     }
-    s
 }

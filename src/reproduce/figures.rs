@@ -13,7 +13,8 @@ use crate::envs::Action;
 use crate::gail::config::GailConfig;
 use crate::rl::episodes::{run_episodes, EpisodeOptions};
 
-fn suffix(quick: bool, seeds: &[u64]) -> String {
+/// "seeds a–b" (or "QUICK …") for a figure's title.
+pub fn seeds_label(quick: bool, seeds: &[u64]) -> String {
     let s = match (seeds.first(), seeds.last()) {
         (Some(a), Some(b)) if a != b => format!("seeds {a}–{b}"),
         (Some(a), _) => format!("seed {a}"),
@@ -140,7 +141,7 @@ pub fn fig3(
         path,
         &format!(
             "Figure 3: QGAIL and classical GAIL on classic control ({})",
-            suffix(quick, seeds)
+            seeds_label(quick, seeds)
         ),
         &panels,
         3,
@@ -258,7 +259,7 @@ pub fn fig4(
         path,
         &format!(
             "Figure 4: QGAIL for the quantum sensor ({})",
-            suffix(quick, seeds)
+            seeds_label(quick, seeds)
         ),
         &panels,
         2,

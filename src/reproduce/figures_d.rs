@@ -24,20 +24,6 @@ pub const D2_GROUPS: [(&str, &str); 4] = [
     ("out", "w"),
 ];
 
-/// "seeds a–b" (or "QUICK …") for a figure's title.
-pub fn seeds_label(quick: bool, seeds: &[u64]) -> String {
-    let s = match (seeds.first(), seeds.last()) {
-        (Some(a), Some(b)) if a != b => format!("seeds {a}–{b}"),
-        (Some(a), _) => format!("seed {a}"),
-        _ => String::new(),
-    };
-    if quick {
-        format!("{s}, QUICK (shortened budgets, not a result)")
-    } else {
-        s
-    }
-}
-
 /// A panel of banded curves (mean ± std over seeds) of the evaluation return or QFI.
 fn banded(title: &str, x_label: &str, runs: &[(String, Vec<&RunResult>)], qfi: bool) -> Panel {
     let pick = |e: &(usize, f64, f64, f64)| if qfi { e.3 } else { e.2 };

@@ -148,7 +148,7 @@ pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<R
     let dir = opts.out.join("figures");
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let (cfgs, seeds, quick) = (&opts.plan.configs, &opts.plan.seeds, opts.plan.quick);
-    let label = figures_d::seeds_label(quick, &opts.plan.appendix_seeds);
+    let label = figures::seeds_label(quick, &opts.plan.appendix_seeds);
     let png = |name: &str| dir.join(format!("{name}.png"));
     for f in &figures {
         let path = match f {
