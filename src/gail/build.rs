@@ -167,7 +167,8 @@ pub fn group_optimizers(
             } else {
                 0.0
             };
-            (g, adam(lr, clip, norm, 0.0))
+            let floor = (g.name == "log_std" && p.log_std_min.is_finite()).then_some(p.log_std_min);
+            (g, adam(lr, clip, norm, 0.0).with_lower_bound(floor))
         })
         .collect()
 }

@@ -115,6 +115,10 @@ pub struct PolicyConfig {
     pub activation: Activation,
     /// Initial log standard deviation of Gaussian policies (continuous actions).
     pub log_std_init: f64,
+    /// A floor on log σ of Gaussian policies: after every Adam step log σ is set to
+    /// `max(log σ, log_std_min)` (projected Adam), so exploration cannot collapse below
+    /// σ = exp(log_std_min). `-inf` (the default): no floor (the paper).
+    pub log_std_min: f64,
     /// Adam learning rate of the variational parameters ν (table D1: 0.01).
     pub lr_var: f64,
     /// Adam learning rate of the encoding scaling λ (table D1: 0.1 "in").
@@ -244,6 +248,7 @@ impl Default for PolicyConfig {
             hidden: vec![256, 128],
             activation: Activation::Tanh,
             log_std_init: -0.5,
+            log_std_min: f64::NEG_INFINITY,
             lr_var: 0.01,
             lr_enc: 0.1,
             lr_out: 0.1,

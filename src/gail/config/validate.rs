@@ -186,6 +186,30 @@ impl GailConfig {
                 );
             }
         }
+        let m = p.log_std_min;
+        if m != f64::NEG_INFINITY {
+            if !(m.is_finite() && m <= p.log_std_init) {
+                return bad(
+                    "policy.log_std_min",
+                    format!(
+                        "must be -inf (no floor) or a number at most policy.log_std_init ({}), got {m}",
+                        p.log_std_init
+                    ),
+                );
+            }
+            if !groups.contains(&"log_std") {
+                return bad(
+                    "policy.log_std_min",
+                    "this policy has no log σ (discrete actions); leave it out".into(),
+                );
+            }
+            if p.single_optimizer {
+                return bad(
+                    "policy.log_std_min",
+                    "policy.single_optimizer puts log σ in one group with every other policy parameter; leave one of them out".into(),
+                );
+            }
+        }
         for (key, g) in [
             ("policy.lr_decay_single", p.lr_decay_single),
             ("policy.lr_decay_var", p.lr_decay_var),
@@ -288,6 +312,19 @@ mod tests {
             let e = err("", &[&format!("policy.lr_decay_enc={bad}")]);
             assert!(e.starts_with("config key `policy.lr_decay_enc`"), "{e}");
         }
+        // The log σ floor: only for Gaussian policies, finite, not above the initial log σ.
+        let e = err("", &["policy.log_std_min=-2"]);
+        assert!(
+            e.contains("policy.log_std_min") && e.contains("discrete"),
+            "{e}"
+        );
+        let sensor = "env = \"sensor-dephasing\"\n[policy]\nlog_std_init = -1.0\n";
+        for bad in ["-0.5", "nan"] {
+            let e = err(sensor, &[&format!("policy.log_std_min={bad}")]);
+            assert!(e.starts_with("config key `policy.log_std_min`"), "{e}");
+        }
+        let ok = GailConfig::from_toml_str(sensor, "t", &["policy.log_std_min=-2.5".into()]);
+        assert_eq!(ok.map(|c| c.policy.log_std_min).ok(), Some(-2.5));
     }
 
     #[test]

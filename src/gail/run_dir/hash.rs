@@ -40,6 +40,7 @@ pub const LATER_KEYS: &[(&str, &str)] = &[
     ("policy.clip_value_groups", "[]"),
     ("policy.max_grad_norm_groups", "[]"),
     ("log_grad_steps", "false"),
+    ("policy.log_std_min", "-inf"),
 ];
 
 /// Hash of everything in `cfg` a checkpoint depends on (all keys but [`UNHASHED_KEYS`], and

@@ -12,6 +12,8 @@
 //! θ ← θ (1 − lr·weight_decay) − lr · m̂ / (√v̂ + ε)
 //! ```
 //!
+//! and, with a `lower_bound` b, θ ← max(θ, b) (projection onto the feasible box).
+//!
 //! The state (t, m, v) is exported and imported in [`super::state`].
 
 use candle_core::backprop::GradStore;
@@ -171,6 +173,9 @@ impl Adam {
                 let v_hat = v[i] / bc2;
                 theta[i] = theta[i] * (1.0 - lr * weight_decay) - lr * m_hat / (v_hat.sqrt() + eps);
             }
+            if let Some(b) = self.config.lower_bound {
+                theta.iter_mut().for_each(|x| *x = x.max(b));
+            }
             let t = from_f64_vec(theta, var.as_tensor())?;
             var.set(&t)?;
         }
@@ -236,7 +241,11 @@ impl Adam {
             if c.weight_decay > 0.0 {
                 next = (next * (1.0 - c.lr * c.weight_decay))?;
             }
-            var.set(&(next - (update * c.lr)?)?)?;
+            let mut next = (next - (update * c.lr)?)?;
+            if let Some(b) = c.lower_bound {
+                next = next.maximum(b)?;
+            }
+            var.set(&next)?;
         }
         Ok(GroupStats {
             name: self.name.clone(),
@@ -328,6 +337,26 @@ mod tests {
                 assert!((a - b).abs() < 1e-6, "{precision:?}: {m:?}");
             }
         }
+        Ok(())
+    }
+
+    #[test]
+    fn a_lower_bound_projects_after_the_step_in_both_precisions() -> anyhow::Result<()> {
+        // The loss pulls x towards −3; after the first step (x ≈ x0 − lr) every coordinate
+        // below the bound −1 is set to it, the others move freely.
+        for precision in [Precision::F64, Precision::Native] {
+            let x = Var::new(&[-0.95f32, 2.0], &Device::Cpu)?;
+            let cfg = AdamConfig::new(0.1)
+                .with_lower_bound(Some(-1.0))
+                .with_precision(precision);
+            let mut opt = Adam::new("x", vec![x.clone()], cfg)?;
+            opt.step(&quad_loss(&x, &[-3.0, -3.0])?.backward()?)?;
+            let got = values(&x);
+            assert!((got[0] + 1.0).abs() < 1e-6, "{precision:?}: {got:?}");
+            assert!((got[1] - 1.9).abs() < 1e-5, "{precision:?}: {got:?}");
+        }
+        let bad = AdamConfig::new(0.1).with_lower_bound(Some(f64::NAN));
+        assert!(Adam::new("x", vec![], bad).is_err());
         Ok(())
     }
 

@@ -83,6 +83,10 @@ pub struct AdamConfig {
     /// Precision of the moments and the update.
     #[serde(default)]
     pub precision: Precision,
+    /// Project every parameter of the group onto `[lower_bound, ∞)` after each step
+    /// (projected Adam; e.g. a floor on a Gaussian policy's log σ). The moments are kept.
+    #[serde(default)]
+    pub lower_bound: Option<f64>,
 }
 
 fn default_norm_eps() -> f64 {
@@ -103,6 +107,7 @@ impl AdamConfig {
             clip_value: None,
             norm_eps: default_norm_eps(),
             precision: Precision::F64,
+            lower_bound: None,
         }
     }
     pub fn with_eps(mut self, eps: f64) -> Self {
@@ -127,6 +132,10 @@ impl AdamConfig {
     }
     pub fn with_precision(mut self, precision: Precision) -> Self {
         self.precision = precision;
+        self
+    }
+    pub fn with_lower_bound(mut self, bound: Option<f64>) -> Self {
+        self.lower_bound = bound;
         self
     }
 
@@ -166,6 +175,9 @@ impl AdamConfig {
                     return bad(format!("`{name}` must be > 0, got {c}"));
                 }
             }
+        }
+        if let Some(b) = self.lower_bound.filter(|b| !b.is_finite()) {
+            return bad(format!("`lower_bound` must be finite, got {b}"));
         }
         Ok(())
     }
