@@ -329,4 +329,23 @@ mod tests {
             (SINGLE_GROUP, Some(2.0), 0.1, 4)
         );
     }
+
+    #[test]
+    fn the_log_std_floor_bounds_only_the_log_std_group() {
+        let sets = [
+            "env=sensor-dephasing".to_string(),
+            "policy.log_std_min=-2.5".into(),
+        ];
+        let text = std::fs::read_to_string("configs/sensor_dephasing_qgail.toml").unwrap();
+        let cfg = GailConfig::from_toml_str(&text, "t", &sets).unwrap();
+        let space = Space::Box {
+            low: vec![-4.0; 3],
+            high: vec![4.0; 3],
+        };
+        let p = build_policy(&cfg, 8, &space, &mut crate::rng::rng(0), &Device::Cpu).unwrap();
+        for (g, a) in group_optimizers(&cfg, p.as_ref(), 1.0) {
+            let want = (g.name == "log_std").then_some(-2.5);
+            assert_eq!(a.lower_bound, want, "{}", g.name);
+        }
+    }
 }
