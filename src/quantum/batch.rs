@@ -17,9 +17,9 @@ use num_complex::Complex64 as C64;
 use rayon::prelude::*;
 
 use super::circuit::Circuit;
-use super::lanes_chunk::{forward_chunk, vjp_chunk, Lanes};
+use super::lanes_chunk::{forward_chunk, vjp_chunk};
+use super::pool::Buffers;
 pub use super::prepared::Prepared;
-use super::prepared::Scratch;
 use super::{product, scalar, QuantumError};
 
 /// Samples per rayon task.
@@ -62,10 +62,9 @@ fn valid(kernel: Kernel, c: &Circuit) -> Kernel {
     }
 }
 
-/// A worker's reusable buffers.
-fn buffers(kernel: Kernel, p: &Prepared) -> (Scratch, Option<Lanes>) {
-    let lanes = (kernel == Kernel::Lanes).then(|| Lanes::new(p));
-    (Scratch::new(p.circuit), lanes)
+/// A worker's reusable buffers (kept by its thread between calls: [`super::pool`]).
+fn buffers(kernel: Kernel, p: &Prepared) -> Buffers {
+    Buffers::take(p, kernel == Kernel::Lanes)
 }
 
 /// Up to this many qubits the lane kernel is used; above it the state no longer fits the
@@ -112,7 +111,8 @@ pub fn forward_with(
     let p = Prepared::new(c, params);
     out.par_chunks_mut(CHUNK * k).enumerate().for_each_init(
         || buffers(kernel, &p),
-        |(s, ls), (ci, oc)| {
+        |b, (ci, oc)| {
+            let (s, ls) = b.parts();
             if let Some(ls) = ls {
                 return forward_chunk(&p, s, ls, inputs, ci * CHUNK, oc);
             }
@@ -202,7 +202,9 @@ pub fn vjp_with(
         .enumerate()
         .map_init(
             || buffers(kernel, &p),
-            |(s, ls), (ci, (oc, dc))| {
+            |b, (ci, (oc, dc))| {
+                let (s, ls) = b.parts();
+                let lanes = ls.is_some();
                 s.reset();
                 if let Some(ls) = ls {
                     vjp_chunk(&p, s, ls, inputs, cot, ci * CHUNK, oc, dc);
@@ -227,7 +229,7 @@ pub fn vjp_with(
                     }
                 }
                 p.suffix_grads(s);
-                (s.dparams.clone(), ls.is_some().then(|| s.lam_sum.clone()))
+                (s.dparams.clone(), lanes.then(|| s.lam_sum.clone()))
             },
         )
         .collect();

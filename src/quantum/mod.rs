@@ -32,6 +32,7 @@ mod lanes_ops;
 mod lanes_sweep;
 pub mod observable;
 pub mod op;
+mod pool;
 mod prepared;
 mod product;
 pub mod qasm;
