@@ -8,13 +8,7 @@
 //! L(z) = mean_π softplus(−z) + mean_E softplus(z)
 //! ```
 //!
-//! and the reward variants are, per pair:
-//!
-//! | `RewardKind` | e_t                | in terms of z    | sign          |
-//! |--------------|--------------------|------------------|---------------|
-//! | `NegLogD`    | −log D (eq 16)     | softplus(−z)     | > 0 (survival bonus) |
-//! | `Logit`      | log(1−D) − log D   | −z               | either        |
-//! | `Log1mD`     | log(1−D)           | −softplus(z)     | < 0 (per-step cost) |
+//! and the reward e_t is one of the variants of [`super::reward`].
 //!
 //! Discrete actions enter D one-hot; continuous actions as they are ([`Pairs`]). With
 //! `absorbing = true` the input gets one more column, the absorbing-state flag (see
@@ -22,30 +16,15 @@
 
 use candle_core::{DType, Device, Result, Tensor};
 use rand::Rng as _;
+use rand_distr::{Distribution, StandardNormal};
 
 use super::build;
 use super::config::{DiscConfig, RewardKind};
 use super::pairs::Pairs;
+use super::reward::{reward_from_logit, softplus_t};
 use crate::nn::{Adam, Mlp};
 use crate::rl::RlError;
 use crate::rng::Rng;
-
-/// e_t from the logit z = logit D(s, a) (module table).
-pub fn reward_from_logit(kind: RewardKind, z: f64) -> f64 {
-    match kind {
-        RewardKind::NegLogD => softplus(-z),
-        RewardKind::Logit => -z,
-        RewardKind::Log1mD => -softplus(z),
-    }
-}
-
-fn softplus(x: f64) -> f64 {
-    x.max(0.0) + (-x.abs()).exp().ln_1p()
-}
-
-fn softplus_t(x: &Tensor) -> Result<Tensor> {
-    x.relu()? + (x.abs()?.neg()?.exp()? + 1.0)?.log()?
-}
 
 /// What one discriminator update reports (metrics.csv columns).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -75,6 +54,7 @@ pub struct Discriminator {
     logit_clip: f64,
     updates_per_iter: usize,
     batch_size: usize,
+    input_noise: f64,
     dev: Device,
 }
 
@@ -98,7 +78,7 @@ impl Discriminator {
         )?;
         let (mut obs_mean, mut obs_std) = (vec![0f32; obs_dim], vec![1f32; obs_dim]);
         if cfg.normalize_obs {
-            (obs_mean, obs_std) = obs_stats(expert);
+            (obs_mean, obs_std) = expert.obs_stats();
             if let Some(j) =
                 (0..obs_dim).find(|&j| !(obs_mean[j].is_finite() && obs_std[j].is_finite()))
             {
@@ -121,6 +101,7 @@ impl Discriminator {
             logit_clip: cfg.logit_clip,
             updates_per_iter: cfg.updates_per_iter,
             batch_size: cfg.batch_size,
+            input_noise: cfg.input_noise,
             dev: dev.clone(),
         })
     }
@@ -196,8 +177,9 @@ impl Discriminator {
         for _ in 0..self.updates_per_iter {
             let pi = sample_idx(policy.len(), self.batch_size, rng, &self.dev)?;
             let ei = sample_idx(expert.len(), self.batch_size, rng, &self.dev)?;
-            let (loss, d_policy, d_expert) =
-                self.loss(&px.index_select(&pi, 0)?, &ex.index_select(&ei, 0)?)?;
+            let pb = self.with_noise(px.index_select(&pi, 0)?, rng)?;
+            let eb = self.with_noise(ex.index_select(&ei, 0)?, rng)?;
+            let (loss, d_policy, d_expert) = self.loss(&pb, &eb)?;
             let loss_value = loss.to_dtype(DType::F64)?.to_scalar::<f64>()?;
             if !loss_value.is_finite() {
                 return Err(RlError::NonFinite {
@@ -222,6 +204,23 @@ impl Discriminator {
         }
         stats.grad_norm = norm_sum / self.updates_per_iter.max(1) as f64;
         Ok(stats)
+    }
+
+    /// `x` + N(0, `input_noise`²) in every entry (instance noise); `x` itself, drawing
+    /// nothing from `rng`, when it is off.
+    fn with_noise(&self, x: Tensor, rng: &mut Rng) -> Result<Tensor> {
+        if self.input_noise == 0.0 {
+            return Ok(x);
+        }
+        let sigma = self.input_noise;
+        let n: Vec<f32> = (0..x.elem_count())
+            .map(|_| {
+                let z: f64 = StandardNormal.sample(rng);
+                (sigma * z) as f32
+            })
+            .collect();
+        let noise = Tensor::from_vec(n, x.shape(), &self.dev)?;
+        x + noise
     }
 
     /// Expert reward e_t for each pair.
@@ -266,42 +265,11 @@ fn sample_idx(len: usize, n: usize, rng: &mut Rng, dev: &Device) -> Result<Tenso
     Tensor::from_vec(idx, n, dev)
 }
 
-/// Mean and standard deviation of the non-absorbing observations (std floored at 1e-6 → 1).
-fn obs_stats(p: &Pairs) -> (Vec<f32>, Vec<f32>) {
-    let d = p.obs_dim;
-    let (mut sum, mut sq, mut n) = (vec![0f64; d], vec![0f64; d], 0f64);
-    for i in 0..p.len() {
-        if p.absorbing[i] > 0.5 {
-            continue;
-        }
-        n += 1.0;
-        for j in 0..d {
-            let v = p.obs[i * d + j] as f64;
-            sum[j] += v;
-            sq[j] += v * v;
-        }
-    }
-    let n = n.max(1.0);
-    let mean: Vec<f64> = sum.iter().map(|s| s / n).collect();
-    let std: Vec<f32> = sq
-        .iter()
-        .zip(&mean)
-        .map(|(s, m)| {
-            let s = (s / n - m * m).max(0.0).sqrt();
-            if s < 1e-6 {
-                1.0
-            } else {
-                s as f32
-            }
-        })
-        .collect();
-    (mean.into_iter().map(|m| m as f32).collect(), std)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::envs::{Action, Space};
+    use crate::gail::reward::softplus;
 
     fn toy() -> (Pairs, Pairs) {
         // Expert always pushes right in state x>0, the policy always pushes left.
@@ -313,20 +281,6 @@ mod tests {
             p.push(&x, &Action::Discrete(0), &space);
         }
         (p, e)
-    }
-
-    #[test]
-    fn reward_variants_closed_form() {
-        // D = σ(z) = 0.25 ⇒ z = ln(1/3).
-        let z = (1.0f64 / 3.0).ln();
-        assert!((reward_from_logit(RewardKind::NegLogD, z) - -(0.25f64).ln()).abs() < 1e-12);
-        assert!(
-            (reward_from_logit(RewardKind::Logit, z) - (0.75f64.ln() - 0.25f64.ln())).abs() < 1e-12
-        );
-        assert!((reward_from_logit(RewardKind::Log1mD, z) - 0.75f64.ln()).abs() < 1e-12);
-        // Large |z| neither overflows nor loses the value: softplus(800) = 800.
-        assert_eq!(reward_from_logit(RewardKind::NegLogD, -800.0), 800.0);
-        assert_eq!(reward_from_logit(RewardKind::Log1mD, 800.0), -800.0);
     }
 
     #[test]
@@ -365,6 +319,47 @@ mod tests {
             let want = softplus(-(z as f64).clamp(-10.0, 10.0));
             assert!((*r as f64 - want).abs() < 1e-5, "{r} vs {want}");
         }
+        Ok(())
+    }
+
+    #[test]
+    fn instance_noise_keeps_d_from_separating_nearby_pairs() -> anyhow::Result<()> {
+        // Every expert pair has observation 0, every policy pair 0.3 (same action): without
+        // noise D separates them; with noise of standard deviation 1 the two sides overlap
+        // (the Bayes-optimal D on noisy inputs gives log-odds 0.3·x − 0.045, so D(0.3) − D(0)
+        // ≈ 0.02) and its outputs stay near ½ on both. Observation normalisation is off so
+        // the gap is 0.3 in D's input units.
+        let dev = Device::Cpu;
+        let space = Space::Discrete { n: 2 };
+        let (mut p, mut e) = (Pairs::new(1, 2), Pairs::new(1, 2));
+        for _ in 0..64 {
+            e.push(&[0.0], &Action::Discrete(1), &space);
+            p.push(&[0.3], &Action::Discrete(1), &space);
+        }
+        let gap = |input_noise: f64| -> anyhow::Result<f64> {
+            let cfg = DiscConfig {
+                hidden: vec![32],
+                batch_size: 64,
+                updates_per_iter: 600,
+                lr: 1e-2,
+                normalize_obs: false,
+                input_noise,
+                ..Default::default()
+            };
+            let mut d = Discriminator::new(&cfg, &e, &mut crate::rng::rng(0), &dev)?;
+            d.update(&p, &e, &mut crate::rng::rng(1))?;
+            let mean = |x: &Pairs| -> anyhow::Result<f64> {
+                let z = d.logits(&d.features(x)?)?.to_vec1::<f32>()?;
+                Ok(z.iter()
+                    .map(|&z| 1.0 / (1.0 + (-z as f64).exp()))
+                    .sum::<f64>()
+                    / 64.0)
+            };
+            Ok(mean(&p)? - mean(&e)?)
+        };
+        let (sharp, noisy) = (gap(0.0)?, gap(1.0)?);
+        assert!(sharp > 0.8, "without noise D separates: gap {sharp}");
+        assert!(noisy.abs() < 0.1, "with noise D cannot: gap {noisy}");
         Ok(())
     }
 

@@ -4,8 +4,8 @@
 //! - [`run`]: the hooks around it: evaluation, metrics, checkpoints and exact resume, summary.
 //! - [`config`]: the TOML preset schema (every hyperparameter, documented).
 //! - [`build`]: the policy, value network and optimizers a preset describes.
-//! - [`discriminator`]: D(s, a) (eq 10), its BCE loss (eq 9, 22) and reward variants (eq 16);
-//!   [`pairs`]: the state–action pairs it judges.
+//! - [`discriminator`]: D(s, a) (eq 10) and its BCE loss (eq 9, 22); [`reward`]: the expert
+//!   reward from its logit (eq 16 and variants); [`pairs`]: the state–action pairs it judges.
 //! - [`expert`]: expert demonstrations as pairs (recorded first if missing).
 //! - [`bc`]: the optional behaviour-cloning warm start of the policy.
 //! - [`select`]: which of a run's policies it reports (model selection on the expert data).
@@ -22,6 +22,7 @@ pub mod discriminator;
 pub mod expert;
 pub mod pairs;
 pub mod plot;
+pub mod reward;
 pub mod run;
 pub mod run_dir;
 pub mod select;

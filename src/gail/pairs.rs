@@ -75,6 +75,32 @@ impl Pairs {
     pub fn num_absorbing(&self) -> usize {
         self.absorbing.iter().filter(|&&f| f > 0.5).count()
     }
+
+    /// Mean and standard deviation of each observation column over the non-absorbing pairs
+    /// (a standard deviation below 1e-6 is replaced by 1): D's input normalisation.
+    pub fn obs_stats(&self) -> (Vec<f32>, Vec<f32>) {
+        let d = self.obs_dim;
+        let (mut sum, mut sq, mut n) = (vec![0f64; d], vec![0f64; d], 0f64);
+        for i in (0..self.len()).filter(|&i| self.absorbing[i] <= 0.5) {
+            n += 1.0;
+            for j in 0..d {
+                let v = self.obs[i * d + j] as f64;
+                sum[j] += v;
+                sq[j] += v * v;
+            }
+        }
+        let n = n.max(1.0);
+        let mean: Vec<f64> = sum.iter().map(|s| s / n).collect();
+        let std = sq.iter().zip(&mean).map(|(s, m)| {
+            let s = (s / n - m * m).max(0.0).sqrt();
+            if s < 1e-6 {
+                1.0
+            } else {
+                s as f32
+            }
+        });
+        (mean.iter().map(|&m| m as f32).collect(), std.collect())
+    }
 }
 
 /// Append the encoding of `action` (one-hot for a discrete space) to `out`.

@@ -196,6 +196,12 @@ pub struct DiscConfig {
     pub logit_clip: f64,
     /// Divide each iteration's expert rewards by their standard deviation.
     pub norm_reward: bool,
+    /// Instance noise (not in Algorithm 1; 0 = off): the standard deviation of Gaussian noise
+    /// added to every entry of D's input (normalised observation, action encoding) on both
+    /// sides of every D step, never to the pairs the reward is computed on. It keeps D from
+    /// separating the policy's pairs from the expert's by distances below that scale, so a
+    /// policy near a single deterministic expert trajectory still gets a graded reward.
+    pub input_noise: f64,
 }
 
 /// Behaviour-cloning warm start (not in Algorithm 1; off by default): before the first
@@ -293,6 +299,7 @@ impl Default for DiscConfig {
             normalize_obs: true,
             logit_clip: 10.0,
             norm_reward: false,
+            input_noise: 0.0,
         }
     }
 }

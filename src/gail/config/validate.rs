@@ -8,6 +8,10 @@ use crate::envs::Space;
 /// The largest learning rate a config accepts (any group): see the check in `validate`.
 pub const MAX_LR: f64 = 10.0;
 
+/// Largest accepted `disc.input_noise`: D's observation inputs are standardised, so noise of
+/// 100 standard deviations already hides every pair from it.
+pub const MAX_INPUT_NOISE: f64 = 100.0;
+
 fn bad(key: &str, reason: String) -> Result<(), ConfigError> {
     Err(ConfigError::Invalid {
         key: key.into(),
@@ -247,6 +251,13 @@ impl GailConfig {
                 );
             }
         }
+        let noise = self.disc.input_noise;
+        if !(noise.is_finite() && (0.0..=MAX_INPUT_NOISE).contains(&noise)) {
+            return bad(
+                "disc.input_noise",
+                format!("must be in [0, {MAX_INPUT_NOISE}] (a standard deviation on D's inputs; 0 = off), got {noise}"),
+            );
+        }
         if self.disc.batch_size == 0 {
             return bad("disc.batch_size", "must be at least 1".into());
         }
@@ -329,6 +340,10 @@ mod tests {
 
     #[test]
     fn sizes_are_checked_before_anything_is_allocated() {
+        for v in ["-0.1", "inf", "nan", "1e9"] {
+            let e = err("", &[&format!("disc.input_noise={v}")]);
+            assert!(e.starts_with("config key `disc.input_noise`"), "{v}: {e}");
+        }
         let e = err("", &["disc.batch_size=100000000000"]);
         assert!(
             e.starts_with("config key `disc.batch_size`") && e.contains("QGAIL_MAX_ALLOC_MB"),

@@ -41,6 +41,7 @@ pub const LATER_KEYS: &[(&str, &str)] = &[
     ("policy.max_grad_norm_groups", "[]"),
     ("log_grad_steps", "false"),
     ("policy.log_std_min", "-inf"),
+    ("disc.input_noise", "0.0"),
 ];
 
 /// Hash of everything in `cfg` a checkpoint depends on (all keys but [`UNHASHED_KEYS`], and
