@@ -108,6 +108,22 @@ pub const D5_GRID: [(&str, &[usize]); 2] = [
     ("sensor_emission_qgail", &[1, 4]),
 ];
 
+/// Presets whose own runs begin with a behaviour-cloning warm start (`bc.epochs` > 0, a
+/// departure from the paper's Algorithm 1 made for issue 19; the preset's header says why).
+/// Figure D5 studies the paper's algorithm over L, λ and T, so every D5 cell of these presets
+/// switches the warm start off (`bc.epochs=0`), the T = 5, L = 1, λ fixed cell included: that
+/// cell is then a run of its own instead of the preset's.
+pub const D5_WITHOUT_WARM_START: &[&str] = &["sensor_dephasing_qgail"];
+
+/// The variant name of a figure-D5 cell: `preset` for T = 5, L = 1, λ fixed (the preset
+/// itself) unless the preset is in [`D5_WITHOUT_WARM_START`].
+pub fn d5_name(preset: &str, t: usize, l: usize, trained: bool) -> String {
+    if t == 5 && l == 1 && !trained && !D5_WITHOUT_WARM_START.contains(&preset) {
+        return "preset".into();
+    }
+    format!("T{t}-L{l}-{}", if trained { "trained" } else { "fixed" })
+}
+
 /// 0.98 × the GRAPE optimum at T = 10, Δt = 0.1 (`qgail sensor grape --noise N --time 10`:
 /// dephasing 43.9046, emission 45.5958), the T = 10 runs' target.
 pub fn t10_target(preset: &str) -> f64 {
@@ -142,7 +158,8 @@ pub fn d5() -> Vec<Variant> {
         for t in [5, 10] {
             for &l in layers {
                 for trained in [false, true] {
-                    if t == 5 && l == 1 && !trained {
+                    let name = d5_name(preset, t, l, trained);
+                    if name == "preset" {
                         out.push(Variant::preset(preset));
                         continue;
                     }
@@ -153,8 +170,10 @@ pub fn d5() -> Vec<Variant> {
                     if trained {
                         sets.push("policy.train_scaling=true".into());
                     }
-                    let lam = if trained { "trained" } else { "fixed" };
-                    out.push(variant(preset, &format!("T{t}-L{l}-{lam}"), &sets));
+                    if D5_WITHOUT_WARM_START.contains(&preset) {
+                        sets.push("bc.epochs=0".into());
+                    }
+                    out.push(variant(preset, &name, &sets));
                 }
             }
         }
@@ -170,11 +189,19 @@ mod tests {
     fn d5_has_twelve_panels_of_two_curves_and_reuses_the_presets() {
         let v = d5();
         assert_eq!(v.len(), 24);
-        let presets = v.iter().filter(|v| v.name == "preset").count();
+        let presets: Vec<_> = v.iter().filter(|v| v.name == "preset").collect();
         assert_eq!(
-            presets, 2,
-            "T = 5, L = 1, λ fixed is each sensor preset itself"
+            presets.len(),
+            1,
+            "T = 5, L = 1, λ fixed is the emission preset itself"
         );
+        assert_eq!(presets[0].preset, "sensor_emission_qgail");
+        // The dephasing preset's warm start is off in every one of its cells.
+        let own = v
+            .iter()
+            .find(|v| v.preset == "sensor_dephasing_qgail" && v.name == "T5-L1-fixed")
+            .unwrap();
+        assert_eq!(own.sets, ["bc.epochs=0"]);
         let t10 = v.iter().find(|v| v.name == "T10-L6-trained").unwrap();
         assert_eq!(
             t10.sets,
@@ -183,8 +210,17 @@ mod tests {
                 "expert=experts/sensor-dephasing-T10.npz",
                 "target=43.0265",
                 "policy.layers=6",
-                "policy.train_scaling=true"
+                "policy.train_scaling=true",
+                "bc.epochs=0"
             ]
+        );
+        let emission = v
+            .iter()
+            .filter(|v| v.preset == "sensor_emission_qgail")
+            .all(|v| !v.sets.iter().any(|s| s.starts_with("bc.")));
+        assert!(
+            emission,
+            "the emission preset has no warm start to switch off"
         );
         let names: std::collections::BTreeSet<_> = v.iter().map(|v| v.job_id(0)).collect();
         assert_eq!(names.len(), v.len(), "job ids are unique");

@@ -7,10 +7,10 @@ use std::path::Path;
 
 use anyhow::Result;
 
-use super::appendix::{D2_TASKS, D5_GRID};
+use super::appendix::{d5_name, D2_TASKS, D5_GRID};
 use super::claims::{describe, reach, scores, Claim, Verdict};
 use super::collect::{Results, RunResult};
-use super::figures_d::{d2_variants, d5_name, metric_columns, variant_config};
+use super::figures_d::{d2_variants, metric_columns, variant_config};
 use super::plan::Job;
 use super::references::Grape;
 use super::spikes::{
@@ -237,16 +237,16 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result
         };
         for t in [5, 10] {
             let g = Grape::cached(
-                &variant_config(configs, jobs, preset, &d5_name(t, 1, true))?,
+                &variant_config(configs, jobs, preset, &d5_name(preset, t, 1, true))?,
                 out,
             )?;
             for trained in [false, true] {
-                let base = scores(&res.of(jobs, preset, &d5_name(t, 1, trained)));
+                let base = scores(&res.of(jobs, preset, &d5_name(preset, t, 1, trained)));
                 any_missing |= base.is_empty();
                 let lam = if trained { "trained" } else { "fixed" };
                 let mut row = format!("{noise} T = {t} λ {lam}: L = 1 {}", ratio(&base, g.qfi, 3));
                 for &l in &layers[1..] {
-                    let s = scores(&res.of(jobs, preset, &d5_name(t, l, trained)));
+                    let s = scores(&res.of(jobs, preset, &d5_name(preset, t, l, trained)));
                     any_missing |= s.is_empty();
                     row.push_str(&format!(", L = {l} {}", ratio(&s, g.qfi, 3)));
                     helps |= !s.is_empty() && mean(&s) > mean(&base) + 0.01 * g.qfi;

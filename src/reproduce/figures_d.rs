@@ -8,7 +8,7 @@ use std::path::Path;
 
 use anyhow::Result;
 
-use super::appendix::{D1_DECAY, D1_LR, D2_TASKS, D5_GRID};
+use super::appendix::{d5_name, D1_DECAY, D1_LR, D2_TASKS, D5_GRID};
 use super::charts::{draw, Line, Panel, PALETTE};
 use super::collect::{band, Results, RunResult};
 use super::plan::{load_preset, Job};
@@ -257,14 +257,6 @@ pub fn fig_d4(
     )
 }
 
-/// The variant name of a figure-D5 cell.
-pub fn d5_name(t: usize, l: usize, trained: bool) -> String {
-    if t == 5 && l == 1 && !trained {
-        return "preset".into();
-    }
-    format!("T{t}-L{l}-{}", if trained { "trained" } else { "fixed" })
-}
-
 /// Figure D5: one panel per (sensor, T, L), λ fixed and trained in each.
 pub fn fig_d5(
     path: &Path,
@@ -279,7 +271,7 @@ pub fn fig_d5(
     for (preset, layers) in D5_GRID {
         for t in [5, 10] {
             let levels = sensor_levels(
-                &variant_config(configs, jobs, preset, &d5_name(t, 1, true))?,
+                &variant_config(configs, jobs, preset, &d5_name(preset, t, 1, true))?,
                 out,
             )?;
             for &l in layers {
@@ -287,7 +279,10 @@ pub fn fig_d5(
                     .iter()
                     .map(|&tr| {
                         let lam = if tr { "λ trained" } else { "λ fixed" };
-                        (lam.to_string(), res.of(jobs, preset, &d5_name(t, l, tr)))
+                        (
+                            lam.to_string(),
+                            res.of(jobs, preset, &d5_name(preset, t, l, tr)),
+                        )
                     })
                     .collect();
                 let noise = if preset.contains("dephasing") {
