@@ -227,6 +227,22 @@ mod tests {
     }
 
     #[test]
+    fn the_warm_start_list_matches_the_presets() -> anyhow::Result<()> {
+        // D5_WITHOUT_WARM_START restates what the preset files say; keep the two in step.
+        let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+        for (preset, _) in D5_GRID {
+            let cfg = super::super::plan::load_preset(&configs, preset)?;
+            assert_eq!(
+                cfg.bc.epochs > 0,
+                D5_WITHOUT_WARM_START.contains(&preset),
+                "{preset}: bc.epochs = {} in its file",
+                cfg.bc.epochs
+            );
+        }
+        Ok(())
+    }
+
+    #[test]
     fn d2_and_d3_share_the_zz_circuits_and_differ_in_clipping() {
         let (d2, d3) = (d2_d3(false), d2_d3(true));
         assert_eq!((d2.len(), d3.len()), (2, 4));
