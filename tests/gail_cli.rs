@@ -450,9 +450,15 @@ fn behaviour_cloning_warm_start_is_recorded_and_survives_resume() {
     assert_eq!(s["iterations"], 3);
     assert_eq!(s["bc"], bc);
 
-    // Without the warm start the summary has no `bc` entry; bad values name the key.
+    // Without the warm start (the preset has one: switch it off) the summary has no `bc`
+    // entry; bad values name the key.
     let out = dir.path().join("plain");
-    let o = train("configs/mountaincar_qgail.toml", &expert, &out, &[]);
+    let o = train(
+        "configs/mountaincar_qgail.toml",
+        &expert,
+        &out,
+        &["bc.epochs=0"],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let s: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(only_run_dir(&out).join("summary.json")).unwrap(),

@@ -52,3 +52,25 @@ fn without_schedules_the_rates_stay_as_configured() {
     g.iteration().unwrap();
     assert_eq!(g.learning_rates(), before);
 }
+
+#[test]
+fn after_a_warm_start_the_policy_groups_run_at_gail_lr_scale() {
+    let sets = |extra: &[&'static str]| {
+        let mut v = vec!["iterations=2", "anneal_lr=false"];
+        v.extend_from_slice(extra);
+        v
+    };
+    let plain = tiny_gail_with("qc", 0, &sets(&[]));
+    // The scale needs a warm start: without one (bc.epochs = 0) it changes nothing.
+    let ignored = tiny_gail_with("qc", 0, &sets(&["bc.gail_lr_scale=0.1"]));
+    assert_eq!(ignored.learning_rates(), plain.learning_rates());
+    let scaled = tiny_gail_with("qc", 0, &sets(&["bc.epochs=1", "bc.gail_lr_scale=0.1"]));
+    let groups: Vec<String> = plain.learning_rates().into_iter().map(|(n, _)| n).collect();
+    assert!(groups.len() >= 3, "{groups:?}");
+    for group in groups.iter().filter(|g| *g != "value") {
+        let (a, b) = (rate(&scaled, group), rate(&plain, group));
+        assert!((a - 0.1 * b).abs() <= 1e-15 * b, "{group}: {a} against {b}");
+    }
+    // The value network is not a policy group.
+    assert_eq!(rate(&scaled, "value"), rate(&plain, "value"));
+}

@@ -127,7 +127,13 @@ impl Gail {
             &mut stream(s, streams::VALUE_INIT),
             &dev,
         )?;
-        let mut groups = group_optimizers(&cfg, policy.as_ref(), 1.0);
+        // After a warm start the policy groups run at `bc.gail_lr_scale` × their rates.
+        let policy_lr_scale = if cfg.bc.epochs > 0 {
+            cfg.bc.gail_lr_scale
+        } else {
+            1.0
+        };
+        let mut groups = group_optimizers(&cfg, policy.as_ref(), policy_lr_scale);
         groups.push((critic.param_group(), adam(v.lr, 0.0, v.max_grad_norm, 0.0)));
         let optimizer = GroupOptimizer::new(groups)?;
         let disc =

@@ -3,15 +3,13 @@
 //! reproduces any single run, and the job ids (`<preset>__<name>__s<seed>`) find runs made by
 //! an earlier study in the same folder (the presets themselves are shared with figures 3–4).
 
-use super::variant::Variant;
+use super::variant::{cell_name, Variant};
 
-/// A variant of `preset` named `name` with overrides `sets`.
+/// A variant of `preset` named `name` with overrides `sets`; every appendix figure studies the
+/// paper's algorithm, so a warm-started preset's cells switch the warm start off
+/// ([`super::variant::WARM_STARTED`]).
 fn variant(preset: &str, name: &str, sets: &[String]) -> Variant {
-    Variant {
-        preset: preset.to_string(),
-        name: name.to_string(),
-        sets: sets.to_vec(),
-    }
+    Variant::paper(preset, name, sets)
 }
 
 /// Figure D1's single-optimizer settings on Acrobot-v1: one Adam for every policy group at
@@ -19,6 +17,12 @@ fn variant(preset: &str, name: &str, sets: &[String]) -> Variant {
 /// (0.1 → 0.013 over the preset's 100 iterations).
 pub const D1_LR: f64 = 0.1;
 pub const D1_DECAY: f64 = 0.98;
+
+/// The variant name of figure D1's per-group cell: the Acrobot preset's own settings, a run of
+/// its own (`per-group`) while the preset is warm-started.
+pub fn d1_per_group_name() -> String {
+    cell_name("acrobot_qgail", true, "per-group")
+}
 
 /// Figure D1: Acrobot-v1 with one optimizer for all policy groups against the preset's
 /// per-group optimizers.
@@ -35,7 +39,7 @@ pub fn d1() -> Vec<Variant> {
         )
     };
     vec![
-        Variant::preset("acrobot_qgail"),
+        variant("acrobot_qgail", &d1_per_group_name(), &[]),
         single("single-fixed", 1.0),
         single("single-decay", D1_DECAY),
     ]
@@ -108,20 +112,12 @@ pub const D5_GRID: [(&str, &[usize]); 2] = [
     ("sensor_emission_qgail", &[1, 4]),
 ];
 
-/// Presets whose own runs begin with a behaviour-cloning warm start (`bc.epochs` > 0, a
-/// departure from the paper's Algorithm 1 made for issue 19; the preset's header says why).
-/// Figure D5 studies the paper's algorithm over L, λ and T, so every D5 cell of these presets
-/// switches the warm start off (`bc.epochs=0`), the T = 5, L = 1, λ fixed cell included: that
-/// cell is then a run of its own instead of the preset's.
-pub const D5_WITHOUT_WARM_START: &[&str] = &["sensor_dephasing_qgail"];
-
-/// The variant name of a figure-D5 cell: `preset` for T = 5, L = 1, λ fixed (the preset
-/// itself) unless the preset is in [`D5_WITHOUT_WARM_START`].
+/// The variant name of a figure-D5 cell: `T<t>-L<l>-fixed` / `…-trained`, or `preset` for
+/// T = 5, L = 1, λ fixed (the preset itself) where the preset runs the paper's algorithm
+/// ([`cell_name`]).
 pub fn d5_name(preset: &str, t: usize, l: usize, trained: bool) -> String {
-    if t == 5 && l == 1 && !trained && !D5_WITHOUT_WARM_START.contains(&preset) {
-        return "preset".into();
-    }
-    format!("T{t}-L{l}-{}", if trained { "trained" } else { "fixed" })
+    let own = format!("T{t}-L{l}-{}", if trained { "trained" } else { "fixed" });
+    cell_name(preset, t == 5 && l == 1 && !trained, &own)
 }
 
 /// 0.98 × the GRAPE optimum at T = 10, Δt = 0.1 (`qgail sensor grape --noise N --time 10`:
@@ -159,19 +155,12 @@ pub fn d5() -> Vec<Variant> {
             for &l in layers {
                 for trained in [false, true] {
                     let name = d5_name(preset, t, l, trained);
-                    if name == "preset" {
-                        out.push(Variant::preset(preset));
-                        continue;
-                    }
                     let mut sets = sensor_at(preset, t);
                     if l != 1 {
                         sets.push(format!("policy.layers={l}"));
                     }
                     if trained {
                         sets.push("policy.train_scaling=true".into());
-                    }
-                    if D5_WITHOUT_WARM_START.contains(&preset) {
-                        sets.push("bc.epochs=0".into());
                     }
                     out.push(variant(preset, &name, &sets));
                 }
@@ -224,22 +213,6 @@ mod tests {
         );
         let names: std::collections::BTreeSet<_> = v.iter().map(|v| v.job_id(0)).collect();
         assert_eq!(names.len(), v.len(), "job ids are unique");
-    }
-
-    #[test]
-    fn the_warm_start_list_matches_the_presets() -> anyhow::Result<()> {
-        // D5_WITHOUT_WARM_START restates what the preset files say; keep the two in step.
-        let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
-        for (preset, _) in D5_GRID {
-            let cfg = super::super::plan::load_preset(&configs, preset)?;
-            assert_eq!(
-                cfg.bc.epochs > 0,
-                D5_WITHOUT_WARM_START.contains(&preset),
-                "{preset}: bc.epochs = {} in its file",
-                cfg.bc.epochs
-            );
-        }
-        Ok(())
     }
 
     #[test]

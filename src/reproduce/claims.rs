@@ -119,13 +119,8 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result
             });
         }
         let sweep = |name: &str| scores(&res.of(jobs, &format!("{stem}_qgail"), name));
-        let name = |l: usize, trained: bool| {
-            if l == cfg.policy.layers && trained == cfg.policy.train_scaling {
-                "preset".to_string()
-            } else {
-                format!("L{l}-{}", if trained { "trained" } else { "fixed" })
-            }
-        };
+        let preset = format!("{stem}_qgail");
+        let name = |l: usize, trained: bool| super::plan::sweep_name(&cfg, &preset, l, trained);
         let by_layer: Vec<String> = (1..=5)
             .map(|l| (l, sweep(&name(l, true))))
             .filter(|(_, x)| !x.is_empty())

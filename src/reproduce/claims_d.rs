@@ -107,7 +107,7 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result
     // D1.
     let a = "acrobot_qgail";
     let target = super::plan::load_preset(configs, a)?.target;
-    let per = scores(&res.of(jobs, a, "preset"));
+    let per = scores(&res.of(jobs, a, &super::appendix::d1_per_group_name()));
     let singles: Vec<(&str, Vec<f64>)> = ["single-fixed", "single-decay"]
         .iter()
         .map(|n| (*n, scores(&res.of(jobs, a, n))))

@@ -108,11 +108,7 @@ pub fn fig3(
         let mut lines = Vec::new();
         for l in 1..=5usize {
             for trained in [true, false] {
-                let name = if l == cfg.policy.layers && trained == cfg.policy.train_scaling {
-                    "preset".to_string()
-                } else {
-                    format!("L{l}-{}", if trained { "trained" } else { "fixed" })
-                };
+                let name = super::plan::sweep_name(&cfg, &format!("{stem}_qgail"), l, trained);
                 let runs = res.of(jobs, &format!("{stem}_qgail"), &name);
                 if runs.is_empty() {
                     continue;

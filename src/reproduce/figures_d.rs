@@ -95,7 +95,7 @@ pub fn fig_d1(path: &Path, jobs: &[Job], res: &Results, configs: &Path, label: &
     let runs = vec![
         (
             "per-group Adam (preset, table D1)".to_string(),
-            res.of(jobs, p, "preset"),
+            res.of(jobs, p, &super::appendix::d1_per_group_name()),
         ),
         (
             format!("single Adam, lr {D1_LR} fixed"),

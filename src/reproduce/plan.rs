@@ -108,17 +108,14 @@ fn quick_iterations(cfg: &GailConfig) -> usize {
 
 /// The layer sweep of figure 3(d–f) for a classic task: L ∈ 1..=5 (1 and 2 when quick), λ
 /// trained and fixed. L = 1 needs the encode-first convention (the paper's convention has no
-/// encoding layer with one variational layer); the preset's own (L, λ) is the preset variant.
+/// encoding layer with one variational layer); the preset's own (L, λ) is the preset variant
+/// unless the preset is warm-started ([`super::variant::WARM_STARTED`]).
 fn sweep(cfg: &GailConfig, stem: &str, quick: bool) -> Vec<Variant> {
     let preset = format!("{stem}_qgail");
     let layers: Vec<usize> = if quick { vec![1, 2] } else { (1..=5).collect() };
     let mut out = Vec::new();
     for l in layers {
         for trained in [true, false] {
-            if l == cfg.policy.layers && trained == cfg.policy.train_scaling {
-                out.push(Variant::preset(&preset));
-                continue;
-            }
             let mut sets = vec![
                 format!("policy.layers={l}"),
                 format!("policy.train_scaling={trained}"),
@@ -126,15 +123,23 @@ fn sweep(cfg: &GailConfig, stem: &str, quick: bool) -> Vec<Variant> {
             if l == 1 {
                 sets.push("policy.convention=encode-first".into());
             }
-            let lam = if trained { "trained" } else { "fixed" };
-            out.push(Variant {
-                preset: preset.clone(),
-                name: format!("L{l}-{lam}"),
-                sets,
-            });
+            out.push(Variant::paper(
+                &preset,
+                &sweep_name(cfg, &preset, l, trained),
+                &sets,
+            ));
         }
     }
     out
+}
+
+/// The variant name of the layer-sweep cell (L, λ trained or fixed) of a classic task's QGAIL
+/// preset: `L<l>-trained` / `L<l>-fixed`, or `preset` for the preset's own (L, λ) where the
+/// preset runs the paper's algorithm ([`super::variant::cell_name`]).
+pub fn sweep_name(cfg: &GailConfig, preset: &str, l: usize, trained: bool) -> String {
+    let own = format!("L{l}-{}", if trained { "trained" } else { "fixed" });
+    let is_preset = l == cfg.policy.layers && trained == cfg.policy.train_scaling;
+    super::variant::cell_name(preset, is_preset, &own)
 }
 
 /// Figure 5's hidden width for a task (one hidden layer: 32, 64, 64, 128 for observation

@@ -1,5 +1,39 @@
 //! A variant of a preset: the unit the study's plan trains on every seed.
 
+/// Presets whose own runs begin with a behaviour-cloning warm start (`bc.epochs` > 0, a
+/// departure from the paper's Algorithm 1 made for issue 19; each preset's header says why).
+/// The figures that study the paper's algorithm over its settings (the layer sweeps of
+/// figure 3(d–f), figures D1–D3 and D5) switch the warm start off in every cell of these
+/// presets (`bc.epochs=0`, which also drops `bc.gail_lr_scale`); a cell that would otherwise be
+/// the preset itself is then a run of its own ([`cell_name`]). Figures 3(a–c) and 4 and the
+/// results table show the presets as they are.
+pub const WARM_STARTED: &[&str] = &[
+    "acrobot_qgail",
+    "mountaincar_qgail",
+    "sensor_dephasing_qgail",
+];
+
+/// The override that restores the paper's Algorithm 1 for a cell of `preset` (none for a
+/// preset without a warm start).
+pub fn paper_sets(preset: &str) -> Vec<String> {
+    if WARM_STARTED.contains(&preset) {
+        vec!["bc.epochs=0".into()]
+    } else {
+        Vec::new()
+    }
+}
+
+/// The variant name of a study cell of `preset` named `own`: `preset` when the cell has the
+/// preset's own settings (`is_preset`) and the preset runs the paper's algorithm, `own`
+/// otherwise (see [`WARM_STARTED`]).
+pub fn cell_name(preset: &str, is_preset: bool, own: &str) -> String {
+    if is_preset && !WARM_STARTED.contains(&preset) {
+        "preset".into()
+    } else {
+        own.into()
+    }
+}
+
 /// One configuration the study trains: a preset and the overrides that make the variant.
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Variant {
@@ -18,8 +52,64 @@ impl Variant {
             sets: Vec::new(),
         }
     }
+
+    /// A cell of a study of the paper's algorithm: `preset` with `sets` and, for a
+    /// warm-started preset, [`paper_sets`]; the preset itself where `name` is `preset`.
+    pub fn paper(preset: &str, name: &str, sets: &[String]) -> Self {
+        if name == "preset" {
+            return Self::preset(preset);
+        }
+        let mut sets = sets.to_vec();
+        sets.extend(paper_sets(preset));
+        Self {
+            preset: preset.to_string(),
+            name: name.to_string(),
+            sets,
+        }
+    }
+
     /// The id of this variant's run on `seed`.
     pub fn job_id(&self, seed: u64) -> String {
         format!("{}__{}__s{seed}", self.preset, self.name)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_warm_start_list_matches_the_presets() -> anyhow::Result<()> {
+        // WARM_STARTED restates what the preset files say; keep the two in step.
+        let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+        let mut n = 0;
+        for entry in std::fs::read_dir(&configs)? {
+            let path = entry?.path();
+            let stem = path.file_stem().unwrap().to_string_lossy().to_string();
+            let cfg = super::super::plan::load_preset(&configs, &stem)?;
+            assert_eq!(
+                cfg.bc.epochs > 0,
+                WARM_STARTED.contains(&stem.as_str()),
+                "{stem}: bc.epochs = {} in its file",
+                cfg.bc.epochs
+            );
+            n += 1;
+        }
+        assert!(n >= 10, "{n} presets");
+        Ok(())
+    }
+
+    #[test]
+    fn paper_cells_switch_the_warm_start_off() {
+        let v = Variant::paper("acrobot_qgail", "L3-fixed", &["policy.layers=3".into()]);
+        assert_eq!(v.sets, ["policy.layers=3", "bc.epochs=0"]);
+        let c = Variant::paper("cartpole_qgail", "L3-fixed", &["policy.layers=3".into()]);
+        assert_eq!(c.sets, ["policy.layers=3"]);
+        assert_eq!(cell_name("cartpole_qgail", true, "L2-trained"), "preset");
+        assert_eq!(cell_name("acrobot_qgail", true, "L2-trained"), "L2-trained");
+        assert_eq!(
+            cell_name("acrobot_qgail", false, "L3-trained"),
+            "L3-trained"
+        );
     }
 }

@@ -222,6 +222,12 @@ pub struct BcConfig {
     /// and the policy stays as it is (cloned, with `epochs` > 0). A diagnostic: on
     /// MountainCar it did not keep the clone (README, "Behaviour-cloning warm start").
     pub hold_iterations: usize,
+    /// Factor on each policy group's learning rate in Algorithm 1's iterations after a warm
+    /// start (1 = the group's own rate; ignored when `epochs` = 0, so `bc.epochs=0` alone
+    /// restores the paper's algorithm). At the paper's rates (0.1 for λ and w) the first PPO
+    /// steps undo the clone on MountainCar and Acrobot; 0.1 keeps it (README, "Behaviour-cloning
+    /// warm start").
+    pub gail_lr_scale: f64,
 }
 
 impl Default for BcConfig {
@@ -231,6 +237,7 @@ impl Default for BcConfig {
             batch_size: 256,
             lr_scale: 1.0,
             hold_iterations: 0,
+            gail_lr_scale: 1.0,
         }
     }
 }

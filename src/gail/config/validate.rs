@@ -269,11 +269,13 @@ impl GailConfig {
         if self.bc.batch_size == 0 {
             return bad("bc.batch_size", "must be at least 1".into());
         }
-        if !(self.bc.lr_scale.is_finite() && self.bc.lr_scale > 0.0) {
-            return bad(
-                "bc.lr_scale",
-                format!("must be finite and > 0, got {}", self.bc.lr_scale),
-            );
+        for (key, v) in [
+            ("bc.lr_scale", self.bc.lr_scale),
+            ("bc.gail_lr_scale", self.bc.gail_lr_scale),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(key, format!("must be finite and > 0, got {v}"));
+            }
         }
         let max_eps = crate::rl::episodes::MAX_EPISODES;
         for (key, n) in [
@@ -336,6 +338,16 @@ mod tests {
         }
         let ok = GailConfig::from_toml_str(sensor, "t", &["policy.log_std_min=-2.5".into()]);
         assert_eq!(ok.map(|c| c.policy.log_std_min).ok(), Some(-2.5));
+    }
+
+    #[test]
+    fn warm_start_learning_rate_factors_must_be_positive() {
+        for key in ["bc.lr_scale", "bc.gail_lr_scale"] {
+            for v in ["0", "-1", "nan", "inf"] {
+                let e = err("", &[&format!("{key}={v}")]);
+                assert!(e.starts_with(&format!("config key `{key}`")), "{v}: {e}");
+            }
+        }
     }
 
     #[test]

@@ -42,6 +42,7 @@ pub const LATER_KEYS: &[(&str, &str)] = &[
     ("log_grad_steps", "false"),
     ("policy.log_std_min", "-inf"),
     ("disc.input_noise", "0.0"),
+    ("bc.gail_lr_scale", "1.0"),
 ];
 
 /// Hash of everything in `cfg` a checkpoint depends on (all keys but [`UNHASHED_KEYS`], and
