@@ -1,5 +1,6 @@
 //! `qgail reproduce` end to end at a toy budget (two iterations, one seed): figure 4 trains its
-//! four sensor runs and draws the figure, a second invocation reuses every run, `--collect`
+//! five sensor runs (two presets per sensor and the warm-started dephasing preset's cell
+//! without the warm start, which the convergence claim reads) and draws the figure, a second invocation reuses every run, `--collect`
 //! from another folder draws the same figure, and `results.md` from those runs fills the
 //! sensor rows with numbers and says "no data" (never a number or NaN) where runs are missing.
 //! Runs in a temporary directory with its own expert cache (`QGAIL_EXPERTS`), where the GRAPE
@@ -41,12 +42,17 @@ fn figure_4_trains_reuses_collects_and_the_claims_table_never_invents_numbers() 
     let dir = tempfile::tempdir().unwrap();
     let cwd = dir.path();
     let o = reproduce(cwd, &["fig4", "--out", "st"]);
-    assert!(stdout(&o).contains("4 jobs trained"), "{}", stdout(&o));
+    assert!(stdout(&o).contains("5 jobs trained"), "{}", stdout(&o));
     let runs: Vec<String> = std::fs::read_dir(cwd.join("st/runs"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
         .collect();
-    assert_eq!(runs.len(), 4, "{runs:?}");
+    assert_eq!(runs.len(), 5, "{runs:?}");
+    assert!(
+        runs.iter()
+            .any(|r| r == "sensor_dephasing_qgail__T5-L1-fixed__s100"),
+        "{runs:?}"
+    );
     for r in &runs {
         let s = std::fs::read_to_string(cwd.join("st/runs").join(r).join("summary.json"));
         let s: serde_json::Value = serde_json::from_str(&s.unwrap()).unwrap();
@@ -62,7 +68,7 @@ fn figure_4_trains_reuses_collects_and_the_claims_table_never_invents_numbers() 
 
     let o = reproduce(cwd, &["fig4", "--out", "st"]);
     assert!(stdout(&o).contains("0 jobs trained"), "{}", stdout(&o));
-    assert!(stdout(&o).contains("4 reused"), "{}", stdout(&o));
+    assert!(stdout(&o).contains("5 reused"), "{}", stdout(&o));
 
     reproduce(cwd, &["fig4", "--out", "drawn", "--collect", "st"]);
     assert_eq!(

@@ -185,7 +185,15 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result
             verdict,
         });
         if stem == "mountaincar" {
-            let (q, qn) = steps_to_target(&res.of(jobs, "mountaincar_qgail", "preset"));
+            // Convergence is a claim about Algorithm 1: a warm-started preset starts at the
+            // expert's level, so its sweep cell without the warm start answers it.
+            let paper = super::plan::sweep_name(
+                &cfg,
+                "mountaincar_qgail",
+                cfg.policy.layers,
+                cfg.policy.train_scaling,
+            );
+            let (q, qn) = steps_to_target(&res.of(jobs, "mountaincar_qgail", &paper));
             let (g, gn) = steps_to_target(&res.of(jobs, "mountaincar_gail", "preset"));
             let (eq, eg) = (iqm_ci(&q, 2000, 0), iqm_ci(&g, 2000, 0));
             c.push(Claim {
@@ -254,7 +262,10 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result
                 verdict: reach(&x, 0.98),
             });
         }
-        let (q, qn) = steps_to_target(&res.of(jobs, &format!("{stem}_qgail"), "preset"));
+        // As on MountainCar: the preset's cell of the paper's algorithm (its warm start off).
+        let preset = format!("{stem}_qgail");
+        let paper = super::plan::sensor_paper_name(&cfg, &preset);
+        let (q, qn) = steps_to_target(&res.of(jobs, &preset, &paper));
         let (g, gn) = steps_to_target(&res.of(jobs, &format!("{stem}_gail"), "preset"));
         let (eq, eg) = (iqm_ci(&q, 2000, 0), iqm_ci(&g, 2000, 0));
         c.push(Claim {

@@ -142,6 +142,12 @@ pub fn sweep_name(cfg: &GailConfig, preset: &str, l: usize, trained: bool) -> St
     super::variant::cell_name(preset, is_preset, &own)
 }
 
+/// The variant name of a sensor QGAIL preset's own settings under the paper's algorithm: its
+/// figure-D5 cell (`T5-L1-fixed` for a warm-started preset, `preset` otherwise).
+pub fn sensor_paper_name(cfg: &GailConfig, preset: &str) -> String {
+    super::appendix::d5_name(preset, 5, cfg.policy.layers, cfg.policy.train_scaling)
+}
+
 /// Figure 5's hidden width for a task (one hidden layer: 32, 64, 64, 128 for observation
 /// dimensions 2, 4, 6, 8 — MountainCar, CartPole, Acrobot, the sensor).
 pub fn fig5_width(obs_dim: usize) -> usize {
@@ -204,8 +210,17 @@ pub fn variants(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Variant>> 
             }
             Figure::Fig4 => {
                 for stem in SENSORS {
-                    set.insert(Variant::preset(&format!("{stem}_qgail")));
+                    let preset = format!("{stem}_qgail");
+                    set.insert(Variant::preset(&preset));
                     set.insert(Variant::preset(&format!("{stem}_gail")));
+                    // The convergence claim's QGAIL runs: the paper's algorithm (the preset
+                    // itself unless it is warm-started; figure D5's cell of the same settings).
+                    let cfg = load_preset(&opts.configs, &preset)?;
+                    set.insert(Variant::paper(
+                        &preset,
+                        &sensor_paper_name(&cfg, &preset),
+                        &[],
+                    ));
                 }
             }
             Figure::Claims => {
@@ -349,7 +364,13 @@ mod tests {
     #[test]
     fn quick_jobs_are_short_and_command_lines_quote() {
         let j = jobs(&[Figure::Fig4], &opts(true)).unwrap();
-        assert_eq!(j.len(), 8);
+        // 2 sensors × (QGAIL, GAIL) and the warm-started dephasing preset's paper-algorithm
+        // cell (the convergence claim), on 2 seeds.
+        assert_eq!(j.len(), 10);
+        assert!(j
+            .iter()
+            .any(|j| j.id == "sensor_dephasing_qgail__T5-L1-fixed__s100"
+                && j.variant.sets.contains(&"bc.epochs=0".to_string())));
         assert!(j
             .iter()
             .all(|j| j.variant.sets.iter().any(|s| s.starts_with("iterations="))));
