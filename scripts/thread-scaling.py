@@ -20,6 +20,13 @@ Columns (medians over rounds):
 - "CPU efficiency": samples per CPU-second at 2 threads over the mean of the same at 1 thread:
   the parallel overhead of the kernel itself (1.00 = none), insensitive to time the threads did
   not run.
+- "two processes": two independent 1-thread runs at the same time, one pinned to each CPU,
+  their summed rate over the mean of the pinned 1-thread rates: what the two cores give when
+  nothing is shared in software (no rayon, no common memory), the ceiling for the 2-thread
+  ratio on this machine. Two vCPUs that share a physical core's execution units or a power
+  budget give less than 2.00 here, however the kernel is written.
+- "of the ceiling": the 2-thread rate over that summed rate (1.00: the kernel loses nothing to
+  threading beyond what the hardware takes).
 - "steal": the share of both CPUs' time that the hypervisor gave to other guests during the
   2-thread run (the `steal` column of /proc/stat; always 0 on bare metal). A thread that is not
   scheduled cannot be made faster by the kernel, so the last column repeats the first ratio over
@@ -76,15 +83,30 @@ def rate(n, layers, batch, threads, cpu=None):
             steal_share(before, after))
 
 
+def rate_pair(n, layers, batch):
+    """Two 1-thread runs started together, pinned to the two CPUs: their summed rate."""
+    args = lambda: [QGAIL, "bench", "circuit", "--qubits", str(n), "--layers", str(layers),
+                    "--batch", str(batch), "--threads", "1", "--reps", "10", "--json"]
+    ps = [subprocess.Popen(args(), stdout=subprocess.PIPE, text=True,
+                           preexec_fn=pin(c if len(CPUS) == 2 else None)) for c in (CPUS + [None, None])[:2]]
+    total = 0.0
+    for p in ps:
+        out, _ = p.communicate()
+        if p.returncode != 0:
+            raise SystemExit(f"bench failed: {out}")
+        total += json.loads(out.strip().splitlines()[-1])["forward_vjp_samples_per_s"]
+    return total
+
+
 def med(xs):
     return f"{statistics.median(xs):.2f}" if xs else "–"
 
 
 CPUS = sorted(os.sched_getaffinity(0))[:2] if hasattr(os, "sched_getaffinity") else []
 print("| qubits, L, batch | 1 thread, CPU a | 1 thread, CPU b | 2 threads | ratio to the mean core "
-      "| ratio to the faster core | busy cores | CPU efficiency | steal (2 threads) "
-      f"| ratio to the mean core, steal < {MAX_STEAL:.0%} (rounds) |")
-print("|---|---|---|---|---|---|---|---|---|---|")
+      "| ratio to the faster core | busy cores | CPU efficiency | two processes | of the ceiling "
+      f"| steal (2 threads) | ratio to the mean core, steal < {MAX_STEAL:.0%} (rounds) |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|")
 for n, layers, batch in SIZES:
     rows = []
     for _ in range(PAIRS):
@@ -92,12 +114,13 @@ for n, layers, batch in SIZES:
         a = rate(n, layers, batch, 1, CPUS[0] if len(CPUS) == 2 else None)
         b = rate(n, layers, batch, 1, CPUS[1] if len(CPUS) == 2 else None)
         w2, c2, s2 = rate(n, layers, batch, 2)
+        pair = rate_pair(n, layers, batch)
         mean1 = (a[0] + b[0]) / 2
         rows.append((a[0], b[0], w2, w2 / mean1, w2 / max(a[0], b[0]), w2 / c2,
-                     c2 / ((a[1] + b[1]) / 2), s2, max(a[2], b[2], s2)))
+                     c2 / ((a[1] + b[1]) / 2), s2, max(a[2], b[2], s2), pair / mean1, w2 / pair))
     calm = [r[3] for r in rows if r[8] < MAX_STEAL]
     col = lambda i: [r[i] for r in rows]
     print(f"| {n}, {layers}, {batch} | {statistics.median(col(0)):,.0f} "
           f"| {statistics.median(col(1)):,.0f} | {statistics.median(col(2)):,.0f} "
           f"| {med(col(3))} | {med(col(4))} | {med(col(5))} | {med(col(6))} "
-          f"| {statistics.median(col(7)):.1%} | {med(calm)} ({len(calm)}) |", flush=True)
+          f"| {med(col(9))} | {med(col(10))} | {statistics.median(col(7)):.1%} | {med(calm)} ({len(calm)}) |", flush=True)
