@@ -537,3 +537,44 @@ fn grad_steps_csv_has_one_row_per_minibatch_step_and_per_group_bounds_apply() {
     );
     assert!(!header.contains("grad_norm_var"), "{header}");
 }
+
+#[test]
+fn select_from_keeps_the_first_iterations_out_of_the_selection() {
+    // Six iterations, an evaluation after each: with `select_from = 0.5` the selected policy
+    // is the one of iterations 4–6 with the lowest expert-state distance in metrics.csv.
+    let dir = tempfile::tempdir().unwrap();
+    let expert = dir.path().join("cp.npz");
+    random_demos("CartPole-v1", 3, 40, &expert);
+    let out = dir.path().join("runs");
+    let extra = [
+        "iterations=6",
+        "select=expert-states",
+        "select_from=0.5",
+        "final_eval_episodes=1",
+    ];
+    let o = train("configs/cartpole_qgail.toml", &expert, &out, &extra);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run = only_run_dir(&out);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    let csv = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (it, dist) = (col("iteration"), col("expert_state_dist"));
+    let rows: Vec<(usize, f64)> = lines
+        .map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            (v[it].parse().unwrap(), v[dist].parse().unwrap())
+        })
+        .collect();
+    assert_eq!(rows.len(), 6, "{csv}");
+    let best_late = rows
+        .iter()
+        .filter(|r| r.0 > 3)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    assert_eq!(s["selected"]["iteration"], best_late.0, "{s}\n{csv}");
+    let d = s["selected"]["expert_state_dist"].as_f64().unwrap();
+    assert!((d - best_late.1).abs() < 1e-6, "{s}"); // metrics.csv keeps 6 decimals
+}

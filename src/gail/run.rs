@@ -192,7 +192,8 @@ pub fn train(
             row.expert_nll = fit.nll;
             row.expert_mode_err = fit.mode_err;
             row.expert_state_dist = fit.state_dist;
-            if improves(&fit, meta.selected.as_ref(), cfg.select) {
+            let candidate = it as f64 > cfg.select_from * cfg.iterations as f64;
+            if candidate && improves(&fit, meta.selected.as_ref(), cfg.select) {
                 let sel = SelectedMeta {
                     iteration: it,
                     expert_nll: fit.nll,

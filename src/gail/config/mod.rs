@@ -109,6 +109,13 @@ pub struct GailConfig {
     /// `expert-states` (whose visited states are closest to the expert's). Never the true
     /// return.
     pub select: Selection,
+    /// Only the periodic evaluations after iteration `select_from × iterations` are candidates
+    /// for `select` (a fraction in [0, 1); 0, the default: every evaluation). The first
+    /// iterations' policies are ones the adversarial game went on to change; a score of the
+    /// expert data can still prefer one of them by chance (`sensor_emission_qgail`, issue 19).
+    /// The last evaluation is always a candidate. A run extended by raising `iterations`
+    /// keeps what it selected before.
+    pub select_from: f64,
     /// Write a checkpoint every this many iterations (and always at the end).
     pub checkpoint_every: usize,
     /// Rayon threads (0 = rayon's default, one per core).
@@ -149,6 +156,7 @@ impl Default for GailConfig {
             target: 475.0,
             stop_at_target: false,
             select: Selection::Last,
+            select_from: 0.0,
             checkpoint_every: 10,
             threads: 0,
             log_grad_steps: false,

@@ -87,6 +87,15 @@ impl GailConfig {
                     .into(),
             );
         }
+        if !(self.select_from.is_finite() && (0.0..1.0).contains(&self.select_from)) {
+            return bad(
+                "select_from",
+                format!(
+                    "a fraction of the iterations in [0, 1), got {}",
+                    self.select_from
+                ),
+            );
+        }
         if self.num_envs == 0 {
             return bad("num_envs", "must be at least 1".into());
         }
@@ -338,6 +347,16 @@ mod tests {
         }
         let ok = GailConfig::from_toml_str(sensor, "t", &["policy.log_std_min=-2.5".into()]);
         assert_eq!(ok.map(|c| c.policy.log_std_min).ok(), Some(-2.5));
+    }
+
+    #[test]
+    fn the_selection_window_is_a_fraction_below_one() {
+        for v in ["-0.1", "1", "1.5", "nan", "inf"] {
+            let e = err("", &[&format!("select_from={v}")]);
+            assert!(e.starts_with("config key `select_from`"), "{v}: {e}");
+        }
+        let ok = GailConfig::from_toml_str("select_from = 0.5\n", "t", &[]);
+        assert_eq!(ok.map(|c| c.select_from).ok(), Some(0.5));
     }
 
     #[test]

@@ -20,6 +20,7 @@ pub const UNHASHED_KEYS: &[&str] = &[
     "target",
     "stop_at_target",
     "select",
+    "select_from",
     "checkpoint_every",
     "threads",
     "expert",
