@@ -1,5 +1,5 @@
 //! `qgail reproduce` end to end at a toy budget (two iterations, one seed): figure 4 trains its
-//! five sensor runs (two presets per sensor and the warm-started dephasing preset's cell
+//! six sensor runs (two presets per sensor and the warm-started dephasing presets' cells
 //! without the warm start, which the convergence claim reads) and draws the figure, a second invocation reuses every run, `--collect`
 //! from another folder draws the same figure, and `results.md` from those runs fills the
 //! sensor rows with numbers and says "no data" (never a number or NaN) where runs are missing.
@@ -42,15 +42,18 @@ fn figure_4_trains_reuses_collects_and_the_claims_table_never_invents_numbers() 
     let dir = tempfile::tempdir().unwrap();
     let cwd = dir.path();
     let o = reproduce(cwd, &["fig4", "--out", "st"]);
-    assert!(stdout(&o).contains("5 jobs trained"), "{}", stdout(&o));
+    assert!(stdout(&o).contains("6 jobs trained"), "{}", stdout(&o));
     let runs: Vec<String> = std::fs::read_dir(cwd.join("st/runs"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
         .collect();
-    assert_eq!(runs.len(), 5, "{runs:?}");
+    assert_eq!(runs.len(), 6, "{runs:?}");
     assert!(
         runs.iter()
-            .any(|r| r == "sensor_dephasing_qgail__T5-L1-fixed__s100"),
+            .any(|r| r == "sensor_dephasing_qgail__T5-L1-fixed__s100")
+            && runs
+                .iter()
+                .any(|r| r == "sensor_dephasing_gail__no-warm-start__s100"),
         "{runs:?}"
     );
     for r in &runs {
@@ -68,7 +71,7 @@ fn figure_4_trains_reuses_collects_and_the_claims_table_never_invents_numbers() 
 
     let o = reproduce(cwd, &["fig4", "--out", "st"]);
     assert!(stdout(&o).contains("0 jobs trained"), "{}", stdout(&o));
-    assert!(stdout(&o).contains("5 reused"), "{}", stdout(&o));
+    assert!(stdout(&o).contains("6 reused"), "{}", stdout(&o));
 
     reproduce(cwd, &["fig4", "--out", "drawn", "--collect", "st"]);
     assert_eq!(

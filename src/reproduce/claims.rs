@@ -266,7 +266,9 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result
         let preset = format!("{stem}_qgail");
         let paper = super::plan::sensor_paper_name(&cfg, &preset);
         let (q, qn) = steps_to_target(&res.of(jobs, &preset, &paper));
-        let (g, gn) = steps_to_target(&res.of(jobs, &format!("{stem}_gail"), "preset"));
+        let gail = format!("{stem}_gail");
+        let gail_paper = super::plan::sensor_paper_name(&load_preset(configs, &gail)?, &gail);
+        let (g, gn) = steps_to_target(&res.of(jobs, &gail, &gail_paper));
         let (eq, eg) = (iqm_ci(&q, 2000, 0), iqm_ci(&g, 2000, 0));
         c.push(Claim {
             section: "5.3, fig 4",

@@ -142,9 +142,13 @@ pub fn sweep_name(cfg: &GailConfig, preset: &str, l: usize, trained: bool) -> St
     super::variant::cell_name(preset, is_preset, &own)
 }
 
-/// The variant name of a sensor QGAIL preset's own settings under the paper's algorithm: its
-/// figure-D5 cell (`T5-L1-fixed` for a warm-started preset, `preset` otherwise).
+/// The variant name of a sensor preset's own settings under the paper's algorithm: for QGAIL
+/// its figure-D5 cell (`T5-L1-fixed` for a warm-started preset), for GAIL `no-warm-start`;
+/// `preset` where the preset runs the paper's algorithm itself.
 pub fn sensor_paper_name(cfg: &GailConfig, preset: &str) -> String {
+    if cfg.algo == crate::gail::config::Algo::Gail {
+        return super::variant::cell_name(preset, true, "no-warm-start");
+    }
     super::appendix::d5_name(preset, 5, cfg.policy.layers, cfg.policy.train_scaling)
 }
 
@@ -210,17 +214,18 @@ pub fn variants(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Variant>> 
             }
             Figure::Fig4 => {
                 for stem in SENSORS {
-                    let preset = format!("{stem}_qgail");
-                    set.insert(Variant::preset(&preset));
-                    set.insert(Variant::preset(&format!("{stem}_gail")));
-                    // The convergence claim's QGAIL runs: the paper's algorithm (the preset
-                    // itself unless it is warm-started; figure D5's cell of the same settings).
-                    let cfg = load_preset(&opts.configs, &preset)?;
-                    set.insert(Variant::paper(
-                        &preset,
-                        &sensor_paper_name(&cfg, &preset),
-                        &[],
-                    ));
+                    for preset in [format!("{stem}_qgail"), format!("{stem}_gail")] {
+                        set.insert(Variant::preset(&preset));
+                        // The convergence claim's runs: the paper's algorithm (the preset
+                        // itself unless it is warm-started; for QGAIL figure D5's cell of the
+                        // same settings).
+                        let cfg = load_preset(&opts.configs, &preset)?;
+                        set.insert(Variant::paper(
+                            &preset,
+                            &sensor_paper_name(&cfg, &preset),
+                            &[],
+                        ));
+                    }
                 }
             }
             Figure::Claims => {
@@ -364,9 +369,13 @@ mod tests {
     #[test]
     fn quick_jobs_are_short_and_command_lines_quote() {
         let j = jobs(&[Figure::Fig4], &opts(true)).unwrap();
-        // 2 sensors × (QGAIL, GAIL) and the warm-started dephasing preset's paper-algorithm
-        // cell (the convergence claim), on 2 seeds.
-        assert_eq!(j.len(), 10);
+        // 2 sensors × (QGAIL, GAIL) and the warm-started dephasing presets' paper-algorithm
+        // cells (the convergence claim), on 2 seeds.
+        assert_eq!(j.len(), 12);
+        assert!(j
+            .iter()
+            .any(|j| j.id == "sensor_dephasing_gail__no-warm-start__s100"
+                && j.variant.sets.contains(&"bc.epochs=0".to_string())));
         assert!(j
             .iter()
             .any(|j| j.id == "sensor_dephasing_qgail__T5-L1-fixed__s100"

@@ -5,11 +5,13 @@
 /// The figures that study the paper's algorithm over its settings (the layer sweeps of
 /// figure 3(d–f), figures D1–D3 and D5) switch the warm start off in every cell of these
 /// presets (`bc.epochs=0`, which also drops `bc.gail_lr_scale`); a cell that would otherwise be
-/// the preset itself is then a run of its own ([`cell_name`]). Figures 3(a–c) and 4 and the
-/// results table show the presets as they are.
+/// the preset itself is then a run of its own ([`cell_name`]), and so do the convergence claims
+/// (steps to the target). Figures 3(a–c) and 4, the final-score rows of the results table and
+/// the parameter-count controls (variants of the GAIL presets) show the presets as they are.
 pub const WARM_STARTED: &[&str] = &[
     "acrobot_qgail",
     "mountaincar_qgail",
+    "sensor_dephasing_gail",
     "sensor_dephasing_qgail",
 ];
 
