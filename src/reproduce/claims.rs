@@ -98,6 +98,53 @@ fn steps_to_target(runs: &[&RunResult]) -> (Vec<f64>, usize) {
     (v, reached)
 }
 
+/// Figure 5's control on `stem`: classical GAIL at QGAIL's parameter count (`matched…`) and at
+/// figure 5's width (`mlp…`); `None` without those runs in the plan.
+fn control_claim(
+    jobs: &[Job],
+    res: &Results,
+    stem: &str,
+    env: &str,
+    target: f64,
+    digits: usize,
+) -> Option<Claim> {
+    let gail = format!("{stem}_gail");
+    let controls: Vec<(String, Vec<f64>)> = jobs
+        .iter()
+        .filter(|j| j.variant.preset == gail)
+        .map(|j| j.variant.name.clone())
+        .filter(|n| n.starts_with("matched") || n.starts_with("mlp"))
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .map(|n| {
+            let x = scores(&res.of(jobs, &gail, &n));
+            (n, x)
+        })
+        .collect();
+    if controls.is_empty() {
+        return None;
+    }
+    let solved: Vec<String> = controls
+        .iter()
+        .map(|(n, x)| format!("{n}: {} ({})", describe(x, digits), reach(x, target).word()))
+        .collect();
+    // QGAIL's parameter advantage is more than size when classical GAIL with as many policy
+    // parameters (the `matched…` control) does not reach the target.
+    let matched = controls.iter().find(|(n, _)| n.starts_with("matched"));
+    let verdict = match matched.map(|(_, x)| reach(x, target)) {
+        None | Some(Verdict::NoData) => Verdict::NoData,
+        Some(Verdict::Reproduced) => Verdict::Not,
+        Some(Verdict::Partly) => Verdict::Partly,
+        Some(Verdict::Not) => Verdict::Reproduced,
+    };
+    Some(Claim {
+        section: "5.2, fig 5 control",
+        says: format!("QGAIL's few parameters matter on {env}: classical GAIL with as many policy parameters (one hidden layer, `matched…`) does not reach {target}; figure 5's width (`mlp…`) shown beside it"),
+        ours: solved.join("; "),
+        verdict,
+    })
+}
+
 /// Every claim, from the runs of `jobs`.
 pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result<Vec<Claim>> {
     let mut c = Vec::new();
@@ -206,38 +253,7 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result
                 verdict: if q.is_empty() || g.is_empty() { Verdict::NoData } else if eq.hi < eg.lo { Verdict::Reproduced } else if eq.value < eg.value { Verdict::Partly } else { Verdict::Not },
             });
         }
-        let controls: Vec<(String, Vec<f64>)> = jobs
-            .iter()
-            .filter(|j| j.variant.preset == format!("{stem}_gail") && j.variant.name != "preset")
-            .map(|j| j.variant.name.clone())
-            .collect::<std::collections::BTreeSet<_>>()
-            .into_iter()
-            .map(|n| {
-                let x = scores(&res.of(jobs, &format!("{stem}_gail"), &n));
-                (n, x)
-            })
-            .collect();
-        if !controls.is_empty() {
-            let solved: Vec<String> = controls
-                .iter()
-                .map(|(n, x)| format!("{n}: {} ({})", describe(x, 1), reach(x, cfg.target).word()))
-                .collect();
-            // QGAIL's parameter advantage is more than size when classical GAIL with as many
-            // policy parameters (the `matched…` control) does not reach the target.
-            let matched = controls.iter().find(|(n, _)| n.starts_with("matched"));
-            let verdict = match matched.map(|(_, x)| reach(x, cfg.target)) {
-                None | Some(Verdict::NoData) => Verdict::NoData,
-                Some(Verdict::Reproduced) => Verdict::Not,
-                Some(Verdict::Partly) => Verdict::Partly,
-                Some(Verdict::Not) => Verdict::Reproduced,
-            };
-            c.push(Claim {
-                section: "5.2, fig 5 control",
-                says: format!("QGAIL's few parameters matter on {}: classical GAIL with as many policy parameters (one hidden layer, `matched…`) does not reach {}; figure 5's width (`mlp…`) shown beside it", cfg.env, cfg.target),
-                ours: solved.join("; "),
-                verdict,
-            });
-        }
+        c.extend(control_claim(jobs, res, stem, &cfg.env, cfg.target, 1));
     }
     for stem in SENSORS {
         let cfg = load_preset(configs, &format!("{stem}_qgail"))?;
@@ -291,6 +307,7 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result
                 Verdict::Not
             },
         });
+        c.extend(control_claim(jobs, res, stem, &cfg.env, cfg.target, 3));
     }
     let params = param_table(configs)?;
     let ratio: Vec<String> = params
