@@ -1,6 +1,7 @@
 //! `qgail reproduce --executor slurm` on a real cluster (`bash scripts/slurm-local.sh start`
-//! makes a one-node one on this machine; `.ci/run` does so). A quick figure 4 (the four
-//! sensor jobs of one seed, 12 iterations each, so each run writes a checkpoint at iteration
+//! makes a one-node one on this machine; `.ci/run` does so). A quick figure 4 (the six
+//! sensor jobs of one seed: four presets and the two dephasing presets without their warm
+//! start, which the convergence claim reads; 12 iterations each, so each run writes a checkpoint at iteration
 //! 10 before it ends) is made by the local executor and through Slurm; while the array runs,
 //! one task is killed with `scancel` after its checkpoint. Then:
 //! - every other array task ran, and the killed job is the one unfinished run;
@@ -17,8 +18,10 @@ use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 const EXE: &str = env!("CARGO_BIN_EXE_qgail");
-const JOBS: [&str; 4] = [
+const JOBS: [&str; 6] = [
+    "sensor_dephasing_gail__no-warm-start__s100",
     "sensor_dephasing_gail__preset__s100",
+    "sensor_dephasing_qgail__T5-L1-fixed__s100",
     "sensor_dephasing_qgail__preset__s100",
     "sensor_emission_gail__preset__s100",
     "sensor_emission_qgail__preset__s100",
@@ -198,7 +201,8 @@ fn a_quick_figure_through_slurm_equals_the_local_one_and_a_killed_task_resumes()
         .unwrap();
     assert!(o.status.success(), "second invocation: {}", text(&o));
     assert!(
-        text(&o).contains("1 jobs trained") && text(&o).contains("3 reused"),
+        text(&o).contains("1 jobs trained")
+            && text(&o).contains(&format!("{} reused", JOBS.len() - 1)),
         "{}",
         text(&o)
     );
@@ -272,7 +276,8 @@ fn a_dry_run_writes_the_array_and_submits_nothing() {
         .collect();
     assert_eq!(ids, JOBS);
     assert!(table.lines().all(|l| l.contains(" train --config ")));
-    assert!(text(&o).contains("--array=0-3%3"), "{}", text(&o));
+    let array = format!("--array=0-{}%3", JOBS.len() - 1);
+    assert!(text(&o).contains(&array), "{}", text(&o));
     assert!(
         !out.join("slurm/array-0.jobid").exists(),
         "nothing submitted"
