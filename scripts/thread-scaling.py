@@ -85,10 +85,11 @@ def rate(n, layers, batch, threads, cpu=None):
 
 def rate_pair(n, layers, batch):
     """Two 1-thread runs started together, pinned to the two CPUs: their summed rate."""
-    args = lambda: [QGAIL, "bench", "circuit", "--qubits", str(n), "--layers", str(layers),
-                    "--batch", str(batch), "--threads", "1", "--reps", "10", "--json"]
-    ps = [subprocess.Popen(args(), stdout=subprocess.PIPE, text=True,
-                           preexec_fn=pin(c if len(CPUS) == 2 else None)) for c in (CPUS + [None, None])[:2]]
+    args = [QGAIL, "bench", "circuit", "--qubits", str(n), "--layers", str(layers),
+            "--batch", str(batch), "--threads", "1", "--reps", "10", "--json"]
+    cpus = CPUS if len(CPUS) == 2 else [None, None]
+    ps = [subprocess.Popen(args, stdout=subprocess.PIPE, text=True, preexec_fn=pin(c))
+          for c in cpus]
     total = 0.0
     for p in ps:
         out, _ = p.communicate()

@@ -115,6 +115,16 @@ fn train(config: &str, expert: &Path, out: &Path, extra: &[&str]) -> Output {
     qgail(&refs)
 }
 
+/// One column of a metrics.csv text, by header name (empty cells are NaN).
+fn column(csv: &str, name: &str) -> Vec<f64> {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let i = header.iter().position(|h| *h == name).unwrap();
+    lines
+        .map(|l| l.split(',').nth(i).unwrap().parse().unwrap_or(f64::NAN))
+        .collect()
+}
+
 fn only_run_dir(out: &Path) -> PathBuf {
     let dirs: Vec<PathBuf> = std::fs::read_dir(out)
         .unwrap()
@@ -429,19 +439,9 @@ fn behaviour_cloning_warm_start_is_recorded_and_survives_resume() {
     assert!(bc["eval_return"].as_f64().unwrap() <= -1.0, "{bc}");
     // Iteration 1 is held (only value and D learn), so PPO's ratio stays exactly 1.
     let csv = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| {
-            l.split(',')
-                .map(|v| v.parse().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .collect();
-    let (kl, var) = (col("approx_kl"), col("grad_norm_var"));
-    assert_eq!((rows[0][kl], rows[0][var]), (0.0, 0.0), "{csv}");
-    assert!(rows[1][kl] != 0.0 && rows[1][var] > 0.0, "{csv}");
+    let (kl, var) = (column(&csv, "approx_kl"), column(&csv, "grad_norm_var"));
+    assert_eq!((kl[0], var[0]), (0.0, 0.0), "{csv}");
+    assert!(kl[1] != 0.0 && var[1] > 0.0, "{csv}");
 
     // A resumed run keeps the warm start's record and does not clone again.
     let o = resume_with_iterations(&run, 3);
@@ -558,15 +558,10 @@ fn select_from_keeps_the_first_iterations_out_of_the_selection() {
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
     let csv = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let (it, dist) = (col("iteration"), col("expert_state_dist"));
-    let rows: Vec<(usize, f64)> = lines
-        .map(|l| {
-            let v: Vec<&str> = l.split(',').collect();
-            (v[it].parse().unwrap(), v[dist].parse().unwrap())
-        })
+    let rows: Vec<(usize, f64)> = column(&csv, "iteration")
+        .into_iter()
+        .map(|i| i as usize)
+        .zip(column(&csv, "expert_state_dist"))
         .collect();
     assert_eq!(rows.len(), 6, "{csv}");
     let best_late = rows

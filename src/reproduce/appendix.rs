@@ -2,15 +2,10 @@
 //! presets. Every variant is a preset with `--set` overrides, so `qgail train --config … --set …`
 //! reproduces any single run, and the job ids (`<preset>__<name>__s<seed>`) find runs made by
 //! an earlier study in the same folder (the presets themselves are shared with figures 3–4).
+//! Every appendix figure studies the paper's algorithm, so its cells are [`Variant::paper`]:
+//! a warm-started preset's cells switch the warm start off ([`super::variant::WARM_STARTED`]).
 
 use super::variant::{cell_name, Variant};
-
-/// A variant of `preset` named `name` with overrides `sets`; every appendix figure studies the
-/// paper's algorithm, so a warm-started preset's cells switch the warm start off
-/// ([`super::variant::WARM_STARTED`]).
-fn variant(preset: &str, name: &str, sets: &[String]) -> Variant {
-    Variant::paper(preset, name, sets)
-}
 
 /// Figure D1's single-optimizer settings on Acrobot-v1: one Adam for every policy group at
 /// the groups' largest rate of table D1 (0.1) — fixed, and decaying by γ = 0.98 per iteration
@@ -28,7 +23,7 @@ pub fn d1_per_group_name() -> String {
 /// per-group optimizers.
 pub fn d1() -> Vec<Variant> {
     let single = |name: &str, decay: f64| {
-        variant(
+        Variant::paper(
             "acrobot_qgail",
             name,
             &[
@@ -39,7 +34,7 @@ pub fn d1() -> Vec<Variant> {
         )
     };
     vec![
-        variant("acrobot_qgail", &d1_per_group_name(), &[]),
+        Variant::paper("acrobot_qgail", &d1_per_group_name(), &[]),
         single("single-fixed", 1.0),
         single("single-decay", D1_DECAY),
     ]
@@ -66,7 +61,7 @@ pub fn d2_d3(clipped: bool) -> Vec<Variant> {
                 "policy.clip_value=0".into(),
                 "policy.max_grad_norm=0".into(),
             ]);
-            out.push(variant(preset, "zz-noclip", &sets));
+            out.push(Variant::paper(preset, "zz-noclip", &sets));
             continue;
         }
         let mut clip = base.clone();
@@ -74,14 +69,14 @@ pub fn d2_d3(clipped: bool) -> Vec<Variant> {
             "policy.clip_value=2".into(),
             "policy.max_grad_norm=0".into(),
         ]);
-        out.push(variant(preset, "zz-clip2", &clip));
+        out.push(Variant::paper(preset, "zz-clip2", &clip));
         let mut norm = base;
         norm.extend([
             "policy.clip_value=0".into(),
             "policy.max_grad_norm=3".into(),
             "policy.max_grad_norm_groups=[\"ent\",\"enc\"]".into(),
         ]);
-        out.push(variant(preset, "zz-norm3", &norm));
+        out.push(Variant::paper(preset, "zz-norm3", &norm));
     }
     out
 }
@@ -92,8 +87,8 @@ pub fn d4() -> Vec<Variant> {
     let p = "sensor_dephasing_cqc";
     vec![
         Variant::preset(p),
-        variant(p, "L4-trained", &["policy.train_scaling=true".into()]),
-        variant(
+        Variant::paper(p, "L4-trained", &["policy.train_scaling=true".into()]),
+        Variant::paper(
             p,
             "L10-trained",
             &[
@@ -162,7 +157,7 @@ pub fn d5() -> Vec<Variant> {
                     if trained {
                         sets.push("policy.train_scaling=true".into());
                     }
-                    out.push(variant(preset, &name, &sets));
+                    out.push(Variant::paper(preset, &name, &sets));
                 }
             }
         }
