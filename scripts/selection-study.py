@@ -10,7 +10,10 @@ episodes, 1 for the deterministic sensor), a proxy for the final 100-episode eva
 summary.json holds for the rule the run was trained with. Training does not depend on the
 rule, so one set of runs measures all of them.
 
-    python3 scripts/selection-study.py OUT
+    python3 scripts/selection-study.py OUT [SELECT_FROM]
+
+SELECT_FROM (default 0) is the `select_from` key: only the evaluations after iteration
+SELECT_FROM × (the run's last iteration) are candidates (`last` is unaffected).
 """
 import collections
 import csv
@@ -30,7 +33,7 @@ def pick(rows, col):
     return min(ok, key=lambda r: float(r[col])) if ok else rows[-1]
 
 
-def main(out):
+def main(out, select_from=0.0):
     table = collections.defaultdict(lambda: collections.defaultdict(list))
     for path in sorted(glob.glob(f"{out}/runs/*/metrics.csv")):
         name = path.split("/")[-2]
@@ -39,8 +42,10 @@ def main(out):
         if not rows:
             continue
         sensor = preset.startswith("sensor")
+        n = int(rows[-1]["iteration"])
+        late = [r for r in rows if int(r["iteration"]) > select_from * n]
         for rule, col in RULES:
-            r = pick(rows, col)
+            r = pick(rows if col is None else late, col)
             table[preset][rule].append(float(r["qfi"] if sensor else r["eval_return"]))
     print("| preset | seeds | " + " | ".join(r for r, _ in RULES) + " |")
     print("|---|---|" + "---|" * len(RULES))
@@ -54,4 +59,5 @@ def main(out):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else "study-tune")
+    main(sys.argv[1] if len(sys.argv) > 1 else "study-tune",
+         float(sys.argv[2]) if len(sys.argv) > 2 else 0.0)
