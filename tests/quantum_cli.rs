@@ -152,6 +152,49 @@ fn bench_prints_json_for_the_circuit_asked_for() {
     );
 }
 
+#[cfg(target_os = "linux")]
+#[test]
+fn bench_scaling_reports_every_configuration_or_says_why_not() {
+    let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let (ok, out, err) = qgail(&[
+        "bench",
+        "circuit",
+        "--batch",
+        "64",
+        "--reps",
+        "2",
+        "--scaling",
+        "--json",
+    ]);
+    if cpus < 2 {
+        assert!(
+            !ok && err.contains("--scaling needs between 2 threads"),
+            "{err}"
+        );
+        return;
+    }
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(
+        (v["rounds"].as_u64(), v["batch"].as_u64()),
+        (Some(2), Some(64))
+    );
+    let t = v["threads"].as_u64().unwrap() as usize;
+    assert_eq!(v["one_thread_samples_per_s"].as_array().unwrap().len(), t);
+    for key in [
+        "all_threads_samples_per_s",
+        "independent_samples_per_s",
+        "ratio_to_mean_core",
+        "ceiling",
+        "of_ceiling",
+    ] {
+        let x = v[key].as_f64().unwrap_or(f64::NAN);
+        assert!(x.is_finite() && x > 0.0, "{key}: {v}");
+    }
+    let (ok, _, err) = qgail(&["bench", "circuit", "--scaling", "--threads", "1"]);
+    assert!(!ok && err.contains("--threads 1: --scaling needs"), "{err}");
+}
+
 #[test]
 fn sizes_are_checked_before_anything_is_allocated() {
     for (args, want) in [

@@ -176,6 +176,11 @@ pub struct BenchArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Measure thread scaling instead: forward + VJP with one thread pinned to each CPU and
+    /// with `--threads` (default: all CPUs) pinned one per CPU, interleaved in `--reps`
+    /// rounds of ~50 ms slices in one process (Linux; see `cli::scaling`).
+    #[arg(long)]
+    pub scaling: bool,
 }
 
 const MAX_REPS: usize = 10_000;
@@ -257,6 +262,29 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
         .map(|_| StandardNormal.sample(&mut rng))
         .collect();
     let (b, k) = (args.batch, c.num_outputs());
+    if args.scaling {
+        let cot = vec![1.0; b * k];
+        let work = || -> anyhow::Result<usize> {
+            batch::vjp_with(kernel, &c, &params, &inputs, b, &cot)?;
+            Ok(b)
+        };
+        let s = super::scaling::measure(args.threads, args.reps, &work)?;
+        if args.json {
+            let mut o = s.json();
+            o["qubits"] = json!(cfg.qubits);
+            o["layers"] = json!(cfg.layers);
+            o["batch"] = json!(b);
+            o["kernel"] = json!(format!("{kernel:?}").to_lowercase());
+            println!("{o}");
+        } else {
+            println!(
+                "thread scaling of forward + VJP: {} qubits, {} layers, batch {b}, {kernel:?} kernel",
+                cfg.qubits, cfg.layers
+            );
+            s.print();
+        }
+        return Ok(());
+    }
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(t) = args.threads {
         pool = pool.num_threads(t);

@@ -10,6 +10,7 @@ pub mod policy;
 pub mod presets;
 mod progress;
 pub mod reproduce;
+mod scaling;
 pub mod sensor;
 pub mod train;
 
