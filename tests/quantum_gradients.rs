@@ -301,3 +301,47 @@ fn results_do_not_depend_on_thread_count() {
         assert!((a - w).abs() < 1e-11 * (1.0 + w.abs()), "{a} vs {w}");
     }
 }
+
+#[test]
+fn a_circuit_without_parameters_gets_input_gradients_from_every_kernel() {
+    // No trainable parameter: each chunk's partial slot holds only the lane kernel's Σλ (or
+    // nothing at all for the other kernels).
+    let input = |i| Angle::Input {
+        input: i,
+        scale: Scale::Fixed(0.8),
+    };
+    let gates = vec![
+        Gate::Rot {
+            axis: Axis::Y,
+            q: 0,
+            angle: input(0),
+        },
+        Gate::Rot {
+            axis: Axis::X,
+            q: 1,
+            angle: input(1),
+        },
+        Gate::Cz(0, 1),
+        Gate::Rot {
+            axis: Axis::Y,
+            q: 2,
+            angle: Angle::Const(0.4),
+        },
+        Gate::Cz(1, 2),
+        Gate::Rot {
+            axis: Axis::Z,
+            q: 2,
+            angle: input(0),
+        },
+    ];
+    let obs = ["Z0", "Z1 Z2"]
+        .map(|o| Observable::parse(o, 3).unwrap())
+        .to_vec();
+    let c = Circuit::from_gates(3, 2, 0, gates, obs, Vec::new()).unwrap();
+    assert_eq!(c.num_params(), 0);
+    for b in [1, 37, 100] {
+        let x: Vec<f64> = (0..b * 2).map(|i| (i as f64 * 0.29).cos()).collect();
+        let cot: Vec<f64> = (0..b * 2).map(|i| (i as f64 * 0.53).sin()).collect();
+        check_kernels(&c, &[], &x, b, &cot);
+    }
+}

@@ -18,7 +18,7 @@ use rayon::prelude::*;
 
 use super::circuit::Circuit;
 use super::lanes_chunk::{forward_chunk, vjp_chunk};
-use super::pool::Buffers;
+use super::pool::{Buffers, Partials};
 pub use super::prepared::Prepared;
 use super::{product, scalar, QuantumError};
 
@@ -180,13 +180,13 @@ pub fn vjp_with(
             cot.len()
         )));
     }
-    let mut r = Vjp::zeros(c, batch);
-    let (out, dinputs) = (&mut r.out, &mut r.dinputs);
     if let Some(i) = cot.iter().position(|v| !v.is_finite()) {
         return Err(QuantumError::NonFinite {
             what: format!("cotangent {i}"),
         });
     }
+    let mut r = Vjp::zeros(c, batch);
+    let (out, dinputs) = (&mut r.out, &mut r.dinputs);
     let p = Prepared::new(c, params);
     let n_chunks = batch.div_ceil(CHUNK);
     let mut din_chunks: Vec<&mut [f64]> = if ni == 0 {
@@ -196,15 +196,23 @@ pub fn vjp_with(
     };
     din_chunks.truncate(n_chunks);
     let kernel = valid(kernel, c);
-    let partials: Vec<(Vec<f64>, Option<Vec<C64>>)> = out
-        .par_chunks_mut(CHUNK * k)
+    // Each chunk's slot: its parameter-gradient partial, then (lane kernel) its Σλ as
+    // (re, im) pairs.
+    let dim = if kernel == Kernel::Lanes {
+        1 << c.num_qubits()
+    } else {
+        0
+    };
+    let stride = (np + 2 * dim).max(1); // par_chunks_mut needs a length of at least 1
+    let mut partials = Partials::take(n_chunks * stride);
+    out.par_chunks_mut(CHUNK * k)
         .zip(din_chunks.into_par_iter())
+        .zip(partials.as_mut_slice().par_chunks_mut(stride))
         .enumerate()
-        .map_init(
+        .for_each_init(
             || buffers(kernel, &p),
-            |b, (ci, (oc, dc))| {
+            |b, (ci, ((oc, dc), slot))| {
                 let (s, ls) = b.parts();
-                let lanes = ls.is_some();
                 s.reset();
                 if let Some(ls) = ls {
                     vjp_chunk(&p, s, ls, inputs, cot, ci * CHUNK, oc, dc);
@@ -229,22 +237,25 @@ pub fn vjp_with(
                     }
                 }
                 p.suffix_grads(s);
-                (s.dparams.clone(), lanes.then(|| s.lam_sum.clone()))
+                let (dp, lam) = slot.split_at_mut(np);
+                dp.copy_from_slice(&s.dparams);
+                for (d, v) in lam.chunks_exact_mut(2).zip(&s.lam_sum) {
+                    (d[0], d[1]) = (v.re, v.im);
+                }
             },
-        )
-        .collect();
-    let mut lam_sum: Option<Vec<C64>> = None;
-    for (part, lam) in partials {
-        r.dparams.iter_mut().zip(part).for_each(|(d, v)| *d += v);
-        if let Some(lam) = lam {
-            match &mut lam_sum {
-                Some(acc) => acc.iter_mut().zip(lam).for_each(|(a, v)| *a += v),
-                None => lam_sum = Some(lam),
-            }
+        );
+    // The partials summed in chunk order: the same sums with any thread count.
+    let mut lam_sum = vec![C64::new(0.0, 0.0); dim];
+    for slot in partials.as_slice().chunks_exact(stride) {
+        let (dp, lam) = slot.split_at(np);
+        r.dparams.iter_mut().zip(dp).for_each(|(d, v)| *d += v);
+        for (a, v) in lam_sum.iter_mut().zip(lam.chunks_exact(2)) {
+            *a += C64::new(v[0], v[1]);
         }
     }
-    if let Some(lam) = lam_sum.filter(|_| c.schedule().const_prefix > 0) {
-        let part = scalar::const_prefix_grads(&p, lam);
+    drop(partials);
+    if dim > 0 && c.schedule().const_prefix > 0 {
+        let part = scalar::const_prefix_grads(&p, lam_sum);
         r.dparams.iter_mut().zip(part).for_each(|(d, v)| *d += v);
     }
     debug_assert_eq!(r.dparams.len(), np);

@@ -1,4 +1,5 @@
-//! Per-thread reuse of the batched kernels' scratch buffers across calls.
+//! Reuse of the batched kernels' buffers across calls: each thread's scratch buffers, and
+//! the per-chunk partial sums of a VJP ([`Partials`]).
 //!
 //! Every rayon job of [`super::batch`] needs a [`Scratch`] and, for the lane kernel, a
 //! [`Lanes`] (at 8 qubits and L = 10 about 0.7 MB: ψ, λ and one checkpoint per stage, W lanes
@@ -16,6 +17,7 @@
 //! allocating is noise, and a kept state vector would hold tens of MB per thread).
 
 use std::cell::RefCell;
+use std::sync::Mutex;
 
 use super::batch::LANES_MAX_QUBITS;
 use super::lanes_chunk::Lanes;
@@ -75,6 +77,53 @@ impl Drop for Buffers {
     }
 }
 
+/// Buffers of per-chunk partial sums kept between calls (a few: calls may run at once).
+static PARTIALS: Mutex<Vec<Vec<f64>>> = Mutex::new(Vec::new());
+
+/// How many partial buffers are kept, and the largest kept (values; 16 MiB).
+const KEEP_PARTIALS: usize = 4;
+const KEEP_PARTIALS_LEN: usize = 1 << 21;
+
+/// One call's per-chunk partial sums (`len` values, not cleared: every chunk overwrites
+/// its whole slot). Reused because a fresh buffer every call is either zeroed by the
+/// calling thread, so that the other cores' writes must take every line from its cache,
+/// or, above the allocator's mmap threshold, faulted in page by page; a heap vector per
+/// chunk, as before, also moves the allocator's bookkeeping between the cores when the
+/// calling thread frees what another allocated.
+pub(super) struct Partials(Vec<f64>);
+
+impl Partials {
+    pub(super) fn take(len: usize) -> Self {
+        let kept = PARTIALS.lock().unwrap_or_else(|e| e.into_inner()).pop();
+        let mut v = kept.unwrap_or_default();
+        if v.len() < len {
+            v.resize(len, 0.0);
+        }
+        v.truncate(len);
+        Self(v)
+    }
+
+    pub(super) fn as_mut_slice(&mut self) -> &mut [f64] {
+        &mut self.0
+    }
+
+    pub(super) fn as_slice(&self) -> &[f64] {
+        &self.0
+    }
+}
+
+impl Drop for Partials {
+    fn drop(&mut self) {
+        if self.0.capacity() > KEEP_PARTIALS_LEN {
+            return;
+        }
+        let mut kept = PARTIALS.lock().unwrap_or_else(|e| e.into_inner());
+        if kept.len() < KEEP_PARTIALS {
+            kept.push(std::mem::take(&mut self.0));
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::batch::{vjp_with, Kernel};
@@ -82,6 +131,16 @@ mod tests {
 
     fn circuit(observable: &str) -> Circuit {
         AnsatzConfig::new(4, 2, observable).build().unwrap()
+    }
+
+    #[test]
+    fn partials_have_the_length_asked_for_whatever_was_kept() {
+        use super::{Partials, KEEP_PARTIALS_LEN};
+        for len in [10, 5, 20, 0, KEEP_PARTIALS_LEN + 1, 3] {
+            let mut p = Partials::take(len);
+            assert_eq!(p.as_slice().len(), len);
+            p.as_mut_slice().fill(len as f64);
+        }
     }
 
     #[test]
