@@ -13,13 +13,16 @@ every size once (about 8 s per size at 30 rounds); the passes show how far the m
 state moves between minutes.
 
 Columns:
-- "pass k": that pass's median ratio, 2-thread rate / the mean 1-thread rate (2.00: perfect).
+- "pass k": that pass's median ratio, 2-thread rate / the mean 1-thread rate (2.00: perfect),
+  and in brackets that pass's ceiling.
 - "median": the median of the passes.
 - "ceiling": median over passes of the 1-thread pools run at once over the mean 1-thread rate;
   below 2.00 when the cores slow down when both are busy, however the kernel is written.
 - "of the ceiling": median over passes of the 2-thread rate over that summed rate.
 
-The last line counts the passes in which every size reached 1.8.
+The last lines count the passes in which every size reached 1.8: all of them, and those in
+which the machine gave two full cores (every size's ceiling at least 1.9; a lower ceiling means
+another guest or the host took part of a core, which no kernel can make up for).
 
 Run it on an otherwise idle machine: a second busy process takes one of the two cores and the
 ratios measure the load, not the kernels.
@@ -56,9 +59,13 @@ print(f"| qubits, L, batch | {heads} | median | ceiling | of the ceiling |")
 print("|---|" + "---|" * (PASSES + 3))
 for size, rs in runs.items():
     ratios = [r["ratio_to_mean_core"] for r in rs]
-    cells = " | ".join(f"{x:.2f}" for x in ratios)
+    cells = " | ".join(f"{r['ratio_to_mean_core']:.2f} ({r['ceiling']:.2f})" for r in rs)
     print(f"| {', '.join(map(str, size))} | {cells} | {statistics.median(ratios):.2f} "
           f"| {statistics.median(r['ceiling'] for r in rs):.2f} "
           f"| {statistics.median(r['of_ceiling'] for r in rs):.2f} |")
-every = sum(all(runs[s][p]["ratio_to_mean_core"] >= TARGET for s in SIZES) for p in range(PASSES))
-print(f"\npasses in which every size reached {TARGET}: {every} of {PASSES}")
+CORES = 1.9
+every = [all(runs[s][p]["ratio_to_mean_core"] >= TARGET for s in SIZES) for p in range(PASSES)]
+full = [all(runs[s][p]["ceiling"] >= CORES for s in SIZES) for p in range(PASSES)]
+print(f"\npasses in which every size reached {TARGET}: {sum(every)} of {PASSES}")
+print(f"passes with every ceiling at least {CORES} (two full cores): {sum(full)}; "
+      f"every size reached {TARGET} in {sum(e and f for e, f in zip(every, full))} of them")
