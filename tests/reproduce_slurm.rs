@@ -1,9 +1,9 @@
 //! `qgail reproduce --executor slurm` on a real cluster (`bash scripts/slurm-local.sh start`
 //! makes a one-node one on this machine; `.ci/run` does so). A quick figure 4 (the six
 //! sensor jobs of one seed: four presets and the two dephasing presets without their warm
-//! start, which the convergence claim reads; 12 iterations each, so each run writes a checkpoint at iteration
-//! 10 before it ends) is made by the local executor and through Slurm; while the array runs,
-//! one task is killed with `scancel` after its checkpoint. Then:
+//! start, which the convergence claim reads; 12 iterations each, so each run writes a
+//! checkpoint at iteration 10 before it ends) is made by the local executor and through
+//! Slurm; while the array runs, one task is killed with `scancel` after its checkpoint. Then:
 //! - every other array task ran, and the killed job is the one unfinished run;
 //! - the same command again submits an array of that one job, which resumes from its
 //!   checkpoint (the rows before the checkpoint, wall times included, are kept) and finishes;

@@ -8,6 +8,7 @@ use clap::{Args, Subcommand};
 use rand_distr::{Distribution, StandardNormal};
 use serde_json::json;
 
+use super::scaling::median;
 use crate::quantum::batch::Kernel;
 use crate::quantum::spec::CircuitSpec;
 use crate::quantum::{
@@ -194,11 +195,6 @@ fn cpu_seconds() -> Option<f64> {
     Some(ticks / 100.0)
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
-
 /// The peer benchmark circuit (`shared/peers/README.md`): CZ ring, Z on every qubit.
 pub fn peer_circuit(qubits: usize, layers: usize) -> anyhow::Result<Circuit> {
     let obs: Vec<String> = (0..qubits).map(|q| format!("Z{q}")).collect();
@@ -262,6 +258,7 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
         .map(|_| StandardNormal.sample(&mut rng))
         .collect();
     let (b, k) = (args.batch, c.num_outputs());
+    let kernel_name = format!("{kernel:?}").to_lowercase();
     if args.scaling {
         let cot = vec![1.0; b * k];
         let work = || -> anyhow::Result<usize> {
@@ -274,11 +271,11 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
             o["qubits"] = json!(cfg.qubits);
             o["layers"] = json!(cfg.layers);
             o["batch"] = json!(b);
-            o["kernel"] = json!(format!("{kernel:?}").to_lowercase());
+            o["kernel"] = json!(kernel_name);
             println!("{o}");
         } else {
             println!(
-                "thread scaling of forward + VJP: {} qubits, {} layers, batch {b}, {kernel:?} kernel",
+                "thread scaling of forward + VJP: {} qubits, {} layers, batch {b}, {kernel_name} kernel",
                 cfg.qubits, cfg.layers
             );
             s.print();
@@ -332,7 +329,6 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
         })?;
     let fl = flops::per_sample(&c, kernel);
     let (gf, gv) = (fwd * fl.forward as f64 * 1e-9, vjp * fl.vjp as f64 * 1e-9);
-    let kernel_name = format!("{kernel:?}").to_lowercase();
     let conv = match cfg.convention {
         Convention::Paper => "paper",
         Convention::EncodeFirst => "encode-first",

@@ -135,7 +135,8 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+/// The middle value (the upper one of the two middle values of an even count).
+pub(super) fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     quantile(&v, 0.5)
 }
