@@ -3,12 +3,12 @@
 //! circuit (8 qubits, one encode-first layer, Z0…Z7).
 //!
 //! Throughput is set to the state-vector flops the kernel executes per iteration
-//! (`qgail::quantum::flops`), so criterion's "elem/s" reads as FLOP/s (Gelem/s = GFLOP/s);
+//! (`qgail_core::quantum::flops`), so criterion's "elem/s" reads as FLOP/s (Gelem/s = GFLOP/s);
 //! samples/s is the batch size in the benchmark id divided by the time per iteration.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use qgail::quantum::batch::Kernel;
-use qgail::quantum::{batch, flops, AnsatzConfig, Circuit, Convention};
+use qgail_core::quantum::batch::Kernel;
+use qgail_core::quantum::{batch, flops, AnsatzConfig, Circuit, Convention};
 
 fn bench_circuit(
     g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,

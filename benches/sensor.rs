@@ -2,7 +2,7 @@
 //! (dephasing, T = 5, Δt = 0.1, 50 steps × 3 controls). `cargo bench --bench sensor`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use qgail::sensor::{grape, GrapeOptions, SensorConfig};
+use qgail_core::sensor::{grape, GrapeOptions, SensorConfig};
 
 fn bench(c: &mut Criterion) {
     let cfg = SensorConfig::default();

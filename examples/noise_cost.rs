@@ -11,8 +11,8 @@
 
 use std::time::Instant;
 
-use qgail::noise::{self, Method, NoiseModel, Simulation};
-use qgail::quantum::{AnsatzConfig, Circuit};
+use qgail_core::noise::{self, Method, NoiseModel, Simulation};
+use qgail_core::quantum::{AnsatzConfig, Circuit};
 
 const MODEL: &str = "depolarizing:0.001/0.01,amplitude-damping:0.002,readout:0.01";
 

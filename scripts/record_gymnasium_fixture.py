@@ -5,7 +5,7 @@ Regenerate the fixture that `tests/envs_gymnasium_fixture.rs` replays, in a thro
 virtualenv (the project itself never needs Python):
 
     python3 -m venv /tmp/gym && /tmp/gym/bin/pip install "gymnasium>=1.0,<2"
-    /tmp/gym/bin/python scripts/record_gymnasium_fixture.py tests/fixtures/gymnasium_classic.json
+    /tmp/gym/bin/python scripts/record_gymnasium_fixture.py crates/qgail-core/tests/fixtures/gymnasium_classic.json
 
 The output has the format of `qgail env replay`: a JSON array of cases
 `{"env", "state", "actions", "observations", "rewards", "terminated", "truncated"}` plus
@@ -109,7 +109,7 @@ CASES = [
 
 
 def main():
-    out = sys.argv[1] if len(sys.argv) > 1 else "tests/fixtures/gymnasium_classic.json"
+    out = sys.argv[1] if len(sys.argv) > 1 else "crates/qgail-core/tests/fixtures/gymnasium_classic.json"
     cases = [run_case(*c) for c in CASES]
     for c in cases:
         ending = "terminated" if c["terminated"][-1] else "truncated" if c["truncated"][-1] else "open"

@@ -8,7 +8,7 @@ rl-baselines3-zoo's CartPole-v1 hyperparameters, stopped with the same criterion
 `stop` (default) prints wall seconds (and process CPU seconds) to reach 500 and the env
 steps; evaluation runs the 50 episodes on 50 vectorised copies, as qgail does.
 SB3_THREADS sets torch's thread count (default 2, as the shared peer script).
-`fixed` trains the full 100k steps (the issue's "about 24 s" baseline) and then evaluates.
+`fixed` trains the full 100k steps (the "about 24 s" baseline) and then evaluates.
 """
 import sys, time
 import torch

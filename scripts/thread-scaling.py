@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""Thread scaling of the circuit kernels (issue 18): forward + VJP with 2 threads against one
-thread pinned to each CPU, for the sizes of the issue's table (or the `N,L,BATCH` triples
+"""Thread scaling of the circuit kernels: forward + VJP with 2 threads against one
+thread pinned to each CPU, for the sizes of the simulator's speed targets (or the `N,L,BATCH` triples
 given), in several passes over all sizes.
 
     python3 scripts/thread-scaling.py [path/to/qgail] [passes] [rounds] [N,L,BATCH ...]

@@ -1,38 +1,13 @@
-//! qgail — quantum generative adversarial imitation learning.
+//! The `qgail` application on the [`qgail_core`] library: everything that is not the
+//! library itself (dependencies point downwards only, and nothing in `qgail_core` knows
+//! of this crate).
 //!
-//! Module map (dependencies point downwards only):
-//! - [`quantum`]: batched state-vector simulator, adjoint and parameter-shift gradients,
-//!   the paper's ansatz (eq 1–5) and its candle op. Knows nothing of RL.
-//! - [`envs`]: Gymnasium-exact classic-control environments behind the [`envs::Env`] trait.
-//! - [`noise`]: noise models for the policy circuit (depolarizing, amplitude damping, readout
-//!   flips): exact density matrices and Monte-Carlo trajectories, with finite shots.
-//! - [`sensor`]: Lindblad dynamics, exact QFI (eq 25–37), GRAPE and the sensor environment.
-//! - [`policy`]: the [`policy::Policy`] trait, action distributions (eq 6–7, 19–20) and
-//!   the classical and quantum policies.
-//! - [`nn`]: MLPs, seeded initialisation, optimizers with per-group clipping.
-//! - [`rl`]: PPO (once), DQN, parallel-worker PPO, evaluation episodes, experts and their
-//!   demonstrations.
-//! - [`gail`]: QGAIL and classical GAIL (Algorithm 1).
-//! - [`reproduce`]: the paper's figures and claims from one command (plan, executor, collect).
-//! - [`device`]: a trained quantum policy exported, evaluated under noise, robustness study.
-//! - [`tasks`]: the one registry of environments (classic control and the sensor).
-//! - [`overrides`]: config files and `--set` overrides for every command.
-//! - [`presets`]: the presets of `qgail train` (`configs/*.toml`), compiled in.
 //! - [`cli`]: the `qgail` command line (parses, calls the library, prints; nothing imports it).
+//! - [`reproduce`]: the paper's figures and claims from one command (plan, executors, collect).
+//! - [`device`]: a trained quantum policy exported, evaluated under noise, robustness study.
+//! - [`plot`]: every PNG (learning curves, the paper's figures), with an embedded font.
 
 pub mod cli;
 pub mod device;
-pub mod envs;
-pub mod gail;
-pub mod limits;
-pub mod nn;
-pub mod noise;
-pub mod overrides;
-pub mod policy;
-pub mod presets;
-pub mod quantum;
+pub mod plot;
 pub mod reproduce;
-pub mod rl;
-pub mod rng;
-pub mod sensor;
-pub mod tasks;

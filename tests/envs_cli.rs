@@ -126,7 +126,7 @@ fn replay_errors_are_one_clear_line() {
 #[test]
 fn replay_of_the_fixture_runs_from_the_command_line() {
     let dir = tempfile::tempdir().unwrap();
-    let fixture = include_str!("fixtures/gymnasium_classic.json");
+    let fixture = include_str!("../crates/qgail-core/tests/fixtures/gymnasium_classic.json");
     let (o, out) = replay_text(dir.path(), fixture);
     assert!(o.status.success());
     let recorded: Value = serde_json::from_str(fixture).unwrap();

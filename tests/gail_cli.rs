@@ -7,8 +7,8 @@ mod smoke_common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use qgail::envs::{Action, Space};
-use qgail::rl::demos::{DemoActions, Demonstrations};
+use qgail_core::envs::{Action, Space};
+use qgail_core::rl::demos::{DemoActions, Demonstrations};
 use rand::Rng as _;
 
 fn qgail(args: &[&str]) -> Output {
@@ -26,10 +26,10 @@ fn stderr(o: &Output) -> String {
 /// Record `episodes` short episodes of random actions on `env_id` (a stand-in expert: the
 /// smoke tests check plumbing, not imitation quality).
 fn random_demos(env_id: &str, episodes: usize, max_len: usize, path: &Path) {
-    let make = |id: &str| qgail::tasks::make(id).unwrap();
+    let make = |id: &str| qgail_core::tasks::make(id).unwrap();
     let mut env = make(env_id);
     let space = env.action_space();
-    let mut rng = qgail::rng::rng(5);
+    let mut rng = qgail_core::rng::rng(5);
     let (mut obs, mut acts_d, mut acts_c, mut rewards, mut lengths, mut returns) = (
         Vec::new(),
         Vec::new(),
@@ -399,9 +399,24 @@ fn finite_shot_and_parameter_shift_training_run() {
     let dir = tempfile::tempdir().unwrap();
     let expert = dir.path().join("cp.npz");
     random_demos("CartPole-v1", 3, 60, &expert);
-    for (k, extra) in [["policy.shots=64"], ["policy.grad_method=param-shift"]]
-        .iter()
-        .enumerate()
+    let refused = train(
+        "configs/cartpole_qgail.toml",
+        &expert,
+        &dir.path().join("refused"),
+        &["policy.shots=64"],
+    );
+    assert!(!refused.status.success());
+    assert!(
+        stderr(&refused).contains("config key `policy.grad_method`"),
+        "{}",
+        stderr(&refused)
+    );
+    for (k, extra) in [
+        &["policy.shots=64", "policy.grad_method=param-shift"][..],
+        &["policy.grad_method=param-shift"][..],
+    ]
+    .iter()
+    .enumerate()
     {
         let out = dir.path().join(format!("runs{k}"));
         let o = train("configs/cartpole_qgail.toml", &expert, &out, extra);

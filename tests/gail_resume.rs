@@ -9,8 +9,8 @@ use std::collections::BTreeMap;
 
 use candle_core::DType;
 use guard_common::tiny_gail;
-use qgail::gail::algorithm::Gail;
-use qgail::nn::Checkpoint;
+use qgail_core::gail::algorithm::Gail;
+use qgail_core::nn::Checkpoint;
 
 fn state(g: &Gail) -> BTreeMap<String, Vec<f64>> {
     g.checkpoint_tensors()

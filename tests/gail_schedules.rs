@@ -6,7 +6,7 @@ mod guard_common;
 
 use guard_common::tiny_gail_with;
 
-fn rate(g: &qgail::gail::algorithm::Gail, group: &str) -> f64 {
+fn rate(g: &qgail_core::gail::algorithm::Gail, group: &str) -> f64 {
     g.learning_rates()
         .into_iter()
         .find(|(n, _)| n == group)

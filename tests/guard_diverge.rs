@@ -1,4 +1,4 @@
-//! Issue 11, finding 1: a run that meets a non-finite value stops with one line naming the
+//! Divergence: a run that meets a non-finite value stops with one line naming the
 //! iteration, the loss and the key to change, and the checkpoint of the last good iteration
 //! still restores and trains; the inputs that used to produce NaN (an expert outlier, a huge
 //! learning rate) are refused before training, naming the field.
@@ -9,9 +9,9 @@ use std::collections::BTreeMap;
 
 use candle_core::DType;
 use guard_common::{one_line_error, qgail_env, tiny_gail};
-use qgail::gail::algorithm::Gail;
-use qgail::nn::Checkpoint;
-use qgail::rl::demos::{DemoActions, Demonstrations};
+use qgail_core::gail::algorithm::Gail;
+use qgail_core::nn::Checkpoint;
+use qgail_core::rl::demos::{DemoActions, Demonstrations};
 
 fn snapshot(g: &Gail) -> (Checkpoint, String) {
     let ckpt = Checkpoint {

@@ -1,4 +1,4 @@
-//! Issue 11, finding 5: a run killed with SIGKILL at any point and started again with the same
+//! Exact resume: a run killed with SIGKILL at any point and started again with the same
 //! command (`train --run-dir`, which resumes an interrupted run) writes the same `metrics.csv`
 //! as the run that was never interrupted, wall-time columns aside, and the same final
 //! evaluation, and the same selected policy (`select = "expert-nll"`). (A second process on a live directory: tests/guard_lock_cli.rs.)
@@ -7,12 +7,12 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use qgail::rl::demos::{DemoActions, Demonstrations};
+use qgail_core::rl::demos::{DemoActions, Demonstrations};
 use rand::Rng as _;
 
 /// 40 short CartPole "expert" episodes of random actions from near-upright states.
 fn demos(path: &Path) {
-    let mut r = qgail::rng::rng(3);
+    let mut r = qgail_core::rng::rng(3);
     let (len, episodes) = (25, 40);
     let n = len * episodes;
     let d = Demonstrations {
@@ -101,7 +101,7 @@ fn final_eval(run: &Path) -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["checkpoint"], "selected", "{s}");
     // The file's header is a hash map (its byte order varies); compare what it holds.
-    let ckpt = qgail::nn::checkpoint::load_checkpoint(
+    let ckpt = qgail_core::nn::checkpoint::load_checkpoint(
         &run.join("selected.safetensors"),
         &candle_core::Device::Cpu,
     )

@@ -1,4 +1,4 @@
-//! Issue 11, finding 3, through the binary: `train --resume` of a run directory that
+//! The run lock, through the binary: `train --resume` of a run directory that
 //! another process holds fails at once naming the holder's pid and leaves the directory
 //! as it was; a lock left by a dead process is taken over; a deleted `metrics.csv` is an
 //! error, not a silent restart.
@@ -9,10 +9,10 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 
 use guard_common::{one_line_error, qgail_env, stderr};
-use qgail::envs::Action;
-use qgail::gail::run_dir::RunDir;
-use qgail::rl::demos::Demonstrations;
-use qgail::rl::episodes::Episode;
+use qgail_core::envs::Action;
+use qgail_core::gail::run_dir::RunDir;
+use qgail_core::rl::demos::Demonstrations;
+use qgail_core::rl::episodes::Episode;
 
 fn qgail(args: &[&str]) -> Output {
     qgail_env(args, &[])
@@ -20,7 +20,7 @@ fn qgail(args: &[&str]) -> Output {
 
 /// Three short CartPole episodes of alternating actions.
 fn expert(path: &Path) {
-    let mut env = qgail::tasks::make("CartPole-v1").unwrap();
+    let mut env = qgail_core::tasks::make("CartPole-v1").unwrap();
     let episodes: Vec<Episode> = (0..3)
         .map(|e| {
             let mut o = env.reset(Some(e)).unwrap();

@@ -1,10 +1,10 @@
-//! Issue 11's property tests: arbitrary bytes and arbitrary mutations of valid files, fed to
+//! Property tests of every reader: arbitrary bytes and arbitrary mutations of valid files, fed to
 //! the config, circuit-spec, controls-CSV, `.npz` and checkpoint readers, give a result or
 //! an error — never a panic or an abort — and no single allocation beyond [`CAP`].
 //!
 //! The allocation bound is enforced by a counting global allocator (this test binary
 //! only): it records the largest allocation of the current thread, and each case fails if
-//! it exceeds `CAP`. The readers' own budget ([`qgail::limits`]) is set to [`BUDGET`]
+//! it exceeds `CAP`. The readers' own budget ([`qgail_core::limits`]) is set to [`BUDGET`]
 //! so that sizes a file declares are refused well below `CAP`.
 //!
 //! Cases per property: `PROPTEST_CASES` (default 48), so the suite stays fast.
@@ -60,7 +60,7 @@ const BUDGET: u64 = 8 << 20;
 
 /// Run `read` and fail if it allocated more than `CAP` in one piece.
 fn bounded<T>(what: &str, read: impl FnOnce() -> T) -> Result<T, TestCaseError> {
-    qgail::limits::set_max_alloc_bytes(BUDGET);
+    qgail_core::limits::set_max_alloc_bytes(BUDGET);
     LARGEST.with(|m| m.set(0));
     let out = read();
     let largest = LARGEST.with(Cell::get);
@@ -122,13 +122,13 @@ fn text(b: &[u8]) -> String {
 fn config_reader() {
     let valid = std::fs::read("configs/cartpole_qgail.toml").unwrap();
     check_all(valid, "config", |b| {
-        let _ = qgail::gail::config::GailConfig::from_toml_str(&text(b), "prop", &[]);
+        let _ = qgail_core::gail::config::GailConfig::from_toml_str(&text(b), "prop", &[]);
     });
 }
 
 #[test]
 fn circuit_spec_reader() {
-    use qgail::quantum::spec::CircuitSpec;
+    use qgail_core::quantum::spec::CircuitSpec;
     for (file, json) in [
         ("examples/circuits/cartpole.toml", false),
         ("examples/circuits/gates.toml", false),
@@ -147,16 +147,17 @@ fn circuit_spec_reader() {
 fn controls_csv_reader() {
     let valid = b"mu_x,mu_y\n0.1,-2.5\n1e-3,4\n# comment\n3,4\n".to_vec();
     check_all(valid, "controls", |b| {
-        let _ = qgail::sensor::controls::parse_controls(&text(b), "p.csv", &["mu_x", "mu_y"], 3);
+        let _ =
+            qgail_core::sensor::controls::parse_controls(&text(b), "p.csv", &["mu_x", "mu_y"], 3);
     });
 }
 
 #[test]
 fn npz_reader() {
-    use qgail::rl::demos::Demonstrations;
+    use qgail_core::rl::demos::Demonstrations;
     for file in [
-        "tests/fixtures/rl_gymnasium_cartpole.npz",
-        "tests/fixtures/rl_gymnasium_cartpole_uncompressed.npz",
+        "crates/qgail-core/tests/fixtures/rl_gymnasium_cartpole.npz",
+        "crates/qgail-core/tests/fixtures/rl_gymnasium_cartpole_uncompressed.npz",
     ] {
         let valid = std::fs::read(file).unwrap();
         assert!(Demonstrations::from_npz_bytes(&valid).is_ok());
@@ -169,8 +170,10 @@ fn npz_reader() {
 /// Headers that declare any shape over a few bytes of data: refused before allocating.
 #[test]
 fn npz_reader_lying_shapes() {
-    use qgail::rl::demos::Demonstrations;
-    let valid = std::fs::read("tests/fixtures/rl_gymnasium_cartpole_uncompressed.npz").unwrap();
+    use qgail_core::rl::demos::Demonstrations;
+    let valid =
+        std::fs::read("crates/qgail-core/tests/fixtures/rl_gymnasium_cartpole_uncompressed.npz")
+            .unwrap();
     let shapes = proptest::collection::vec(any::<u64>(), 0..4);
     runner()
         .run(&shapes, |dims| {
@@ -195,9 +198,11 @@ fn npz_reader_lying_shapes() {
 /// recomputed), so that the array reader, not the zip layer, sees them.
 #[test]
 fn npz_reader_mutated_arrays() {
-    use qgail::rl::demos::Demonstrations;
+    use qgail_core::rl::demos::Demonstrations;
     use std::io::Read;
-    let valid = std::fs::read("tests/fixtures/rl_gymnasium_cartpole_uncompressed.npz").unwrap();
+    let valid =
+        std::fs::read("crates/qgail-core/tests/fixtures/rl_gymnasium_cartpole_uncompressed.npz")
+            .unwrap();
     let mut zin = zip::ZipArchive::new(std::io::Cursor::new(&valid[..])).unwrap();
     let entries: Vec<(String, Vec<u8>)> = (0..zin.len())
         .map(|i| {
@@ -238,7 +243,7 @@ fn replace_entry(archive: &[u8], name: &str, data: &[u8]) -> Vec<u8> {
 #[test]
 fn checkpoint_reader() {
     use candle_core::Var;
-    use qgail::nn::checkpoint::{load_checkpoint_bytes, save_checkpoint};
+    use qgail_core::nn::checkpoint::{load_checkpoint_bytes, save_checkpoint};
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("c.safetensors");
     let dev = Device::Cpu;

@@ -1,4 +1,4 @@
-//! Issue 11, finding 2 and parts of 4, through the binary: inputs that declare or imply
+//! Bounded sizes, through the binary: inputs that declare or imply
 //! huge sizes used to abort the process (SIGABRT, exit 134) on a failed allocation, and bad
 //! values went through. Each must now stop with exit 2 and one line naming the field, the
 //! limit and `QGAIL_MAX_ALLOC_MB`.

@@ -10,7 +10,7 @@ mod smoke_common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use qgail::gail::run_dir::{read_metrics, RunDir};
+use qgail_core::gail::run_dir::{read_metrics, RunDir};
 
 /// Settings that make the CartPole preset train two tiny iterations (the expert is real:
 /// the preset's PPO, recorded into the cache on first use).
@@ -111,7 +111,7 @@ fn presets_are_listed_and_shown_from_any_directory() {
     let o = s.run(&["presets"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let list = stdout(&o);
-    for p in qgail::presets::PRESETS {
+    for p in qgail_core::presets::PRESETS {
         let line = list
             .lines()
             .find(|l| l.split_whitespace().next() == Some(p.name))
@@ -119,7 +119,7 @@ fn presets_are_listed_and_shown_from_any_directory() {
         let env = p.key("env").unwrap();
         let algo = p.key("algo").unwrap();
         let fields: Vec<&str> = line.split_whitespace().collect();
-        let at = if p.name == qgail::presets::DEFAULT {
+        let at = if p.name == qgail_core::presets::DEFAULT {
             assert_eq!(fields[1], "*", "{line}");
             2
         } else {
@@ -135,7 +135,7 @@ fn presets_are_listed_and_shown_from_any_directory() {
     }
     assert_eq!(
         list.lines().filter(|l| l.contains("measured: ")).count(),
-        qgail::presets::PRESETS.len()
+        qgail_core::presets::PRESETS.len()
     );
     // The listing says where experts go: by default under HOME (the XDG rule on Linux)…
     if cfg!(target_os = "linux") {
@@ -163,7 +163,7 @@ fn presets_are_listed_and_shown_from_any_directory() {
     let e = one_error_line(&s.run(&["train", "--config", "configs/acrobot_qgail.toml"]));
     assert!(
         e.contains("cannot read config configs/acrobot_qgail.toml")
-            && e.contains("`--config acrobot_qgail`"),
+            && e.contains("the built-in preset is named `acrobot_qgail`"),
         "{e}"
     );
     let left: Vec<_> = std::fs::read_dir(s.work.path()).unwrap().collect();

@@ -6,8 +6,8 @@ mod noise_common;
 
 use noise_common::{cases, Case};
 use proptest::prelude::*;
-use qgail::noise::{self, NoiseModel, Simulation};
-use qgail::quantum::{batch, Angle, Axis, Circuit, Gate, Observable};
+use qgail_core::noise::{self, NoiseModel, Simulation};
+use qgail_core::quantum::{batch, Angle, Axis, Circuit, Gate, Observable};
 
 fn dm() -> Simulation {
     Simulation::density_matrix()

@@ -8,8 +8,8 @@ mod policy_common;
 use candle_core::{DType, Device, Tensor};
 use policy_common::{cartpole_run, ok, probabilities};
 use qgail::device::QuantumRun;
-use qgail::envs::Action;
-use qgail::noise::{NoiseModel, Simulation};
+use qgail_core::envs::Action;
+use qgail_core::noise::{NoiseModel, Simulation};
 
 /// The line before the `, noise …` suffix.
 fn result_line(out: &str) -> String {
@@ -32,7 +32,7 @@ fn zero_noise_evaluation_equals_the_plain_one() {
 
 /// CartPole states visited by random actions.
 fn cartpole_states(n: usize) -> Tensor {
-    let mut env = qgail::tasks::make("CartPole-v1").unwrap();
+    let mut env = qgail_core::tasks::make("CartPole-v1").unwrap();
     let (mut o, mut rows) = (env.reset(Some(3)).unwrap(), Vec::new());
     for t in 0..n {
         rows.extend(o.iter().copied());
@@ -63,7 +63,7 @@ fn strong_depolarizing_makes_the_cartpole_policy_near_random() {
         .unwrap();
     let w = qr.parts.readout().unwrap();
     let beta = match qr.parts.head() {
-        qgail::policy::quantum::Head::Softmax { beta } => *beta,
+        qgail_core::policy::quantum::Head::Softmax { beta } => *beta,
         h => panic!("{h:?}"),
     };
     let obs_norms: Vec<f64> = qr

@@ -6,8 +6,8 @@ mod noise_common;
 
 use noise_common::{cases, Case};
 use proptest::prelude::*;
-use qgail::noise::{self, NoiseModel, Simulation};
-use qgail::quantum::{batch, qasm, AnsatzConfig, Circuit};
+use qgail_core::noise::{self, NoiseModel, Simulation};
+use qgail_core::quantum::{batch, qasm, AnsatzConfig, Circuit};
 
 /// Expectations of row `i` of the original and of its parsed export.
 fn round_trip(c: &Circuit, params: &[f64], x: &[f64], model: &NoiseModel) -> (Vec<f64>, Vec<f64>) {

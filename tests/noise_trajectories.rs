@@ -6,8 +6,8 @@ mod noise_common;
 
 use noise_common::{cases, Case};
 use proptest::prelude::*;
-use qgail::noise::{self, Method, NoiseModel, Simulation};
-use qgail::quantum::AnsatzConfig;
+use qgail_core::noise::{self, Method, NoiseModel, Simulation};
+use qgail_core::quantum::AnsatzConfig;
 
 const MODEL: &str = "depolarizing:0.08/0.15,amplitude-damping:0.1/0.2,readout:0.03";
 

@@ -7,8 +7,8 @@ mod policy_common;
 
 use candle_core::{Device, Tensor};
 use policy_common::{cartpole_run, ok, probabilities, qgail, tiny_run};
-use qgail::gail::trained::TrainedRun;
-use qgail::quantum::{batch, qasm};
+use qgail_core::gail::trained::TrainedRun;
+use qgail_core::quantum::{batch, qasm};
 use serde_json::Value;
 
 /// The `// key: JSON` comment lines of an export.

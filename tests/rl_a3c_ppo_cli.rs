@@ -54,7 +54,7 @@ fn a3c_ppo_expert_trains_records_and_reloads() -> anyhow::Result<()> {
         ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let d = qgail::rl::demos::Demonstrations::load(&out)?;
+    let d = qgail_core::rl::demos::Demonstrations::load(&out)?;
     assert_eq!(
         (d.num_episodes(), d.num_steps(), d.algo.as_str()),
         (2, 100, "a3c-ppo")
@@ -87,7 +87,7 @@ fn a3c_ppo_expert_trains_records_and_reloads() -> anyhow::Result<()> {
     let ck = dir.path().join("s.safetensors");
     let o = sensor_expert("2", &again, &["--from", ck.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let d2 = qgail::rl::demos::Demonstrations::load(&again)?;
+    let d2 = qgail_core::rl::demos::Demonstrations::load(&again)?;
     assert_eq!(d.episode_returns, d2.episode_returns);
 
     let paper = dir.path().join("p.npz");

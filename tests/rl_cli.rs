@@ -34,7 +34,7 @@ fn ppo_expert_trains_records_and_reloads() -> anyhow::Result<()> {
         "eval_every=0",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let d = qgail::rl::demos::Demonstrations::load(&out)?;
+    let d = qgail_core::rl::demos::Demonstrations::load(&out)?;
     assert_eq!(
         (d.num_episodes(), d.env_id.as_str(), d.algo.as_str()),
         (3, "CartPole-v1", "ppo")
@@ -70,7 +70,7 @@ fn ppo_expert_trains_records_and_reloads() -> anyhow::Result<()> {
         ck.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let d2 = qgail::rl::demos::Demonstrations::load(&again)?;
+    let d2 = qgail_core::rl::demos::Demonstrations::load(&again)?;
     assert_eq!(d2.observations, d.observations);
 
     // A checkpoint for another environment is refused.
@@ -166,7 +166,7 @@ fn grape_expert_follows_the_grape_controls() -> anyhow::Result<()> {
         "--quiet",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let d = qgail::rl::demos::Demonstrations::load(&out)?;
+    let d = qgail_core::rl::demos::Demonstrations::load(&out)?;
     assert_eq!((d.num_episodes(), d.algo.as_str()), (2, "grape"));
     assert_eq!(d.episode_lengths, vec![50, 50], "T/Δt = 5/0.1 steps");
     let summary: serde_json::Value =

@@ -43,7 +43,7 @@ fn dqn_expert_trains_records_and_reloads() -> anyhow::Result<()> {
     args.extend(SHORT);
     let o = qgail(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let d = qgail::rl::demos::Demonstrations::load(&out)?;
+    let d = qgail_core::rl::demos::Demonstrations::load(&out)?;
     assert_eq!(
         (d.num_episodes(), d.env_id.as_str(), d.algo.as_str()),
         (3, "MountainCar-v0", "dqn")
@@ -83,7 +83,7 @@ fn dqn_expert_trains_records_and_reloads() -> anyhow::Result<()> {
         ck.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let d2 = qgail::rl::demos::Demonstrations::load(&again)?;
+    let d2 = qgail_core::rl::demos::Demonstrations::load(&again)?;
     assert_eq!(d.episode_returns, d2.episode_returns);
     assert_eq!(d.actions, d2.actions);
 
@@ -129,16 +129,18 @@ fn dqn_expert_paper_preset_and_bad_overrides() -> anyhow::Result<()> {
     args.extend(SHORT);
     let o = qgail(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let ck =
-        qgail::nn::load_checkpoint(&dir.path().join("p.safetensors"), &candle_core::Device::Cpu)?;
-    let cfg: qgail::rl::dqn::DqnConfig = serde_json::from_str(ck.meta("dqn_config")?)?;
+    let ck = qgail_core::nn::load_checkpoint(
+        &dir.path().join("p.safetensors"),
+        &candle_core::Device::Cpu,
+    )?;
+    let cfg: qgail_core::rl::dqn::DqnConfig = serde_json::from_str(ck.meta("dqn_config")?)?;
     assert_eq!(
         (cfg.batch_size, cfg.gamma, cfg.learning_rate),
         (64, 0.99, 5e-4)
     );
     assert_eq!(
         cfg.exploration,
-        qgail::rl::dqn::Exploration::PerEpisode {
+        qgail_core::rl::dqn::Exploration::PerEpisode {
             start: 1.0,
             decay: 0.9,
             end: 0.001

@@ -4,13 +4,14 @@ and (Q)GAIL training, on numpy arrays (docs/python.md).
 - ``qgail.Circuit``: a circuit spec (``docs/circuit-spec.md``) with ``expval``, ``vjp``,
   ``jacobian`` and ``to_qasm``;
 - ``qgail.gym``: ``register()`` puts ``qgail/CartPole-v1`` & co. into Gymnasium;
-- ``qgail.train``, ``qgail.load_run``: training runs and trained policies;
+- ``qgail.train``, ``qgail.presets``, ``qgail.load_run``: training runs (the same entry
+  point as ``qgail train``) and trained policies;
 - ``qgail.experts.save_npz``: expert demonstrations in qgail's ``.npz`` schema.
 """
 
 from qgail._native import TASK_IDS, Circuit
 from qgail import experts
-from qgail.runs import Run, load_run, train
+from qgail.runs import Run, load_run, presets, train
 
-__all__ = ["Circuit", "TASK_IDS", "Run", "experts", "load_run", "train"]
+__all__ = ["Circuit", "TASK_IDS", "Run", "experts", "load_run", "presets", "train"]
 __version__ = "0.1.0"

@@ -42,27 +42,52 @@ def _sets(mapping, prefix=""):
     return out
 
 
-def train(config=None, seed=None, overrides=None, out_dir="runs", progress=False):
-    """Train QGAIL or classical GAIL, as ``qgail train --config CONFIG --seed SEED
-    --set KEY=VALUE... --out-dir OUT_DIR``; returns the summary (``summary.json``) as a
-    dict with ``run_dir`` added.
+def presets():
+    """The names of the built-in presets (``qgail presets``), the default one first."""
+    names = list(_native.PRESETS)
+    names.remove(_native.DEFAULT_PRESET)
+    return [_native.DEFAULT_PRESET] + names
 
-    ``config``: a preset path (``configs/cartpole_qgail.toml``), or a dict of config keys
-    (nested or dotted) on top of the defaults, or ``None`` for the defaults.
-    ``overrides``: ``{"ppo.epochs": 2, "policy": {"layers": 1}}``, as ``--set``. The
-    expert file is recorded first if it is missing. Bad keys or values raise ``ValueError``
-    with the CLI's message; nothing is created then.
+
+def train(config=None, seed=None, overrides=None, out_dir="runs", progress=False, *,
+          experts_dir=None, run_dir=None, resume=None):
+    """Train QGAIL or classical GAIL, exactly as ``qgail train --config CONFIG --seed SEED
+    --set KEY=VALUE... --out-dir OUT_DIR`` (both call the library's one entry point);
+    returns the summary (``summary.json``) as a dict with ``run_dir`` added.
+
+    ``config``: a preset's name (``"cartpole_qgail"``, see ``presets()``) or a TOML file
+    (``configs/cartpole_qgail.toml``), or a dict of config keys (nested or dotted) on top
+    of the library's defaults, or ``None`` for the default preset of ``qgail train``.
+    ``overrides``: ``{"ppo.epochs": 2, "policy": {"layers": 1}}``, as ``--set``.
+    ``experts_dir``: the experts cache, as ``--experts-dir``. ``run_dir``: train in exactly
+    this directory, as ``--run-dir`` (a finished run of the same config is reported, an
+    interrupted one resumed). ``resume``: continue that run directory from its last
+    checkpoint, as ``--resume`` (no config, seed or overrides then). The expert file is
+    recorded first if it is missing, and the run's ``config.toml`` pins its absolute path
+    and checksum. Bad keys or values raise ``ValueError`` with the CLI's message; nothing
+    is created then. The config's ``threads`` apply to this call alone.
     """
     sets = []
-    path = None
+    spec = None
     if isinstance(config, dict):
         sets.extend(_sets(config))
-    elif config is not None:
-        path = os.fspath(config)
+    elif config is None:
+        spec = _native.DEFAULT_PRESET
+    else:
+        spec = os.fspath(config)
     if overrides:
         sets.extend(_sets(overrides))
+    if resume is not None:
+        if config is not None or seed is not None or sets:
+            raise ValueError("resume: a resumed run keeps its saved config; "
+                             "pass no config, seed or overrides with it")
+        spec = None
+    def fs(p):
+        return None if p is None else os.fspath(p)
+
     summary, run_dir = _native.train(
-        path, sets, os.fspath(out_dir), None if seed is None else int(seed), bool(progress)
+        spec, sets, os.fspath(out_dir), None if seed is None else int(seed), bool(progress),
+        fs(experts_dir), fs(run_dir), fs(resume),
     )
     out = json.loads(summary)
     out["run_dir"] = run_dir

@@ -8,8 +8,8 @@ use std::sync::Arc;
 use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
 use pyo3::types::{PyAny, PyDict};
-use qgail::quantum::spec::CircuitSpec;
-use qgail::quantum::{jacobian, qasm, Circuit, GradMethod};
+use qgail_core::quantum::spec::CircuitSpec;
+use qgail_core::quantum::{jacobian, qasm, Circuit, GradMethod};
 
 use crate::arrays::{f64_array, slice, to_numpy, F64Array};
 use crate::errors::{cli_error, guard, value_error};

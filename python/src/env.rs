@@ -1,4 +1,4 @@
-//! `NativeEnv`: one Rust environment (`qgail::tasks`) behind the Gymnasium step API.
+//! `NativeEnv`: one Rust environment (`qgail_core::tasks`) behind the Gymnasium step API.
 //!
 //! `qgail.gym` subclasses it together with `gymnasium.Env`, so `env.step` is this native
 //! method itself (no Python frame per step). Observations are float32 for the
@@ -10,7 +10,7 @@ use std::sync::Mutex;
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyAny, PyDict, PyTuple};
-use qgail::envs::{self, Action, Env, SetState, Space};
+use qgail_core::envs::{self, Action, Env, SetState, Space};
 
 use crate::arrays::{f64_array, slice, to_numpy};
 use crate::errors::{guard, value_error};
@@ -29,7 +29,7 @@ impl Inner {
             ));
         }
         Ok(Inner::Other(
-            qgail::tasks::make_with(id, env_set).map_err(value_error)?,
+            qgail_core::tasks::make_with(id, env_set).map_err(value_error)?,
         ))
     }
 

@@ -25,7 +25,9 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<runs::NativeRun>()?;
     m.add_function(wrap_pyfunction!(runs::train, m)?)?;
     m.add_function(wrap_pyfunction!(runs::save_npz, m)?)?;
-    let ids: Vec<&str> = qgail::tasks::ids();
+    let ids: Vec<&str> = qgail_core::tasks::ids();
     m.add("TASK_IDS", ids)?;
+    m.add("PRESETS", qgail_core::presets::names())?;
+    m.add("DEFAULT_PRESET", qgail_core::presets::DEFAULT)?;
     Ok(())
 }

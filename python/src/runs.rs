@@ -1,5 +1,5 @@
 //! Training, trained runs and expert files: the ONLY file of the extension that calls into
-//! qgail's training library (`qgail::gail`, `qgail::rl`), so a change of that API is ported
+//! qgail's training library (`qgail_core::gail`, `qgail_core::rl`), so a change of that API is ported
 //! here alone. Everything crosses to Python as plain values (JSON text, vectors), which the
 //! Python side (`qgail/runs.py`, `qgail/experts.py`) turns into dicts and arrays.
 
@@ -9,58 +9,62 @@ use candle_core::Device;
 use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
 use pyo3::types::PyAny;
-use qgail::envs::{Action, Space};
-use qgail::gail::algorithm::streams;
-use qgail::gail::config::GailConfig;
-use qgail::gail::run::train as run_training;
-use qgail::gail::run_dir::{read_metrics, RunDir};
-use qgail::gail::trained::{prepare_expert, TrainedRun};
-use qgail::policy::Policy;
-use qgail::rl::demos::{DemoActions, Demonstrations};
-use qgail::rl::episodes::{run_episodes, EpisodeOptions};
-use qgail::rng::stream;
+use qgail_core::envs::{Action, Space};
+use qgail_core::gail::algorithm::streams;
+use qgail_core::gail::config::GailConfig;
+use qgail_core::gail::launch::{self, ConfigSource, Event, RunRequest, RunTarget};
+use qgail_core::gail::run_dir::{read_metrics, RunDir};
+use qgail_core::gail::trained::TrainedRun;
+use qgail_core::policy::Policy;
+use qgail_core::rl::demos::{DemoActions, Demonstrations};
+use qgail_core::rl::episodes::{run_episodes, EpisodeOptions};
+use qgail_core::rng::stream;
 
 use crate::arrays::{f64_array, slice, to_numpy, F64Array};
 use crate::errors::{cli_error, guard, value_error};
 
-/// What `qgail train` does for a new run: config (`config`: a preset path, or `None` for
-/// the defaults), `--set` overrides, `--seed`, the expert (recorded if missing), a fresh run
-/// directory under `out_dir`, training. Returns `(summary JSON, run directory)`.
+/// `qgail train` as a function: the library's one entry point
+/// ([`qgail_core::gail::launch`]) on the same request the command line builds. `config`: a
+/// preset's name or a TOML file, `None` for the library defaults under `sets`; the run
+/// directory is `resume` (continue it), else `run_dir` (exactly there), else a new one under
+/// `out_dir`. Returns `(summary JSON, run directory)`.
 #[pyfunction]
-#[pyo3(signature = (config, sets, out_dir, seed = None, progress = false))]
+#[pyo3(signature = (config, sets, out_dir, seed = None, progress = false, experts_dir = None,
+    run_dir = None, resume = None))]
+#[allow(clippy::too_many_arguments)]
 pub fn train(
     py: Python<'_>,
-    config: Option<PathBuf>,
+    config: Option<String>,
     sets: Vec<String>,
     out_dir: PathBuf,
     seed: Option<u64>,
     progress: bool,
+    experts_dir: Option<PathBuf>,
+    run_dir: Option<PathBuf>,
+    resume: Option<PathBuf>,
 ) -> PyResult<(String, String)> {
+    let target = match (resume, run_dir) {
+        (Some(dir), _) => RunTarget::Resume(dir),
+        (None, Some(dir)) => RunTarget::Fixed(dir),
+        (None, None) => RunTarget::NewUnder(out_dir),
+    };
+    let req = RunRequest {
+        config: config.map_or(ConfigSource::Defaults, ConfigSource::Named),
+        sets,
+        seed,
+        experts_dir,
+        target,
+    };
     py.detach(|| {
         guard(|| {
-            let run = || -> anyhow::Result<(String, String)> {
-                let mut cfg = match &config {
-                    Some(p) => GailConfig::load(&p.to_string_lossy(), &sets)?,
-                    None => GailConfig::from_toml_str("", "<defaults>", &sets)?,
-                };
-                if let Some(s) = seed {
-                    cfg.seed = s;
+            let mut on_event = |e: Event| {
+                if let (true, Event::Iteration(r)) = (progress, e) {
+                    eprintln!("iteration {}: eval {:.2} train {:.2}", r.iteration, r.eval_return, r.train_return);
                 }
-                let expert = prepare_expert(&cfg, &mut |_, _, _| {})?;
-                let dir = RunDir::create(&out_dir, &cfg.env, cfg.algo.name(), cfg.seed)?;
-                dir.write_config(&cfg)?;
-                let mut on_row = |r: &qgail::gail::run_dir::MetricsRow| {
-                    if progress {
-                        eprintln!("iteration {}: eval {:.2} train {:.2}", r.iteration, r.eval_return, r.train_return);
-                    }
-                };
-                let summary = run_training(&cfg, expert.pairs, &dir, false, &mut on_row)?;
-                Ok((
-                    serde_json::to_string(&summary)?,
-                    dir.path.to_string_lossy().into_owned(),
-                ))
             };
-            run().map_err(cli_error)
+            let (dir, summary) = launch::run(&req, &mut on_event).map_err(cli_error)?;
+            let json = serde_json::to_string(&summary).map_err(value_error)?;
+            Ok((json, dir.to_string_lossy().into_owned()))
         })
     })
 }
@@ -83,8 +87,8 @@ impl NativeRun {
         guard(|| {
             let load = || -> anyhow::Result<NativeRun> {
                 let TrainedRun { dir, cfg, policy, .. } = TrainedRun::open(&path)?;
-                let probe = qgail::tasks::make(&cfg.env)?;
-                let (obs_dim, action) = (probe.observation_space().dim(), probe.action_space());
+                let task = qgail_core::tasks::task(&cfg.env)?;
+                let (obs_dim, action) = (task.observation_space().dim(), task.action_space());
                 Ok(NativeRun {
                     dir,
                     cfg,
@@ -186,7 +190,7 @@ impl NativeRun {
         let env = self.cfg.env.clone();
         let ev = py.detach(|| {
             guard(|| {
-                let make = || qgail::tasks::make(&env);
+                let make = || qgail_core::tasks::make(&env);
                 let opts = EpisodeOptions { episodes, seed, deterministic, record: false };
                 run_episodes(&make, self.policy.as_ref(), &opts).map_err(|e| cli_error(e.into()))
             })

@@ -1,5 +1,5 @@
 //! `NativeVecEnv`: `num_envs` copies of one task stepped together in one native call
-//! (`qgail::envs::VecEnv`), with Gymnasium's "same-step" autoreset: a copy whose episode
+//! (`qgail_core::envs::VecEnv`), with Gymnasium's "same-step" autoreset: a copy whose episode
 //! ended returns its next episode's first observation, and the last one sits in
 //! `infos["final_obs"]` (masked by `infos["_final_obs"]`). The GIL is released while the
 //! copies step.
@@ -9,7 +9,7 @@ use std::sync::Mutex;
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyAny, PyDict, PyTuple};
-use qgail::envs::{Action, Space, VecEnv, VecStep};
+use qgail_core::envs::{Action, Space, VecEnv, VecStep};
 
 use crate::arrays::{f64_array, slice, to_numpy};
 use crate::env::{float32_obs, obs_array, space_tuple, Inner};
@@ -126,7 +126,7 @@ impl NativeVecEnv {
             let copies = (0..num_envs)
                 .map(|_| {
                     Inner::make(env_id, &opts).map(|i| match i {
-                        Inner::Classic(e) => e as Box<dyn qgail::envs::Env>,
+                        Inner::Classic(e) => e as Box<dyn qgail_core::envs::Env>,
                         Inner::Other(e) => e,
                     })
                 })

@@ -9,9 +9,9 @@ use rand_distr::{Distribution, StandardNormal};
 use serde_json::json;
 
 use super::scaling::median;
-use crate::quantum::batch::Kernel;
-use crate::quantum::spec::CircuitSpec;
-use crate::quantum::{
+use qgail_core::quantum::batch::Kernel;
+use qgail_core::quantum::spec::CircuitSpec;
+use qgail_core::quantum::{
     batch, flops, jacobian, lanes, qasm, AnsatzConfig, Circuit, Convention, GradMethod,
 };
 
@@ -154,7 +154,7 @@ pub struct BenchArgs {
     pub layers: Option<usize>,
     /// Placement of the encoding layers (`paper`: L−1 between the variational layers;
     /// `encode-first`: one before each). Default paper; encode-first with `--preset sensor`.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::named(&Convention::ALL, |c| c.name()))]
     pub convention: Option<Convention>,
     /// Read-out observables (default parity; each with `--preset sensor`).
     #[arg(long, value_enum)]
@@ -195,7 +195,8 @@ fn cpu_seconds() -> Option<f64> {
     Some(ticks / 100.0)
 }
 
-/// The peer benchmark circuit (`shared/peers/README.md`): CZ ring, Z on every qubit.
+/// The circuit of the side-by-side benchmarks with PennyLane and tensorcircuit: the
+/// paper's ansatz at [`AnsatzConfig::new`]'s defaults (CZ ring), Z read out on every qubit.
 pub fn peer_circuit(qubits: usize, layers: usize) -> anyhow::Result<Circuit> {
     let obs: Vec<String> = (0..qubits).map(|q| format!("Z{q}")).collect();
     Ok(AnsatzConfig::new(qubits, layers, &obs.join(" ")).build()?)
@@ -229,7 +230,7 @@ fn check_bench_args(args: &BenchArgs, c: &Circuit) -> anyhow::Result<()> {
     anyhow::ensure!(args.batch > 0, "--batch must be at least 1");
     // The largest per-sample buffer is the inputs (or their gradients) or the outputs.
     let each = 8 * c.num_inputs().max(c.num_outputs()).max(1);
-    crate::limits::check_alloc("--batch", args.batch as f64, each)?;
+    qgail_core::limits::check_alloc("--batch", args.batch as f64, each)?;
     anyhow::ensure!(
         (1..=MAX_REPS).contains(&args.reps),
         "--reps {}: must be between 1 and {MAX_REPS} (each rep runs for about 50 ms); pass fewer",
@@ -237,7 +238,7 @@ fn check_bench_args(args: &BenchArgs, c: &Circuit) -> anyhow::Result<()> {
     );
     if let Some(t) = args.threads {
         anyhow::ensure!(t >= 1, "--threads must be at least 1");
-        crate::limits::check_threads("--threads", t)?;
+        qgail_core::limits::check_threads("--threads", t)?;
     }
     Ok(())
 }
@@ -253,7 +254,7 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
         BenchKernel::Product => Kernel::Product,
     };
     let params = c.init_params(0);
-    let mut rng = crate::rng::rng(1);
+    let mut rng = qgail_core::rng::rng(1);
     let inputs: Vec<f64> = (0..args.batch * c.num_inputs())
         .map(|_| StandardNormal.sample(&mut rng))
         .collect();
@@ -329,10 +330,7 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
         })?;
     let fl = flops::per_sample(&c, kernel);
     let (gf, gv) = (fwd * fl.forward as f64 * 1e-9, vjp * fl.vjp as f64 * 1e-9);
-    let conv = match cfg.convention {
-        Convention::Paper => "paper",
-        Convention::EncodeFirst => "encode-first",
-    };
+    let conv = cfg.convention.name();
     if args.json {
         let o = json!({
             "qubits": cfg.qubits, "layers": cfg.layers, "encoding_layers": cfg.encoding_layers(),

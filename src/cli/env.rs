@@ -9,7 +9,7 @@ use clap::{Args, Subcommand};
 use rand::Rng as _;
 use serde::Serialize;
 
-use crate::envs::{self, replay::replay_cases, Action, Space, CLASSIC_IDS};
+use qgail_core::envs::{self, replay::replay_cases, Action, Space, CLASSIC_IDS};
 
 #[derive(Debug, Subcommand)]
 pub enum EnvCmd {
@@ -87,7 +87,7 @@ fn replay(args: ReplayArgs) -> anyhow::Result<()> {
     let size = std::fs::metadata(&args.input)
         .with_context(|| format!("cannot read --input {}", args.input.display()))?
         .len();
-    crate::limits::check_alloc("--input's size in bytes", size as f64, JSON_BYTES_PER_BYTE)
+    qgail_core::limits::check_alloc("--input's size in bytes", size as f64, JSON_BYTES_PER_BYTE)
         .with_context(|| format!("--input {}", args.input.display()))?;
     let text = std::fs::read_to_string(&args.input)
         .with_context(|| format!("cannot read --input {}", args.input.display()))?;
@@ -191,7 +191,7 @@ fn median(v: &[f64]) -> f64 {
     }
 }
 
-fn random_actions(n: usize, count: usize, rng: &mut crate::rng::Rng) -> Vec<Action> {
+fn random_actions(n: usize, count: usize, rng: &mut qgail_core::rng::Rng) -> Vec<Action> {
     (0..count)
         .map(|_| Action::Discrete(rng.random_range(0..n)))
         .collect()
@@ -203,7 +203,7 @@ fn bench_single(id: &str, args: &BenchArgs) -> anyhow::Result<f64> {
     let Space::Discrete { n } = env.action_space() else {
         bail!("{id}: only discrete actions are benchmarked")
     };
-    let actions = random_actions(n, args.steps, &mut crate::rng::stream(args.seed, 0));
+    let actions = random_actions(n, args.steps, &mut qgail_core::rng::stream(args.seed, 0));
     env.reset(Some(args.seed))?;
     let start = Instant::now();
     for a in &actions {
@@ -218,12 +218,12 @@ fn bench_single(id: &str, args: &BenchArgs) -> anyhow::Result<f64> {
 
 /// Environment steps per second (all copies together) of a vectorised environment.
 fn bench_vec(id: &str, args: &BenchArgs, parallel: bool) -> anyhow::Result<f64> {
-    let mut venv = crate::tasks::make_vec(id, args.num_envs)?.with_parallel(parallel);
+    let mut venv = qgail_core::tasks::make_vec(id, args.num_envs)?.with_parallel(parallel);
     let Space::Discrete { n } = venv.action_space() else {
         bail!("{id}: only discrete actions are benchmarked")
     };
     let iterations = (args.steps / args.num_envs).max(1);
-    let mut rng = crate::rng::stream(args.seed, 1);
+    let mut rng = qgail_core::rng::stream(args.seed, 1);
     let rows: Vec<Vec<Action>> = (0..iterations)
         .map(|_| random_actions(n, args.num_envs, &mut rng))
         .collect();
@@ -241,11 +241,11 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
     }
     // The actions of a measurement are drawn before it starts.
     let action = std::mem::size_of::<Action>();
-    crate::limits::check_alloc("--steps", args.steps as f64, action)?;
+    qgail_core::limits::check_alloc("--steps", args.steps as f64, action)?;
     // 4 KiB per copy: a generous bound on one environment's state, RNG and buffers.
-    crate::limits::check_alloc("--num-envs", args.num_envs as f64, 4096)?;
-    crate::limits::check_alloc("--repeats", args.repeats as f64, 8)?;
-    crate::limits::check_threads("--threads", args.threads)?;
+    qgail_core::limits::check_alloc("--num-envs", args.num_envs as f64, 4096)?;
+    qgail_core::limits::check_alloc("--repeats", args.repeats as f64, 8)?;
+    qgail_core::limits::check_threads("--threads", args.threads)?;
     for id in &args.envs {
         envs::make(id)?;
     }

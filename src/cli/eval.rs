@@ -7,11 +7,13 @@ use anyhow::{bail, Context, Result};
 use clap::{ArgGroup, Args};
 
 use crate::device::{final_eval_seed, QuantumRun};
-use crate::envs::{Action, Space};
-use crate::gail::trained::TrainedRun;
-use crate::noise::{Method, NoiseModel, Simulation};
-use crate::policy::Policy;
-use crate::rl::episodes::{mean_final_qfi, mean_return, run_episodes, std_return, EpisodeOptions};
+use qgail_core::envs::{Action, Space};
+use qgail_core::gail::trained::TrainedRun;
+use qgail_core::noise::{Method, NoiseModel, Simulation};
+use qgail_core::policy::Policy;
+use qgail_core::rl::episodes::{
+    mean_final_qfi, mean_return, run_episodes, std_return, EpisodeOptions,
+};
 
 /// Evaluate a trained run's checkpoint on the true reward.
 #[derive(Debug, Args)]
@@ -84,7 +86,7 @@ pub fn eval(args: EvalArgs) -> Result<()> {
         let which = which_policy(&run);
         (run.cfg, which, run.policy, String::new())
     };
-    let make = || crate::tasks::make(&cfg.env);
+    let make = || qgail_core::tasks::make(&cfg.env);
     let final_seed = final_eval_seed(&cfg);
     let episodes = args.episodes.unwrap_or(cfg.final_eval_episodes);
     let opts = EpisodeOptions {
@@ -126,10 +128,10 @@ pub fn eval(args: EvalArgs) -> Result<()> {
 }
 
 /// The evaluation's first episode's continuous actions as a controls CSV (`u0,u1,…` header,
-/// one row per step, written by [`crate::sensor::controls::write_controls`]), so
+/// one row per step, written by [`qgail_core::sensor::controls::write_controls`]), so
 /// `qgail sensor qfi --controls` replays exactly the evaluated episode.
 fn write_controls(actions: &[Action], env_id: &str, path: &Path) -> Result<()> {
-    let Space::Box { low, .. } = crate::tasks::make(env_id)?.action_space() else {
+    let Space::Box { low, .. } = qgail_core::tasks::task(env_id)?.action_space() else {
         bail!("--controls needs a continuous-action task, but {env_id} has discrete actions");
     };
     let header: Vec<String> = (0..low.len()).map(|i| format!("u{i}")).collect();
@@ -141,7 +143,7 @@ fn write_controls(actions: &[Action], env_id: &str, path: &Path) -> Result<()> {
             Action::Discrete(_) => None,
         })
         .collect();
-    crate::sensor::controls::write_controls(path, &names, &rows)
+    qgail_core::sensor::controls::write_controls(path, &names, &rows)
         .with_context(|| format!("writing {}", path.display()))?;
     eprintln!("controls of one episode -> {}", path.display());
     Ok(())

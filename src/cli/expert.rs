@@ -1,12 +1,12 @@
 //! `qgail expert`: train an expert (or load one with `--from`) and record demonstrations
-//! ([`crate::rl::experts`]).
+//! ([`qgail_core::rl::experts`]).
 
 use std::path::PathBuf;
 
 use clap::Args;
 
 use super::progress::{bar, reporter};
-use crate::rl::experts::{record, ExpertAlgo, ExpertSpec};
+use qgail_core::rl::experts::{record, ExpertAlgo, ExpertSpec};
 
 #[derive(Debug, Args)]
 pub struct ExpertArgs {
@@ -14,7 +14,7 @@ pub struct ExpertArgs {
     #[arg(long)]
     pub env: String,
     /// Expert algorithm.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::named(&ExpertAlgo::ALL, |a| a.name()))]
     pub algo: ExpertAlgo,
     /// Episodes to record.
     #[arg(long, default_value_t = 100)]

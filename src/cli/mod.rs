@@ -90,3 +90,20 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Completions(args) => completions::run(args, Cli::command()),
     }
 }
+
+/// A clap parser for one of the library's enums (the library has no command-line
+/// dependency): the names `name` gives every value of `all` are the accepted words, listed
+/// in `--help` and completions.
+fn named<T: Clone + Send + Sync + 'static>(
+    all: &'static [T],
+    name: fn(&T) -> &'static str,
+) -> impl clap::builder::TypedValueParser<Value = T> {
+    use clap::builder::TypedValueParser as _;
+    let names: Vec<&'static str> = all.iter().map(name).collect();
+    clap::builder::PossibleValuesParser::new(names).map(move |s| {
+        all.iter()
+            .find(|t| name(t) == s)
+            .cloned()
+            .expect("the parser accepts only listed names")
+    })
+}

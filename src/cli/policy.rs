@@ -9,7 +9,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 
 use crate::device::{plot_robustness, robustness, NoiseFamily, QuantumRun, StudyOptions};
-use crate::noise::Method;
+use qgail_core::noise::Method;
 
 #[derive(Debug, Subcommand)]
 pub enum PolicyCmd {
@@ -64,8 +64,8 @@ fn parse_row(text: &str, what: &str) -> Result<Vec<f64>> {
 /// The observation rows of a CSV: blank lines are skipped, a first row that is not all
 /// numbers is a header.
 fn read_rows(path: &Path) -> Result<Vec<Vec<f64>>> {
-    let text =
-        crate::limits::read_text(path).with_context(|| format!("--batch {}", path.display()))?;
+    let text = qgail_core::limits::read_text(path)
+        .with_context(|| format!("--batch {}", path.display()))?;
     let mut rows = Vec::new();
     for (i, line) in text.lines().enumerate() {
         if line.trim().is_empty() {

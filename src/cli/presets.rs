@@ -1,16 +1,14 @@
-//! `qgail presets` (list the built-in presets, print one) and how `train --config` picks a
-//! built-in preset or reads a file.
+//! `qgail presets`: list the built-in presets, or print one (how `train --config` picks a
+//! preset or a file is the library's, [`qgail_core::gail::launch::named_config`]).
 
 use std::io::Write as _;
-use std::path::Path;
 
 use anyhow::{bail, Result};
 use clap::builder::PossibleValuesParser;
 use clap::{Args, Subcommand};
 
-use crate::gail::config::{ConfigError, GailConfig};
-use crate::gail::expert::experts_dir;
-use crate::presets::{find, names, PRESETS};
+use qgail_core::gail::expert::experts_dir;
+use qgail_core::presets::{find, names, PRESETS};
 
 /// List the built-in presets of `qgail train`, or print one.
 #[derive(Debug, Args)]
@@ -45,7 +43,7 @@ pub fn run(args: PresetsArgs) -> Result<()> {
 fn listing() -> String {
     let mut out = format!("{:<24} {:<17} {:<6} summary\n", "preset", "task", "algo");
     for p in PRESETS {
-        let default = if p.name == crate::presets::DEFAULT {
+        let default = if p.name == qgail_core::presets::DEFAULT {
             " *"
         } else {
             ""
@@ -70,41 +68,6 @@ fn listing() -> String {
         "Experts are recorded once into {cache} and reused (--experts-dir DIR or QGAIL_EXPERTS=DIR to change).\n"
     ));
     out
-}
-
-/// The config `train --config SPEC` names, with `sets` applied: the built-in preset of that
-/// name when SPEC has no `/` and no `.toml` extension and is a preset's name, else the file
-/// SPEC.
-pub fn load_config(spec: &str, sets: &[String]) -> Result<GailConfig> {
-    let as_name = !spec.contains(['/', '\\']) && !spec.ends_with(".toml");
-    if as_name {
-        if let Some(p) = find(spec) {
-            return Ok(GailConfig::from_toml_str(
-                p.text,
-                &format!("preset {spec}"),
-                sets,
-            )?);
-        }
-        if !Path::new(spec).is_file() {
-            bail!(
-                "--config {spec}: no preset of that name (presets: {}) and no such file",
-                names().join(", ")
-            );
-        }
-    }
-    match GailConfig::load(spec, sets) {
-        Err(ConfigError::Read { path, reason }) => {
-            let stem = Path::new(spec).file_stem().and_then(|s| s.to_str());
-            match stem.and_then(find) {
-                Some(p) => bail!(
-                    "cannot read config {path}: {reason} (the built-in preset is `--config {}`)",
-                    p.name
-                ),
-                None => bail!("cannot read config {path}: {reason}"),
-            }
-        }
-        other => Ok(other?),
-    }
 }
 
 /// Write `text` to standard output; a closed pipe (`qgail presets | head`) is not an error.

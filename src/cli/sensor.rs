@@ -6,10 +6,10 @@ use std::time::Instant;
 use anyhow::Context as _;
 use clap::{Args, Subcommand};
 
-use crate::sensor::controls::{read_controls, write_controls};
-use crate::sensor::grape::grape_with_progress;
-use crate::sensor::qfi::qcrb;
-use crate::sensor::{final_qfi, no_control_qfi, GrapeOptions, Noise, SensorConfig};
+use qgail_core::sensor::controls::{read_controls, write_controls};
+use qgail_core::sensor::grape::grape_with_progress;
+use qgail_core::sensor::qfi::qcrb;
+use qgail_core::sensor::{final_qfi, no_control_qfi, GrapeOptions, Noise, SensorConfig};
 
 #[derive(Debug, Subcommand)]
 pub enum SensorCmd {

@@ -1,21 +1,16 @@
 //! The robustness plot: two panels, the metric against noise strength (left) and against
 //! shots on a log axis (right), each with the noiseless level (dashed) and the
 //! random-policy level (dotted); points carry ± one standard error. Headless (plotters'
-//! bitmap backend) with the embedded DejaVu Sans font, as `gail::plot`.
+//! bitmap backend) with the embedded font of [`crate::plot`].
 
 use std::ops::Range;
 use std::path::Path;
-use std::sync::Once;
 
 use anyhow::{anyhow, Result};
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
-use plotters::style::FontStyle;
 
 use super::study::{Level, RobustnessTable};
-
-static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
-static REGISTER: Once = Once::new();
 
 /// The y range covering every mean ± error and both levels, padded by 5 %.
 fn y_range(t: &RobustnessTable) -> Range<f64> {
@@ -135,12 +130,7 @@ fn span(points: &[Level], log: bool) -> (f64, f64) {
 
 /// Draw `t` into `path` (PNG, 1200×520).
 pub fn plot_robustness(t: &RobustnessTable, path: &Path) -> Result<()> {
-    REGISTER.call_once(|| {
-        // Embedded at compile time; failure would be a build defect.
-        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
-            .map_err(|_| ())
-            .expect("embedded DejaVu Sans is a valid TTF");
-    });
+    crate::plot::register_font();
     let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw {}: {e}", path.display());
     let root = BitMapBackend::new(path, (1200, 520)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;

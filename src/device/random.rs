@@ -2,8 +2,8 @@
 
 use candle_core::{DType, Result, Tensor};
 
-use crate::envs::Space;
-use crate::policy::{ActionDist, Policy};
+use qgail_core::envs::Space;
+use qgail_core::policy::{ActionDist, Policy};
 
 /// Uniform over discrete actions; for a box, a Gaussian at its centre with the variance
 /// of the uniform distribution over it ((high − low)²/12 per dimension; N(0, 1) where a

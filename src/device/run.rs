@@ -6,16 +6,16 @@ use anyhow::{Context, Result};
 use candle_core::Device;
 use rand::Rng as _;
 
-use crate::envs::Env;
-use crate::gail::algorithm::streams;
-use crate::gail::build::{mlp, quantum_config};
-use crate::gail::config::{GailConfig, PolicyKind};
-use crate::gail::trained::TrainedRun;
-use crate::noise::{NoiseModel, Simulation};
-use crate::policy::export::QuantumParts;
-use crate::policy::noisy::NoisyPolicy;
-use crate::policy::Policy;
-use crate::rl::episodes::{run_episodes, Episode, EpisodeOptions};
+use qgail_core::envs::Env;
+use qgail_core::gail::algorithm::streams;
+use qgail_core::gail::build::{mlp, quantum_config};
+use qgail_core::gail::config::{GailConfig, PolicyKind};
+use qgail_core::gail::trained::TrainedRun;
+use qgail_core::noise::{NoiseModel, Simulation};
+use qgail_core::policy::export::QuantumParts;
+use qgail_core::policy::noisy::NoisyPolicy;
+use qgail_core::policy::Policy;
+use qgail_core::rl::episodes::{run_episodes, Episode, EpisodeOptions};
 
 /// The run's policy is not a quantum one.
 #[derive(Debug, thiserror::Error)]
@@ -43,10 +43,10 @@ impl QuantumRun {
             }
             .into());
         }
-        let probe = crate::tasks::make(&cfg.env)?;
-        let obs_dim = probe.observation_space().dim();
+        let task = qgail_core::tasks::task(&cfg.env)?;
+        let obs_dim = task.observation_space().dim();
         let qubits = if p.qubits == 0 { obs_dim } else { p.qubits };
-        let qc = quantum_config(cfg, qubits, &probe.action_space(), 0);
+        let qc = quantum_config(cfg, qubits, &task.action_space(), 0);
         // The architecture only: QuantumParts::new overwrites the weights with the run's.
         let pre = match p.kind {
             PolicyKind::Cqc => Some(mlp(
@@ -55,7 +55,7 @@ impl QuantumRun {
                 qubits,
                 p.activation,
                 1.0,
-                &mut crate::rng::rng(0),
+                &mut qgail_core::rng::rng(0),
                 &Device::Cpu,
             )?),
             _ => None,
@@ -84,7 +84,7 @@ impl QuantumRun {
 
 /// The seed of a run's final evaluation (so evaluating with it repeats `summary.json`).
 pub fn final_eval_seed(cfg: &GailConfig) -> u64 {
-    crate::rng::stream(cfg.seed, streams::FINAL_EVAL).random()
+    qgail_core::rng::stream(cfg.seed, streams::FINAL_EVAL).random()
 }
 
 /// `episodes` episodes of `policy` on `cfg.env` (recording nothing).
@@ -95,7 +95,9 @@ pub fn evaluate(
     seed: u64,
     deterministic: bool,
 ) -> Result<Vec<Episode>> {
-    let make = || -> Result<Box<dyn Env>, crate::envs::EnvError> { crate::tasks::make(&cfg.env) };
+    let make = || -> Result<Box<dyn Env>, qgail_core::envs::EnvError> {
+        qgail_core::tasks::make(&cfg.env)
+    };
     let opts = EpisodeOptions {
         episodes,
         seed,

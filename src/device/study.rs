@@ -14,9 +14,9 @@ use serde::Serialize;
 
 use super::random::RandomPolicy;
 use super::run::{final_eval_seed, QuantumRun};
-use crate::noise::{Method, NoiseError, NoiseModel, Rates, Simulation};
-use crate::policy::Policy;
-use crate::rl::episodes::Episode;
+use qgail_core::noise::{Method, NoiseError, NoiseModel, Rates, Simulation};
+use qgail_core::policy::Policy;
+use qgail_core::rl::episodes::Episode;
 
 /// Which channel the strength p sets (the others are off).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -192,7 +192,7 @@ pub fn robustness(
         Ok(l)
     };
     let noiseless = eval("noiseless".into(), f64::NAN, qr.run.policy.as_ref(), det)?;
-    let space = crate::tasks::make(&cfg.env)?.action_space();
+    let space = qgail_core::tasks::task(&cfg.env)?.action_space();
     let random = eval("random".into(), f64::NAN, &RandomPolicy::new(space), false)?;
     let mut vs_strength = Vec::new();
     for (&p, model) in opts.strengths.iter().zip(models) {
@@ -204,7 +204,7 @@ pub fn robustness(
         let policy = qr.noisy(NoiseModel::ideal(), sim);
         vs_shots.push(eval(format!("shots={s}"), s as f64, &policy, det)?);
     }
-    let metric = if crate::tasks::is_sensor(&cfg.env) {
+    let metric = if qgail_core::tasks::is_sensor(&cfg.env) {
         "final QFI"
     } else {
         "return"

@@ -3,7 +3,7 @@
 //! reproduces any single run, and the job ids (`<preset>__<name>__s<seed>`) find runs made by
 //! an earlier study in the same folder (the presets themselves are shared with figures 3–4).
 //! Every appendix figure studies the paper's algorithm, so its cells are [`Variant::paper`]:
-//! a warm-started preset's cells switch the warm start off ([`super::variant::WARM_STARTED`]).
+//! a warm-started preset's cells switch the warm start off ([`super::variant::warm_started`]).
 
 use super::variant::{cell_name, Variant};
 

@@ -64,7 +64,9 @@ fn ratio(x: &[f64], scale: f64, digits: usize) -> String {
 fn steps_over(runs: &[&RunResult], bound: f64) -> (usize, usize) {
     let (mut over, mut all) = (0, 0);
     for r in runs {
-        let path = r.dir.join(crate::gail::run_dir::grad_steps::GRAD_STEPS);
+        let path = r
+            .dir
+            .join(qgail_core::gail::run_dir::grad_steps::GRAD_STEPS);
         let Ok(mut rdr) = csv::Reader::from_path(&path) else {
             continue;
         };

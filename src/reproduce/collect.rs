@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Result};
 
 use super::plan::Job;
-use crate::gail::config::GailConfig;
-use crate::gail::run_dir::{read_metrics, RunDir, Summary};
+use qgail_core::gail::config::GailConfig;
+use qgail_core::gail::run_dir::{read_metrics, RunDir, Summary};
 
 /// One finished run, as the figures need it.
 #[derive(Clone, Debug)]
@@ -86,7 +86,7 @@ pub fn collect(jobs: &[Job], roots: &[PathBuf]) -> Results {
         let found = roots
             .iter()
             .flat_map(|r| [r.join("runs").join(&job.id), r.join(&job.id)])
-            .find(|d| d.join(crate::gail::run_dir::SUMMARY).is_file());
+            .find(|d| d.join(qgail_core::gail::run_dir::SUMMARY).is_file());
         match found.map(|d| load(&d)) {
             Some(Ok(r)) => {
                 out.runs.insert(job.id.clone(), r);

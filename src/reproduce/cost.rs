@@ -9,8 +9,8 @@ use super::plan::{load_preset, Job};
 
 /// Seconds per iteration of each preset at one thread on the 2-core machine this project
 /// is developed on, two jobs at a time (as `--jobs 2` runs them): the median of the five
-/// tuning-seed runs (`wall_seconds / iterations` in their `summary.json`, commit 4a0db6a with
-/// the `sim` simulator, `select = "expert-states"`, two `xargs -P 2` workers; periodic
+/// tuning-seed runs (`wall_seconds / iterations` in their `summary.json`, with the `sim`
+/// simulator, `select = "expert-states"`, two `xargs -P 2` workers; periodic
 /// evaluation included). A variant's own layers and widths are not modelled.
 const SECONDS_PER_ITERATION: [(&str, f64); 11] = [
     ("cartpole_qgail", 0.102),

@@ -14,9 +14,9 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 
 use super::plan::Job;
-use crate::gail::config::GailConfig;
-use crate::gail::expert::expert_path;
-use crate::gail::run_dir::{RunDir, SUMMARY};
+use qgail_core::gail::config::GailConfig;
+use qgail_core::gail::expert::expert_path;
+use qgail_core::gail::run_dir::{RunDir, SUMMARY};
 
 /// How the local pool runs.
 #[derive(Clone, Debug)]

@@ -5,13 +5,13 @@ use std::path::Path;
 
 use anyhow::Result;
 
-use super::charts::{draw, Line, Panel, PALETTE};
 use super::collect::{band, Results, RunResult};
 use super::plan::{fig5_width, load_preset, Job, CLASSIC, SENSORS};
 use super::references::{expert_level, Grape};
-use crate::envs::Action;
-use crate::gail::config::GailConfig;
-use crate::rl::episodes::{run_episodes, EpisodeOptions};
+use crate::plot::charts::{draw, Line, Panel, PALETTE};
+use qgail_core::envs::Action;
+use qgail_core::gail::config::GailConfig;
+use qgail_core::rl::episodes::{run_episodes, EpisodeOptions};
 
 /// "seeds a–b" (or "QUICK …") for a figure's title.
 pub fn seeds_label(quick: bool, seeds: &[u64]) -> String {
@@ -149,8 +149,8 @@ fn best_controls(runs: &[&RunResult]) -> Result<Option<(Vec<Vec<f64>>, f64)>> {
     let Some(best) = runs.iter().max_by(|a, b| a.score().total_cmp(&b.score())) else {
         return Ok(None);
     };
-    let t = crate::gail::trained::TrainedRun::open(&best.dir)?;
-    let make = || crate::tasks::make(&t.cfg.env);
+    let t = qgail_core::gail::trained::TrainedRun::open(&best.dir)?;
+    let make = || qgail_core::tasks::make(&t.cfg.env);
     let opts = EpisodeOptions {
         record: true,
         ..EpisodeOptions::evaluation(1, 0)
@@ -271,17 +271,17 @@ pub fn param_table(configs: &Path) -> Result<Vec<ParamRow>> {
     let mut rows = Vec::new();
     for stem in ["mountaincar", "cartpole", "acrobot", "sensor_dephasing"] {
         let base = load_preset(configs, &format!("{stem}_qgail"))?;
-        let probe = crate::tasks::make(&base.env)?;
-        let (obs, space) = (probe.observation_space().dim(), probe.action_space());
+        let task = qgail_core::tasks::task(&base.env)?;
+        let (obs, space) = (task.observation_space().dim(), task.action_space());
         let count = |sets: &[String]| -> Result<usize> {
             let mut cfg = base.clone();
-            let t = crate::overrides::apply(&cfg, toml::Table::new(), sets)?;
+            let t = qgail_core::overrides::apply(&cfg, toml::Table::new(), sets)?;
             cfg = t;
-            let p = crate::gail::build::build_policy(
+            let p = qgail_core::gail::build::build_policy(
                 &cfg,
                 obs,
                 &space,
-                &mut crate::rng::rng(0),
+                &mut qgail_core::rng::rng(0),
                 &candle_core::Device::Cpu,
             )?;
             Ok(p.num_params())

@@ -9,12 +9,12 @@ use std::path::Path;
 use anyhow::Result;
 
 use super::appendix::{d5_name, D1_DECAY, D1_LR, D2_TASKS, D5_GRID};
-use super::charts::{draw, Line, Panel, PALETTE};
 use super::collect::{band, Results, RunResult};
 use super::plan::{load_preset, Job};
 use super::references::{expert_level, Grape};
-use crate::gail::config::GailConfig;
-use crate::gail::run_dir::{read_metrics, RunDir};
+use crate::plot::charts::{draw, Line, Panel, PALETTE};
+use qgail_core::gail::config::GailConfig;
+use qgail_core::gail::run_dir::{read_metrics, RunDir};
 
 /// The gradient-norm groups of figures D2–D3 (θ_var, θ_ent, λ, w).
 pub const D2_GROUPS: [(&str, &str); 4] = [

@@ -8,7 +8,6 @@
 //! by [`collect`] from wherever the runs were made, and drawn by [`figures`] and [`claims`].
 
 pub mod appendix;
-pub mod charts;
 pub mod claims;
 pub mod claims_d;
 pub mod collect;

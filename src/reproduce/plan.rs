@@ -7,7 +7,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 
-use crate::gail::config::GailConfig;
+use qgail_core::gail::config::GailConfig;
 
 /// A figure or table of the study.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum)]
@@ -109,7 +109,7 @@ fn quick_iterations(cfg: &GailConfig) -> usize {
 /// The layer sweep of figure 3(d–f) for a classic task: L ∈ 1..=5 (1 and 2 when quick), λ
 /// trained and fixed. L = 1 needs the encode-first convention (the paper's convention has no
 /// encoding layer with one variational layer); the preset's own (L, λ) is the preset variant
-/// unless the preset is warm-started ([`super::variant::WARM_STARTED`]).
+/// unless the preset is warm-started ([`super::variant::warm_started`]).
 fn sweep(cfg: &GailConfig, stem: &str, quick: bool) -> Vec<Variant> {
     let preset = format!("{stem}_qgail");
     let layers: Vec<usize> = if quick { vec![1, 2] } else { (1..=5).collect() };
@@ -146,7 +146,7 @@ pub fn sweep_name(cfg: &GailConfig, preset: &str, l: usize, trained: bool) -> St
 /// its figure-D5 cell (`T5-L1-fixed` for a warm-started preset), for GAIL `no-warm-start`;
 /// `preset` where the preset runs the paper's algorithm itself.
 pub fn sensor_paper_name(cfg: &GailConfig, preset: &str) -> String {
-    if cfg.algo == crate::gail::config::Algo::Gail {
+    if cfg.algo == qgail_core::gail::config::Algo::Gail {
         return super::variant::cell_name(preset, true, "no-warm-start");
     }
     super::appendix::d5_name(preset, 5, cfg.policy.layers, cfg.policy.train_scaling)
@@ -173,14 +173,14 @@ pub fn matched_width(params: usize, obs_dim: usize, act_dim: usize) -> usize {
 /// and with a parameter-matched MLP.
 fn controls(configs: &Path, stem: &str) -> Result<Vec<Variant>> {
     let q = load_preset(configs, &format!("{stem}_qgail"))?;
-    let probe = crate::tasks::make(&q.env)?;
-    let (obs, act) = (probe.observation_space().dim(), probe.action_space().dim());
-    let space = probe.action_space();
-    let policy = crate::gail::build::build_policy(
+    let task = qgail_core::tasks::task(&q.env)?;
+    let (obs, act) = (task.observation_space().dim(), task.action_space().dim());
+    let space = task.action_space();
+    let policy = qgail_core::gail::build::build_policy(
         &q,
         obs,
         &space,
-        &mut crate::rng::rng(0),
+        &mut qgail_core::rng::rng(0),
         &candle_core::Device::Cpu,
     )?;
     let matched = matched_width(policy.num_params(), obs, act);

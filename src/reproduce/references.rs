@@ -7,13 +7,13 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 
-use crate::gail::config::GailConfig;
-use crate::rl::demos::Demonstrations;
+use qgail_core::gail::config::GailConfig;
+use qgail_core::rl::demos::Demonstrations;
 
 /// The expert's level: its demonstrations' mean return (the final QFI for the sensor), if
 /// the file is there (a preset's expert is the one in the default experts cache).
 pub fn expert_level(cfg: &GailConfig) -> Option<f64> {
-    let path = crate::gail::expert::expert_path(cfg, None).ok()?;
+    let path = qgail_core::gail::expert::expert_path(cfg, None).ok()?;
     let d = Demonstrations::load(&path).ok()?;
     if cfg.is_sensor() {
         let q = d.qfi.as_ref()?;
@@ -50,15 +50,15 @@ impl Grape {
                 return Ok(g);
             }
         }
-        let sensor = crate::sensor::make_env(&cfg.env)?.config().clone();
-        let r = crate::sensor::grape(&sensor, &crate::sensor::GrapeOptions::default())?;
+        let sensor = qgail_core::sensor::make_env(&cfg.env)?.config().clone();
+        let r = qgail_core::sensor::grape(&sensor, &qgail_core::sensor::GrapeOptions::default())?;
         let g = Grape {
             qfi: r.qfi,
             no_control_qfi: r.no_control_qfi,
             controls: r.controls,
         };
         std::fs::create_dir_all(out)?;
-        crate::nn::checkpoint::write_atomic(&path, serde_json::to_string(&g)?.as_bytes())
+        qgail_core::nn::checkpoint::write_atomic(&path, serde_json::to_string(&g)?.as_bytes())
             .with_context(|| format!("writing {}", path.display()))?;
         Ok(g)
     }

@@ -58,7 +58,7 @@ pub fn iqm_ci(x: &[f64], resamples: usize, seed: u64) -> Estimate {
             hi: value,
         };
     }
-    let mut rng = crate::rng::rng(seed);
+    let mut rng = qgail_core::rng::rng(seed);
     let mut stats: Vec<f64> = (0..resamples)
         .map(|_| {
             let s: Vec<f64> = (0..x.len())

@@ -1,24 +1,26 @@
 //! A variant of a preset: the unit the study's plan trains on every seed.
 
-/// Presets whose own runs begin with a behaviour-cloning warm start (`bc.epochs` > 0, a
-/// departure from the paper's Algorithm 1 made for issue 19; each preset's header says why).
-/// The figures that study the paper's algorithm over its settings (the layer sweeps of
-/// figure 3(d–f), figures D1–D3 and D5) switch the warm start off in every cell of these
-/// presets (`bc.epochs=0`, which also drops `bc.gail_lr_scale`); a cell that would otherwise be
-/// the preset itself is then a run of its own ([`cell_name`]), and so do the convergence claims
-/// (steps to the target). Figures 3(a–c) and 4, the final-score rows of the results table and
-/// the parameter-count controls (variants of the GAIL presets) show the presets as they are.
-pub const WARM_STARTED: &[&str] = &[
-    "acrobot_qgail",
-    "mountaincar_qgail",
-    "sensor_dephasing_gail",
-    "sensor_dephasing_qgail",
-];
+use qgail_core::gail::config::GailConfig;
+
+/// Whether `preset`'s own runs begin with a behaviour-cloning warm start (`bc.epochs` > 0
+/// in the compiled-in preset: a departure from the paper's Algorithm 1, each such preset's
+/// header says why). The figures that study the paper's algorithm over its settings (the
+/// layer sweeps of figure 3(d–f), figures D1–D3 and D5) switch the warm start off in every
+/// cell of these presets (`bc.epochs=0`, which also drops `bc.gail_lr_scale`); a cell that
+/// would otherwise be the preset itself is then a run of its own ([`cell_name`]), and so do
+/// the convergence claims (steps to the target). Figures 3(a–c) and 4, the final-score rows
+/// of the results table and the parameter-count controls (variants of the GAIL presets)
+/// show the presets as they are.
+pub fn warm_started(preset: &str) -> bool {
+    qgail_core::presets::find(preset)
+        .and_then(|p| GailConfig::from_toml_str(p.text, p.name, &[]).ok())
+        .is_some_and(|c| c.bc.epochs > 0)
+}
 
 /// The override that restores the paper's Algorithm 1 for a cell of `preset` (none for a
 /// preset without a warm start).
 pub fn paper_sets(preset: &str) -> Vec<String> {
-    if WARM_STARTED.contains(&preset) {
+    if warm_started(preset) {
         vec!["bc.epochs=0".into()]
     } else {
         Vec::new()
@@ -27,9 +29,9 @@ pub fn paper_sets(preset: &str) -> Vec<String> {
 
 /// The variant name of a study cell of `preset` named `own`: `preset` when the cell has the
 /// preset's own settings (`is_preset`) and the preset runs the paper's algorithm, `own`
-/// otherwise (see [`WARM_STARTED`]).
+/// otherwise (see [`warm_started`]).
 pub fn cell_name(preset: &str, is_preset: bool, own: &str) -> String {
-    if is_preset && !WARM_STARTED.contains(&preset) {
+    if is_preset && !warm_started(preset) {
         "preset".into()
     } else {
         own.into()
@@ -81,24 +83,21 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_warm_start_list_matches_the_presets() -> anyhow::Result<()> {
-        // WARM_STARTED restates what the preset files say; keep the two in step.
-        let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
-        let mut n = 0;
-        for entry in std::fs::read_dir(&configs)? {
-            let path = entry?.path();
-            let stem = path.file_stem().unwrap().to_string_lossy().to_string();
-            let cfg = super::super::plan::load_preset(&configs, &stem)?;
-            assert_eq!(
-                cfg.bc.epochs > 0,
-                WARM_STARTED.contains(&stem.as_str()),
-                "{stem}: bc.epochs = {} in its file",
-                cfg.bc.epochs
-            );
-            n += 1;
-        }
-        assert!(n >= 10, "{n} presets");
-        Ok(())
+    fn the_warm_started_presets_are_read_from_the_presets() {
+        let warm: Vec<&str> = qgail_core::presets::names()
+            .into_iter()
+            .filter(|p| warm_started(p))
+            .collect();
+        assert_eq!(
+            warm,
+            [
+                "acrobot_qgail",
+                "mountaincar_qgail",
+                "sensor_dephasing_qgail",
+                "sensor_dephasing_gail"
+            ]
+        );
+        assert!(!warm_started("no_such_preset"));
     }
 
     #[test]

@@ -41,13 +41,13 @@ pub fn one_line_error(o: &Output, wanted: &[&str]) -> String {
 
 /// A tiny (Q)GAIL trainer on CartPole-v1 (`kind` = `qc` or `mlp`) against 100 random
 /// near-upright expert pairs, for tests of its state and guards.
-pub fn tiny_gail(kind: &str, seed: u64) -> qgail::gail::algorithm::Gail {
+pub fn tiny_gail(kind: &str, seed: u64) -> qgail_core::gail::algorithm::Gail {
     tiny_gail_with(kind, seed, &[])
 }
 
 /// [`tiny_gail`] with further `--set` overrides.
-pub fn tiny_gail_with(kind: &str, seed: u64, extra: &[&str]) -> qgail::gail::algorithm::Gail {
-    use qgail::envs::{Action, Space};
+pub fn tiny_gail_with(kind: &str, seed: u64, extra: &[&str]) -> qgail_core::gail::algorithm::Gail {
+    use qgail_core::envs::{Action, Space};
     use rand::Rng as _;
     let mut sets: Vec<String> = [
         format!("policy.kind=\"{kind}\""),
@@ -62,13 +62,13 @@ pub fn tiny_gail_with(kind: &str, seed: u64, extra: &[&str]) -> qgail::gail::alg
     ]
     .into();
     sets.extend(extra.iter().map(|s| s.to_string()));
-    let cfg = qgail::gail::config::GailConfig::from_toml_str("", "test", &sets).unwrap();
-    let mut expert = qgail::gail::pairs::Pairs::new(4, 2);
-    let mut r = qgail::rng::rng(7);
+    let cfg = qgail_core::gail::config::GailConfig::from_toml_str("", "test", &sets).unwrap();
+    let mut expert = qgail_core::gail::pairs::Pairs::new(4, 2);
+    let mut r = qgail_core::rng::rng(7);
     for _ in 0..100 {
         let obs: Vec<f64> = (0..4).map(|_| r.random_range(-0.1..0.1)).collect();
         let a = Action::Discrete(r.random_range(0..2));
         expert.push(&obs, &a, &Space::Discrete { n: 2 });
     }
-    qgail::gail::algorithm::Gail::new(cfg, expert).unwrap()
+    qgail_core::gail::algorithm::Gail::new(cfg, expert).unwrap()
 }

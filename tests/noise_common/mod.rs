@@ -4,7 +4,7 @@
 #![allow(dead_code)]
 
 use proptest::prelude::*;
-use qgail::quantum::{Angle, Axis, Circuit, Gate, Observable, Scale};
+use qgail_core::quantum::{Angle, Axis, Circuit, Gate, Observable, Scale};
 
 /// A circuit with values to evaluate it at.
 #[derive(Clone, Debug)]

@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use candle_core::{DType, Tensor};
-use qgail::envs::Action;
-use qgail::policy::{ActionDist, Policy};
-use qgail::rl::demos::{DemoActions, Demonstrations};
+use qgail_core::envs::Action;
+use qgail_core::policy::{ActionDist, Policy};
+use qgail_core::rl::demos::{DemoActions, Demonstrations};
 use rand::Rng as _;
 
 pub fn qgail(args: &[&str]) -> Output {
@@ -30,11 +30,11 @@ pub fn ok(args: &[&str]) -> String {
 
 /// Episodes of uniformly random actions on a discrete-action task, saved as demonstrations.
 fn random_discrete_demos(env_id: &str, path: &Path) {
-    let mut env = qgail::tasks::make(env_id).unwrap();
-    let qgail::envs::Space::Discrete { n } = env.action_space() else {
+    let mut env = qgail_core::tasks::make(env_id).unwrap();
+    let qgail_core::envs::Space::Discrete { n } = env.action_space() else {
         panic!("{env_id} is not a discrete task")
     };
-    let mut rng = qgail::rng::rng(11);
+    let mut rng = qgail_core::rng::rng(11);
     let mut d = Demonstrations {
         env_id: env_id.into(),
         algo: "random".into(),

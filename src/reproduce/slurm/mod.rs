@@ -14,7 +14,7 @@ use anyhow::{Context, Result};
 
 use super::executor::{finished, last_line, Outcome};
 use super::plan::Job;
-use crate::gail::run_dir::RunDir;
+use qgail_core::gail::run_dir::RunDir;
 pub use script::SlurmOptions;
 use script::{sh_word, ArrayFiles};
 

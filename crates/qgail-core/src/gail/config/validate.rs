@@ -1,0 +1,468 @@
+//! [`GailConfig::validate`]: ranges, cross-field constraints, and every size that comes from
+//! the preset checked against what it would allocate, before anything is allocated, each
+//! error naming the key. Each section checks its own keys under a prefix (`policy.`, …).
+
+use super::{ConfigError, GailConfig, PolicyKind};
+use crate::envs::Space;
+
+/// The largest learning rate a config accepts (any group): see the check in `validate`.
+pub const MAX_LR: f64 = 10.0;
+
+/// Largest accepted `disc.input_noise`: D's observation inputs are standardised, so noise of
+/// 100 standard deviations already hides every pair from it.
+pub const MAX_INPUT_NOISE: f64 = 100.0;
+
+fn bad(key: &str, reason: String) -> Result<(), ConfigError> {
+    Err(ConfigError::Invalid {
+        key: key.into(),
+        reason,
+    })
+}
+
+/// `count` items of `each` bytes checked against the allocation budget of
+/// [`crate::limits`]; the error names `key` and how to raise the budget.
+fn check_alloc(key: &str, count: u128, each: usize) -> Result<(), ConfigError> {
+    crate::limits::check_alloc(key, count as f64, each)
+        .map(|_| ())
+        .map_err(|e| ConfigError::Invalid {
+            key: key.into(),
+            reason: e.to_string(),
+        })
+}
+
+/// Scalar parameters of an MLP `input → hidden… → output`.
+fn mlp_params(input: usize, hidden: &[usize], output: usize) -> u128 {
+    let mut widths = vec![input as u128];
+    widths.extend(hidden.iter().map(|&h| h as u128));
+    widths.push(output as u128);
+    widths.windows(2).map(|w| (w[0] + 1) * w[1]).sum()
+}
+
+impl super::PolicyConfig {
+    /// The names of the parameter groups this policy has, in the policy's order (a Gaussian
+    /// head for continuous actions adds `log_std`): MLP `mlp`; QC `var`, `ent` (trainable ZZ
+    /// entanglers), `enc` (trained λ), `out`; CQC `pre` and then the QC groups.
+    pub fn group_names(&self, continuous: bool) -> Vec<&'static str> {
+        let mut g = Vec::new();
+        if self.kind == PolicyKind::Mlp {
+            g.push("mlp");
+        } else {
+            if self.kind == PolicyKind::Cqc {
+                g.push("pre");
+            }
+            g.push("var");
+            if self.entangler == crate::quantum::EntanglerKind::Zz {
+                g.push("ent");
+            }
+            if self.train_scaling {
+                g.push("enc");
+            }
+            g.push("out");
+        }
+        if continuous {
+            g.push("log_std");
+        }
+        g
+    }
+}
+
+/// `lr` checked as a learning rate of `key`. Adam moves every parameter by about `lr` per
+/// step whatever the gradient's scale, so a learning rate above [`MAX_LR`] throws the
+/// weights far outside any useful range (with disc.lr = 1e30 the discriminator's loss
+/// reached 1e31 and its reward was noise).
+fn check_lr(key: &str, lr: f64) -> Result<(), ConfigError> {
+    if !(lr.is_finite() && (0.0..=MAX_LR).contains(&lr)) {
+        return bad(
+            key,
+            format!(
+                "learning rate must be in [0, {MAX_LR}] (Adam steps each parameter by about lr), got {lr}"
+            ),
+        );
+    }
+    Ok(())
+}
+
+/// `hidden` checked as the hidden widths of `key`, an MLP `input → hidden… → output`:
+/// weights, gradients and two Adam moments, f32, within the allocation budget.
+fn check_hidden(
+    key: &str,
+    input: usize,
+    hidden: &[usize],
+    output: usize,
+) -> Result<(), ConfigError> {
+    if hidden.contains(&0) {
+        return bad(key, "every layer width must be at least 1".into());
+    }
+    check_alloc(key, mlp_params(input, hidden, output), 16)
+}
+
+/// What a section's checks need to know of the task.
+#[derive(Clone, Copy, Debug)]
+pub struct TaskDims {
+    pub obs_dim: usize,
+    pub act_dim: usize,
+    /// Continuous (Box) actions: the policy has a Gaussian head.
+    pub continuous: bool,
+}
+
+impl super::PolicyConfig {
+    /// Check this `[policy]` section for a task of `dims`; errors name `prefix` + the key.
+    pub fn validate(&self, prefix: &str, dims: TaskDims) -> Result<(), ConfigError> {
+        let key = |k: &str| format!("{prefix}{k}");
+        let TaskDims {
+            obs_dim, act_dim, ..
+        } = dims;
+        if self.kind == PolicyKind::Mlp && !self.input_scale.is_empty() {
+            return bad(
+                &key("input_scale"),
+                "applies to the circuit's inputs; the mlp policy has no circuit".into(),
+            );
+        }
+        if self.kind != PolicyKind::Mlp {
+            if self.layers == 0 {
+                return bad(
+                    &key("layers"),
+                    "a VQC needs at least one variational layer".into(),
+                );
+            }
+            let qubits = if self.qubits == 0 {
+                obs_dim
+            } else {
+                self.qubits
+            };
+            // Per layer: three rotations, an entangler per pair and an encoding per qubit.
+            check_alloc(
+                &key("layers"),
+                self.layers as u128,
+                (qubits * qubits + 8 * qubits) * 64,
+            )?;
+            if self.shots > 100_000_000 {
+                return bad(
+                    &key("shots"),
+                    format!("{} is more than 10⁸ shots per expectation", self.shots),
+                );
+            }
+            if self.shots > 0 && self.grad_method == super::CircuitGradient::Adjoint {
+                return bad(
+                    &key("grad_method"),
+                    format!(
+                        "`adjoint` needs exact expectations, but {} = {} estimates them from \
+                         measurements, whose gradient is the parameter-shift rule on shot \
+                         estimates: set {} = \"param-shift\"",
+                        key("shots"),
+                        self.shots,
+                        key("grad_method")
+                    ),
+                );
+            }
+        }
+        if self.kind == PolicyKind::Cqc && self.qubits == 0 {
+            return bad(
+                &key("qubits"),
+                "the CQC policy needs an explicit qubit count".into(),
+            );
+        }
+        check_hidden(&key("hidden"), obs_dim, &self.hidden, act_dim)?;
+        let groups = self.group_names(dims.continuous);
+        for (k, list) in [
+            ("clip_value_groups", &self.clip_value_groups),
+            ("max_grad_norm_groups", &self.max_grad_norm_groups),
+        ] {
+            if self.single_optimizer && !list.is_empty() {
+                return bad(
+                    &key(k),
+                    format!("names groups, but {} puts every policy parameter in one group; leave it empty", key("single_optimizer")),
+                );
+            }
+            if let Some(g) = list.iter().find(|g| !groups.contains(&g.as_str())) {
+                return bad(
+                    &key(k),
+                    format!(
+                        "this policy has no group `{g}` (its groups: {})",
+                        groups.join(", ")
+                    ),
+                );
+            }
+        }
+        let m = self.log_std_min;
+        if m != f64::NEG_INFINITY {
+            if !(m.is_finite() && m <= self.log_std_init) {
+                return bad(
+                    &key("log_std_min"),
+                    format!(
+                        "must be -inf (no floor) or a number at most {} ({}), got {m}",
+                        key("log_std_init"),
+                        self.log_std_init
+                    ),
+                );
+            }
+            if !groups.contains(&"log_std") {
+                return bad(
+                    &key("log_std_min"),
+                    "this policy has no log σ (discrete actions); leave it out".into(),
+                );
+            }
+            if self.single_optimizer {
+                return bad(
+                    &key("log_std_min"),
+                    format!("{} puts log σ in one group with every other policy parameter; leave one of them out", key("single_optimizer")),
+                );
+            }
+        }
+        for (k, g) in [
+            ("lr_decay_single", self.lr_decay_single),
+            ("lr_decay_var", self.lr_decay_var),
+            ("lr_decay_enc", self.lr_decay_enc),
+            ("lr_decay_out", self.lr_decay_out),
+            ("lr_decay_mlp", self.lr_decay_mlp),
+        ] {
+            if !(g > 0.0 && g <= 1.0) {
+                return bad(
+                    &key(k),
+                    format!(
+                        "a per-iteration decay factor must be in (0, 1] (1 = constant), got {g}"
+                    ),
+                );
+            }
+        }
+        for (k, lr) in [
+            ("lr_var", self.lr_var),
+            ("lr_enc", self.lr_enc),
+            ("lr_out", self.lr_out),
+            ("lr_mlp", self.lr_mlp),
+            ("lr_single", self.lr_single),
+        ] {
+            check_lr(&key(k), lr)?;
+        }
+        Ok(())
+    }
+}
+
+impl super::ValueConfig {
+    /// Check this `[value]` section for observations of `obs_dim`.
+    pub fn validate(&self, prefix: &str, obs_dim: usize) -> Result<(), ConfigError> {
+        check_hidden(&format!("{prefix}hidden"), obs_dim, &self.hidden, 1)?;
+        check_lr(&format!("{prefix}lr"), self.lr)
+    }
+}
+
+impl super::DiscConfig {
+    /// Check this `[disc]` section for a task of `dims` (D reads the observation, the
+    /// action and an absorbing-state flag).
+    pub fn validate(&self, prefix: &str, dims: TaskDims) -> Result<(), ConfigError> {
+        let key = |k: &str| format!("{prefix}{k}");
+        let input = dims.obs_dim + dims.act_dim + 1;
+        check_hidden(&key("hidden"), input, &self.hidden, 1)?;
+        check_lr(&key("lr"), self.lr)?;
+        let noise = self.input_noise;
+        if !(noise.is_finite() && (0.0..=MAX_INPUT_NOISE).contains(&noise)) {
+            return bad(
+                &key("input_noise"),
+                format!("must be in [0, {MAX_INPUT_NOISE}] (a standard deviation on D's inputs; 0 = off), got {noise}"),
+            );
+        }
+        if self.batch_size == 0 {
+            return bad(&key("batch_size"), "must be at least 1".into());
+        }
+        check_alloc(&key("batch_size"), self.batch_size as u128, input * 32)
+    }
+}
+
+impl super::BcConfig {
+    /// Check this `[bc]` section.
+    pub fn validate(&self, prefix: &str) -> Result<(), ConfigError> {
+        if self.batch_size == 0 {
+            return bad(&format!("{prefix}batch_size"), "must be at least 1".into());
+        }
+        for (k, v) in [
+            ("lr_scale", self.lr_scale),
+            ("gail_lr_scale", self.gail_lr_scale),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(
+                    &format!("{prefix}{k}"),
+                    format!("must be finite and > 0, got {v}"),
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+impl GailConfig {
+    /// Check ranges, cross-field constraints and sizes; the error names the first bad key.
+    /// Each section checks its own keys (`PolicyConfig::validate` and so on); this checks
+    /// the top-level keys and what ties sections together.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let task = crate::tasks::task(&self.env).map_err(|e| ConfigError::Invalid {
+            key: "env".into(),
+            reason: e.to_string(),
+        })?;
+        let action = task.action_space();
+        let dims = TaskDims {
+            obs_dim: task.observation_space().dim(),
+            act_dim: action.dim(),
+            continuous: matches!(action, Space::Box { .. }),
+        };
+        if self.select.selects() && self.eval_every == 0 {
+            return bad(
+                "select",
+                "`expert-nll`, `expert-action` and `expert-states` choose among the periodic \
+                 evaluations' policies; set eval_every > 0"
+                    .into(),
+            );
+        }
+        if !(self.select_from.is_finite() && (0.0..1.0).contains(&self.select_from)) {
+            return bad(
+                "select_from",
+                format!(
+                    "a fraction of the iterations in [0, 1), got {}",
+                    self.select_from
+                ),
+            );
+        }
+        if self.num_envs == 0 {
+            return bad("num_envs", "must be at least 1".into());
+        }
+        if self.steps_per_iter == 0 || !self.steps_per_iter.is_multiple_of(self.num_envs) {
+            return bad(
+                "steps_per_iter",
+                format!(
+                    "must be a positive multiple of num_envs = {}, got {}",
+                    self.num_envs, self.steps_per_iter
+                ),
+            );
+        }
+        // A rollout keeps about 16 numbers per observation entry and step (observations,
+        // features for D, minibatch copies) and one environment per copy.
+        check_alloc(
+            "steps_per_iter",
+            self.steps_per_iter as u128,
+            16 * (dims.obs_dim + dims.act_dim + 8) * 4,
+        )?;
+        check_alloc("num_envs", self.num_envs as u128, 1 << 16)?;
+        if self.ppo.minibatch_size > self.steps_per_iter {
+            return bad(
+                "ppo.minibatch_size",
+                format!("must be in 1..={} (steps_per_iter)", self.steps_per_iter),
+            );
+        }
+        self.ppo.validate("ppo.").map_err(|e| match e {
+            crate::rl::RlError::Config { field, reason } => {
+                ConfigError::Invalid { key: field, reason }
+            }
+            other => ConfigError::Invalid {
+                key: "ppo".into(),
+                reason: other.to_string(),
+            },
+        })?;
+        if self.ppo.gamma >= 1.0 && self.disc.absorbing {
+            return bad("ppo.gamma", "absorbing states need γ < 1".into());
+        }
+        self.policy.validate("policy.", dims)?;
+        self.value.validate("value.", dims.obs_dim)?;
+        self.disc.validate("disc.", dims)?;
+        self.bc.validate("bc.")?;
+        let max_eps = crate::rl::episodes::MAX_EPISODES;
+        for (key, n) in [
+            ("eval_episodes", self.eval_episodes),
+            ("final_eval_episodes", self.final_eval_episodes),
+        ] {
+            if n == 0 || n > max_eps {
+                return bad(key, format!("must be in 1..={max_eps}, got {n}"));
+            }
+        }
+        crate::limits::check_threads("threads", self.threads).map_err(|e| {
+            ConfigError::Invalid {
+                key: "threads".into(),
+                reason: e.to_string(),
+            }
+        })?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn err(text: &str, sets: &[&str]) -> String {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        GailConfig::from_toml_str(text, "t", &sets)
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn ranges_and_cross_field_constraints_name_the_key() {
+        assert!(err("num_envs = 3\nsteps_per_iter = 10\n", &[])
+            .starts_with("config key `steps_per_iter`"));
+        assert!(err("[policy]\nkind = \"cqc\"\n", &[]).starts_with("config key `policy.qubits`"));
+        assert!(err("", &["final_eval_episodes=0"]).starts_with("config key `final_eval_episodes`"));
+        assert!(err("", &["env=Pong-v5"]).starts_with("config key `env`"));
+        assert!(err("", &["disc.lr=inf"]).starts_with("config key `disc.lr`"));
+        let e = err("", &["disc.lr=1e30"]);
+        assert!(
+            e.starts_with("config key `disc.lr`") && e.contains("[0, 10]"),
+            "{e}"
+        );
+        assert!(err("", &["policy.lr_var=11"]).starts_with("config key `policy.lr_var`"));
+        for bad in ["0", "1.5", "-0.9", "nan"] {
+            let e = err("", &[&format!("policy.lr_decay_enc={bad}")]);
+            assert!(e.starts_with("config key `policy.lr_decay_enc`"), "{e}");
+        }
+        // The log σ floor: only for Gaussian policies, finite, not above the initial log σ.
+        let e = err("", &["policy.log_std_min=-2"]);
+        assert!(
+            e.contains("policy.log_std_min") && e.contains("discrete"),
+            "{e}"
+        );
+        let sensor = "env = \"sensor-dephasing\"\n[policy]\nlog_std_init = -1.0\n";
+        for bad in ["-0.5", "nan"] {
+            let e = err(sensor, &[&format!("policy.log_std_min={bad}")]);
+            assert!(e.starts_with("config key `policy.log_std_min`"), "{e}");
+        }
+        let ok = GailConfig::from_toml_str(sensor, "t", &["policy.log_std_min=-2.5".into()]);
+        assert_eq!(ok.map(|c| c.policy.log_std_min).ok(), Some(-2.5));
+    }
+
+    #[test]
+    fn the_selection_window_is_a_fraction_below_one() {
+        for v in ["-0.1", "1", "1.5", "nan", "inf"] {
+            let e = err("", &[&format!("select_from={v}")]);
+            assert!(e.starts_with("config key `select_from`"), "{v}: {e}");
+        }
+        let ok = GailConfig::from_toml_str("select_from = 0.5\n", "t", &[]);
+        assert_eq!(ok.map(|c| c.select_from).ok(), Some(0.5));
+    }
+
+    #[test]
+    fn warm_start_learning_rate_factors_must_be_positive() {
+        for key in ["bc.lr_scale", "bc.gail_lr_scale"] {
+            for v in ["0", "-1", "nan", "inf"] {
+                let e = err("", &[&format!("{key}={v}")]);
+                assert!(e.starts_with(&format!("config key `{key}`")), "{v}: {e}");
+            }
+        }
+    }
+
+    #[test]
+    fn sizes_are_checked_before_anything_is_allocated() {
+        for v in ["-0.1", "inf", "nan", "1e9"] {
+            let e = err("", &[&format!("disc.input_noise={v}")]);
+            assert!(e.starts_with("config key `disc.input_noise`"), "{v}: {e}");
+        }
+        let e = err("", &["disc.batch_size=100000000000"]);
+        assert!(
+            e.starts_with("config key `disc.batch_size`") && e.contains("QGAIL_MAX_ALLOC_MB"),
+            "{e}"
+        );
+        assert!(err("", &["threads=100000"]).starts_with("config key `threads`"));
+        assert!(err("", &["value.hidden=[100000000, 100000000]"])
+            .starts_with("config key `value.hidden`"));
+        assert!(err("", &["steps_per_iter=80000000000", "num_envs=8"])
+            .starts_with("config key `steps_per_iter`"));
+        assert!(err("", &["policy.layers=4000000000"]).starts_with("config key `policy.layers`"));
+        assert!(err("", &["eval_episodes=100000000000"]).starts_with("config key `eval_episodes`"));
+    }
+}

@@ -1,0 +1,205 @@
+//! The run entry point every front end calls (`gail::launch`): what a request resolves to,
+//! what it refuses before creating anything, fixed directories and resume, and that a
+//! run's thread count is its own.
+
+use std::path::{Path, PathBuf};
+
+use qgail_core::envs::Action;
+use qgail_core::gail::launch::{self, ConfigSource, Event, Prepared, RunRequest, RunTarget};
+use qgail_core::rl::demos::{DemoActions, Demonstrations};
+
+const TINY: &[&str] = &[
+    "iterations=2",
+    "num_envs=2",
+    "steps_per_iter=64",
+    "eval_every=1",
+    "eval_episodes=1",
+    "final_eval_episodes=2",
+    "checkpoint_every=1",
+    "ppo.epochs=1",
+    "ppo.minibatch_size=32",
+    "disc.batch_size=32",
+    "disc.updates_per_iter=1",
+    "expert_episodes=0",
+    "policy.layers=2",
+];
+
+/// Four episodes of a hand-written CartPole controller, saved as an expert file.
+fn expert(dir: &Path) -> PathBuf {
+    let mut env = qgail_core::tasks::make("CartPole-v1").unwrap();
+    let mut d = Demonstrations {
+        env_id: "CartPole-v1".into(),
+        algo: "heuristic".into(),
+        seed: Some(0),
+        obs_dim: 4,
+        observations: Vec::new(),
+        actions: DemoActions::Discrete(Vec::new()),
+        rewards: Vec::new(),
+        episode_lengths: Vec::new(),
+        episode_returns: Vec::new(),
+        qfi: None,
+    };
+    let DemoActions::Discrete(acts) = &mut d.actions else {
+        unreachable!()
+    };
+    for e in 0..4 {
+        let mut o = env.reset(Some(e)).unwrap();
+        let (mut len, mut ret) = (0, 0.0);
+        loop {
+            let a = usize::from(3.0 * o[2] + o[3] > 0.0);
+            d.observations.extend(&o);
+            acts.push(a as i64);
+            let s = env.step(&Action::Discrete(a)).unwrap();
+            d.rewards.push(s.reward);
+            (len, ret, o) = (len + 1, ret + s.reward, s.observation);
+            if s.terminated || s.truncated {
+                break;
+            }
+        }
+        d.episode_lengths.push(len);
+        d.episode_returns.push(ret);
+    }
+    let path = dir.join("expert.npz");
+    d.save(&path).unwrap();
+    path
+}
+
+fn request(expert: &Path, target: RunTarget, extra: &[&str]) -> RunRequest {
+    let mut sets: Vec<String> = TINY.iter().map(|s| s.to_string()).collect();
+    sets.push(format!("expert={}", expert.display()));
+    sets.extend(extra.iter().map(|s| s.to_string()));
+    RunRequest {
+        config: ConfigSource::Named("cartpole_qgail".into()),
+        sets,
+        seed: Some(1),
+        experts_dir: None,
+        target,
+    }
+}
+
+fn metrics_without_times(dir: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let timing = ["collect_s", "disc_s", "update_s", "eval_s", "wall_s"];
+    lines
+        .map(|l| {
+            l.split(',')
+                .zip(&header)
+                .filter(|(_, h)| !timing.contains(h))
+                .map(|(v, _)| v)
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect()
+}
+
+#[test]
+fn a_request_resolves_the_preset_and_pins_the_expert() {
+    let tmp = tempfile::tempdir().unwrap();
+    let e = expert(tmp.path());
+    let req = request(&e, RunTarget::NewUnder(tmp.path().join("runs")), &[]);
+    let Prepared::Ready(launch) = launch::prepare(&req, &mut |_| {}).unwrap() else {
+        panic!("a new run is ready to train")
+    };
+    assert_eq!(launch.cfg.seed, 1);
+    assert_eq!(launch.cfg.iterations, 2);
+    assert_eq!(launch.cfg.expert, e.to_string_lossy());
+    assert!(launch.cfg.expert_checksum.starts_with("fnv1a64:"));
+    assert!(!launch.resume);
+    let written = std::fs::read_to_string(launch.run.file("config.toml")).unwrap();
+    assert!(written.contains("expert_checksum"));
+    let mut rows = 0;
+    let (run, summary) = launch
+        .train(&mut |ev| {
+            if let Event::Iteration(_) = ev {
+                rows += 1
+            }
+        })
+        .unwrap();
+    assert_eq!((rows, summary.iterations), (2, 2));
+    assert!(run.file("summary.json").is_file());
+}
+
+#[test]
+fn bad_requests_leave_nothing_behind() {
+    let tmp = tempfile::tempdir().unwrap();
+    let e = expert(tmp.path());
+    let out = tmp.path().join("runs");
+    let err = |req: RunRequest| {
+        launch::prepare(&req, &mut |_| {})
+            .err()
+            .unwrap()
+            .to_string()
+    };
+    let typo = request(&e, RunTarget::NewUnder(out.clone()), &["ppo.nonsense=1"]);
+    assert!(err(typo).contains("unknown config key `ppo.nonsense`"));
+    let mut unknown = request(&e, RunTarget::NewUnder(out.clone()), &[]);
+    unknown.config = ConfigSource::Named("no_such_preset".into());
+    assert!(err(unknown).contains("no preset of that name"));
+    let wrong_task = request(
+        &e,
+        RunTarget::NewUnder(out.clone()),
+        &["env=\"Acrobot-v1\""],
+    );
+    assert!(err(wrong_task).contains("CartPole-v1"));
+    let resume_with_sets = request(&e, RunTarget::Resume(out.clone()), &[]);
+    assert!(err(resume_with_sets).contains("saved config"));
+    assert!(!out.join("probe").exists());
+    let made: Vec<_> = std::fs::read_dir(&out)
+        .map(|d| d.collect())
+        .unwrap_or_default();
+    assert!(made.is_empty(), "{made:?}");
+}
+
+#[test]
+fn a_fixed_directory_reports_a_finished_run_and_refuses_another_config() {
+    let tmp = tempfile::tempdir().unwrap();
+    let e = expert(tmp.path());
+    let dir = tmp.path().join("fixed");
+    let req = request(&e, RunTarget::Fixed(dir.clone()), &[]);
+    let (path, first) = launch::run(&req, &mut |_| {}).unwrap();
+    assert_eq!(path, dir);
+    let Prepared::Finished { summary, .. } = launch::prepare(&req, &mut |_| {}).unwrap() else {
+        panic!("the same request finds the finished run")
+    };
+    assert_eq!(summary.mean_return, first.mean_return);
+    let other = request(&e, RunTarget::Fixed(dir.clone()), &["disc.lr=0.001"]);
+    let msg = launch::prepare(&other, &mut |_| {})
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(msg.contains("holds a run of another config"), "{msg}");
+}
+
+#[test]
+fn each_run_gets_its_own_thread_count_and_the_same_result() {
+    let tmp = tempfile::tempdir().unwrap();
+    let e = expert(tmp.path());
+    let mut dirs = Vec::new();
+    for threads in [1, 2] {
+        let dir = tmp.path().join(format!("t{threads}"));
+        let req = request(
+            &e,
+            RunTarget::Fixed(dir.clone()),
+            &[&format!("threads={threads}")],
+        );
+        let Prepared::Ready(launch) = launch::prepare(&req, &mut |_| {}).unwrap() else {
+            panic!("a new run")
+        };
+        let mut seen = Vec::new();
+        launch
+            .train(&mut |ev| {
+                if let Event::Iteration(_) = ev {
+                    seen.push(rayon::current_num_threads())
+                }
+            })
+            .unwrap();
+        assert_eq!(seen, [threads, threads]);
+        dirs.push(dir);
+    }
+    assert_eq!(
+        metrics_without_times(&dirs[0]),
+        metrics_without_times(&dirs[1])
+    );
+}
