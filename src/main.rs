@@ -1,6 +1,7 @@
 use clap::Parser;
 
 fn main() {
+    restore_sigpipe();
     let cli = qgail::cli::Cli::parse();
     if let Err(err) = qgail::cli::run(cli) {
         // One clear line (with its causes) instead of a panic or a backtrace.
@@ -10,5 +11,15 @@ fn main() {
         }
         eprintln!("{msg}");
         std::process::exit(2);
+    }
+}
+
+/// Rust ignores SIGPIPE, so a write to a closed pipe is an error; restore the default action
+/// so that `qgail … | head -1` ends quietly when `head` has read enough, as `cat` does.
+fn restore_sigpipe() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: setting a signal's disposition to its default before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }

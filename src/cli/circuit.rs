@@ -108,13 +108,9 @@ fn eval(args: EvalArgs) -> anyhow::Result<()> {
     print_line(&text)
 }
 
-/// Print a line to stdout; a closed pipe (e.g. `| head`) is not an error.
+/// Print a line to stdout (see [`out!`]).
 fn print_line(text: &str) -> anyhow::Result<()> {
-    use std::io::Write as _;
-    match writeln!(std::io::stdout().lock(), "{text}") {
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        r => Ok(r?),
-    }
+    out!("{text}")
 }
 
 /// Which observables the bench circuit reads out.
@@ -273,13 +269,13 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
             o["layers"] = json!(cfg.layers);
             o["batch"] = json!(b);
             o["kernel"] = json!(kernel_name);
-            println!("{o}");
+            out!("{o}")?;
         } else {
-            println!(
+            out!(
                 "thread scaling of forward + VJP: {} qubits, {} layers, batch {b}, {kernel_name} kernel",
                 cfg.qubits, cfg.layers
-            );
-            s.print();
+            )?;
+            s.print()?;
         }
         return Ok(());
     }
@@ -342,32 +338,32 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
             "forward_flops_per_sample": fl.forward, "forward_vjp_flops_per_sample": fl.vjp,
             "forward_gflops": gf, "forward_vjp_gflops": gv,
         });
-        println!("{o}");
+        out!("{o}")?;
     } else {
         let obs = if cfg.observables.len() == 1 {
             "Z⊗…⊗Z".to_string()
         } else {
             format!("Z0…Z{}", cfg.qubits - 1)
         };
-        println!(
+        out!(
             "circuit: {} qubits, {} variational + {} encoding layers ({conv}), CZ ring, {obs}, {} parameters; {kernel_name} kernel; batch {b}, {threads} thread(s), median of {}",
             cfg.qubits,
             cfg.layers,
             cfg.encoding_layers(),
             c.num_params(),
             args.reps
-        );
+        )?;
         let per_cpu =
             |v: Option<f64>| v.map_or(String::new(), |v| format!("   ({v:.0} per CPU-second)"));
-        println!(
+        out!(
             "forward:      {fwd:>14.0} samples/s {gf:>7.2} GFLOP/s{}",
             per_cpu(cpu[0])
-        );
-        println!(
+        )?;
+        out!(
             "forward+VJP:  {vjp:>14.0} samples/s {gv:>7.2} GFLOP/s{}",
             per_cpu(cpu[1])
-        );
-        println!("(GFLOP/s: state-vector arithmetic the kernel executes, {} + {} flops per sample; see quantum::flops)", fl.forward, fl.vjp - fl.forward);
+        )?;
+        out!("(GFLOP/s: state-vector arithmetic the kernel executes, {} + {} flops per sample; see quantum::flops)", fl.forward, fl.vjp - fl.forward)?;
     }
     Ok(())
 }

@@ -45,12 +45,12 @@ pub fn run(cmd: EnvCmd) -> anyhow::Result<()> {
         EnvCmd::List => {
             for id in CLASSIC_IDS {
                 let env = envs::make(id)?;
-                println!(
+                out!(
                     "{id:16} observations {}, actions {}, time limit {} steps",
                     describe(&env.observation_space()),
                     describe(&env.action_space()),
                     time_limit(id)
-                );
+                )?;
             }
             Ok(())
         }
@@ -151,7 +151,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
     /// Seed for the uniformly random actions and the resets.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = super::parse_seed)]
     pub seed: u64,
     /// Print the results as JSON instead of a table.
     #[arg(long)]
@@ -286,25 +286,37 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
         results,
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        out!("{}", serde_json::to_string_pretty(&report)?)?;
         return Ok(());
     }
-    println!(
+    out!(
         "{} steps per measurement, median of {} (rayon threads for vec-parallel: {})",
-        report.steps, report.repeats, report.threads
-    );
-    println!(
+        report.steps,
+        report.repeats,
+        report.threads
+    )?;
+    out!(
         "{:16} {:13} {:>6} {:>14} {:>14} {:>14}",
-        "env", "mode", "copies", "steps/s", "min", "max"
-    );
+        "env",
+        "mode",
+        "copies",
+        "steps/s",
+        "min",
+        "max"
+    )?;
     for r in &report.results {
         let (lo, hi) = r.runs.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| {
             (lo.min(x), hi.max(x))
         });
-        println!(
+        out!(
             "{:16} {:13} {:>6} {:>14.0} {:>14.0} {:>14.0}",
-            r.env, r.mode, r.num_envs, r.steps_per_sec, lo, hi
-        );
+            r.env,
+            r.mode,
+            r.num_envs,
+            r.steps_per_sec,
+            lo,
+            hi
+        )?;
     }
     Ok(())
 }

@@ -27,7 +27,7 @@ pub struct EvalArgs {
     pub episodes: Option<usize>,
     /// Seed of the evaluation episodes (default: the run's own final-evaluation seed, so
     /// `qgail eval --run DIR` reproduces `summary.json` exactly).
-    #[arg(long)]
+    #[arg(long, value_parser = super::parse_seed)]
     pub seed: Option<u64>,
     /// Sample actions instead of taking the most likely one.
     #[arg(long)]
@@ -116,14 +116,14 @@ pub fn eval(args: EvalArgs) -> Result<()> {
         Some(q) => format!(", mean final QFI {q:.4}"),
         None => String::new(),
     };
-    println!(
+    out!(
         "{} {} ({which}): mean return {:.2} ± {:.2} over {} episodes{qfi}{device}",
         cfg.env,
         cfg.algo.name(),
         mean_return(&eps),
         std_return(&eps),
         episodes
-    );
+    )?;
     Ok(())
 }
 

@@ -23,7 +23,7 @@ pub struct ExpertArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Seed of training and recording.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = super::parse_seed)]
     pub seed: u64,
     /// Load this expert checkpoint (.safetensors written by `qgail expert`) instead of training.
     #[arg(long)]
@@ -68,7 +68,7 @@ pub fn run(args: ExpertArgs) -> anyhow::Result<()> {
     let qfi = r
         .mean_final_qfi
         .map_or(String::new(), |q| format!(", final QFI {q:.4}"));
-    println!(
+    out!(
         "{} {}: mean return {:.2} ± {:.2} over {} episodes{qfi}; training {:.2} s, {} env steps -> {}",
         r.env_id,
         r.algo,
@@ -78,6 +78,6 @@ pub fn run(args: ExpertArgs) -> anyhow::Result<()> {
         r.train_wall_seconds,
         r.train_env_steps,
         r.out.display()
-    );
+    )?;
     Ok(())
 }

@@ -1,6 +1,17 @@
 //! The `qgail` command line. Each subcommand lives in its own file with its own
 //! documented argument struct; this file only dispatches.
 
+/// `println!` that returns an error naming stdout instead of panicking when stdout cannot be
+/// written (a full disk, a closed descriptor). A closed pipe (`qgail … | head -1`) ends the
+/// process quietly, as it ends `cat`: `main` restores the default SIGPIPE action.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($t)*)
+            .map_err(|e| anyhow::anyhow!("cannot write to stdout: {e}"))
+    }};
+}
+
 pub mod circuit;
 pub mod completions;
 pub mod env;
@@ -70,6 +81,8 @@ pub enum BenchCmd {
 
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
+    // Before anything starts rayon's global pool.
+    qgail_core::limits::check_rayon_env()?;
     match cli.command {
         Command::Circuit(cmd) => circuit::run(cmd),
         Command::Env(cmd) => env::run(cmd),
@@ -106,4 +119,22 @@ fn named<T: Clone + Send + Sync + 'static>(
             .cloned()
             .expect("the parser accepts only listed names")
     })
+}
+
+/// The largest seed: seeds are written into `config.toml` and `.npz` metadata as 64-bit
+/// signed integers (TOML's integers).
+pub const MAX_SEED: u64 = i64::MAX as u64;
+
+/// A `--seed` value: an integer in `0..=MAX_SEED`.
+fn parse_seed(s: &str) -> std::result::Result<u64, String> {
+    let v: u64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a seed (an integer in 0..={MAX_SEED})"))?;
+    if v > MAX_SEED {
+        return Err(format!(
+            "{v} is above the largest seed {MAX_SEED} (seeds are stored as 64-bit signed integers)"
+        ));
+    }
+    Ok(v)
 }

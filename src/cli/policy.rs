@@ -121,7 +121,7 @@ fn qasm(args: QasmArgs) -> Result<()> {
                 let q = export(r, &format!("{} row {}", csv.display(), i + 1))?;
                 write(&dir.join(format!("row_{i:04}.qasm")), &q)?;
             }
-            println!("wrote {} files to {}", rows.len(), dir.display());
+            out!("wrote {} files to {}", rows.len(), dir.display())?;
         }
         (None, None) => unreachable!("clap requires --obs or --batch"),
     }
@@ -154,7 +154,7 @@ pub struct NoiseStudyArgs {
     #[arg(long)]
     pub episodes: Option<usize>,
     /// Seed of the episodes (default: the run's final-evaluation seed).
-    #[arg(long)]
+    #[arg(long, value_parser = super::parse_seed)]
     pub seed: Option<u64>,
     /// `density-matrix` (exact) or `trajectories:T` for the strength sweep.
     #[arg(long, default_value = "density-matrix", value_parser = Method::parse)]
@@ -165,6 +165,15 @@ pub struct NoiseStudyArgs {
 }
 
 pub fn noise_study(args: NoiseStudyArgs) -> Result<()> {
+    // The output is checked before the study runs, so a bad path loses no work.
+    if args.out.extension().and_then(|e| e.to_str()) != Some("png") {
+        anyhow::bail!(
+            "--out {}: the plot is a PNG; give a file name ending in .png",
+            args.out.display()
+        );
+    }
+    qgail_core::rl::experts::check_output(&args.out)
+        .with_context(|| format!("--out {}", args.out.display()))?;
     let opts = StudyOptions {
         strengths: args.strengths,
         shots: args.shots,
@@ -181,6 +190,6 @@ pub fn noise_study(args: NoiseStudyArgs) -> Result<()> {
     plot_robustness(&table, &args.out)?;
     let csv = args.out.with_extension("csv");
     write(&csv, &table.to_csv())?;
-    println!("wrote {} and {}", args.out.display(), csv.display());
+    out!("wrote {} and {}", args.out.display(), csv.display())?;
     Ok(())
 }

@@ -3,7 +3,7 @@
 
 use std::io::Write as _;
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context as _, Result};
 use clap::builder::PossibleValuesParser;
 use clap::{Args, Subcommand};
 
@@ -74,6 +74,6 @@ fn listing() -> String {
 pub(super) fn write_stdout(text: &str) -> Result<()> {
     match std::io::stdout().lock().write_all(text.as_bytes()) {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        other => Ok(other?),
+        other => other.context("cannot write to stdout"),
     }
 }

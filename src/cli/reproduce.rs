@@ -126,6 +126,12 @@ fn parse_seeds(s: &str) -> std::result::Result<Vec<u64>, String> {
     if v.is_empty() {
         return Err(bad());
     }
+    if let Some(big) = v.iter().find(|&&x| x > super::MAX_SEED) {
+        return Err(format!(
+            "--seeds `{s}`: {big} is above the largest seed {} (seeds are stored as 64-bit signed integers)",
+            super::MAX_SEED
+        ));
+    }
     Ok(v)
 }
 
@@ -161,7 +167,7 @@ pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
     if args.plan {
         let (jobs, lines) = plan_lines(&opts)?;
         for l in &lines {
-            println!("{l}");
+            out!("{l}")?;
         }
         let est = crate::reproduce::cost::estimate_seconds(&jobs, &opts.plan.configs)?;
         eprintln!(
@@ -179,16 +185,16 @@ pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
     let bar = bar(false, 0, "jobs", "reproduce");
     let r = run_study(&opts, &mut reporter(&bar))?;
     bar.finish_and_clear();
-    println!(
+    out!(
         "{} jobs trained ({:.0} s of job time), {} reused, {} missing; {:.0} s wall",
         r.trained,
         r.job_seconds,
         r.reused,
         r.missing.len(),
         r.wall_seconds
-    );
+    )?;
     for p in &r.written {
-        println!("  {}", p.display());
+        out!("  {}", p.display())?;
     }
     Ok(())
 }
@@ -205,17 +211,17 @@ fn dry_run(opts: &Options, slurm: SlurmOptions) -> Result<()> {
     };
     let prep = exec.prepare(&jobs)?;
     let Some(files) = &prep.files else {
-        println!("all {} jobs are finished; nothing to submit", jobs.len());
+        out!("all {} jobs are finished; nothing to submit", jobs.len())?;
         return Ok(());
     };
-    println!(
+    out!(
         "{} array tasks ({} jobs finished before): {} with its task table {}",
         prep.tasks.len(),
         prep.reused.len(),
         files.script.display(),
         files.table.display()
-    );
-    println!("submit with: {}", prep.submit);
+    )?;
+    out!("submit with: {}", prep.submit)?;
     Ok(())
 }
 
@@ -228,12 +234,16 @@ pub struct ParamsArgs {
 }
 
 pub fn params(args: ParamsArgs) -> Result<()> {
-    println!(
+    out!(
         "{:<18} {:>4} {:>14} {:>14} {:>22}",
-        "task", "obs", "QGAIL L=3 CZ", "QGAIL L=3 ZZ", "GAIL 1 hidden layer"
-    );
+        "task",
+        "obs",
+        "QGAIL L=3 CZ",
+        "QGAIL L=3 ZZ",
+        "GAIL 1 hidden layer"
+    )?;
     for (env, obs, cz, zz, gail) in crate::reproduce::figures::param_table(&args.configs)? {
-        println!("{env:<18} {obs:>4} {cz:>14} {zz:>14} {gail:>22}");
+        out!("{env:<18} {obs:>4} {cz:>14} {zz:>14} {gail:>22}")?;
     }
     Ok(())
 }

@@ -221,30 +221,31 @@ impl Scaling {
         })
     }
 
-    /// The figures as text lines.
-    pub fn print(&self) {
+    /// The figures as text lines on stdout.
+    pub fn print(&self) -> anyhow::Result<()> {
         let t = self.cpus.len();
         for (c, r) in self.cpus.iter().zip(&self.per_cpu) {
-            println!("1 thread on CPU {c}:  {r:>14.0} samples/s");
+            out!("1 thread on CPU {c}:  {r:>14.0} samples/s")?;
         }
-        println!("{t} threads, one per CPU: {:>10.0} samples/s", self.all);
+        out!("{t} threads, one per CPU: {:>10.0} samples/s", self.all)?;
         let [q1, m, q3] = self.ratio_to_mean;
-        println!(
+        out!(
             "{t} threads / the mean 1-thread rate: {m:.2} (quartiles {q1:.2}–{q3:.2}; {t}.00 is perfect scaling)"
-        );
-        println!(
+        )?;
+        out!(
             "{t} threads / the faster 1-thread rate: {:.2}",
             self.ratio_to_fastest
-        );
-        println!(
+        )?;
+        out!(
             "{t} independent 1-thread pools at once: {:.0} samples/s, {:.2} × the mean 1-thread rate (the ceiling); {t} threads get {:.2} of it",
             self.independent, self.ceiling, self.of_ceiling
-        );
-        println!(
+        )?;
+        out!(
             "(medians over {} rounds; a round times each configuration for {} ms, in rotated order)",
             self.rounds,
             SLICE.as_millis()
-        );
+        )?;
+        Ok(())
     }
 }
 

@@ -70,7 +70,7 @@ pub struct GrapeArgs {
     #[arg(long, default_value_t = GrapeOptions::default().restarts)]
     pub restarts: usize,
     /// Seed of the restarts' initial controls.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = super::parse_seed)]
     pub seed: u64,
     /// Initial amplitudes: the drift-cancelling controls (μ3 = −ω0/2 for dephasing) plus
     /// uniform noise in [-init-scale, init-scale].
@@ -145,34 +145,34 @@ fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
             "max_abs_control": max_abs, "restart_qfi": restarts, "best_restart": result.best_restart,
             "iterations": iterations, "seconds": seconds, "out": args.out.display().to_string(),
         });
-        println!("{out}");
+        out!("{out}")?;
     } else {
-        println!(
+        out!(
             "GRAPE, {} noise, T = {}, dt = {}, bound = {}",
             cfg.noise.name(),
             cfg.time,
             cfg.dt,
             bound_str(cfg.bound)
-        );
-        println!("QFI reached         {:.6}", result.qfi);
-        println!("no-control QFI      {:.6}", result.no_control_qfi);
-        println!("noiseless limit T²  {:.6}", result.noiseless_limit);
-        println!("QCRB (M = 1)        {:.6}", qcrb(result.qfi, 1));
-        println!("max |mu|            {max_abs:.4}");
+        )?;
+        out!("QFI reached         {:.6}", result.qfi)?;
+        out!("no-control QFI      {:.6}", result.no_control_qfi)?;
+        out!("noiseless limit T²  {:.6}", result.noiseless_limit)?;
+        out!("QCRB (M = 1)        {:.6}", qcrb(result.qfi, 1))?;
+        out!("max |mu|            {max_abs:.4}")?;
         let per: Vec<String> = result
             .restarts
             .iter()
             .map(|r| format!("{:.4}", r.qfi))
             .collect();
-        println!(
+        out!(
             "restarts            {} (best #{}): {}",
             result.restarts.len(),
             result.best_restart,
             per.join(" ")
-        );
-        println!("L-BFGS iterations   {iterations}");
-        println!("seconds             {seconds:.3}");
-        println!("controls written to {}", args.out.display());
+        )?;
+        out!("L-BFGS iterations   {iterations}")?;
+        out!("seconds             {seconds:.3}")?;
+        out!("controls written to {}", args.out.display())?;
     }
     Ok(())
 }
@@ -206,20 +206,20 @@ fn qfi_cmd(args: QfiArgs) -> anyhow::Result<()> {
             "qfi": f, "no_control_qfi": f_nc, "noiseless_limit": cfg.noiseless_limit(),
             "qcrb": qcrb(f, 1), "clipped": clipped, "controls": args.controls.display().to_string(),
         });
-        println!("{out}");
+        out!("{out}")?;
     } else {
-        println!(
+        out!(
             "{} noise, T = {}, dt = {}, bound = {}",
             cfg.noise.name(),
             cfg.time,
             cfg.dt,
             bound_str(cfg.bound)
-        );
-        println!("QFI                 {f:.6}");
-        println!("no-control QFI      {f_nc:.6}");
-        println!("noiseless limit T²  {:.6}", cfg.noiseless_limit());
-        println!("QCRB (M = 1)        {:.6}", qcrb(f, 1));
-        println!("clipped amplitudes  {clipped}");
+        )?;
+        out!("QFI                 {f:.6}")?;
+        out!("no-control QFI      {f_nc:.6}")?;
+        out!("noiseless limit T²  {:.6}", cfg.noiseless_limit())?;
+        out!("QCRB (M = 1)        {:.6}", qcrb(f, 1))?;
+        out!("clipped amplitudes  {clipped}")?;
     }
     Ok(())
 }

@@ -16,7 +16,7 @@ pub struct TrainArgs {
     #[arg(long, value_name = "NAME|FILE", default_value = qgail_core::presets::DEFAULT)]
     pub config: String,
     /// Seed (overrides the preset's `seed`).
-    #[arg(long)]
+    #[arg(long, value_parser = super::parse_seed)]
     pub seed: Option<u64>,
     /// Override a preset key, e.g. `--set ppo.epochs=10 --set policy.layers=3`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -88,11 +88,11 @@ pub fn run(args: TrainArgs) -> Result<()> {
         _ => {}
     })? {
         Prepared::Finished { run, summary } => {
-            println!(
+            out!(
                 "{}: finished before (mean return {:.2})",
                 run.path.display(),
                 summary.mean_return
-            );
+            )?;
             return Ok(());
         }
         Prepared::Ready(launch) => *launch,
@@ -137,7 +137,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         .final_qfi
         .map(|q| format!(", final QFI {q:.4}"))
         .unwrap_or_default();
-    println!(
+    out!(
         "{} {} seed {}: mean return {:.2} ± {:.2} over {} episodes{qfi}; {to_target}; {} iterations, {} steps, {:.1} s; {}",
         s.env,
         s.algo,
@@ -149,6 +149,6 @@ pub fn run(args: TrainArgs) -> Result<()> {
         s.env_steps,
         s.wall_seconds,
         run.path.display()
-    );
+    )?;
     Ok(())
 }

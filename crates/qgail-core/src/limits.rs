@@ -6,7 +6,8 @@
 //!   (an `.npz` array, the steps T/Δt of the sensor, a circuit's parameter vector or state
 //!   batch, episodes, batches) is checked with [`check_alloc`] against it; where a caller
 //!   checks a working set (several buffers of the same length at once) its doc says so.
-//! - Threads: at most `QGAIL_MAX_THREADS` (default [`DEFAULT_MAX_THREADS`]), [`check_threads`].
+//! - Threads: at most `QGAIL_MAX_THREADS` (default [`DEFAULT_MAX_THREADS`]), [`check_threads`]
+//!   (a config's `threads`) and [`check_rayon_env`] (`RAYON_NUM_THREADS`).
 //!
 //! A failed check is one line naming the field, what it asks for, the limit and the variable
 //! that raises it. The budget is read from the environment once per process;
@@ -157,6 +158,19 @@ pub fn check_threads(field: &str, count: usize) -> Result<usize, LimitError> {
         });
     }
     Ok(count)
+}
+
+/// `RAYON_NUM_THREADS`, the size of rayon's global pool, checked against the thread limit
+/// like a config's `threads` (an unparsable value is left to rayon, which ignores it).
+/// Call it before the global pool is first used.
+pub fn check_rayon_env() -> Result<(), LimitError> {
+    if let Some(n) = std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.trim().parse::<usize>().ok())
+    {
+        check_threads("RAYON_NUM_THREADS", n)?;
+    }
+    Ok(())
 }
 
 /// Bytes in binary units, three significant figures (`1.50 GiB`).

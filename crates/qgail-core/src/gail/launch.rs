@@ -147,6 +147,7 @@ pub fn named_config(spec: &str, sets: &[String]) -> Result<GailConfig> {
 /// Resolve `req`: the config, then the expert (recorded if missing, `on_event` sees it),
 /// and only then the run directory. See the module docs.
 pub fn prepare(req: &RunRequest, on_event: &mut dyn FnMut(Event)) -> Result<Prepared> {
+    crate::limits::check_rayon_env()?;
     let (mut cfg, mut existing) = match &req.target {
         RunTarget::Resume(dir) => {
             if !req.sets.is_empty() || req.seed.is_some() {
@@ -169,6 +170,12 @@ pub fn prepare(req: &RunRequest, on_event: &mut dyn FnMut(Event)) -> Result<Prep
                 ConfigSource::Defaults => GailConfig::from_toml_str("", "<defaults>", &req.sets)?,
             };
             if let Some(seed) = req.seed {
+                if seed > i64::MAX as u64 {
+                    bail!(
+                        "seed {seed} is above the largest seed {} (a config stores it as a 64-bit signed integer)",
+                        i64::MAX
+                    );
+                }
                 cfg.seed = seed;
             }
             (cfg, None)

@@ -81,9 +81,23 @@ pub struct TrainedRun {
 
 impl TrainedRun {
     /// Open `path` and rebuild the policy the run reports: `selected.safetensors` when the
-    /// run selects one ([`crate::gail::select`]), else the last `checkpoint.safetensors`.
+    /// run selects one ([`crate::gail::select`]), else the last `checkpoint.safetensors`. A
+    /// finished run whose summary reports the selected policy but whose file is gone is an
+    /// error, never silently the last checkpoint (an unfinished run that has selected
+    /// nothing yet reports its last checkpoint).
     pub fn open(path: &Path) -> Result<Self> {
         let mut run = Self::open_last(path)?;
+        let reports_selected = run
+            .dir
+            .read_summary()
+            .is_ok_and(|s| s.checkpoint == "selected");
+        if reports_selected && !run.dir.has_selected() {
+            bail!(
+                "{}: summary.json reports the selected policy, but {} is missing; restore it (the last checkpoint is not the policy this run reports)",
+                path.display(),
+                run.dir.file(super::select::SELECTED).display()
+            );
+        }
         if run.cfg.select.selects() && run.dir.has_selected() {
             let (_, sel) = run.dir.load_selected()?;
             run.policy = selected_policy(&run.cfg, &run.dir)?;

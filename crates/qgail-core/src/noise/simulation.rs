@@ -49,6 +49,11 @@ impl Simulation {
                     "trajectories = {t}: at least 2 are needed (their spread is the error bar)"
                 )));
             }
+            if t > MAX_TRAJECTORIES {
+                return Err(NoiseError::Invalid(format!(
+                    "trajectories = {t}: at most {MAX_TRAJECTORIES} (use the density matrix for the exact value)"
+                )));
+            }
         }
         Ok(Self { method, ..self })
     }
@@ -59,6 +64,12 @@ impl Simulation {
     pub fn with_shots(self, shots: u64) -> Result<Self, NoiseError> {
         if shots == 0 {
             return Err(NoiseError::Invalid("shots must be at least 1".into()));
+        }
+        if shots > crate::quantum::shots::MAX_SHOTS {
+            return Err(NoiseError::Invalid(format!(
+                "shots = {shots} is above the limit of {} shots per expectation (the circuit's own limit); average runs with different seeds for more",
+                crate::quantum::shots::MAX_SHOTS
+            )));
         }
         Ok(Self {
             shots: Some(shots),
@@ -103,9 +114,18 @@ impl Method {
         if count < 2 {
             return Err(bad("the trajectory count T must be at least 2"));
         }
+        if count > MAX_TRAJECTORIES {
+            return Err(bad(&format!(
+                "the trajectory count T must be at most {MAX_TRAJECTORIES} (its standard error is then far below any shot noise); use `density-matrix` for the exact value"
+            )));
+        }
         Ok(Method::Trajectories(count))
     }
 }
+
+/// The largest trajectory count `trajectories:T` accepts: each trajectory keeps its own
+/// state vector and random stream per sample.
+pub const MAX_TRAJECTORIES: u64 = 1_000_000;
 
 impl fmt::Display for Method {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -131,6 +151,17 @@ mod tests {
         }
         assert!(Simulation::trajectories(1).is_err());
         assert!(Simulation::density_matrix().with_shots(0).is_err());
+        // Bounded before any work: far more trajectories or shots than any use needs.
+        let e = Method::parse("trajectories:10000000000")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("at most 1000000"), "{e}");
+        let e = Simulation::density_matrix()
+            .with_shots(1_000_000_000_000)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("above the limit of 100000000"), "{e}");
+        assert!(Simulation::trajectories(MAX_TRAJECTORIES + 1).is_err());
         let s = Simulation::trajectories(8)
             .unwrap()
             .with_shots(100)

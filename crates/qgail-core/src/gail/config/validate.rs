@@ -96,6 +96,45 @@ fn check_hidden(
     check_alloc(key, mlp_params(input, hidden, output), 16)
 }
 
+/// `v` checked to be finite and in `range` (NaN and ±inf refused), for `key`; `what` says
+/// what the key is.
+fn check_range(
+    key: &str,
+    v: f64,
+    range: std::ops::RangeInclusive<f64>,
+    what: &str,
+) -> Result<(), ConfigError> {
+    if !(v.is_finite() && range.contains(&v)) {
+        return bad(
+            key,
+            format!(
+                "{what} must be a finite number in [{}, {}], got {v}",
+                range.start(),
+                range.end()
+            ),
+        );
+    }
+    Ok(())
+}
+
+/// `v` checked to be finite and ≥ 0 (NaN and ±inf refused), for `key`.
+fn check_nonneg(key: &str, v: f64, what: &str) -> Result<(), ConfigError> {
+    if !(v.is_finite() && v >= 0.0) {
+        return bad(key, format!("{what} must be a finite number ≥ 0, got {v}"));
+    }
+    Ok(())
+}
+
+/// The largest softmax β (eq 6) accepted: β·w·⟨O⟩ is a logit, and at β = 100 with w = 1 one
+/// action already has all the probability.
+pub const MAX_BETA: f64 = 100.0;
+/// The largest half-width of the observable weights' initialisation accepted (`out_init`).
+pub const MAX_OUT_INIT: f64 = 100.0;
+/// Bounds of a Gaussian policy's initial log σ: σ from 2e-9 to 2.2e4.
+pub const LOG_STD_INIT_RANGE: std::ops::RangeInclusive<f64> = -20.0..=10.0;
+/// The largest factor of `input_scale` accepted (an angle of 10⁴ rad per unit of input).
+pub const MAX_INPUT_SCALE: f64 = 1e4;
+
 /// What a section's checks need to know of the task.
 #[derive(Clone, Copy, Debug)]
 pub struct TaskDims {
@@ -112,6 +151,44 @@ impl super::PolicyConfig {
         let TaskDims {
             obs_dim, act_dim, ..
         } = dims;
+        check_range(
+            &key("beta"),
+            self.beta,
+            1e-6..=MAX_BETA,
+            "the softmax β (eq 6)",
+        )?;
+        check_range(
+            &key("out_init"),
+            self.out_init,
+            0.0..=MAX_OUT_INIT,
+            "the half-width of the weights' initialisation",
+        )?;
+        check_range(
+            &key("log_std_init"),
+            self.log_std_init,
+            LOG_STD_INIT_RANGE,
+            "the initial log σ",
+        )?;
+        if let Some(x) = self
+            .input_scale
+            .iter()
+            .find(|x| !(x.is_finite() && x.abs() <= MAX_INPUT_SCALE))
+        {
+            return bad(
+                &key("input_scale"),
+                format!("every factor must be a finite number in [-{MAX_INPUT_SCALE}, {MAX_INPUT_SCALE}], got {x}"),
+            );
+        }
+        check_nonneg(
+            &key("clip_value"),
+            self.clip_value,
+            "the gradient clip (0 = off)",
+        )?;
+        check_nonneg(
+            &key("max_grad_norm"),
+            self.max_grad_norm,
+            "the gradient norm bound (0 = off)",
+        )?;
         if self.kind == PolicyKind::Mlp && !self.input_scale.is_empty() {
             return bad(
                 &key("input_scale"),
@@ -242,7 +319,12 @@ impl super::ValueConfig {
     /// Check this `[value]` section for observations of `obs_dim`.
     pub fn validate(&self, prefix: &str, obs_dim: usize) -> Result<(), ConfigError> {
         check_hidden(&format!("{prefix}hidden"), obs_dim, &self.hidden, 1)?;
-        check_lr(&format!("{prefix}lr"), self.lr)
+        check_lr(&format!("{prefix}lr"), self.lr)?;
+        check_nonneg(
+            &format!("{prefix}max_grad_norm"),
+            self.max_grad_norm,
+            "the gradient norm bound (0 = off)",
+        )
     }
 }
 
@@ -254,6 +336,12 @@ impl super::DiscConfig {
         let input = dims.obs_dim + dims.act_dim + 1;
         check_hidden(&key("hidden"), input, &self.hidden, 1)?;
         check_lr(&key("lr"), self.lr)?;
+        check_nonneg(&key("weight_decay"), self.weight_decay, "the weight decay")?;
+        check_nonneg(
+            &key("logit_clip"),
+            self.logit_clip,
+            "the logit clip (0 = off)",
+        )?;
         let noise = self.input_noise;
         if !(noise.is_finite() && (0.0..=MAX_INPUT_NOISE).contains(&noise)) {
             return bad(
@@ -310,6 +398,15 @@ impl GailConfig {
                 "`expert-nll`, `expert-action` and `expert-states` choose among the periodic \
                  evaluations' policies; set eval_every > 0"
                     .into(),
+            );
+        }
+        if !self.target.is_finite() {
+            return bad(
+                "target",
+                format!(
+                    "must be a finite return (or QFI) that counts as solved, got {}",
+                    self.target
+                ),
             );
         }
         if !(self.select_from.is_finite() && (0.0..1.0).contains(&self.select_from)) {
@@ -464,5 +561,53 @@ mod tests {
             .starts_with("config key `steps_per_iter`"));
         assert!(err("", &["policy.layers=4000000000"]).starts_with("config key `policy.layers`"));
         assert!(err("", &["eval_episodes=100000000000"]).starts_with("config key `eval_episodes`"));
+    }
+
+    #[test]
+    fn every_float_key_refuses_nan_and_infinities_naming_the_key() {
+        let keys = [
+            "target",
+            "select_from",
+            "policy.beta",
+            "policy.out_init",
+            "policy.log_std_init",
+            "policy.clip_value",
+            "policy.max_grad_norm",
+            "policy.lr_var",
+            "policy.lr_decay_var",
+            "value.lr",
+            "value.max_grad_norm",
+            "disc.lr",
+            "disc.weight_decay",
+            "disc.logit_clip",
+            "disc.input_noise",
+            "bc.lr_scale",
+            "bc.gail_lr_scale",
+        ];
+        for key in keys {
+            for v in ["nan", "inf", "-inf"] {
+                let e = err("", &[&format!("{key}={v}")]);
+                assert!(
+                    e.starts_with(&format!("config key `{key}`")),
+                    "{key}={v}: {e}"
+                );
+            }
+        }
+        let e = err("", &["policy.input_scale=[1.0, nan, 1.0, 1.0]"]);
+        assert!(e.starts_with("config key `policy.input_scale`"), "{e}");
+        for (set, key) in [
+            ("policy.clip_value=-1", "policy.clip_value"),
+            ("policy.beta=1e300", "policy.beta"),
+            ("policy.out_init=1e30", "policy.out_init"),
+            ("policy.log_std_init=1000", "policy.log_std_init"),
+            ("policy.log_std_init=-1000", "policy.log_std_init"),
+            (
+                "policy.input_scale=[1e300, 1.0, 1.0, 1.0]",
+                "policy.input_scale",
+            ),
+        ] {
+            let e = err("", &[set]);
+            assert!(e.starts_with(&format!("config key `{key}`")), "{set}: {e}");
+        }
     }
 }

@@ -29,11 +29,17 @@ impl RunLock {
         let path = dir.join(LOCK);
         // A holder that is just finishing removes the file after we opened it: retry then.
         for _ in 0..16 {
-            let mut file = OpenOptions::new()
-                .read(true)
-                .write(true)
-                .create(true)
-                .truncate(false)
+            if std::fs::symlink_metadata(&path).is_ok_and(|m| !m.file_type().is_file()) {
+                bail!(
+                    "the lock file {} is not a regular file (a symbolic link?); qgail never \
+                     writes through it: remove it and run again",
+                    path.display()
+                );
+            }
+            let mut opts = OpenOptions::new();
+            opts.read(true).write(true).create(true).truncate(false);
+            no_follow(&mut opts);
+            let mut file = opts
                 .open(&path)
                 .with_context(|| format!("cannot open the lock file {}", path.display()))?;
             match file.try_lock() {
@@ -74,11 +80,23 @@ impl RunLock {
     }
 }
 
-/// Whether `path` still names the open `file` (not a file removed or replaced meanwhile).
+/// Open without following a symbolic link at the last component (`O_NOFOLLOW`): a link
+/// planted as `run.lock` makes the open fail instead of writing the pid into its target.
+#[cfg(unix)]
+fn no_follow(opts: &mut OpenOptions) {
+    use std::os::unix::fs::OpenOptionsExt;
+    opts.custom_flags(libc::O_NOFOLLOW);
+}
+
+#[cfg(not(unix))]
+fn no_follow(_opts: &mut OpenOptions) {}
+
+/// Whether `path` still names the open `file` (not a file removed or replaced meanwhile,
+/// nor a link to it).
 #[cfg(unix)]
 fn names_this_file(path: &Path, file: &File) -> bool {
     use std::os::unix::fs::MetadataExt;
-    match (std::fs::metadata(path), file.metadata()) {
+    match (std::fs::symlink_metadata(path), file.metadata()) {
         (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
         _ => false,
     }
@@ -124,6 +142,31 @@ mod tests {
             std::fs::read_to_string(b.path())?.trim(),
             std::process::id().to_string()
         );
+        Ok(())
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_symlink_as_the_lock_is_refused_and_its_target_left_alone() -> Result<()> {
+        let dir = tempfile::tempdir()?;
+        let victim = dir.path().join("victim.txt");
+        std::fs::write(&victim, "precious\n")?;
+        let run = dir.path().join("run");
+        std::fs::create_dir(&run)?;
+        std::os::unix::fs::symlink(&victim, run.join(LOCK))?;
+        let e = RunLock::acquire(&run).unwrap_err().to_string();
+        assert!(e.contains("not a regular file"), "{e}");
+        assert_eq!(std::fs::read_to_string(&victim)?, "precious\n");
+        assert!(std::fs::symlink_metadata(run.join(LOCK))?
+            .file_type()
+            .is_symlink());
+        // A dangling link is refused too, and creates nothing.
+        let gone = dir.path().join("gone.txt");
+        let run2 = dir.path().join("run2");
+        std::fs::create_dir(&run2)?;
+        std::os::unix::fs::symlink(&gone, run2.join(LOCK))?;
+        assert!(RunLock::acquire(&run2).is_err());
+        assert!(!gone.exists());
         Ok(())
     }
 }
