@@ -79,6 +79,100 @@ fn figure_4_trains_reuses_collects_and_the_claims_table_never_invents_numbers() 
         fig
     );
 
+    // A changed preset's runs are never reused: its jobs run again, and `train --run-dir`
+    // refuses the directories that hold the old config, naming them.
+    let configs = cwd.join("configs");
+    std::fs::create_dir(&configs).unwrap();
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+    for e in std::fs::read_dir(&repo).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, configs.join(p.file_name().unwrap())).unwrap();
+    }
+    let changed = configs.join("sensor_emission_gail.toml");
+    let text = std::fs::read_to_string(&changed).unwrap();
+    assert!(!text.contains("max_grad_norm = 0.25"));
+    let text = text.replacen("[value]\n", "[value]\nmax_grad_norm = 0.25\n", 1);
+    std::fs::write(&changed, text).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_qgail"))
+        .current_dir(cwd)
+        .args([
+            "reproduce",
+            "fig4",
+            "--out",
+            "st",
+            "--quick",
+            "--iterations",
+            "2",
+        ])
+        .args(["--seeds", "100", "--jobs", "2", "--configs"])
+        .arg(&configs)
+        .env("RAYON_NUM_THREADS", "1")
+        .env("QGAIL_EXPERTS", cwd.join("experts"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(!o.status.success(), "{err}");
+    assert!(
+        err.contains("sensor_emission_gail__preset__s100") && err.contains("another config"),
+        "{err}"
+    );
+
+    // A run whose metrics.csv lost rows is not finished: its job names the damage.
+    let m = cwd.join("st/runs/sensor_dephasing_qgail__preset__s100/metrics.csv");
+    let text = std::fs::read_to_string(&m).unwrap();
+    let kept: Vec<&str> = text.lines().take(2).collect();
+    std::fs::write(&m, kept.join("\n") + "\n").unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_qgail"))
+        .current_dir(cwd)
+        .args([
+            "reproduce",
+            "fig4",
+            "--out",
+            "st",
+            "--quick",
+            "--iterations",
+            "2",
+        ])
+        .args(["--seeds", "100", "--jobs", "2", "--configs"])
+        .arg(&repo)
+        .env("RAYON_NUM_THREADS", "1")
+        .env("QGAIL_EXPERTS", cwd.join("experts"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(!o.status.success(), "{err}");
+    assert!(
+        err.contains("sensor_dephasing_qgail__preset__s100") && err.contains("damaged"),
+        "{err}"
+    );
+
+    // Collecting from nothing, or from a file, is an error, not an empty figure.
+    for bad in [
+        "nowhere",
+        "st/runs/sensor_dephasing_qgail__preset__s100/config.toml",
+    ] {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_qgail"))
+            .current_dir(cwd)
+            .args([
+                "reproduce",
+                "fig4",
+                "--out",
+                "x",
+                "--quick",
+                "--seeds",
+                "100",
+            ])
+            .args(["--collect", bad, "--configs"])
+            .arg(&repo)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(
+            !o.status.success() && err.contains("--collect"),
+            "{bad}: {err}"
+        );
+    }
+
     reproduce(cwd, &["claims", "--out", "table", "--collect", "st"]);
     let md = std::fs::read_to_string(cwd.join("table/results.md")).unwrap();
     assert!(md.contains("QUICK RUN"), "{md}");
@@ -141,4 +235,73 @@ fn figure_d4_trains_the_cqc_runs_and_results_md_gains_the_appendix_rows() {
     }
     assert!(!appendix.contains("NaN"), "{appendix}");
     assert!(appendix.contains("Missing appendix runs"), "{appendix}");
+}
+
+/// The pids of live `qgail` processes whose command line mentions `needle`.
+#[cfg(target_os = "linux")]
+fn processes_with(needle: &str) -> Vec<u32> {
+    std::fs::read_dir("/proc")
+        .unwrap()
+        .flatten()
+        .filter_map(|e| e.file_name().to_str()?.parse::<u32>().ok())
+        .filter(|pid| {
+            let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+            let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+            // A zombie (state Z) has ended; only live processes count.
+            let zombie = stat
+                .rsplit(')')
+                .next()
+                .is_some_and(|r| r.trim_start().starts_with('Z'));
+            !zombie && String::from_utf8_lossy(&cmd).contains(needle)
+        })
+        .collect()
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn sigterm_to_reproduce_stops_its_children_and_the_study_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let cwd = dir.path();
+    let out = cwd.join("sigstudy");
+    let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+    let start = || {
+        std::process::Command::new(env!("CARGO_BIN_EXE_qgail"))
+            .current_dir(cwd)
+            .args(["reproduce", "fig4", "--quick", "--iterations", "40"])
+            .args(["--seeds", "100", "--jobs", "2", "--out"])
+            .arg(&out)
+            .arg("--configs")
+            .arg(&configs)
+            .env("RAYON_NUM_THREADS", "1")
+            .env("QGAIL_EXPERTS", cwd.join("experts"))
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let parent = start();
+    let needle = out.to_string_lossy().to_string();
+    // Wait until two children train.
+    let t0 = std::time::Instant::now();
+    while processes_with(&needle).len() < 3 {
+        assert!(t0.elapsed().as_secs() < 60, "no children started");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    std::process::Command::new("kill")
+        .args(["-TERM", &parent.id().to_string()])
+        .status()
+        .unwrap();
+    let o = parent.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(!o.status.success(), "{err}");
+    assert!(err.contains("stopped by signal 15"), "{err}");
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    assert_eq!(
+        processes_with(&needle),
+        Vec::<u32>::new(),
+        "orphaned children"
+    );
+    // The same command finishes the study.
+    let o = start().wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }

@@ -185,12 +185,20 @@ pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
     let bar = bar(false, 0, "jobs", "reproduce");
     let r = run_study(&opts, &mut reporter(&bar))?;
     bar.finish_and_clear();
+    // Every run the figures lack, by name.
+    for id in &r.missing {
+        eprintln!("missing: {id}");
+    }
+    for (id, why) in &r.corrupt {
+        eprintln!("corrupt: {id}: {why}");
+    }
     out!(
-        "{} jobs trained ({:.0} s of job time), {} reused, {} missing; {:.0} s wall",
+        "{} jobs trained ({:.0} s of job time), {} reused, {} missing, {} corrupt; {:.0} s wall",
         r.trained,
         r.job_seconds,
         r.reused,
         r.missing.len(),
+        r.corrupt.len(),
         r.wall_seconds
     )?;
     for p in &r.written {

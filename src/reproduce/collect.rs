@@ -24,19 +24,23 @@ pub struct RunResult {
 impl RunResult {
     /// The figure of merit of the final evaluation: the final QFI on the sensor, else the
     /// mean return (100 episodes).
+    /// A sensor run whose summary has no final QFI scores NaN, never its return.
     pub fn score(&self) -> f64 {
-        match self.summary.final_qfi {
-            Some(q) if self.config.is_sensor() => q,
-            _ => self.summary.mean_return,
+        if self.config.is_sensor() {
+            self.summary.final_qfi.unwrap_or(f64::NAN)
+        } else {
+            self.summary.mean_return
         }
     }
 }
 
-/// The finished runs of a plan, and the ids of the jobs that have none.
+/// The finished runs of a plan, the ids of the jobs that have none, and the runs that could
+/// not be read (id, why).
 #[derive(Clone, Debug, Default)]
 pub struct Results {
     pub runs: BTreeMap<String, RunResult>,
     pub missing: Vec<String>,
+    pub corrupt: Vec<(String, String)>,
 }
 
 impl Results {
@@ -56,6 +60,12 @@ fn load(dir: &Path) -> Result<RunResult> {
     let run = RunDir::open(dir)?;
     let config = run.read_config()?;
     let summary = run.read_summary()?;
+    if config.is_sensor() && summary.final_qfi.is_none() {
+        bail!(
+            "{}: summary.json of a sensor run has no final_qfi",
+            dir.display()
+        );
+    }
     let (names, rows) = read_metrics(&run)?;
     let col = |n: &str| names.iter().position(|x| x == n);
     let (Some(it), Some(steps), Some(ev), Some(q)) = (
@@ -91,7 +101,8 @@ pub fn collect(jobs: &[Job], roots: &[PathBuf]) -> Results {
             Some(Ok(r)) => {
                 out.runs.insert(job.id.clone(), r);
             }
-            _ => out.missing.push(job.id.clone()),
+            Some(Err(e)) => out.corrupt.push((job.id.clone(), format!("{e:#}"))),
+            None => out.missing.push(job.id.clone()),
         }
     }
     out
@@ -118,4 +129,29 @@ pub fn band(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sensor_run_without_a_final_qfi_scores_nan_never_its_return() {
+        let sensor = GailConfig::from_toml_str("env = \"sensor-dephasing\"", "t", &[]).unwrap();
+        let mut r = RunResult {
+            dir: PathBuf::new(),
+            config: sensor,
+            summary: Summary {
+                mean_return: -4.8178,
+                final_qfi: None,
+                ..Default::default()
+            },
+            evals: Vec::new(),
+        };
+        assert!(r.score().is_nan());
+        r.summary.final_qfi = Some(15.1);
+        assert_eq!(r.score(), 15.1);
+        r.config = GailConfig::default();
+        assert_eq!(r.score(), -4.8178);
+    }
 }

@@ -16,7 +16,7 @@ use anyhow::{Context, Result};
 use super::plan::Job;
 use qgail_core::gail::config::GailConfig;
 use qgail_core::gail::expert::expert_path;
-use qgail_core::gail::run_dir::{RunDir, SUMMARY};
+use qgail_core::gail::run_dir::{config_hash, read_metrics, RunDir, SUMMARY};
 
 /// How the local pool runs.
 #[derive(Clone, Debug)]
@@ -40,10 +40,36 @@ pub enum Outcome {
     Failed(String),
 }
 
-/// Whether `job`'s run directory holds a finished run.
-pub fn finished(out: &Path, job: &Job) -> bool {
+/// The config `job`'s training resolves to (its preset file, the variant's overrides, its
+/// seed), or `None` where it does not resolve (the child then reports why).
+pub fn job_config(configs: &Path, job: &Job) -> Option<GailConfig> {
+    let path = configs.join(format!("{}.toml", job.variant.preset));
+    let mut cfg = GailConfig::load(&path.to_string_lossy(), &job.variant.sets).ok()?;
+    cfg.seed = job.seed;
+    Some(cfg)
+}
+
+/// Whether `job`'s run directory holds a finished run of the job's config: a summary of all
+/// its iterations, a `metrics.csv` row for each, and a config with the plan's hash (which
+/// leaves out the expert's pinned path and the run length). A run of a changed preset, or a
+/// truncated one, is not finished: its job runs again, and `train --run-dir` then refuses a
+/// directory that holds another config, naming it.
+pub fn finished(configs: &Path, out: &Path, job: &Job) -> bool {
     let run = RunDir::at(out.join("runs").join(&job.id));
-    run.file(SUMMARY).is_file() && run.read_summary().is_ok()
+    if !run.file(SUMMARY).is_file() {
+        return false;
+    }
+    let (Ok(summary), Ok(old), Some(want)) = (
+        run.read_summary(),
+        run.read_config(),
+        job_config(configs, job),
+    ) else {
+        return false;
+    };
+    let same = matches!((config_hash(&old), config_hash(&want)), (Ok(a), Ok(b)) if a == b);
+    let complete = summary.iterations == want.iterations || want.stop_at_target;
+    let rows = read_metrics(&run).map_or(0, |(_, rows)| rows.len());
+    same && complete && rows == summary.iterations
 }
 
 /// The last non-empty line of a job's log (why it failed).
@@ -60,9 +86,7 @@ pub fn last_line(log: &Path) -> String {
 /// The expert file `job`'s training reads (and records first when it is missing), or `None`
 /// where its config does not resolve (the child then reports why).
 pub fn job_expert(configs: &Path, job: &Job) -> Option<PathBuf> {
-    let path = configs.join(format!("{}.toml", job.variant.preset));
-    let cfg = GailConfig::load(&path.to_string_lossy(), &job.variant.sets).ok()?;
-    expert_path(&cfg, None).ok()
+    expert_path(&job_config(configs, job)?, None).ok()
 }
 
 /// The position in `queue` (taken from the end) of the next job that may start: its expert
@@ -102,7 +126,7 @@ impl LocalExecutor {
         let mut results: Vec<(Job, Outcome)> = Vec::with_capacity(plan.len());
         let mut queue: Vec<(Job, Option<PathBuf>)> = Vec::new();
         for job in plan {
-            if finished(&self.out, job) {
+            if finished(&self.configs, &self.out, job) {
                 results.push((job.clone(), Outcome::Reused));
             } else {
                 queue.push((job.clone(), job_expert(&self.configs, job)));
@@ -113,7 +137,23 @@ impl LocalExecutor {
         // Running children, with the expert each one is recording (missing when it started).
         let mut running: Vec<(Job, Child, Instant, Option<PathBuf>)> = Vec::new();
         progress(results.len() as u64, total, "starting");
+        super::signals::install();
         while !queue.is_empty() || !running.is_empty() {
+            if let Some(sig) = super::signals::received() {
+                // Stop the children with the same signal and wait for them: their runs keep
+                // their last checkpoints, and the same command resumes them.
+                for (_, child, _, _) in &running {
+                    super::signals::forward(child.id(), sig);
+                }
+                let n = running.len();
+                for (_, mut child, _, _) in running {
+                    let _ = child.wait();
+                }
+                anyhow::bail!(
+                    "stopped by signal {sig}: {n} running jobs stopped, {} finished; the same command resumes the study",
+                    results.len()
+                );
+            }
             while running.len() < self.jobs.max(1) {
                 let recording: Vec<PathBuf> = running.iter().filter_map(|r| r.3.clone()).collect();
                 let Some(k) = next_ready(&queue, &recording) else {
@@ -131,11 +171,12 @@ impl LocalExecutor {
                     Some(status) => {
                         let (job, _, t0, _) = running.swap_remove(i);
                         let log = self.out.join("logs").join(format!("{}.log", job.id));
-                        let outcome = if status.success() && finished(&self.out, &job) {
-                            Outcome::Trained(t0.elapsed().as_secs_f64())
-                        } else {
-                            Outcome::Failed(last_line(&log))
-                        };
+                        let outcome =
+                            if status.success() && finished(&self.configs, &self.out, &job) {
+                                Outcome::Trained(t0.elapsed().as_secs_f64())
+                            } else {
+                                Outcome::Failed(last_line(&log))
+                            };
                         let msg = format!(
                             "{} {}",
                             job.id,

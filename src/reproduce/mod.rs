@@ -17,12 +17,13 @@ pub mod figures;
 pub mod figures_d;
 pub mod plan;
 pub mod references;
+mod signals;
 pub mod slurm;
 pub mod spikes;
 pub mod stats;
 pub mod variant;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
@@ -57,6 +58,8 @@ pub struct Report {
     pub reused: usize,
     pub failed: Vec<(String, String)>,
     pub missing: Vec<String>,
+    /// Runs found but not readable: (job id, why).
+    pub corrupt: Vec<(String, String)>,
     pub wall_seconds: f64,
     /// CPU seconds of the jobs trained now (sum of their wall times at one thread each).
     pub job_seconds: f64,
@@ -104,6 +107,18 @@ fn write_results(opts: &Options, roots: &[PathBuf]) -> Result<PathBuf> {
     Ok(p)
 }
 
+/// Whether `root` holds a finished run where `collect` looks: `root/runs/<id>/` or
+/// `root/<id>/` with a `summary.json`.
+fn holds_runs(root: &Path) -> bool {
+    [root.join("runs"), root.to_path_buf()].iter().any(|d| {
+        std::fs::read_dir(d).is_ok_and(|entries| {
+            entries
+                .flatten()
+                .any(|e| e.path().join(qgail_core::gail::run_dir::SUMMARY).is_file())
+        })
+    })
+}
+
 /// Run (or collect) the study and write its figures and `results.md`.
 pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<Report> {
     let t0 = Instant::now();
@@ -140,10 +155,29 @@ pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<R
         }
         vec![opts.out.clone()]
     } else {
+        for root in &opts.collect {
+            if !root.is_dir() {
+                bail!(
+                    "--collect {}: not a directory of runs (a study's --out, or a folder of run directories)",
+                    root.display()
+                );
+            }
+        }
         opts.collect.clone()
     };
+    if !opts.collect.is_empty() && !roots.iter().any(|r| holds_runs(r)) {
+        bail!(
+            "--collect: no finished run (a directory with summary.json) under {}; nothing to draw",
+            roots
+                .iter()
+                .map(|r| r.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
     let res = collect(&jobs, &roots);
     report.missing = res.missing.clone();
+    report.corrupt = res.corrupt.clone();
     let dir = opts.out.join("figures");
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let (cfgs, seeds, quick) = (&opts.plan.configs, &opts.plan.seeds, opts.plan.quick);

@@ -49,8 +49,10 @@ fn absolute(p: &Path) -> Result<PathBuf> {
 impl SlurmExecutor {
     /// Write the array script and task table of the jobs of `plan` not finished yet.
     pub fn prepare(&self, plan: &[Job]) -> Result<Prepared> {
-        let (reused, tasks): (Vec<Job>, Vec<Job>) =
-            plan.iter().cloned().partition(|j| finished(&self.out, j));
+        let (reused, tasks): (Vec<Job>, Vec<Job>) = plan
+            .iter()
+            .cloned()
+            .partition(|j| finished(&self.configs, &self.out, j));
         if tasks.is_empty() {
             return Ok(Prepared {
                 files: None,
@@ -130,7 +132,7 @@ impl SlurmExecutor {
         }
         let logs = self.out.join("logs");
         for (i, j) in prep.tasks.iter().enumerate() {
-            let outcome = if finished(&self.out, j) {
+            let outcome = if finished(&self.configs, &self.out, j) {
                 let run = RunDir::at(self.out.join("runs").join(&j.id));
                 Outcome::Trained(run.read_summary().map_or(0.0, |s| s.wall_seconds))
             } else {

@@ -15,7 +15,7 @@ use anyhow::{bail, Context, Result};
 use super::config::{ConfigError, GailConfig};
 use super::expert::{expert_algo, expert_path, ExpertData};
 use super::run::train;
-use super::run_dir::{MetricsRow, RunDir, Summary, CONFIG};
+use super::run_dir::{read_metrics, MetricsRow, RunDir, Summary, CONFIG};
 use super::trained::pin_expert;
 use crate::presets::{self, find, names};
 use crate::rl::experts::ExpertAlgo;
@@ -291,6 +291,14 @@ fn fixed_run_dir(dir: &Path, cfg: &GailConfig) -> Result<FixedRun> {
         }
         if let Ok(s) = run.read_summary() {
             if s.iterations == cfg.iterations || cfg.stop_at_target {
+                let rows = read_metrics(&run).map_or(0, |(_, rows)| rows.len());
+                if rows != s.iterations {
+                    bail!(
+                        "{}: summary.json reports {} iterations but metrics.csv has {rows} rows; the run is damaged: remove it and train it again",
+                        dir.display(),
+                        s.iterations
+                    );
+                }
                 return Ok(FixedRun::Finished(run, Box::new(s)));
             }
         }
