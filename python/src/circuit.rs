@@ -264,6 +264,9 @@ impl PyCircuit {
         let (x, b) = self.inputs_of(inputs)?;
         let c = &*self.circuit;
         let (k, np, ni) = (c.num_outputs(), c.num_params(), c.num_inputs());
+        // The Jacobians' size is known before any work: refuse what would not fit.
+        qgail_core::limits::check_alloc("jacobian rows", (b * k) as f64, 8 * (1 + np + ni))
+            .map_err(value_error)?;
         let method = &self.method;
         let (h, dp, dx) = py.detach(|| {
             guard(|| {

@@ -135,6 +135,9 @@ impl NativeRun {
             )));
         }
         let (x, b) = (slice(&a)?, a.shape()[0]);
+        if b == 0 {
+            return Err(value_error("obs: expected at least one row, got shape (0, …)"));
+        }
         let actions = py.detach(|| {
             guard(|| {
                 let rows: Vec<f32> = x.iter().map(|&v| v as f32).collect();

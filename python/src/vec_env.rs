@@ -122,6 +122,12 @@ impl NativeVecEnv {
         _kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let opts = env_set.unwrap_or_default();
+        // Bounded like a config's `num_envs` before any copy is made.
+        if num_envs == 0 {
+            return Err(value_error("num_envs: at least one copy"));
+        }
+        qgail_core::limits::check_alloc("num_envs", num_envs as f64, 1 << 16)
+            .map_err(value_error)?;
         let venv = guard(|| {
             let copies = (0..num_envs)
                 .map(|_| {

@@ -118,8 +118,10 @@ def test_bad_input_raises_value_error(tmp_path, trained):
         qgail.train(ROOT / "configs/acrobot_qgail.toml",
                     overrides={"expert": expert}, out_dir=tmp_path)
     assert not any(tmp_path.iterdir()), "a rejected config leaves no run directory"
-    with pytest.raises(ValueError):
+    with pytest.raises(FileNotFoundError, match="not a run directory"):
         qgail.load_run(tmp_path / "missing")
+    with pytest.raises(ValueError, match="obs: expected at least one row"):
+        qgail.load_run(trained[0]["run_dir"]).act(np.zeros((0, 4)))
     run = qgail.load_run(trained[0]["run_dir"])
     with pytest.raises(ValueError, match="obs: expected rows of 4 values"):
         run.act(np.zeros((2, 3)))

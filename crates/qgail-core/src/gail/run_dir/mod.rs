@@ -60,6 +60,14 @@ pub const CURVE: &str = "learning_curve.png";
 const META_KEY: &str = "gail";
 /// Safetensors metadata key of the [`config_hash`] of the run's config.
 pub const CONFIG_HASH_KEY: &str = "qgail.config_hash";
+/// A path that holds no run (no `config.toml`): what a front end reports as "not found"
+/// (Python's `FileNotFoundError`).
+#[derive(Debug, thiserror::Error)]
+#[error("{} is not a run directory (no config.toml)", path.display())]
+pub struct NotARunDir {
+    pub path: PathBuf,
+}
+
 /// What `summary.json` holds.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
@@ -169,10 +177,14 @@ impl RunDir {
         )
     }
 
-    /// Open an existing run directory (for `--resume` and `eval`).
+    /// Open an existing run directory (for `--resume` and `eval`); a path without a
+    /// `config.toml` is a [`NotARunDir`] error.
     pub fn open(path: &Path) -> Result<Self> {
         if !path.join(CONFIG).is_file() {
-            bail!("{} is not a run directory (no {CONFIG})", path.display());
+            return Err(NotARunDir {
+                path: path.to_path_buf(),
+            }
+            .into());
         }
         Ok(Self::at(path.to_path_buf()))
     }
