@@ -7,28 +7,7 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use qgail_core::rl::demos::{DemoActions, Demonstrations};
-use rand::Rng as _;
-
-/// 40 short CartPole "expert" episodes of random actions from near-upright states.
-fn demos(path: &Path) {
-    let mut r = qgail_core::rng::rng(3);
-    let (len, episodes) = (25, 40);
-    let n = len * episodes;
-    let d = Demonstrations {
-        env_id: "CartPole-v1".into(),
-        algo: "test".into(),
-        seed: Some(0),
-        obs_dim: 4,
-        observations: (0..4 * n).map(|_| r.random_range(-0.05..0.05)).collect(),
-        actions: DemoActions::Discrete((0..n).map(|_| r.random_range(0..2)).collect()),
-        rewards: vec![1.0; n],
-        episode_lengths: vec![len; episodes],
-        episode_returns: vec![len as f64; episodes],
-        qfi: None,
-    };
-    d.save(path).unwrap();
-}
+mod guard_common;
 
 fn command(expert: &Path, run: &Path) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_qgail"));
@@ -152,7 +131,7 @@ fn kill_after_rows(mut child: Child, run: &Path, n: usize) -> bool {
 fn killed_runs_resume_to_the_uninterrupted_metrics_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
     let expert = dir.path().join("expert.npz");
-    demos(&expert);
+    guard_common::random_demos(&expert, 25, 40);
     let whole = dir.path().join("whole");
     finish(command(&expert, &whole));
     let (want, want_eval) = (metrics(&whole), final_eval(&whole));

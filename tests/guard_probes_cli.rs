@@ -155,64 +155,53 @@ fn resume_refuses_a_config_seed_or_overrides() {
     }
 }
 
-/// 10 short CartPole "expert" episodes of random actions from near-upright states.
-fn demos(path: &std::path::Path) {
-    use qgail_core::rl::demos::{DemoActions, Demonstrations};
-    use rand::Rng as _;
-    let mut r = qgail_core::rng::rng(3);
-    let (len, episodes) = (20, 10);
-    let n = len * episodes;
-    Demonstrations {
-        env_id: "CartPole-v1".into(),
-        algo: "test".into(),
-        seed: Some(0),
-        obs_dim: 4,
-        observations: (0..4 * n).map(|_| r.random_range(-0.05..0.05)).collect(),
-        actions: DemoActions::Discrete((0..n).map(|_| r.random_range(0..2)).collect()),
-        rewards: vec![1.0; n],
-        episode_lengths: vec![len; episodes],
-        episode_returns: vec![len as f64; episodes],
-        qfi: None,
+/// `qgail train` of a tiny CartPole QGAIL run into `run` against 10 random expert episodes
+/// written into `dir`, with `extra` overrides; `quiet` adds `--quiet`.
+fn tiny_train(
+    dir: &std::path::Path,
+    run: &std::path::Path,
+    quiet: bool,
+    extra: &[&str],
+) -> std::process::Output {
+    let expert = dir.join("expert.npz");
+    guard_common::random_demos(&expert, 20, 10);
+    let mut args: Vec<String> = ["train", "--config", "cartpole_qgail", "--run-dir"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    args.push(run.to_string_lossy().into());
+    if quiet {
+        args.push("--quiet".into());
     }
-    .save(path)
-    .unwrap();
+    let sets = [
+        "expert_episodes=0",
+        "num_envs=2",
+        "steps_per_iter=64",
+        "eval_every=1",
+        "eval_episodes=1",
+        "final_eval_episodes=2",
+        "ppo.epochs=1",
+        "ppo.minibatch_size=32",
+        "disc.batch_size=32",
+    ];
+    args.extend(["--set".into(), format!("expert={}", expert.display())]);
+    for s in sets.iter().chain(extra) {
+        args.extend(["--set".into(), s.to_string()]);
+    }
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    qgail(&refs)
 }
 
 #[test]
 fn a_run_that_reports_its_selected_policy_never_falls_back_to_the_last_one() {
     let dir = tempfile::tempdir().unwrap();
-    let expert = dir.path().join("expert.npz");
-    demos(&expert);
     let run = dir.path().join("run");
-    let mut args: Vec<String> = [
-        "train",
-        "--quiet",
-        "--config",
-        "cartpole_qgail",
-        "--run-dir",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    args.push(run.to_string_lossy().into());
-    for s in [
-        format!("expert={}", expert.display()),
-        "expert_episodes=0".into(),
-        "iterations=2".into(),
-        "num_envs=2".into(),
-        "steps_per_iter=64".into(),
-        "eval_every=1".into(),
-        "eval_episodes=1".into(),
-        "final_eval_episodes=2".into(),
-        "ppo.epochs=1".into(),
-        "ppo.minibatch_size=32".into(),
-        "disc.batch_size=32".into(),
-        "select=expert-states".into(),
-    ] {
-        args.extend(["--set".into(), s]);
-    }
-    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
-    let o = qgail(&refs);
+    let o = tiny_train(
+        dir.path(),
+        &run,
+        true,
+        &["iterations=2", "select=expert-states"],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let run_s = run.to_str().unwrap();
     assert!(qgail(&["eval", "--run", run_s, "--episodes", "1"])
@@ -244,32 +233,13 @@ fn noise_study_checks_its_output_before_the_study() {
 #[test]
 fn without_a_terminal_training_prints_a_line_per_iteration() {
     let dir = tempfile::tempdir().unwrap();
-    let expert = dir.path().join("expert.npz");
-    demos(&expert);
-    let run = dir.path().join("run");
-    let mut args: Vec<String> = ["train", "--config", "cartpole_qgail", "--run-dir"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    args.push(run.to_string_lossy().into());
-    for s in [
-        format!("expert={}", expert.display()),
-        "expert_episodes=0".into(),
-        "iterations=3".into(),
-        "num_envs=2".into(),
-        "steps_per_iter=64".into(),
-        "eval_every=1".into(),
-        "eval_episodes=1".into(),
-        "final_eval_episodes=2".into(),
-        "ppo.epochs=1".into(),
-        "ppo.minibatch_size=32".into(),
-        "disc.batch_size=32".into(),
-    ] {
-        args.extend(["--set".into(), s]);
-    }
-    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
     // The test's stderr is a pipe, not a terminal.
-    let o = qgail(&refs);
+    let o = tiny_train(
+        dir.path(),
+        &dir.path().join("run"),
+        false,
+        &["iterations=3"],
+    );
     let err = stderr(&o);
     assert!(o.status.success(), "{err}");
     let lines: Vec<&str> = err.lines().filter(|l| l.contains("/3 eval ")).collect();

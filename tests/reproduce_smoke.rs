@@ -9,9 +9,10 @@
 use std::path::Path;
 use std::process::Output;
 
-fn reproduce(cwd: &Path, args: &[&str]) -> Output {
-    let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_qgail"))
+/// `qgail reproduce ARGS --quick --iterations 2 --seeds 100 --jobs 2 --configs CONFIGS` in
+/// `cwd`, with its own experts cache, whatever its exit status.
+fn reproduce_with(cwd: &Path, args: &[&str], configs: &Path) -> Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_qgail"))
         .current_dir(cwd)
         .arg("reproduce")
         .args(args)
@@ -24,13 +25,28 @@ fn reproduce(cwd: &Path, args: &[&str]) -> Output {
             "--jobs",
             "2",
         ])
-        .args(["--configs", configs.to_str().unwrap()])
+        .arg("--configs")
+        .arg(configs)
         .env("RAYON_NUM_THREADS", "1")
         .env("QGAIL_EXPERTS", cwd.join("experts"))
         .output()
-        .unwrap();
+        .unwrap()
+}
+
+/// [`reproduce_with`] on the repository's presets; it must succeed.
+fn reproduce(cwd: &Path, args: &[&str]) -> Output {
+    let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+    let o = reproduce_with(cwd, args, &configs);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     o
+}
+
+/// [`reproduce_with`] that must fail; its stderr.
+fn reproduce_fails(cwd: &Path, args: &[&str], configs: &Path) -> String {
+    let o = reproduce_with(cwd, args, configs);
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(!o.status.success(), "{args:?}: {err}");
+    err
 }
 
 fn stdout(o: &Output) -> String {
@@ -93,25 +109,7 @@ fn figure_4_trains_reuses_collects_and_the_claims_table_never_invents_numbers() 
     assert!(!text.contains("max_grad_norm = 0.25"));
     let text = text.replacen("[value]\n", "[value]\nmax_grad_norm = 0.25\n", 1);
     std::fs::write(&changed, text).unwrap();
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_qgail"))
-        .current_dir(cwd)
-        .args([
-            "reproduce",
-            "fig4",
-            "--out",
-            "st",
-            "--quick",
-            "--iterations",
-            "2",
-        ])
-        .args(["--seeds", "100", "--jobs", "2", "--configs"])
-        .arg(&configs)
-        .env("RAYON_NUM_THREADS", "1")
-        .env("QGAIL_EXPERTS", cwd.join("experts"))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr).to_string();
-    assert!(!o.status.success(), "{err}");
+    let err = reproduce_fails(cwd, &["fig4", "--out", "st"], &configs);
     assert!(
         err.contains("sensor_emission_gail__preset__s100") && err.contains("another config"),
         "{err}"
@@ -122,25 +120,7 @@ fn figure_4_trains_reuses_collects_and_the_claims_table_never_invents_numbers() 
     let text = std::fs::read_to_string(&m).unwrap();
     let kept: Vec<&str> = text.lines().take(2).collect();
     std::fs::write(&m, kept.join("\n") + "\n").unwrap();
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_qgail"))
-        .current_dir(cwd)
-        .args([
-            "reproduce",
-            "fig4",
-            "--out",
-            "st",
-            "--quick",
-            "--iterations",
-            "2",
-        ])
-        .args(["--seeds", "100", "--jobs", "2", "--configs"])
-        .arg(&repo)
-        .env("RAYON_NUM_THREADS", "1")
-        .env("QGAIL_EXPERTS", cwd.join("experts"))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr).to_string();
-    assert!(!o.status.success(), "{err}");
+    let err = reproduce_fails(cwd, &["fig4", "--out", "st"], &repo);
     assert!(
         err.contains("sensor_dephasing_qgail__preset__s100") && err.contains("damaged"),
         "{err}"
@@ -151,26 +131,8 @@ fn figure_4_trains_reuses_collects_and_the_claims_table_never_invents_numbers() 
         "nowhere",
         "st/runs/sensor_dephasing_qgail__preset__s100/config.toml",
     ] {
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_qgail"))
-            .current_dir(cwd)
-            .args([
-                "reproduce",
-                "fig4",
-                "--out",
-                "x",
-                "--quick",
-                "--seeds",
-                "100",
-            ])
-            .args(["--collect", bad, "--configs"])
-            .arg(&repo)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr).to_string();
-        assert!(
-            !o.status.success() && err.contains("--collect"),
-            "{bad}: {err}"
-        );
+        let err = reproduce_fails(cwd, &["fig4", "--out", "x", "--collect", bad], &repo);
+        assert!(err.contains("--collect"), "{bad}: {err}");
     }
 
     reproduce(cwd, &["claims", "--out", "table", "--collect", "st"]);

@@ -1,6 +1,7 @@
 //! Helpers shared by the guard tests (a module, not a test binary of its own).
 #![allow(dead_code)] // each test binary uses some of them
 
+use std::path::Path;
 use std::process::{Command, Output};
 
 /// Run the `qgail` binary in the crate root with extra environment variables.
@@ -71,4 +72,26 @@ pub fn tiny_gail_with(kind: &str, seed: u64, extra: &[&str]) -> qgail_core::gail
         expert.push(&obs, &a, &Space::Discrete { n: 2 });
     }
     qgail_core::gail::algorithm::Gail::new(cfg, expert).unwrap()
+}
+
+/// `episodes` CartPole "expert" episodes of `len` random actions from near-upright states.
+pub fn random_demos(path: &Path, len: usize, episodes: usize) {
+    use qgail_core::rl::demos::{DemoActions, Demonstrations};
+    use rand::Rng as _;
+    let mut r = qgail_core::rng::rng(3);
+    let n = len * episodes;
+    Demonstrations {
+        env_id: "CartPole-v1".into(),
+        algo: "test".into(),
+        seed: Some(0),
+        obs_dim: 4,
+        observations: (0..4 * n).map(|_| r.random_range(-0.05..0.05)).collect(),
+        actions: DemoActions::Discrete((0..n).map(|_| r.random_range(0..2)).collect()),
+        rewards: vec![1.0; n],
+        episode_lengths: vec![len; episodes],
+        episode_returns: vec![len as f64; episodes],
+        qfi: None,
+    }
+    .save(path)
+    .unwrap();
 }

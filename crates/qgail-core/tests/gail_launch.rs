@@ -8,21 +8,9 @@ use qgail_core::envs::Action;
 use qgail_core::gail::launch::{self, ConfigSource, Event, Prepared, RunRequest, RunTarget};
 use qgail_core::rl::demos::{DemoActions, Demonstrations};
 
-const TINY: &[&str] = &[
-    "iterations=2",
-    "num_envs=2",
-    "steps_per_iter=64",
-    "eval_every=1",
-    "eval_episodes=1",
-    "final_eval_episodes=2",
-    "checkpoint_every=1",
-    "ppo.epochs=1",
-    "ppo.minibatch_size=32",
-    "disc.batch_size=32",
-    "disc.updates_per_iter=1",
-    "expert_episodes=0",
-    "policy.layers=2",
-];
+// The CLI tests' tiny budget (tests/smoke_common), shared by the two crates' tests.
+#[path = "../../../tests/smoke_common/mod.rs"]
+mod smoke_common;
 
 /// Four episodes of a hand-written CartPole controller, saved as an expert file.
 fn expert(dir: &Path) -> PathBuf {
@@ -65,7 +53,8 @@ fn expert(dir: &Path) -> PathBuf {
 }
 
 fn request(expert: &Path, target: RunTarget, extra: &[&str]) -> RunRequest {
-    let mut sets: Vec<String> = TINY.iter().map(|s| s.to_string()).collect();
+    let mut sets: Vec<String> = smoke_common::TINY.iter().map(|s| s.to_string()).collect();
+    sets.extend(["expert_episodes=0".into(), "policy.layers=2".into()]);
     sets.push(format!("expert={}", expert.display()));
     sets.extend(extra.iter().map(|s| s.to_string()));
     RunRequest {
