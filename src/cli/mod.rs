@@ -121,9 +121,7 @@ fn named<T: Clone + Send + Sync + 'static>(
     })
 }
 
-/// The largest seed: seeds are written into `config.toml` and `.npz` metadata as 64-bit
-/// signed integers (TOML's integers).
-pub const MAX_SEED: u64 = i64::MAX as u64;
+pub use qgail_core::gail::config::MAX_SEED;
 
 /// A `--seed` value: an integer in `0..=MAX_SEED`.
 fn parse_seed(s: &str) -> std::result::Result<u64, String> {

@@ -170,10 +170,10 @@ pub fn prepare(req: &RunRequest, on_event: &mut dyn FnMut(Event)) -> Result<Prep
                 ConfigSource::Defaults => GailConfig::from_toml_str("", "<defaults>", &req.sets)?,
             };
             if let Some(seed) = req.seed {
-                if seed > i64::MAX as u64 {
+                if seed > super::config::MAX_SEED {
                     bail!(
                         "seed {seed} is above the largest seed {} (a config stores it as a 64-bit signed integer)",
-                        i64::MAX
+                        super::config::MAX_SEED
                     );
                 }
                 cfg.seed = seed;

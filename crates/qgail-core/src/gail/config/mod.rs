@@ -9,8 +9,13 @@
 //! - [`sections`]: the policy, value, discriminator and warm-start sections;
 //! - [`validate`]: ranges, cross-field constraints and sizes (checked before any allocation).
 
+mod checks;
 pub mod sections;
 mod validate;
+
+/// The largest seed: a config stores its seeds as TOML integers (64-bit signed), and so do
+/// the `.npz` metadata of experts.
+pub const MAX_SEED: u64 = i64::MAX as u64;
 
 use serde::{Deserialize, Serialize};
 

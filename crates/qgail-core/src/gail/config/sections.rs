@@ -312,3 +312,31 @@ impl Default for DiscConfig {
         }
     }
 }
+
+impl PolicyConfig {
+    /// The names of the parameter groups this policy has, in the policy's order (a Gaussian
+    /// head for continuous actions adds `log_std`): MLP `mlp`; QC `var`, `ent` (trainable ZZ
+    /// entanglers), `enc` (trained λ), `out`; CQC `pre` and then the QC groups.
+    pub fn group_names(&self, continuous: bool) -> Vec<&'static str> {
+        let mut g = Vec::new();
+        if self.kind == PolicyKind::Mlp {
+            g.push("mlp");
+        } else {
+            if self.kind == PolicyKind::Cqc {
+                g.push("pre");
+            }
+            g.push("var");
+            if self.entangler == EntanglerKind::Zz {
+                g.push("ent");
+            }
+            if self.train_scaling {
+                g.push("enc");
+            }
+            g.push("out");
+        }
+        if continuous {
+            g.push("log_std");
+        }
+        g
+    }
+}
