@@ -15,6 +15,7 @@ use candle_nn::VarMap;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use super::dense::{dense, Epilogue};
 use super::init::init_layer;
 pub use super::init::{orthogonal, reinit_varmap, Init};
 use crate::rng::Rng;
@@ -58,7 +59,7 @@ impl Activation {
     pub fn apply(self, x: &Tensor) -> CResult<Tensor> {
         match self {
             Activation::Relu => x.relu(),
-            Activation::Tanh => x.tanh(),
+            Activation::Tanh => super::tanh::tanh(x),
             Activation::Identity => Ok(x.clone()),
         }
     }
@@ -200,11 +201,15 @@ impl Mlp {
         let last = self.layers.len() - 1;
         let mut h = x.clone();
         for (i, (w, b)) in self.layers.iter().enumerate() {
-            h = h
-                .matmul(&w.as_tensor().t()?)?
-                .broadcast_add(b.as_tensor())?;
-            if i < last {
-                h = self.config.activation.apply(&h)?;
+            let hidden = i < last;
+            let epilogue = if hidden && self.config.activation == Activation::Tanh {
+                Epilogue::Tanh
+            } else {
+                Epilogue::Identity
+            };
+            h = dense(&h, w.as_tensor(), b.as_tensor(), epilogue)?;
+            if hidden && self.config.activation == Activation::Relu {
+                h = h.relu()?;
             }
         }
         Ok(h)

@@ -1,0 +1,316 @@
+//! The tanh activation of the hidden layers as one candle op with a vectorised kernel.
+//!
+//! candle evaluates `Tensor::tanh` element by element through the C library's scalar `tanhf`,
+//! which was the largest single cost of a training run (the 64-unit hidden layers of the
+//! value network, the discriminator and the classical policy). [`tanh`] computes the same
+//! function in a loop the compiler turns into SIMD code, and its backward pass in one fused
+//! loop.
+//!
+//! **Kernel.** For `a = |x|` (in f64), with `m = expm1(−2a)`,
+//!
+//! ```text
+//! tanh(a) = (1 − e^{−2a}) / (1 + e^{−2a}) = −m / (2 + m),     tanh(x) = sign(x) · tanh(a),
+//! ```
+//!
+//! which has no cancellation for any `a ≥ 0` (`m ∈ (−1, 0]`). `expm1(y)` for `y ∈ [−40, 0]`
+//! is reduced as `y = k·ln 2 + r` with `k = round(y/ln 2)` (two-part ln 2, so `r` is exact to
+//! f64 rounding, `|r| ≤ ln 2 / 2`) and rebuilt as
+//!
+//! ```text
+//! expm1(y) = 2ᵏ·expm1(r) + (2ᵏ − 1),
+//! ```
+//!
+//! with `expm1(r)` by its Taylor series to `r¹²/12!` (truncation < 0.35¹³/13! < 10⁻¹⁵
+//! relative). For `k = 0` this is `expm1(r)` itself (no cancellation near 0); for `k < 0` the
+//! two terms lose at most a factor 2 to cancellation. `2ᵏ` is built from the exponent bits,
+//! so no float-to-int conversion is needed and the loop has no branch: it vectorises.
+//!
+//! `a` is clamped to 20 (`tanh` rounds to 1 in f32 beyond ≈ 9.01), which keeps `k ≥ −58` and
+//! every intermediate normal. The f64 result has a relative error of a few 10⁻¹⁶, so the f32
+//! result is the correctly rounded `tanh(x)` except where `tanh(x)` lies within ~10⁻¹⁶ of a
+//! rounding boundary; the unit tests check ≤ 1 ulp against the f64 reference
+//! [`tanh_reference`] over a dense grid and random inputs. NaN stays NaN and ±∞ gives ±1.
+//!
+//! The arithmetic is plain IEEE multiply/add/divide in a fixed order (no fused multiply-add:
+//! Rust never contracts), so the AVX2 path and the portable path give the same bits on every
+//! machine.
+//!
+//! **Backward.** `∂tanh(x)/∂x = 1 − tanh²(x)`, evaluated from the op's output `y` as
+//! `g · (1 − y·y)` in f32: the same roundings as candle's own tanh backward
+//! (`g · (y² − 1)` subtracted from zero), so only the forward values differ from candle's.
+
+use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result as CResult, Shape, Tensor};
+
+/// `tanh(x)` element-wise, with a fused backward pass (see the module docs).
+pub fn tanh(x: &Tensor) -> CResult<Tensor> {
+    if x.dtype() != candle_core::DType::F32 || !x.device().is_cpu() {
+        return x.tanh();
+    }
+    // A strided input (a transpose) is copied first; the kernel reads one contiguous slice.
+    x.contiguous()?.apply_op1(TanhOp)
+}
+
+/// tanh of one f32, through f64 (the oracle of the kernel's tests is [`tanh_reference`]).
+#[inline(always)]
+fn tanh_one(x: f32) -> f32 {
+    let x = x as f64;
+    let mut a = x.abs();
+    if a > 20.0 {
+        a = 20.0;
+    }
+    let y = -2.0 * a;
+    // y = k ln 2 + r; the shifter puts round(y/ln 2) into the low mantissa bits of t.
+    const SHIFTER: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
+    const LN2_HI: f64 = 0.693_147_180_369_123_8; // ln 2 to 32 significant bits
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10; // ln 2 − LN2_HI
+    let t = y * std::f64::consts::LOG2_E + SHIFTER;
+    let k = t - SHIFTER;
+    let r = (y - k * LN2_HI) - k * LN2_LO;
+    // expm1(r) by its Taylor series to r¹²/12! (Horner form).
+    let mut p = 1.0 / 479_001_600.0;
+    for c in [
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+    ] {
+        p = p * r + c;
+    }
+    p *= r;
+    // expm1(y) = 2ᵏ·expm1(r) + (2ᵏ − 1); 2ᵏ from the exponent bits.
+    let two_k = f64::from_bits(t.to_bits().wrapping_add(1023) << 52);
+    let m = two_k * p + (two_k - 1.0);
+    let th = -m / (2.0 + m);
+    th.copysign(x) as f32
+}
+
+/// The portable loop; the AVX2 copy below is the same code compiled for wider registers.
+#[inline(always)]
+fn tanh_generic(x: &mut [f32]) {
+    for v in x.iter_mut() {
+        *v = tanh_one(*v);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn tanh_avx2(x: &mut [f32]) {
+    tanh_generic(x)
+}
+
+/// `x[i] ← tanh(x[i])` (the kernel of [`tanh`]).
+pub fn tanh_in_place(x: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        unsafe { tanh_avx2(x) };
+        return;
+    }
+    tanh_generic(x)
+}
+
+/// `out[i] = g[i] · (1 − y[i]²)`.
+fn tanh_grad_slice(y: &[f32], g: &[f32], out: &mut [f32]) {
+    for ((o, &y), &g) in out.iter_mut().zip(y).zip(g) {
+        *o = g * (1.0 - y * y);
+    }
+}
+
+/// The plain reference: tanh in f64 from the standard library, rounded to f32.
+pub fn tanh_reference(x: f32) -> f32 {
+    (x as f64).tanh() as f32
+}
+
+/// A contiguous f32 view of a CPU storage, or `None` when the layout is strided.
+fn contiguous_f32<'a>(storage: &'a CpuStorage, layout: &Layout) -> Option<&'a [f32]> {
+    match (storage, layout.contiguous_offsets()) {
+        (CpuStorage::F32(v), Some((start, end))) => Some(&v[start..end]),
+        _ => None,
+    }
+}
+
+struct TanhOp;
+
+impl CustomOp1 for TanhOp {
+    fn name(&self) -> &'static str {
+        "qgail-tanh"
+    }
+
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> CResult<(CpuStorage, Shape)> {
+        let shape = layout.shape().clone();
+        let Some(x) = contiguous_f32(storage, layout) else {
+            candle_core::bail!("qgail-tanh: contiguous f32 input expected");
+        };
+        let mut out = x.to_vec();
+        tanh_in_place(&mut out);
+        Ok((CpuStorage::F32(out), shape))
+    }
+
+    fn bwd(&self, _arg: &Tensor, res: &Tensor, grad_res: &Tensor) -> CResult<Option<Tensor>> {
+        let res = res.contiguous()?;
+        let grad = grad_res.contiguous()?;
+        Ok(Some(res.apply_op2_no_bwd(&grad, &TanhGradOp)?))
+    }
+}
+
+/// `g · (1 − y²)` of two same-shaped f32 tensors (the backward of [`TanhOp`]).
+struct TanhGradOp;
+
+impl CustomOp2 for TanhGradOp {
+    fn name(&self) -> &'static str {
+        "qgail-tanh-grad"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> CResult<(CpuStorage, Shape)> {
+        if l1.shape() != l2.shape() {
+            candle_core::bail!("qgail-tanh-grad: output and gradient shapes differ");
+        }
+        let (Some(y), Some(g)) = (contiguous_f32(s1, l1), contiguous_f32(s2, l2)) else {
+            candle_core::bail!("qgail-tanh-grad: contiguous f32 tensors expected");
+        };
+        let mut out = vec![0f32; y.len()];
+        tanh_grad_slice(y, g, &mut out);
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::rng;
+    use candle_core::{Device, Var};
+    use rand::Rng as _;
+
+    /// Distance in units in the last place between two finite f32 of the same sign.
+    fn ulps(a: f32, b: f32) -> u32 {
+        if a == b {
+            return 0;
+        }
+        assert_eq!(a.is_sign_negative(), b.is_sign_negative(), "{a} vs {b}");
+        a.to_bits().abs_diff(b.to_bits())
+    }
+
+    #[test]
+    fn within_one_ulp_of_the_reference_on_a_dense_grid_and_random_inputs() {
+        let mut xs: Vec<f32> = (-200_000..=200_000).map(|i| i as f32 * 1e-4).collect();
+        let mut r = rng(7);
+        xs.extend((0..200_000).map(|_| {
+            let e: f32 = r.random_range(-30.0..5.0);
+            let s = if r.random_bool(0.5) { 1.0 } else { -1.0 };
+            s * e.exp2()
+        }));
+        xs.extend([
+            0.0,
+            -0.0,
+            1e-30,
+            -1e-38,
+            9.0,
+            9.1,
+            20.0,
+            21.0,
+            1e30,
+            f32::MAX,
+        ]);
+        let mut out = xs.clone();
+        tanh_in_place(&mut out);
+        let mut worst = 0;
+        for (&x, &y) in xs.iter().zip(&out) {
+            let u = ulps(y, tanh_reference(x));
+            worst = worst.max(u);
+            assert!(
+                u <= 1,
+                "tanh({x:e}) = {y:e}, reference {:e}",
+                tanh_reference(x)
+            );
+            assert_eq!(
+                y,
+                tanh_one(x),
+                "slice kernel and scalar kernel differ at {x:e}"
+            );
+        }
+        // Nearly always the correctly rounded value: count the 1-ulp cases.
+        let off = xs
+            .iter()
+            .zip(&out)
+            .filter(|(&x, &y)| y != tanh_reference(x))
+            .count();
+        assert!(
+            off * 10_000 < xs.len(),
+            "{off} of {} off by one ulp",
+            xs.len()
+        );
+        assert!(worst <= 1);
+    }
+
+    #[test]
+    fn special_values() {
+        let xs = [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 0.0, -0.0];
+        let mut out = xs;
+        tanh_in_place(&mut out);
+        assert!(out[0].is_nan());
+        assert_eq!(out[1], 1.0);
+        assert_eq!(out[2], -1.0);
+        assert_eq!(out[3].to_bits(), 0f32.to_bits());
+        assert_eq!(out[4].to_bits(), (-0f32).to_bits());
+    }
+
+    #[test]
+    fn op_matches_candle_tanh_forward_and_backward() -> anyhow::Result<()> {
+        let dev = Device::Cpu;
+        let mut r = rng(3);
+        let data: Vec<f32> = (0..6 * 70).map(|_| r.random_range(-4.0..4.0)).collect();
+        let x = Var::from_tensor(&Tensor::from_vec(data, (6, 70), &dev)?)?;
+        let w = Tensor::from_vec(
+            (0..6 * 70).map(|i| (i as f32 * 0.37).sin()).collect(),
+            (6, 70),
+            &dev,
+        )?;
+        let ours = tanh(x.as_tensor())?;
+        let theirs = x.as_tensor().tanh()?;
+        let (a, b) = (
+            ours.flatten_all()?.to_vec1::<f32>()?,
+            theirs.flatten_all()?.to_vec1::<f32>()?,
+        );
+        for (p, q) in a.iter().zip(&b) {
+            assert!(ulps(*p, *q) <= 2, "{p} vs {q}");
+        }
+        // Backward: the same formula as candle's, from each op's own forward values.
+        let ga = ours.mul(&w)?.sum_all()?.backward()?;
+        let gb = theirs.mul(&w)?.sum_all()?.backward()?;
+        let ga = ga
+            .get(x.as_tensor())
+            .unwrap()
+            .flatten_all()?
+            .to_vec1::<f32>()?;
+        let gb = gb
+            .get(x.as_tensor())
+            .unwrap()
+            .flatten_all()?
+            .to_vec1::<f32>()?;
+        let wv = w.flatten_all()?.to_vec1::<f32>()?;
+        for i in 0..a.len() {
+            assert_eq!(ga[i], wv[i] * (1.0 - a[i] * a[i]));
+            assert_eq!(gb[i], wv[i] * (1.0 - b[i] * b[i]));
+        }
+        // A strided input (a transpose) gives the same values.
+        let t = tanh(&x.as_tensor().t()?)?
+            .t()?
+            .flatten_all()?
+            .to_vec1::<f32>()?;
+        assert_eq!(t, a);
+        Ok(())
+    }
+}
