@@ -241,15 +241,19 @@ impl Launch {
         } = self;
         let mut on_row = |r: &MetricsRow| on_event(Event::Iteration(r));
         let go = || train(&cfg, expert.pairs, &run, resume, &mut on_row);
-        let summary = if cfg.threads == 0 {
-            go()?
-        } else {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(cfg.threads)
-                .build()
-                .with_context(|| format!("cannot start {} worker threads", cfg.threads))?
-                .install(go)?
+        // The whole run executes on a worker of its own pool (`threads = 0`: as many as
+        // rayon's global pool has). A parallel loop entered from outside a pool hands its
+        // work to a worker and sleeps until it is done, two context switches per loop, which
+        // cost several per cent of a one-thread run.
+        let threads = match cfg.threads {
+            0 => rayon::current_num_threads(),
+            n => n,
         };
+        let summary = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .with_context(|| format!("cannot start {threads} worker threads"))?
+            .install(go)?;
         Ok((run, summary))
     }
 }

@@ -184,6 +184,63 @@ fn normalise(r: &[f64], scale: &[f64]) -> Vec<f64> {
 /// first term grows when the policy goes where the expert never was, the second when it
 /// never goes where the expert went (a MountainCar policy that never leaves the valley).
 pub fn chamfer(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    let one_way = |from: &[Vec<f64>], to: &[Vec<f64>]| {
+        let to = Columns::new(to);
+        let mut buf = Vec::new();
+        from.iter().map(|p| to.nearest(p, &mut buf)).sum::<f64>() / from.len() as f64
+    };
+    one_way(a, b) + one_way(b, a)
+}
+
+/// A point set stored dimension by dimension, so that the distances from one point to a
+/// block of the set are computed in SIMD lanes. Each squared distance is summed over the
+/// dimensions in order, `((x₀ − y₀)² + (x₁ − y₁)²) + …`, exactly as a loop over the point's
+/// coordinates would: the result is that loop's, bit for bit ([`chamfer_reference`]).
+struct Columns {
+    cols: Vec<Vec<f64>>,
+    len: usize,
+}
+
+impl Columns {
+    /// Points per block: the block's partial sums stay in the L1 cache.
+    const BLOCK: usize = 512;
+
+    fn new(points: &[Vec<f64>]) -> Self {
+        let d = points.first().map_or(0, Vec::len);
+        let cols = (0..d)
+            .map(|j| points.iter().map(|q| q[j]).collect())
+            .collect();
+        Self {
+            cols,
+            len: points.len(),
+        }
+    }
+
+    /// The Euclidean distance from `p` to its nearest point of the set (`inf` when empty).
+    fn nearest(&self, p: &[f64], buf: &mut Vec<f64>) -> f64 {
+        let mut best = f64::INFINITY;
+        for start in (0..self.len).step_by(Self::BLOCK) {
+            let end = (start + Self::BLOCK).min(self.len);
+            buf.clear();
+            buf.resize(end - start, 0.0);
+            for (x, col) in p.iter().zip(&self.cols) {
+                for (acc, y) in buf.iter_mut().zip(&col[start..end]) {
+                    let t = x - y;
+                    *acc += t * t;
+                }
+            }
+            for &d in buf.iter() {
+                if d < best {
+                    best = d;
+                }
+            }
+        }
+        best.sqrt()
+    }
+}
+
+/// The plain form of [`chamfer`], the oracle of its tests.
+pub fn chamfer_reference(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
     let nearest = |p: &Vec<f64>, set: &[Vec<f64>]| {
         set.iter()
             .map(|q| p.iter().zip(q).map(|(x, y)| (x - y) * (x - y)).sum::<f64>())
@@ -303,6 +360,24 @@ mod tests {
             Selection::ExpertStates
         ));
         assert!(!improves(&fit(0.0, 0.0, 0.0), None, Selection::Last));
+    }
+
+    #[test]
+    fn chamfer_is_its_reference_bit_for_bit() {
+        let mut r = crate::rng::rng(11);
+        use rand::Rng as _;
+        for (n, m, d) in [(1, 1, 2), (37, 1500, 4), (700, 9, 6), (1100, 1030, 2)] {
+            let mut pts = |k: usize| -> Vec<Vec<f64>> {
+                (0..k)
+                    .map(|_| (0..d).map(|_| r.random_range(-3.0..3.0)).collect())
+                    .collect()
+            };
+            let (a, b) = (pts(n), pts(m));
+            assert_eq!(
+                chamfer(&a, &b).to_bits(),
+                chamfer_reference(&a, &b).to_bits()
+            );
+        }
     }
 
     #[test]

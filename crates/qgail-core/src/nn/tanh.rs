@@ -20,7 +20,7 @@
 //! expm1(y) = 2ᵏ·expm1(r) + (2ᵏ − 1),
 //! ```
 //!
-//! with `expm1(r)` by its Taylor series to `r¹²/12!` (truncation < 0.35¹³/13! < 10⁻¹⁵
+//! with `expm1(r)` by its Taylor series to `r¹⁰/10!` (truncation < 0.35¹¹/11! < 3·10⁻¹³
 //! relative). For `k = 0` this is `expm1(r)` itself (no cancellation near 0); for `k < 0` the
 //! two terms lose at most a factor 2 to cancellation. `2ᵏ` is built from the exponent bits,
 //! so no float-to-int conversion is needed and the loop has no branch: it vectorises.
@@ -32,7 +32,7 @@
 //! [`tanh_reference`] over a dense grid and random inputs. NaN stays NaN and ±∞ gives ±1.
 //!
 //! The arithmetic is plain IEEE multiply/add/divide in a fixed order (no fused multiply-add:
-//! Rust never contracts), so the AVX2 path and the portable path give the same bits on every
+//! Rust never contracts), so the AVX-512, AVX2 and portable paths give the same bits on every
 //! machine.
 //!
 //! **Backward.** `∂tanh(x)/∂x = 1 − tanh²(x)`, evaluated from the op's output `y` as
@@ -66,11 +66,9 @@ fn tanh_one(x: f32) -> f32 {
     let t = y * std::f64::consts::LOG2_E + SHIFTER;
     let k = t - SHIFTER;
     let r = (y - k * LN2_HI) - k * LN2_LO;
-    // expm1(r) by its Taylor series to r¹²/12! (Horner form).
-    let mut p = 1.0 / 479_001_600.0;
+    // expm1(r) by its Taylor series to r¹⁰/10! (Horner form).
+    let mut p = 1.0 / 3_628_800.0;
     for c in [
-        1.0 / 39_916_800.0,
-        1.0 / 3_628_800.0,
         1.0 / 362_880.0,
         1.0 / 40_320.0,
         1.0 / 5_040.0,
@@ -91,7 +89,8 @@ fn tanh_one(x: f32) -> f32 {
     th.copysign(x) as f32
 }
 
-/// The portable loop; the AVX2 copy below is the same code compiled for wider registers.
+/// The portable loop; the AVX2 and AVX-512 copies below are the same code compiled for wider
+/// registers (the same operations in the same order, so the same bits).
 #[inline(always)]
 fn tanh_generic(x: &mut [f32]) {
     for v in x.iter_mut() {
@@ -105,13 +104,26 @@ unsafe fn tanh_avx2(x: &mut [f32]) {
     tanh_generic(x)
 }
 
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+unsafe fn tanh_avx512(x: &mut [f32]) {
+    tanh_generic(x)
+}
+
 /// `x[i] ← tanh(x[i])` (the kernel of [`tanh`]).
 pub fn tanh_in_place(x: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2 (checked just above).
-        unsafe { tanh_avx2(x) };
-        return;
+    {
+        if std::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F (checked just above).
+            unsafe { tanh_avx512(x) };
+            return;
+        }
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { tanh_avx2(x) };
+            return;
+        }
     }
     tanh_generic(x)
 }
@@ -253,6 +265,28 @@ mod tests {
             xs.len()
         );
         assert!(worst <= 1);
+    }
+
+    #[test]
+    fn every_instruction_set_gives_the_same_bits() {
+        let xs: Vec<f32> = (-50_000..50_000).map(|i| i as f32 * 3.7e-4).collect();
+        let mut portable = xs.clone();
+        tanh_generic(&mut portable);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                let mut v = xs.clone();
+                // SAFETY: AVX2 is available (checked just above).
+                unsafe { tanh_avx2(&mut v) };
+                assert_eq!(v, portable);
+            }
+            if std::is_x86_feature_detected!("avx512f") {
+                let mut v = xs.clone();
+                // SAFETY: AVX-512F is available (checked just above).
+                unsafe { tanh_avx512(&mut v) };
+                assert_eq!(v, portable);
+            }
+        }
     }
 
     #[test]
