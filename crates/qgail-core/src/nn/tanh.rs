@@ -6,34 +6,33 @@
 //! function in a loop the compiler turns into SIMD code, and its backward pass in one fused
 //! loop.
 //!
-//! **Kernel.** For `a = |x|` (in f64), with `m = expm1(−2a)`,
+//! **Kernel** (f32, with fused multiply-adds). For `a = min(|x|, 10)` (`tanh` rounds to 1 in
+//! f32 beyond ≈ 9.01), with `m = expm1(−2a)`,
 //!
 //! ```text
 //! tanh(a) = (1 − e^{−2a}) / (1 + e^{−2a}) = −m / (2 + m),     tanh(x) = sign(x) · tanh(a),
 //! ```
 //!
-//! which has no cancellation for any `a ≥ 0` (`m ∈ (−1, 0]`). `expm1(y)` for `y ∈ [−40, 0]`
-//! is reduced as `y = k·ln 2 + r` with `k = round(y/ln 2)` (two-part ln 2, so `r` is exact to
-//! f64 rounding, `|r| ≤ ln 2 / 2`) and rebuilt as
+//! which has no cancellation for any `a ≥ 0` (`m ∈ (−1, 0]`). `y = −2a` is reduced as
+//! `y = k·ln 2 + r` with `k = ⌈y / ln 2⌉` (two-part ln 2), so `r ∈ (−ln 2, 0]`, and
 //!
 //! ```text
 //! expm1(y) = 2ᵏ·expm1(r) + (2ᵏ − 1),
 //! ```
 //!
-//! with `expm1(r)` by its Taylor series to `r¹⁰/10!` (truncation < 0.35¹¹/11! < 3·10⁻¹³
-//! relative). For `k = 0` this is `expm1(r)` itself (no cancellation near 0); for `k < 0` the
-//! two terms lose at most a factor 2 to cancellation. `2ᵏ` is built from the exponent bits,
-//! so no float-to-int conversion is needed and the loop has no branch: it vectorises.
+//! where both terms have the same sign (no cancellation; for `k = 0` it is `expm1(r)` itself,
+//! exact near 0). `expm1(r)` is its Taylor series to `r¹⁰/10!` (truncation < ln 2¹¹/11! < 6·10⁻¹⁰
+//! relative, below f32's 6·10⁻⁸). `2ᵏ` is built from the exponent bits, so the loop has no
+//! branch and no float-to-int conversion: it vectorises, 16 lanes with AVX-512.
 //!
-//! `a` is clamped to 20 (`tanh` rounds to 1 in f32 beyond ≈ 9.01), which keeps `k ≥ −58` and
-//! every intermediate normal. The f64 result has a relative error of a few 10⁻¹⁶, so the f32
-//! result is the correctly rounded `tanh(x)` except where `tanh(x)` lies within ~10⁻¹⁶ of a
-//! rounding boundary; the unit tests check ≤ 1 ulp against the f64 reference
-//! [`tanh_reference`] over a dense grid and random inputs. NaN stays NaN and ±∞ gives ±1.
+//! Error: at most 3 ulp from the correctly rounded `tanh` (the f64 reference
+//! [`tanh_reference`]), measured over every 7th positive f32 below 11 (the unit tests check
+//! every 97th, their negatives and random inputs); about 5 % of results differ from the correctly rounded one (glibc's scalar
+//! `tanhf`, which candle calls, is documented at 2 ulp). NaN stays NaN and ±∞ gives ±1.
 //!
-//! The arithmetic is plain IEEE multiply/add/divide in a fixed order (no fused multiply-add:
-//! Rust never contracts), so the AVX-512, AVX2 and portable paths give the same bits on every
-//! machine.
+//! The multiply-adds are written as `mul_add`, which is one rounding on every machine (the
+//! FMA instruction where the CPU has it, the C library's exact `fmaf` otherwise), so the
+//! AVX-512, AVX2 and portable builds give the same bits.
 //!
 //! **Backward.** `∂tanh(x)/∂x = 1 − tanh²(x)`, evaluated from the op's output `y` as
 //! `g · (1 − y·y)` in f32: the same roundings as candle's own tanh backward
@@ -50,24 +49,24 @@ pub fn tanh(x: &Tensor) -> CResult<Tensor> {
     x.contiguous()?.apply_op1(TanhOp)
 }
 
-/// tanh of one f32, through f64 (the oracle of the kernel's tests is [`tanh_reference`]).
+/// tanh of one f32 (the oracle of the kernel's tests is [`tanh_reference`]).
 #[inline(always)]
 fn tanh_one(x: f32) -> f32 {
-    let x = x as f64;
     let mut a = x.abs();
-    if a > 20.0 {
-        a = 20.0;
+    if a > 10.0 {
+        a = 10.0;
     }
     let y = -2.0 * a;
-    // y = k ln 2 + r; the shifter puts round(y/ln 2) into the low mantissa bits of t.
-    const SHIFTER: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
-    const LN2_HI: f64 = 0.693_147_180_369_123_8; // ln 2 to 32 significant bits
-    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10; // ln 2 − LN2_HI
-    let t = y * std::f64::consts::LOG2_E + SHIFTER;
+    // y = k ln 2 + r with k = ⌈y / ln 2⌉: the shifter puts the rounded value into the low
+    // mantissa bits of t.
+    const SHIFTER: f32 = 12_582_912.0; // 1.5 · 2²³
+    const LN2_HI: f32 = 0.693_145_75; // ln 2 to 16 significant bits (k · LN2_HI is exact)
+    const LN2_LO: f32 = 1.428_606_8e-6; // ln 2 − LN2_HI
+    let t = (y * std::f32::consts::LOG2_E + 0.5) + SHIFTER;
     let k = t - SHIFTER;
-    let r = (y - k * LN2_HI) - k * LN2_LO;
+    let r = k.mul_add(-LN2_LO, k.mul_add(-LN2_HI, y));
     // expm1(r) by its Taylor series to r¹⁰/10! (Horner form).
-    let mut p = 1.0 / 3_628_800.0;
+    let mut p: f32 = 1.0 / 3_628_800.0;
     for c in [
         1.0 / 362_880.0,
         1.0 / 40_320.0,
@@ -79,14 +78,13 @@ fn tanh_one(x: f32) -> f32 {
         0.5,
         1.0,
     ] {
-        p = p * r + c;
+        p = p.mul_add(r, c);
     }
     p *= r;
     // expm1(y) = 2ᵏ·expm1(r) + (2ᵏ − 1); 2ᵏ from the exponent bits.
-    let two_k = f64::from_bits(t.to_bits().wrapping_add(1023) << 52);
-    let m = two_k * p + (two_k - 1.0);
-    let th = -m / (2.0 + m);
-    th.copysign(x) as f32
+    let two_k = f32::from_bits(t.to_bits().wrapping_add(127) << 23);
+    let m = two_k.mul_add(p, two_k - 1.0);
+    (-m / (2.0 + m)).copysign(x)
 }
 
 /// The portable loop; the AVX2 and AVX-512 copies below are the same code compiled for wider
@@ -99,13 +97,13 @@ fn tanh_generic(x: &mut [f32]) {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn tanh_avx2(x: &mut [f32]) {
     tanh_generic(x)
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2")]
+#[target_feature(enable = "avx512f,avx2,fma")]
 unsafe fn tanh_avx512(x: &mut [f32]) {
     tanh_generic(x)
 }
@@ -114,13 +112,14 @@ unsafe fn tanh_avx512(x: &mut [f32]) {
 pub fn tanh_in_place(x: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F (checked just above).
+        let fma = std::is_x86_feature_detected!("fma");
+        if fma && std::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F and FMA (checked just above).
             unsafe { tanh_avx512(x) };
             return;
         }
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
+        if fma && std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
             unsafe { tanh_avx2(x) };
             return;
         }
@@ -216,73 +215,60 @@ mod tests {
     }
 
     #[test]
-    fn within_one_ulp_of_the_reference_on_a_dense_grid_and_random_inputs() {
-        let mut xs: Vec<f32> = (-200_000..=200_000).map(|i| i as f32 * 1e-4).collect();
+    fn within_three_ulp_of_the_reference() {
+        // Every 97th positive f32 below 11 (beyond, both are 1), their negatives, random inputs.
+        let mut xs: Vec<f32> = (0..0x4130_0000u32)
+            .step_by(97)
+            .map(f32::from_bits)
+            .collect();
+        let neg: Vec<f32> = xs.iter().step_by(5).map(|x| -x).collect();
+        xs.extend(neg);
         let mut r = rng(7);
-        xs.extend((0..200_000).map(|_| {
-            let e: f32 = r.random_range(-30.0..5.0);
-            let s = if r.random_bool(0.5) { 1.0 } else { -1.0 };
-            s * e.exp2()
-        }));
+        xs.extend((0..200_000).map(|_| r.random_range(-30.0f32..30.0)));
         xs.extend([
-            0.0,
-            -0.0,
-            1e-30,
-            -1e-38,
             9.0,
             9.1,
+            10.0,
             20.0,
-            21.0,
             1e30,
             f32::MAX,
+            f32::MIN_POSITIVE,
+            1e-45,
         ]);
         let mut out = xs.clone();
         tanh_in_place(&mut out);
-        let mut worst = 0;
+        let (mut worst, mut off) = (0, 0usize);
         for (&x, &y) in xs.iter().zip(&out) {
             let u = ulps(y, tanh_reference(x));
-            worst = worst.max(u);
             assert!(
-                u <= 1,
+                u <= 3,
                 "tanh({x:e}) = {y:e}, reference {:e}",
                 tanh_reference(x)
             );
-            assert_eq!(
-                y,
-                tanh_one(x),
-                "slice kernel and scalar kernel differ at {x:e}"
-            );
+            worst = worst.max(u);
+            off += usize::from(u > 0);
         }
-        // Nearly always the correctly rounded value: count the 1-ulp cases.
-        let off = xs
-            .iter()
-            .zip(&out)
-            .filter(|(&x, &y)| y != tanh_reference(x))
-            .count();
-        assert!(
-            off * 10_000 < xs.len(),
-            "{off} of {} off by one ulp",
-            xs.len()
-        );
-        assert!(worst <= 1);
+        assert!(worst <= 3);
+        assert!(off * 10 < xs.len(), "{off} of {} differ", xs.len());
     }
 
     #[test]
     fn every_instruction_set_gives_the_same_bits() {
-        let xs: Vec<f32> = (-50_000..50_000).map(|i| i as f32 * 3.7e-4).collect();
+        let xs: Vec<f32> = (-500_000..500_000).map(|i| i as f32 * 3.7e-5).collect();
         let mut portable = xs.clone();
         tanh_generic(&mut portable);
         #[cfg(target_arch = "x86_64")]
         {
-            if std::is_x86_feature_detected!("avx2") {
+            let fma = std::is_x86_feature_detected!("fma");
+            if fma && std::is_x86_feature_detected!("avx2") {
                 let mut v = xs.clone();
-                // SAFETY: AVX2 is available (checked just above).
+                // SAFETY: AVX2 and FMA are available (checked just above).
                 unsafe { tanh_avx2(&mut v) };
                 assert_eq!(v, portable);
             }
-            if std::is_x86_feature_detected!("avx512f") {
+            if fma && std::is_x86_feature_detected!("avx512f") {
                 let mut v = xs.clone();
-                // SAFETY: AVX-512F is available (checked just above).
+                // SAFETY: AVX-512F and FMA are available (checked just above).
                 unsafe { tanh_avx512(&mut v) };
                 assert_eq!(v, portable);
             }
@@ -319,7 +305,8 @@ mod tests {
             theirs.flatten_all()?.to_vec1::<f32>()?,
         );
         for (p, q) in a.iter().zip(&b) {
-            assert!(ulps(*p, *q) <= 2, "{p} vs {q}");
+            // ≤ 3 ulp from the correctly rounded value here, ≤ 2 for glibc's tanhf.
+            assert!(ulps(*p, *q) <= 5, "{p} vs {q}");
         }
         // Backward: the same formula as candle's, from each op's own forward values.
         let ga = ours.mul(&w)?.sum_all()?.backward()?;
