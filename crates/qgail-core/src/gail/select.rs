@@ -185,54 +185,96 @@ fn normalise(r: &[f64], scale: &[f64]) -> Vec<f64> {
 /// never goes where the expert went (a MountainCar policy that never leaves the valley).
 pub fn chamfer(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
     let one_way = |from: &[Vec<f64>], to: &[Vec<f64>]| {
-        let to = Columns::new(to);
-        let mut buf = Vec::new();
-        from.iter().map(|p| to.nearest(p, &mut buf)).sum::<f64>() / from.len() as f64
+        let to = Sorted::new(to);
+        from.iter().map(|p| to.nearest(p)).sum::<f64>() / from.len() as f64
     };
     one_way(a, b) + one_way(b, a)
 }
 
-/// A point set stored dimension by dimension, so that the distances from one point to a
-/// block of the set are computed in SIMD lanes. Each squared distance is summed over the
-/// dimensions in order, `((x₀ − y₀)² + (x₁ − y₁)²) + …`, exactly as a loop over the point's
-/// coordinates would: the result is that loop's, bit for bit ([`chamfer_reference`]).
-struct Columns {
-    cols: Vec<Vec<f64>>,
-    len: usize,
+/// The squared Euclidean distance, summed over the coordinates in order (the expression of
+/// [`chamfer_reference`]).
+fn dist2(p: &[f64], q: &[f64]) -> f64 {
+    p.iter().zip(q).map(|(x, y)| (x - y) * (x - y)).sum::<f64>()
 }
 
-impl Columns {
-    /// Points per block: the block's partial sums stay in the L1 cache.
-    const BLOCK: usize = 512;
+/// A point set sorted along its widest coordinate, for exact nearest-neighbour queries.
+///
+/// A query walks outwards from its own position along that axis and stops in a direction at
+/// the first point whose axis term `(p_a − q_a)²` alone exceeds the best squared distance so
+/// far. That is exact, not an approximation: every term of [`dist2`] is ≥ 0, and adding a
+/// non-negative number never rounds below either addend, so a point's computed distance is
+/// at least its computed axis term; and the axis term grows monotonically along the walk
+/// (rounding is monotone). The minimum is therefore taken over the same computed values as
+/// the plain double loop, and is the same number, bit for bit.
+struct Sorted {
+    axis: usize,
+    /// The points' axis coordinates, ascending.
+    keys: Vec<f64>,
+    /// The points in that order.
+    points: Vec<Vec<f64>>,
+}
 
+impl Sorted {
     fn new(points: &[Vec<f64>]) -> Self {
         let d = points.first().map_or(0, Vec::len);
-        let cols = (0..d)
-            .map(|j| points.iter().map(|q| q[j]).collect())
-            .collect();
+        // The axis with the largest spread prunes the most (any axis gives the same result).
+        let spread = |j: usize| {
+            let (lo, hi) = points
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), q| {
+                    (l.min(q[j]), h.max(q[j]))
+                });
+            hi - lo
+        };
+        let axis = (0..d)
+            .max_by(|&i, &j| spread(i).total_cmp(&spread(j)))
+            .unwrap_or(0);
+        let mut order: Vec<&Vec<f64>> = points.iter().collect();
+        if d > 0 {
+            order.sort_by(|p, q| p[axis].total_cmp(&q[axis]));
+        }
         Self {
-            cols,
-            len: points.len(),
+            axis,
+            keys: order
+                .iter()
+                .map(|q| q.get(axis).copied().unwrap_or(0.0))
+                .collect(),
+            points: order.into_iter().cloned().collect(),
         }
     }
 
     /// The Euclidean distance from `p` to its nearest point of the set (`inf` when empty).
-    fn nearest(&self, p: &[f64], buf: &mut Vec<f64>) -> f64 {
+    fn nearest(&self, p: &[f64]) -> f64 {
+        let Some(&x) = p.get(self.axis) else {
+            // Zero-dimensional points: every distance is the empty sum.
+            return self
+                .points
+                .iter()
+                .map(|q| dist2(p, q))
+                .fold(f64::INFINITY, f64::min)
+                .sqrt();
+        };
         let mut best = f64::INFINITY;
-        for start in (0..self.len).step_by(Self::BLOCK) {
-            let end = (start + Self::BLOCK).min(self.len);
-            buf.clear();
-            buf.resize(end - start, 0.0);
-            for (x, col) in p.iter().zip(&self.cols) {
-                for (acc, y) in buf.iter_mut().zip(&col[start..end]) {
-                    let t = x - y;
-                    *acc += t * t;
-                }
+        let start = self.keys.partition_point(|&k| k < x);
+        let mut visit = |i: usize| -> bool {
+            let t = x - self.keys[i];
+            if t * t > best {
+                return false;
             }
-            for &d in buf.iter() {
-                if d < best {
-                    best = d;
-                }
+            let d = dist2(p, &self.points[i]);
+            if d < best {
+                best = d;
+            }
+            true
+        };
+        for i in start..self.keys.len() {
+            if !visit(i) {
+                break;
+            }
+        }
+        for i in (0..start).rev() {
+            if !visit(i) {
+                break;
             }
         }
         best.sqrt()
@@ -366,13 +408,32 @@ mod tests {
     fn chamfer_is_its_reference_bit_for_bit() {
         let mut r = crate::rng::rng(11);
         use rand::Rng as _;
-        for (n, m, d) in [(1, 1, 2), (37, 1500, 4), (700, 9, 6), (1100, 1030, 2)] {
+        for (n, m, d) in [
+            (1, 1, 2),
+            (37, 1500, 4),
+            (700, 9, 6),
+            (1100, 1030, 2),
+            (300, 400, 1),
+        ] {
             let mut pts = |k: usize| -> Vec<Vec<f64>> {
                 (0..k)
                     .map(|_| (0..d).map(|_| r.random_range(-3.0..3.0)).collect())
                     .collect()
             };
-            let (a, b) = (pts(n), pts(m));
+            let (a, mut b) = (pts(n), pts(m));
+            assert_eq!(
+                chamfer(&a, &b).to_bits(),
+                chamfer_reference(&a, &b).to_bits()
+            );
+            // Ties along the sorting axis, duplicates, a NaN coordinate and a far outlier.
+            for q in b.iter_mut().step_by(3) {
+                q[0] = 0.5;
+            }
+            b.push(b[0].clone());
+            if m > 2 {
+                b[1][d - 1] = f64::NAN;
+                b[2][0] = 1e6;
+            }
             assert_eq!(
                 chamfer(&a, &b).to_bits(),
                 chamfer_reference(&a, &b).to_bits()
