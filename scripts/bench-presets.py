@@ -41,10 +41,10 @@ def score(summary):
     return summary["mean_return"]
 
 
-def train(binary, preset, seed, experts, scratch):
+def train(binary, preset, seed, experts, scratch, extra=()):
     run_dir = Path(tempfile.mkdtemp(dir=scratch)) / "run"
     cmd = [binary, "train", "--config", preset, "--seed", str(seed), "--quiet",
-           "--run-dir", str(run_dir), "--experts-dir", str(experts)]
+           "--run-dir", str(run_dir), "--experts-dir", str(experts), *extra]
     env = dict(os.environ, RAYON_NUM_THREADS="1")
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
@@ -82,9 +82,10 @@ def main():
     a = ap.parse_args()
     scratch = tempfile.mkdtemp(prefix="qgail-bench-")
     experts = a.experts_dir or str(Path(scratch) / "experts")
-    # Record every expert once, before any timing, so no run pays for it.
+    # Record every missing expert once, before any timing (a one-iteration run), so that no
+    # timed run pays for it.
     for p in a.presets:
-        train(a.old, p, a.seeds[0], experts, scratch)
+        train(a.old, p, a.seeds[0], experts, scratch, ["--set", "iterations=1"])
     jobs, k = [], 0
     for rep in range(a.repeats):
         for seed in a.seeds:
