@@ -22,12 +22,17 @@
 //! - [`presets`]: the presets of `qgail train` (`configs/*.toml`), compiled in.
 //! - [`limits`]: bounds on every size from a file, a key or an environment variable.
 //! - [`rng`]: one seeded stream per worker index.
+//! - [`output`]: every output file, atomically or straight through a special file.
+//! - [`failure`]: what kind of failure an error is (bad input, a runtime failure, a
+//!   divergence), told by its type.
 
 pub mod envs;
+pub mod failure;
 pub mod gail;
 pub mod limits;
 pub mod nn;
 pub mod noise;
+pub mod output;
 pub mod overrides;
 pub mod policy;
 pub mod presets;

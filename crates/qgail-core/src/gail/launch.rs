@@ -182,7 +182,9 @@ pub fn prepare(req: &RunRequest, on_event: &mut dyn FnMut(Event)) -> Result<Prep
         }
     };
     if let RunTarget::NewUnder(parent) = &req.target {
-        crate::rl::experts::check_output(&parent.join("probe"))
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("cannot create the output directory {}", parent.display()))?;
+        crate::output::check_writable_dir(parent)
             .with_context(|| format!("output directory {}", parent.display()))?;
     }
     // The expert comes before a fixed directory's comparison of configs, as a run's config

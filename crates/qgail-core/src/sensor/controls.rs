@@ -1,7 +1,6 @@
 //! Control-sequence CSV files: an optional header (e.g. `mu_x,mu_y,mu_z`), then one row
 //! per step with one finite amplitude per control Hamiltonian.
 
-use std::io::Write as _;
 use std::path::Path;
 
 use thiserror::Error;
@@ -135,20 +134,18 @@ pub fn read_controls(
     parse_controls(&text, &shown, names, steps)
 }
 
-/// Write controls with a header row, atomically (temporary file, then rename).
-/// Values are written with 17 significant digits so they read back bit-exactly.
+/// Write controls with a header row, atomically or through a special file
+/// ([`crate::output::write`]). Values are written with 17 significant digits so they read
+/// back bit-exactly.
 pub fn write_controls(path: &Path, names: &[&str], controls: &[Vec<f64>]) -> std::io::Result<()> {
-    let tmp = path.with_extension("csv.tmp");
-    {
-        let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
-        writeln!(f, "{}", names.join(","))?;
-        for row in controls {
-            let cells: Vec<String> = row.iter().map(|v| format!("{v:e}")).collect();
-            writeln!(f, "{}", cells.join(","))?;
-        }
-        f.flush()?;
+    let mut text = names.join(",");
+    text.push('\n');
+    for row in controls {
+        let cells: Vec<String> = row.iter().map(|v| format!("{v:e}")).collect();
+        text.push_str(&cells.join(","));
+        text.push('\n');
     }
-    std::fs::rename(&tmp, path)
+    crate::output::write(path, text.as_bytes())
 }
 
 #[cfg(test)]

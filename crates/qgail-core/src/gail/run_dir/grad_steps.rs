@@ -48,18 +48,15 @@ impl GradStepsWriter {
                 }
             }
         }
-        let tmp = path.with_extension("tmp");
-        {
-            let mut w = csv::Writer::from_path(&tmp)?;
-            let mut header = vec!["iteration".to_string(), "step".to_string()];
-            header.extend(groups.iter().cloned());
-            w.write_record(&header)?;
-            for rec in &kept {
-                w.write_record(rec)?;
-            }
-            w.flush()?;
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let mut header = vec!["iteration".to_string(), "step".to_string()];
+        header.extend(groups.iter().cloned());
+        w.write_record(&header)?;
+        for rec in &kept {
+            w.write_record(rec)?;
         }
-        std::fs::rename(&tmp, &path)?;
+        let bytes = w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?;
+        crate::output::write_file(&path, &bytes)?;
         let file = std::fs::OpenOptions::new().append(true).open(&path)?;
         Ok(Self {
             writer: csv::WriterBuilder::new()

@@ -193,16 +193,13 @@ impl MetricsWriter {
             Some(last) => kept_rows(run, last)?,
             None => Vec::new(),
         };
-        let tmp = path.with_extension("tmp");
-        {
-            let mut w = csv::Writer::from_path(&tmp)?;
-            w.write_record(header(groups))?;
-            for rec in &kept {
-                w.write_record(rec)?;
-            }
-            w.flush()?;
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(header(groups))?;
+        for rec in &kept {
+            w.write_record(rec)?;
         }
-        std::fs::rename(&tmp, &path)?;
+        let bytes = w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?;
+        crate::output::write_file(&path, &bytes)?;
         let file = std::fs::OpenOptions::new().append(true).open(&path)?;
         let writer = csv::WriterBuilder::new()
             .has_headers(false)

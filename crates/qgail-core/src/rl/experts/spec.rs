@@ -115,24 +115,20 @@ pub fn single_threaded_matmuls() {
 }
 
 /// Fail before any training if `out` cannot be written: a directory, or a parent that
-/// cannot be created or written to.
+/// cannot be created or written to ([`crate::output::check`]; the parent is created here).
 pub fn check_output(out: &Path) -> anyhow::Result<()> {
-    if out.is_dir() {
-        bail!(
-            "--out {} is a directory; give a file name such as {}/expert.npz",
-            out.display(),
-            out.display()
-        );
+    if let crate::output::Target::File(file) = crate::output::resolve(out)
+        .unwrap_or_else(|_| crate::output::Target::File(out.to_path_buf()))
+    {
+        if let Some(dir) = file
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty() && !d.exists())
+        {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
+        }
     }
-    let dir = out
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let probe = dir.join(format!(".qgail-write-test-{}", std::process::id()));
-    std::fs::write(&probe, b"").with_context(|| format!("cannot write into {}", dir.display()))?;
-    let _ = std::fs::remove_file(probe);
-    Ok(())
+    crate::output::check("--out", out, None)
 }
 
 /// The task's environment with the spec's reward options.
