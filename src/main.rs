@@ -2,6 +2,7 @@ use clap::Parser;
 
 fn main() {
     restore_sigpipe();
+    // Usage errors of the command line itself exit 2 here (clap's own code).
     let cli = qgail::cli::Cli::parse();
     if let Err(err) = qgail::cli::run(cli) {
         // One clear line (with its causes) instead of a panic or a backtrace.
@@ -10,7 +11,7 @@ fn main() {
             msg.push_str(&format!(": {cause}"));
         }
         eprintln!("{msg}");
-        std::process::exit(2);
+        std::process::exit(qgail::cli::exit_code(&err));
     }
 }
 

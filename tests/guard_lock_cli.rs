@@ -8,7 +8,7 @@ mod guard_common;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-use guard_common::{one_line_error, qgail_env, stderr};
+use guard_common::{one_line_failure, qgail_env, stderr};
 use qgail_core::envs::Action;
 use qgail_core::gail::run_dir::RunDir;
 use qgail_core::rl::demos::Demonstrations;
@@ -114,7 +114,8 @@ fn second_process_on_a_locked_run_fails_at_once() {
     held.lock().unwrap();
     let before = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
     let pid = format!("another qgail process (pid {})", std::process::id());
-    one_line_error(&resume(), &[&pid]);
+    // A lock held by another process is a failure at run time: exit 1.
+    one_line_failure(&resume(), 1, &[&pid]);
     assert_eq!(
         std::fs::read_to_string(run.join("metrics.csv")).unwrap(),
         before
@@ -131,5 +132,5 @@ fn second_process_on_a_locked_run_fails_at_once() {
     set_iterations(&run, 2, 3);
     std::fs::remove_file(run.join("metrics.csv")).unwrap();
     let missing = "metrics.csv is missing but the checkpoint is at iteration 2";
-    one_line_error(&resume(), &[missing]);
+    one_line_failure(&resume(), 1, &[missing]);
 }

@@ -7,7 +7,7 @@ mod guard_common;
 
 use std::process::{Command, Stdio};
 
-use guard_common::{one_line_error, qgail_env, stderr};
+use guard_common::{one_line_error, one_line_failure, qgail_env, stderr};
 
 fn qgail(args: &[&str]) -> std::process::Output {
     qgail_env(args, &[])
@@ -209,8 +209,9 @@ fn a_run_that_reports_its_selected_policy_never_falls_back_to_the_last_one() {
         .success());
     std::fs::remove_file(run.join("selected.safetensors")).unwrap();
     let o = qgail(&["eval", "--run", run_s, "--episodes", "1"]);
-    one_line_error(
+    one_line_failure(
         &o,
+        1,
         &[
             "reports the selected policy",
             "selected.safetensors is missing",

@@ -77,8 +77,14 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// Exit 2 (a usage or config error) and one line on stderr.
 fn one_error_line(o: &Output) -> String {
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(o));
+    one_failure_line(o, 2)
+}
+
+/// Exit `code` and one line on stderr.
+fn one_failure_line(o: &Output, code: i32) -> String {
+    assert_eq!(o.status.code(), Some(code), "{}", stderr(o));
     let e = stderr(o);
     assert_eq!(e.trim_end().lines().count(), 1, "one line: {e}");
     e
@@ -267,7 +273,8 @@ fn train_in_an_empty_directory_records_the_expert_once_and_reuses_it() {
         let mut c = s.cmd(&["train", "--resume", run, "--quiet"]);
         c.current_dir(s.home.path()).output().unwrap()
     };
-    let e = one_error_line(&resume());
+    // A changed expert is a failure at run time (exit 1).
+    let e = one_failure_line(&resume(), 1);
     assert!(e.contains("changed since this config pinned it"), "{e}");
     std::fs::write(first.join("config.toml"), &longer).unwrap();
     let o = resume();

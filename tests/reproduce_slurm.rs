@@ -170,7 +170,8 @@ fn a_quick_figure_through_slurm_equals_the_local_one_and_a_killed_task_resumes()
     let victim = kill_one_after_its_checkpoint(&slurm, &mut child);
     let o = child.wait_with_output().unwrap();
     let victim = victim.expect("no task was caught between its checkpoint and its end");
-    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    // A failed job is a failure at run time: exit 1.
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(
         text(&o).contains(&victim),
         "the failure names the job: {}",
@@ -310,7 +311,8 @@ fn malformed_slurm_flags_and_a_missing_sbatch_are_one_line_errors() {
         .env("PATH", tmp.path())
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    // Slurm missing from this machine is a failure at run time: exit 1.
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(err.contains("`sbatch` is not on PATH"), "{err}");

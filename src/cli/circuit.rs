@@ -48,10 +48,19 @@ pub fn run(cmd: CircuitCmd) -> anyhow::Result<()> {
 }
 
 fn eval(args: EvalArgs) -> anyhow::Result<()> {
-    let spec = CircuitSpec::load(&args.spec)?;
-    let l = spec
-        .build()
-        .map_err(|e| anyhow::anyhow!("{}: {e}", args.spec.display()))?;
+    if let Some(path) = &args.qasm {
+        qgail_core::output::check("--qasm", path, None)?;
+    }
+    // Read here rather than with `CircuitSpec::load`, so that a file that cannot be read
+    // (exit 1) stays apart from a spec that is wrong (exit 2).
+    let shown = args.spec.display();
+    let text = qgail_core::limits::read_text(&args.spec).with_context(|| shown.to_string())?;
+    let json = args
+        .spec
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    let spec = CircuitSpec::parse(&text, json).map_err(|e| usage!("{shown}: {e}"))?;
+    let l = spec.build().with_context(|| shown.to_string())?;
     let c = &l.circuit;
     let ni = c.num_inputs();
     let mut samples = Vec::new();
@@ -69,15 +78,16 @@ fn eval(args: EvalArgs) -> anyhow::Result<()> {
         samples.push(json!({ "input": x, "expectations": j.expectations, "grad_params": j.d_params, "grad_inputs": j.d_inputs }));
     }
     if let Some(path) = &args.qasm {
-        anyhow::ensure!(
-            args.qasm_input < l.batch,
-            "--qasm-input {} but the spec has {} input rows",
-            args.qasm_input,
-            l.batch
-        );
+        if args.qasm_input >= l.batch {
+            return Err(usage!(
+                "--qasm-input {} but the spec has {} input rows",
+                args.qasm_input,
+                l.batch
+            ));
+        }
         let x = &l.inputs[args.qasm_input * ni..(args.qasm_input + 1) * ni];
         let text = qasm::to_qasm(c, &l.params, x)?;
-        std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+        qgail_core::output::write_file(path, text.as_bytes())?;
     }
     let n = c.num_qubits();
     let groups: serde_json::Map<String, serde_json::Value> = c
@@ -223,17 +233,22 @@ fn bench_config(args: &BenchArgs) -> AnsatzConfig {
 }
 
 fn check_bench_args(args: &BenchArgs, c: &Circuit) -> anyhow::Result<()> {
-    anyhow::ensure!(args.batch > 0, "--batch must be at least 1");
+    if args.batch == 0 {
+        return Err(usage!("--batch must be at least 1"));
+    }
     // The largest per-sample buffer is the inputs (or their gradients) or the outputs.
     let each = 8 * c.num_inputs().max(c.num_outputs()).max(1);
     qgail_core::limits::check_alloc("--batch", args.batch as f64, each)?;
-    anyhow::ensure!(
-        (1..=MAX_REPS).contains(&args.reps),
-        "--reps {}: must be between 1 and {MAX_REPS} (each rep runs for about 50 ms); pass fewer",
-        args.reps
-    );
+    if !(1..=MAX_REPS).contains(&args.reps) {
+        return Err(usage!(
+            "--reps {}: must be between 1 and {MAX_REPS} (each rep runs for about 50 ms); pass fewer",
+            args.reps
+        ));
+    }
     if let Some(t) = args.threads {
-        anyhow::ensure!(t >= 1, "--threads must be at least 1");
+        if t == 0 {
+            return Err(usage!("--threads must be at least 1"));
+        }
         qgail_core::limits::check_threads("--threads", t)?;
     }
     Ok(())

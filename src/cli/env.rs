@@ -1,10 +1,10 @@
 //! `qgail env …` (replay, list) and `qgail bench env`.
 
 use std::hint::black_box;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use clap::{Args, Subcommand};
 use rand::Rng as _;
 use serde::Serialize;
@@ -31,7 +31,8 @@ pub struct ReplayArgs {
     /// JSON file of cases to replay.
     #[arg(long, value_name = "CASES.json")]
     pub input: PathBuf,
-    /// Where to write the cases with their trajectories (written atomically).
+    /// Where to write the cases with their trajectories: a file is replaced atomically, a
+    /// FIFO or `/dev/stdout` receives the bytes, a symbolic link is written through.
     #[arg(long, value_name = "OUT.json")]
     pub output: PathBuf,
     /// Indent the output JSON.
@@ -84,6 +85,7 @@ fn describe(space: &Space) -> String {
 const JSON_BYTES_PER_BYTE: usize = 16;
 
 fn replay(args: ReplayArgs) -> anyhow::Result<()> {
+    qgail_core::output::check("--output", &args.output, None)?;
     let size = std::fs::metadata(&args.input)
         .with_context(|| format!("cannot read --input {}", args.input.display()))?
         .len();
@@ -91,13 +93,16 @@ fn replay(args: ReplayArgs) -> anyhow::Result<()> {
         .with_context(|| format!("--input {}", args.input.display()))?;
     let text = std::fs::read_to_string(&args.input)
         .with_context(|| format!("cannot read --input {}", args.input.display()))?;
-    let cases: serde_json::Value = serde_json::from_str(&text).with_context(|| {
+    let cases: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
         let hint = if ["NaN", "Infinity"].iter().any(|t| text.contains(t)) {
             " (JSON has no NaN or Infinity; every state component must be a finite number)"
         } else {
             ""
         };
-        format!("--input {} is not valid JSON{hint}", args.input.display())
+        usage!(
+            "--input {} is not valid JSON{hint}: {e}",
+            args.input.display()
+        )
     })?;
     let out = replay_cases(&cases).with_context(|| format!("--input {}", args.input.display()))?;
     let steps: usize = out
@@ -113,23 +118,12 @@ fn replay(args: ReplayArgs) -> anyhow::Result<()> {
     } else {
         serde_json::to_string(&out)?
     };
-    write_atomically(&args.output, json + "\n")?;
+    qgail_core::output::write_file(&args.output, (json + "\n").as_bytes())?;
     eprintln!(
         "replayed {} cases ({steps} steps) into {}",
         out.as_array().map_or(0, Vec::len),
         args.output.display()
     );
-    Ok(())
-}
-
-/// Write via a temporary file in the same directory and rename, so a reader never sees
-/// half a file.
-fn write_atomically(path: &Path, contents: String) -> anyhow::Result<()> {
-    let file_name = path.file_name().context("--output must name a file")?;
-    let tmp = path.with_file_name(format!(".{}.tmp", file_name.to_string_lossy()));
-    std::fs::write(&tmp, contents).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("cannot write --output {}", path.display()))?;
     Ok(())
 }
 
@@ -201,7 +195,7 @@ fn random_actions(n: usize, count: usize, rng: &mut qgail_core::rng::Rng) -> Vec
 fn bench_single(id: &str, args: &BenchArgs) -> anyhow::Result<f64> {
     let mut env = envs::make(id)?;
     let Space::Discrete { n } = env.action_space() else {
-        bail!("{id}: only discrete actions are benchmarked")
+        return Err(usage!("{id}: only discrete actions are benchmarked"));
     };
     let actions = random_actions(n, args.steps, &mut qgail_core::rng::stream(args.seed, 0));
     env.reset(Some(args.seed))?;
@@ -220,7 +214,7 @@ fn bench_single(id: &str, args: &BenchArgs) -> anyhow::Result<f64> {
 fn bench_vec(id: &str, args: &BenchArgs, parallel: bool) -> anyhow::Result<f64> {
     let mut venv = qgail_core::tasks::make_vec(id, args.num_envs)?.with_parallel(parallel);
     let Space::Discrete { n } = venv.action_space() else {
-        bail!("{id}: only discrete actions are benchmarked")
+        return Err(usage!("{id}: only discrete actions are benchmarked"));
     };
     let iterations = (args.steps / args.num_envs).max(1);
     let mut rng = qgail_core::rng::stream(args.seed, 1);
@@ -237,7 +231,9 @@ fn bench_vec(id: &str, args: &BenchArgs, parallel: bool) -> anyhow::Result<f64> 
 
 pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
     if args.steps == 0 || args.repeats == 0 || args.num_envs == 0 {
-        bail!("--steps, --repeats and --num-envs must be at least 1");
+        return Err(usage!(
+            "--steps, --repeats and --num-envs must be at least 1"
+        ));
     }
     // The actions of a measurement are drawn before it starts.
     let action = std::mem::size_of::<Action>();

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::{ArgGroup, Args};
 
 use crate::device::{final_eval_seed, QuantumRun};
@@ -73,6 +73,9 @@ impl EvalArgs {
 }
 
 pub fn eval(args: EvalArgs) -> Result<()> {
+    if let Some(path) = &args.controls {
+        qgail_core::output::check("--controls", path, None)?;
+    }
     let (cfg, which, policy, device) = if args.is_noisy() {
         let (model, sim) = args.device()?;
         let qr = QuantumRun::open(&args.run)?;
@@ -86,6 +89,17 @@ pub fn eval(args: EvalArgs) -> Result<()> {
         let which = which_policy(&run);
         (run.cfg, which, run.policy, String::new())
     };
+    let continuous = matches!(
+        qgail_core::tasks::task(&cfg.env)?.action_space(),
+        Space::Box { .. }
+    );
+    if args.controls.is_some() && !continuous {
+        // Refused before the episodes run.
+        return Err(usage!(
+            "--controls needs a continuous-action task, but {} has discrete actions",
+            cfg.env
+        ));
+    }
     let make = || qgail_core::tasks::make(&cfg.env);
     let final_seed = final_eval_seed(&cfg);
     let episodes = args.episodes.unwrap_or(cfg.final_eval_episodes);
@@ -132,7 +146,9 @@ pub fn eval(args: EvalArgs) -> Result<()> {
 /// `qgail sensor qfi --controls` replays exactly the evaluated episode.
 fn write_controls(actions: &[Action], env_id: &str, path: &Path) -> Result<()> {
     let Space::Box { low, .. } = qgail_core::tasks::task(env_id)?.action_space() else {
-        bail!("--controls needs a continuous-action task, but {env_id} has discrete actions");
+        return Err(usage!(
+            "--controls needs a continuous-action task, but {env_id} has discrete actions"
+        ));
     };
     let header: Vec<String> = (0..low.len()).map(|i| format!("u{i}")).collect();
     let names: Vec<&str> = header.iter().map(String::as_str).collect();
@@ -144,7 +160,7 @@ fn write_controls(actions: &[Action], env_id: &str, path: &Path) -> Result<()> {
         })
         .collect();
     qgail_core::sensor::controls::write_controls(path, &names, &rows)
-        .with_context(|| format!("writing {}", path.display()))?;
+        .with_context(|| format!("cannot write {}", path.display()))?;
     eprintln!("controls of one episode -> {}", path.display());
     Ok(())
 }

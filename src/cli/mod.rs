@@ -12,6 +12,14 @@ macro_rules! out {
     }};
 }
 
+/// An error for a flag given a value it cannot take ([`qgail_core::failure::BadInput`],
+/// exit code 2).
+macro_rules! usage {
+    ($($t:tt)*) => {
+        anyhow::Error::new(qgail_core::failure::BadInput(format!($($t)*)))
+    };
+}
+
 pub mod circuit;
 pub mod completions;
 pub mod env;
@@ -27,9 +35,35 @@ pub mod train;
 
 use clap::{CommandFactory, Parser, Subcommand};
 
+/// The exit codes, as `qgail --help` lists them.
+const EXIT_CODES: &str = "\
+Exit codes:
+  0  success
+  1  a failure while running: a file that cannot be read or written, a missing or damaged
+     run, expert or checkpoint, a lock held by another process
+  2  a usage or config error: an unknown flag or a bad value, a config that cannot be read
+     or has a bad key or value, an input that fails its checks (nothing was run)
+  3  training diverged (a loss or parameter became NaN or infinite; the last good checkpoint
+     is kept)";
+
+/// The exit code of an error: 2 for bad input, 1 for a failure while running, 3 for a run
+/// that diverged ([`EXIT_CODES`]); told by the error's type ([`qgail_core::failure`]).
+pub fn exit_code(err: &anyhow::Error) -> i32 {
+    use qgail_core::failure::{classify, Failure};
+    // The binary's own refusal of a run for a command that needs another kind of policy.
+    if err.chain().any(|e| e.is::<crate::device::NotQuantum>()) {
+        return 2;
+    }
+    match classify(err) {
+        Failure::Runtime => 1,
+        Failure::Usage => 2,
+        Failure::Diverged => 3,
+    }
+}
+
 /// qgail: quantum generative adversarial imitation learning.
 #[derive(Debug, Parser)]
-#[command(name = "qgail", version, about)]
+#[command(name = "qgail", version, about, after_help = EXIT_CODES)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,

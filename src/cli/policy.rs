@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 
 use crate::device::{plot_robustness, robustness, NoiseFamily, QuantumRun, StudyOptions};
@@ -56,7 +56,7 @@ fn parse_row(text: &str, what: &str) -> Result<Vec<f64>> {
             s.parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .with_context(|| format!("{what}: entry {} `{s}` is not a finite number", i + 1))
+                .ok_or_else(|| usage!("{what}: entry {} `{s}` is not a finite number", i + 1))
         })
         .collect()
 }
@@ -79,12 +79,23 @@ fn read_rows(path: &Path) -> Result<Vec<Vec<f64>>> {
         }
     }
     if rows.is_empty() {
-        bail!("--batch {}: no observation rows", path.display());
+        return Err(usage!("--batch {}: no observation rows", path.display()));
     }
     Ok(rows)
 }
 
 fn qasm(args: QasmArgs) -> Result<()> {
+    // The output is checked before the run is opened.
+    match (&args.batch, &args.out) {
+        (Some(_), None) => {
+            return Err(usage!(
+                "--out: --batch writes one file per row into a directory; name it"
+            ))
+        }
+        (Some(_), Some(dir)) => check_out_dir(dir)?,
+        (None, Some(file)) => qgail_core::output::check("--out", file, None)?,
+        (None, None) => {}
+    }
     let qr = QuantumRun::open(&args.run)?;
     let cfg = &qr.run.cfg;
     let title = format!(
@@ -97,7 +108,10 @@ fn qasm(args: QasmArgs) -> Result<()> {
     let dim = qr.parts.obs_dim();
     let export = |obs: &[f64], what: &str| -> Result<String> {
         if obs.len() != dim {
-            bail!("{what}: {} entries, the policy reads {dim}", obs.len());
+            return Err(usage!(
+                "{what}: {} entries, the policy reads {dim}",
+                obs.len()
+            ));
         }
         qr.parts
             .bound_qasm(obs, &title)
@@ -108,13 +122,18 @@ fn qasm(args: QasmArgs) -> Result<()> {
             let q = export(&parse_row(text, "--obs")?, "--obs")?;
             match &args.out {
                 Some(p) => write(p, &q)?,
-                None => print!("{q}"),
+                None => {
+                    use std::io::Write as _;
+                    let mut stdout = std::io::stdout().lock();
+                    stdout
+                        .write_all(q.as_bytes())
+                        .and_then(|_| stdout.flush())
+                        .map_err(|e| anyhow::anyhow!("cannot write to stdout: {e}"))?;
+                }
             }
         }
         (None, Some(csv)) => {
-            let Some(dir) = &args.out else {
-                bail!("--out: --batch writes one file per row into a directory; name it");
-            };
+            let dir = args.out.as_ref().expect("checked above");
             let rows = read_rows(csv)?;
             std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;
             for (i, r) in rows.iter().enumerate() {
@@ -129,7 +148,34 @@ fn qasm(args: QasmArgs) -> Result<()> {
 }
 
 fn write(path: &Path, text: &str) -> Result<()> {
-    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+    qgail_core::output::write_file(path, text.as_bytes())
+}
+
+/// `--out` of `--batch`: a directory, or a path where one can be made (its parent exists).
+fn check_out_dir(dir: &Path) -> Result<()> {
+    let shown = dir.display();
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => {
+            qgail_core::output::check_writable_dir(dir).with_context(|| format!("--out {shown}"))
+        }
+        Ok(_) => Err(usage!(
+            "--out {shown}: --batch writes one file per row into a directory, and this is a file"
+        )),
+        Err(_) => {
+            let parent = dir
+                .parent()
+                .filter(|p| !p.as_os_str().is_empty())
+                .unwrap_or(Path::new("."));
+            if parent.is_dir() {
+                Ok(())
+            } else {
+                Err(usage!(
+                    "--out {shown}: the directory {} does not exist",
+                    parent.display()
+                ))
+            }
+        }
+    }
 }
 
 /// Robustness of a trained QC/CQC run's policy against noise strength and shots.
@@ -165,15 +211,10 @@ pub struct NoiseStudyArgs {
 }
 
 pub fn noise_study(args: NoiseStudyArgs) -> Result<()> {
-    // The output is checked before the study runs, so a bad path loses no work.
-    if args.out.extension().and_then(|e| e.to_str()) != Some("png") {
-        anyhow::bail!(
-            "--out {}: the plot is a PNG; give a file name ending in .png",
-            args.out.display()
-        );
-    }
-    qgail_core::rl::experts::check_output(&args.out)
-        .with_context(|| format!("--out {}", args.out.display()))?;
+    // The outputs are checked before the study runs, so a bad path loses no work.
+    qgail_core::output::check("--out", &args.out, Some("png"))?;
+    let csv = args.out.with_extension("csv");
+    qgail_core::output::check("--out (its table)", &csv, None)?;
     let opts = StudyOptions {
         strengths: args.strengths,
         shots: args.shots,
@@ -188,7 +229,6 @@ pub fn noise_study(args: NoiseStudyArgs) -> Result<()> {
     };
     let table = robustness(&args.run, &opts, &mut show)?;
     plot_robustness(&table, &args.out)?;
-    let csv = args.out.with_extension("csv");
     write(&csv, &table.to_csv())?;
     out!("wrote {} and {}", args.out.display(), csv.display())?;
     Ok(())

@@ -3,7 +3,7 @@
 
 use std::io::Write as _;
 
-use anyhow::{bail, Context as _, Result};
+use anyhow::{Context as _, Result};
 use clap::builder::PossibleValuesParser;
 use clap::{Args, Subcommand};
 
@@ -33,7 +33,10 @@ pub fn run(args: PresetsArgs) -> Result<()> {
         None => write_stdout(&listing()),
         Some(PresetsCmd::Show { name }) => match find(&name) {
             Some(p) => write_stdout(p.text),
-            None => bail!("no preset `{name}` (presets: {})", names().join(", ")),
+            None => Err(usage!(
+                "no preset `{name}` (presets: {})",
+                names().join(", ")
+            )),
         },
     }
 }

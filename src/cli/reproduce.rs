@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Result};
+use anyhow::Result;
 use clap::Args;
 
 use super::progress::{bar, reporter};
@@ -92,7 +92,7 @@ fn slurm_options(args: &ReproduceArgs) -> Result<Option<SlurmOptions>> {
             ("--dry-run", args.dry_run),
         ];
         if let Some((flag, _)) = given.iter().find(|(_, g)| *g) {
-            bail!("{flag} needs --executor slurm");
+            return Err(usage!("{flag} needs --executor slurm"));
         }
         return Ok(None);
     }
@@ -137,7 +137,7 @@ fn parse_seeds(s: &str) -> std::result::Result<Vec<u64>, String> {
 
 pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
     if args.jobs == 0 || args.jobs > 256 {
-        bail!("--jobs must be in 1..=256, got {}", args.jobs);
+        return Err(usage!("--jobs must be in 1..=256, got {}", args.jobs));
     }
     let slurm = slurm_options(&args)?;
     let mut seeds = args.seeds.clone();

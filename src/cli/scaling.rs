@@ -85,7 +85,9 @@ fn pin(cpu: usize) -> anyhow::Result<()> {
 
 #[cfg(not(target_os = "linux"))]
 fn allowed_cpus() -> anyhow::Result<Vec<usize>> {
-    anyhow::bail!("--scaling pins threads to CPUs, which this build supports on Linux only")
+    Err(usage!(
+        "--scaling pins threads to CPUs, which this build supports on Linux only"
+    ))
 }
 
 #[cfg(not(target_os = "linux"))]
@@ -150,11 +152,12 @@ pub fn measure(
 ) -> anyhow::Result<Scaling> {
     let allowed = allowed_cpus()?;
     let t = threads.unwrap_or(allowed.len());
-    anyhow::ensure!(
-        (2..=allowed.len()).contains(&t),
-        "--threads {t}: --scaling needs between 2 threads and one per CPU this process may use ({})",
-        allowed.len()
-    );
+    if !(2..=allowed.len()).contains(&t) {
+        return Err(usage!(
+            "--threads {t}: --scaling needs between 2 threads and one per CPU this process may use ({})",
+            allowed.len()
+        ));
+    }
     let cpus = allowed[..t].to_vec();
     let mut pools = cpus
         .iter()

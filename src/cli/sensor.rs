@@ -45,8 +45,8 @@ impl TaskArgs {
                 s.parse::<f64>()
                     .ok()
                     .filter(|b| b.is_finite() && *b > 0.0)
-                    .with_context(|| {
-                        format!("--bound: `{s}` is neither a positive number nor `none`")
+                    .ok_or_else(|| {
+                        usage!("--bound: `{s}` is neither a positive number nor `none`")
                     })?,
             ),
         };
@@ -112,6 +112,7 @@ pub fn run(cmd: SensorCmd) -> anyhow::Result<()> {
 
 fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
     let cfg = args.task.config()?;
+    qgail_core::output::check("--out", &args.out, None)?;
     let mut opts = GrapeOptions {
         restarts: args.restarts,
         seed: args.seed,
@@ -129,7 +130,7 @@ fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
     let seconds = start.elapsed().as_secs_f64();
     bar.finish_and_clear();
     write_controls(&args.out, cfg.noise.control_names(), &result.controls)
-        .with_context(|| format!("writing {}", args.out.display()))?;
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
     let max_abs = result
         .controls
         .iter()

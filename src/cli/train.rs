@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 use qgail_core::gail::launch::{prepare, ConfigSource, Event, Prepared, RunRequest, RunTarget};
+use qgail_core::gail::run_dir::CURVE;
 
 use super::progress::bar;
 
@@ -88,6 +89,17 @@ pub fn run(args: TrainArgs) -> Result<()> {
         _ => {}
     })? {
         Prepared::Finished { run, summary } => {
+            // A plot lost to a full disk (or removed) is drawn again from metrics.csv.
+            let curve = run.file(CURVE);
+            if !crate::plot::is_whole_png(&curve) {
+                crate::plot::curves::write_curve(&run.read_config()?, &run)?;
+                if !args.quiet {
+                    eprintln!(
+                        "{}: drawn again (it was missing or damaged)",
+                        curve.display()
+                    );
+                }
+            }
             out!(
                 "{}: finished before (mean return {:.2})",
                 run.path.display(),

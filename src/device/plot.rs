@@ -132,46 +132,47 @@ fn span(points: &[Level], log: bool) -> (f64, f64) {
 pub fn plot_robustness(t: &RobustnessTable, path: &Path) -> Result<()> {
     crate::plot::register_font();
     let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw {}: {e}", path.display());
-    let root = BitMapBackend::new(path, (1200, 520)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let title = format!(
-        "{}: trained QGAIL policy on a noisy device ({} episodes per point)",
-        t.env, t.episodes
-    );
-    let root = root
-        .titled(&title, ("sans-serif", 20))
-        .map_err(|e| err(&e))?;
-    let (left, right) = root.split_horizontally(600);
-    // A log axis for strengths when every one is positive (p = 0 has no place on it).
-    let log = !t.vs_strength.is_empty() && t.vs_strength.iter().all(|l| l.x > 0.0);
-    let (a, b) = span(&t.vs_strength, log);
-    let label = format!("{} rate p per gate (exact expectations)", t.family.name());
-    if log {
+    crate::plot::save_png(path, (1200, 520), |root| {
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let title = format!(
+            "{}: trained QGAIL policy on a noisy device ({} episodes per point)",
+            t.env, t.episodes
+        );
+        let root = root
+            .titled(&title, ("sans-serif", 20))
+            .map_err(|e| err(&e))?;
+        let (left, right) = root.split_horizontally(600);
+        // A log axis for strengths when every one is positive (p = 0 has no place on it).
+        let log = !t.vs_strength.is_empty() && t.vs_strength.iter().all(|l| l.x > 0.0);
+        let (a, b) = span(&t.vs_strength, log);
+        let label = format!("{} rate p per gate (exact expectations)", t.family.name());
+        if log {
+            panel(
+                &left,
+                t,
+                (a..b).log_scale(),
+                (a, b),
+                true,
+                &label,
+                &t.vs_strength,
+            )?;
+        } else {
+            panel(&left, t, a..b, (a, b), false, &label, &t.vs_strength)?;
+        }
+        let (a, b) = span(&t.vs_shots, true);
+        let label = "shots per measurement basis (noiseless gates)";
         panel(
-            &left,
+            &right,
             t,
             (a..b).log_scale(),
             (a, b),
             true,
-            &label,
-            &t.vs_strength,
+            label,
+            &t.vs_shots,
         )?;
-    } else {
-        panel(&left, t, a..b, (a, b), false, &label, &t.vs_strength)?;
-    }
-    let (a, b) = span(&t.vs_shots, true);
-    let label = "shots per measurement basis (noiseless gates)";
-    panel(
-        &right,
-        t,
-        (a..b).log_scale(),
-        (a, b),
-        true,
-        label,
-        &t.vs_shots,
-    )?;
-    root.present().map_err(|e| err(&e))?;
-    Ok(())
+        root.present().map_err(|e| err(&e))?;
+        Ok(())
+    })
 }
 
 #[cfg(test)]

@@ -164,7 +164,9 @@ pub fn robustness(
     let cfg = &qr.run.cfg;
     let episodes = opts.episodes.unwrap_or(cfg.final_eval_episodes);
     if episodes == 0 {
-        bail!("episodes must be at least 1");
+        bail!(qgail_core::failure::BadInput::new(
+            "episodes must be at least 1"
+        ));
     }
     let seed = opts.seed.unwrap_or_else(|| final_eval_seed(cfg));
     let det = cfg.eval_deterministic;

@@ -225,17 +225,18 @@ pub fn draw(path: &Path, title: &str, panels: &[Panel], cols: usize) -> Result<(
     let rows = panels.len().div_ceil(cols).max(1);
     let title_w = 12 * title.chars().count() as u32 + 40;
     let (w, h) = ((560 * cols as u32).max(title_w), 420 * rows as u32 + 40);
-    let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
-    let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw {}: {e}", path.display());
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let root = root
-        .titled(title, ("sans-serif", 22))
-        .map_err(|e| err(&e))?;
-    for (area, p) in root.split_evenly((rows, cols)).iter().zip(panels) {
-        draw_panel(area, p, false)?;
-    }
-    root.present().map_err(|e| err(&e))?;
-    Ok(())
+    crate::plot::save_png(path, (w, h), |root| {
+        let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw {}: {e}", path.display());
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let root = root
+            .titled(title, ("sans-serif", 22))
+            .map_err(|e| err(&e))?;
+        for (area, p) in root.split_evenly((rows, cols)).iter().zip(panels) {
+            draw_panel(area, p, false)?;
+        }
+        root.present().map_err(|e| err(&e))?;
+        Ok(())
+    })
 }
 
 #[cfg(test)]

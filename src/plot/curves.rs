@@ -51,64 +51,67 @@ pub fn plot_curves(
         y1 = y0 + 1.0;
     }
     let pad = 0.05 * (y1 - y0);
-    let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
-    let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw {}: {e}", path.display());
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(x0..x1.max(x0 + 1.0), (y0 - pad)..(y1 + pad))
-        .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .x_desc(x_label)
-        .y_desc(y_label)
-        .label_style(("sans-serif", 14))
-        .draw()
-        .map_err(|e| err(&e))?;
-    for s in series {
-        let line: Vec<(f64, f64)> = s
-            .points
-            .iter()
-            .copied()
-            .filter(|(_, y)| y.is_finite())
-            .collect();
-        let color = s.color;
+    crate::plot::save_png(path, (900, 560), |root| {
+        let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw {}: {e}", path.display());
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1.max(x0 + 1.0), (y0 - pad)..(y1 + pad))
+            .map_err(|e| err(&e))?;
         chart
-            .draw_series(LineSeries::new(line, color.stroke_width(2)))
-            .map_err(|e| err(&e))?
-            .label(s.name)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
-    }
-    if let Some(t) = target {
-        let dashes: Vec<PathElement<(f64, f64)>> = (0..40)
-            .filter(|k| k % 2 == 0)
-            .map(|k| {
-                let a = x0 + (x1 - x0) * k as f64 / 40.0;
-                let b = x0 + (x1 - x0) * (k + 1) as f64 / 40.0;
-                PathElement::new(vec![(a, t), (b, t)], BLACK.stroke_width(1))
-            })
-            .collect();
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| err(&e))?;
+        for s in series {
+            let line: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .copied()
+                .filter(|(_, y)| y.is_finite())
+                .collect();
+            let color = s.color;
+            chart
+                .draw_series(LineSeries::new(line, color.stroke_width(2)))
+                .map_err(|e| err(&e))?
+                .label(s.name)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+        }
+        if let Some(t) = target {
+            let dashes: Vec<PathElement<(f64, f64)>> = (0..40)
+                .filter(|k| k % 2 == 0)
+                .map(|k| {
+                    let a = x0 + (x1 - x0) * k as f64 / 40.0;
+                    let b = x0 + (x1 - x0) * (k + 1) as f64 / 40.0;
+                    PathElement::new(vec![(a, t), (b, t)], BLACK.stroke_width(1))
+                })
+                .collect();
+            chart
+                .draw_series(dashes)
+                .map_err(|e| err(&e))?
+                .label(format!("target {t}"))
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1))
+                });
+        }
         chart
-            .draw_series(dashes)
-            .map_err(|e| err(&e))?
-            .label(format!("target {t}"))
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1)));
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .position(SeriesLabelPosition::LowerRight)
-        .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
-    Ok(())
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .position(SeriesLabelPosition::LowerRight)
+            .draw()
+            .map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))?;
+        Ok(())
+    })
 }
 
 /// Draw `learning_curve.png` from the run's `metrics.csv`.

@@ -27,6 +27,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
+use qgail_core::failure::BadInput;
 
 use collect::collect;
 use executor::{LocalExecutor, Outcome};
@@ -103,7 +104,7 @@ fn write_results(opts: &Options, roots: &[PathBuf]) -> Result<PathBuf> {
         &app.missing,
     ));
     let p = opts.out.join("results.md");
-    std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))?;
+    qgail_core::output::write_file(&p, text.as_bytes())?;
     Ok(p)
 }
 
@@ -157,23 +158,23 @@ pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<R
     } else {
         for root in &opts.collect {
             if !root.is_dir() {
-                bail!(
+                bail!(BadInput(format!(
                     "--collect {}: not a directory of runs (a study's --out, or a folder of run directories)",
                     root.display()
-                );
+                )));
             }
         }
         opts.collect.clone()
     };
     if !opts.collect.is_empty() && !roots.iter().any(|r| holds_runs(r)) {
-        bail!(
+        bail!(BadInput(format!(
             "--collect: no finished run (a directory with summary.json) under {}; nothing to draw",
             roots
                 .iter()
                 .map(|r| r.display().to_string())
                 .collect::<Vec<_>>()
                 .join(", ")
-        );
+        )));
     }
     let res = collect(&jobs, &roots);
     report.missing = res.missing.clone();

@@ -29,10 +29,18 @@ pub fn npy(descr: &str, shape: &str, data: &[u8]) -> Vec<u8> {
     out
 }
 
-/// Exit 2 and exactly one stderr line containing every piece of `wanted`; returns it.
+/// Exit 2 (a usage or config error) and exactly one stderr line containing every piece of
+/// `wanted`; returns it.
 pub fn one_line_error(o: &Output, wanted: &[&str]) -> String {
+    one_line_failure(o, 2, wanted)
+}
+
+/// Exit `code` (1: a failure while running, 2: bad input, 3: a diverged run) and exactly one
+/// stderr line containing every piece of `wanted`, and no panic; returns it.
+pub fn one_line_failure(o: &Output, code: i32, wanted: &[&str]) -> String {
     let err = stderr(o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(o.status.code(), Some(code), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     for w in wanted {
         assert!(err.contains(w), "missing `{w}` in: {err}");

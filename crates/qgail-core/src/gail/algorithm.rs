@@ -101,14 +101,14 @@ impl Gail {
         let envs = crate::tasks::make_vec(&cfg.env, cfg.num_envs)?;
         let (obs_dim, action_space) = (envs.obs_dim(), envs.action_space());
         if expert.obs_dim != obs_dim || expert.act_dim != action_space.dim() {
-            anyhow::bail!(
+            anyhow::bail!(crate::failure::BadInput(format!(
                 "expert pairs have observation/action dims {}/{}, {} has {}/{}",
                 expert.obs_dim,
                 expert.act_dim,
                 cfg.env,
                 obs_dim,
                 action_space.dim()
-            );
+            )));
         }
         let s = cfg.seed;
         let policy = build_policy(

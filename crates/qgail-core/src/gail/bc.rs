@@ -131,7 +131,9 @@ pub fn pretrain(
     let (obs, acts) = expert_tensors(expert, space, dev)?;
     let n = obs.dim(0)?;
     if n == 0 {
-        anyhow::bail!("bc.epochs = {epochs}: the expert file has no pairs to clone");
+        anyhow::bail!(crate::failure::BadInput(format!(
+            "bc.epochs = {epochs}: the expert file has no pairs to clone"
+        )));
     }
     let discrete = matches!(space, Space::Discrete { .. });
     let mut opt = GroupOptimizer::new(group_optimizers(cfg, policy, lr_scale))?;
@@ -153,9 +155,13 @@ pub fn pretrain(
     }
     let (nll_after, accuracy_after) = fit(policy, &obs, &acts, discrete)?;
     if !nll_after.is_finite() {
-        anyhow::bail!(
+        // Typed as a divergence ([`crate::failure::Failure::Diverged`]).
+        return Err(anyhow::Error::new(crate::rl::RlError::NonFinite {
+            site: crate::rl::NonFinite::PolicyLoss,
+        })
+        .context(format!(
             "behaviour cloning diverged (−log-likelihood {nll_after}); lower bc.lr_scale"
-        );
+        )));
     }
     Ok(BcStats {
         epochs,

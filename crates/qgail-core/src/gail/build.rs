@@ -78,7 +78,11 @@ pub fn build_policy(
     let seed: u64 = rand::Rng::random(rng);
     let qubits = if p.qubits == 0 { obs_dim } else { p.qubits };
     if p.kind == PolicyKind::Qc && qubits != obs_dim {
-        anyhow::bail!("config key `policy.qubits`: the QC policy encodes observation i on qubit i, so it needs {obs_dim} qubits for {}, got {qubits} (use kind = \"cqc\" to compress)", cfg.env);
+        return Err(super::config::ConfigError::Invalid {
+            key: "policy.qubits".into(),
+            reason: format!("the QC policy encodes observation i on qubit i, so it needs {obs_dim} qubits for {}, got {qubits} (use kind = \"cqc\" to compress)", cfg.env),
+        }
+        .into());
     }
     let qc = quantum_config(cfg, qubits, action, seed);
     let quantum =

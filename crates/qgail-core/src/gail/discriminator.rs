@@ -82,11 +82,11 @@ impl Discriminator {
             if let Some(j) =
                 (0..obs_dim).find(|&j| !(obs_mean[j].is_finite() && obs_std[j].is_finite()))
             {
-                anyhow::bail!(
+                anyhow::bail!(crate::failure::BadInput(format!(
                     "the expert observations' column {j} has mean {} and standard deviation {}: an extreme value in the expert file overflows D's normalisation",
                     obs_mean[j],
                     obs_std[j]
-                );
+                )));
             }
         }
         Ok(Self {

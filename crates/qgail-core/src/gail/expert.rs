@@ -21,9 +21,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
-use super::config::{ExpertChoice, GailConfig};
+use super::config::{ConfigError, ExpertChoice, GailConfig};
 use super::pairs::Pairs;
 use crate::envs::Space;
+use crate::failure::BadInput;
 use crate::rl::demos::Demonstrations;
 use crate::rl::experts::{record, ExpertAlgo, ExpertSpec, Progress};
 
@@ -70,7 +71,7 @@ pub fn experts_dir(explicit: Option<&Path>) -> Result<PathBuf> {
     }
     match dirs::data_dir() {
         Some(data) => Ok(data.join("qgail").join("experts")),
-        None => bail!("no user data directory (HOME is not set): name the experts cache with --experts-dir DIR or {EXPERTS_DIR_VAR}=DIR"),
+        None => bail!(BadInput(format!("no user data directory (HOME is not set): name the experts cache with --experts-dir DIR or {EXPERTS_DIR_VAR}=DIR"))),
     }
 }
 
@@ -161,20 +162,26 @@ pub fn load_expert(
     let demos = Demonstrations::load(path)?;
     let file = path.display();
     if demos.env_id != env_id {
-        bail!(
+        bail!(BadInput(format!(
             "expert file {file} holds demonstrations for `{}`, but the config trains `{env_id}`",
             demos.env_id
-        );
+        )));
     }
     if demos.obs_dim != obs_dim {
-        bail!("expert file {file}: observations have {} columns, {env_id} observations have {obs_dim}", demos.obs_dim);
+        bail!(BadInput(format!("expert file {file}: observations have {} columns, {env_id} observations have {obs_dim}", demos.obs_dim)));
     }
     let available = demos.num_episodes();
     if available == 0 {
-        bail!("expert file {file} has no episodes");
+        bail!(BadInput(format!("expert file {file} has no episodes")));
     }
     if max_episodes > available {
-        bail!("config key `expert_episodes`: {max_episodes} episodes asked for, but {file} holds {available} (use 0 for all)");
+        return Err(ConfigError::Invalid {
+            key: "expert_episodes".into(),
+            reason: format!(
+                "{max_episodes} episodes asked for, but {file} holds {available} (use 0 for all)"
+            ),
+        }
+        .into());
     }
     let episodes = if max_episodes == 0 {
         available
@@ -184,7 +191,7 @@ pub fn load_expert(
     let task = crate::tasks::task(env_id)?;
     demos
         .validate_for(&task.observation_space(), action)
-        .map_err(|e| anyhow::anyhow!("expert file {file}: {e}"))?;
+        .map_err(|e| BadInput(format!("expert file {file}: {e}")))?;
     let limit = crate::tasks::time_limit(env_id);
     let mut pairs = Pairs::new(obs_dim, action.dim());
     let (mut k, mut n_term) = (0, 0);

@@ -17,6 +17,7 @@ use super::expert::{expert_algo, expert_path, ExpertData};
 use super::run::train;
 use super::run_dir::{read_metrics, MetricsRow, RunDir, Summary, CONFIG};
 use super::trained::pin_expert;
+use crate::failure::BadInput;
 use crate::presets::{self, find, names};
 use crate::rl::experts::ExpertAlgo;
 
@@ -123,22 +124,20 @@ pub fn named_config(spec: &str, sets: &[String]) -> Result<GailConfig> {
             )?);
         }
         if !Path::new(spec).is_file() {
-            bail!(
+            bail!(BadInput(format!(
                 "config {spec}: no preset of that name (presets: {}) and no such file",
                 names().join(", ")
-            );
+            )));
         }
     }
     match GailConfig::load(spec, sets) {
         Err(ConfigError::Read { path, reason }) => {
             let stem = Path::new(spec).file_stem().and_then(|s| s.to_str());
-            match stem.and_then(find) {
-                Some(p) => bail!(
-                    "cannot read config {path}: {reason} (the built-in preset is named `{}`)",
-                    p.name
-                ),
-                None => bail!("cannot read config {path}: {reason}"),
-            }
+            let reason = match stem.and_then(find) {
+                Some(p) => format!("{reason} (the built-in preset is named `{}`)", p.name),
+                None => reason,
+            };
+            Err(ConfigError::Read { path, reason }.into())
         }
         other => Ok(other?),
     }
@@ -151,7 +150,7 @@ pub fn prepare(req: &RunRequest, on_event: &mut dyn FnMut(Event)) -> Result<Prep
     let (mut cfg, mut existing) = match &req.target {
         RunTarget::Resume(dir) => {
             if !req.sets.is_empty() || req.seed.is_some() {
-                bail!("resuming continues a run with its saved config; overrides and a seed are not allowed with it");
+                bail!(BadInput::new("resuming continues a run with its saved config; overrides and a seed are not allowed with it"));
             }
             let run = RunDir::open(dir)?;
             // Fail at once when another process is writing the run.
@@ -171,10 +170,10 @@ pub fn prepare(req: &RunRequest, on_event: &mut dyn FnMut(Event)) -> Result<Prep
             };
             if let Some(seed) = req.seed {
                 if seed > super::config::MAX_SEED {
-                    bail!(
+                    bail!(BadInput(format!(
                         "seed {seed} is above the largest seed {} (a config stores it as a 64-bit signed integer)",
                         super::config::MAX_SEED
-                    );
+                    )));
                 }
                 cfg.seed = seed;
             }

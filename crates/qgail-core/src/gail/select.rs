@@ -85,7 +85,11 @@ impl ExpertProbe {
     pub fn new(expert: &Pairs, space: &Space) -> anyhow::Result<Self> {
         let (obs, acts) = expert_tensors(expert, space, &Device::Cpu)?;
         if obs.dim(0)? == 0 {
-            anyhow::bail!("config key `select`: the expert file has no pairs to score policies on");
+            return Err(crate::gail::config::ConfigError::Invalid {
+                key: "select".into(),
+                reason: "the expert file has no pairs to score policies on".into(),
+            }
+            .into());
         }
         let rows: Vec<Vec<f64>> = obs.to_dtype(DType::F64)?.to_vec2::<f64>()?;
         let scale = spread(&rows);

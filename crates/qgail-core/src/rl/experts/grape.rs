@@ -12,14 +12,16 @@ use crate::rl::episodes::Episode;
 
 pub(super) fn train(spec: &ExpertSpec) -> anyhow::Result<Trained> {
     if !crate::tasks::is_sensor(&spec.env) {
-        bail!(
+        bail!(crate::failure::BadInput(format!(
             "--algo grape is for the quantum sensor ({}), not `{}`",
             crate::tasks::SENSOR_IDS.join(", "),
             spec.env
-        );
+        )));
     }
     if spec.from.is_some() {
-        bail!("--algo grape has no checkpoint to load; drop --from");
+        bail!(crate::failure::BadInput::new(
+            "--algo grape has no checkpoint to load; drop --from"
+        ));
     }
     let cfg = crate::sensor::make_env(&spec.env)?.config().clone();
     let opts = crate::sensor::GrapeOptions {

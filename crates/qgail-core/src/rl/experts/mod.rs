@@ -42,11 +42,11 @@ pub struct ExpertReport {
 /// `progress` sees the training's advance.
 pub fn record(spec: &ExpertSpec, progress: Progress<'_>) -> anyhow::Result<ExpertReport> {
     if spec.episodes == 0 || spec.episodes > super::episodes::MAX_EPISODES {
-        bail!(
+        bail!(crate::failure::BadInput(format!(
             "--episodes must be in 1..={}, got {}",
             super::episodes::MAX_EPISODES,
             spec.episodes
-        );
+        )));
     }
     crate::tasks::make_with(&spec.env, &spec.env_set)?;
     check_output(&spec.out)?;

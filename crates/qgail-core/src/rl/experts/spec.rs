@@ -167,10 +167,10 @@ pub fn check_checkpoint_env(
         .get("env_id")
         .with_context(|| format!("{}: checkpoint has no `env_id`", path.display()))?;
     if ck_env != env {
-        bail!(
+        bail!(crate::failure::BadInput(format!(
             "{}: checkpoint is for `{ck_env}`, not `{env}`",
             path.display()
-        );
+        )));
     }
     Ok(())
 }
