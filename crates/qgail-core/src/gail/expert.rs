@@ -23,6 +23,7 @@ use anyhow::{bail, Context, Result};
 
 use super::config::{ConfigError, ExpertChoice, GailConfig};
 use super::pairs::Pairs;
+use super::run_dir::RunLock;
 use crate::envs::Space;
 use crate::failure::BadInput;
 use crate::rl::demos::Demonstrations;
@@ -102,10 +103,41 @@ pub fn expert_path(cfg: &GailConfig, experts_dir: Option<&Path>) -> Result<PathB
     std::path::absolute(&path).with_context(|| format!("expert file {}", path.display()))
 }
 
+/// The lock file beside an expert file while a process records it: `FILE.npz.lock`.
+pub fn recording_lock(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".lock");
+    path.with_file_name(name)
+}
+
 /// Record `cfg`'s expert into `path` if no file is there yet; `progress` sees the training.
 /// Returns whether it recorded. The cache's entries get at least 100 episodes.
+///
+/// Processes that need the same missing file record it once: the recorder holds the lock
+/// [`recording_lock`] (never through a link) for as long as it records, another process
+/// waits for it (`progress` says so) and then uses the file it wrote; every file of the
+/// recording is written atomically, so the `.npz` appears whole or not at all.
 pub fn ensure_expert(cfg: &GailConfig, path: &Path, progress: Progress<'_>) -> Result<bool> {
     if path.is_file() {
+        return Ok(false);
+    }
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create the experts directory {}", dir.display()))?;
+    }
+    let lock_path = recording_lock(path);
+    let _lock = RunLock::wait_file(&lock_path, &mut |pid| {
+        progress(
+            0,
+            0,
+            &format!(
+                "waiting for another qgail process (pid {pid}) recording {}",
+                path.display()
+            ),
+        )
+    })?;
+    if path.is_file() {
+        // Recorded by the process this one waited for.
         return Ok(false);
     }
     let asked = if cfg.expert_episodes == 0 {

@@ -26,9 +26,28 @@ pub struct RunLock {
 impl RunLock {
     /// Take the lock of directory `dir`, or fail naming the pid that holds it.
     pub fn acquire(dir: &Path) -> Result<Self> {
-        let path = dir.join(LOCK);
-        // A holder that is just finishing removes the file after we opened it: retry then.
-        for _ in 0..16 {
+        Self::take(&dir.join(LOCK), &dir.display().to_string(), None)
+    }
+
+    /// Take the lock file `path` that guards `what` (named in the error), or fail naming
+    /// the pid that holds it.
+    pub fn acquire_file(path: &Path, what: &str) -> Result<Self> {
+        Self::take(path, what, None)
+    }
+
+    /// Take the lock file `path`, waiting for as long as another process holds it;
+    /// `waiting` is told the holder's pid once, when this process starts to wait.
+    pub fn wait_file(path: &Path, waiting: &mut dyn FnMut(&str)) -> Result<Self> {
+        Self::take(path, &path.display().to_string(), Some(waiting))
+    }
+
+    fn take(path: &Path, what: &str, mut wait: Option<&mut dyn FnMut(&str)>) -> Result<Self> {
+        let path = path.to_path_buf();
+        let mut told = false;
+        // A holder that is just finishing removes the file after we opened it: retry then
+        // (a waiting process may see every other waiter come and go).
+        let tries = if wait.is_some() { 100_000 } else { 16 };
+        for _ in 0..tries {
             if std::fs::symlink_metadata(&path).is_ok_and(|m| !m.file_type().is_file()) {
                 bail!(
                     "the lock file {} is not a regular file (a symbolic link?); qgail never \
@@ -49,12 +68,19 @@ impl RunLock {
                     let _ = file.read_to_string(&mut text);
                     let pid = text.trim();
                     let pid = if pid.is_empty() { "unknown" } else { pid };
-                    bail!(
-                        "{} is in use: another qgail process (pid {pid}) is writing it \
-                         (lock {}); wait for it to end, or stop it",
-                        dir.display(),
-                        path.display()
-                    );
+                    let Some(waiting) = wait.as_mut() else {
+                        bail!(
+                            "{what} is in use: another qgail process (pid {pid}) is writing it \
+                             (lock {}); wait for it to end, or stop it",
+                            path.display()
+                        );
+                    };
+                    if !told {
+                        waiting(pid);
+                        told = true;
+                    }
+                    file.lock()
+                        .with_context(|| format!("cannot lock {}", path.display()))?;
                 }
                 Err(std::fs::TryLockError::Error(e)) => {
                     return Err(e).with_context(|| format!("cannot lock {}", path.display()))
@@ -142,6 +168,36 @@ mod tests {
             std::fs::read_to_string(b.path())?.trim(),
             std::process::id().to_string()
         );
+        Ok(())
+    }
+
+    #[test]
+    fn a_waiting_holder_is_told_the_pid_once_and_takes_the_lock_when_it_is_free() -> Result<()> {
+        let dir = tempfile::tempdir()?;
+        let path = dir.path().join("expert.npz.lock");
+        let first = RunLock::acquire_file(&path, "the expert")?;
+        let e = RunLock::acquire_file(&path, "the expert")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("the expert is in use"), "{e}");
+        let waiter = {
+            let path = path.clone();
+            std::thread::spawn(move || {
+                let mut told = Vec::new();
+                let lock = RunLock::wait_file(&path, &mut |pid| told.push(pid.to_string()));
+                (
+                    lock.map(|l| std::fs::read_to_string(l.path()).unwrap()),
+                    told,
+                )
+            })
+        };
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        assert!(!waiter.is_finished(), "it waits while the lock is held");
+        drop(first);
+        let (text, told) = waiter.join().unwrap();
+        assert_eq!(text?.trim(), std::process::id().to_string());
+        assert_eq!(told, [std::process::id().to_string()]);
+        assert!(!path.exists(), "released and removed");
         Ok(())
     }
 
