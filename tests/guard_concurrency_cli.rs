@@ -1,7 +1,8 @@
 //! Concurrent writers, through the binary: a `qgail train` that needs an expert another
 //! process is recording waits for it and then uses that file (it never records the expert
 //! a second time, nor into the same file at once); two trainings that need the same missing
-//! expert at the same moment both succeed on one recording.
+//! expert at the same moment both succeed on one recording; a second `qgail reproduce` on a
+//! study another process holds stops at once, naming it, and leaves the study alone.
 
 #![cfg(unix)]
 
@@ -12,7 +13,7 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use guard_common::{random_demos, stderr};
+use guard_common::{one_line_failure, random_demos, stderr};
 use qgail_core::gail::run_dir::RunLock;
 
 /// `qgail train --config CONFIG --run-dir RUN --experts-dir CACHE` at the tiny budget.
@@ -130,4 +131,36 @@ fn two_trainings_that_need_the_same_missing_expert_record_it_once() {
         ]
     );
     assert_eq!(pinned(&dir.path().join("a")), pinned(&dir.path().join("b")));
+}
+
+#[test]
+fn a_second_reproduce_on_a_held_study_stops_at_once_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = dir.path().join("study");
+    std::fs::create_dir(&study).unwrap();
+    let lock = RunLock::acquire_file(&study.join("study.lock"), "test").unwrap();
+    let reproduce = || {
+        Command::new(env!("CARGO_BIN_EXE_qgail"))
+            .args(["reproduce", "fig5", "--out"])
+            .arg(&study)
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let o = reproduce();
+    one_line_failure(
+        &o,
+        1,
+        &[&format!(
+            "the study {} is in use: another qgail process (pid {})",
+            study.display(),
+            std::process::id()
+        )],
+    );
+    assert_eq!(names(&study), ["study.lock"], "the study is left alone");
+    drop(lock);
+    let o = reproduce();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(study.join("figures/fig5.png").is_file());
+    assert!(!study.join("study.lock").exists(), "released at the end");
 }

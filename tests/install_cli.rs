@@ -299,3 +299,24 @@ fn train_in_an_empty_directory_records_the_expert_once_and_reuses_it() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("finished before"), "{}", stdout(&o));
 }
+
+#[test]
+fn reproduce_and_params_use_the_built_in_presets_from_any_directory() {
+    let s = Sandbox::new();
+    let o = s.run(&["params"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("CartPole-v1"), "{}", stdout(&o));
+    let o = s.run(&["reproduce", "all", "--plan"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let plan = stdout(&o);
+    assert!(plan.contains(" --config cartpole_qgail "), "{plan}");
+    assert!(!plan.contains("configs/"), "{plan}");
+    // A study that trains nothing: figure 5 from the compiled-in presets.
+    let o = s.run(&["reproduce", "fig5", "--out", "study"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let png = std::fs::read(s.work.path().join("study/figures/fig5.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG") && png.ends_with(b"IEND\xae\x42\x60\x82"));
+    // `--configs` still reads a folder; one without the presets is a config error (exit 2).
+    let e = one_error_line(&s.run(&["params", "--configs", "nowhere"]));
+    assert!(e.contains("cannot read config nowhere/"), "{e}");
+}

@@ -6,7 +6,7 @@ use anyhow::Result;
 use clap::Args;
 
 use super::progress::{bar, reporter};
-use crate::reproduce::plan::{Figure, PlanOptions};
+use crate::reproduce::plan::{Figure, PlanOptions, Presets};
 use crate::reproduce::slurm::script::{parse_partition, parse_time};
 use crate::reproduce::slurm::{SlurmExecutor, SlurmOptions};
 use crate::reproduce::{plan_lines, run as run_study, Options};
@@ -52,9 +52,10 @@ pub struct ReproduceArgs {
     /// Draw the figures from run folders made elsewhere (each holding runs/<job id>).
     #[arg(long, value_name = "DIR", num_args = 1..)]
     pub collect: Vec<PathBuf>,
-    /// The folder of the presets.
-    #[arg(long, default_value = "configs")]
-    pub configs: PathBuf,
+    /// Read the presets from the `<preset>.toml` files of this folder instead of the
+    /// compiled-in ones (which need no repository).
+    #[arg(long, value_name = "DIR")]
+    pub configs: Option<PathBuf>,
     /// Give every job this many iterations (a smoke test of the pipeline).
     #[arg(long, hide = true)]
     pub iterations: Option<usize>,
@@ -147,7 +148,7 @@ pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
     let opts = Options {
         figure: args.figure,
         plan: PlanOptions {
-            configs: args.configs.clone(),
+            configs: Presets::from_flag(args.configs.clone()),
             seeds,
             appendix_seeds: if args.quick && !command.contains("--appendix-seeds") {
                 args.appendix_seeds.iter().copied().take(1).collect()
@@ -210,6 +211,7 @@ pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
 /// `--executor slurm --dry-run`: write the array, print how to submit it.
 fn dry_run(opts: &Options, slurm: SlurmOptions) -> Result<()> {
     let (jobs, _) = plan_lines(opts)?;
+    let _lock = crate::reproduce::lock_study(&opts.out)?;
     let exec = SlurmExecutor {
         exe: opts.exe.clone(),
         configs: opts.plan.configs.clone(),
@@ -236,9 +238,10 @@ fn dry_run(opts: &Options, slurm: SlurmOptions) -> Result<()> {
 /// Figure 5's table.
 #[derive(Debug, Args)]
 pub struct ParamsArgs {
-    /// The folder of the presets.
-    #[arg(long, default_value = "configs")]
-    pub configs: PathBuf,
+    /// Read the presets from the `<preset>.toml` files of this folder instead of the
+    /// compiled-in ones (which need no repository).
+    #[arg(long, value_name = "DIR")]
+    pub configs: Option<PathBuf>,
 }
 
 pub fn params(args: ParamsArgs) -> Result<()> {
@@ -250,7 +253,8 @@ pub fn params(args: ParamsArgs) -> Result<()> {
         "QGAIL L=3 ZZ",
         "GAIL 1 hidden layer"
     )?;
-    for (env, obs, cz, zz, gail) in crate::reproduce::figures::param_table(&args.configs)? {
+    let presets = Presets::from_flag(args.configs);
+    for (env, obs, cz, zz, gail) in crate::reproduce::figures::param_table(&presets)? {
         out!("{env:<18} {obs:>4} {cz:>14} {zz:>14} {gail:>22}")?;
     }
     Ok(())

@@ -8,7 +8,7 @@ use anyhow::Result;
 
 use super::collect::{Results, RunResult};
 use super::figures::param_table;
-use super::plan::{load_preset, Job, CLASSIC, SENSORS};
+use super::plan::{load_preset, Job, Presets, CLASSIC, SENSORS};
 use super::references::Grape;
 use super::stats::{iqm_ci, mean, std, Estimate};
 
@@ -146,7 +146,7 @@ fn control_claim(
 }
 
 /// Every claim, from the runs of `jobs`.
-pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result<Vec<Claim>> {
+pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Result<Vec<Claim>> {
     let mut c = Vec::new();
     for stem in CLASSIC {
         let cfg = load_preset(configs, &format!("{stem}_qgail"))?;
@@ -332,7 +332,7 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result
 }
 
 /// Each preset's reported policy, as `name: select` (for `results.md`'s header).
-pub fn selection(configs: &Path) -> Result<Vec<String>> {
+pub fn selection(configs: &Presets) -> Result<Vec<String>> {
     let mut out = Vec::new();
     for stem in CLASSIC.iter().chain(SENSORS.iter()) {
         for algo in ["qgail", "gail"] {

@@ -11,7 +11,7 @@ use super::appendix::{d5_name, D2_TASKS, D5_GRID};
 use super::claims::{describe, reach, scores, Claim, Verdict};
 use super::collect::{Results, RunResult};
 use super::figures_d::{d2_variants, metric_columns, variant_config};
-use super::plan::Job;
+use super::plan::{Job, Presets};
 use super::references::Grape;
 use super::spikes::{
     spikes_and_drops, SpikeStats, DROP_FRACTION, DROP_WITHIN, SPIKE_FACTOR, SPIKE_WINDOW,
@@ -104,7 +104,7 @@ fn verdict_if(ok: bool) -> Verdict {
 }
 
 /// The appendix rows, from the runs of `jobs`.
-pub fn claims(jobs: &[Job], res: &Results, configs: &Path, out: &Path) -> Result<Vec<Claim>> {
+pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Result<Vec<Claim>> {
     let mut c = Vec::new();
     // D1.
     let a = "acrobot_qgail";

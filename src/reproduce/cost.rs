@@ -1,11 +1,9 @@
 //! What a study costs: seconds per iteration of each preset on the machine the project is
 //! developed on, and the estimate `qgail reproduce --plan` prints.
 
-use std::path::Path;
-
 use anyhow::Result;
 
-use super::plan::{load_preset, Job};
+use super::plan::{load_preset, Job, Presets};
 
 /// Seconds per iteration of each preset at one thread on the 2-core machine this project
 /// is developed on, two jobs at a time (as `--jobs 2` runs them): the median of the five
@@ -43,7 +41,7 @@ fn set_value<T: std::str::FromStr>(job: &Job, key: &str) -> Option<T> {
 
 /// The estimated CPU seconds of `jobs` (each job's iterations × its preset's cost, plus the
 /// layers it adds).
-pub fn estimate_seconds(jobs: &[Job], configs: &Path) -> Result<f64> {
+pub fn estimate_seconds(jobs: &[Job], configs: &Presets) -> Result<f64> {
     let mut total = 0.0;
     for j in jobs {
         let cfg = load_preset(configs, &j.variant.preset)?;

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 
-use super::plan::Job;
+use super::plan::{Job, Presets};
 use qgail_core::gail::config::GailConfig;
 use qgail_core::gail::expert::expert_path;
 use qgail_core::gail::run_dir::{config_hash, read_metrics, RunDir, SUMMARY};
@@ -23,7 +23,7 @@ use qgail_core::gail::run_dir::{config_hash, read_metrics, RunDir, SUMMARY};
 pub struct LocalExecutor {
     /// The `qgail` binary the children run (normally this one).
     pub exe: PathBuf,
-    pub configs: PathBuf,
+    pub configs: Presets,
     pub out: PathBuf,
     /// Processes at once.
     pub jobs: usize,
@@ -42,9 +42,8 @@ pub enum Outcome {
 
 /// The config `job`'s training resolves to (its preset file, the variant's overrides, its
 /// seed), or `None` where it does not resolve (the child then reports why).
-pub fn job_config(configs: &Path, job: &Job) -> Option<GailConfig> {
-    let path = configs.join(format!("{}.toml", job.variant.preset));
-    let mut cfg = GailConfig::load(&path.to_string_lossy(), &job.variant.sets).ok()?;
+pub fn job_config(configs: &Presets, job: &Job) -> Option<GailConfig> {
+    let mut cfg = configs.load(&job.variant.preset, &job.variant.sets).ok()?;
     cfg.seed = job.seed;
     Some(cfg)
 }
@@ -54,7 +53,7 @@ pub fn job_config(configs: &Path, job: &Job) -> Option<GailConfig> {
 /// leaves out the expert's pinned path and the run length). A run of a changed preset, or a
 /// truncated one, is not finished: its job runs again, and `train --run-dir` then refuses a
 /// directory that holds another config, naming it.
-pub fn finished(configs: &Path, out: &Path, job: &Job) -> bool {
+pub fn finished(configs: &Presets, out: &Path, job: &Job) -> bool {
     let run = RunDir::at(out.join("runs").join(&job.id));
     if !run.file(SUMMARY).is_file() {
         return false;
@@ -85,7 +84,7 @@ pub fn last_line(log: &Path) -> String {
 
 /// The expert file `job`'s training reads (and records first when it is missing), or `None`
 /// where its config does not resolve (the child then reports why).
-pub fn job_expert(configs: &Path, job: &Job) -> Option<PathBuf> {
+pub fn job_expert(configs: &Presets, job: &Job) -> Option<PathBuf> {
     expert_path(&job_config(configs, job)?, None).ok()
 }
 
@@ -239,7 +238,7 @@ mod tests {
 
     #[test]
     fn a_preset_job_names_its_cached_expert() {
-        let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+        let configs = Presets::BuiltIn;
         let p = job_expert(&configs, &job("cartpole_qgail")).unwrap();
         let name = p.file_name().unwrap().to_string_lossy().to_string();
         assert!(name.starts_with("CartPole-v1__"), "{name}");

@@ -6,7 +6,7 @@ use std::path::Path;
 use anyhow::Result;
 
 use super::collect::{band, Results, RunResult};
-use super::plan::{fig5_width, load_preset, Job, CLASSIC, SENSORS};
+use super::plan::{fig5_width, load_preset, Job, Presets, CLASSIC, SENSORS};
 use super::references::{expert_level, Grape};
 use crate::plot::charts::{draw, Line, Panel, PALETTE};
 use qgail_core::envs::Action;
@@ -82,7 +82,7 @@ pub fn fig3(
     path: &Path,
     jobs: &[Job],
     res: &Results,
-    configs: &Path,
+    configs: &Presets,
     seeds: &[u64],
     quick: bool,
 ) -> Result<()> {
@@ -184,7 +184,7 @@ pub fn fig4(
     path: &Path,
     jobs: &[Job],
     res: &Results,
-    configs: &Path,
+    configs: &Presets,
     out: &Path,
     seeds: &[u64],
     quick: bool,
@@ -267,7 +267,7 @@ pub fn fig4(
 pub type ParamRow = (String, usize, usize, usize, usize);
 
 /// Figure 5's rows, counted from the models themselves.
-pub fn param_table(configs: &Path) -> Result<Vec<ParamRow>> {
+pub fn param_table(configs: &Presets) -> Result<Vec<ParamRow>> {
     let mut rows = Vec::new();
     for stem in ["mountaincar", "cartpole", "acrobot", "sensor_dephasing"] {
         let base = load_preset(configs, &format!("{stem}_qgail"))?;
@@ -306,7 +306,7 @@ pub fn param_table(configs: &Path) -> Result<Vec<ParamRow>> {
 }
 
 /// Figure 5: policy parameters against observation dimension.
-pub fn fig5(path: &Path, configs: &Path) -> Result<()> {
+pub fn fig5(path: &Path, configs: &Presets) -> Result<()> {
     let rows = param_table(configs)?;
     let series = [
         ("QGAIL, L = 3, CZ", 2),

@@ -10,7 +10,7 @@ use anyhow::Result;
 
 use super::appendix::{d5_name, D1_DECAY, D1_LR, D2_TASKS, D5_GRID};
 use super::collect::{band, Results, RunResult};
-use super::plan::{load_preset, Job};
+use super::plan::{load_preset, Job, Presets};
 use super::references::{expert_level, Grape};
 use crate::plot::charts::{draw, Line, Panel, PALETTE};
 use qgail_core::gail::config::GailConfig;
@@ -75,7 +75,7 @@ fn sensor_levels(cfg: &GailConfig, out: &Path) -> Result<Vec<(String, f64)>> {
 
 /// The config a variant resolves to (preset + its overrides).
 pub fn variant_config(
-    configs: &Path,
+    configs: &Presets,
     jobs: &[Job],
     preset: &str,
     name: &str,
@@ -85,12 +85,17 @@ pub fn variant_config(
         .find(|j| j.variant.preset == preset && j.variant.name == name)
         .map(|j| j.variant.sets.clone())
         .unwrap_or_default();
-    let path = configs.join(format!("{preset}.toml"));
-    Ok(GailConfig::load(&path.to_string_lossy(), &sets)?)
+    configs.load(preset, &sets)
 }
 
 /// Figure D1: Acrobot-v1, per-group optimizers against one Adam for every group.
-pub fn fig_d1(path: &Path, jobs: &[Job], res: &Results, configs: &Path, label: &str) -> Result<()> {
+pub fn fig_d1(
+    path: &Path,
+    jobs: &[Job],
+    res: &Results,
+    configs: &Presets,
+    label: &str,
+) -> Result<()> {
     let p = "acrobot_qgail";
     let runs = vec![
         (
@@ -225,7 +230,7 @@ pub fn fig_d4(
     path: &Path,
     jobs: &[Job],
     res: &Results,
-    configs: &Path,
+    configs: &Presets,
     out: &Path,
     label: &str,
 ) -> Result<()> {
@@ -262,7 +267,7 @@ pub fn fig_d5(
     path: &Path,
     jobs: &[Job],
     res: &Results,
-    configs: &Path,
+    configs: &Presets,
     out: &Path,
     label: &str,
 ) -> Result<()> {

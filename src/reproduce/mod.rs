@@ -28,6 +28,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use qgail_core::failure::BadInput;
+use qgail_core::gail::run_dir::RunLock;
 
 use collect::collect;
 use executor::{LocalExecutor, Outcome};
@@ -120,11 +121,27 @@ fn holds_runs(root: &Path) -> bool {
     })
 }
 
-/// Run (or collect) the study and write its figures and `results.md`.
+/// The lock file of a study's folder.
+pub const STUDY_LOCK: &str = "study.lock";
+
+/// Lock the study's folder `out` (made if missing) for this process: two processes on one
+/// `--out` would interleave its logs and figures, so the second stops at once, naming the
+/// first one's pid. The lock is never followed through a symbolic link.
+pub fn lock_study(out: &Path) -> Result<RunLock> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    RunLock::acquire_file(
+        &out.join(STUDY_LOCK),
+        &format!("the study {}", out.display()),
+    )
+}
+
+/// Run (or collect) the study and write its figures and `results.md`; the study's folder is
+/// locked meanwhile ([`lock_study`]).
 pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<Report> {
     let t0 = Instant::now();
     let figures = opts.figure.expand();
     let (jobs, _) = plan_lines(opts)?;
+    let _lock = lock_study(&opts.out)?;
     let mut report = Report::default();
     let roots = if opts.collect.is_empty() {
         let outcomes = match &opts.slurm {

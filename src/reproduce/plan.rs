@@ -3,7 +3,7 @@
 //! its runs again wherever they were made (`--collect`).
 
 use std::collections::BTreeSet;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
@@ -80,11 +80,63 @@ pub struct Job {
     pub seed: u64,
 }
 
+/// Where the study reads its presets: the compiled-in ones (the default, so that the study
+/// runs from any directory, the repository or not), or the `<preset>.toml` files of a folder
+/// (`--configs DIR`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Presets {
+    BuiltIn,
+    Dir(PathBuf),
+}
+
+impl Presets {
+    /// `--configs`: a folder, or the compiled-in presets without one.
+    pub fn from_flag(dir: Option<PathBuf>) -> Self {
+        dir.map_or(Self::BuiltIn, Self::Dir)
+    }
+
+    /// The config of preset `stem` with `sets` applied.
+    pub fn load(&self, stem: &str, sets: &[String]) -> Result<GailConfig> {
+        match self {
+            Self::BuiltIn => {
+                let p = qgail_core::presets::find(stem).ok_or_else(|| {
+                    qgail_core::failure::BadInput(format!("no built-in preset `{stem}`"))
+                })?;
+                Ok(GailConfig::from_toml_str(p.text, stem, sets)?)
+            }
+            Self::Dir(dir) => {
+                let path = dir.join(format!("{stem}.toml"));
+                Ok(GailConfig::load(&path.to_string_lossy(), sets)?)
+            }
+        }
+    }
+
+    /// The `train --config` value that names preset `stem`.
+    pub fn config_arg(&self, stem: &str) -> String {
+        match self {
+            Self::BuiltIn => stem.to_string(),
+            Self::Dir(dir) => dir.join(format!("{stem}.toml")).display().to_string(),
+        }
+    }
+
+    /// The same presets with a folder named by its absolute path (for jobs that run in
+    /// another working directory).
+    pub fn absolute(&self) -> Result<Self> {
+        Ok(match self {
+            Self::BuiltIn => Self::BuiltIn,
+            Self::Dir(dir) => Self::Dir(
+                std::path::absolute(dir)
+                    .with_context(|| format!("cannot make {} absolute", dir.display()))?,
+            ),
+        })
+    }
+}
+
 /// Where the plan reads presets and how long quick jobs run.
 #[derive(Clone, Debug)]
 pub struct PlanOptions {
-    /// The folder of the preset files.
-    pub configs: std::path::PathBuf,
+    /// The presets.
+    pub configs: Presets,
     pub seeds: Vec<u64>,
     /// Seeds of the appendix figures' own variants (D1–D5; the presets they share with the
     /// main figures keep `seeds`).
@@ -96,9 +148,10 @@ pub struct PlanOptions {
 }
 
 /// The preset `stem` as it resolves (for its layers, λ and sizes).
-pub fn load_preset(configs: &Path, stem: &str) -> Result<GailConfig> {
-    let path = configs.join(format!("{stem}.toml"));
-    GailConfig::load(&path.to_string_lossy(), &[]).with_context(|| format!("preset {stem}"))
+pub fn load_preset(configs: &Presets, stem: &str) -> Result<GailConfig> {
+    configs
+        .load(stem, &[])
+        .with_context(|| format!("preset {stem}"))
 }
 
 /// Iterations of a quick job: a tenth of the preset's budget, at least 2.
@@ -171,7 +224,7 @@ pub fn matched_width(params: usize, obs_dim: usize, act_dim: usize) -> usize {
 
 /// The parameter-count controls of a task (claims): classical GAIL with figure 5's small MLP
 /// and with a parameter-matched MLP.
-fn controls(configs: &Path, stem: &str) -> Result<Vec<Variant>> {
+fn controls(configs: &Presets, stem: &str) -> Result<Vec<Variant>> {
     let q = load_preset(configs, &format!("{stem}_qgail"))?;
     let task = qgail_core::tasks::task(&q.env)?;
     let (obs, act) = (task.observation_space().dim(), task.action_space().dim());
@@ -294,14 +347,11 @@ pub fn jobs(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Job>> {
 
 impl Job {
     /// The `qgail train` arguments of this job, training into `runs/<id>` under `out`.
-    pub fn args(&self, configs: &Path, out: &Path) -> Vec<String> {
+    pub fn args(&self, configs: &Presets, out: &Path) -> Vec<String> {
         let mut a = vec![
             "train".to_string(),
             "--config".into(),
-            configs
-                .join(format!("{}.toml", self.variant.preset))
-                .display()
-                .to_string(),
+            configs.config_arg(&self.variant.preset),
             "--seed".into(),
             self.seed.to_string(),
             "--run-dir".into(),
@@ -316,7 +366,7 @@ impl Job {
     }
 
     /// The job as one shell command line.
-    pub fn command_line(&self, exe: &str, configs: &Path, out: &Path) -> String {
+    pub fn command_line(&self, exe: &str, configs: &Presets, out: &Path) -> String {
         let quote = |s: &str| {
             if s.chars()
                 .all(|c| c.is_ascii_alphanumeric() || "-_./=:".contains(c))
@@ -341,7 +391,7 @@ mod tests {
 
     fn opts(quick: bool) -> PlanOptions {
         PlanOptions {
-            configs: Path::new(env!("CARGO_MANIFEST_DIR")).join("configs"),
+            configs: Presets::Dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("configs")),
             seeds: vec![100, 101],
             appendix_seeds: vec![100],
             quick,
@@ -383,7 +433,17 @@ mod tests {
         assert!(j
             .iter()
             .all(|j| j.variant.sets.iter().any(|s| s.starts_with("iterations="))));
-        let line = j[0].command_line("qgail", Path::new("configs"), Path::new("out dir"));
+        let line = j[0].command_line(
+            "qgail",
+            &Presets::Dir("configs".into()),
+            Path::new("out dir"),
+        );
+        assert!(line.contains("--config configs/"), "{line}");
+        let built_in = j[0].command_line("qgail", &Presets::BuiltIn, Path::new("o"));
+        assert!(
+            built_in.contains(&format!("--config {} ", j[0].variant.preset)),
+            "{built_in}"
+        );
         assert!(line.contains("--run-dir 'out dir/runs/"), "{line}");
         assert_eq!(matched_width(54, 4, 2), 7);
         assert_eq!(

@@ -23,7 +23,7 @@ use script::{sh_word, ArrayFiles};
 pub struct SlurmExecutor {
     /// The `qgail` binary the tasks run (normally this one; it must be visible on the nodes).
     pub exe: PathBuf,
-    pub configs: PathBuf,
+    pub configs: crate::reproduce::plan::Presets,
     pub out: PathBuf,
     pub opts: SlurmOptions,
     /// Time between two `squeue` calls.
@@ -64,7 +64,7 @@ impl SlurmExecutor {
         // Absolute paths: the tasks run wherever Slurm starts them.
         let (exe, configs, out) = (
             absolute(&self.exe)?,
-            absolute(&self.configs)?,
+            self.configs.absolute()?,
             absolute(&self.out)?,
         );
         let workdir = std::env::current_dir().context("no current directory")?;
