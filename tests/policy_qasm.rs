@@ -1,7 +1,8 @@
 //! `qgail policy qasm`: the exported file of a trained run, parsed back and simulated by the
 //! project's own simulator, and read the way an outside user would (the `key: JSON` header),
 //! gives the run's own expectations and action probabilities for that observation (1e-12);
-//! `--batch` writes one file per row; an MLP run and a wrong observation are one-line errors.
+//! `--batch` writes one file per row; an MLP run and a wrong observation are one-line errors;
+//! the header names the policy exported (the selected one and its iteration, or the last).
 
 mod policy_common;
 
@@ -144,5 +145,41 @@ fn mlp_runs_and_bad_observations_are_one_line_errors() {
     one_line_error(
         &["policy", "qasm", "--run", &qc, "--obs", "1,NaN,0,0"],
         "not a finite number",
+    );
+}
+
+#[test]
+fn the_header_names_the_policy_exported_the_selected_one_or_the_last() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = tiny_run(
+        "configs/cartpole_qgail.toml",
+        "CartPole-v1",
+        dir.path(),
+        &["iterations=3", "eval_every=1", "select=\"expert-states\""],
+    );
+    let trained = TrainedRun::open(&run).unwrap();
+    let sel = trained.selected.expect("the run reports a selected policy");
+    let run_s = run.display().to_string();
+    let text = ok(&["policy", "qasm", "--run", &run_s, "--obs", "0,0,0,0"]);
+    let title = header(&text)["qgail_policy"].as_str().unwrap().to_string();
+    assert!(
+        title.ends_with(&format!(
+            "(selected policy of iteration {}, 3 iterations trained)",
+            sel.iteration
+        )),
+        "{title}"
+    );
+    // And the exported circuit is that policy: its probabilities are the run's.
+    let s = [0.0, 0.0, 0.0, 0.0];
+    let (_, p) = simulate(&text);
+    close(&p, &run_probabilities(&run, &s), "selected policy");
+
+    let dir = tempfile::tempdir().unwrap();
+    let last = cartpole_run(dir.path(), &["select=\"last\""]);
+    let text = ok(&["policy", "qasm", "--run", &last, "--obs", "0,0,0,0"]);
+    let title = header(&text)["qgail_policy"].as_str().unwrap().to_string();
+    assert!(
+        title.ends_with("(last checkpoint, at iteration 2)"),
+        "{title}"
     );
 }

@@ -165,14 +165,14 @@ fn write_controls(actions: &[Action], env_id: &str, path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Which of the run's policies is evaluated: the selected one (`select`) or the last
-/// checkpoint's.
-fn which_policy(run: &TrainedRun) -> String {
+/// Which of the run's policies is evaluated (or exported): the selected one (`select`) and
+/// its iteration, or the last checkpoint's.
+pub(super) fn which_policy(run: &TrainedRun) -> String {
     match &run.selected {
         Some(s) => format!(
             "selected policy of iteration {}, {} iterations trained",
             s.iteration, run.meta.iteration
         ),
-        None => format!("checkpoint at iteration {}", run.meta.iteration),
+        None => format!("last checkpoint, at iteration {}", run.meta.iteration),
     }
 }

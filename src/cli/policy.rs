@@ -98,12 +98,13 @@ fn qasm(args: QasmArgs) -> Result<()> {
     }
     let qr = QuantumRun::open(&args.run)?;
     let cfg = &qr.run.cfg;
+    // Names the policy exported: the selected one and its iteration, or the last one.
     let title = format!(
-        "{} {} policy of run {} (checkpoint at iteration {})",
+        "{} {} policy of run {} ({})",
         cfg.env,
         format!("{:?}", cfg.policy.kind).to_lowercase(),
         args.run.display(),
-        qr.run.meta.iteration
+        super::eval::which_policy(&qr.run)
     );
     let dim = qr.parts.obs_dim();
     let export = |obs: &[f64], what: &str| -> Result<String> {
