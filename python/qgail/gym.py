@@ -47,6 +47,12 @@ def _spaces(native, env_id):
     return _space(obs, obs_dtype), _space(act, np.float64)
 
 
+def _check_seed(seed):
+    """A seed is an int or ``None``; anything else (a string, a float) is a TypeError."""
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
+        raise TypeError(f"seed must be an int or None, not {type(seed).__name__}")
+
+
 def _check_render_mode(render_mode):
     if render_mode is not None:
         raise ValueError(f"render_mode={render_mode!r}: qgail environments do not render")
@@ -70,6 +76,7 @@ class Env(NativeEnv, gymnasium.Env):
         self._seeded = False
 
     def reset(self, *, seed=None, options=None):
+        _check_seed(seed)
         if seed is not None:
             gymnasium.Env.reset(self, seed=seed)
         elif not self._seeded:
@@ -99,8 +106,9 @@ class VecEnv(NativeVecEnv, _GymVectorEnv):
         self._np_random = None
 
     def reset(self, *, seed=None, options=None):
-        if seed is not None and not isinstance(seed, (int, np.integer)):
+        if isinstance(seed, (list, tuple, np.ndarray)):
             raise ValueError("seed: qgail's VecEnv takes one integer seed for all copies")
+        _check_seed(seed)
         if seed is not None:
             self._np_random, _ = seeding.np_random(int(seed))
         else:

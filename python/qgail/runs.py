@@ -27,7 +27,27 @@ def _toml_value(v):
         return json.dumps(os.fspath(v))
     if isinstance(v, (list, tuple, np.ndarray)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise ValueError(f"cannot express {v!r} ({type(v).__name__}) as a config value")
+    raise TypeError(f"cannot express {v!r} ({type(v).__name__}) as a config value")
+
+
+def _int(name, v):
+    """``v`` as an int (``None`` stays ``None``); a value of another type is a TypeError
+    (a bool or a string is not an int here, not even ``"3"``)."""
+    if v is None:
+        return None
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+        raise TypeError(f"{name} must be an int, not {type(v).__name__}")
+    return int(v)
+
+
+def _path(name, v):
+    """``v`` as a path string (``None`` stays ``None``); anything but a str or an
+    ``os.PathLike`` is a TypeError naming the argument."""
+    if v is None:
+        return None
+    if not isinstance(v, (str, os.PathLike)):
+        raise TypeError(f"{name} must be a str or os.PathLike, not {type(v).__name__}")
+    return os.fspath(v)
 
 
 def _sets(mapping, prefix=""):
@@ -64,8 +84,9 @@ def train(config=None, seed=None, overrides=None, out_dir="runs", progress=False
     interrupted one resumed). ``resume``: continue that run directory from its last
     checkpoint, as ``--resume`` (no config, seed or overrides then). The expert file is
     recorded first if it is missing, and the run's ``config.toml`` pins its absolute path
-    and checksum. Bad keys or values raise ``ValueError`` with the CLI's message; nothing
-    is created then. The config's ``threads`` apply to this call alone.
+    and checksum. Bad keys or values raise ``ValueError`` with the CLI's message, an
+    argument of the wrong type ``TypeError``; nothing is created then. The config's
+    ``threads`` apply to this call alone.
     """
     sets = []
     spec = None
@@ -73,21 +94,27 @@ def train(config=None, seed=None, overrides=None, out_dir="runs", progress=False
         sets.extend(_sets(config))
     elif config is None:
         spec = _native.DEFAULT_PRESET
-    else:
+    elif isinstance(config, (str, os.PathLike)):
         spec = os.fspath(config)
+    else:
+        raise TypeError("config must be a preset name, a TOML file's path or a dict of "
+                        f"config keys, not {type(config).__name__}")
+    seed = _int("seed", seed)
+    if overrides is not None and not isinstance(overrides, dict):
+        raise TypeError(f"overrides must be a dict, not {type(overrides).__name__}")
     if overrides:
         sets.extend(_sets(overrides))
+    out_dir = _path("out_dir", out_dir)
+    experts_dir = _path("experts_dir", experts_dir)
+    run_dir = _path("run_dir", run_dir)
+    resume = _path("resume", resume)
     if resume is not None:
         if config is not None or seed is not None or sets:
             raise ValueError("resume: a resumed run keeps its saved config; "
                              "pass no config, seed or overrides with it")
         spec = None
-    def fs(p):
-        return None if p is None else os.fspath(p)
-
     summary, run_dir = _native.train(
-        spec, sets, os.fspath(out_dir), None if seed is None else int(seed), bool(progress),
-        fs(experts_dir), fs(run_dir), fs(resume),
+        spec, sets, out_dir, seed, bool(progress), experts_dir, run_dir, resume,
     )
     out = json.loads(summary)
     out["run_dir"] = run_dir
@@ -98,7 +125,7 @@ class Run:
     """A trained run directory: its config, summary, metrics and policy."""
 
     def __init__(self, path):
-        self._native = _native.NativeRun(os.fspath(path))
+        self._native = _native.NativeRun(_path("path", path))
         self.path = self._native.path
         self.config = json.loads(self._native.config_json())
         self.summary = json.loads(self._native.summary_json())
@@ -106,7 +133,13 @@ class Run:
     def act(self, obs):
         """The policy's most likely action: for ``obs`` ``[obs_dim]`` one action (an int,
         or a float vector for the sensor), for ``[B, obs_dim]`` an array of B actions."""
-        x = np.asarray(obs, dtype=np.float64)
+        bad = TypeError(f"obs must be an array of numbers, not {type(obs).__name__}")
+        if obs is None or isinstance(obs, (str, bytes, dict, set)):
+            raise bad
+        try:
+            x = np.asarray(obs, dtype=np.float64)
+        except TypeError:
+            raise bad from None
         if x.ndim == 1:
             a = self._native.act(x[None, :])
             return int(a[0]) if a.ndim == 1 else a[0]
@@ -118,8 +151,8 @@ class Run:
         ``summary["mean_return"]``. Returns a dict: ``returns``, ``qfis`` (final QFI per
         episode, NaN for classic tasks), ``mean_return``, ``seeds`` (episode k's reset seed)."""
         s0, n0, d0 = self._native.final_evaluation()
-        episodes = n0 if episodes is None else int(episodes)
-        seed = s0 if seed is None else int(seed)
+        episodes = n0 if episodes is None else _int("episodes", episodes)
+        seed = s0 if seed is None else _int("seed", seed)
         deterministic = d0 if deterministic is None else bool(deterministic)
         returns, qfis, seeds = self._native.evaluate(episodes, seed, deterministic)
         return {

@@ -113,7 +113,12 @@ impl PyCircuit {
             (s, None)
         } else {
             let path: PathBuf = spec.extract().map_err(|_| {
-                value_error("circuit spec: expected a dict or the path of a .json/.toml file")
+                pyo3::exceptions::PyTypeError::new_err(format!(
+                    "circuit spec: expected a dict or the path of a .json/.toml file, not {}",
+                    spec.get_type()
+                        .name()
+                        .map_or_else(|_| "?".to_string(), |n| n.to_string())
+                ))
             })?;
             let s = CircuitSpec::load(&path).map_err(cli_error)?;
             (s, Some(path))
