@@ -78,6 +78,7 @@ class Env(NativeEnv, gymnasium.Env):
     def reset(self, *, seed=None, options=None):
         _check_seed(seed)
         if seed is not None:
+            seed = int(seed)  # numpy integers too, which Gymnasium's seeding refuses
             gymnasium.Env.reset(self, seed=seed)
         elif not self._seeded:
             seed = int(self.np_random.integers(2**63))
