@@ -77,8 +77,14 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// Exit 2 (a usage or config error) and one line on stderr.
 fn one_error_line(o: &Output) -> String {
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(o));
+    one_failure_line(o, 2)
+}
+
+/// Exit `code` and one line on stderr.
+fn one_failure_line(o: &Output, code: i32) -> String {
+    assert_eq!(o.status.code(), Some(code), "{}", stderr(o));
     let e = stderr(o);
     assert_eq!(e.trim_end().lines().count(), 1, "one line: {e}");
     e
@@ -267,7 +273,8 @@ fn train_in_an_empty_directory_records_the_expert_once_and_reuses_it() {
         let mut c = s.cmd(&["train", "--resume", run, "--quiet"]);
         c.current_dir(s.home.path()).output().unwrap()
     };
-    let e = one_error_line(&resume());
+    // A changed expert is a failure at run time (exit 1).
+    let e = one_failure_line(&resume(), 1);
     assert!(e.contains("changed since this config pinned it"), "{e}");
     std::fs::write(first.join("config.toml"), &longer).unwrap();
     let o = resume();
@@ -291,4 +298,25 @@ fn train_in_an_empty_directory_records_the_expert_once_and_reuses_it() {
     let o = fixed_run();
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("finished before"), "{}", stdout(&o));
+}
+
+#[test]
+fn reproduce_and_params_use_the_built_in_presets_from_any_directory() {
+    let s = Sandbox::new();
+    let o = s.run(&["params"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("CartPole-v1"), "{}", stdout(&o));
+    let o = s.run(&["reproduce", "all", "--plan"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let plan = stdout(&o);
+    assert!(plan.contains(" --config cartpole_qgail "), "{plan}");
+    assert!(!plan.contains("configs/"), "{plan}");
+    // A study that trains nothing: figure 5 from the compiled-in presets.
+    let o = s.run(&["reproduce", "fig5", "--out", "study"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let png = std::fs::read(s.work.path().join("study/figures/fig5.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG") && png.ends_with(b"IEND\xae\x42\x60\x82"));
+    // `--configs` still reads a folder; one without the presets is a config error (exit 2).
+    let e = one_error_line(&s.run(&["params", "--configs", "nowhere"]));
+    assert!(e.contains("cannot read config nowhere/"), "{e}");
 }

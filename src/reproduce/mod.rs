@@ -27,6 +27,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
+use qgail_core::failure::BadInput;
+use qgail_core::gail::run_dir::RunLock;
 
 use collect::collect;
 use executor::{LocalExecutor, Outcome};
@@ -103,7 +105,7 @@ fn write_results(opts: &Options, roots: &[PathBuf]) -> Result<PathBuf> {
         &app.missing,
     ));
     let p = opts.out.join("results.md");
-    std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))?;
+    qgail_core::output::write_file(&p, text.as_bytes())?;
     Ok(p)
 }
 
@@ -119,11 +121,27 @@ fn holds_runs(root: &Path) -> bool {
     })
 }
 
-/// Run (or collect) the study and write its figures and `results.md`.
+/// The lock file of a study's folder.
+pub const STUDY_LOCK: &str = "study.lock";
+
+/// Lock the study's folder `out` (made if missing) for this process: two processes on one
+/// `--out` would interleave its logs and figures, so the second stops at once, naming the
+/// first one's pid. The lock is never followed through a symbolic link.
+pub fn lock_study(out: &Path) -> Result<RunLock> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    RunLock::acquire_file(
+        &out.join(STUDY_LOCK),
+        &format!("the study {}", out.display()),
+    )
+}
+
+/// Run (or collect) the study and write its figures and `results.md`; the study's folder is
+/// locked meanwhile ([`lock_study`]).
 pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<Report> {
     let t0 = Instant::now();
     let figures = opts.figure.expand();
     let (jobs, _) = plan_lines(opts)?;
+    let _lock = lock_study(&opts.out)?;
     let mut report = Report::default();
     let roots = if opts.collect.is_empty() {
         let outcomes = match &opts.slurm {
@@ -157,23 +175,23 @@ pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<R
     } else {
         for root in &opts.collect {
             if !root.is_dir() {
-                bail!(
+                bail!(BadInput(format!(
                     "--collect {}: not a directory of runs (a study's --out, or a folder of run directories)",
                     root.display()
-                );
+                )));
             }
         }
         opts.collect.clone()
     };
     if !opts.collect.is_empty() && !roots.iter().any(|r| holds_runs(r)) {
-        bail!(
+        bail!(BadInput(format!(
             "--collect: no finished run (a directory with summary.json) under {}; nothing to draw",
             roots
                 .iter()
                 .map(|r| r.display().to_string())
                 .collect::<Vec<_>>()
                 .join(", ")
-        );
+        )));
     }
     let res = collect(&jobs, &roots);
     report.missing = res.missing.clone();

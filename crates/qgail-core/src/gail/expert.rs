@@ -21,9 +21,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
-use super::config::{ExpertChoice, GailConfig};
+use super::config::{ConfigError, ExpertChoice, GailConfig};
 use super::pairs::Pairs;
+use super::run_dir::RunLock;
 use crate::envs::Space;
+use crate::failure::BadInput;
 use crate::rl::demos::Demonstrations;
 use crate::rl::experts::{record, ExpertAlgo, ExpertSpec, Progress};
 
@@ -70,7 +72,7 @@ pub fn experts_dir(explicit: Option<&Path>) -> Result<PathBuf> {
     }
     match dirs::data_dir() {
         Some(data) => Ok(data.join("qgail").join("experts")),
-        None => bail!("no user data directory (HOME is not set): name the experts cache with --experts-dir DIR or {EXPERTS_DIR_VAR}=DIR"),
+        None => bail!(BadInput(format!("no user data directory (HOME is not set): name the experts cache with --experts-dir DIR or {EXPERTS_DIR_VAR}=DIR"))),
     }
 }
 
@@ -101,10 +103,41 @@ pub fn expert_path(cfg: &GailConfig, experts_dir: Option<&Path>) -> Result<PathB
     std::path::absolute(&path).with_context(|| format!("expert file {}", path.display()))
 }
 
+/// The lock file beside an expert file while a process records it: `FILE.npz.lock`.
+pub fn recording_lock(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".lock");
+    path.with_file_name(name)
+}
+
 /// Record `cfg`'s expert into `path` if no file is there yet; `progress` sees the training.
 /// Returns whether it recorded. The cache's entries get at least 100 episodes.
+///
+/// Processes that need the same missing file record it once: the recorder holds the lock
+/// [`recording_lock`] (never through a link) for as long as it records, another process
+/// waits for it (`progress` says so) and then uses the file it wrote; every file of the
+/// recording is written atomically, so the `.npz` appears whole or not at all.
 pub fn ensure_expert(cfg: &GailConfig, path: &Path, progress: Progress<'_>) -> Result<bool> {
     if path.is_file() {
+        return Ok(false);
+    }
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create the experts directory {}", dir.display()))?;
+    }
+    let lock_path = recording_lock(path);
+    let _lock = RunLock::wait_file(&lock_path, &mut |pid| {
+        progress(
+            0,
+            0,
+            &format!(
+                "waiting for another qgail process (pid {pid}) recording {}",
+                path.display()
+            ),
+        )
+    })?;
+    if path.is_file() {
+        // Recorded by the process this one waited for.
         return Ok(false);
     }
     let asked = if cfg.expert_episodes == 0 {
@@ -161,20 +194,26 @@ pub fn load_expert(
     let demos = Demonstrations::load(path)?;
     let file = path.display();
     if demos.env_id != env_id {
-        bail!(
+        bail!(BadInput(format!(
             "expert file {file} holds demonstrations for `{}`, but the config trains `{env_id}`",
             demos.env_id
-        );
+        )));
     }
     if demos.obs_dim != obs_dim {
-        bail!("expert file {file}: observations have {} columns, {env_id} observations have {obs_dim}", demos.obs_dim);
+        bail!(BadInput(format!("expert file {file}: observations have {} columns, {env_id} observations have {obs_dim}", demos.obs_dim)));
     }
     let available = demos.num_episodes();
     if available == 0 {
-        bail!("expert file {file} has no episodes");
+        bail!(BadInput(format!("expert file {file} has no episodes")));
     }
     if max_episodes > available {
-        bail!("config key `expert_episodes`: {max_episodes} episodes asked for, but {file} holds {available} (use 0 for all)");
+        return Err(ConfigError::Invalid {
+            key: "expert_episodes".into(),
+            reason: format!(
+                "{max_episodes} episodes asked for, but {file} holds {available} (use 0 for all)"
+            ),
+        }
+        .into());
     }
     let episodes = if max_episodes == 0 {
         available
@@ -184,7 +223,7 @@ pub fn load_expert(
     let task = crate::tasks::task(env_id)?;
     demos
         .validate_for(&task.observation_space(), action)
-        .map_err(|e| anyhow::anyhow!("expert file {file}: {e}"))?;
+        .map_err(|e| BadInput(format!("expert file {file}: {e}")))?;
     let limit = crate::tasks::time_limit(env_id);
     let mut pairs = Pairs::new(obs_dim, action.dim());
     let (mut k, mut n_term) = (0, 0);
