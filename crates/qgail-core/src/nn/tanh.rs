@@ -27,8 +27,8 @@
 //!
 //! Error: at most 3 ulp from the correctly rounded `tanh` (the f64 reference
 //! [`tanh_reference`]), measured over every 7th positive f32 below 11 (the unit tests check
-//! every 97th, their negatives and random inputs); about 5 % of results differ from the correctly rounded one (glibc's scalar
-//! `tanhf`, which candle calls, is documented at 2 ulp). NaN stays NaN and ±∞ gives ±1.
+//! every 97th, their negatives and random inputs); about 5 % of results differ from the
+//! correctly rounded one. NaN stays NaN and ±∞ gives ±1.
 //!
 //! The multiply-adds are written as `mul_add`, which is one rounding on every machine (the
 //! FMA instruction where the CPU has it, the C library's exact `fmaf` otherwise), so the
@@ -305,7 +305,7 @@ mod tests {
             theirs.flatten_all()?.to_vec1::<f32>()?,
         );
         for (p, q) in a.iter().zip(&b) {
-            // ≤ 3 ulp from the correctly rounded value here, ≤ 2 for glibc's tanhf.
+            // Both are within a few ulp of the correctly rounded value.
             assert!(ulps(*p, *q) <= 5, "{p} vs {q}");
         }
         // Backward: the same formula as candle's, from each op's own forward values.
