@@ -27,7 +27,7 @@ use candle_core::{
 };
 use gemm::Parallelism;
 
-use super::tanh::tanh_in_place;
+use super::tanh::{f32_data, tanh_grad, tanh_in_place};
 
 /// The non-linearity fused into the layer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -129,14 +129,6 @@ fn matmul(
     }
 }
 
-/// The contiguous f32 data of a CPU storage.
-fn f32_data<'a>(storage: &'a CpuStorage, layout: &Layout, what: &str) -> CResult<&'a [f32]> {
-    match (storage, layout.contiguous_offsets()) {
-        (CpuStorage::F32(v), Some((start, end))) => Ok(&v[start..end]),
-        _ => candle_core::bail!("qgail-dense: {what} must be a contiguous f32 tensor"),
-    }
-}
-
 /// Runs `f` on the contiguous f32 data of a CPU tensor.
 fn with_f32<R>(t: &Tensor, what: &str, f: impl FnOnce(&[f32]) -> CResult<R>) -> CResult<R> {
     let t = t.contiguous()?;
@@ -207,9 +199,7 @@ impl CustomOp3 for DenseOp {
         // g_z = g ⊙ σ'(z).
         let gz = with_f32(grad_res, "gradient", |g| match self.epilogue {
             Epilogue::Identity => Ok(g.to_vec()),
-            Epilogue::Tanh => with_f32(res, "output", |y| {
-                Ok(g.iter().zip(y).map(|(&g, &y)| g * (1.0 - y * y)).collect())
-            }),
+            Epilogue::Tanh => with_f32(res, "output", |y| Ok(tanh_grad(y, g))),
         })?;
         // ∂L/∂b: rows summed in order.
         let mut db = vec![0f32; out];

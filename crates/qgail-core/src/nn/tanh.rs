@@ -127,11 +127,10 @@ pub fn tanh_in_place(x: &mut [f32]) {
     tanh_generic(x)
 }
 
-/// `out[i] = g[i] · (1 − y[i]²)`.
-fn tanh_grad_slice(y: &[f32], g: &[f32], out: &mut [f32]) {
-    for ((o, &y), &g) in out.iter_mut().zip(y).zip(g) {
-        *o = g * (1.0 - y * y);
-    }
+/// `g[i] · (1 − y[i]²)`: the gradient through tanh from its output `y` (also the fused
+/// layer's).
+pub(super) fn tanh_grad(y: &[f32], g: &[f32]) -> Vec<f32> {
+    y.iter().zip(g).map(|(&y, &g)| g * (1.0 - y * y)).collect()
 }
 
 /// The plain reference: tanh in f64 from the standard library, rounded to f32.
@@ -139,11 +138,16 @@ pub fn tanh_reference(x: f32) -> f32 {
     (x as f64).tanh() as f32
 }
 
-/// A contiguous f32 view of a CPU storage, or `None` when the layout is strided.
-fn contiguous_f32<'a>(storage: &'a CpuStorage, layout: &Layout) -> Option<&'a [f32]> {
+/// The contiguous f32 data of a CPU storage (`what` names the argument in the error); shared
+/// with the fused layer's op.
+pub(super) fn f32_data<'a>(
+    storage: &'a CpuStorage,
+    layout: &Layout,
+    what: &str,
+) -> CResult<&'a [f32]> {
     match (storage, layout.contiguous_offsets()) {
-        (CpuStorage::F32(v), Some((start, end))) => Some(&v[start..end]),
-        _ => None,
+        (CpuStorage::F32(v), Some((start, end))) => Ok(&v[start..end]),
+        _ => candle_core::bail!("qgail: {what} must be a contiguous f32 tensor"),
     }
 }
 
@@ -156,9 +160,7 @@ impl CustomOp1 for TanhOp {
 
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> CResult<(CpuStorage, Shape)> {
         let shape = layout.shape().clone();
-        let Some(x) = contiguous_f32(storage, layout) else {
-            candle_core::bail!("qgail-tanh: contiguous f32 input expected");
-        };
+        let x = f32_data(storage, layout, "tanh input")?;
         let mut out = x.to_vec();
         tanh_in_place(&mut out);
         Ok((CpuStorage::F32(out), shape))
@@ -189,11 +191,11 @@ impl CustomOp2 for TanhGradOp {
         if l1.shape() != l2.shape() {
             candle_core::bail!("qgail-tanh-grad: output and gradient shapes differ");
         }
-        let (Some(y), Some(g)) = (contiguous_f32(s1, l1), contiguous_f32(s2, l2)) else {
-            candle_core::bail!("qgail-tanh-grad: contiguous f32 tensors expected");
-        };
-        let mut out = vec![0f32; y.len()];
-        tanh_grad_slice(y, g, &mut out);
+        let (y, g) = (
+            f32_data(s1, l1, "tanh output")?,
+            f32_data(s2, l2, "tanh gradient")?,
+        );
+        let out = tanh_grad(y, g);
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 }
