@@ -191,7 +191,31 @@ fn check_all(c: &Circuit, seed: u64) {
 }
 
 /// Every kernel against the reference adjoint, to 1e-10.
+/// A recorded forward pass then the reverse sweep alone gives `vjp`'s result bit for bit.
+fn check_recorded(c: &Circuit, p: &[f64], x: &[f64], b: usize, cot: &[f64]) {
+    let full = batch::vjp(c, p, x, b, cot).unwrap();
+    let mut fwd = vec![0.0; full.out.len()];
+    let Some(rec) = batch::forward_recorded(c, p, x, b, &mut fwd).unwrap() else {
+        assert_eq!(
+            Kernel::auto(c),
+            Kernel::Scalar,
+            "only the scalar kernel keeps nothing"
+        );
+        return;
+    };
+    assert_eq!(fwd, full.out);
+    assert!(rec.matches(p, x));
+    if let Some((first, rest)) = p.split_first() {
+        let other: Vec<f64> = std::iter::once(first + 1.0)
+            .chain(rest.iter().copied())
+            .collect();
+        assert!(!rec.matches(&other, x));
+    }
+    assert_eq!(batch::vjp_recorded(c, rec, b, cot).unwrap(), full);
+}
+
 fn check_kernels(c: &Circuit, p: &[f64], x: &[f64], b: usize, cot: &[f64]) {
+    check_recorded(c, p, x, b, cot);
     let want = adjoint_ref::vjp(c, p, x, b, cot).unwrap();
     for kernel in [Kernel::Scalar, Kernel::Lanes, Kernel::Product] {
         let got = batch::vjp_with(kernel, c, p, x, b, cot).unwrap();
@@ -264,6 +288,28 @@ proptest! {
         let obs: Vec<Observable> = (0..n).map(|q| Observable::parse(&format!("Z{q}"), n).unwrap()).collect();
         let d = Circuit::from_gates(n, c.num_inputs(), c.num_params(), gates, obs, Vec::new()).unwrap();
         check_kernels_random(&d, seed, b);
+    }
+}
+
+#[test]
+fn a_recorded_forward_gives_the_same_vjp_over_many_chunks() {
+    // Batches over several chunks of 32 with a padded last group, on the lane kernel (an
+    // entangling ansatz) and the product kernel (one encoding and one variational layer
+    // with diagonal observables: the sensor policy's shape).
+    let lanes = AnsatzConfig::new(4, 3, "Z0 Z1 Z2 Z3").build().unwrap();
+    let mut cfg = AnsatzConfig::new(5, 1, "Z0");
+    cfg.observables = (0..5).map(|q| format!("Z{q}")).collect();
+    cfg.convention = Convention::EncodeFirst;
+    let product = cfg.build().unwrap();
+    assert_eq!(Kernel::auto(&lanes), Kernel::Lanes);
+    assert_eq!(Kernel::auto(&product), Kernel::Product);
+    for c in [lanes, product] {
+        let mut rng = qgail_core::rng::stream(5, 1);
+        let (ni, k, b) = (c.num_inputs(), c.num_outputs(), 101);
+        let p = c.init_params(2);
+        let x: Vec<f64> = (0..b * ni).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let cot: Vec<f64> = (0..b * k).map(|_| rng.random_range(-1.0..1.0)).collect();
+        check_recorded(&c, &p, &x, b, &cot);
     }
 }
 

@@ -91,6 +91,44 @@ fn cartpole_cfg(head: Head, n_actions: usize) -> QuantumPolicyConfig {
 }
 
 #[test]
+fn a_parameter_changed_between_forward_and_backward_is_recomputed() -> candle_core::Result<()> {
+    // The op keeps its forward pass for the backward one; when a variable is set in place
+    // in between, the kept pass is of other values and the gradient is that of the values
+    // candle holds at backward time, exactly as without the record.
+    let dev = Device::Cpu;
+    let c = sensor_like();
+    let (b, k, np) = (4, c.num_outputs(), c.num_params());
+    let (p0, p1) = (c.init_params(3), c.init_params(4));
+    let x0: Vec<f64> = (0..b * 3).map(|i| (i as f64 * 0.43).sin()).collect();
+    let cot: Vec<f64> = (0..b * k).map(|i| (i as f64 * 0.9).cos()).collect();
+    let x = Tensor::from_vec(x0.clone(), (b, 3), &dev)?;
+    let w = Tensor::from_vec(cot.clone(), (b, k), &dev)?;
+    let grad = |p: &Var| -> candle_core::Result<Vec<f64>> {
+        let out = expectations(&x, p.as_tensor(), &c)?;
+        let loss = (out * &w)?.sum_all()?;
+        loss.backward()?
+            .get(p.as_tensor())
+            .unwrap()
+            .to_vec1::<f64>()
+    };
+    let p = Var::from_vec(p0.clone(), np, &dev)?;
+    assert_eq!(
+        grad(&p)?,
+        batch::vjp(&c, &p0, &x0, b, &cot).unwrap().dparams
+    );
+    let out = expectations(&x, p.as_tensor(), &c)?;
+    let loss = (out * &w)?.sum_all()?;
+    p.set(&Tensor::from_vec(p1.clone(), np, &dev)?)?;
+    let g = loss
+        .backward()?
+        .get(p.as_tensor())
+        .unwrap()
+        .to_vec1::<f64>()?;
+    assert_eq!(g, batch::vjp(&c, &p1, &x0, b, &cot).unwrap().dparams);
+    Ok(())
+}
+
+#[test]
 fn input_scale_multiplies_each_feature_before_the_encoding() -> candle_core::Result<()> {
     let dev = Device::Cpu;
     let head = Head::Softmax { beta: 1.0 };

@@ -40,3 +40,11 @@ pub trait Policy: Send + Sync {
         self.param_groups().iter().map(ParamGroup::num_params).sum()
     }
 }
+
+/// `policy.dist(obs)` for acting or scoring, where nothing will be differentiated
+/// (rollouts, evaluation episodes, the expert fit of a checkpoint): the circuit op keeps
+/// no forward pass for a backward one ([`crate::quantum::op::inference`]). The values are
+/// those of `dist`, bit for bit.
+pub fn dist_for_inference(policy: &dyn Policy, obs: &Tensor) -> Result<ActionDist> {
+    crate::quantum::op::inference(|| policy.dist(obs))
+}

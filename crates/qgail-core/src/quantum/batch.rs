@@ -17,10 +17,12 @@ use num_complex::Complex64 as C64;
 use rayon::prelude::*;
 
 use super::circuit::Circuit;
-use super::kernels::lanes_chunk::{forward_chunk, vjp_chunk};
+use super::kernels::lanes::W;
+use super::kernels::lanes_chunk::{forward_chunk, vjp_chunk, Lanes};
 use super::kernels::pool::{Buffers, Partials};
 pub use super::kernels::prepared::Prepared;
 use super::kernels::{product, scalar};
+use super::record::{ChunkRecord, Record, RECORD_MAX_BYTES};
 use super::QuantumError;
 
 /// Samples per rayon task.
@@ -103,28 +105,84 @@ pub fn forward_with(
     batch: usize,
     out: &mut [f64],
 ) -> Result<(), QuantumError> {
+    forward_impl(kernel, c, params, inputs, batch, out, false).map(|_| ())
+}
+
+/// [`forward`], keeping what the adjoint sweep of this batch reads ([`super::record`]):
+/// `None` where nothing is kept (the scalar kernel, or a record above
+/// [`super::record::RECORD_MAX_BYTES`]); [`vjp_recorded`] then recomputes.
+pub fn forward_recorded(
+    c: &Circuit,
+    params: &[f64],
+    inputs: &[f64],
+    batch: usize,
+    out: &mut [f64],
+) -> Result<Option<Record>, QuantumError> {
+    let kernel = valid(Kernel::auto(c), c);
+    let keep = match kernel {
+        Kernel::Scalar => false,
+        Kernel::Product => true,
+        Kernel::Lanes => {
+            let groups = batch.div_ceil(W) + batch.div_ceil(CHUNK);
+            let per = Lanes::record_bytes(c.num_qubits(), c.schedule().stages.len());
+            groups.saturating_mul(per) <= RECORD_MAX_BYTES
+        }
+    };
+    let chunks = forward_impl(kernel, c, params, inputs, batch, out, keep)?;
+    Ok(keep.then(|| Record {
+        kernel,
+        params: params.to_vec(),
+        inputs: inputs.to_vec(),
+        out: out.to_vec(),
+        chunks: chunks.into_iter().flatten().collect(),
+    }))
+}
+
+/// The forward sweep; with `keep`, each chunk's record (product and lane kernels).
+fn forward_impl(
+    kernel: Kernel,
+    c: &Circuit,
+    params: &[f64],
+    inputs: &[f64],
+    batch: usize,
+    out: &mut [f64],
+    keep: bool,
+) -> Result<Vec<Option<ChunkRecord>>, QuantumError> {
     check(c, params, inputs, batch)?;
     let (ni, k) = (c.num_inputs(), c.num_outputs());
     assert_eq!(out.len(), batch * k, "output buffer");
     let kernel = valid(kernel, c);
     let p = Prepared::new(c, params);
-    out.par_chunks_mut(CHUNK * k).enumerate().for_each_init(
-        || buffers(kernel, &p),
-        |b, (ci, oc)| {
-            let (s, ls) = b.parts();
-            if let Some(ls) = ls {
-                return forward_chunk(&p, s, ls, inputs, ci * CHUNK, oc);
-            }
-            for (j, h) in oc.chunks_mut(k).enumerate() {
-                let x = row(inputs, ni, ci * CHUNK + j);
-                match kernel {
-                    Kernel::Product => product::forward_one(&p, s, x, h),
-                    _ => scalar::forward_one(&p, s, x, h),
+    let records = out
+        .par_chunks_mut(CHUNK * k)
+        .enumerate()
+        .map_init(
+            || buffers(kernel, &p),
+            |b, (ci, oc)| {
+                let (s, ls) = b.parts();
+                if let Some(ls) = ls {
+                    let mut groups = keep.then(Vec::new);
+                    forward_chunk(&p, s, ls, inputs, ci * CHUNK, oc, groups.as_mut());
+                    return groups.map(ChunkRecord::Lanes);
                 }
-            }
-        },
-    );
-    Ok(())
+                let mut kept =
+                    (keep && kernel == Kernel::Product).then(|| (Vec::new(), Vec::new()));
+                for (j, h) in oc.chunks_mut(k).enumerate() {
+                    let x = row(inputs, ni, ci * CHUNK + j);
+                    match kernel {
+                        Kernel::Product => product::forward_one(&p, s, x, h),
+                        _ => scalar::forward_one(&p, s, x, h),
+                    }
+                    if let Some((bloch, cs)) = kept.as_mut() {
+                        bloch.extend_from_slice(&s.bloch);
+                        cs.extend_from_slice(&s.cs);
+                    }
+                }
+                kept.map(|(bloch, cs)| ChunkRecord::Product { bloch, cs })
+            },
+        )
+        .collect();
+    Ok(records)
 }
 
 /// What a batched vector–Jacobian product returns (every VJP in the simulator: adjoint,
@@ -171,6 +229,31 @@ pub fn vjp_with(
     batch: usize,
     cot: &[f64],
 ) -> Result<Vjp, QuantumError> {
+    vjp_impl(kernel, c, params, inputs, batch, cot, None)
+}
+
+/// [`vjp`] after [`forward_recorded`] on the same circuit: the reverse sweep only, from the
+/// kept states, with the same result bit for bit. A record of other parameters or inputs
+/// ([`Record::matches`]) is an error.
+pub fn vjp_recorded(
+    c: &Circuit,
+    record: Record,
+    batch: usize,
+    cot: &[f64],
+) -> Result<Vjp, QuantumError> {
+    let (params, inputs) = (record.params.clone(), record.inputs.clone());
+    vjp_impl(record.kernel, c, &params, &inputs, batch, cot, Some(record))
+}
+
+fn vjp_impl(
+    kernel: Kernel,
+    c: &Circuit,
+    params: &[f64],
+    inputs: &[f64],
+    batch: usize,
+    cot: &[f64],
+    record: Option<Record>,
+) -> Result<Vjp, QuantumError> {
     check(c, params, inputs, batch)?;
     let (ni, k, np) = (c.num_inputs(), c.num_outputs(), c.num_params());
     if cot.len() != batch * k {
@@ -195,6 +278,17 @@ pub fn vjp_with(
     };
     din_chunks.truncate(n_chunks);
     let kernel = valid(kernel, c);
+    let (recorded_out, chunk_records) = match record {
+        Some(rec) => {
+            if rec.kernel != kernel || rec.chunks.len() != n_chunks || rec.out.len() != batch * k {
+                return Err(QuantumError::Invalid(
+                    "a recorded forward pass of another batch or circuit".into(),
+                ));
+            }
+            (Some(rec.out), rec.chunks.into_iter().map(Some).collect())
+        }
+        None => (None, (0..n_chunks).map(|_| None).collect::<Vec<_>>()),
+    };
     // Each chunk's slot: its parameter-gradient partial, then (lane kernel) its Σλ as
     // (re, im) pairs.
     let dim = if kernel == Kernel::Lanes {
@@ -207,14 +301,19 @@ pub fn vjp_with(
     out.par_chunks_mut(CHUNK * k)
         .zip(din_chunks.into_par_iter())
         .zip(partials.as_mut_slice().par_chunks_mut(stride))
+        .zip(chunk_records.into_par_iter())
         .enumerate()
         .for_each_init(
             || buffers(kernel, &p),
-            |b, (ci, ((oc, dc), slot))| {
+            |b, (ci, (((oc, dc), slot), mut rec))| {
                 let (s, ls) = b.parts();
                 s.reset();
                 if let Some(ls) = ls {
-                    vjp_chunk(&p, s, ls, inputs, cot, ci * CHUNK, oc, dc);
+                    let groups = match rec.as_mut() {
+                        Some(ChunkRecord::Lanes(g)) => Some(&mut g[..]),
+                        _ => None,
+                    };
+                    vjp_chunk(&p, s, ls, inputs, cot, ci * CHUNK, oc, dc, groups);
                 } else {
                     for (j, h) in oc.chunks_mut(k).enumerate() {
                         let i = ci * CHUNK + j;
@@ -227,7 +326,14 @@ pub fn vjp_with(
                         di.fill(0.0);
                         let w = &cot[i * k..(i + 1) * k];
                         if kernel == Kernel::Product {
-                            product::forward_one(&p, s, x, h);
+                            match &rec {
+                                Some(ChunkRecord::Product { bloch, cs }) => {
+                                    let (n, m) = (s.bloch.len(), s.cs.len());
+                                    s.bloch.copy_from_slice(&bloch[j * n..(j + 1) * n]);
+                                    s.cs.copy_from_slice(&cs[j * m..(j + 1) * m]);
+                                }
+                                _ => product::forward_one(&p, s, x, h),
+                            }
                             product::backward_one(&p, s, x, w, di);
                         } else {
                             scalar::forward_one(&p, s, x, h);
@@ -253,6 +359,9 @@ pub fn vjp_with(
         }
     }
     drop(partials);
+    if let Some(out) = recorded_out {
+        r.out = out;
+    }
     if dim > 0 && c.schedule().const_prefix > 0 {
         let part = scalar::const_prefix_grads(&p, lam_sum);
         r.dparams.iter_mut().zip(part).for_each(|(d, v)| *d += v);

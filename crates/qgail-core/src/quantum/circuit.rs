@@ -8,6 +8,7 @@ use std::ops::Range;
 
 use super::gates::{Angle, Gate, Scale};
 use super::kernels::compile::{compile, Schedule};
+use super::kernels::product_terms::ProductTerms;
 use super::observable::Observable;
 use super::{QuantumError, MAX_QUBITS};
 
@@ -31,6 +32,8 @@ pub struct Circuit {
     pub(crate) sched: Schedule,
     /// `Some(d)` when every observable is diagonal: `d[k][x] = ⟨x|O_k|x⟩`.
     pub(crate) obs_diag: Option<Vec<Vec<f64>>>,
+    /// The observables' Pauli supports, for the product-state kernel (product circuits only).
+    pub(crate) product_terms: Option<ProductTerms>,
 }
 
 /// Bytes of one n-qubit state vector of `Complex<f64>`.
@@ -133,6 +136,9 @@ impl Circuit {
         let diagonal = observables.iter().all(Observable::is_diagonal);
         let sched = compile(n, &gates, diagonal);
         let obs_diag = diagonal.then(|| observables.iter().map(|o| o.diagonal(dim)).collect());
+        let product_terms = sched
+            .is_product()
+            .then(|| ProductTerms::new(&observables, n));
         Ok(Self {
             n,
             n_inputs,
@@ -142,6 +148,7 @@ impl Circuit {
             groups,
             sched,
             obs_diag,
+            product_terms,
         })
     }
 

@@ -30,6 +30,7 @@ pub mod kernels;
 pub mod observable;
 pub mod op;
 pub mod qasm;
+pub mod record;
 pub mod reference;
 pub mod spec;
 

@@ -1,7 +1,8 @@
 //! The circuit as a candle op: forward = **h** for the batch, backward = a VJP with respect
 //! to both the inputs and the parameters (adjoint by default).
 
-use std::sync::Arc;
+use std::cell::Cell;
+use std::sync::{Arc, Mutex};
 
 use candle_core::{
     backend::BackendStorage, CpuStorage, CustomOp2, DType, Layout, Result, Shape, Tensor,
@@ -10,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::batch::Vjp;
 use super::gradients::{shift, shots};
+use super::record::Record;
 use super::{batch, Circuit};
 
 /// How the circuit's gradient (and, for shots, its value) is computed.
@@ -92,6 +94,10 @@ impl GradMethod {
 struct CircuitOp {
     circuit: Arc<Circuit>,
     method: GradMethod,
+    /// Keep the forward pass for the backward one (adjoint, and only when candle will
+    /// differentiate this op: an argument is tracked).
+    keep: bool,
+    record: Mutex<Option<Record>>,
 }
 
 fn to_f64(s: &CpuStorage, l: &Layout) -> Result<Vec<f64>> {
@@ -149,7 +155,12 @@ impl CustomOp2 for CircuitOp {
         let (x, p) = (to_f64(s1, l1)?, to_f64(s2, l2)?);
         let k = self.circuit.num_outputs();
         let mut out = vec![0.0; b * k];
-        self.method.forward(&self.circuit, &p, &x, b, &mut out)?;
+        if self.keep {
+            let rec = batch::forward_recorded(&self.circuit, &p, &x, b, &mut out)?;
+            *self.record.lock().unwrap_or_else(|e| e.into_inner()) = rec;
+        } else {
+            self.method.forward(&self.circuit, &p, &x, b, &mut out)?;
+        }
         let storage = match s1.dtype() {
             DType::F32 => CpuStorage::F32(out.into_iter().map(|v| v as f32).collect()),
             _ => CpuStorage::F64(out),
@@ -170,12 +181,38 @@ impl CustomOp2 for CircuitOp {
             tensor_f64(params)?,
             tensor_f64(grad_res)?,
         );
-        let r = self.method.vjp(&self.circuit, &p, &x, b, &g)?;
+        let kept = self.record.lock().unwrap_or_else(|e| e.into_inner()).take();
+        let r = match kept {
+            // The arguments' values are those of the forward pass unless a variable was
+            // changed in place in between; then the forward is recomputed.
+            Some(rec) if rec.matches(&p, &x) => batch::vjp_recorded(&self.circuit, rec, b, &g)?,
+            _ => self.method.vjp(&self.circuit, &p, &x, b, &g)?,
+        };
         let dev = inputs.device();
         let dx = Tensor::from_vec(r.dinputs, (b, ni), dev)?.to_dtype(inputs.dtype())?;
         let dp = Tensor::from_vec(r.dparams, params.shape(), dev)?.to_dtype(params.dtype())?;
         Ok((Some(dx), Some(dp)))
     }
+}
+
+thread_local! {
+    static INFERENCE: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Run `f` with circuit ops that keep nothing for a backward pass. By default an op whose
+/// arguments candle tracks keeps its forward states (`record.rs`) so that its backward
+/// pass does not recompute them; where nothing is differentiated (rollouts, evaluation)
+/// that copy is wasted. Ops built inside `f` on this thread can still be differentiated:
+/// their backward pass then recomputes the forward, with the same result.
+pub fn inference<T>(f: impl FnOnce() -> T) -> T {
+    struct Restore(bool);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            INFERENCE.with(|c| c.set(self.0));
+        }
+    }
+    let _restore = Restore(INFERENCE.with(|c| c.replace(true)));
+    f()
 }
 
 /// **h** = (⟨O_1⟩, …, ⟨O_K⟩) for each row of `inputs` (`[B, n_inputs]`) with the shared
@@ -196,6 +233,10 @@ pub fn expectations_with(
     let op = CircuitOp {
         circuit: circuit.clone(),
         method: method.clone(),
+        keep: *method == GradMethod::Adjoint
+            && (inputs.track_op() || params.track_op())
+            && !INFERENCE.with(Cell::get),
+        record: Mutex::new(None),
     };
     inputs.contiguous()?.apply_op2(&params.contiguous()?, op)
 }

@@ -14,7 +14,7 @@ use rand::Rng as _;
 
 use super::RlError;
 use crate::envs::{Action, Env, EnvError};
-use crate::policy::Policy;
+use crate::policy::{dist_for_inference, Policy};
 use crate::rng::stream;
 
 /// Most episodes one call may run (each holds a copy of the environment).
@@ -103,7 +103,7 @@ pub fn run_episodes(
             .iter()
             .flat_map(|&k| obs[k].iter().map(|&x| x as f32))
             .collect();
-        let dist = policy.dist(&Tensor::from_vec(flat, (live.len(), dim), &dev)?)?;
+        let dist = dist_for_inference(policy, &Tensor::from_vec(flat, (live.len(), dim), &dev)?)?;
         let actions = if opts.deterministic {
             dist.mode()?
         } else {

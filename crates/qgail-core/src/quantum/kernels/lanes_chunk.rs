@@ -3,8 +3,8 @@
 //! run-time choice of the AVX-512, AVX2+FMA or portable build.
 
 use super::lanes::{simd_level, Simd, V, W};
-pub(in crate::quantum) use super::lanes_sweep::Lanes;
 use super::lanes_sweep::{backward_lanes, forward_lanes};
+pub(in crate::quantum) use super::lanes_sweep::{Lanes, LanesRecord};
 use super::prepared::{Prepared, Scratch};
 
 fn row(inputs: &[f64], ni: usize, i: usize) -> &[f64] {
@@ -19,13 +19,17 @@ fn forward_chunk_impl<const F: bool>(
     inputs: &[f64],
     first: usize,
     oc: &mut [f64],
+    mut records: Option<&mut Vec<LanesRecord>>,
 ) {
     let (ni, k) = (p.circuit.num_inputs(), p.circuit.num_outputs());
     let m = oc.len() / k;
     let mut h = vec![V::ZERO; k];
     for g in (0..m).step_by(W) {
         let xs: [&[f64]; W] = std::array::from_fn(|l| row(inputs, ni, first + (g + l).min(m - 1)));
-        forward_lanes::<F>(p, s, ls, &xs, &mut h, false);
+        forward_lanes::<F>(p, s, ls, &xs, &mut h, records.is_some());
+        if let Some(r) = records.as_mut() {
+            r.push(ls.record());
+        }
         for l in 0..W.min(m - g) {
             for (kk, hk) in h.iter().enumerate() {
                 oc[(g + l) * k + kk] = hk.0[l];
@@ -45,6 +49,7 @@ fn vjp_chunk_impl<const F: bool>(
     first: usize,
     oc: &mut [f64],
     dc: &mut [f64],
+    mut records: Option<&mut [LanesRecord]>,
 ) {
     let (ni, k) = (p.circuit.num_inputs(), p.circuit.num_outputs());
     let m = oc.len() / k;
@@ -54,7 +59,10 @@ fn vjp_chunk_impl<const F: bool>(
     for g in (0..m).step_by(W) {
         let active = W.min(m - g);
         let xs: [&[f64]; W] = std::array::from_fn(|l| row(inputs, ni, first + (g + l).min(m - 1)));
-        forward_lanes::<F>(p, s, ls, &xs, &mut h, true);
+        match records.as_mut() {
+            Some(r) => ls.restore(&mut r[g / W]),
+            None => forward_lanes::<F>(p, s, ls, &xs, &mut h, true),
+        }
         for (kk, c) in cl.iter_mut().enumerate() {
             for (l, v) in c.0.iter_mut().enumerate() {
                 *v = if l < active {
@@ -75,8 +83,10 @@ fn vjp_chunk_impl<const F: bool>(
             backward_lanes::<F>(p, s, ls, &xs, &cl, &mut dxs);
         }
         for l in 0..active {
-            for (kk, hk) in h.iter().enumerate() {
-                oc[(g + l) * k + kk] = hk.0[l];
+            if records.is_none() {
+                for (kk, hk) in h.iter().enumerate() {
+                    oc[(g + l) * k + kk] = hk.0[l];
+                }
             }
             if ni > 0 {
                 dc[(g + l) * ni..(g + l + 1) * ni].copy_from_slice(&dxbuf[l * ni..(l + 1) * ni]);
@@ -94,8 +104,9 @@ unsafe fn forward_chunk_avx2(
     inputs: &[f64],
     first: usize,
     oc: &mut [f64],
+    records: Option<&mut Vec<LanesRecord>>,
 ) {
-    forward_chunk_impl::<true>(p, s, ls, inputs, first, oc)
+    forward_chunk_impl::<true>(p, s, ls, inputs, first, oc, records)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -107,8 +118,9 @@ unsafe fn forward_chunk_avx512(
     inputs: &[f64],
     first: usize,
     oc: &mut [f64],
+    records: Option<&mut Vec<LanesRecord>>,
 ) {
-    forward_chunk_impl::<true>(p, s, ls, inputs, first, oc)
+    forward_chunk_impl::<true>(p, s, ls, inputs, first, oc, records)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -123,8 +135,9 @@ unsafe fn vjp_chunk_avx2(
     first: usize,
     oc: &mut [f64],
     dc: &mut [f64],
+    records: Option<&mut [LanesRecord]>,
 ) {
-    vjp_chunk_impl::<true>(p, s, ls, inputs, cot, first, oc, dc)
+    vjp_chunk_impl::<true>(p, s, ls, inputs, cot, first, oc, dc, records)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -139,11 +152,13 @@ unsafe fn vjp_chunk_avx512(
     first: usize,
     oc: &mut [f64],
     dc: &mut [f64],
+    records: Option<&mut [LanesRecord]>,
 ) {
-    vjp_chunk_impl::<true>(p, s, ls, inputs, cot, first, oc, dc)
+    vjp_chunk_impl::<true>(p, s, ls, inputs, cot, first, oc, dc, records)
 }
 
-/// Forward of the samples `first..first + oc.len()/K` into `oc`.
+/// Forward of the samples `first..first + oc.len()/K` into `oc`; with `records`, each
+/// group's record for the adjoint sweep is pushed onto it.
 pub(in crate::quantum) fn forward_chunk(
     p: &Prepared,
     s: &mut Scratch,
@@ -151,18 +166,23 @@ pub(in crate::quantum) fn forward_chunk(
     inputs: &[f64],
     first: usize,
     oc: &mut [f64],
+    records: Option<&mut Vec<LanesRecord>>,
 ) {
     #[cfg(target_arch = "x86_64")]
     match simd_level() {
         // SAFETY: the CPU supports these features (checked at run time).
-        Simd::Avx512 => return unsafe { forward_chunk_avx512(p, s, ls, inputs, first, oc) },
-        Simd::Avx2 => return unsafe { forward_chunk_avx2(p, s, ls, inputs, first, oc) },
+        Simd::Avx512 => {
+            return unsafe { forward_chunk_avx512(p, s, ls, inputs, first, oc, records) }
+        }
+        Simd::Avx2 => return unsafe { forward_chunk_avx2(p, s, ls, inputs, first, oc, records) },
         Simd::None => {}
     }
-    forward_chunk_impl::<false>(p, s, ls, inputs, first, oc)
+    forward_chunk_impl::<false>(p, s, ls, inputs, first, oc, records)
 }
 
-/// Forward and adjoint sweep of a chunk; parameter gradients accumulate in `s`.
+/// Forward and adjoint sweep of a chunk; parameter gradients accumulate in `s`. With
+/// `records` (one per group, from [`forward_chunk`] on the same samples and parameters)
+/// the forward sweep is not run again and `oc` is left as it is.
 #[allow(clippy::too_many_arguments)]
 pub(in crate::quantum) fn vjp_chunk(
     p: &Prepared,
@@ -173,13 +193,18 @@ pub(in crate::quantum) fn vjp_chunk(
     first: usize,
     oc: &mut [f64],
     dc: &mut [f64],
+    records: Option<&mut [LanesRecord]>,
 ) {
     #[cfg(target_arch = "x86_64")]
     match simd_level() {
         // SAFETY: the CPU supports these features (checked at run time).
-        Simd::Avx512 => return unsafe { vjp_chunk_avx512(p, s, ls, inputs, cot, first, oc, dc) },
-        Simd::Avx2 => return unsafe { vjp_chunk_avx2(p, s, ls, inputs, cot, first, oc, dc) },
+        Simd::Avx512 => {
+            return unsafe { vjp_chunk_avx512(p, s, ls, inputs, cot, first, oc, dc, records) }
+        }
+        Simd::Avx2 => {
+            return unsafe { vjp_chunk_avx2(p, s, ls, inputs, cot, first, oc, dc, records) }
+        }
         Simd::None => {}
     }
-    vjp_chunk_impl::<false>(p, s, ls, inputs, cot, first, oc, dc)
+    vjp_chunk_impl::<false>(p, s, ls, inputs, cot, first, oc, dc, records)
 }

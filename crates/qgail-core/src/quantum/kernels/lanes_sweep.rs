@@ -59,6 +59,42 @@ impl Lanes {
     }
 }
 
+/// What the adjoint sweep of one group of lanes reads from its forward sweep: ψ, the
+/// checkpoints, the block matrices and the half-angles (a recorded forward pass,
+/// `batch::Record`).
+pub(in crate::quantum) struct LanesRecord {
+    psi: Vec<C>,
+    ckpt: Vec<Vec<C>>,
+    us: Vec<M>,
+    cs: Vec<(V, V)>,
+}
+
+impl Lanes {
+    /// A copy of what the adjoint sweep reads, after `forward_lanes` with `keep`.
+    pub(in crate::quantum) fn record(&self) -> LanesRecord {
+        LanesRecord {
+            psi: self.psi.clone(),
+            ckpt: self.ckpt.clone(),
+            us: self.us.clone(),
+            cs: self.cs.clone(),
+        }
+    }
+
+    /// Put a recorded forward sweep back in place of running it again (the buffers are
+    /// swapped, not copied: the record is left holding this group's old ones).
+    pub(in crate::quantum) fn restore(&mut self, r: &mut LanesRecord) {
+        std::mem::swap(&mut self.psi, &mut r.psi);
+        std::mem::swap(&mut self.ckpt, &mut r.ckpt);
+        std::mem::swap(&mut self.us, &mut r.us);
+        std::mem::swap(&mut self.cs, &mut r.cs);
+    }
+
+    /// Bytes a record of a circuit with `stages` stages on `n` qubits holds.
+    pub(in crate::quantum) fn record_bytes(n: usize, stages: usize) -> usize {
+        (stages + 1) * (1usize << n) * std::mem::size_of::<C>()
+    }
+}
+
 #[inline(always)]
 fn matrices<const F: bool>(p: &Prepared, ls: &mut Lanes, bs: &[Single], xs: &[&[f64]; W]) {
     for b in bs {

@@ -3,7 +3,8 @@
 //!
 //! - [`compile`] and [`prepared`]: a circuit compiled once into fused gate sweeps, and the
 //!   scratch state of one worker;
-//! - [`product`]: circuits that never entangle, qubit by qubit;
+//! - [`product`]: circuits that never entangle, qubit by qubit ([`product_terms`]: the
+//!   observables' Pauli supports it reads);
 //! - [`lanes`] and `lanes_*`: W samples at a time in SIMD lanes (the default up to
 //!   [`LANES_MAX_QUBITS`] qubits);
 //! - [`scalar`]: one sample at a time, above that size;
@@ -19,6 +20,7 @@ pub(crate) mod lanes_sweep;
 pub(crate) mod pool;
 pub(crate) mod prepared;
 pub(crate) mod product;
+pub(crate) mod product_terms;
 pub(crate) mod scalar;
 pub mod trig;
 

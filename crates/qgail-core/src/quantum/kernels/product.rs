@@ -11,23 +11,20 @@
 
 use super::compile::{Single, Stage};
 use super::prepared::{block_matrix, prefix_grads, Prepared, Scratch};
-use crate::quantum::observable::PauliString;
-
-/// The letter of P on qubit q: 0 = X, 1 = Y, 2 = Z, `None` for the identity.
-fn letter(p: &PauliString, q: usize) -> Option<usize> {
-    match ((p.x >> q) & 1, (p.z >> q) & 1) {
-        (1, 0) => Some(0),
-        (1, 1) => Some(1),
-        (0, 1) => Some(2),
-        _ => None,
-    }
-}
+use super::product_terms::ProductTerms;
 
 fn blocks<'a>(p: &'a Prepared) -> &'a [Single] {
     match p.circuit.schedule().stages.first() {
         Some(Stage::Singles(bs)) => bs,
         _ => &[],
     }
+}
+
+fn terms<'a>(p: &'a Prepared) -> &'a ProductTerms {
+    p.circuit
+        .product_terms
+        .as_ref()
+        .expect("the product kernel runs only on product circuits, which list their terms")
 }
 
 /// Bloch vectors of every qubit into `s.bloch`; block matrices into `s.us`.
@@ -43,14 +40,6 @@ fn bloch(p: &Prepared, s: &mut Scratch, inputs: &[f64]) {
     }
 }
 
-/// ∏_{q ∈ supp P, q ≠ skip} r_q[P_q].
-fn product(p: &PauliString, r: &[[f64; 3]], skip: usize) -> f64 {
-    (0..r.len())
-        .filter(|&q| q != skip)
-        .filter_map(|q| letter(p, q).map(|a| r[q][a]))
-        .product()
-}
-
 /// **h** of one sample.
 pub(in crate::quantum) fn forward_one(
     p: &Prepared,
@@ -59,16 +48,15 @@ pub(in crate::quantum) fn forward_one(
     h: &mut [f64],
 ) {
     bloch(p, s, inputs);
-    for (hk, o) in h.iter_mut().zip(p.circuit.observables()) {
-        *hk = o
-            .terms
+    for (hk, ts) in h.iter_mut().zip(&terms(p).by_obs) {
+        *hk = ts
             .iter()
-            .map(|(c, ps)| c * product(ps, &s.bloch, usize::MAX))
+            .map(|t| t.coef * ProductTerms::product(t, &s.bloch, usize::MAX))
             .sum();
     }
 }
 
-/// The adjoint sweep of one sample after `forward_one`.
+/// The adjoint sweep of one sample after `forward_one` (it reads `s.bloch` and `s.cs`).
 pub(in crate::quantum) fn backward_one(
     p: &Prepared,
     s: &mut Scratch,
@@ -76,19 +64,18 @@ pub(in crate::quantum) fn backward_one(
     cot: &[f64],
     dinputs: &mut [f64],
 ) {
+    let terms = terms(p);
     for b in blocks(p) {
         let q = b.q;
         let mut tau = [0.0; 3];
-        for (ck, o) in cot.iter().zip(p.circuit.observables()) {
-            for (coef, ps) in &o.terms {
-                let Some(a) = letter(ps, q) else { continue };
-                let w = ck * coef * product(ps, &s.bloch, q);
-                for (qq, t) in tau.iter_mut().enumerate() {
-                    if qq != a {
-                        let bb = 3 - a - qq;
-                        let eps = if (qq + 3 - a) % 3 == 1 { 1.0 } else { -1.0 };
-                        *t += w * eps * s.bloch[q][bb];
-                    }
+        for &(k, ti, a) in &terms.by_qubit[q] {
+            let term = &terms.by_obs[k][ti];
+            let w = cot[k] * term.coef * ProductTerms::product(term, &s.bloch, q);
+            for (qq, t) in tau.iter_mut().enumerate() {
+                if qq != a {
+                    let bb = 3 - a - qq;
+                    let eps = if (qq + 3 - a) % 3 == 1 { 1.0 } else { -1.0 };
+                    *t += w * eps * s.bloch[q][bb];
                 }
             }
         }

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::envs::vec_env::{EpisodeStats, VecEnvSnapshot};
 use crate::envs::{Action, StepInfo, VecEnv};
-use crate::policy::Policy;
+use crate::policy::{dist_for_inference, Policy};
 use crate::rl::critic::Critic;
 use crate::rl::RlError;
 use crate::rng::{Rng, RngState};
@@ -257,7 +257,7 @@ impl RolloutCollector {
             }
             let obs_f32: Vec<f32> = self.obs.iter().map(|&x| x as f32).collect();
             let obs_t = Tensor::from_slice(&obs_f32, (n, d), &self.device)?;
-            let dist = policy.dist(&obs_t)?;
+            let dist = dist_for_inference(policy, &obs_t)?;
             let actions = dist.sample(&mut self.rng)?;
             let taken = RolloutActions::from_actions(&actions);
             let lp = dist.log_prob(&taken.to_tensor(&self.device)?)?;
