@@ -23,7 +23,7 @@ use super::config::{BcConfig, GailConfig};
 use super::pairs::Pairs;
 use crate::envs::Space;
 use crate::nn::GroupOptimizer;
-use crate::policy::Policy;
+use crate::policy::{dist_for_inference, Policy};
 use crate::rng::Rng;
 
 /// What the warm start did, recorded in `summary.json`.
@@ -92,7 +92,7 @@ fn fit(
     acts: &Tensor,
     discrete: bool,
 ) -> candle_core::Result<(f64, Option<f64>)> {
-    let dist = policy.dist(obs)?;
+    let dist = dist_for_inference(policy, obs)?;
     let nll = dist
         .log_prob(acts)?
         .mean_all()?

@@ -9,7 +9,8 @@
 //!   reward from its logit (eq 16 and variants); [`pairs`]: the state–action pairs it judges.
 //! - [`expert`]: expert demonstrations as pairs (recorded first if missing).
 //! - [`bc`]: the optional behaviour-cloning warm start of the policy.
-//! - [`select`]: which of a run's policies it reports (model selection on the expert data).
+//! - [`select`]: which of a run's policies it reports (model selection on the expert data);
+//!   [`chamfer`]: the state distance it can select by.
 //! - [`state`]: what a checkpoint holds; [`trained`]: preparing a run's expert and reopening a
 //!   trained run.
 //! - [`run_dir`]: run directories, metrics, summaries, checkpoint files.
@@ -17,6 +18,7 @@
 pub mod algorithm;
 pub mod bc;
 pub mod build;
+pub mod chamfer;
 pub mod config;
 pub mod discriminator;
 pub mod expert;

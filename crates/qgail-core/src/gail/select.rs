@@ -33,10 +33,11 @@ use candle_core::{DType, Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use super::bc::expert_tensors;
+use super::chamfer::chamfer;
 use super::config::Selection;
 use super::pairs::Pairs;
 use crate::envs::{Action, Space};
-use crate::policy::Policy;
+use crate::policy::{dist_for_inference, Policy};
 use crate::rl::episodes::Episode;
 
 /// Name of the selected policy's file in a run directory.
@@ -121,7 +122,7 @@ impl ExpertProbe {
     /// Score `policy`, whose evaluation produced `episodes` (a non-finite NLL, from a policy
     /// that gives an expert action zero probability, is reported as +inf: never selected).
     pub fn fit(&self, policy: &dyn Policy, episodes: &[Episode]) -> anyhow::Result<ExpertFit> {
-        let dist = policy.dist(&self.obs)?;
+        let dist = dist_for_inference(policy, &self.obs)?;
         let nll = dist
             .log_prob(&self.acts)?
             .to_dtype(DType::F64)?
@@ -181,122 +182,6 @@ fn strided<T>(rows: &[T], max: usize) -> impl Iterator<Item = &T> {
 
 fn normalise(r: &[f64], scale: &[f64]) -> Vec<f64> {
     r.iter().zip(scale).map(|(x, s)| x / s).collect()
-}
-
-/// Chamfer distance: the mean Euclidean distance from each point of `a` to its nearest
-/// point of `b`, plus the same from `b` to `a`. Zero only when the two sets coincide; the
-/// first term grows when the policy goes where the expert never was, the second when it
-/// never goes where the expert went (a MountainCar policy that never leaves the valley).
-pub fn chamfer(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
-    let one_way = |from: &[Vec<f64>], to: &[Vec<f64>]| {
-        let to = Sorted::new(to);
-        from.iter().map(|p| to.nearest(p)).sum::<f64>() / from.len() as f64
-    };
-    one_way(a, b) + one_way(b, a)
-}
-
-/// The squared Euclidean distance, summed over the coordinates in order (the expression of
-/// [`chamfer_reference`]).
-fn dist2(p: &[f64], q: &[f64]) -> f64 {
-    p.iter().zip(q).map(|(x, y)| (x - y) * (x - y)).sum::<f64>()
-}
-
-/// A point set sorted along its widest coordinate, for exact nearest-neighbour queries.
-///
-/// A query walks outwards from its own position along that axis and stops in a direction at
-/// the first point whose axis term `(p_a − q_a)²` alone exceeds the best squared distance so
-/// far. That is exact, not an approximation: every term of [`dist2`] is ≥ 0, and adding a
-/// non-negative number never rounds below either addend, so a point's computed distance is
-/// at least its computed axis term; and the axis term grows monotonically along the walk
-/// (rounding is monotone). The minimum is therefore taken over the same computed values as
-/// the plain double loop, and is the same number, bit for bit.
-struct Sorted {
-    axis: usize,
-    /// The points' axis coordinates, ascending.
-    keys: Vec<f64>,
-    /// The points in that order.
-    points: Vec<Vec<f64>>,
-}
-
-impl Sorted {
-    fn new(points: &[Vec<f64>]) -> Self {
-        let d = points.first().map_or(0, Vec::len);
-        // The axis with the largest spread prunes the most (any axis gives the same result).
-        let spread = |j: usize| {
-            let (lo, hi) = points
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), q| {
-                    (l.min(q[j]), h.max(q[j]))
-                });
-            hi - lo
-        };
-        let axis = (0..d)
-            .max_by(|&i, &j| spread(i).total_cmp(&spread(j)))
-            .unwrap_or(0);
-        let mut order: Vec<&Vec<f64>> = points.iter().collect();
-        if d > 0 {
-            order.sort_by(|p, q| p[axis].total_cmp(&q[axis]));
-        }
-        Self {
-            axis,
-            keys: order
-                .iter()
-                .map(|q| q.get(axis).copied().unwrap_or(0.0))
-                .collect(),
-            points: order.into_iter().cloned().collect(),
-        }
-    }
-
-    /// The Euclidean distance from `p` to its nearest point of the set (`inf` when empty).
-    fn nearest(&self, p: &[f64]) -> f64 {
-        let Some(&x) = p.get(self.axis) else {
-            // Zero-dimensional points: every distance is the empty sum.
-            return self
-                .points
-                .iter()
-                .map(|q| dist2(p, q))
-                .fold(f64::INFINITY, f64::min)
-                .sqrt();
-        };
-        let mut best = f64::INFINITY;
-        let start = self.keys.partition_point(|&k| k < x);
-        let mut visit = |i: usize| -> bool {
-            let t = x - self.keys[i];
-            if t * t > best {
-                return false;
-            }
-            let d = dist2(p, &self.points[i]);
-            if d < best {
-                best = d;
-            }
-            true
-        };
-        for i in start..self.keys.len() {
-            if !visit(i) {
-                break;
-            }
-        }
-        for i in (0..start).rev() {
-            if !visit(i) {
-                break;
-            }
-        }
-        best.sqrt()
-    }
-}
-
-/// The plain form of [`chamfer`], the oracle of its tests.
-pub fn chamfer_reference(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
-    let nearest = |p: &Vec<f64>, set: &[Vec<f64>]| {
-        set.iter()
-            .map(|q| p.iter().zip(q).map(|(x, y)| (x - y) * (x - y)).sum::<f64>())
-            .fold(f64::INFINITY, f64::min)
-            .sqrt()
-    };
-    let one_way = |from: &[Vec<f64>], to: &[Vec<f64>]| {
-        from.iter().map(|p| nearest(p, to)).sum::<f64>() / from.len() as f64
-    };
-    one_way(a, b) + one_way(b, a)
 }
 
 impl ExpertFit {
@@ -406,56 +291,6 @@ mod tests {
             Selection::ExpertStates
         ));
         assert!(!improves(&fit(0.0, 0.0, 0.0), None, Selection::Last));
-    }
-
-    #[test]
-    fn chamfer_is_its_reference_bit_for_bit() {
-        let mut r = crate::rng::rng(11);
-        use rand::Rng as _;
-        for (n, m, d) in [
-            (1, 1, 2),
-            (37, 1500, 4),
-            (700, 9, 6),
-            (1100, 1030, 2),
-            (300, 400, 1),
-        ] {
-            let mut pts = |k: usize| -> Vec<Vec<f64>> {
-                (0..k)
-                    .map(|_| (0..d).map(|_| r.random_range(-3.0..3.0)).collect())
-                    .collect()
-            };
-            let (a, mut b) = (pts(n), pts(m));
-            assert_eq!(
-                chamfer(&a, &b).to_bits(),
-                chamfer_reference(&a, &b).to_bits()
-            );
-            // Ties along the sorting axis, duplicates, a NaN coordinate and a far outlier.
-            for q in b.iter_mut().step_by(3) {
-                q[0] = 0.5;
-            }
-            b.push(b[0].clone());
-            if m > 2 {
-                b[1][d - 1] = f64::NAN;
-                b[2][0] = 1e6;
-            }
-            assert_eq!(
-                chamfer(&a, &b).to_bits(),
-                chamfer_reference(&a, &b).to_bits()
-            );
-        }
-    }
-
-    #[test]
-    fn chamfer_distance_known_values() {
-        let p = |x: f64, y: f64| vec![x, y];
-        // Identical sets: 0. {(0,0)} vs {(3,4)}: 5 each way.
-        assert_eq!(
-            chamfer(&[p(0., 0.), p(1., 0.)], &[p(1., 0.), p(0., 0.)]),
-            0.0
-        );
-        assert_eq!(chamfer(&[p(0., 0.)], &[p(3., 4.)]), 10.0);
-        // A subset that covers only part of the other: 0 one way, (0 + 1)/2 the other.
-        assert_eq!(chamfer(&[p(0., 0.)], &[p(0., 0.), p(1., 0.)]), 0.5);
     }
 
     #[test]

@@ -1,0 +1,222 @@
+//! The chamfer distance between two point sets (the `expert-states` selection's score,
+//! `select.rs`), by exact nearest-neighbour queries on a k-d tree, and its plain double
+//! loop, [`chamfer_reference`], the oracle of its tests.
+//!
+//! **Why the tree gives the reference's number bit for bit.** The reference takes, for each
+//! query x, the minimum over every point p of the computed `dist2(x, p)`, the squared
+//! differences summed in coordinate order. The tree computes `dist2` with the same
+//! expression and only skips a subtree when its split's axis term alone, `(x_a − s)²`,
+//! exceeds the best distance found so far. That skips nothing the minimum could take:
+//! - every point p of the far side lies at least as far from x along axis a as the split
+//!   does, and rounding is monotone, so its computed axis term `(x_a − p_a)²` is at least
+//!   `(x_a − s)²`;
+//! - every term of `dist2` is ≥ 0, and adding a non-negative number never rounds below
+//!   either addend, so p's computed distance is at least its computed axis term.
+//!
+//! So the minimum is taken over the same computed values as the double loop (a minimum
+//! does not depend on the order it is taken in), and NaN never prunes (`NaN > best` is
+//! false) and is never the minimum, as in the reference's `f64::min`.
+
+/// Chamfer distance: the mean Euclidean distance from each point of `a` to its nearest
+/// point of `b`, plus the same from `b` to `a`. Zero only when the two sets coincide; the
+/// first term grows when the policy goes where the expert never was, the second when it
+/// never goes where the expert went (a MountainCar policy that never leaves the valley).
+pub fn chamfer(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    let one_way = |from: &[Vec<f64>], to: &[Vec<f64>]| {
+        let to = KdTree::new(to);
+        from.iter().map(|p| to.nearest(p)).sum::<f64>() / from.len() as f64
+    };
+    one_way(a, b) + one_way(b, a)
+}
+
+/// The plain form of [`chamfer`], the oracle of its tests.
+pub fn chamfer_reference(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    let nearest = |p: &Vec<f64>, set: &[Vec<f64>]| {
+        set.iter()
+            .map(|q| p.iter().zip(q).map(|(x, y)| (x - y) * (x - y)).sum::<f64>())
+            .fold(f64::INFINITY, f64::min)
+            .sqrt()
+    };
+    let one_way = |from: &[Vec<f64>], to: &[Vec<f64>]| {
+        from.iter().map(|p| nearest(p, to)).sum::<f64>() / from.len() as f64
+    };
+    one_way(a, b) + one_way(b, a)
+}
+
+/// The squared Euclidean distance, summed over the coordinates in order (the expression of
+/// [`chamfer_reference`]).
+#[inline]
+fn dist2(p: &[f64], q: &[f64]) -> f64 {
+    p.iter().zip(q).map(|(x, y)| (x - y) * (x - y)).sum::<f64>()
+}
+
+/// Ranges at most this long are scanned instead of split.
+const LEAF: usize = 8;
+
+/// A k-d tree in one array: the subtree of a range `lo..hi` longer than [`LEAF`] has its
+/// split point at `mid = (lo + hi) / 2`, the points before it no greater and those after it
+/// no less along `axes[mid]` (the range's widest coordinate).
+struct KdTree {
+    d: usize,
+    /// The points, `d` coordinates each, in tree order.
+    flat: Vec<f64>,
+    axes: Vec<usize>,
+}
+
+impl KdTree {
+    fn new(points: &[Vec<f64>]) -> Self {
+        let d = points.first().map_or(0, Vec::len);
+        let mut order: Vec<&Vec<f64>> = points.iter().collect();
+        let mut axes = vec![0; points.len()];
+        if d > 0 {
+            build(&mut order, &mut axes);
+        }
+        Self {
+            d,
+            flat: order.iter().flat_map(|p| p.iter().copied()).collect(),
+            axes,
+        }
+    }
+
+    fn point(&self, i: usize) -> &[f64] {
+        &self.flat[i * self.d..(i + 1) * self.d]
+    }
+
+    /// The Euclidean distance from `x` to its nearest point of the set (`inf` when empty).
+    fn nearest(&self, x: &[f64]) -> f64 {
+        let mut best = f64::INFINITY;
+        let n = self.axes.len();
+        if self.d == 0 {
+            // Zero-dimensional points: every distance is the empty sum.
+            (0..n).for_each(|_| best = best.min(dist2(x, &[])));
+        } else {
+            self.search(0, n, x, &mut best);
+        }
+        best.sqrt()
+    }
+
+    fn search(&self, lo: usize, hi: usize, x: &[f64], best: &mut f64) {
+        if hi - lo <= LEAF {
+            for i in lo..hi {
+                let dd = dist2(x, self.point(i));
+                if dd < *best {
+                    *best = dd;
+                }
+            }
+            return;
+        }
+        let mid = (lo + hi) / 2;
+        let a = self.axes[mid];
+        let s = self.point(mid)[a];
+        let dd = dist2(x, self.point(mid));
+        if dd < *best {
+            *best = dd;
+        }
+        let t = x[a] - s;
+        let (near, far) = if x[a] < s {
+            ((lo, mid), (mid + 1, hi))
+        } else {
+            ((mid + 1, hi), (lo, mid))
+        };
+        self.search(near.0, near.1, x, best);
+        if t * t <= *best || t.is_nan() {
+            self.search(far.0, far.1, x, best);
+        }
+    }
+}
+
+/// Arrange `pts` in tree order, with each split's axis in `axes` at its index.
+fn build(pts: &mut [&Vec<f64>], axes: &mut [usize]) {
+    let n = pts.len();
+    if n <= LEAF {
+        return;
+    }
+    let d = pts[0].len();
+    let spread = |j: usize| {
+        let (lo, hi) = pts
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), q| {
+                (l.min(q[j]), h.max(q[j]))
+            });
+        hi - lo
+    };
+    // The widest axis prunes the most (any axis gives the same result).
+    let a = (0..d)
+        .max_by(|&i, &j| spread(i).total_cmp(&spread(j)))
+        .unwrap_or(0);
+    let mid = n / 2;
+    pts.select_nth_unstable_by(mid, |p, q| p[a].total_cmp(&q[a]));
+    axes[mid] = a;
+    let (left, rest) = pts.split_at_mut(mid);
+    let (la, ra) = axes.split_at_mut(mid);
+    build(left, la);
+    build(&mut rest[1..], &mut ra[1..]);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chamfer_is_its_reference_bit_for_bit() {
+        let mut r = crate::rng::rng(11);
+        use rand::Rng as _;
+        for (n, m, d) in [
+            (1, 1, 2),
+            (37, 1500, 4),
+            (700, 9, 6),
+            (1100, 1030, 2),
+            (300, 400, 1),
+            (2048, 2048, 4),
+            (5, 0, 3),
+        ] {
+            let mut pts = |k: usize| -> Vec<Vec<f64>> {
+                (0..k)
+                    .map(|_| (0..d).map(|_| r.random_range(-3.0..3.0)).collect())
+                    .collect()
+            };
+            let (a, mut b) = (pts(n), pts(m));
+            assert_eq!(
+                chamfer(&a, &b).to_bits(),
+                chamfer_reference(&a, &b).to_bits()
+            );
+            if m == 0 {
+                continue;
+            }
+            // Ties along a split axis, duplicates, a NaN coordinate and a far outlier.
+            for q in b.iter_mut().step_by(3) {
+                q[0] = 0.5;
+            }
+            b.push(b[0].clone());
+            if m > 2 {
+                b[1][d - 1] = f64::NAN;
+                b[2][0] = 1e6;
+            }
+            assert_eq!(
+                chamfer(&a, &b).to_bits(),
+                chamfer_reference(&a, &b).to_bits()
+            );
+            // Clustered points: many equal coordinates, queries far from every point.
+            let c: Vec<Vec<f64>> = (0..m)
+                .map(|i| (0..d).map(|j| ((i * (j + 3)) % 5) as f64).collect())
+                .collect();
+            assert_eq!(
+                chamfer(&a, &c).to_bits(),
+                chamfer_reference(&a, &c).to_bits()
+            );
+        }
+    }
+
+    #[test]
+    fn chamfer_distance_known_values() {
+        let p = |x: f64, y: f64| vec![x, y];
+        // Identical sets: 0. {(0,0)} vs {(3,4)}: 5 each way.
+        assert_eq!(
+            chamfer(&[p(0., 0.), p(1., 0.)], &[p(1., 0.), p(0., 0.)]),
+            0.0
+        );
+        assert_eq!(chamfer(&[p(0., 0.)], &[p(3., 4.)]), 10.0);
+        // A subset that covers only part of the other: 0 one way, (0 + 1)/2 the other.
+        assert_eq!(chamfer(&[p(0., 0.)], &[p(0., 0.), p(1., 0.)]), 0.5);
+    }
+}
