@@ -32,8 +32,9 @@ pub struct ReproduceArgs {
     pub seeds: std::vec::Vec<u64>,
     /// Seeds of the appendix figures' own variants (figD1–figD5), as --seeds. Three by
     /// default: the appendix's 36 variants on all ten reporting seeds would cost about
-    /// 6.4 CPU hours on a 2-core machine (`qgail reproduce appendix --plan --appendix-seeds
-    /// 100..109`); the presets the appendix shares with figures 3–4 keep --seeds.
+    /// 12 CPU hours on a 2-core machine (`qgail reproduce appendix --plan --appendix-seeds
+    /// 100..109`), mostly the sensor's deeper circuits; the presets the appendix shares with
+    /// figures 3–4 keep --seeds.
     #[arg(long, default_value = "100..102", value_parser = parse_seeds)]
     pub appendix_seeds: std::vec::Vec<u64>,
     /// A short version (a tenth of every budget, two seeds unless --seeds is given, L ∈ {1, 2}
@@ -46,7 +47,8 @@ pub struct ReproduceArgs {
     /// The study's folder (runs/, logs/, figures/, results.md).
     #[arg(long, default_value = "study")]
     pub out: PathBuf,
-    /// Print every job as one shell command line (and the estimated cost), run nothing.
+    /// Print every job as one shell command line ending in a comment with its estimated CPU
+    /// seconds, and the total on stderr; run nothing.
     #[arg(long)]
     pub plan: bool,
     /// Draw the figures from run folders made elsewhere (each holding runs/<job id>).
@@ -167,14 +169,17 @@ pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
     };
     if args.plan {
         let (jobs, lines) = plan_lines(&opts)?;
-        for l in &lines {
-            out!("{l}")?;
+        let cost = |j: &[_]| crate::reproduce::cost::estimate_seconds(j, &opts.plan.configs);
+        for (j, l) in jobs.iter().zip(&lines) {
+            // The estimate as a shell comment: each line still runs as it is.
+            out!("{l}  # ~{:.0} s", cost(std::slice::from_ref(j))?)?;
         }
-        let est = crate::reproduce::cost::estimate_seconds(&jobs, &opts.plan.configs)?;
+        let est = cost(&jobs)?;
         eprintln!(
-            "{} jobs; estimated {:.1} CPU hours on this machine ({:.1} h of wall time with --jobs {})",
+            "{} jobs; estimated {:.2} CPU hours on this machine ({:.0} CPU seconds; {:.1} h of wall time with --jobs {})",
             jobs.len(),
             est / 3600.0,
+            est,
             est / 3600.0 / opts.jobs as f64,
             opts.jobs
         );

@@ -6,34 +6,41 @@ use anyhow::Result;
 use super::plan::{load_preset, Job, Presets};
 
 /// Seconds per iteration of each preset at one thread on the 2-core machine this project
-/// is developed on, two jobs at a time (as `--jobs 2` runs them). Measured in two steps: the
-/// median of five tuning-seed runs of the code before the vectorised activations and fused
-/// layers (`wall_seconds / iterations` in their `summary.json`, two `xargs -P 2` workers,
-/// periodic evaluation included), divided by that preset's speed-up measured side by side
-/// with `scripts/bench-presets.py` (old and new binaries alternated on seeds 0–4; the table in
-/// `docs/results/speed.md`). A variant's own layers and widths are not modelled.
+/// is developed on, two jobs at a time (as `--jobs 2` runs them): the median over tuning
+/// seeds 0–4 of each run's wall time at the preset's budget divided by its iterations
+/// (periodic and final evaluation, expert loading and the warm start included), from
+/// `python3 scripts/bench-presets.py OLD NEW --seeds 0 1 2 3 4 --jobs 2` (the NEW column of
+/// the table in `docs/results/speed.md`).
 const SECONDS_PER_ITERATION: [(&str, f64); 11] = [
-    ("cartpole_qgail", 0.102 / 2.82),
-    ("cartpole_gail", 0.186 / 3.28),
-    ("mountaincar_qgail", 0.197 / 3.34),
-    ("mountaincar_gail", 0.265 / 4.62),
-    ("acrobot_qgail", 0.139 / 3.23),
-    ("acrobot_gail", 0.214 / 4.35),
-    ("sensor_dephasing_qgail", 0.111 / 2.56),
-    ("sensor_dephasing_gail", 0.126 / 3.68),
-    ("sensor_emission_qgail", 0.111 / 2.69),
-    ("sensor_emission_gail", 0.135 / 4.17),
-    // Not from the tuning runs: 60 iterations of seed 0 beside two study jobs, divided by
-    // sensor_dephasing_qgail's speed-up (its circuit and networks are the same kind).
-    ("sensor_dephasing_cqc", 0.21 / 2.56),
+    ("cartpole_qgail", 0.061),
+    ("cartpole_gail", 0.077),
+    ("mountaincar_qgail", 0.092),
+    ("mountaincar_gail", 0.091),
+    ("acrobot_qgail", 0.086),
+    ("acrobot_gail", 0.061),
+    ("sensor_dephasing_qgail", 0.056),
+    ("sensor_dephasing_gail", 0.049),
+    ("sensor_emission_qgail", 0.057),
+    ("sensor_emission_gail", 0.049),
+    // Not in the benchmark: 30 iterations of seeds 0 and 1 side by side.
+    ("sensor_dephasing_cqc", 0.078),
 ];
 
-/// Extra seconds per iteration for each variational layer a variant adds to its preset's
-/// (the circuit's cost, which the vectorised activations and fused layers did not change)
-/// (`policy.layers=`), on 8 qubits (the sensor) and on fewer (the classic tasks): one sensor
-/// iteration took 0.107 s at L = 1 and 0.555 s at L = 10 (`qgail train --config
-/// configs/sensor_dephasing_qgail.toml --set policy.layers=10 --set iterations=6`).
-const SECONDS_PER_LAYER: [f64; 2] = [0.05, 0.01];
+/// Extra seconds per iteration for each variational layer a variant adds to (or removes
+/// from) its preset's (`policy.layers=`), and a one-off step for leaving one layer. Measured
+/// as the per-iteration cost at two depths (30 iterations, seeds 0 and 1 side by side,
+/// `--set bc.epochs=0`): the sensor's QC policy at L = 4 and L = 10 (8 qubits: 0.40 and
+/// 1.0 s; at L = 1 its circuit is a product state and cheaper than the slope extrapolates,
+/// hence the step: 0.40 = 0.056 + 3 × 0.10 + 0.04), the CQC policy at L = 4 and 10, Acrobot at
+/// L = 2 and 6, CartPole at 3 and 8, MountainCar at 4 and 5. A preset not listed adds nothing.
+const SECONDS_PER_LAYER: [(&str, f64, f64); 6] = [
+    ("sensor_dephasing_qgail", 0.10, 0.04),
+    ("sensor_emission_qgail", 0.10, 0.04),
+    ("sensor_dephasing_cqc", 0.01, 0.0),
+    ("acrobot_qgail", 0.024, 0.0),
+    ("cartpole_qgail", 0.005, 0.0),
+    ("mountaincar_qgail", 0.004, 0.0),
+];
 
 /// A `--set key=value` of a job, parsed.
 fn set_value<T: std::str::FromStr>(job: &Job, key: &str) -> Option<T> {
@@ -55,10 +62,55 @@ pub fn estimate_seconds(jobs: &[Job], configs: &Presets) -> Result<f64> {
             .find(|(p, _)| *p == j.variant.preset)
             .map_or(0.5, |(_, s)| *s);
         if let Some(l) = set_value::<usize>(j, "policy.layers") {
-            let each = SECONDS_PER_LAYER[usize::from(!cfg.is_sensor())];
-            per += each * (l as f64 - cfg.policy.layers as f64);
+            if let Some((_, each, step)) = SECONDS_PER_LAYER
+                .iter()
+                .find(|(p, ..)| *p == j.variant.preset)
+            {
+                per += each * (l as f64 - cfg.policy.layers as f64);
+                if cfg.policy.layers == 1 && l > 1 {
+                    per += step;
+                }
+            }
         }
         total += per.max(0.01) * iterations as f64;
     }
     Ok(total)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::variant::Variant;
+    use super::*;
+
+    fn job(preset: &str, sets: &[&str]) -> Job {
+        Job {
+            id: "j".into(),
+            variant: Variant {
+                preset: preset.into(),
+                name: "v".into(),
+                sets: sets.iter().map(|s| s.to_string()).collect(),
+            },
+            seed: 0,
+        }
+    }
+
+    #[test]
+    fn known_estimates() {
+        let p = Presets::BuiltIn;
+        let est = |j: Job| estimate_seconds(&[j], &p).unwrap();
+        // The preset: 400 iterations × 0.056 s.
+        assert!((est(job("sensor_dephasing_qgail", &[])) - 22.4).abs() < 1e-9);
+        // Ten layers from one: (0.056 + 9 × 0.10 + 0.04) × 400 = 398.4 (measured: 396 s).
+        let deep = est(job("sensor_dephasing_qgail", &["policy.layers=10"]));
+        assert!((deep - 398.4).abs() < 1e-9, "{deep}");
+        // Fewer layers than the preset cost less; `iterations=` scales the job.
+        let shallow = est(job("cartpole_qgail", &["policy.layers=1", "iterations=6"]));
+        assert!(
+            (shallow - (0.061 - 2.0 * 0.005) * 6.0).abs() < 1e-9,
+            "{shallow}"
+        );
+        // A preset without a per-layer cost ignores the depth.
+        let gail = est(job("cartpole_gail", &["policy.layers=7"]));
+        assert!((gail - 0.077 * 60.0).abs() < 1e-9, "{gail}");
+    }
 }
