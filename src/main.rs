@@ -1,5 +1,11 @@
 use clap::Parser;
 
+// mimalloc instead of glibc's malloc: candle allocates every op's output tensor, and on
+// these small networks the allocator took about 17 % of a QGAIL run (1.07–1.20× faster per
+// preset, the same results bit for bit; docs/results/speed.md).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() {
     restore_sigpipe();
     // Usage errors of the command line itself exit 2 here (clap's own code).
