@@ -9,8 +9,9 @@ use super::plan::{load_preset, Job, Presets};
 /// is developed on, two jobs at a time (as `--jobs 2` runs them): the median over tuning
 /// seeds 0–4 of each run's wall time at the preset's budget divided by its iterations
 /// (periodic and final evaluation, expert loading and the warm start included), from
-/// `python3 scripts/bench-presets.py OLD NEW --seeds 0 1 2 3 4 --jobs 2` (the NEW column of
-/// the table in `docs/results/speed.md`).
+/// `python3 scripts/bench-presets.py OLD NEW --seeds 0 1 2 3 4 --jobs 2`, of the code just
+/// before the binary switched to mimalloc, which made every preset 7–20 % faster since (the
+/// benchmarks and a measured sample of jobs against these estimates: `docs/results/speed.md`).
 const SECONDS_PER_ITERATION: [(&str, f64); 11] = [
     ("cartpole_qgail", 0.061),
     ("cartpole_gail", 0.077),
