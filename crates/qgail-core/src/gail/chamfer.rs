@@ -88,7 +88,9 @@ impl KdTree {
         let n = self.axes.len();
         if self.d == 0 {
             // Zero-dimensional points: every distance is the empty sum.
-            (0..n).for_each(|_| best = best.min(dist2(x, &[])));
+            if n > 0 {
+                best = dist2(x, &[]);
+            }
         } else {
             self.search(0, n, x, &mut best);
         }

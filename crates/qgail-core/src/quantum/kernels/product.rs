@@ -51,7 +51,7 @@ pub(in crate::quantum) fn forward_one(
     for (hk, ts) in h.iter_mut().zip(&terms(p).by_obs) {
         *hk = ts
             .iter()
-            .map(|t| t.coef * ProductTerms::product(t, &s.bloch, usize::MAX))
+            .map(|t| t.coef * t.product(&s.bloch, usize::MAX))
             .sum();
     }
 }
@@ -70,7 +70,7 @@ pub(in crate::quantum) fn backward_one(
         let mut tau = [0.0; 3];
         for &(k, ti, a) in &terms.by_qubit[q] {
             let term = &terms.by_obs[k][ti];
-            let w = cot[k] * term.coef * ProductTerms::product(term, &s.bloch, q);
+            let w = cot[k] * term.coef * term.product(&s.bloch, q);
             for (qq, t) in tau.iter_mut().enumerate() {
                 if qq != a {
                     let bb = 3 - a - qq;

@@ -3,17 +3,7 @@
 //! component per qubit of its support, so the kernel walks the supports instead of testing
 //! every qubit of every term for every sample (and, in the adjoint sweep, for every block).
 
-use crate::quantum::observable::{Observable, PauliString};
-
-/// The letter of P on qubit q: 0 = X, 1 = Y, 2 = Z, `None` for the identity.
-pub(crate) fn letter(p: &PauliString, q: usize) -> Option<usize> {
-    match ((p.x >> q) & 1, (p.z >> q) & 1) {
-        (1, 0) => Some(0),
-        (1, 1) => Some(1),
-        (0, 1) => Some(2),
-        _ => None,
-    }
-}
+use crate::quantum::observable::Observable;
 
 /// One Pauli term of an observable.
 #[derive(Clone, Debug)]
@@ -21,6 +11,19 @@ pub(crate) struct Term {
     pub(crate) coef: f64,
     /// `(qubit, letter)` for every non-identity factor, in ascending qubit order.
     pub(crate) support: Vec<(usize, usize)>,
+}
+
+impl Term {
+    /// The product of the support's Bloch components, leaving out qubit `skip`, in
+    /// ascending qubit order.
+    #[inline]
+    pub(crate) fn product(&self, bloch: &[[f64; 3]], skip: usize) -> f64 {
+        self.support
+            .iter()
+            .filter(|&&(q, _)| q != skip)
+            .map(|&(q, a)| bloch[q][a])
+            .product()
+    }
 }
 
 /// Every observable's terms by support, and for each qubit the terms that act on it.
@@ -42,8 +45,9 @@ impl ProductTerms {
                     .iter()
                     .map(|(coef, ps)| Term {
                         coef: *coef,
+                        // Letters as Bloch-vector indices: X = 0, Y = 1, Z = 2.
                         support: (0..n)
-                            .filter_map(|q| letter(ps, q).map(|a| (q, a)))
+                            .filter_map(|q| "XYZ".find(ps.letter(q)).map(|a| (q, a)))
                             .collect(),
                     })
                     .collect()
@@ -58,17 +62,6 @@ impl ProductTerms {
             }
         }
         Self { by_obs, by_qubit }
-    }
-
-    /// The product of the support's Bloch components, leaving out qubit `skip`, in
-    /// ascending qubit order.
-    #[inline]
-    pub(crate) fn product(term: &Term, bloch: &[[f64; 3]], skip: usize) -> f64 {
-        term.support
-            .iter()
-            .filter(|&&(q, _)| q != skip)
-            .map(|&(q, a)| bloch[q][a])
-            .product()
     }
 }
 
@@ -89,10 +82,7 @@ mod tests {
         assert_eq!(t.by_qubit[1], vec![(0, 1, 1), (1, 0, 2)]);
         assert_eq!(t.by_qubit[2], vec![(0, 0, 2)]);
         let bloch = [[2.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 3.0]];
-        assert_eq!(
-            ProductTerms::product(&t.by_obs[0][0], &bloch, usize::MAX),
-            6.0
-        );
-        assert_eq!(ProductTerms::product(&t.by_obs[0][0], &bloch, 2), 2.0);
+        assert_eq!(t.by_obs[0][0].product(&bloch, usize::MAX), 6.0);
+        assert_eq!(t.by_obs[0][0].product(&bloch, 2), 2.0);
     }
 }
