@@ -212,6 +212,24 @@ fn check_recorded(c: &Circuit, p: &[f64], x: &[f64], b: usize, cot: &[f64]) {
         assert!(!rec.matches(&other, x));
     }
     assert_eq!(batch::vjp_recorded(c, rec, b, cot).unwrap(), full);
+    // Later records reuse the buffers of the records swept back before them (what those
+    // held must not leak into the new pass): other parameters and inputs, twice.
+    for round in 1..=2 {
+        let shift = |v: &[f64]| -> Vec<f64> {
+            v.iter()
+                .enumerate()
+                .map(|(i, a)| a + 0.1 * round as f64 * (1.0 + (i % 3) as f64))
+                .collect()
+        };
+        let (p2, x2) = (shift(p), shift(x));
+        let full = batch::vjp(c, &p2, &x2, b, cot).unwrap();
+        let mut fwd = vec![0.0; full.out.len()];
+        let rec = batch::forward_recorded(c, &p2, &x2, b, &mut fwd)
+            .unwrap()
+            .expect("the same circuit and batch keep a record again");
+        assert_eq!(fwd, full.out);
+        assert_eq!(batch::vjp_recorded(c, rec, b, cot).unwrap(), full);
+    }
 }
 
 fn check_kernels(c: &Circuit, p: &[f64], x: &[f64], b: usize, cot: &[f64]) {

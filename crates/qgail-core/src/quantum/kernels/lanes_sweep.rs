@@ -33,7 +33,14 @@ pub(in crate::quantum) struct Lanes {
     /// Per prefix op: the half-angle (cos, sin) per lane.
     cs: Vec<(V, V)>,
     phis: Vec<(C, C)>,
+    /// Buffers of records already swept back, reused by the next records
+    /// ([`Lanes::record`]); at most [`SPARES_MAX_BYTES`] of them.
+    spares: Vec<LanesRecord>,
 }
+
+/// The most memory the spare record buffers of one [`Lanes`] hold (as much as one record
+/// of a batch may hold, `record::RECORD_MAX_BYTES`).
+const SPARES_MAX_BYTES: usize = 64 << 20;
 
 impl Lanes {
     pub(in crate::quantum) fn new(p: &Prepared) -> Self {
@@ -55,6 +62,7 @@ impl Lanes {
             us: vec![[C::ZERO; 4]; s.n_single],
             cs: vec![(V::ONE, V::ZERO); s.n_prefix],
             phis: vec![(C::ZERO, C::ZERO); c.num_qubits()],
+            spares: Vec::new(),
         }
     }
 }
@@ -69,29 +77,75 @@ pub(in crate::quantum) struct LanesRecord {
     cs: Vec<(V, V)>,
 }
 
+impl LanesRecord {
+    fn empty() -> Self {
+        Self {
+            psi: Vec::new(),
+            ckpt: Vec::new(),
+            us: Vec::new(),
+            cs: Vec::new(),
+        }
+    }
+
+    /// Whether these buffers have the shapes of `ls`'s (a record of the same circuit).
+    fn fits(&self, ls: &Lanes) -> bool {
+        self.psi.len() == ls.psi.len()
+            && self.us.len() == ls.us.len()
+            && self.cs.len() == ls.cs.len()
+            && self.ckpt.len() == ls.ckpt.len()
+            && self
+                .ckpt
+                .iter()
+                .zip(&ls.ckpt)
+                .all(|(a, b)| a.len() == b.len())
+    }
+}
+
 impl Lanes {
-    /// A copy of what the adjoint sweep reads, after `forward_lanes` with `keep`.
-    pub(in crate::quantum) fn record(&self) -> LanesRecord {
-        LanesRecord {
+    /// What the adjoint sweep reads, after `forward_lanes` with `keep`. The buffers move
+    /// into the record, and this group's buffers are replaced by a spare record's (or
+    /// copies): the next forward sweep writes every part of them that an adjoint sweep
+    /// reads (ψ from the start, the checkpoints after the constant prefix, the blocks and
+    /// half-angles of every stage it applies) before reading it, so what they held does
+    /// not matter. Moving instead of copying saves the copy and the fresh pages a copy
+    /// faults in.
+    pub(in crate::quantum) fn record(&mut self) -> LanesRecord {
+        let mut r = self.spares.pop().unwrap_or_else(|| LanesRecord {
             psi: self.psi.clone(),
             ckpt: self.ckpt.clone(),
             us: self.us.clone(),
             cs: self.cs.clone(),
+        });
+        self.exchange(&mut r);
+        r
+    }
+
+    /// Put a recorded forward sweep back in place of running it again. The buffers are
+    /// exchanged, not copied; the record's new contents (this group's old buffers) are
+    /// kept as a spare for a later [`Lanes::record`], and the record is left empty.
+    pub(in crate::quantum) fn restore(&mut self, r: &mut LanesRecord) {
+        self.exchange(r);
+        let spare = std::mem::replace(r, LanesRecord::empty());
+        let per = Self::record_bytes_of(self.psi.len(), self.ckpt.len());
+        if (self.spares.len() + 1) * per <= SPARES_MAX_BYTES && spare.fits(self) {
+            self.spares.push(spare);
         }
     }
 
-    /// Put a recorded forward sweep back in place of running it again (the buffers are
-    /// swapped, not copied: the record is left holding this group's old ones).
-    pub(in crate::quantum) fn restore(&mut self, r: &mut LanesRecord) {
+    fn exchange(&mut self, r: &mut LanesRecord) {
         std::mem::swap(&mut self.psi, &mut r.psi);
         std::mem::swap(&mut self.ckpt, &mut r.ckpt);
         std::mem::swap(&mut self.us, &mut r.us);
         std::mem::swap(&mut self.cs, &mut r.cs);
     }
 
+    fn record_bytes_of(dim: usize, stages: usize) -> usize {
+        (stages + 1) * dim * std::mem::size_of::<C>()
+    }
+
     /// Bytes a record of a circuit with `stages` stages on `n` qubits holds.
     pub(in crate::quantum) fn record_bytes(n: usize, stages: usize) -> usize {
-        (stages + 1) * (1usize << n) * std::mem::size_of::<C>()
+        Self::record_bytes_of(1usize << n, stages)
     }
 }
 
