@@ -209,6 +209,36 @@ mod tests {
         }
     }
 
+    /// Episodes: random walks, points close to the ones before them.
+    #[test]
+    fn chamfer_of_random_walks_is_its_reference_bit_for_bit() {
+        use rand::Rng as _;
+        let mut r = crate::rng::rng(12);
+        let mut walk = |n: usize, d: usize, step: f64| -> Vec<Vec<f64>> {
+            let mut x = vec![0.0; d];
+            (0..n)
+                .map(|i| {
+                    if i % 200 == 0 {
+                        x.iter_mut().for_each(|v| *v = r.random_range(-1.0..1.0));
+                    }
+                    x.iter_mut().for_each(|v| *v += r.random_range(-step..step));
+                    x.clone()
+                })
+                .collect()
+        };
+        for (n, m, d, step) in [
+            (2000, 2048, 4, 0.05),
+            (900, 1500, 6, 0.3),
+            (500, 700, 2, 1e-3),
+        ] {
+            let (a, b) = (walk(n, d, step), walk(m, d, step));
+            assert_eq!(
+                chamfer(&a, &b).to_bits(),
+                chamfer_reference(&a, &b).to_bits()
+            );
+        }
+    }
+
     #[test]
     fn chamfer_distance_known_values() {
         let p = |x: f64, y: f64| vec![x, y];
