@@ -3,6 +3,8 @@
 
     python3 scripts/bench-presets.py OLD_BIN NEW_BIN [--seeds 0 1 2 3 4] [--repeats 1]
         [--jobs 2] [--experts-dir DIR] [--csv runs.csv] [PRESET...]
+    python3 scripts/bench-presets.py --table runs.csv
+
 
 For every repeat, seed and preset, OLD and NEW train `qgail train --config P --seed S --quiet`
 (RAYON_NUM_THREADS=1) one after the other, the order swapped on every other pair so that a
@@ -10,10 +12,14 @@ slow spell of the machine hits both. Both share one experts cache, so they imita
 demonstrations. With `--jobs 2` two such pairs run at a time (one per core).
 
 Prints a Markdown table per preset: the median wall seconds of each binary, the ratio of the
-medians (OLD / NEW) and the range of the per-pair ratios, then each binary's final score (the
+medians (OLD / NEW), the median and range of the per-pair ratios (a pair is one seed and
+repeat: the same work for both binaries, timed back to back, so its ratio is less exposed to
+the machine's speed drifting than the ratio of medians over different seeds), then each
+binary's final score (the
 reported policy's mean return, or the final QFI for the sensor) over the seeds: mean, sample
 standard deviation, and whether NEW's mean lies within OLD's mean ± one standard deviation
-(the seed spread). `--csv` keeps one row per run.
+(the seed spread). `--csv` keeps one row per run; `--table CSV` prints the table of such a
+file again without running anything.
 """
 
 import argparse
@@ -71,15 +77,26 @@ def pair(job):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("old")
-    ap.add_argument("new")
+    ap.add_argument("old", nargs="?")
+    ap.add_argument("new", nargs="?")
     ap.add_argument("presets", nargs="*", default=PRESETS)
     ap.add_argument("--seeds", nargs="+", type=int, default=[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--experts-dir", default=None)
     ap.add_argument("--csv", default=None)
+    ap.add_argument("--table", default=None, metavar="CSV")
     a = ap.parse_args()
+    if a.table:
+        with open(a.table) as f:
+            rows = [dict(r, seed=int(r["seed"]), repeat=int(r["repeat"]),
+                         wall_s=float(r["wall_s"]), score=float(r["score"]))
+                    for r in csv.DictReader(f)]
+        present = {r["preset"] for r in rows}
+        table(rows, [p for p in PRESETS if p in present] + sorted(present - set(PRESETS)))
+        return
+    if not (a.old and a.new):
+        ap.error("OLD and NEW binaries are required (or --table CSV)")
     scratch = tempfile.mkdtemp(prefix="qgail-bench-")
     experts = a.experts_dir or str(Path(scratch) / "experts")
     # Record every missing expert once, before any timing (a one-iteration run), so that no
@@ -99,21 +116,24 @@ def main():
             w = csv.DictWriter(f, fieldnames=list(rows[0]))
             w.writeheader()
             w.writerows(rows)
-    print("| preset | old s (median) | new s (median) | old / new | per-pair range |"
-          " old score mean ± sd | new score mean ± sd | new mean within old spread |")
-    print("|---|---|---|---|---|---|---|---|")
+    table(rows, a.presets)
+
+
+def table(rows, presets):
+    print("| preset | old s (median) | new s (median) | old / new | per-pair median |"
+          " per-pair range | old score mean ± sd | new score mean ± sd |"
+          " new mean within old spread |")
+    print("|---|---|---|---|---|---|---|---|---|")
     total = {"old": 0.0, "new": 0.0}
-    for p in a.presets:
+    for p in presets:
         mine = [r for r in rows if r["preset"] == p]
         t = {b: [r["wall_s"] for r in mine if r["binary"] == b] for b in ("old", "new")}
         s = {b: [r["score"] for r in mine if r["binary"] == b and r["repeat"] == 0]
              for b in ("old", "new")}
-        ratios = []
-        for rep in range(a.repeats):
-            for seed in a.seeds:
-                w = {r["binary"]: r["wall_s"] for r in mine
-                     if r["repeat"] == rep and r["seed"] == seed}
-                ratios.append(w["old"] / w["new"])
+        pairs = {}
+        for r in mine:
+            pairs.setdefault((r["repeat"], r["seed"]), {})[r["binary"]] = r["wall_s"]
+        ratios = [w["old"] / w["new"] for w in pairs.values()]
         med = {b: statistics.median(v) for b, v in t.items()}
         for b in total:
             total[b] += med[b]
@@ -121,11 +141,11 @@ def main():
         mean = {b: statistics.fmean(v) for b, v in s.items()}
         within = abs(mean["new"] - mean["old"]) <= sd["old"]
         print(f"| {p} | {med['old']:.1f} | {med['new']:.1f} | {med['old'] / med['new']:.2f} |"
-              f" {min(ratios):.2f}–{max(ratios):.2f} | {mean['old']:.4g} ± {sd['old']:.3g} |"
-              f" {mean['new']:.4g} ± {sd['new']:.3g} | {'yes' if within else 'no'} |")
+              f" {statistics.median(ratios):.2f} | {min(ratios):.2f}–{max(ratios):.2f} |"
+              f" {mean['old']:.4g} ± {sd['old']:.3g} | {mean['new']:.4g} ± {sd['new']:.3g} |"
+              f" {'yes' if within else 'no'} |")
     print(f"| all (sum of medians) | {total['old']:.1f} | {total['new']:.1f} |"
-          f" {total['old'] / total['new']:.2f} | | | | |")
-
+          f" {total['old'] / total['new']:.2f} | | | | | |")
 
 if __name__ == "__main__":
     main()

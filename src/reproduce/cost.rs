@@ -8,38 +8,39 @@ use super::plan::{load_preset, Job, Presets};
 /// Seconds per iteration of each preset at one thread on the 2-core machine this project
 /// is developed on, two jobs at a time (as `--jobs 2` runs them): the median over tuning
 /// seeds 0–4 of each run's wall time at the preset's budget divided by its iterations
-/// (periodic and final evaluation, expert loading and the warm start included), from
-/// `python3 scripts/bench-presets.py OLD NEW --seeds 0 1 2 3 4 --jobs 2`, of the code just
-/// before the binary switched to mimalloc, which made every preset 7–20 % faster since (the
-/// benchmarks and a measured sample of jobs against these estimates: `docs/results/speed.md`).
+/// (periodic and final evaluation, expert loading and the warm start included), the new
+/// binary's runs of `python3 scripts/bench-presets.py OLD NEW --seeds 0 1 2 3 4 --jobs 2`
+/// (the benchmark and a measured sample of jobs against these estimates:
+/// `docs/results/speed.md`).
 const SECONDS_PER_ITERATION: [(&str, f64); 11] = [
-    ("cartpole_qgail", 0.061),
-    ("cartpole_gail", 0.077),
-    ("mountaincar_qgail", 0.092),
-    ("mountaincar_gail", 0.091),
-    ("acrobot_qgail", 0.086),
-    ("acrobot_gail", 0.061),
-    ("sensor_dephasing_qgail", 0.056),
-    ("sensor_dephasing_gail", 0.049),
-    ("sensor_emission_qgail", 0.057),
-    ("sensor_emission_gail", 0.049),
-    // Not in the benchmark: 30 iterations of seeds 0 and 1 side by side.
-    ("sensor_dephasing_cqc", 0.078),
+    ("cartpole_qgail", 0.033),
+    ("cartpole_gail", 0.044),
+    ("mountaincar_qgail", 0.072),
+    ("mountaincar_gail", 0.068),
+    ("acrobot_qgail", 0.049),
+    ("acrobot_gail", 0.039),
+    ("sensor_dephasing_qgail", 0.042),
+    ("sensor_dephasing_gail", 0.040),
+    ("sensor_emission_qgail", 0.039),
+    ("sensor_emission_gail", 0.035),
+    // Not in the benchmark: its four layers in `scripts/layer-cost.py` (below).
+    ("sensor_dephasing_cqc", 0.042),
 ];
 
 /// Extra seconds per iteration for each variational layer a variant adds to (or removes
 /// from) its preset's (`policy.layers=`), and a one-off step for leaving one layer. Measured
-/// as the per-iteration cost at two depths (30 iterations, seeds 0 and 1 side by side,
-/// `--set bc.epochs=0`): the sensor's QC policy at L = 4 and L = 10 (8 qubits: 0.40 and
-/// 1.0 s; at L = 1 its circuit is a product state and cheaper than the slope extrapolates,
-/// hence the step: 0.40 = 0.056 + 3 × 0.10 + 0.04), the CQC policy at L = 4 and 10, Acrobot at
-/// L = 2 and 6, CartPole at 3 and 8, MountainCar at 4 and 5. A preset not listed adds nothing.
+/// by `python3 scripts/layer-cost.py BIN` as the per-iteration cost at two depths (30
+/// iterations, seeds 0 and 1 side by side, `--set bc.epochs=0`): the sensor's QC policy at
+/// L = 4 and L = 10 (8 qubits: 0.30 and 0.72 s; at L = 1 its circuit is a product state and
+/// cheaper than the slope extrapolates, hence the step: 0.30 = 0.042 + 3 × 0.07 + 0.05), the
+/// CQC policy at L = 4 and 10, Acrobot at L = 2 and 6, CartPole at 3 and 8, MountainCar at 4
+/// and 5. A preset not listed adds nothing.
 const SECONDS_PER_LAYER: [(&str, f64, f64); 6] = [
-    ("sensor_dephasing_qgail", 0.10, 0.04),
-    ("sensor_emission_qgail", 0.10, 0.04),
-    ("sensor_dephasing_cqc", 0.01, 0.0),
-    ("acrobot_qgail", 0.024, 0.0),
-    ("cartpole_qgail", 0.005, 0.0),
+    ("sensor_dephasing_qgail", 0.07, 0.05),
+    ("sensor_emission_qgail", 0.07, 0.05),
+    ("sensor_dephasing_cqc", 0.006, 0.0),
+    ("acrobot_qgail", 0.011, 0.0),
+    ("cartpole_qgail", 0.006, 0.0),
     ("mountaincar_qgail", 0.004, 0.0),
 ];
 
@@ -99,19 +100,19 @@ mod tests {
     fn known_estimates() {
         let p = Presets::BuiltIn;
         let est = |j: Job| estimate_seconds(&[j], &p).unwrap();
-        // The preset: 400 iterations × 0.056 s.
-        assert!((est(job("sensor_dephasing_qgail", &[])) - 22.4).abs() < 1e-9);
-        // Ten layers from one: (0.056 + 9 × 0.10 + 0.04) × 400 = 398.4 (measured: 396 s).
+        // The preset: 400 iterations × 0.042 s.
+        assert!((est(job("sensor_dephasing_qgail", &[])) - 16.8).abs() < 1e-9);
+        // Ten layers from one: (0.042 + 9 × 0.07 + 0.05) × 400 = 288.8.
         let deep = est(job("sensor_dephasing_qgail", &["policy.layers=10"]));
-        assert!((deep - 398.4).abs() < 1e-9, "{deep}");
+        assert!((deep - 288.8).abs() < 1e-9, "{deep}");
         // Fewer layers than the preset cost less; `iterations=` scales the job.
         let shallow = est(job("cartpole_qgail", &["policy.layers=1", "iterations=6"]));
         assert!(
-            (shallow - (0.061 - 2.0 * 0.005) * 6.0).abs() < 1e-9,
+            (shallow - (0.033 - 2.0 * 0.006) * 6.0).abs() < 1e-9,
             "{shallow}"
         );
         // A preset without a per-layer cost ignores the depth.
         let gail = est(job("cartpole_gail", &["policy.layers=7"]));
-        assert!((gail - 0.077 * 60.0).abs() < 1e-9, "{gail}");
+        assert!((gail - 0.044 * 60.0).abs() < 1e-9, "{gail}");
     }
 }
