@@ -280,20 +280,69 @@ pub(in crate::quantum) fn block_matrix(
     inputs: &[f64],
     cs: &mut [(f64, f64)],
 ) -> M2 {
+    if b.split == 0 {
+        return p.singles[b.slot].suffix;
+    }
+    for (k, op) in b.ops[..b.split].iter().enumerate() {
+        cs[k] = match op {
+            Op1::Rot(_, a) => half_cs(a.value(p.params, inputs)),
+            _ => (1.0, 0.0),
+        };
+    }
+    block_matrix_from_cs(p, b, cs)
+}
+
+/// [`block_matrix`] from its prefix half-angle (cos, sin) pairs, already in `cs`.
+#[inline]
+pub(in crate::quantum) fn block_matrix_from_cs(p: &Prepared, b: &Single, cs: &[(f64, f64)]) -> M2 {
     let ps = &p.singles[b.slot];
     if b.split == 0 {
         return ps.suffix;
     }
     let mut m = I2;
-    for (k, op) in b.ops[..b.split].iter().enumerate() {
-        let v = match op {
-            Op1::Rot(_, a) => half_cs(a.value(p.params, inputs)),
-            _ => (1.0, 0.0),
-        };
-        cs[k] = v;
+    for (op, &v) in b.ops[..b.split].iter().zip(cs) {
         lmul_op(op, v, &mut m);
     }
     mul(&ps.suffix, &m)
+}
+
+/// The prefix half-angle (cos, sin) pairs of every block of `blocks` for one sample into
+/// `cs` (indexed by prefix slot): [`block_matrix`]'s pairs, the same bits, with the sines
+/// and cosines taken eight at a time (`trig::sin_cos8`, the same kernel per lane).
+pub(in crate::quantum) fn prefix_half_angles(
+    p: &Prepared,
+    blocks: &[Single],
+    inputs: &[f64],
+    cs: &mut [(f64, f64)],
+) {
+    const L: usize = 8;
+    let (mut half, mut slot, mut n) = ([0.0; L], [0usize; L], 0);
+    let flush = |half: &mut [f64; L], slot: &[usize; L], n: usize, cs: &mut [(f64, f64)]| {
+        half[n..].fill(0.0);
+        let (sn, cn) = super::trig::sin_cos8(half);
+        for i in 0..n {
+            cs[slot[i]] = (cn[i], sn[i]);
+        }
+    };
+    for b in blocks {
+        for (k, op) in b.ops[..b.split].iter().enumerate() {
+            match op {
+                Op1::Rot(_, a) => {
+                    half[n] = 0.5 * a.value(p.params, inputs);
+                    slot[n] = b.prefix_slot + k;
+                    n += 1;
+                    if n == L {
+                        flush(&mut half, &slot, n, cs);
+                        n = 0;
+                    }
+                }
+                _ => cs[b.prefix_slot + k] = (1.0, 0.0),
+            }
+        }
+    }
+    if n > 0 {
+        flush(&mut half, &slot, n, cs);
+    }
 }
 
 /// Gradients of a block's per-sample prefix ops from τ in the frame after the block.

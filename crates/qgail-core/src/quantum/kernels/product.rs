@@ -10,7 +10,7 @@
 //! Every block is the last of its qubit, so τ_q is already in the frame after the block.
 
 use super::compile::{Single, Stage};
-use super::prepared::{block_matrix, prefix_grads, Prepared, Scratch};
+use super::prepared::{block_matrix_from_cs, prefix_grads, prefix_half_angles, Prepared, Scratch};
 use super::product_terms::ProductTerms;
 
 fn blocks<'a>(p: &'a Prepared) -> &'a [Single] {
@@ -30,9 +30,9 @@ fn terms<'a>(p: &'a Prepared) -> &'a ProductTerms {
 /// Bloch vectors of every qubit into `s.bloch`; block matrices into `s.us`.
 fn bloch(p: &Prepared, s: &mut Scratch, inputs: &[f64]) {
     s.bloch.fill([0.0, 0.0, 1.0]);
+    prefix_half_angles(p, blocks(p), inputs, &mut s.cs);
     for b in blocks(p) {
-        let cs = &mut s.cs[b.prefix_slot..b.prefix_slot + b.split];
-        let u = block_matrix(p, b, inputs, cs);
+        let u = block_matrix_from_cs(p, b, &s.cs[b.prefix_slot..b.prefix_slot + b.split]);
         s.us[b.slot] = u;
         let (a0, a1) = (u[0], u[2]);
         let z = a0.conj() * a1;

@@ -77,8 +77,57 @@ pub fn sin_cos_lanes<const W: usize>(x: &[f64; W]) -> ([f64; W], [f64; W]) {
     (s, c)
 }
 
+/// [`sin_cos_lanes`] of eight values, compiled for the widest instruction set the CPU has
+/// (the same bits on each: the kernel has no multiply-add for the compiler to fuse, and Rust
+/// never contracts a multiply and an add into one).
+pub fn sin_cos8(x: &[f64; 8]) -> ([f64; 8], [f64; 8]) {
+    #[cfg(target_arch = "x86_64")]
+    match super::lanes::simd_level() {
+        // SAFETY: the CPU supports these features (checked at run time).
+        super::lanes::Simd::Avx512 => return unsafe { sin_cos8_avx512(x) },
+        super::lanes::Simd::Avx2 => return unsafe { sin_cos8_avx2(x) },
+        super::lanes::Simd::None => {}
+    }
+    sin_cos_lanes(x)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn sin_cos8_avx512(x: &[f64; 8]) -> ([f64; 8], [f64; 8]) {
+    sin_cos_lanes(x)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn sin_cos8_avx2(x: &[f64; 8]) -> ([f64; 8], [f64; 8]) {
+    sin_cos_lanes(x)
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn eight_lanes_are_the_scalar_function_bit_for_bit() {
+        let mut k = 0u64;
+        for i in -20_000i64..20_000 {
+            let mut x = [0.0; 8];
+            for (l, v) in x.iter_mut().enumerate() {
+                k = k
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                *v = i as f64 * 7.3e-3 * (l as f64 + 1.0) + (k >> 11) as f64 * 1e-16;
+            }
+            if i % 997 == 0 {
+                x[3] = [f64::NAN, 2e5, -1e7, f64::INFINITY][(i.unsigned_abs() as usize / 997) % 4];
+            }
+            let (s, c) = super::sin_cos8(&x);
+            for l in 0..8 {
+                let (s0, c0) = super::sin_cos(x[l]);
+                assert_eq!(s[l].to_bits(), s0.to_bits(), "sin {}", x[l]);
+                assert_eq!(c[l].to_bits(), c0.to_bits(), "cos {}", x[l]);
+            }
+        }
+    }
+
     #[test]
     fn matches_std() {
         let mut worst: f64 = 0.0;
