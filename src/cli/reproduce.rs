@@ -32,7 +32,7 @@ pub struct ReproduceArgs {
     pub seeds: std::vec::Vec<u64>,
     /// Seeds of the appendix figures' own variants (figD1–figD5), as --seeds. Three by
     /// default: the appendix's 36 variants on all ten reporting seeds would cost about
-    /// 12 CPU hours on a 2-core machine (`qgail reproduce appendix --plan --appendix-seeds
+    /// 9 CPU hours on a 2-core machine (`qgail reproduce appendix --plan --appendix-seeds
     /// 100..109`), mostly the sensor's deeper circuits; the presets the appendix shares with
     /// figures 3–4 keep --seeds.
     #[arg(long, default_value = "100..102", value_parser = parse_seeds)]

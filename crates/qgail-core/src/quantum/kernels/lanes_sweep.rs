@@ -34,8 +34,10 @@ pub(in crate::quantum) struct Lanes {
     cs: Vec<(V, V)>,
     phis: Vec<(C, C)>,
     /// Buffers of records already swept back, reused by the next records
-    /// ([`Lanes::record`]); at most [`SPARES_MAX_BYTES`] of them.
+    /// ([`Lanes::record`]); at most `max_spares` of them.
     spares: Vec<LanesRecord>,
+    /// How many spares fit in [`SPARES_MAX_BYTES`].
+    max_spares: usize,
 }
 
 /// The most memory the spare record buffers of one [`Lanes`] hold (as much as one record
@@ -63,6 +65,7 @@ impl Lanes {
             cs: vec![(V::ONE, V::ZERO); s.n_prefix],
             phis: vec![(C::ZERO, C::ZERO); c.num_qubits()],
             spares: Vec::new(),
+            max_spares: SPARES_MAX_BYTES / Self::record_bytes(c.num_qubits(), s.stages.len()),
         }
     }
 }
@@ -85,19 +88,6 @@ impl LanesRecord {
             us: Vec::new(),
             cs: Vec::new(),
         }
-    }
-
-    /// Whether these buffers have the shapes of `ls`'s (a record of the same circuit).
-    fn fits(&self, ls: &Lanes) -> bool {
-        self.psi.len() == ls.psi.len()
-            && self.us.len() == ls.us.len()
-            && self.cs.len() == ls.cs.len()
-            && self.ckpt.len() == ls.ckpt.len()
-            && self
-                .ckpt
-                .iter()
-                .zip(&ls.ckpt)
-                .all(|(a, b)| a.len() == b.len())
     }
 }
 
@@ -122,13 +112,11 @@ impl Lanes {
 
     /// Put a recorded forward sweep back in place of running it again. The buffers are
     /// exchanged, not copied; the record's new contents (this group's old buffers) are
-    /// kept as a spare for a later [`Lanes::record`], and the record is left empty.
+    /// kept as a spare for a later [`Lanes::record`] while there is room for one.
     pub(in crate::quantum) fn restore(&mut self, r: &mut LanesRecord) {
         self.exchange(r);
-        let spare = std::mem::replace(r, LanesRecord::empty());
-        let per = Self::record_bytes_of(self.psi.len(), self.ckpt.len());
-        if (self.spares.len() + 1) * per <= SPARES_MAX_BYTES && spare.fits(self) {
-            self.spares.push(spare);
+        if self.spares.len() < self.max_spares {
+            self.spares.push(std::mem::replace(r, LanesRecord::empty()));
         }
     }
 
@@ -139,13 +127,9 @@ impl Lanes {
         std::mem::swap(&mut self.cs, &mut r.cs);
     }
 
-    fn record_bytes_of(dim: usize, stages: usize) -> usize {
-        (stages + 1) * dim * std::mem::size_of::<C>()
-    }
-
     /// Bytes a record of a circuit with `stages` stages on `n` qubits holds.
     pub(in crate::quantum) fn record_bytes(n: usize, stages: usize) -> usize {
-        Self::record_bytes_of(1usize << n, stages)
+        (stages + 1) * (1usize << n) * std::mem::size_of::<C>()
     }
 }
 
