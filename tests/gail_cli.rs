@@ -83,6 +83,8 @@ fn random_demos(env_id: &str, episodes: usize, max_len: usize, path: &Path) {
         episode_lengths: lengths,
         episode_returns: returns,
         qfi: None,
+        terminated: None,
+        truncated: None,
     };
     d.save(path).unwrap();
 }

@@ -124,6 +124,8 @@ fn an_expert_outlier_is_refused_naming_the_array_and_row() {
         episode_lengths: vec![30],
         episode_returns: vec![30.0],
         qfi: None,
+        terminated: None,
+        truncated: None,
     };
     let path = dir.path().join("outlier.npz");
     d.save(&path).unwrap();

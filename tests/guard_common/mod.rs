@@ -99,6 +99,8 @@ pub fn random_demos(path: &Path, len: usize, episodes: usize) {
         episode_lengths: vec![len; episodes],
         episode_returns: vec![len as f64; episodes],
         qfi: None,
+        terminated: None,
+        truncated: None,
     }
     .save(path)
     .unwrap();

@@ -46,6 +46,8 @@ fn random_discrete_demos(env_id: &str, path: &Path) {
         episode_lengths: vec![],
         episode_returns: vec![],
         qfi: None,
+        terminated: None,
+        truncated: None,
     };
     for e in 0..3u64 {
         let (mut o, mut len, mut ret) = (env.reset(Some(e)).unwrap(), 0, 0.0);

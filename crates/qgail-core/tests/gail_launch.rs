@@ -26,6 +26,8 @@ fn expert(dir: &Path) -> PathBuf {
         episode_lengths: Vec::new(),
         episode_returns: Vec::new(),
         qfi: None,
+        terminated: None,
+        truncated: None,
     };
     let DemoActions::Discrete(acts) = &mut d.actions else {
         unreachable!()

@@ -24,6 +24,10 @@ pub struct EnvSnapshot {
     pub rng: Option<RngState>,
     /// Further numbers the environment needs (e.g. the sensor's last QFI).
     pub extra: Vec<f64>,
+    /// The state of an environment that serialises itself (a Python environment's pickle,
+    /// in hex); empty for qgail's own environments.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub opaque: String,
 }
 
 impl EnvSnapshot {
@@ -60,6 +64,7 @@ pub(crate) fn classic(id: &str, state: &[f64], clock: &EpisodeClock, rng: &Rng) 
         finished: clock.finished,
         rng: Some(RngState::of(rng)),
         extra: Vec::new(),
+        opaque: String::new(),
     }
 }
 

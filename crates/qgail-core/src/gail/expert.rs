@@ -4,9 +4,11 @@
 //! checks it was recorded on the environment being trained and holds sane values
 //! ([`Demonstrations::validate_for`]: finite, within the task's bounds), and turns
 //! the first `episodes` episodes into [`Pairs`], with one absorbing pair after every episode
-//! that truly terminated when absorbing states are on. The schema has no per-episode
-//! termination flag, so an episode counts as terminated when it is shorter than the task's
-//! time limit ([`crate::tasks::time_limit`]); episodes of the sensor always run to the horizon.
+//! that truly terminated when absorbing states are on. An episode terminated when the file's
+//! `terminated` flag says so; a file without flags (written before they existed, or by
+//! another tool) has an episode count as terminated when it is shorter than the task's time
+//! limit ([`crate::tasks::TaskId::time_limit`]); episodes of the sensor always run to the
+//! horizon.
 //!
 //! Which file a config's `expert` names ([`expert_path`]): the value every preset has,
 //! `experts/<env>.npz`, names the task's expert in the experts cache ([`experts_dir`]:
@@ -121,6 +123,13 @@ pub fn ensure_expert(cfg: &GailConfig, path: &Path, progress: Progress<'_>) -> R
     if path.is_file() {
         return Ok(false);
     }
+    if crate::tasks::task(&cfg.env).is_ok_and(|t| t.is_custom()) {
+        bail!(BadInput(format!(
+            "expert file {} is missing, and `{}` is a task registered from outside qgail, which has no built-in expert to record one: give its demonstrations (Python: train(env=..., demonstrations=...)) or name a .npz file as `expert`",
+            path.display(),
+            cfg.env
+        )));
+    }
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create the experts directory {}", dir.display()))?;
@@ -224,16 +233,21 @@ pub fn load_expert(
     demos
         .validate_for(&task.observation_space(), action)
         .map_err(|e| BadInput(format!("expert file {file}: {e}")))?;
-    let limit = crate::tasks::time_limit(env_id);
+    let limit = task.time_limit();
     let mut pairs = Pairs::new(obs_dim, action.dim());
     let (mut k, mut n_term) = (0, 0);
-    for &len in &demos.episode_lengths[..episodes] {
+    for (e, &len) in demos.episode_lengths[..episodes].iter().enumerate() {
         for _ in 0..len {
             let a = demos.action(k);
             pairs.push(demos.observation(k), &a, action);
             k += 1;
         }
-        if limit.is_some_and(|l| len < l) {
+        // The file's flag where it has one, else the time-limit rule (module docs).
+        let terminated = match &demos.terminated {
+            Some(flags) => flags[e],
+            None => limit.is_some_and(|l| len < l),
+        };
+        if terminated {
             n_term += 1;
             if absorbing {
                 pairs.push_absorbing();

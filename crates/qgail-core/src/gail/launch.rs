@@ -16,6 +16,7 @@ use super::config::{ConfigError, GailConfig};
 use super::expert::{expert_algo, expert_path, ExpertData};
 use super::run::train;
 use super::run_dir::{read_metrics, MetricsRow, RunDir, Summary, CONFIG};
+use super::stop::StopFlag;
 use super::trained::pin_expert;
 use crate::failure::BadInput;
 use crate::presets::{self, find, names};
@@ -29,6 +30,10 @@ pub enum ConfigSource {
     Named(String),
     /// The library's defaults ([`GailConfig::default`]) under the request's overrides.
     Defaults,
+    /// The default configuration of a task without a preset, shaped by its spaces and
+    /// demonstrations ([`super::adapt`]), under the request's overrides (which name the
+    /// demonstrations' file as `expert`).
+    Adapted(String),
 }
 
 impl Default for ConfigSource {
@@ -110,6 +115,8 @@ pub struct Launch {
     pub run: RunDir,
     /// Whether training continues from the directory's checkpoint.
     pub resume: bool,
+    /// Stops the run between iterations when set from anywhere ([`super::stop`]).
+    pub stop: StopFlag,
 }
 
 /// The config `spec` names with `sets` applied (see [`ConfigSource::Named`]).
@@ -167,6 +174,7 @@ pub fn prepare(req: &RunRequest, on_event: &mut dyn FnMut(Event)) -> Result<Prep
             let mut cfg = match &req.config {
                 ConfigSource::Named(spec) => named_config(spec, &req.sets)?,
                 ConfigSource::Defaults => GailConfig::from_toml_str("", "<defaults>", &req.sets)?,
+                ConfigSource::Adapted(env) => super::adapt::adapted_config(env, &req.sets)?,
             };
             if let Some(seed) = req.seed {
                 if seed > super::config::MAX_SEED {
@@ -227,6 +235,7 @@ pub fn prepare(req: &RunRequest, on_event: &mut dyn FnMut(Event)) -> Result<Prep
         expert,
         run,
         resume,
+        stop: StopFlag::new(),
     })))
 }
 
@@ -239,9 +248,10 @@ impl Launch {
             expert,
             run,
             resume,
+            stop,
         } = self;
         let mut on_row = |r: &MetricsRow| on_event(Event::Iteration(r));
-        let go = || train(&cfg, expert.pairs, &run, resume, &mut on_row);
+        let go = || train(&cfg, expert.pairs, &run, resume, &mut on_row, &stop);
         // The whole run executes on a worker of its own pool (`threads = 0`: as many as
         // rayon's global pool has). A parallel loop entered from outside a pool hands its
         // work to a worker and sleeps until it is done, two context switches per loop, which
@@ -264,9 +274,19 @@ pub fn run(
     req: &RunRequest,
     on_event: &mut (dyn FnMut(Event) + Send),
 ) -> Result<(PathBuf, Summary)> {
+    run_stoppable(req, on_event, &StopFlag::new())
+}
+
+/// [`run`] that `stop` can end between iterations ([`super::stop`]).
+pub fn run_stoppable(
+    req: &RunRequest,
+    on_event: &mut (dyn FnMut(Event) + Send),
+    stop: &StopFlag,
+) -> Result<(PathBuf, Summary)> {
     match prepare(req, on_event)? {
         Prepared::Finished { run, summary } => Ok((run.path, *summary)),
-        Prepared::Ready(launch) => {
+        Prepared::Ready(mut launch) => {
+            launch.stop = stop.clone();
             let (run, summary) = (*launch).train(on_event)?;
             Ok((run.path, summary))
         }

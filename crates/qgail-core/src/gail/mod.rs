@@ -2,8 +2,10 @@
 //!
 //! - [`algorithm`]: one iteration of Algorithm 1, read top to bottom, on [`crate::rl::ppo`].
 //! - [`launch`]: the one entry point of a training run that every front end calls.
-//! - [`run`]: the hooks around it: evaluation, metrics, checkpoints and exact resume, summary.
-//! - [`config`]: the TOML preset schema (every hyperparameter, documented).
+//! - [`run`]: the hooks around it: evaluation, metrics, checkpoints and exact resume, summary;
+//!   [`stop`]: stopping it between iterations (a callback, Ctrl-C).
+//! - [`config`]: the TOML preset schema (every hyperparameter, documented); [`adapt`]: the
+//!   default configuration of a task without a preset (a user's own environment).
 //! - [`build`]: the policy, value network and optimizers a preset describes.
 //! - [`discriminator`]: D(s, a) (eq 10) and its BCE loss (eq 9, 22); [`reward`]: the expert
 //!   reward from its logit (eq 16 and variants); [`pairs`]: the state–action pairs it judges.
@@ -15,6 +17,7 @@
 //!   trained run.
 //! - [`run_dir`]: run directories, metrics, summaries, checkpoint files.
 
+pub mod adapt;
 pub mod algorithm;
 pub mod bc;
 pub mod build;
@@ -29,4 +32,5 @@ pub mod run;
 pub mod run_dir;
 pub mod select;
 pub mod state;
+pub mod stop;
 pub mod trained;

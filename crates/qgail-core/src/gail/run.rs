@@ -17,6 +17,7 @@ use super::run_dir::grad_steps::GradStepsWriter;
 use super::run_dir::{CheckpointMeta, MetricsRow, MetricsWriter, PolicyEval, RunDir, Summary};
 use super::select::{improves, ExpertProbe, SelectedMeta};
 use super::state::{load_policy, ResumeState};
+use super::stop::{Interrupted, StopFlag, StopKind};
 use crate::envs::{Env, EnvError};
 use crate::policy::Policy;
 use crate::rl::episodes::{
@@ -85,15 +86,16 @@ fn norm_columns(stats: &IterationStats) -> BTreeMap<String, f64> {
 }
 
 /// Train `cfg` in `run` (a fresh directory, or one to resume when `resume`), imitating
-/// `expert`. `on_row` sees every iteration's metrics (a progress bar, say). Returns the
-/// summary it also writes. Runs on the current rayon pool; [`super::launch`] gives each
-/// run a pool of its config's `threads`.
+/// `expert`. `on_row` sees every iteration's metrics (a progress bar, say); `stop` is looked
+/// at after each ([`super::stop`]). Returns the summary it also writes. Runs on the current
+/// rayon pool; [`super::launch`] gives each run a pool of its config's `threads`.
 pub fn train(
     cfg: &GailConfig,
     expert: Pairs,
     run: &RunDir,
     resume: bool,
     on_row: &mut dyn FnMut(&MetricsRow),
+    stop: &StopFlag,
 ) -> Result<Summary> {
     let probe = ExpertProbe::new(&expert, &crate::tasks::task(&cfg.env)?.action_space())?;
     let mut gail = Gail::new(cfg.clone(), expert)?;
@@ -210,20 +212,29 @@ pub fn train(
             w.write(it, &stats.ppo.grad_norms)?;
         }
         on_row(&row);
-        let stop = reached && cfg.stop_at_target;
-        if last || stop || (cfg.checkpoint_every > 0 && it % cfg.checkpoint_every == 0) {
+        let asked = stop.requested().filter(|_| !last);
+        let end = reached && cfg.stop_at_target || asked.is_some();
+        if last || end || (cfg.checkpoint_every > 0 && it % cfg.checkpoint_every == 0) {
             meta.iteration = it;
             meta.env_steps = gail.env_steps();
             meta.wall_s = row.wall_s;
             meta.state = serde_json::to_value(gail.resume_state()?)?;
             run.save_checkpoint(gail.checkpoint_tensors()?, &meta)?;
         }
-        if stop {
+        if asked == Some(StopKind::Interrupt) {
+            return Err(Interrupted { iteration: it }.into());
+        }
+        if end {
             break;
         }
     }
     let wall_seconds = wall0 + clock.elapsed().as_secs_f64();
-    final_summary(&gail, run, &meta, wall_seconds)
+    let mut summary = final_summary(&gail, run, &meta, wall_seconds)?;
+    if stop.requested().is_some() && gail.iteration < cfg.iterations {
+        summary.stopped_early = true;
+        run.write_summary(&summary)?;
+    }
+    Ok(summary)
 }
 
 fn final_summary(
@@ -274,6 +285,7 @@ fn final_summary(
         checkpoint,
         selected,
         last_policy,
+        stopped_early: false,
     };
     run.write_summary(&summary)?;
     Ok(summary)

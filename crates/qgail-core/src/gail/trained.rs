@@ -154,6 +154,8 @@ mod tests {
             episode_lengths: vec![10, 12],
             episode_returns: vec![10.0, 12.0],
             qfi: None,
+            terminated: None,
+            truncated: None,
         }
         .save(path)
         .unwrap();

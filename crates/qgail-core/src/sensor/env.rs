@@ -293,6 +293,7 @@ impl Env for SensorEnv {
             finished: self.t >= self.steps,
             rng: None,
             extra: vec![self.last_qfi],
+            opaque: String::new(),
         })
     }
 

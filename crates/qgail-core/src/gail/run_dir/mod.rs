@@ -105,6 +105,10 @@ pub struct Summary {
     /// When `selected`: the last policy's final evaluation, for comparison.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub last_policy: Option<PolicyEval>,
+    /// The run was stopped before `iterations` by its front end (a callback; see
+    /// [`crate::gail::stop`]): not a reportable result; its checkpoint resumes it.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub stopped_early: bool,
 }
 
 fn last() -> String {
@@ -151,7 +155,8 @@ impl RunDir {
             .as_secs();
         std::fs::create_dir_all(parent)
             .with_context(|| format!("cannot create {}", parent.display()))?;
-        let base = format!("{env}__{algo}__{seed}__{now}");
+        // A registered task's id may hold `:` (`gym:Pendulum-v1`), awkward in a path.
+        let base = format!("{}__{algo}__{seed}__{now}", env.replace(':', "_"));
         for k in 0..1000 {
             let name = if k == 0 {
                 base.clone()

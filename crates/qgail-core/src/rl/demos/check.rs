@@ -134,6 +134,25 @@ impl Demonstrations {
             }
         }
         lengths_match(&self.episode_lengths, n)?;
+        let episodes = self.episode_lengths.len();
+        for (name, flags) in [
+            ("terminated", &self.terminated),
+            ("truncated", &self.truncated),
+        ] {
+            if let Some(f) = flags.as_ref().filter(|f| f.len() != episodes) {
+                return Err(format!(
+                    "`{name}` has {} entries but `episode_lengths` has {episodes}",
+                    f.len()
+                ));
+            }
+        }
+        if let (Some(a), Some(b)) = (&self.terminated, &self.truncated) {
+            if let Some(k) = (0..episodes).find(|&k| a[k] && b[k]) {
+                return Err(format!(
+                    "episode {k} is flagged both `terminated` and `truncated`; an episode ends one way"
+                ));
+            }
+        }
         if self.episode_returns.len() != self.episode_lengths.len() {
             return Err(format!(
                 "`episode_returns` has {} entries but `episode_lengths` has {}",
@@ -232,6 +251,8 @@ mod tests {
             episode_lengths: vec![n],
             episode_returns: vec![n as f64],
             qfi: None,
+            terminated: None,
+            truncated: None,
         }
     }
 

@@ -64,6 +64,12 @@ pub struct Demonstrations {
     pub episode_returns: Vec<f64>,
     /// Optional per-step QFI (quantum sensor).
     pub qfi: Option<Vec<f64>>,
+    /// Per episode: it ended in a terminal state of the MDP (`None`: the file does not say,
+    /// and an episode shorter than the task's time limit counts as terminated).
+    pub terminated: Option<Vec<bool>>,
+    /// Per episode: it was cut by a time limit (`None`: the file does not say). An episode
+    /// with neither flag was cut by the recorder.
+    pub truncated: Option<Vec<bool>>,
 }
 
 impl Demonstrations {
@@ -123,6 +129,9 @@ impl Demonstrations {
                     .flat_map(|e| e.qfi.iter().copied())
                     .collect()
             }),
+            // A recorded episode runs until the environment ends it.
+            terminated: Some(episodes.iter().map(|e| e.terminated).collect()),
+            truncated: Some(episodes.iter().map(|e| !e.terminated).collect()),
         }
     }
 
@@ -198,6 +207,14 @@ impl Demonstrations {
         )?;
         if let Some(q) = &self.qfi {
             w.add_array("qfi", &ArrayD::from_shape_vec(IxDyn(&[n]), q.clone())?)?;
+        }
+        for (name, flags) in [
+            ("terminated", &self.terminated),
+            ("truncated", &self.truncated),
+        ] {
+            if let Some(f) = flags {
+                w.add_array(name, &ArrayD::from_shape_vec(IxDyn(&[f.len()]), f.clone())?)?;
+            }
         }
         w.add_array("env_id", &ndarray::arr0(NpyStr(self.env_id.clone())))?;
         w.add_array("algo", &ndarray::arr0(NpyStr(self.algo.clone())))?;
@@ -300,6 +317,21 @@ impl Demonstrations {
             true => npz.ints("seed")?.1.first().copied(),
             false => None,
         };
+        let mut flags = |name: &str| -> Result<Option<Vec<bool>>, String> {
+            if !npz.has(name) {
+                return Ok(None);
+            }
+            let v = npz.ints(name)?.1;
+            match v.iter().position(|&x| x != 0 && x != 1) {
+                Some(k) => Err(format!(
+                    "`{name}` entry {k} is {}, not a flag (0/1, false/true)",
+                    v[k]
+                )),
+                None => Ok(Some(v.iter().map(|&x| x == 1).collect())),
+            }
+        };
+        let terminated = flags("terminated")?;
+        let truncated = flags("truncated")?;
         let demos = Self {
             env_id,
             algo,
@@ -311,6 +343,8 @@ impl Demonstrations {
             episode_lengths,
             episode_returns,
             qfi,
+            terminated,
+            truncated,
         };
         demos.validate()?;
         Ok(demos)
@@ -337,6 +371,8 @@ mod tests {
         let path = dir.path().join("d.npz");
         let d = sample();
         assert_eq!(d.episode_returns, vec![3.0, 1.0]);
+        assert_eq!(d.terminated, Some(vec![true, true]));
+        assert_eq!(d.truncated, Some(vec![false, false]));
         d.save(&path)?;
         assert_eq!(Demonstrations::load(&path)?, d);
         Ok(())
@@ -357,6 +393,7 @@ mod tests {
         w.finish()?;
         let d = Demonstrations::load(&path)?;
         assert_eq!(d.env_id, "CartPole-v1");
+        assert_eq!((&d.terminated, &d.truncated), (&None, &None));
         assert_eq!(d.algo, "unknown");
         assert_eq!(d.actions, DemoActions::Discrete(vec![1, 0]));
         assert_eq!(d.episode_returns, vec![2.0]);

@@ -1,8 +1,12 @@
 //! One registry of every task qgail trains on: the classic-control environments
-//! ([`crate::envs::make`]) and the quantum sensor ([`crate::sensor`]).
+//! ([`crate::envs::make`]), the quantum sensor ([`crate::sensor`]) and the tasks registered
+//! from outside ([`custom`]: a user's own environment, e.g. a Gymnasium one from Python).
+
+pub mod custom;
 
 use std::fmt;
 use std::str::FromStr;
+use std::sync::Arc;
 
 use crate::envs::{Env, EnvError, Space, VecEnv, CLASSIC_IDS};
 use crate::sensor::SensorConfig;
@@ -21,23 +25,47 @@ pub enum TaskId {
     /// A quantum-sensor task: its noise, evolution time T and step Δt, with the paper's
     /// other settings ([`crate::sensor::default_config`]).
     Sensor(Box<SensorConfig>),
+    /// A task registered from outside qgail ([`custom::register`]).
+    Custom(Arc<custom::CustomTask>),
+}
+
+/// The built-in task `id` names, if it is one (a malformed sensor id is an error).
+pub(crate) fn builtin(id: &str) -> Option<Result<TaskId, EnvError>> {
+    match id {
+        "CartPole-v1" => Some(Ok(TaskId::CartPole)),
+        "MountainCar-v0" => Some(Ok(TaskId::MountainCar)),
+        "Acrobot-v1" => Some(Ok(TaskId::Acrobot)),
+        // Reports a malformed `-T…`/`-dt…` suffix as such.
+        _ if SENSOR_IDS.iter().any(|b| id.starts_with(b)) => {
+            Some(crate::sensor::default_config(id).map(|cfg| TaskId::Sensor(Box::new(cfg))))
+        }
+        _ => None,
+    }
 }
 
 impl FromStr for TaskId {
     type Err = EnvError;
 
-    /// A classic-control id or a sensor id (`sensor-dephasing`, `sensor-emission-T10-dt0.05`).
+    /// A classic-control id, a sensor id (`sensor-dephasing`, `sensor-emission-T10-dt0.05`)
+    /// or the id of a registered task ([`custom::register`]).
     fn from_str(id: &str) -> Result<Self, EnvError> {
-        match id {
-            "CartPole-v1" => Ok(Self::CartPole),
-            "MountainCar-v0" => Ok(Self::MountainCar),
-            "Acrobot-v1" => Ok(Self::Acrobot),
-            _ if SENSOR_IDS.iter().any(|b| id.starts_with(b)) => {
-                // Reports a malformed `-T…`/`-dt…` suffix as such.
-                Ok(Self::Sensor(Box::new(crate::sensor::default_config(id)?)))
-            }
-            _ => Err(EnvError::UnknownEnv(id.to_string(), ids().join(", "))),
+        if let Some(task) = builtin(id) {
+            return task;
         }
+        if let Some(task) = custom::registered(id) {
+            return Ok(Self::Custom(task));
+        }
+        let mut known: Vec<String> = ids().iter().map(|s| s.to_string()).collect();
+        known.extend(custom::registered_ids());
+        let hint = if id.starts_with("gym:") {
+            " (a Gymnasium environment is trained from Python: qgail.train(env=...))"
+        } else {
+            ""
+        };
+        Err(EnvError::UnknownEnv(
+            id.to_string(),
+            format!("{}{hint}", known.join(", ")),
+        ))
     }
 }
 
@@ -48,6 +76,7 @@ impl fmt::Display for TaskId {
             Self::MountainCar => f.write_str("MountainCar-v0"),
             Self::Acrobot => f.write_str("Acrobot-v1"),
             Self::Sensor(cfg) => f.write_str(&crate::sensor::task_id(cfg)),
+            Self::Custom(task) => f.write_str(task.id()),
         }
     }
 }
@@ -58,6 +87,11 @@ impl TaskId {
         matches!(self, Self::Sensor(_))
     }
 
+    /// Whether this task was registered from outside qgail ([`custom`]).
+    pub fn is_custom(&self) -> bool {
+        matches!(self, Self::Custom(_))
+    }
+
     /// The observation space of the task's environments.
     pub fn observation_space(&self) -> Space {
         match self {
@@ -65,6 +99,7 @@ impl TaskId {
             Self::MountainCar => crate::envs::mountain_car::observation_space(),
             Self::Acrobot => crate::envs::acrobot::observation_space(),
             Self::Sensor(cfg) => crate::sensor::env::observation_space(cfg),
+            Self::Custom(task) => task.observation_space().clone(),
         }
     }
 
@@ -79,17 +114,20 @@ impl TaskId {
             Self::CartPole => Space::Discrete { n: 2 },
             Self::MountainCar | Self::Acrobot => Space::Discrete { n: 3 },
             Self::Sensor(cfg) => crate::sensor::env::action_space(cfg),
+            Self::Custom(task) => task.action_space().clone(),
         }
     }
 
-    /// Gymnasium's time limit of a classic-control task (`None` for the sensor, whose
-    /// episodes always run to the horizon and end truncated).
+    /// Gymnasium's time limit of a classic-control task, the registered one of a custom
+    /// task (`None` for the sensor, whose episodes always run to the horizon and end
+    /// truncated).
     pub fn time_limit(&self) -> Option<usize> {
         match self {
             Self::CartPole => Some(crate::envs::cartpole::MAX_EPISODE_STEPS),
             Self::MountainCar => Some(crate::envs::mountain_car::MAX_EPISODE_STEPS),
             Self::Acrobot => Some(crate::envs::acrobot::MAX_EPISODE_STEPS),
             Self::Sensor(_) => None,
+            Self::Custom(task) => task.time_limit(),
         }
     }
 
@@ -97,6 +135,7 @@ impl TaskId {
     pub fn make(&self) -> Result<Box<dyn Env>, EnvError> {
         match self {
             Self::Sensor(cfg) => Ok(Box::new(crate::sensor::SensorEnv::new((**cfg).clone())?)),
+            Self::Custom(task) => task.make(),
             classic => crate::envs::make(&classic.to_string()),
         }
     }
