@@ -6,12 +6,15 @@ and (Q)GAIL training, on numpy arrays (docs/python.md).
 - ``qgail.gym``: ``register()`` puts ``qgail/CartPole-v1`` & co. into Gymnasium;
 - ``qgail.train``, ``qgail.presets``, ``qgail.load_run``: training runs (the same entry
   point as ``qgail train``) and trained policies;
-- ``qgail.experts.save_npz``: expert demonstrations in qgail's ``.npz`` schema.
+- ``qgail.experts.save_npz``: expert demonstrations in qgail's ``.npz`` schema;
+- ``qgail.envs``, ``qgail.demos``: your own Gymnasium environment and demonstrations from
+  the ecosystem (``imitation``, Minari, arrays), for ``qgail.train(env=..., demonstrations=...)``.
 """
 
 from qgail._native import TASK_IDS, Circuit
-from qgail import experts
+from qgail import demos, envs, experts
 from qgail.runs import Run, load_run, presets, train
 
-__all__ = ["Circuit", "TASK_IDS", "Run", "experts", "load_run", "presets", "train"]
+__all__ = ["Circuit", "TASK_IDS", "Run", "demos", "envs", "experts", "load_run", "presets",
+           "train"]
 __version__ = "0.1.0"

@@ -10,14 +10,17 @@ from qgail import _native
 
 
 def save_npz(path, env_id, observations, actions, rewards, episode_lengths,
-             episode_returns=None, algo="python", seed=None, qfi=None):
+             episode_returns=None, algo="python", seed=None, qfi=None, terminated=None,
+             truncated=None):
     """Write a compressed ``.npz`` that ``qgail train`` (and ``numpy.load``) reads.
 
     ``observations``: ``[steps, obs_dim]``; ``actions``: ``[steps]`` integers (discrete
     tasks) or ``[steps, act_dim]`` floats (the sensor); ``rewards``: ``[steps]``;
     ``episode_lengths``: steps per episode, summing to ``steps``; ``episode_returns``:
     per-episode returns (default: summed from ``rewards``); ``qfi``: per-step QFI (sensor,
-    optional). Inconsistent arrays raise ``ValueError`` naming the array; nothing is
+    optional); ``terminated``/``truncated``: one flag per episode, how it ended (optional;
+    without them an episode shorter than the task's time limit counts as terminated).
+    Inconsistent arrays raise ``ValueError`` naming the array; nothing is
     written then.
     """
     acts = np.asarray(actions)
@@ -42,4 +45,6 @@ def save_npz(path, env_id, observations, actions, rewards, episode_lengths,
         os.fspath(path), str(env_id), observations, acts, discrete, rew, lengths,
         np.asarray(episode_returns, dtype=np.float64), str(algo),
         None if seed is None else int(seed), qfi,
+        None if terminated is None else [bool(x) for x in np.asarray(terminated).ravel()],
+        None if truncated is None else [bool(x) for x in np.asarray(truncated).ravel()],
     )

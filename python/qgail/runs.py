@@ -70,6 +70,7 @@ def presets():
 
 
 def train(config=None, seed=None, overrides=None, out_dir="runs", progress=False, *,
+          env=None, demonstrations=None, env_id=None, callback=None, threads=None,
           experts_dir=None, run_dir=None, resume=None):
     """Train QGAIL or classical GAIL, exactly as ``qgail train --config CONFIG --seed SEED
     --set KEY=VALUE... --out-dir OUT_DIR`` (both call the library's one entry point);
@@ -77,19 +78,36 @@ def train(config=None, seed=None, overrides=None, out_dir="runs", progress=False
 
     ``config``: a preset's name (``"cartpole_qgail"``, see ``presets()``) or a TOML file
     (``configs/cartpole_qgail.toml``), or a dict of config keys (nested or dotted) on top
-    of the library's defaults, or ``None`` for the default preset of ``qgail train``.
-    ``overrides``: ``{"ppo.epochs": 2, "policy": {"layers": 1}}``, as ``--set``.
+    of the library's defaults, or ``None``: the default preset of ``qgail train``, or with
+    ``env`` the default configuration adapted to its spaces (docs/python.md).
+    ``overrides``: ``{"ppo.epochs": 2, "policy": {"layers": 1}}``, as ``--set``;
+    ``{"policy.kind": "mlp"}`` gives classical GAIL.
+
+    ``env``: your own environment — a ``gymnasium.Env``, a callable that makes one, a
+    Gymnasium id or a ``SyncVectorEnv`` (see ``qgail.envs``); ``demonstrations``: its
+    expert's demonstrations in any form ``qgail.demos`` reads (trajectories with
+    ``obs``/``acts``, a Minari dataset, a dict of arrays, an ``.npz`` path), checked against
+    the environment's spaces and written under ``OUT_DIR/demonstrations/``. ``env_id``:
+    the task id to register it under (default ``gym:<id>``).
+
+    ``callback(row)``: called after every iteration with its ``metrics.csv`` row as a dict;
+    returning ``False`` stops the run early (its summary then says ``stopped_early``; not
+    for reported results, which run to the end). Ctrl-C stops the run after its current
+    iteration, leaves a checkpoint and raises ``KeyboardInterrupt``; ``resume=`` continues
+    it exactly. ``threads``: worker threads of this call (default: the config's).
+
     ``experts_dir``: the experts cache, as ``--experts-dir``. ``run_dir``: train in exactly
     this directory, as ``--run-dir`` (a finished run of the same config is reported, an
     interrupted one resumed). ``resume``: continue that run directory from its last
-    checkpoint, as ``--resume`` (no config, seed or overrides then). The expert file is
-    recorded first if it is missing, and the run's ``config.toml`` pins its absolute path
-    and checksum. Bad keys or values raise ``ValueError`` with the CLI's message, an
-    argument of the wrong type ``TypeError``; nothing is created then. The config's
-    ``threads`` apply to this call alone.
+    checkpoint, as ``--resume`` (no config, seed or overrides then; a run on your own
+    environment needs the same ``env`` again). The run's ``config.toml`` pins the expert
+    file's absolute path and checksum. Bad keys, values or demonstrations raise
+    ``ValueError`` with the CLI's message, an argument of the wrong type ``TypeError``;
+    nothing is created then.
     """
     sets = []
     spec = None
+    adapted = None
     if isinstance(config, dict):
         sets.extend(_sets(config))
     elif config is None:
@@ -100,21 +118,47 @@ def train(config=None, seed=None, overrides=None, out_dir="runs", progress=False
         raise TypeError("config must be a preset name, a TOML file's path or a dict of "
                         f"config keys, not {type(config).__name__}")
     seed = _int("seed", seed)
+    threads = _int("threads", threads)
     if overrides is not None and not isinstance(overrides, dict):
         raise TypeError(f"overrides must be a dict, not {type(overrides).__name__}")
-    if overrides:
-        sets.extend(_sets(overrides))
+    if callback is not None and not callable(callback):
+        raise TypeError(f"callback must be callable, not {type(callback).__name__}")
     out_dir = _path("out_dir", out_dir)
     experts_dir = _path("experts_dir", experts_dir)
     run_dir = _path("run_dir", run_dir)
     resume = _path("resume", resume)
     if resume is not None:
-        if config is not None or seed is not None or sets:
+        if config is not None or seed is not None or overrides or demonstrations is not None:
             raise ValueError("resume: a resumed run keeps its saved config; "
-                             "pass no config, seed or overrides with it")
+                             "pass no config, seed, overrides or demonstrations with it")
         spec = None
+    if env is not None:
+        from qgail import demos, envs
+
+        task = envs.register(env, env_id)
+        if resume is None:
+            if demonstrations is None:
+                raise ValueError(
+                    "demonstrations: qgail has no expert for your own environment; pass its "
+                    "demonstrations (qgail.demos.record(env, policy) records some)")
+            arrays = demos.to_arrays(demonstrations, task.spaces)
+            path = demos.save(arrays, os.path.join(out_dir, "demonstrations"), task.id)
+            sets[:0] = [f"env={_toml_value(task.id)}", f"expert={_toml_value(path)}"]
+            if config is None:
+                spec, adapted = None, task.id
+    elif demonstrations is not None:
+        raise ValueError("demonstrations: give them with env= (the environment they are of)")
+    if overrides:
+        sets.extend(_sets(overrides))
+    if threads is not None:
+        sets.append(f"threads={threads}")
+
+    def on_row(text):
+        return callback(json.loads(text)) is not False
+
     summary, run_dir = _native.train(
-        spec, sets, out_dir, seed, bool(progress), experts_dir, run_dir, resume,
+        spec, sets, out_dir, seed, bool(progress), experts_dir, run_dir, resume, adapted,
+        on_row if callback is not None else None,
     )
     out = json.loads(summary)
     out["run_dir"] = run_dir

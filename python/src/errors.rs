@@ -27,14 +27,16 @@ pub fn cli_error(e: anyhow::Error) -> PyErr {
     }
     let not_found = e.chain().any(|c| {
         c.is::<qgail_core::gail::run_dir::NotARunDir>()
-            || c
-                .downcast_ref::<std::io::Error>()
+            || c.downcast_ref::<std::io::Error>()
                 .is_some_and(|io| io.kind() == std::io::ErrorKind::NotFound)
     });
     let diverged = e.chain().any(|c| {
         matches!(
             c.downcast_ref::<qgail_core::rl::RlError>(),
-            Some(qgail_core::rl::RlError::Diverged { .. } | qgail_core::rl::RlError::NonFinite { .. })
+            Some(
+                qgail_core::rl::RlError::Diverged { .. }
+                    | qgail_core::rl::RlError::NonFinite { .. }
+            )
         )
     });
     if not_found {

@@ -2,6 +2,7 @@
 //!
 //! - [`circuit`]: `Circuit` (values, VJPs, Jacobians, OpenQASM) over numpy arrays;
 //! - [`env`], [`vec_env`]: Rust environments behind the Gymnasium step API;
+//! - [`py_env`]: a Python (Gymnasium) environment registered as a qgail task;
 //! - [`runs`]: training, trained runs and expert files (the only file that uses the
 //!   training library).
 //!
@@ -13,6 +14,7 @@ mod arrays;
 mod circuit;
 mod env;
 mod errors;
+mod py_env;
 mod runs;
 mod vec_env;
 
@@ -25,6 +27,8 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<runs::NativeRun>()?;
     m.add_function(wrap_pyfunction!(runs::train, m)?)?;
     m.add_function(wrap_pyfunction!(runs::save_npz, m)?)?;
+    m.add_function(wrap_pyfunction!(py_env::register_env, m)?)?;
+    m.add_function(wrap_pyfunction!(py_env::unregister_env, m)?)?;
     let ids: Vec<&str> = qgail_core::tasks::ids();
     m.add("TASK_IDS", ids)?;
     m.add("PRESETS", qgail_core::presets::names())?;

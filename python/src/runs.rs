@@ -4,6 +4,9 @@
 //! Python side (`qgail/runs.py`, `qgail/experts.py`) turns into dicts and arrays.
 
 use std::path::PathBuf;
+use std::sync::Mutex;
+
+use pyo3::exceptions::PyRuntimeError;
 
 use candle_core::Device;
 use numpy::PyUntypedArrayMethods;
@@ -14,6 +17,7 @@ use qgail_core::gail::algorithm::streams;
 use qgail_core::gail::config::GailConfig;
 use qgail_core::gail::launch::{self, ConfigSource, Event, RunRequest, RunTarget};
 use qgail_core::gail::run_dir::{read_metrics, RunDir};
+use qgail_core::gail::stop::{StopFlag, StopKind};
 use qgail_core::gail::trained::TrainedRun;
 use qgail_core::policy::Policy;
 use qgail_core::rl::demos::{DemoActions, Demonstrations};
@@ -25,12 +29,17 @@ use crate::errors::{cli_error, guard, value_error};
 
 /// `qgail train` as a function: the library's one entry point
 /// ([`qgail_core::gail::launch`]) on the same request the command line builds. `config`: a
-/// preset's name or a TOML file, `None` for the library defaults under `sets`; the run
-/// directory is `resume` (continue it), else `run_dir` (exactly there), else a new one under
-/// `out_dir`. Returns `(summary JSON, run directory)`.
+/// preset's name or a TOML file, `None` for the library defaults under `sets`, or, with
+/// `adapted`, the default configuration of that (registered) task
+/// ([`qgail_core::gail::adapt`]); the run directory is `resume` (continue it), else
+/// `run_dir` (exactly there), else a new one under `out_dir`. `on_row(json)` is called with
+/// every iteration's metrics row; when it returns `False` the run stops early
+/// ([`qgail_core::gail::stop`]), when it raises the run is interrupted and the exception
+/// re-raised. Ctrl-C interrupts the run after its current iteration (checkpoint saved) and
+/// raises `KeyboardInterrupt`. Returns `(summary JSON, run directory)`.
 #[pyfunction]
 #[pyo3(signature = (config, sets, out_dir, seed = None, progress = false, experts_dir = None,
-    run_dir = None, resume = None))]
+    run_dir = None, resume = None, adapted = None, on_row = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn train(
     py: Python<'_>,
@@ -42,31 +51,86 @@ pub fn train(
     experts_dir: Option<PathBuf>,
     run_dir: Option<PathBuf>,
     resume: Option<PathBuf>,
+    adapted: Option<String>,
+    on_row: Option<Py<PyAny>>,
 ) -> PyResult<(String, String)> {
     let target = match (resume, run_dir) {
         (Some(dir), _) => RunTarget::Resume(dir),
         (None, Some(dir)) => RunTarget::Fixed(dir),
         (None, None) => RunTarget::NewUnder(out_dir),
     };
+    let config = match (adapted, config) {
+        (Some(env), _) => ConfigSource::Adapted(env),
+        (None, Some(spec)) => ConfigSource::Named(spec),
+        (None, None) => ConfigSource::Defaults,
+    };
     let req = RunRequest {
-        config: config.map_or(ConfigSource::Defaults, ConfigSource::Named),
+        config,
         sets,
         seed,
         experts_dir,
         target,
     };
-    py.detach(|| {
+    let stop = StopFlag::new();
+    // An exception the callback raised, re-raised once the run has stopped.
+    let raised: Mutex<Option<PyErr>> = Mutex::new(None);
+    let run = || {
         guard(|| {
             let mut on_event = |e: Event| {
-                if let (true, Event::Iteration(r)) = (progress, e) {
-                    eprintln!("iteration {}: eval {:.2} train {:.2}", r.iteration, r.eval_return, r.train_return);
+                let Event::Iteration(r) = e else { return };
+                if progress {
+                    eprintln!(
+                        "iteration {}: eval {:.2} train {:.2}",
+                        r.iteration, r.eval_return, r.train_return
+                    );
                 }
+                let Some(cb) = &on_row else { return };
+                let Ok(json) = serde_json::to_string(r) else {
+                    return;
+                };
+                Python::attach(|py| match cb.call1(py, (json,)) {
+                    Ok(v) if v.bind(py).is_truthy().unwrap_or(true) => {}
+                    Ok(_) => stop.request(StopKind::Early),
+                    Err(err) => {
+                        stop.request(StopKind::Interrupt);
+                        *raised.lock().unwrap_or_else(|p| p.into_inner()) = Some(err);
+                    }
+                });
             };
-            let (dir, summary) = launch::run(&req, &mut on_event).map_err(cli_error)?;
+            let (dir, summary) =
+                launch::run_stoppable(&req, &mut on_event, &stop).map_err(cli_error)?;
             let json = serde_json::to_string(&summary).map_err(value_error)?;
             Ok((json, dir.to_string_lossy().into_owned()))
         })
-    })
+    };
+    // The run goes on a thread of its own while this one, the interpreter's, waits with the
+    // GIL released and looks for Ctrl-C: Python runs its signal handlers on the main thread
+    // only, so a run on this thread would not see one until it ended.
+    let mut interrupted: Option<PyErr> = None;
+    let out = std::thread::scope(|scope| {
+        let handle = scope.spawn(run);
+        while !handle.is_finished() {
+            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(50)));
+            if let Err(e) = py.check_signals() {
+                stop.request(StopKind::Interrupt);
+                interrupted.get_or_insert(e);
+            }
+        }
+        handle.join()
+    });
+    let out = match out {
+        Ok(r) => r,
+        Err(_) => Err(PyRuntimeError::new_err(
+            "internal error in qgail: the training thread panicked",
+        )),
+    };
+    if let Some(err) = raised.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        return Err(err);
+    }
+    match (interrupted, out) {
+        (Some(e), Err(_)) => Err(e),
+        (_, out) => out,
+    }
 }
 
 /// A trained run loaded from its directory: config, summary, metrics and the policy.
@@ -86,7 +150,9 @@ impl NativeRun {
     fn new(path: PathBuf) -> PyResult<Self> {
         guard(|| {
             let load = || -> anyhow::Result<NativeRun> {
-                let TrainedRun { dir, cfg, policy, .. } = TrainedRun::open(&path)?;
+                let TrainedRun {
+                    dir, cfg, policy, ..
+                } = TrainedRun::open(&path)?;
                 let task = qgail_core::tasks::task(&cfg.env)?;
                 let (obs_dim, action) = (task.observation_space().dim(), task.action_space());
                 Ok(NativeRun {
@@ -136,7 +202,9 @@ impl NativeRun {
         }
         let (x, b) = (slice(&a)?, a.shape()[0]);
         if b == 0 {
-            return Err(value_error("obs: expected at least one row, got shape (0, …)"));
+            return Err(value_error(
+                "obs: expected at least one row, got shape (0, …)",
+            ));
         }
         let actions = py.detach(|| {
             guard(|| {
@@ -194,7 +262,12 @@ impl NativeRun {
         let ev = py.detach(|| {
             guard(|| {
                 let make = || qgail_core::tasks::make(&env);
-                let opts = EpisodeOptions { episodes, seed, deterministic, record: false };
+                let opts = EpisodeOptions {
+                    episodes,
+                    seed,
+                    deterministic,
+                    record: false,
+                };
                 run_episodes(&make, self.policy.as_ref(), &opts).map_err(|e| cli_error(e.into()))
             })
         })?;
@@ -203,8 +276,15 @@ impl NativeRun {
             .collect();
         let n = ev.len();
         let returns: Vec<f64> = ev.iter().map(|e| e.total_reward()).collect();
-        let qfis: Vec<f64> = ev.iter().map(|e| e.final_qfi().unwrap_or(f64::NAN)).collect();
-        Ok((to_numpy(py, returns, &[n])?, to_numpy(py, qfis, &[n])?, seeds))
+        let qfis: Vec<f64> = ev
+            .iter()
+            .map(|e| e.final_qfi().unwrap_or(f64::NAN))
+            .collect();
+        Ok((
+            to_numpy(py, returns, &[n])?,
+            to_numpy(py, qfis, &[n])?,
+            seeds,
+        ))
     }
 }
 
@@ -228,10 +308,11 @@ fn f64_vec(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
 
 /// Write expert demonstrations in `qgail expert`'s `.npz` schema (`docs/expert-npz.md`),
 /// validated the same way. `observations` is `[steps, obs_dim]`; `actions` is `[steps]`
-/// integers (`discrete`) or `[steps, act_dim]` floats.
+/// integers (`discrete`) or `[steps, act_dim]` floats; `terminated` and `truncated`, when
+/// given, one flag per episode.
 #[pyfunction]
 #[pyo3(signature = (path, env_id, observations, actions, discrete, rewards, episode_lengths,
-    episode_returns, algo, seed, qfi))]
+    episode_returns, algo, seed, qfi, terminated = None, truncated = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn save_npz(
     path: PathBuf,
@@ -245,6 +326,8 @@ pub fn save_npz(
     algo: String,
     seed: Option<i64>,
     qfi: Option<&Bound<'_, PyAny>>,
+    terminated: Option<Vec<bool>>,
+    truncated: Option<Vec<bool>>,
 ) -> PyResult<()> {
     let obs = f64_array(observations, "observations", 2)?;
     let obs_dim = obs.shape()[1];
@@ -272,6 +355,8 @@ pub fn save_npz(
         episode_lengths: lengths,
         episode_returns: f64_vec(episode_returns, "episode_returns")?,
         qfi: qfi.map(|q| f64_vec(q, "qfi")).transpose()?,
+        terminated,
+        truncated,
     };
     guard(|| demos.save(&path).map_err(value_error))
 }
