@@ -27,7 +27,8 @@ if [ ! -x "$VENV/bin/python" ]; then
     "$PYTHON" -m venv "$VENV"
 fi
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check \
-    "maturin>=1.9,<2" numpy "gymnasium>=1.0,<2" pennylane pytest
+    "maturin>=1.9,<2" numpy "gymnasium>=1.0,<2" pennylane pytest tensorboard \
+    "minari[create,hdf5]" pillow
 echo "run-tests.sh: virtualenv ready after $(( $(date +%s) - start )) s"
 
 # `maturin develop` builds the extension and installs it into the virtualenv.

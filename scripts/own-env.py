@@ -152,7 +152,9 @@ def pendulum(args):
         s = qgail.train(env="Pendulum-v1", demonstrations=demos, seed=seed, out_dir=args.out,
                         overrides=over)
         rows.append(s)
-        print(f"seed {seed}: mean return {s['mean_return']:.2f} ({s['wall_seconds']:.0f} s, "
+        bc = (f", behaviour cloning alone {s['bc']['eval_return']:.2f}"
+              if s.get("bc") else "")
+        print(f"seed {seed}: mean return {s['mean_return']:.2f}{bc} ({s['wall_seconds']:.0f} s, "
               f"{s['policy_params']} policy parameters) {s['run_dir']}", flush=True)
     report(rows)
 

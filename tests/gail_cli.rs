@@ -590,3 +590,41 @@ fn select_from_keeps_the_first_iterations_out_of_the_selection() {
     let d = s["selected"]["expert_state_dist"].as_f64().unwrap();
     assert!((d - best_late.1).abs() < 1e-6, "{s}"); // metrics.csv keeps 6 decimals
 }
+
+#[test]
+fn log_tensorboard_writes_an_event_file_with_a_record_per_iteration() {
+    let dir = tempfile::tempdir().unwrap();
+    let expert = dir.path().join("cp.npz");
+    random_demos("CartPole-v1", 3, 60, &expert);
+    let out = dir.path().join("runs");
+    let mut args: Vec<String> = ["train", "--config", "cartpole_gail", "--quiet"]
+        .map(String::from)
+        .to_vec();
+    args.extend(["--log".into(), "tensorboard".into()]);
+    args.extend(["--out-dir".into(), out.to_string_lossy().to_string()]);
+    args.extend(["--set".into(), format!("expert={}", expert.display())]);
+    for s in smoke() {
+        args.extend(["--set".into(), s.to_string()]);
+    }
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = qgail(&refs);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let tb = only_run_dir(&out).join("tensorboard");
+    let files: Vec<PathBuf> = std::fs::read_dir(&tb)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    let name = files[0].file_name().unwrap().to_string_lossy().to_string();
+    assert!(name.starts_with("events.out.tfevents."), "{name}");
+    // Records: the file version, then one per iteration (`TINY` runs 2), each framed by
+    // an 8-byte length, its CRC, the data and the data's CRC.
+    let bytes = std::fs::read(&files[0]).unwrap();
+    let (mut at, mut n) = (0, 0);
+    while at < bytes.len() {
+        let len = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()) as usize;
+        at += 16 + len;
+        n += 1;
+    }
+    assert_eq!((at, n), (bytes.len(), 3));
+}

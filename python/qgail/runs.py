@@ -71,7 +71,7 @@ def presets():
 
 def train(config=None, seed=None, overrides=None, out_dir="runs", progress=False, *,
           env=None, demonstrations=None, env_id=None, callback=None, threads=None,
-          experts_dir=None, run_dir=None, resume=None):
+          log_dir=None, experts_dir=None, run_dir=None, resume=None):
     """Train QGAIL or classical GAIL, exactly as ``qgail train --config CONFIG --seed SEED
     --set KEY=VALUE... --out-dir OUT_DIR`` (both call the library's one entry point);
     returns the summary (``summary.json``) as a dict with ``run_dir`` added.
@@ -95,6 +95,8 @@ def train(config=None, seed=None, overrides=None, out_dir="runs", progress=False
     for reported results, which run to the end). Ctrl-C stops the run after its current
     iteration, leaves a checkpoint and raises ``KeyboardInterrupt``; ``resume=`` continues
     it exactly. ``threads``: worker threads of this call (default: the config's).
+    ``log_dir``: also write TensorBoard event files, into ``LOG_DIR/<run directory's name>``
+    (``tensorboard --logdir LOG_DIR``).
 
     ``experts_dir``: the experts cache, as ``--experts-dir``. ``run_dir``: train in exactly
     this directory, as ``--run-dir`` (a finished run of the same config is reported, an
@@ -127,6 +129,7 @@ def train(config=None, seed=None, overrides=None, out_dir="runs", progress=False
     experts_dir = _path("experts_dir", experts_dir)
     run_dir = _path("run_dir", run_dir)
     resume = _path("resume", resume)
+    log_dir = _path("log_dir", log_dir)
     if resume is not None:
         if config is not None or seed is not None or overrides or demonstrations is not None:
             raise ValueError("resume: a resumed run keeps its saved config; "
@@ -158,7 +161,7 @@ def train(config=None, seed=None, overrides=None, out_dir="runs", progress=False
 
     summary, run_dir = _native.train(
         spec, sets, out_dir, seed, bool(progress), experts_dir, run_dir, resume, adapted,
-        on_row if callback is not None else None,
+        on_row if callback is not None else None, log_dir,
     )
     out = json.loads(summary)
     out["run_dir"] = run_dir

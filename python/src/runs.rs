@@ -39,7 +39,7 @@ use crate::errors::{cli_error, guard, value_error};
 /// raises `KeyboardInterrupt`. Returns `(summary JSON, run directory)`.
 #[pyfunction]
 #[pyo3(signature = (config, sets, out_dir, seed = None, progress = false, experts_dir = None,
-    run_dir = None, resume = None, adapted = None, on_row = None))]
+    run_dir = None, resume = None, adapted = None, on_row = None, log_dir = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn train(
     py: Python<'_>,
@@ -53,6 +53,7 @@ pub fn train(
     resume: Option<PathBuf>,
     adapted: Option<String>,
     on_row: Option<Py<PyAny>>,
+    log_dir: Option<PathBuf>,
 ) -> PyResult<(String, String)> {
     let target = match (resume, run_dir) {
         (Some(dir), _) => RunTarget::Resume(dir),
@@ -70,6 +71,7 @@ pub fn train(
         seed,
         experts_dir,
         target,
+        tensorboard: log_dir,
     };
     let stop = StopFlag::new();
     // An exception the callback raised, re-raised once the run has stopped.
@@ -127,9 +129,11 @@ pub fn train(
     if let Some(err) = raised.into_inner().unwrap_or_else(|p| p.into_inner()) {
         return Err(err);
     }
-    match (interrupted, out) {
-        (Some(e), Err(_)) => Err(e),
-        (_, out) => out,
+    // Ctrl-C during the call raises KeyboardInterrupt, even when the run had already ended
+    // by the time it was seen (its checkpoint and summary are on disk either way).
+    match interrupted {
+        Some(e) => Err(e),
+        None => out,
     }
 }
 

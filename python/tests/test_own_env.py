@@ -6,6 +6,7 @@ import dataclasses
 import json
 import os
 import signal
+import time
 from pathlib import Path
 
 import gymnasium as gym
@@ -157,6 +158,8 @@ def test_ctrl_c_leaves_a_checkpoint_and_the_resumed_run_is_the_same_run(tmp_path
     def ctrl_c_at_one(row):
         if row["iteration"] == 1:
             os.kill(os.getpid(), signal.SIGINT)
+            # The interpreter's thread sees the signal within 50 ms; a person is slower.
+            time.sleep(0.5)
 
     with pytest.raises(KeyboardInterrupt):
         qgail.train(env="CartPole-v1", demonstrations=cartpole_demos, overrides=TINY,
@@ -189,3 +192,38 @@ def test_unsupported_spaces_and_missing_demonstrations_say_what_to_do(tmp_path):
 
     with pytest.raises(TypeError, match="Box and Discrete"):
         qgail.train(env=Tuple(), demonstrations={}, out_dir=tmp_path)
+
+
+def test_tensorboard_event_files_are_read_by_tensorboard(tmp_path, cartpole_demos):
+    ea = pytest.importorskip("tensorboard.backend.event_processing.event_accumulator")
+    s = qgail.train(env="CartPole-v1", demonstrations=cartpole_demos, overrides=TINY,
+                    out_dir=tmp_path / "runs", log_dir=tmp_path / "tb")
+    logdir = tmp_path / "tb" / Path(s["run_dir"]).name
+    acc = ea.EventAccumulator(str(logdir))
+    acc.Reload()
+    tags = acc.Tags()["scalars"]
+    assert "rollout/train_return" in tags and "discriminator/disc_loss" in tags
+    got = [(e.step, e.value) for e in acc.Scalars("discriminator/disc_loss")]
+    want = [(m["iteration"], m["disc_loss"]) for m in qgail.load_run(s["run_dir"]).metrics]
+    assert [g[0] for g in got] == [w[0] for w in want]
+    np.testing.assert_allclose([g[1] for g in got], [w[1] for w in want], rtol=1e-6)
+
+
+def test_a_minari_dataset_made_with_its_data_collector_trains(tmp_path, monkeypatch):
+    minari = pytest.importorskip("minari")
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    env = minari.DataCollector(gym.make("CartPole-v1"))
+    for ep in range(3):
+        obs, _ = env.reset(seed=ep)
+        done = False
+        while not done:
+            obs, _, term, trunc, _ = env.step(cartpole_controller(obs))
+            done = term or trunc
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # Minari's reminders to name an author
+        ds = env.create_dataset(dataset_id="qgail-test/cartpole-v0", algorithm_name="pd")
+    s = qgail.train(env="CartPole-v1", demonstrations=ds, overrides=TINY, out_dir=tmp_path)
+    assert s["iterations"] == 3
+    z = np.load(qgail.load_run(s["run_dir"]).config["expert"])
+    assert z["observations"].shape == (1500, 4) and z["truncated"].all()

@@ -38,9 +38,19 @@ pub struct TrainArgs {
     /// the user data directory's `qgail/experts`, e.g. `~/.local/share/qgail/experts`).
     #[arg(long, value_name = "DIR")]
     pub experts_dir: Option<PathBuf>,
+    /// Also log every iteration elsewhere: `tensorboard` writes TensorBoard event files
+    /// into the run directory's `tensorboard/` (`tensorboard --logdir RUN_DIR`).
+    #[arg(long, value_enum, value_name = "SINK")]
+    pub log: Vec<LogSink>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// Where `--log` sends the metrics besides `metrics.csv`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum LogSink {
+    Tensorboard,
 }
 
 impl TrainArgs {
@@ -57,6 +67,7 @@ impl TrainArgs {
             seed: self.seed,
             experts_dir: self.experts_dir.clone(),
             target,
+            tensorboard: None,
         }
     }
 }
@@ -109,6 +120,10 @@ pub fn run(args: TrainArgs) -> Result<()> {
         }
         Prepared::Ready(launch) => *launch,
     };
+    let mut launch = launch;
+    if args.log.contains(&LogSink::Tensorboard) {
+        launch.tensorboard = Some(launch.run.path.join("tensorboard"));
+    }
     expert_bar.finish_and_clear();
     let cfg = launch.cfg.clone();
     if !args.quiet {

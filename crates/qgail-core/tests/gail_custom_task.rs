@@ -117,6 +117,7 @@ fn request(expert: &Path, target: RunTarget) -> RunRequest {
         seed: Some(2),
         experts_dir: None,
         target,
+        tensorboard: None,
     }
 }
 

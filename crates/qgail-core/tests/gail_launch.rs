@@ -65,6 +65,7 @@ fn request(expert: &Path, target: RunTarget, extra: &[&str]) -> RunRequest {
         seed: Some(1),
         experts_dir: None,
         target,
+        tensorboard: None,
     }
 }
 

@@ -14,7 +14,7 @@ use anyhow::{bail, Context, Result};
 
 use super::config::{ConfigError, GailConfig};
 use super::expert::{expert_algo, expert_path, ExpertData};
-use super::run::train;
+use super::run::{train, Hooks};
 use super::run_dir::{read_metrics, MetricsRow, RunDir, Summary, CONFIG};
 use super::stop::StopFlag;
 use super::trained::pin_expert;
@@ -76,6 +76,10 @@ pub struct RunRequest {
     pub experts_dir: Option<PathBuf>,
     /// The run directory.
     pub target: RunTarget,
+    /// Also write TensorBoard event files, into a subdirectory of this directory named as
+    /// the run directory (so `tensorboard --logdir` on it shows every run apart). Not part
+    /// of the config: it changes no result.
+    pub tensorboard: Option<PathBuf>,
 }
 
 /// What a front end is told while a request is prepared and trained (training calls it
@@ -117,6 +121,8 @@ pub struct Launch {
     pub resume: bool,
     /// Stops the run between iterations when set from anywhere ([`super::stop`]).
     pub stop: StopFlag,
+    /// Where the run's TensorBoard event files go (none: not written).
+    pub tensorboard: Option<PathBuf>,
 }
 
 /// The config `spec` names with `sets` applied (see [`ConfigSource::Named`]).
@@ -233,9 +239,13 @@ pub fn prepare(req: &RunRequest, on_event: &mut dyn FnMut(Event)) -> Result<Prep
     Ok(Prepared::Ready(Box::new(Launch {
         cfg,
         expert,
-        run,
         resume,
         stop: StopFlag::new(),
+        tensorboard: req
+            .tensorboard
+            .as_ref()
+            .map(|d| d.join(run.path.file_name().unwrap_or_default())),
+        run,
     })))
 }
 
@@ -249,9 +259,17 @@ impl Launch {
             run,
             resume,
             stop,
+            tensorboard,
         } = self;
         let mut on_row = |r: &MetricsRow| on_event(Event::Iteration(r));
-        let go = || train(&cfg, expert.pairs, &run, resume, &mut on_row, &stop);
+        let go = || {
+            let hooks = Hooks {
+                on_row: &mut on_row,
+                stop: &stop,
+                tensorboard: tensorboard.as_deref(),
+            };
+            train(&cfg, expert.pairs, &run, resume, hooks)
+        };
         // The whole run executes on a worker of its own pool (`threads = 0`: as many as
         // rayon's global pool has). A parallel loop entered from outside a pool hands its
         // work to a worker and sleeps until it is done, two context switches per loop, which

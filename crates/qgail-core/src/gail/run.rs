@@ -13,6 +13,7 @@ use super::algorithm::{streams, Gail, IterationStats};
 use super::build::build_policy;
 use super::config::GailConfig;
 use super::pairs::Pairs;
+use super::run_dir::events::EventWriter;
 use super::run_dir::grad_steps::GradStepsWriter;
 use super::run_dir::{CheckpointMeta, MetricsRow, MetricsWriter, PolicyEval, RunDir, Summary};
 use super::select::{improves, ExpertProbe, SelectedMeta};
@@ -85,18 +86,33 @@ fn norm_columns(stats: &IterationStats) -> BTreeMap<String, f64> {
     norms
 }
 
+/// What a front end attaches to a run besides its config.
+pub struct Hooks<'a> {
+    /// Sees every iteration's metrics row (a progress bar, say).
+    pub on_row: &'a mut dyn FnMut(&MetricsRow),
+    /// Looked at after every iteration ([`super::stop`]).
+    pub stop: &'a StopFlag,
+    /// Also write every row as TensorBoard scalars into this directory
+    /// ([`super::run_dir::events`]).
+    pub tensorboard: Option<&'a std::path::Path>,
+}
+
 /// Train `cfg` in `run` (a fresh directory, or one to resume when `resume`), imitating
-/// `expert`. `on_row` sees every iteration's metrics (a progress bar, say); `stop` is looked
-/// at after each ([`super::stop`]). Returns the summary it also writes. Runs on the current
-/// rayon pool; [`super::launch`] gives each run a pool of its config's `threads`.
+/// `expert`, with the front end's `hooks`. Returns the summary it also writes. Runs on the
+/// current rayon pool; [`super::launch`] gives each run a pool of its config's `threads`.
 pub fn train(
     cfg: &GailConfig,
     expert: Pairs,
     run: &RunDir,
     resume: bool,
-    on_row: &mut dyn FnMut(&MetricsRow),
-    stop: &StopFlag,
+    hooks: Hooks<'_>,
 ) -> Result<Summary> {
+    let Hooks {
+        on_row,
+        stop,
+        tensorboard,
+    } = hooks;
+    let mut events = tensorboard.map(EventWriter::create).transpose()?;
     let probe = ExpertProbe::new(&expert, &crate::tasks::task(&cfg.env)?.action_space())?;
     let mut gail = Gail::new(cfg.clone(), expert)?;
     let mut meta = CheckpointMeta::default();
@@ -207,7 +223,11 @@ pub fn train(
             }
         }
         row.wall_s = wall0 + clock.elapsed().as_secs_f64();
-        metrics.write(&row, &norm_columns(&stats))?;
+        let norms = norm_columns(&stats);
+        metrics.write(&row, &norms)?;
+        if let Some(ev) = &mut events {
+            ev.write_row(&row, &norms)?;
+        }
         if let Some(w) = &mut steps {
             w.write(it, &stats.ppo.grad_norms)?;
         }

@@ -27,6 +27,7 @@
 //! Every method that writes the directory takes its lock first ([`RunDir::lock`]); the
 //! lock lives as long as any clone of the [`RunDir`] or its [`MetricsWriter`].
 
+pub mod events;
 pub mod grad_steps;
 mod hash;
 pub mod lock;
