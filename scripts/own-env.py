@@ -20,7 +20,7 @@ Run with the Python package installed in release mode (``pip install ./python``,
   adapter, imitating the preset's own expert (qgail's PPO expert file in the experts cache)
   handed over in ``imitation``'s trajectory format.
 - ``pendulum``: the adapted default configuration on Pendulum-v1, imitating 20 episodes of
-  the hand-written swing-up controller (``qgail.controllers.pendulum``).
+  the hand-written swing-up controller (``qgail.controllers.pendulum``; ``--episodes``).
 Prints one line per run and the mean; ``--out`` keeps the run directories.
 """
 
@@ -142,10 +142,11 @@ def acrobot(args):
 
 
 def pendulum(args):
-    demos = qgail.demos.record("Pendulum-v1", qgail.controllers.pendulum, episodes=20, seed=0)
+    demos = qgail.demos.record("Pendulum-v1", qgail.controllers.pendulum,
+                               episodes=args.episodes, seed=0)
     expert = float(np.sum(demos["rewards"]) / len(demos["episode_lengths"]))
-    print(f"expert (hand-written controller): mean return {expert:.2f} over 20 episodes; "
-          f"within 20 %: {1.2 * expert:.2f}")
+    print(f"expert (hand-written controller): mean return {expert:.2f} over the "
+          f"{args.episodes} demonstrated episodes; within 20 %: {1.2 * expert:.2f}")
     rows = []
     for seed in args.seeds:
         over = {"policy.kind": args.kind, **parse_sets(args.set)}
@@ -164,6 +165,8 @@ def main():
     p.add_argument("what", choices=["controllers", "overhead", "acrobot", "pendulum"])
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--iterations", type=int, default=10)
+    p.add_argument("--episodes", type=int, default=20,
+                   help="pendulum: demonstrated episodes of the controller")
     p.add_argument("--experts-dir", default=os.environ.get("QGAIL_EXPERTS"),
                    help="the experts cache holding acrobot_qgail's expert (default $QGAIL_EXPERTS)")
     p.add_argument("--kind", default="qc", choices=["qc", "cqc", "mlp"])

@@ -16,9 +16,9 @@ is a fresh environment from the callable (or ``gymnasium.make(id)``); an instanc
 deep-copied. Episodes end where the environment says (``terminated``/``truncated``); the
 task's time limit is the spec's ``max_episode_steps``.
 
-Checkpoints pickle each copy, so a run resumes exactly where it stopped; an environment
-must therefore pickle (Gymnasium's own do), and one that does not stops the run at its
-first checkpoint with the pickle's error.
+Checkpoints pickle each copy (with ``cloudpickle``, which takes wrappers' lambdas too), so
+a run resumes exactly where it stopped; an environment that cannot be pickled (an open
+window, a socket) stops the run at its first checkpoint with the pickle's error.
 """
 
 import copy
@@ -112,7 +112,10 @@ class _Adapter:
         return (self.spaces.flat_obs(obs), float(reward), bool(terminated), bool(truncated))
 
     def snapshot(self):
-        return pickle.dumps(self.env)
+        # cloudpickle (a dependency of Gymnasium) also takes the lambdas of wrappers.
+        import cloudpickle
+
+        return cloudpickle.dumps(self.env)
 
     def restore(self, data):
         self.env = pickle.loads(data)

@@ -147,6 +147,11 @@ def train(config=None, seed=None, overrides=None, out_dir="runs", progress=False
             arrays = demos.to_arrays(demonstrations, task.spaces)
             path = demos.save(arrays, os.path.join(out_dir, "demonstrations"), task.id)
             sets[:0] = [f"env={_toml_value(task.id)}", f"expert={_toml_value(path)}"]
+            if task.num_envs:
+                # A SyncVectorEnv's copies are the run's (the adapted default's 2048 steps
+                # per iteration rounded up to a multiple of them).
+                n = task.num_envs
+                sets[2:2] = [f"num_envs={n}", f"steps_per_iter={-(-2048 // n) * n}"]
             if config is None:
                 spec, adapted = None, task.id
     elif demonstrations is not None:

@@ -18,6 +18,33 @@ use qgail_core::tasks::custom::{self, CustomTask};
 
 use crate::errors::value_error;
 
+thread_local! {
+    /// Whether this thread's Python thread state is kept (see [`keep_thread_state`]).
+    static KEPT: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Give this (Rust) thread a Python thread state that outlives each call. Without it, every
+/// `Python::attach` on a thread Python did not start creates a thread state and destroys it
+/// again on release, about 30 µs of the 40 µs per environment step the adapter cost (measured with
+/// `scripts/own-env.py overhead`); with it, an attach only takes the GIL. The state is
+/// registered once per thread (the GIL taken and at once released, the state kept) and
+/// cleared with the interpreter.
+fn keep_thread_state() {
+    KEPT.with(|kept| {
+        if !kept.get() {
+            // SAFETY: called with the GIL not held by this thread (every caller is outside an
+            // `attach`); `PyGILState_Ensure` creates and activates this thread's state and takes
+            // the GIL, and `PyEval_SaveThread` releases the GIL while the state stays
+            // registered, so later `PyGILState_Ensure` calls find it and only re-acquire.
+            unsafe {
+                pyo3::ffi::PyGILState_Ensure();
+                pyo3::ffi::PyEval_SaveThread();
+            }
+            kept.set(true);
+        }
+    });
+}
+
 /// One copy of a Python environment (see the module docs).
 struct PyEnv {
     id: String,
@@ -81,6 +108,7 @@ impl Env for PyEnv {
     }
 
     fn reset(&mut self, seed: Option<u64>) -> Result<Vec<f64>, EnvError> {
+        keep_thread_state();
         let obs = Python::attach(|py| {
             let out = self
                 .adapter
@@ -107,6 +135,7 @@ impl Env for PyEnv {
             });
         }
         qgail_core::envs::check_action(&self.id, &self.action_space, action)?;
+        keep_thread_state();
         let (observation, reward, terminated, truncated) = Python::attach(|py| {
             let adapter = self.adapter.bind(py);
             let out = match action {

@@ -21,7 +21,7 @@ TINY = {
     "iterations": 3, "num_envs": 2, "steps_per_iter": 64, "eval_every": 1,
     "eval_episodes": 2, "final_eval_episodes": 3, "threads": 1, "checkpoint_every": 1,
     "ppo": {"epochs": 1, "minibatch_size": 32},
-    "disc": {"batch_size": 32, "updates_per_iter": 1},
+    "disc": {"batch_size": 32, "updates_per_iter": 1}, "bc": {"epochs": 2},
 }
 
 
@@ -133,6 +133,30 @@ def test_pendulum_continuous_actions_and_classical_gail(tmp_path):
                     out_dir=tmp_path)
     assert g["algo"] == "gail" and g["policy"] == "mlp"
     assert g["policy_params"] > s["policy_params"]
+
+
+def test_a_wide_observation_goes_through_a_linear_compression(tmp_path):
+    wide = gym.spaces.Box(-np.inf, np.inf, (12,), np.float64)
+
+    def make():
+        return gym.wrappers.TransformObservation(
+            gym.make("CartPole-v1"), lambda o: np.tile(np.asarray(o, np.float64), 3), wide)
+
+    d = qgail.demos.record(make, lambda o: cartpole_controller(o[:4]), episodes=2)
+    s = qgail.train(env=make, demonstrations=d, out_dir=tmp_path,
+                    overrides={**TINY, "iterations": 1})
+    cfg = qgail.load_run(s["run_dir"]).config
+    assert s["policy"] == "cqc" and cfg["policy"]["qubits"] == 8
+    assert s["param_counts"]["pre"] == 12 * 8 + 8
+
+
+def test_a_sync_vector_env_gives_its_copies(tmp_path, cartpole_demos):
+    venv = gym.vector.SyncVectorEnv([lambda: gym.make("CartPole-v1")] * 3)
+    over = {k: v for k, v in TINY.items() if k not in ("num_envs", "steps_per_iter")}
+    s = qgail.train(env=venv, demonstrations=cartpole_demos, out_dir=tmp_path,
+                    overrides={**over, "iterations": 1})
+    cfg = qgail.load_run(s["run_dir"]).config
+    assert (cfg["num_envs"], cfg["steps_per_iter"]) == (3, 2049)
 
 
 def test_the_callback_stops_early_and_the_run_resumes_to_its_end(tmp_path, cartpole_demos):

@@ -108,6 +108,7 @@ fn request(expert: &Path, target: RunTarget) -> RunRequest {
         "ppo.minibatch_size=32",
         "disc.batch_size=32",
         "disc.updates_per_iter=1",
+        "bc.epochs=2",
     ];
     let mut sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     sets.push(format!("expert=\"{}\"", expert.display()));

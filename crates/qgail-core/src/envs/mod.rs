@@ -69,9 +69,10 @@ pub enum EnvError {
     Other(String),
     #[error("invalid configuration for {env}: {reason}")]
     InvalidConfig { env: String, reason: String },
-    /// An error of copy `index` of a [`VecEnv`].
-    #[error("environment copy {index}: {source}")]
-    InCopy { index: usize, source: Box<EnvError> },
+    /// An error of copy `index` of a [`VecEnv`] (its message includes the copy's error, so
+    /// the copy's error is not also its source: a chain printed whole says it once).
+    #[error("environment copy {index}: {error}")]
+    InCopy { index: usize, error: Box<EnvError> },
 }
 
 /// A Gymnasium-style episodic environment.

@@ -79,7 +79,7 @@ struct CopyStep {
 fn in_copy(index: usize) -> impl Fn(EnvError) -> EnvError {
     move |e| EnvError::InCopy {
         index,
-        source: Box::new(e),
+        error: Box::new(e),
     }
 }
 

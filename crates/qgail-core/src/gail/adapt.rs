@@ -6,12 +6,14 @@
 //! |---|---|
 //! | `policy.kind` | `qc`: one qubit per observation component, up to [`MAX_QC_QUBITS`]; above, `cqc` on [`MAX_QC_QUBITS`] qubits whose classical front end is one linear layer (a learned compression) |
 //! | `policy.observables` | `Z0` … `Z(n−1)`, read out by a linear layer to the action logits (discrete actions, eq 5–6) or the Gaussian's means (box actions, eq 7) |
-//! | `policy.layers`, `convention`, `entangler` | 2, `paper` (eq 2), `cz` on a chain |
+//! | `policy.layers`, `convention`, `entangler` | 6, `paper` (eq 2: five re-uploadings of the input between six variational layers), `cz` on a chain; with L = 2 the circuit could not even be cloned onto a swing-up controller of Pendulum-v1 (`docs/results/own-env.md`) |
 //! | `policy.input_scale` (`qc`) | (π/2)/bᵢ per component, bᵢ the largest magnitude of its bounds when they are finite, else of the demonstrations' values, so every input starts inside (−π/2, π/2) |
 //! | rates, clipping | table D1: λ 0.1, w 0.1, ν 0.01, classical 3e-4; gradients clipped to [−2, 2] |
 //! | rollouts | 8 environments × 256 steps per iteration, 100 iterations, PPO γ 0.99, λ 0.95, ε 0.2, 10 epochs of 512-step minibatches, `approx_kl` stop at 0.02 |
 //! | value, D | 64×64 tanh networks; D's observations standardised by the demonstrations' statistics |
 //! | evaluation | every 5 iterations on 10 episodes, 50 at the end; `target` = the demonstrations' mean return |
+//! | warm start (not in Algorithm 1) | 200 epochs of behaviour cloning, then the policy groups at 0.1 × their rates (`bc.epochs = 0` runs the paper's algorithm alone) |
+//! | reported policy | `select = "expert-action"`: of the periodic evaluations' policies, the one whose most likely action is closest to the expert's on the expert's states (never the return) |
 //!
 //! `policy.kind = "mlp"` (classical GAIL, two hidden layers of 64) sets `algo = "gail"` and
 //! drops the circuit's input scaling. A front end's own overrides come after these.
@@ -49,7 +51,7 @@ pub fn adapted_sets(task: &TaskId, demos: &Demonstrations) -> Vec<String> {
         format!("target={:?}", finite_or(demos.mean_return(), 0.0)),
         "expert_episodes=0".into(),
         format!("policy.observables={observables}"),
-        "policy.layers=2".into(),
+        "policy.layers=6".into(),
         "policy.convention=\"paper\"".into(),
         "policy.entangler=\"cz\"".into(),
         "policy.clip_value=2.0".into(),
@@ -60,6 +62,9 @@ pub fn adapted_sets(task: &TaskId, demos: &Demonstrations) -> Vec<String> {
         "ppo.epochs=10".into(),
         "ppo.minibatch_size=512".into(),
         "ppo.target_kl=0.02".into(),
+        "bc.epochs=200".into(),
+        "bc.gail_lr_scale=0.1".into(),
+        "select=\"expert-action\"".into(),
     ];
     if n <= MAX_QC_QUBITS {
         sets.push("policy.kind=\"qc\"".into());
