@@ -13,8 +13,8 @@ and (Q)GAIL training, on numpy arrays (docs/python.md).
 
 from qgail._native import TASK_IDS, Circuit
 from qgail import controllers, demos, envs, experts
-from qgail.runs import Run, load_run, presets, train
+from qgail.runs import QGAIL, Run, load_run, presets, train
 
-__all__ = ["Circuit", "TASK_IDS", "Run", "controllers", "demos", "envs", "experts", "load_run",
+__all__ = ["Circuit", "QGAIL", "TASK_IDS", "Run", "controllers", "demos", "envs", "experts", "load_run",
            "presets", "train"]
 __version__ = "0.1.0"

@@ -233,3 +233,41 @@ class Run:
 def load_run(path):
     """Open a run directory written by ``qgail train`` or :func:`train`."""
     return Run(path)
+
+
+class QGAIL:
+    """Stable-Baselines3's shape around :func:`train`: ``QGAIL(env, demonstrations)`` then
+    ``.learn(total_timesteps)``, which trains one run of ``ceil(total_timesteps /
+    steps_per_iter)`` iterations and returns ``self``; ``.run`` is the trained
+    :class:`Run`, ``.summary`` its summary, ``.predict(obs)`` its most likely action (as SB3:
+    ``(action, None)``). ``policy="mlp"`` gives classical GAIL; every other keyword goes to
+    :func:`train` (``config``, ``seed``, ``overrides``, ``out_dir``, ``callback``, …)."""
+
+    def __init__(self, env, demonstrations, policy="qc", **train_kwargs):
+        if policy not in ("qc", "cqc", "mlp"):
+            raise ValueError(f"policy must be qc, cqc or mlp, not {policy!r}")
+        self.env = env
+        self.demonstrations = demonstrations
+        self.policy = policy
+        self.train_kwargs = train_kwargs
+        self.run = None
+        self.summary = None
+
+    def learn(self, total_timesteps):
+        steps = _int("total_timesteps", total_timesteps)
+        if steps is None or steps < 1:
+            raise ValueError(f"total_timesteps must be a positive int, got {total_timesteps!r}")
+        kw = dict(self.train_kwargs)
+        over = dict(kw.pop("overrides", None) or {})
+        per = int(over.get("steps_per_iter", 2048))
+        over.setdefault("iterations", -(-steps // per))
+        over.setdefault("policy.kind", self.policy)
+        self.summary = train(env=self.env, demonstrations=self.demonstrations, overrides=over,
+                             **kw)
+        self.run = Run(self.summary["run_dir"])
+        return self
+
+    def predict(self, obs, deterministic=True):
+        if self.run is None:
+            raise RuntimeError("QGAIL.predict: call learn() first")
+        return self.run.act(obs), None

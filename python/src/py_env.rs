@@ -32,8 +32,9 @@ thread_local! {
 fn keep_thread_state() {
     KEPT.with(|kept| {
         if !kept.get() {
-            // SAFETY: called with the GIL not held by this thread (every caller is outside an
-            // `attach`); `PyGILState_Ensure` creates and activates this thread's state and takes
+            // SAFETY: called with the GIL not held by this thread: a `PyEnv` is stepped only
+            // by the library's rollouts, which run on Rust threads or inside `py.detach`, never
+            // from Python code; `PyGILState_Ensure` creates and activates this thread's state and takes
             // the GIL, and `PyEval_SaveThread` releases the GIL while the state stays
             // registered, so later `PyGILState_Ensure` calls find it and only re-acquire.
             unsafe {

@@ -251,3 +251,14 @@ def test_a_minari_dataset_made_with_its_data_collector_trains(tmp_path, monkeypa
     assert s["iterations"] == 3
     z = np.load(qgail.load_run(s["run_dir"]).config["expert"])
     assert z["observations"].shape == (1500, 4) and z["truncated"].all()
+
+
+def test_the_sb3_shaped_class_learns_and_predicts(tmp_path, cartpole_demos):
+    tiny = {k: v for k, v in TINY.items() if k != "iterations"}
+    model = qgail.QGAIL("CartPole-v1", cartpole_demos, out_dir=tmp_path, overrides=tiny)
+    assert model.learn(total_timesteps=130) is model
+    assert model.summary["iterations"] == 3  # ceil(130 / 64)
+    action, state = model.predict(np.zeros(4))
+    assert action in (0, 1) and state is None
+    with pytest.raises(ValueError, match="total_timesteps"):
+        model.learn(0)
