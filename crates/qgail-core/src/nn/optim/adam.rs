@@ -234,8 +234,12 @@ impl Adam {
         };
         for ((g, var), (m, v)) in gs.iter().zip(&self.vars).zip(ms.iter_mut().zip(vs)) {
             let Some(g) = g else { continue };
-            *m = ((&*m * c.beta1)? + (g * (1.0 - c.beta1))?)?;
-            *v = ((&*v * c.beta2)? + (g.sqr()? * (1.0 - c.beta2))?)?;
+            // Detached: a gradient carries the backward graph it was computed in, and a
+            // moment built from it would keep every step's graph alive in one chain (memory
+            // growing with the steps, and a recursive drop that overflowed a 2 MiB thread
+            // stack after about 15 000 steps). The values are the same.
+            *m = ((&*m * c.beta1)? + (g * (1.0 - c.beta1))?)?.detach();
+            *v = ((&*v * c.beta2)? + (g.sqr()? * (1.0 - c.beta2))?)?.detach();
             let update = ((&*m / bc1)? / ((&*v / bc2)?.sqrt()? + c.eps)?)?;
             let mut next = var.as_tensor().clone();
             if c.weight_decay > 0.0 {
