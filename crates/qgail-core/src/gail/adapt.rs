@@ -22,7 +22,7 @@ use std::f64::consts::FRAC_PI_2;
 
 use anyhow::{Context, Result};
 
-use super::config::{Algo, GailConfig, PolicyKind};
+use super::config::{GailConfig, PolicyKind};
 use crate::envs::Space;
 use crate::rl::demos::Demonstrations;
 use crate::tasks::TaskId;
@@ -135,11 +135,7 @@ pub fn adapted_config(env: &str, sets: &[String]) -> Result<GailConfig> {
         all.push("policy.hidden=[64, 64]".into());
     }
     all.extend_from_slice(sets);
-    let mut cfg = GailConfig::from_toml_str("", "<adapted defaults>", &all)?;
-    if cfg.policy.kind == PolicyKind::Mlp && !sets.iter().any(|s| s.starts_with("algo=")) {
-        cfg.algo = Algo::Gail;
-    }
-    Ok(cfg)
+    Ok(GailConfig::from_toml_str("", "<adapted defaults>", &all)?)
 }
 
 #[cfg(test)]

@@ -249,12 +249,9 @@ pub fn train(
         }
     }
     let wall_seconds = wall0 + clock.elapsed().as_secs_f64();
-    let mut summary = final_summary(&gail, run, &meta, wall_seconds)?;
-    if stop.requested().is_some() && gail.iteration < cfg.iterations {
-        summary.stopped_early = true;
-        run.write_summary(&summary)?;
-    }
-    Ok(summary)
+    // An interrupt has returned above, so a stop before the last iteration is an early one.
+    let stopped_early = gail.iteration < cfg.iterations && stop.requested().is_some();
+    final_summary(&gail, run, &meta, wall_seconds, stopped_early)
 }
 
 fn final_summary(
@@ -262,6 +259,7 @@ fn final_summary(
     run: &RunDir,
     meta: &CheckpointMeta,
     wall_seconds: f64,
+    stopped_early: bool,
 ) -> Result<Summary> {
     let cfg = &gail.cfg;
     let mut ev = evaluate(gail, cfg.final_eval_episodes, streams::FINAL_EVAL)?;
@@ -305,7 +303,7 @@ fn final_summary(
         checkpoint,
         selected,
         last_policy,
-        stopped_early: false,
+        stopped_early,
     };
     run.write_summary(&summary)?;
     Ok(summary)
