@@ -28,7 +28,7 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check \
     "maturin>=1.9,<2" numpy "gymnasium>=1.0,<2" pennylane pytest tensorboard \
-    "minari[create,hdf5]" pillow
+    "minari[create,hdf5]" pillow jax
 echo "run-tests.sh: virtualenv ready after $(( $(date +%s) - start )) s"
 
 # `maturin develop` builds the extension and installs it into the virtualenv.

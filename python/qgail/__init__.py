@@ -1,8 +1,10 @@
 """qgail from Python: the batched circuit simulator, Rust-backed Gymnasium environments,
 and (Q)GAIL training, on numpy arrays (docs/python.md).
 
-- ``qgail.Circuit``: a circuit spec (``docs/circuit-spec.md``) with ``expval``, ``vjp``,
-  ``jacobian`` and ``to_qasm``;
+- ``qgail.Circuit``: a circuit spec (``docs/circuit-spec.md``) or OpenQASM 2.0 program
+  (``Circuit.from_qasm``) with ``expval``, ``vjp``, ``jacobian`` and ``to_qasm``;
+- ``qgail.torch``, ``qgail.jax`` (import them explicitly; they need the framework): a
+  circuit as a PyTorch layer or a differentiable JAX function;
 - ``qgail.gym``: ``register()`` puts ``qgail/CartPole-v1`` & co. into Gymnasium;
 - ``qgail.train``, ``qgail.presets``, ``qgail.load_run``: training runs (the same entry
   point as ``qgail train``) and trained policies;

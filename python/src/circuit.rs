@@ -9,7 +9,7 @@ use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
 use pyo3::types::{PyAny, PyDict};
 use qgail_core::quantum::spec::CircuitSpec;
-use qgail_core::quantum::{jacobian, qasm, Circuit, GradMethod};
+use qgail_core::quantum::{jacobian, qasm, Circuit, GradMethod, Observable};
 
 use crate::arrays::{f64_array, slice, to_numpy, F64Array};
 use crate::errors::{cli_error, guard, value_error};
@@ -139,6 +139,51 @@ impl PyCircuit {
     }
 
     /// The same circuit with another gradient method.
+    /// A circuit from OpenQASM 2.0 text (the subset `qgail circuit eval --qasm` reads):
+    /// `observables` (Pauli words such as `"Z0 Z1"`) or, when `None`, the program's
+    /// `// observable K: TEXT` comments. With `trainable`, every constant angle becomes a
+    /// parameter starting at its value (`params`, in gate order); otherwise the circuit
+    /// has no parameters.
+    #[staticmethod]
+    #[pyo3(signature = (text, observables = None, trainable = false, method = "adjoint"))]
+    fn from_qasm(
+        text: &str,
+        observables: Option<Vec<String>>,
+        trainable: bool,
+        method: &str,
+    ) -> PyResult<Self> {
+        let method = GradMethod::parse(method).map_err(value_error)?;
+        let program = qasm::parse(text).map_err(value_error)?;
+        let obs = match observables {
+            Some(list) => list
+                .iter()
+                .map(|t| Observable::parse(t, program.qubits))
+                .collect::<Result<Vec<_>, _>>(),
+            None if program.observables.is_empty() => {
+                return Err(value_error(
+                    "observables: the program has no `// observable K: TEXT` comment; \
+                     pass observables=[...]",
+                ))
+            }
+            None => program.commented_observables(),
+        }
+        .map_err(value_error)?;
+        let (circuit, params) = guard(|| {
+            if trainable {
+                program.trainable_with(obs).map_err(value_error)
+            } else {
+                Ok((program.circuit_with(obs).map_err(value_error)?, Vec::new()))
+            }
+        })?;
+        Ok(Self {
+            circuit: Arc::new(circuit),
+            params,
+            inputs: Vec::new(),
+            batch: 0,
+            method,
+        })
+    }
+
     fn with_method(&self, method: &str) -> PyResult<Self> {
         Ok(Self {
             circuit: self.circuit.clone(),

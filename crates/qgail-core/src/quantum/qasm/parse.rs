@@ -26,17 +26,52 @@ impl Program {
                 "OpenQASM: no `// observable K: TEXT` comment; pass observables explicitly".into(),
             ));
         }
-        let obs = self
-            .observables
-            .iter()
-            .map(|t| Observable::parse(t, self.qubits))
-            .collect::<Result<Vec<_>, _>>()?;
-        self.circuit_with(obs)
+        self.circuit_with(self.commented_observables()?)
     }
 
     /// The circuit with the given observables (no parameters, no inputs).
     pub fn circuit_with(&self, observables: Vec<Observable>) -> Result<Circuit, QuantumError> {
         Circuit::from_gates(self.qubits, 0, 0, self.gates.clone(), observables, vec![])
+    }
+
+    /// The circuit with every constant angle turned into a trainable parameter, numbered
+    /// in gate order, and the parameters' values (the program's angles): the starting
+    /// point for training a circuit written elsewhere.
+    pub fn trainable_with(
+        &self,
+        observables: Vec<Observable>,
+    ) -> Result<(Circuit, Vec<f64>), QuantumError> {
+        let mut params = Vec::new();
+        let mut free = |angle: Angle| match angle {
+            Angle::Const(v) => {
+                params.push(v);
+                Angle::Param(params.len() - 1)
+            }
+            other => other,
+        };
+        let gates: Vec<Gate> = self
+            .gates
+            .iter()
+            .map(|g| match *g {
+                Gate::Rot { axis, q, angle } => Gate::Rot {
+                    axis,
+                    q,
+                    angle: free(angle),
+                },
+                Gate::Rzz(a, b, angle) => Gate::Rzz(a, b, free(angle)),
+                other => other,
+            })
+            .collect();
+        let c = Circuit::from_gates(self.qubits, 0, params.len(), gates, observables, vec![])?;
+        Ok((c, params))
+    }
+
+    /// The observables of the `// observable K: TEXT` comments, parsed.
+    pub fn commented_observables(&self) -> Result<Vec<Observable>, QuantumError> {
+        self.observables
+            .iter()
+            .map(|t| Observable::parse(t, self.qubits))
+            .collect()
     }
 }
 
@@ -267,6 +302,29 @@ mod tests {
         assert_eq!(p.gates[1], Gate::Rzz(1, 0, Angle::Const(1.0)));
         assert_eq!(p.gates[2], Gate::Cnot(0, 1));
         assert_eq!(p.circuit().unwrap().num_outputs(), 1);
+    }
+
+    #[test]
+    fn trainable_circuit_starts_at_the_programs_angles() {
+        use crate::quantum::batch;
+        let text = "OPENQASM 2.0;\nqreg q[2];\nh q[0];\nry(0.3) q[0];\ncx q[0],q[1];\n\
+            rzz(-0.7) q[0],q[1];\nrx(1.1) q[1];\n";
+        let p = parse(text).unwrap();
+        let obs = vec![
+            Observable::parse("Z0 Z1", 2).unwrap(),
+            Observable::parse("X1", 2).unwrap(),
+        ];
+        let fixed = p.circuit_with(obs.clone()).unwrap();
+        let (c, params) = p.trainable_with(obs).unwrap();
+        assert_eq!(params, vec![0.3, -0.7, 1.1]);
+        assert_eq!((c.num_params(), c.num_inputs()), (3, 0));
+        let (mut a, mut b) = (vec![0.0; 2], vec![0.0; 2]);
+        batch::forward(&fixed, &[], &[], 1, &mut a).unwrap();
+        batch::forward(&c, &params, &[], 1, &mut b).unwrap();
+        assert_eq!(a, b);
+        // The parameters are live: moving one moves the expectations.
+        batch::forward(&c, &[0.3, -0.7, 0.1], &[], 1, &mut b).unwrap();
+        assert_ne!(a, b);
     }
 
     #[test]
