@@ -214,6 +214,15 @@ class Run:
             "seeds": seeds,
         }
 
+    def to_qasm(self, obs):
+        """The reported policy's circuit bound to one observation ``[obs_dim]``, as
+        OpenQASM 2.0 with a header of ``key: JSON`` comment lines (the inputs, observables,
+        read-out and the expectations qgail computes for it), as ``qgail policy qasm
+        --obs``. QC and CQC runs only (a classical policy has no circuit: ``ValueError``)."""
+        if obs is None or isinstance(obs, (str, bytes, dict, set)):
+            raise TypeError(f"obs must be an array of numbers, not {type(obs).__name__}")
+        return self._native.to_qasm(np.asarray(obs, dtype=np.float64))
+
     @property
     def metrics(self):
         """``metrics.csv`` as a list of dicts, one per iteration."""

@@ -13,15 +13,14 @@ use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
 use pyo3::types::PyAny;
 use qgail_core::envs::{Action, Space};
-use qgail_core::gail::algorithm::streams;
 use qgail_core::gail::config::GailConfig;
 use qgail_core::gail::launch::{self, ConfigSource, Event, RunRequest, RunTarget};
 use qgail_core::gail::run_dir::{read_metrics, RunDir};
 use qgail_core::gail::stop::{StopFlag, StopKind};
-use qgail_core::gail::trained::TrainedRun;
+use qgail_core::gail::quantum_run::QuantumRun;
+use qgail_core::gail::trained::{evaluate, final_eval_seed, TrainedRun};
 use qgail_core::policy::Policy;
 use qgail_core::rl::demos::{DemoActions, Demonstrations};
-use qgail_core::rl::episodes::{run_episodes, EpisodeOptions};
 use qgail_core::rng::stream;
 
 use crate::arrays::{f64_array, slice, to_numpy, F64Array};
@@ -243,11 +242,22 @@ impl NativeRun {
         }
     }
 
+    /// The reported policy's circuit bound to one observation `[obs_dim]` as OpenQASM 2.0
+    /// with its header, as `qgail policy qasm --obs` (QC and CQC runs).
+    fn to_qasm(&self, obs: &Bound<'_, PyAny>) -> PyResult<String> {
+        let row = slice(&f64_array(obs, "obs", 1)?)?.to_vec();
+        let path = self.dir.path.clone();
+        guard(|| {
+            QuantumRun::open(&path)
+                .and_then(|q| q.qasm(&row, "obs"))
+                .map_err(cli_error)
+        })
+    }
+
     /// The seed and episode count of the run's own final evaluation (`summary.json`).
     fn final_evaluation(&self) -> (u64, usize, bool) {
-        let seed: u64 = rand::Rng::random(&mut stream(self.cfg.seed, streams::FINAL_EVAL));
         (
-            seed,
+            final_eval_seed(&self.cfg),
             self.cfg.final_eval_episodes,
             self.cfg.eval_deterministic,
         )
@@ -262,18 +272,9 @@ impl NativeRun {
         seed: u64,
         deterministic: bool,
     ) -> PyResult<(F64Array<'py>, F64Array<'py>, Vec<u64>)> {
-        let env = self.cfg.env.clone();
+        let (cfg, policy) = (&self.cfg, self.policy.as_ref());
         let ev = py.detach(|| {
-            guard(|| {
-                let make = || qgail_core::tasks::make(&env);
-                let opts = EpisodeOptions {
-                    episodes,
-                    seed,
-                    deterministic,
-                    record: false,
-                };
-                run_episodes(&make, self.policy.as_ref(), &opts).map_err(|e| cli_error(e.into()))
-            })
+            guard(|| evaluate(cfg, policy, episodes, seed, deterministic).map_err(cli_error))
         })?;
         let seeds = (0..episodes as u64)
             .map(|k| rand::Rng::random(&mut stream(seed, k)))

@@ -8,6 +8,7 @@ import os
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import qgail
@@ -97,3 +98,22 @@ def test_presets_by_name_and_the_default_preset():
     assert names[0] == "cartpole_qgail" and "sensor_dephasing_qgail" in names
     with pytest.raises(ValueError, match="no preset of that name"):
         qgail.train("no_such_preset")
+
+
+def test_run_to_qasm_is_the_clis_policy_qasm(tmp_path, expert):
+    over = {**TINY, "expert": str(expert)}
+    s = qgail.train("cartpole_qgail", seed=3, overrides=over, run_dir=tmp_path / "q")
+    obs = [0.01, -0.2, 0.03, 0.4]
+    cli = subprocess.run([qgail_binary(), "policy", "qasm", "--run", s["run_dir"], "--obs",
+                          ",".join(map(str, obs))], check=True, capture_output=True, text=True)
+    run = qgail.load_run(s["run_dir"])
+    assert run.to_qasm(obs) == cli.stdout
+    assert '// qgail_policy: "CartPole-v1 qc policy of run' in run.to_qasm(np.array(obs))
+    with pytest.raises(ValueError, match="obs: 3 entries, the policy reads 4"):
+        run.to_qasm(obs[:3])
+    with pytest.raises(TypeError):
+        run.to_qasm("0,0,0,0")
+    mlp = qgail.train("cartpole_qgail", seed=3, overrides={**over, "policy.kind": "mlp"},
+                      run_dir=tmp_path / "m")
+    with pytest.raises(ValueError, match="no circuit"):
+        qgail.load_run(mlp["run_dir"]).to_qasm(obs)

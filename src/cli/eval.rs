@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::{ArgGroup, Args};
 
-use crate::device::{final_eval_seed, QuantumRun};
+use crate::device::QuantumRun;
+use qgail_core::gail::trained::final_eval_seed;
 use qgail_core::envs::{Action, Space};
 use qgail_core::gail::trained::TrainedRun;
 use qgail_core::noise::{Method, NoiseModel, Simulation};
@@ -82,11 +83,11 @@ pub fn eval(args: EvalArgs) -> Result<()> {
         let noisy: Box<dyn Policy> = Box::new(qr.noisy(model, sim));
         let shots = sim.shots().map_or("exact".into(), |s| format!("{s} shots"));
         let how = format!(", noise {model} ({}, {shots})", sim.method());
-        let which = which_policy(&qr.run);
+        let which = qr.run.policy_description();
         (qr.run.cfg, which, noisy, how)
     } else {
         let run = TrainedRun::open(&args.run)?;
-        let which = which_policy(&run);
+        let which = run.policy_description();
         (run.cfg, which, run.policy, String::new())
     };
     let continuous = matches!(
@@ -163,16 +164,4 @@ fn write_controls(actions: &[Action], env_id: &str, path: &Path) -> Result<()> {
         .with_context(|| format!("cannot write {}", path.display()))?;
     eprintln!("controls of one episode -> {}", path.display());
     Ok(())
-}
-
-/// Which of the run's policies is evaluated (or exported): the selected one (`select`) and
-/// its iteration, or the last checkpoint's.
-pub(super) fn which_policy(run: &TrainedRun) -> String {
-    match &run.selected {
-        Some(s) => format!(
-            "selected policy of iteration {}, {} iterations trained",
-            s.iteration, run.meta.iteration
-        ),
-        None => format!("last checkpoint, at iteration {}", run.meta.iteration),
-    }
 }

@@ -50,10 +50,6 @@ Exit codes:
 /// that diverged ([`EXIT_CODES`]); told by the error's type ([`qgail_core::failure`]).
 pub fn exit_code(err: &anyhow::Error) -> i32 {
     use qgail_core::failure::{classify, Failure};
-    // The binary's own refusal of a run for a command that needs another kind of policy.
-    if err.chain().any(|e| e.is::<crate::device::NotQuantum>()) {
-        return 2;
-    }
     match classify(err) {
         Failure::Runtime => 1,
         Failure::Usage => 2,

@@ -97,27 +97,9 @@ fn qasm(args: QasmArgs) -> Result<()> {
         (None, None) => {}
     }
     let qr = QuantumRun::open(&args.run)?;
-    let cfg = &qr.run.cfg;
-    // Names the policy exported: the selected one and its iteration, or the last one.
-    let title = format!(
-        "{} {} policy of run {} ({})",
-        cfg.env,
-        format!("{:?}", cfg.policy.kind).to_lowercase(),
-        args.run.display(),
-        super::eval::which_policy(&qr.run)
-    );
-    let dim = qr.parts.obs_dim();
-    let export = |obs: &[f64], what: &str| -> Result<String> {
-        if obs.len() != dim {
-            return Err(usage!(
-                "{what}: {} entries, the policy reads {dim}",
-                obs.len()
-            ));
-        }
-        qr.parts
-            .bound_qasm(obs, &title)
-            .with_context(|| what.to_string())
-    };
+    // The header names the policy exported: the selected one and its iteration, or the
+    // last one.
+    let export = |obs: &[f64], what: &str| qr.qasm(obs, what);
     match (&args.obs, &args.batch) {
         (Some(text), _) => {
             let q = export(&parse_row(text, "--obs")?, "--obs")?;

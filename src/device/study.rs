@@ -13,7 +13,8 @@ use anyhow::{bail, Result};
 use serde::Serialize;
 
 use super::random::RandomPolicy;
-use super::run::{final_eval_seed, QuantumRun};
+use qgail_core::gail::quantum_run::QuantumRun;
+use qgail_core::gail::trained::final_eval_seed;
 use qgail_core::noise::{Method, NoiseError, NoiseModel, Rates, Simulation};
 use qgail_core::policy::Policy;
 use qgail_core::rl::episodes::Episode;

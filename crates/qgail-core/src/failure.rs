@@ -18,6 +18,7 @@
 use crate::envs::replay::ReplayError;
 use crate::envs::EnvError;
 use crate::gail::config::ConfigError;
+use crate::gail::quantum_run::NotQuantum;
 use crate::gail::run_dir::NotARunDir;
 use crate::limits::LimitError;
 use crate::nn::checkpoint::CheckpointError;
@@ -82,6 +83,7 @@ fn kind_of(e: &(dyn std::error::Error + 'static)) -> Option<Failure> {
         || e.is::<SensorError>()
         || e.is::<DemoError>()
         || e.is::<ConfigError>()
+        || e.is::<NotQuantum>()
     {
         return Some(Usage);
     }

@@ -27,6 +27,7 @@ pub mod discriminator;
 pub mod expert;
 pub mod launch;
 pub mod pairs;
+pub mod quantum_run;
 pub mod reward;
 pub mod run;
 pub mod run_dir;

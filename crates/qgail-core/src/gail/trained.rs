@@ -15,7 +15,9 @@ use super::run::selected_policy;
 use super::run_dir::{CheckpointMeta, RunDir};
 use super::select::SelectedMeta;
 use super::state::load_policy;
+use crate::envs::{Env, EnvError};
 use crate::policy::Policy;
+use crate::rl::episodes::{run_episodes, Episode, EpisodeOptions};
 use crate::rl::experts::Progress;
 
 /// The config's expert demonstrations as pairs, recorded first if the file is missing
@@ -106,6 +108,18 @@ impl TrainedRun {
         Ok(run)
     }
 
+    /// Which of the run's policies `policy` is, for a header or a log line: the selected
+    /// one and its iteration, or the last checkpoint's.
+    pub fn policy_description(&self) -> String {
+        match &self.selected {
+            Some(s) => format!(
+                "selected policy of iteration {}, {} iterations trained",
+                s.iteration, self.meta.iteration
+            ),
+            None => format!("last checkpoint, at iteration {}", self.meta.iteration),
+        }
+    }
+
     /// Open `path` with the policy of its last checkpoint, whatever the run selects.
     pub fn open_last(path: &Path) -> Result<Self> {
         let dir = RunDir::open(path)?;
@@ -131,6 +145,30 @@ impl TrainedRun {
             selected: None,
         })
     }
+}
+
+/// The seed of a run's final evaluation (evaluating with it repeats `summary.json`'s).
+pub fn final_eval_seed(cfg: &GailConfig) -> u64 {
+    rand::Rng::random(&mut crate::rng::stream(cfg.seed, streams::FINAL_EVAL))
+}
+
+/// `episodes` episodes of `policy` on `cfg.env` from `seed` (recording nothing), as a
+/// run's evaluations are made ([`run_episodes`]).
+pub fn evaluate(
+    cfg: &GailConfig,
+    policy: &dyn Policy,
+    episodes: usize,
+    seed: u64,
+    deterministic: bool,
+) -> Result<Vec<Episode>> {
+    let make = || -> Result<Box<dyn Env>, EnvError> { crate::tasks::make(&cfg.env) };
+    let opts = EpisodeOptions {
+        episodes,
+        seed,
+        deterministic,
+        record: false,
+    };
+    Ok(run_episodes(&make, policy, &opts)?)
 }
 
 #[cfg(test)]

@@ -1,23 +1,23 @@
-//! A trained run reopened as a quantum policy's parts, ready for export or a noisy device.
+//! A trained run reopened as its quantum policy's parts ([`QuantumParts`]): what every
+//! front end needs to take a QC or CQC policy to a device — the bound OpenQASM export,
+//! the policy under a noise model, and evaluations of either on the run's task.
 
 use std::path::Path;
 
 use anyhow::{Context, Result};
 use candle_core::Device;
-use rand::Rng as _;
 
-use qgail_core::envs::Env;
-use qgail_core::gail::algorithm::streams;
-use qgail_core::gail::build::{mlp, quantum_config};
-use qgail_core::gail::config::{GailConfig, PolicyKind};
-use qgail_core::gail::trained::TrainedRun;
-use qgail_core::noise::{NoiseModel, Simulation};
-use qgail_core::policy::export::QuantumParts;
-use qgail_core::policy::noisy::NoisyPolicy;
-use qgail_core::policy::Policy;
-use qgail_core::rl::episodes::{run_episodes, Episode, EpisodeOptions};
+use super::build::{mlp, quantum_config};
+use super::config::PolicyKind;
+use super::trained::{evaluate, TrainedRun};
+use crate::failure::BadInput;
+use crate::noise::{NoiseModel, Simulation};
+use crate::policy::export::QuantumParts;
+use crate::policy::noisy::NoisyPolicy;
+use crate::policy::Policy;
+use crate::rl::episodes::Episode;
 
-/// The run's policy is not a quantum one.
+/// The run's policy is not a quantum one (a usage error: the command needs a QC or CQC run).
 #[derive(Debug, thiserror::Error)]
 #[error("{dir}: policy.kind = \"mlp\" has no circuit to export or to run on a noisy device (QC and CQC runs do)")]
 pub struct NotQuantum {
@@ -31,8 +31,8 @@ pub struct QuantumRun {
 }
 
 impl QuantumRun {
-    /// Open `path` ([`TrainedRun::open`]) and take its policy apart; an MLP run is refused
-    /// with [`NotQuantum`].
+    /// Open `path` ([`TrainedRun::open`]: the policy the run reports) and take its policy
+    /// apart; an MLP run is refused with [`NotQuantum`].
     pub fn open(path: &Path) -> Result<Self> {
         let run = TrainedRun::open(path)?;
         let cfg = &run.cfg;
@@ -43,7 +43,7 @@ impl QuantumRun {
             }
             .into());
         }
-        let task = qgail_core::tasks::task(&cfg.env)?;
+        let task = crate::tasks::task(&cfg.env)?;
         let obs_dim = task.observation_space().dim();
         let qubits = if p.qubits == 0 { obs_dim } else { p.qubits };
         let qc = quantum_config(cfg, qubits, &task.action_space(), 0);
@@ -55,7 +55,7 @@ impl QuantumRun {
                 qubits,
                 p.activation,
                 1.0,
-                &mut qgail_core::rng::rng(0),
+                &mut crate::rng::rng(0),
                 &Device::Cpu,
             )?),
             _ => None,
@@ -80,29 +80,29 @@ impl QuantumRun {
     ) -> Result<Vec<Episode>> {
         evaluate(&self.run.cfg, policy, episodes, seed, deterministic)
     }
-}
 
-/// The seed of a run's final evaluation (so evaluating with it repeats `summary.json`).
-pub fn final_eval_seed(cfg: &GailConfig) -> u64 {
-    qgail_core::rng::stream(cfg.seed, streams::FINAL_EVAL).random()
-}
-
-/// `episodes` episodes of `policy` on `cfg.env` (recording nothing).
-pub fn evaluate(
-    cfg: &GailConfig,
-    policy: &dyn Policy,
-    episodes: usize,
-    seed: u64,
-    deterministic: bool,
-) -> Result<Vec<Episode>> {
-    let make = || -> Result<Box<dyn Env>, qgail_core::envs::EnvError> {
-        qgail_core::tasks::make(&cfg.env)
-    };
-    let opts = EpisodeOptions {
-        episodes,
-        seed,
-        deterministic,
-        record: false,
-    };
-    Ok(run_episodes(&make, policy, &opts)?)
+    /// The circuit bound to one observation as OpenQASM 2.0 with its header
+    /// ([`QuantumParts::bound_qasm`]), titled by the task, the policy's kind, the run and
+    /// which of its policies it is; `what` names the observation in an error.
+    pub fn qasm(&self, obs: &[f64], what: &str) -> Result<String> {
+        let dim = self.parts.obs_dim();
+        if obs.len() != dim {
+            return Err(BadInput::new(format!(
+                "{what}: {} entries, the policy reads {dim}",
+                obs.len()
+            ))
+            .into());
+        }
+        let cfg = &self.run.cfg;
+        let title = format!(
+            "{} {} policy of run {} ({})",
+            cfg.env,
+            format!("{:?}", cfg.policy.kind).to_lowercase(),
+            self.run.dir.path.display(),
+            self.run.policy_description()
+        );
+        self.parts
+            .bound_qasm(obs, &title)
+            .with_context(|| what.to_string())
+    }
 }
