@@ -9,6 +9,7 @@ Run with the Python package installed in release mode (``pip install ./python``,
     python scripts/own-env.py overhead [--iterations 10]
     python scripts/own-env.py acrobot --seeds 0 1 2 3 4 --experts-dir DIR
     python scripts/own-env.py pendulum --seeds 0 1 2 [--kind qc|mlp] [--set KEY=VALUE ...]
+    python scripts/own-env.py pendulum --expert sac [--sac-steps 20000] --seeds 0 1 2
 
 - ``controllers``: the hand-written experts' mean return over 100 episodes (seeds 0-99).
 - ``overhead``: the cost per environment step of the adapter. The preset acrobot_qgail runs
@@ -20,7 +21,9 @@ Run with the Python package installed in release mode (``pip install ./python``,
   adapter, imitating the preset's own expert (qgail's PPO expert file in the experts cache)
   handed over in ``imitation``'s trajectory format.
 - ``pendulum``: the adapted default configuration on Pendulum-v1, imitating 20 episodes of
-  the hand-written swing-up controller (``qgail.controllers.pendulum``; ``--episodes``).
+  the hand-written swing-up controller (``qgail.controllers.pendulum``; ``--episodes``), or
+  with ``--expert sac`` of a Stable-Baselines3 SAC expert trained here for ``--sac-steps``
+  steps (seed 0; needs PyTorch and stable-baselines3, which the tests do not install).
 Prints one line per run and the mean; ``--out`` keeps the run directories.
 """
 
@@ -141,23 +144,43 @@ def acrobot(args):
     report(rows)
 
 
+def sac_expert(steps):
+    """A Stable-Baselines3 SAC expert for Pendulum-v1 (seed 0), and its mean return over 100
+    deterministic episodes (seeds 0-99)."""
+    from stable_baselines3 import SAC
+
+    t0 = time.perf_counter()
+    model = SAC("MlpPolicy", "Pendulum-v1", seed=0, verbose=0).learn(steps)
+    took = time.perf_counter() - t0
+    check = qgail.demos.record("Pendulum-v1", model, episodes=100, seed=0)
+    ret = float(np.sum(check["rewards"]) / 100)
+    print(f"SAC expert: {steps} steps in {took:.0f} s; mean return {ret:.2f} over 100 "
+          f"episodes", flush=True)
+    return model
+
+
 def pendulum(args):
-    demos = qgail.demos.record("Pendulum-v1", qgail.controllers.pendulum,
-                               episodes=args.episodes, seed=0)
+    if args.expert == "sac":
+        policy, name = sac_expert(args.sac_steps), "Stable-Baselines3 SAC"
+    else:
+        policy, name = qgail.controllers.pendulum, "hand-written controller"
+    demos = qgail.demos.record("Pendulum-v1", policy, episodes=args.episodes, seed=0)
     expert = float(np.sum(demos["rewards"]) / len(demos["episode_lengths"]))
-    print(f"expert (hand-written controller): mean return {expert:.2f} over the "
-          f"{args.episodes} demonstrated episodes; within 20 %: {1.2 * expert:.2f}")
-    rows = []
-    for seed in args.seeds:
-        over = {"policy.kind": args.kind, **parse_sets(args.set)}
-        s = qgail.train(env="Pendulum-v1", demonstrations=demos, seed=seed, out_dir=args.out,
-                        overrides=over)
-        rows.append(s)
-        bc = (f", behaviour cloning alone {s['bc']['eval_return']:.2f}"
-              if s.get("bc") else "")
-        print(f"seed {seed}: mean return {s['mean_return']:.2f}{bc} ({s['wall_seconds']:.0f} s, "
-              f"{s['policy_params']} policy parameters) {s['run_dir']}", flush=True)
-    report(rows)
+    print(f"expert ({name}): mean return {expert:.2f} over the "
+          f"{args.episodes} demonstrated episodes; within 20 %: {1.2 * expert:.2f}", flush=True)
+    for kind in args.kind:
+        rows = []
+        for seed in args.seeds:
+            over = {"policy.kind": kind, **parse_sets(args.set)}
+            s = qgail.train(env="Pendulum-v1", demonstrations=demos, seed=seed,
+                            out_dir=args.out, overrides=over)
+            rows.append(s)
+            bc = (f", behaviour cloning alone {s['bc']['eval_return']:.2f}"
+                  if s.get("bc") else "")
+            print(f"{kind} seed {seed}: mean return {s['mean_return']:.2f}{bc} "
+                  f"({s['wall_seconds']:.0f} s, {s['policy_params']} policy parameters) "
+                  f"{s['run_dir']}", flush=True)
+        report(rows)
 
 
 def main():
@@ -169,7 +192,12 @@ def main():
                    help="pendulum: demonstrated episodes of the controller")
     p.add_argument("--experts-dir", default=os.environ.get("QGAIL_EXPERTS"),
                    help="the experts cache holding acrobot_qgail's expert (default $QGAIL_EXPERTS)")
-    p.add_argument("--kind", default="qc", choices=["qc", "cqc", "mlp"])
+    p.add_argument("--kind", nargs="+", default=["qc"], choices=["qc", "cqc", "mlp"],
+                   help="pendulum: the policies to train, one after the other")
+    p.add_argument("--expert", default="controller", choices=["controller", "sac"],
+                   help="pendulum: whose demonstrations")
+    p.add_argument("--sac-steps", type=int, default=20_000,
+                   help="pendulum --expert sac: SAC's training steps")
     p.add_argument("--set", action="append", help="a config override KEY=VALUE")
     p.add_argument("--out", default=None, help="keep the run directories here")
     args = p.parse_args()

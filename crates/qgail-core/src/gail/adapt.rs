@@ -12,8 +12,8 @@
 //! | rollouts | 8 environments × 256 steps per iteration, 100 iterations, PPO γ 0.99, λ 0.95, ε 0.2, 10 epochs of 512-step minibatches, `approx_kl` stop at 0.02 |
 //! | value, D | 64×64 tanh networks; D's observations standardised by the demonstrations' statistics |
 //! | evaluation | every 5 iterations on 10 episodes, 50 at the end; `target` = the demonstrations' mean return |
-//! | warm start (not in Algorithm 1) | 200 epochs of behaviour cloning, then the policy groups at 0.1 × their rates (`bc.epochs = 0` runs the paper's algorithm alone) |
-//! | reported policy | `select = "expert-action"`: of the periodic evaluations' policies, the one whose most likely action is closest to the expert's on the expert's states (never the return) |
+//! | warm start (not in Algorithm 1) | 500 epochs of behaviour cloning at 0.3 × the policy groups' rates, then Algorithm 1 with the policy groups at 0.03 × their rates (`bc.epochs = 0` runs the paper's algorithm alone); on Pendulum-v1 200 epochs at the full rates left poor clones on some seeds, and 0.1 × the rates afterwards let the adversarial phase undo a good clone (`docs/results/own-env.md`) |
+//! | reported policy | `select = "expert-states"`: of the periodic evaluations' policies, the one whose evaluation episodes visited the states closest to the demonstrations' (GAIL's occupancy matching, measured; never the return); on Pendulum-v1 it kept better policies than `expert-action` where a clone was poor, and the same elsewhere (`docs/results/own-env.md`) |
 //!
 //! `policy.kind = "mlp"` (classical GAIL, two hidden layers of 64) sets `algo = "gail"` and
 //! drops the circuit's input scaling. A front end's own overrides come after these.
@@ -62,9 +62,10 @@ pub fn adapted_sets(task: &TaskId, demos: &Demonstrations) -> Vec<String> {
         "ppo.epochs=10".into(),
         "ppo.minibatch_size=512".into(),
         "ppo.target_kl=0.02".into(),
-        "bc.epochs=200".into(),
-        "bc.gail_lr_scale=0.1".into(),
-        "select=\"expert-action\"".into(),
+        "bc.epochs=500".into(),
+        "bc.lr_scale=0.3".into(),
+        "bc.gail_lr_scale=0.03".into(),
+        "select=\"expert-states\"".into(),
     ];
     if n <= MAX_QC_QUBITS {
         sets.push("policy.kind=\"qc\"".into());
