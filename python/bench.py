@@ -22,6 +22,7 @@ qgail so that load on a shared machine hits both alike. Use the release build
 
 import argparse
 import importlib.util
+import glob
 import json
 import os
 import statistics
@@ -29,10 +30,11 @@ import subprocess
 import sys
 import time
 
-# Import the installed package, not the source folder beside this script (which has no
-# compiled extension unless `maturin develop` put one there).
+# Import the installed package, not the source folder beside this script, unless that
+# folder is what is installed (`maturin develop` puts the compiled extension there).
 _here = os.path.dirname(os.path.abspath(__file__))
-sys.path = [p for p in sys.path if os.path.abspath(p or ".") != _here]
+if not glob.glob(os.path.join(_here, "qgail", "_native*")):
+    sys.path = [p for p in sys.path if os.path.abspath(p or ".") != _here]
 
 import numpy as np
 
