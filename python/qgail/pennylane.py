@@ -1,0 +1,201 @@
+"""``qml.device("qgail.qubit", wires=n)``: qgail's batched state-vector simulator as a
+PennyLane device, with qgail's adjoint vector-Jacobian product as the device gradient.
+
+Every circuit is decomposed by PennyLane into the gates qgail simulates (``RX``, ``RY``,
+``RZ``, ``Hadamard``, ``PauliX``, ``CZ``, ``CNOT``, ``IsingZZ``; a ``GlobalPhase`` changes no
+expectation value and is dropped) and becomes a :class:`qgail.Circuit` whose gate angles are
+its inputs: a broadcast batch of parameters is qgail's batch dimension, and the VJP with
+respect to the inputs is the VJP with respect to the tape's parameters.
+
+Measurements: ``expval`` and ``var`` of any observable with a Pauli representation (Pauli
+words, their sums and products, Hamiltonians), analytic (``shots=None``). Differentiation:
+``diff_method="adjoint"`` or ``"device"`` (qgail's adjoint VJP), and PennyLane's own
+methods (``"parameter-shift"``, ``"finite-diff"``) on top of ``execute``.
+"""
+
+from dataclasses import replace
+
+import numpy as np
+import pennylane as qml
+from pennylane.devices import Device, ExecutionConfig
+from pennylane.devices.preprocess import (
+    decompose,
+    validate_device_wires,
+    validate_measurements,
+)
+from pennylane.exceptions import DeviceError
+from pennylane.measurements import ExpectationMP, VarianceMP
+from pennylane.transforms.core import CompilePipeline
+
+from . import Circuit
+
+# PennyLane's names of the gates qgail simulates natively, with qgail's names and whether
+# the gate has an angle.
+_NATIVE = {
+    "RX": ("rx", True), "RY": ("ry", True), "RZ": ("rz", True), "IsingZZ": ("rzz", True),
+    "Hadamard": ("h", False), "PauliX": ("x", False), "CZ": ("cz", False),
+    "CNOT": ("cnot", False),
+}
+_GRADIENT_METHODS = ("adjoint", "device")
+
+
+def _supported_op(op):
+    return op.name in _NATIVE or op.name in ("GlobalPhase", "Identity")
+
+
+def _supported_measurement(m):
+    return isinstance(m, (ExpectationMP, VarianceMP)) and m.obs is not None \
+        and m.obs.pauli_rep is not None
+
+
+def _pauli_text(sentence, wire_index):
+    """qgail's observable text of a PennyLane ``PauliSentence``."""
+    terms = []
+    for word, coeff in sentence.items():
+        c = complex(qml.math.toarray(coeff))
+        if abs(c.imag) > 1e-12:
+            raise DeviceError(f"qgail.qubit: an observable's coefficient {c} is not real")
+        factors = " ".join(f"{p}{wire_index[w]}" for w, p in sorted(
+            word.items(), key=lambda wp: wire_index[wp[0]]))
+        terms.append(f"{c.real!r}*{factors or 'I'}")
+    return " + ".join(terms) if terms else "0.0*I"
+
+
+class QgailQubit(Device):
+    """qgail's state-vector simulator as a PennyLane device (see the module docs)."""
+
+    name = "qgail.qubit"
+
+    def __init__(self, wires=None, shots=None):
+        if shots is not None:
+            raise DeviceError("qgail.qubit: only analytic execution (shots=None) is supported; "
+                              "for shot noise use qgail.Circuit(spec, method='shots:N:SEED')")
+        if wires is None:
+            raise DeviceError("qgail.qubit: give the wires, e.g. qml.device('qgail.qubit', wires=4)")
+        super().__init__(wires=wires, shots=shots)
+
+    # --- configuration -------------------------------------------------------------------
+
+    def setup_execution_config(self, config=None, circuit=None):
+        config = config or ExecutionConfig()
+        method = config.gradient_method
+        if method == "best":
+            method = "adjoint"
+        device_grad = method in _GRADIENT_METHODS
+        return replace(config, gradient_method=method,
+                       use_device_gradient=device_grad,
+                       use_device_jacobian_product=device_grad,
+                       grad_on_execution=False)
+
+    def preprocess_transforms(self, execution_config=None):
+        program = CompilePipeline()
+        program.add_transform(decompose, stopping_condition=_supported_op, name=self.name)
+        program.add_transform(validate_device_wires, self.wires, name=self.name)
+        program.add_transform(validate_measurements,
+                              analytic_measurements=_supported_measurement, name=self.name)
+        return program
+
+    def supports_derivatives(self, execution_config=None, circuit=None):
+        return execution_config is None or execution_config.gradient_method in _GRADIENT_METHODS
+
+    def supports_vjp(self, execution_config=None, circuit=None):
+        return self.supports_derivatives(execution_config, circuit)
+
+    # --- execution -----------------------------------------------------------------------
+
+    def execute(self, circuits, execution_config=None):
+        return tuple(self._run(tape)[0] for tape in circuits)
+
+    def compute_vjp(self, circuits, cotangents, execution_config=None):
+        return tuple(self._vjp(tape, cot) for tape, cot in zip(circuits, cotangents))
+
+    def execute_and_compute_vjp(self, circuits, cotangents, execution_config=None):
+        return self.execute(circuits, execution_config), self.compute_vjp(
+            circuits, cotangents, execution_config)
+
+    # --- one tape ------------------------------------------------------------------------
+
+    def _build(self, tape):
+        """The tape as a qgail circuit with one input column per gate angle: the circuit,
+        its inputs ``[B, n_angles]``, the tape's parameter index of each angle column, the
+        batch size (None: not broadcast) and, per measurement, its output columns."""
+        index = {w: i for i, w in enumerate(self.wires)}
+        batch = tape.batch_size
+        rows = 1 if batch is None else batch
+        gates, columns, owner = [], [], []
+        param = 0
+        for op in tape.operations:
+            n = len(op.data)
+            if op.name in ("GlobalPhase", "Identity"):
+                param += n
+                continue
+            qgail_name, has_angle = _NATIVE[op.name]
+            g = {"gate": qgail_name, "qubits": [index[w] for w in op.wires]}
+            if has_angle:
+                angle = qml.math.toarray(op.data[0]).astype(np.float64)
+                g["input"] = len(columns)
+                columns.append(np.broadcast_to(angle, (rows,)))
+                owner.append(param)
+            gates.append(g)
+            param += n
+        observables, outputs = [], []
+        for m in tape.measurements:
+            text = _pauli_text(m.obs.pauli_rep, index)
+            if isinstance(m, VarianceMP):
+                square = m.obs.pauli_rep @ m.obs.pauli_rep
+                outputs.append(("var", len(observables), len(observables) + 1))
+                observables += [text, _pauli_text(square, index)]
+            else:
+                outputs.append(("expval", len(observables)))
+                observables.append(text)
+        inputs = np.stack(columns, axis=1) if columns else np.zeros((rows, 0))
+        spec = {"qubits": len(self.wires), "gates": gates or [{"gate": "rz", "qubits": [0],
+                                                               "angle": 0.0}],
+                "observables": observables, "num_inputs": inputs.shape[1], "num_params": 0}
+        return Circuit(spec), np.ascontiguousarray(inputs), owner, batch, outputs
+
+    def _run(self, tape):
+        circuit, inputs, owner, batch, outputs = self._build(tape)
+        h = circuit.expval(None, inputs)
+        results = []
+        for out in outputs:
+            if out[0] == "expval":
+                r = h[:, out[1]]
+            else:
+                r = h[:, out[2]] - h[:, out[1]] ** 2
+            results.append(r[0] if batch is None else r)
+        single = results[0] if len(results) == 1 else tuple(results)
+        return single, (circuit, inputs, owner, batch, outputs, h)
+
+    def _vjp(self, tape, cotangent):
+        _, (circuit, inputs, owner, batch, outputs, h) = self._run(tape)
+        cots = [cotangent] if len(outputs) == 1 else list(cotangent)
+        rows = inputs.shape[0]
+        cot_h = np.zeros((rows, circuit.num_outputs))
+        for out, c in zip(outputs, cots):
+            c = np.broadcast_to(np.asarray(qml.math.toarray(c), dtype=np.float64), (rows,))
+            if out[0] == "expval":
+                cot_h[:, out[1]] += c
+            else:  # var = <H²> − <H>²
+                cot_h[:, out[2]] += c
+                cot_h[:, out[1]] -= 2.0 * h[:, out[1]] * c
+        _, d_inputs = circuit.vjp(None, inputs, cot_h)
+        grads = {}
+        for col, p in enumerate(owner):
+            g = d_inputs[:, col]
+            grads[p] = grads.get(p, 0.0) + g
+        result = []
+        for p in tape.trainable_params:
+            if p not in grads and p >= sum(len(op.data) for op in tape.operations):
+                raise DeviceError("qgail.qubit: cannot differentiate an observable's "
+                                  "coefficients; mark them non-trainable")
+            g = grads.get(p, np.zeros(rows))
+            result.append(g[0] if batch is None else self._batched(tape, p, g))
+        return tuple(result)
+
+    @staticmethod
+    def _batched(tape, p, g):
+        """A broadcast tape's derivative for parameter ``p``: per sample where ``p`` is
+        broadcast, summed over the batch where it is one value."""
+        value = tape.get_parameters(trainable_only=False)[p]
+        return g if qml.math.ndim(value) > 0 else np.sum(g)

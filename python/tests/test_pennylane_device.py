@@ -1,0 +1,133 @@
+"""``qml.device("qgail.qubit")`` against PennyLane's ``default.qubit``: values and adjoint
+gradients of random circuits over PennyLane's gate set (decomposed into qgail's), Pauli
+words, Hamiltonians and variances, parameter broadcasting, and a variational classifier
+trained to the same parameters."""
+
+import numpy as np
+import pytest
+
+qml = pytest.importorskip("pennylane")
+from pennylane import numpy as pnp  # noqa: E402
+
+import qgail.pennylane  # noqa: E402,F401  (registers nothing itself: the entry point does)
+
+ONE = ["RX", "RY", "RZ", "PhaseShift", "Rot", "Hadamard", "PauliX", "PauliY", "PauliZ", "S",
+       "T", "SX"]
+TWO = ["CNOT", "CZ", "CRX", "CRY", "CRZ", "IsingXX", "IsingYY", "IsingZZ", "SWAP"]
+
+
+def random_ops(rng, n, depth):
+    """A random list of (gate name, wires, number of angles)."""
+    ops = []
+    for _ in range(depth):
+        if n > 1 and rng.random() < 0.4:
+            name = TWO[rng.integers(len(TWO))]
+            wires = [int(w) for w in rng.choice(n, 2, replace=False)]
+        else:
+            name, wires = ONE[rng.integers(len(ONE))], [int(rng.integers(n))]
+        ops.append((name, wires, getattr(qml, name).num_params))
+    return ops
+
+
+def qnode(device, ops, measure, diff_method):
+    @qml.qnode(device, diff_method=diff_method)
+    def f(params):
+        k = 0
+        for name, wires, m in ops:
+            getattr(qml, name)(*[params[k + j] for j in range(m)], wires=wires)
+            k += m
+        return measure()
+    return f
+
+
+def measurements(n):
+    last = n - 1
+    pair = (qml.PauliX(0) @ qml.PauliY(last)) if n > 1 else qml.PauliX(0)
+    h = qml.Hamiltonian([0.3, -1.2, 0.5], [qml.PauliZ(0), pair, qml.PauliZ(last)])
+    word = (qml.PauliX(last) @ qml.PauliZ(0)) if n > 1 else qml.PauliY(0)
+    return lambda: (qml.expval(qml.PauliZ(0)), qml.expval(word), qml.expval(h),
+                    qml.var(qml.PauliY(0)), qml.var(h))
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_random_circuits_match_default_qubit(seed):
+    rng = np.random.default_rng(seed)
+    n = 1 + seed % 3
+    ops = random_ops(rng, n, 12)
+    params = pnp.array(rng.uniform(-np.pi, np.pi, sum(m for *_, m in ops)), requires_grad=True)
+    measure = measurements(n)
+    ours = qnode(qml.device("qgail.qubit", wires=n), ops, measure, "adjoint")
+    ref = qnode(qml.device("default.qubit", wires=n), ops, measure, "backprop")
+    np.testing.assert_allclose(np.array(ours(params)), np.array(ref(params)), atol=1e-10)
+    for k in range(5):
+        g = qml.grad(lambda p: ours(p)[k])(params)
+        g_ref = qml.grad(lambda p: ref(p)[k])(params)
+        np.testing.assert_allclose(g, g_ref, atol=1e-10)
+
+
+def test_parameter_broadcasting_is_the_batch():
+    dev = qml.device("qgail.qubit", wires=2)
+
+    @qml.qnode(dev, diff_method="adjoint")
+    def f(x, w):
+        qml.RX(x, wires=0)
+        qml.RY(w, wires=1)
+        qml.CNOT(wires=[0, 1])
+        qml.CRY(x, wires=[1, 0])
+        return qml.expval(qml.PauliZ(0) @ qml.PauliZ(1)), qml.expval(qml.PauliX(0))
+
+    ref = qml.QNode(f.func, qml.device("default.qubit", wires=2), diff_method="backprop")
+    x = pnp.array([0.1, 0.7, -1.3, 2.2], requires_grad=True)
+    w = pnp.array(0.4, requires_grad=True)
+    np.testing.assert_allclose(np.array(f(x, w)), np.array(ref(x, w)), atol=1e-12)
+    cost = lambda qn: lambda x, w: pnp.sum(qn(x, w)[0] * pnp.arange(1, 5)) + pnp.sum(qn(x, w)[1])  # noqa: E731
+    gx, gw = qml.grad(cost(f))(x, w)
+    rx, rw = qml.grad(cost(ref))(x, w)
+    np.testing.assert_allclose(gx, rx, atol=1e-10)
+    np.testing.assert_allclose(gw, rw, atol=1e-10)
+
+
+def test_a_variational_classifier_trains_as_on_default_qubit():
+    rng = np.random.default_rng(0)
+    x = rng.uniform(-1, 1, (16, 2))
+    y = np.where(np.sum(x**2, 1) < 0.5, 1.0, -1.0)
+
+    def make(name, diff):
+        @qml.qnode(qml.device(name, wires=2), diff_method=diff)
+        def circuit(w, xi):
+            for layer in range(2):
+                qml.RY(xi[0], wires=0)
+                qml.RY(xi[1], wires=1)
+                qml.Rot(*w[layer, 0], wires=0)
+                qml.Rot(*w[layer, 1], wires=1)
+                qml.CNOT(wires=[0, 1])
+            return qml.expval(qml.PauliZ(0))
+        return circuit
+
+    def train(circuit):
+        w = pnp.array(np.random.default_rng(1).normal(0, 0.5, (2, 2, 3)), requires_grad=True)
+        opt = qml.GradientDescentOptimizer(0.2)
+        cost = lambda w: sum((circuit(w, xi) - yi) ** 2 for xi, yi in zip(x, y)) / len(y)  # noqa: E731
+        for _ in range(5):
+            w = opt.step(cost, w)
+        return np.array(w), float(cost(w))
+
+    for diff in ("adjoint", "best"):
+        w, c = train(make("qgail.qubit", diff))
+        w_ref, c_ref = train(make("default.qubit", "backprop"))
+        np.testing.assert_allclose(w, w_ref, atol=1e-10)
+        assert abs(c - c_ref) < 1e-10
+
+
+def test_refusals_name_the_problem():
+    with pytest.raises(Exception, match="shots"):
+        qml.device("qgail.qubit", wires=1, shots=100)
+    dev = qml.device("qgail.qubit", wires=1)
+
+    @qml.qnode(dev)
+    def probs():
+        qml.RX(0.3, wires=0)
+        return qml.probs(wires=0)
+
+    with pytest.raises(Exception, match="not accepted for analytic simulation on qgail.qubit"):
+        probs()
