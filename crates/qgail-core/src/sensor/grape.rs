@@ -14,7 +14,7 @@ use rayon::prelude::*;
 use super::dynamics::Dynamics;
 use super::lbfgs::{minimize, LbfgsOptions, Stop};
 use super::lindblad::{trace_prod, CMat};
-use super::presets::SensorConfig;
+use super::task::ControlTask;
 use super::SensorError;
 
 /// GRAPE hyperparameters.
@@ -64,7 +64,7 @@ pub struct GrapeResult {
     pub qfi: f64,
     /// Final QFI without control.
     pub no_control_qfi: f64,
-    /// Noiseless limit T².
+    /// Noiseless limit of eq 36 ([`ControlTask::noiseless_limit`]; T² for the qubit).
     pub noiseless_limit: f64,
     /// Index of the best restart.
     pub best_restart: usize,
@@ -74,7 +74,7 @@ pub struct GrapeResult {
 
 /// Constant amplitudes `c` minimising `‖H0 + Σ_j c_j H_j‖` (Hilbert–Schmidt, traceless
 /// parts): the controls that cancel as much of the free evolution as they can.
-pub fn drift_cancelling(cfg: &SensorConfig) -> Vec<f64> {
+pub fn drift_cancelling<T: ControlTask + ?Sized>(cfg: &T) -> Vec<f64> {
     let model = cfg.model();
     let d = model.dim();
     let traceless = |m: &CMat| m - CMat::identity(d, d) * (m.trace() / Complex64::from(d as f64));
@@ -98,16 +98,16 @@ fn map(theta: f64, bound: Option<f64>) -> (f64, f64) {
     }
 }
 
-fn run_restart(
+fn run_restart<T: ControlTask + ?Sized>(
     dynamics: &Dynamics,
-    cfg: &SensorConfig,
+    cfg: &T,
     opts: &GrapeOptions,
     r: usize,
     steps: usize,
 ) -> (Vec<f64>, RestartReport) {
     let p = dynamics.n_controls();
     let mut rng = crate::rng::stream(opts.seed, r as u64);
-    let cap = cfg.bound.map_or(f64::INFINITY, |b| 0.9 * b);
+    let cap = cfg.bound().map_or(f64::INFINITY, |b| 0.9 * b);
     let centre = if opts.cancel_drift {
         drift_cancelling(cfg)
     } else {
@@ -117,7 +117,7 @@ fn run_restart(
         .map(|i| {
             let noise: f64 = rng.random_range(-1.0..=1.0) * opts.init_scale;
             let mu = (centre[i % p] + noise).clamp(-cap, cap);
-            match cfg.bound {
+            match cfg.bound() {
                 Some(b) => b * (mu / b).asin(),
                 None => mu,
             }
@@ -127,7 +127,7 @@ fn run_restart(
     let mut dmu = vec![0.0; steps * p];
     let fg = |theta: &[f64], g: &mut [f64]| -> f64 {
         for i in 0..theta.len() {
-            (mu[i], dmu[i]) = map(theta[i], cfg.bound);
+            (mu[i], dmu[i]) = map(theta[i], cfg.bound());
         }
         let (f, grad) = dynamics
             .qfi_and_gradient(&mu)
@@ -138,7 +138,7 @@ fn run_restart(
         -f
     };
     let rep = minimize(fg, theta0, &opts.lbfgs);
-    let controls: Vec<f64> = rep.x.iter().map(|&t| map(t, cfg.bound).0).collect();
+    let controls: Vec<f64> = rep.x.iter().map(|&t| map(t, cfg.bound()).0).collect();
     let report = RestartReport {
         qfi: -rep.f,
         iterations: rep.iterations,
@@ -148,10 +148,10 @@ fn run_restart(
     (controls, report)
 }
 
-/// Run GRAPE on the task `cfg`; `on_restart` is called as each restart finishes (for
+/// Run GRAPE on the task `cfg` (e.g. the one-qubit [`super::SensorConfig`]); `on_restart` is called as each restart finishes (for
 /// progress bars). Deterministic for a given seed, whatever the number of threads.
-pub fn grape_with_progress(
-    cfg: &SensorConfig,
+pub fn grape_with_progress<T: ControlTask + ?Sized>(
+    cfg: &T,
     opts: &GrapeOptions,
     on_restart: &(dyn Fn(&RestartReport) + Sync),
 ) -> Result<GrapeResult, SensorError> {
@@ -206,6 +206,9 @@ pub fn grape_with_progress(
 }
 
 /// Run GRAPE on the task `cfg` (see [`grape_with_progress`]).
-pub fn grape(cfg: &SensorConfig, opts: &GrapeOptions) -> Result<GrapeResult, SensorError> {
+pub fn grape<T: ControlTask + ?Sized>(
+    cfg: &T,
+    opts: &GrapeOptions,
+) -> Result<GrapeResult, SensorError> {
     grape_with_progress(cfg, opts, &|_| {})
 }

@@ -6,6 +6,7 @@
 //! - [`dynamics`]: exact propagation of `(∂ωρ, ρ)` and the adjoint QFI gradient.
 //! - [`qfi`]: SLD, QFI and quantum Cramér–Rao bound (eq 27–29).
 //! - [`presets`]: the paper's dephasing and spontaneous-emission qubit ([`SensorConfig`]).
+//! - [`task`]: what GRAPE and the QFI helpers need of a task ([`ControlTask`]).
 //! - [`grape`] + [`lbfgs`]: the GRAPE benchmark (bounded L-BFGS with seeded restarts).
 //! - [`env`]: the sensor as an [`crate::envs::Env`] (observation eq 32, reward eq 33).
 //! - [`controls`]: control-sequence CSV files.
@@ -22,6 +23,7 @@ pub mod lbfgs;
 pub mod lindblad;
 pub mod presets;
 pub mod qfi;
+pub mod task;
 
 use thiserror::Error;
 
@@ -29,6 +31,7 @@ pub use dynamics::Dynamics;
 pub use env::{default_config, is_sensor_id, make_env, task_id, SensorEnv, ENV_IDS};
 pub use grape::{grape, GrapeOptions, GrapeResult};
 pub use presets::{Noise, SensorConfig};
+pub use task::ControlTask;
 
 /// Errors of the sensor module; each names what to fix.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -58,14 +61,20 @@ pub fn flatten(controls: &[Vec<f64>], n_controls: usize) -> Result<Vec<f64>, Sen
 
 /// Final QFI `F(T)` of a control sequence (one row of amplitudes per step, used as
 /// given: no clipping). Errors if the row count is not `T/Δt` or a value is not finite.
-pub fn final_qfi(cfg: &SensorConfig, controls: &[Vec<f64>]) -> Result<f64, SensorError> {
+pub fn final_qfi<T: ControlTask + ?Sized>(
+    cfg: &T,
+    controls: &[Vec<f64>],
+) -> Result<f64, SensorError> {
     let dynamics = cfg.dynamics()?;
     let flat = flatten(controls, cfg.n_controls())?;
     Ok(dynamics.final_state(&flat, cfg.steps()?)?.sld.qfi)
 }
 
 /// QFI after each step `k = 1..=N` of a control sequence (used as given).
-pub fn qfi_trajectory(cfg: &SensorConfig, controls: &[Vec<f64>]) -> Result<Vec<f64>, SensorError> {
+pub fn qfi_trajectory<T: ControlTask + ?Sized>(
+    cfg: &T,
+    controls: &[Vec<f64>],
+) -> Result<Vec<f64>, SensorError> {
     let dynamics = cfg.dynamics()?;
     let steps = cfg.steps()?;
     if controls.len() != steps {
@@ -84,7 +93,7 @@ pub fn qfi_trajectory(cfg: &SensorConfig, controls: &[Vec<f64>]) -> Result<Vec<f
 }
 
 /// QFI after each step without control, `F_nc(k)` for `k = 1..=N`.
-pub fn no_control_qfi(cfg: &SensorConfig) -> Result<Vec<f64>, SensorError> {
+pub fn no_control_qfi<T: ControlTask + ?Sized>(cfg: &T) -> Result<Vec<f64>, SensorError> {
     let zeros = vec![vec![0.0; cfg.n_controls()]; cfg.steps()?];
     qfi_trajectory(cfg, &zeros)
 }
