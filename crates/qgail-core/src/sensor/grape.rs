@@ -64,7 +64,8 @@ pub struct GrapeResult {
     pub qfi: f64,
     /// Final QFI without control.
     pub no_control_qfi: f64,
-    /// Noiseless limit of eq 36 ([`ControlTask::noiseless_limit`]; T² for the qubit).
+    /// Noiseless limit of eq 36 ([`ControlTask::noiseless_limit`]; T² for the qubit, (nT)²
+    /// for n qubits).
     pub noiseless_limit: f64,
     /// Index of the best restart.
     pub best_restart: usize,
@@ -148,7 +149,8 @@ fn run_restart<T: ControlTask + ?Sized>(
     (controls, report)
 }
 
-/// Run GRAPE on the task `cfg` (e.g. the one-qubit [`super::SensorConfig`]); `on_restart` is called as each restart finishes (for
+/// Run GRAPE on the task `cfg` (the one-qubit [`super::SensorConfig`] or the n-qubit
+/// [`super::multi::MultiQubitSensor`]); `on_restart` is called as each restart finishes (for
 /// progress bars). Deterministic for a given seed, whatever the number of threads.
 pub fn grape_with_progress<T: ControlTask + ?Sized>(
     cfg: &T,

@@ -6,7 +6,8 @@
 //! - [`dynamics`]: exact propagation of `(∂ωρ, ρ)` and the adjoint QFI gradient.
 //! - [`qfi`]: SLD, QFI and quantum Cramér–Rao bound (eq 27–29).
 //! - [`presets`]: the paper's dephasing and spontaneous-emission qubit ([`SensorConfig`]).
-//! - [`task`]: what GRAPE and the QFI helpers need of a task ([`ControlTask`]).
+//! - [`multi`]: the same sensor on n = 1..4 qubits with σz⊗σz couplings ([`MultiQubitSensor`]).
+//! - [`task`]: what GRAPE needs of a task ([`ControlTask`]), for both.
 //! - [`grape`] + [`lbfgs`]: the GRAPE benchmark (bounded L-BFGS with seeded restarts).
 //! - [`env`]: the sensor as an [`crate::envs::Env`] (observation eq 32, reward eq 33).
 //! - [`controls`]: control-sequence CSV files.
@@ -21,6 +22,7 @@ pub mod expm;
 pub mod grape;
 pub mod lbfgs;
 pub mod lindblad;
+pub mod multi;
 pub mod presets;
 pub mod qfi;
 pub mod task;
@@ -30,6 +32,7 @@ use thiserror::Error;
 pub use dynamics::Dynamics;
 pub use env::{default_config, is_sensor_id, make_env, task_id, SensorEnv, ENV_IDS};
 pub use grape::{grape, GrapeOptions, GrapeResult};
+pub use multi::{MultiQubitConfig, MultiQubitSensor, Probe};
 pub use presets::{Noise, SensorConfig};
 pub use task::ControlTask;
 
