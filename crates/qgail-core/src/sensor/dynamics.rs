@@ -8,7 +8,9 @@
 //! of the exponential: one Fréchet derivative per step, whatever the number of controls
 //! (derivation in `notes.md`). The generator is block upper-triangular, so exponentials
 //! and Fréchet derivatives are computed blockwise ([`super::block`]); a qubit runs on
-//! stack-allocated 4×4 blocks.
+//! stack-allocated 4×4 blocks. Larger systems (n ≥ 2 qubits) run by default on
+//! [`super::taylor`], which applies the same exponentials to vectors over sparse
+//! superoperators instead of forming them ([`Kernel`]).
 
 use nalgebra::{
     allocator::Allocator, DMatrix, DVector, DefaultAllocator, Dim, Dyn, OMatrix, OVector, U4,
@@ -17,7 +19,21 @@ use nalgebra::{
 use super::block::{expm_frechet_tri_rank1, expm_tri, Pair, Tri};
 use super::lindblad::{CMat, HermitianBasis, LindbladModel};
 use super::qfi::{sld, Sld};
+use super::taylor::Taylor;
 use super::SensorError;
+
+/// Which propagation kernel [`Dynamics`] uses. Both compute the step exponentials to double
+/// precision; they differ in cost.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kernel {
+    /// Dense blockwise exponentials for a qubit (4×4 stack blocks, the paper's sensor),
+    /// [`Kernel::Taylor`] for every other dimension.
+    Auto,
+    /// Dense blockwise exponentials and Fréchet derivatives ([`super::block`]).
+    Dense,
+    /// Taylor substeps on vectors over sparse superoperators ([`super::taylor`]).
+    Taylor,
+}
 
 /// Exact dynamics of a controlled Lindblad model with a fixed step Δt.
 #[derive(Clone, Debug)]
@@ -32,6 +48,7 @@ pub struct Dynamics {
 enum Engine {
     Qubit(Box<Propagator<U4>>),
     General(Propagator<Dyn>),
+    Taylor(Box<Taylor>),
 }
 
 #[derive(Clone, Debug)]
@@ -157,9 +174,29 @@ where
     )
 }
 
+/// States `v_0 … v_N` on the Taylor kernel.
+fn taylor_trajectory(e: &Taylor, controls: &[f64], p: usize) -> Vec<Vec<f64>> {
+    let mut out = vec![e.initial()];
+    for mu in controls.chunks_exact(p) {
+        let next = e.step(&e.generator(mu), out.last().expect("non-empty"));
+        out.push(next);
+    }
+    out
+}
+
 impl Dynamics {
     /// Dynamics of `model` with step `dt`, starting from `rho0` (its ω-derivative is 0).
     pub fn new(model: &LindbladModel, rho0: &CMat, dt: f64) -> Result<Self, SensorError> {
+        Self::with_kernel(model, rho0, dt, Kernel::Auto)
+    }
+
+    /// [`Self::new`] on a chosen kernel.
+    pub fn with_kernel(
+        model: &LindbladModel,
+        rho0: &CMat,
+        dt: f64,
+        kernel: Kernel,
+    ) -> Result<Self, SensorError> {
         model.validate()?;
         let d = model.dim();
         if rho0.nrows() != d || rho0.ncols() != d {
@@ -178,7 +215,15 @@ impl Dynamics {
         let ops = model.superops(&basis);
         let n = basis.len();
         let x0 = basis.to_real(rho0);
-        let engine = if n == 4 {
+        let engine = if kernel == Kernel::Taylor || (kernel == Kernel::Auto && n != 4) {
+            Engine::Taylor(Box::new(Taylor::new(
+                &ops.drift,
+                &ops.domega,
+                &ops.controls,
+                &x0,
+                dt,
+            )))
+        } else if n == 4 {
             Engine::Qubit(Box::new(Propagator::new(
                 U4,
                 &ops.drift,
@@ -259,6 +304,7 @@ impl Dynamics {
         let states: Vec<Vec<f64>> = match &self.engine {
             Engine::Qubit(e) => e.trajectory(controls, p).iter().map(concat).collect(),
             Engine::General(e) => e.trajectory(controls, p).iter().map(concat).collect(),
+            Engine::Taylor(e) => taylor_trajectory(e, controls, p),
         };
         Ok(states.iter().map(|v| self.split(v)).collect())
     }
@@ -276,6 +322,18 @@ impl Dynamics {
         let v: Vec<f64> = match &self.engine {
             Engine::Qubit(e) => concat(&e.final_state(controls, p, steps)),
             Engine::General(e) => concat(&e.final_state(controls, p, steps)),
+            Engine::Taylor(e) => {
+                let mut v = e.initial();
+                for k in 0..steps {
+                    let mu = if p == 0 {
+                        &[][..]
+                    } else {
+                        &controls[k * p..(k + 1) * p]
+                    };
+                    v = e.step(&e.generator(mu), &v);
+                }
+                v
+            }
         };
         let (rho, drho) = self.split(&v);
         let sld = sld(&rho, &drho);
@@ -289,6 +347,7 @@ impl Dynamics {
             Engine::General(e) => {
                 concat(&expm_tri(&e.generator(mu)).mul_vec(&split_pair(Dyn(v.len() / 2), v)))
             }
+            Engine::Taylor(e) => e.step(&e.generator(mu), v),
         }
     }
 
@@ -297,6 +356,7 @@ impl Dynamics {
         match &self.engine {
             Engine::Qubit(e) => concat(&e.v0),
             Engine::General(e) => concat(&e.v0),
+            Engine::Taylor(e) => e.initial(),
         }
     }
 
@@ -312,7 +372,40 @@ impl Dynamics {
         Ok(match &self.engine {
             Engine::Qubit(e) => self.grad_impl(e, controls, p),
             Engine::General(e) => self.grad_impl(e, controls, p),
+            Engine::Taylor(e) => self.grad_taylor(e, controls, p),
         })
+    }
+
+    /// The cotangent `∂F/∂(∂x, x)` of the final state and the QFI.
+    fn final_cotangent(&self, last: &[f64]) -> (f64, Vec<f64>) {
+        let (rho, drho) = self.split(last);
+        let s = sld(&rho, &drho);
+        // ∂F/∂(∂x_a) = 2 tr(B_a L), ∂F/∂x_a = −tr(B_a L²).
+        let l2 = &s.sld * &s.sld;
+        let n = self.basis.len();
+        let mut g = vec![0.0; 2 * n];
+        for (a, b) in self.basis.mats().iter().enumerate() {
+            g[a] = 2.0 * super::lindblad::trace_prod(b, &s.sld).re;
+            g[n + a] = -super::lindblad::trace_prod(b, &l2).re;
+        }
+        (s.qfi, g)
+    }
+
+    fn grad_taylor(&self, e: &Taylor, controls: &[f64], p: usize) -> (f64, Vec<f64>) {
+        let traj = taylor_trajectory(e, controls, p);
+        let (qfi, mut g) = self.final_cotangent(traj.last().expect("non-empty"));
+        let steps = traj.len() - 1;
+        let mut grad = vec![0.0; steps * p];
+        for k in (0..steps).rev() {
+            let mu = &controls[k * p..(k + 1) * p];
+            g = e.step_back(
+                &e.generator(mu),
+                &traj[k],
+                &g,
+                &mut grad[k * p..(k + 1) * p],
+            );
+        }
+        (qfi, grad)
     }
 
     fn grad_impl<D: Dim>(&self, e: &Propagator<D>, controls: &[f64], p: usize) -> (f64, Vec<f64>)
@@ -321,15 +414,8 @@ impl Dynamics {
     {
         let traj = e.trajectory(controls, p);
         let last = traj.last().expect("non-empty");
-        let (rho, drho) = self.split(&concat(last));
-        let s = sld(&rho, &drho);
-        // ∂F/∂(∂x_a) = 2 tr(B_a L), ∂F/∂x_a = −tr(B_a L²).
-        let l2 = &s.sld * &s.sld;
-        let mut g = last.clone();
-        for (a, b) in self.basis.mats().iter().enumerate() {
-            g.0[a] = 2.0 * super::lindblad::trace_prod(b, &s.sld).re;
-            g.1[a] = -super::lindblad::trace_prod(b, &l2).re;
-        }
-        (s.qfi, e.backward(controls, p, &traj, g))
+        let (qfi, g) = self.final_cotangent(&concat(last));
+        let g = split_pair(last.0.shape_generic().0, &g);
+        (qfi, e.backward(controls, p, &traj, g))
     }
 }

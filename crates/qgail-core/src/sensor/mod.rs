@@ -3,6 +3,7 @@
 //! - [`lindblad`]: real (Hermitian-basis) superoperators of a controlled Lindblad model.
 //! - [`expm`]: matrix exponential and its Fréchet derivative (generic over size).
 //! - [`block`]: the same for block upper-triangular generators, blockwise (fast path).
+//! - [`taylor`]: the step exponentials applied to vectors over sparse superoperators (n ≥ 2).
 //! - [`dynamics`]: exact propagation of `(∂ωρ, ρ)` and the adjoint QFI gradient.
 //! - [`qfi`]: SLD, QFI and quantum Cramér–Rao bound (eq 27–29).
 //! - [`presets`]: the paper's dephasing and spontaneous-emission qubit ([`SensorConfig`]).
@@ -26,6 +27,7 @@ pub mod multi;
 pub mod presets;
 pub mod qfi;
 pub mod task;
+pub mod taylor;
 
 use thiserror::Error;
 
