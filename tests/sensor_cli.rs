@@ -254,3 +254,141 @@ fn expert_reward_options_and_eval_controls_round_trip() {
         "{replayed} vs {evaluated}"
     );
 }
+
+/// `qgail sensor grape ARGS --json` (controls to `out`).
+fn grape_json(args: &[&str], out: &std::path::Path) -> serde_json::Value {
+    let mut all = vec!["sensor", "grape", "--json", "--out", out.to_str().unwrap()];
+    all.extend(args);
+    let o = qgail(&all);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+#[test]
+fn one_qubit_is_todays_sensor_to_the_last_digit() {
+    // The paper's GRAPE optima (docs/rl-experts.md): 15.2186 dephasing, 16.1768 emission.
+    let dir = tempfile::tempdir().unwrap();
+    for (noise, want) in [("dephasing", 15.2186), ("emission", 16.1768)] {
+        let (a, b) = (dir.path().join("a.csv"), dir.path().join("b.csv"));
+        let mut plain = grape_json(&["--noise", noise], &a);
+        let mut one = grape_json(&["--noise", noise, "--qubits", "1"], &b);
+        assert!(
+            (plain["qfi"].as_f64().unwrap() - want).abs() < 5e-5,
+            "{plain}"
+        );
+        for v in [&mut plain, &mut one] {
+            let o = v.as_object_mut().unwrap();
+            o.remove("seconds");
+            o.remove("out");
+        }
+        assert_eq!(plain, one);
+        assert_eq!(
+            std::fs::read_to_string(&a).unwrap(),
+            std::fs::read_to_string(&b).unwrap()
+        );
+    }
+}
+
+#[test]
+fn two_qubits_report_the_reference_lines_and_replay() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("n2.csv");
+    let args = ["--noise", "dephasing", "--qubits", "2", "--restarts", "1"];
+    let v = grape_json(&[&args[..], &["--max-iter", "15"]].concat(), &out);
+    let f1 = v["one_qubit_qfi"].as_f64().unwrap();
+    assert_eq!(v["qubits"], 2);
+    assert_eq!(v["probe"], "product");
+    assert!((v["sql"].as_f64().unwrap() - 2.0 * f1).abs() < 1e-12);
+    assert!((v["heisenberg"].as_f64().unwrap() - 4.0 * f1).abs() < 1e-12);
+    assert_eq!(v["noiseless_limit"].as_f64().unwrap(), 100.0);
+    let f = v["qfi"].as_f64().unwrap();
+    assert!(f > v["no_control_qfi"].as_f64().unwrap(), "{v}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(text.lines().count(), 51);
+    assert_eq!(
+        text.lines().next().unwrap(),
+        "q0_mu_x,q0_mu_y,q0_mu_z,q1_mu_x,q1_mu_y,q1_mu_z,zz_q0_q1"
+    );
+    let o = qgail(&[
+        "sensor",
+        "qfi",
+        "--noise",
+        "dephasing",
+        "--qubits",
+        "2",
+        "--controls",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let q: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!((q["qfi"].as_f64().unwrap() - f).abs() < 1e-10 * f);
+    // One-qubit controls are refused by name for two qubits.
+    let one = dir.path().join("one.csv");
+    grape_json(
+        &["--noise", "dephasing", "--max-iter", "2", "--restarts", "1"],
+        &one,
+    );
+    let o = qgail(&[
+        "sensor",
+        "qfi",
+        "--noise",
+        "dephasing",
+        "--qubits",
+        "2",
+        "--controls",
+        one.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert!(
+        !o.status.success() && err.contains("expected 7 columns"),
+        "{err}"
+    );
+    // The text names every reference line.
+    let o = qgail(
+        &[
+            &["sensor", "grape"][..],
+            &args,
+            &[
+                "--max-iter",
+                "2",
+                "--probe",
+                "ghz",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        ]
+        .concat(),
+    );
+    let s = String::from_utf8(o.stdout).unwrap();
+    for key in [
+        "2 qubits (ghz probe)",
+        "one-qubit GRAPE F1",
+        "SQL n·F1",
+        "Heisenberg n²·F1",
+        "noiseless (nT)²",
+        "max |zz coupling|",
+    ] {
+        assert!(s.contains(key), "{s}");
+    }
+}
+
+#[test]
+fn qubits_out_of_range_give_one_clear_line() {
+    for n in ["0", "5"] {
+        let o = qgail(&[
+            "sensor",
+            "grape",
+            "--noise",
+            "dephasing",
+            "--qubits",
+            n,
+            "--out",
+            "/tmp/x.csv",
+        ]);
+        assert_eq!(o.status.code(), Some(2));
+        let err = String::from_utf8(o.stderr).unwrap();
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.contains("`qubits` must be between 1 and 4"), "{err}");
+    }
+}

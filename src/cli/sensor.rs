@@ -1,4 +1,5 @@
-//! `qgail sensor`: the GRAPE benchmark and the QFI of a control sequence (eq 25–37).
+//! `qgail sensor`: the GRAPE benchmark and the QFI of a control sequence (eq 25–37), on
+//! the paper's qubit or on n = 2..4 qubits (`--qubits`, [`qgail_core::sensor::multi`]).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -9,12 +10,18 @@ use clap::{Args, Subcommand};
 use qgail_core::sensor::controls::{read_controls, write_controls};
 use qgail_core::sensor::grape::grape_with_progress;
 use qgail_core::sensor::qfi::qcrb;
-use qgail_core::sensor::{final_qfi, no_control_qfi, GrapeOptions, Noise, SensorConfig};
+use qgail_core::sensor::{
+    final_qfi, no_control_qfi, ControlTask as _, GrapeOptions, GrapeResult, MultiQubitConfig,
+    MultiQubitSensor, Noise, Probe, SensorConfig,
+};
 
 #[derive(Debug, Subcommand)]
 pub enum SensorCmd {
     /// GRAPE: maximise the final QFI over piecewise-constant controls (exact adjoint
     /// gradient, L-BFGS, seeded restarts in parallel) and write the optimal controls.
+    /// With `--qubits n` > 1 it also runs the one-qubit GRAPE (same task and options) for
+    /// the reference lines: the standard quantum limit n·F1 and the Heisenberg scaling n²·F1
+    /// of that one-qubit optimum F1.
     Grape(GrapeArgs),
     /// QFI reached by a control sequence read from a CSV file.
     Qfi(QfiArgs),
@@ -35,6 +42,14 @@ pub struct TaskArgs {
     /// Amplitude bound |μ| ≤ bound, or `none`.
     #[arg(long, default_value = "4")]
     pub bound: String,
+    /// Number of qubits (1 to 4): the one-qubit sensor (its controls and noise) on every
+    /// qubit, plus one σz⊗σz coupling amplitude per neighbour pair. 1 is the paper's sensor.
+    #[arg(long, default_value_t = 1)]
+    pub qubits: usize,
+    /// Probe state of n qubits: `product` (|+⟩ on every qubit) or `ghz`
+    /// ((|0…0⟩ + |1…1⟩)/√2).
+    #[arg(long, default_value = "product", value_parser = super::named(&Probe::ALL, Probe::name))]
+    pub probe: Probe,
 }
 
 impl TaskArgs {
@@ -59,6 +74,15 @@ impl TaskArgs {
         };
         cfg.validate()?;
         Ok(cfg)
+    }
+
+    /// The n-qubit sensor of `--qubits` and `--probe` on the one-qubit task [`Self::config`].
+    fn sensor(&self) -> anyhow::Result<MultiQubitSensor> {
+        Ok(MultiQubitSensor::new(MultiQubitConfig {
+            base: self.config()?,
+            qubits: self.qubits,
+            probe: self.probe,
+        })?)
     }
 }
 
@@ -111,7 +135,9 @@ pub fn run(cmd: SensorCmd) -> anyhow::Result<()> {
 }
 
 fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
-    let cfg = args.task.config()?;
+    let sensor = args.task.sensor()?;
+    let cfg = sensor.config().base.clone();
+    let n = sensor.qubits();
     qgail_core::output::check("--out", &args.out, None)?;
     let mut opts = GrapeOptions {
         restarts: args.restarts,
@@ -121,15 +147,27 @@ fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
         ..GrapeOptions::default()
     };
     opts.lbfgs.max_iter = args.max_iter;
-    let bar = indicatif::ProgressBar::new(args.restarts as u64).with_message("GRAPE restarts");
+    // n > 1: the one-qubit optimum (same task and options) is run after, for the references.
+    let runs = args.restarts * if n > 1 { 2 } else { 1 };
+    let bar = indicatif::ProgressBar::new(runs as u64).with_message("GRAPE restarts");
     if args.json {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     let start = Instant::now();
-    let result = grape_with_progress(&cfg, &opts, &|_| bar.inc(1))?;
+    let result = grape_with_progress(&sensor, &opts, &|_| bar.inc(1))?;
     let seconds = start.elapsed().as_secs_f64();
+    let one = if n > 1 {
+        bar.set_message("GRAPE restarts (one-qubit reference)");
+        let start = Instant::now();
+        let r = grape_with_progress(&cfg, &opts, &|_| bar.inc(1))?;
+        Some(References::new(n, r.qfi, start.elapsed().as_secs_f64()))
+    } else {
+        None
+    };
     bar.finish_and_clear();
-    write_controls(&args.out, cfg.noise.control_names(), &result.controls)
+    let names = sensor.control_names();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    write_controls(&args.out, &names, &result.controls)
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     let max_abs = result
         .controls
@@ -139,27 +177,59 @@ fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
     let iterations: usize = result.restarts.iter().map(|r| r.iterations).sum();
     if args.json {
         let restarts: Vec<f64> = result.restarts.iter().map(|r| r.qfi).collect();
-        let out = serde_json::json!({
+        let mut out = serde_json::json!({
             "noise": cfg.noise.name(), "time": cfg.time, "dt": cfg.dt, "bound": cfg.bound,
             "qfi": result.qfi, "no_control_qfi": result.no_control_qfi,
             "noiseless_limit": result.noiseless_limit, "qcrb": qcrb(result.qfi, 1),
             "max_abs_control": max_abs, "restart_qfi": restarts, "best_restart": result.best_restart,
             "iterations": iterations, "seconds": seconds, "out": args.out.display().to_string(),
         });
+        if let Some(r) = &one {
+            let extra = serde_json::json!({
+                "qubits": n, "probe": sensor.config().probe.name(),
+                "max_abs_coupling": max_coupling(&result, n),
+                "one_qubit_qfi": r.one_qubit, "sql": r.sql, "heisenberg": r.heisenberg,
+                "one_qubit_seconds": r.seconds,
+            });
+            out.as_object_mut()
+                .expect("an object")
+                .extend(extra.as_object().expect("an object").clone());
+        }
         out!("{out}")?;
     } else {
-        out!(
-            "GRAPE, {} noise, T = {}, dt = {}, bound = {}",
-            cfg.noise.name(),
-            cfg.time,
-            cfg.dt,
-            bound_str(cfg.bound)
-        )?;
+        match &one {
+            None => out!(
+                "GRAPE, {} noise, T = {}, dt = {}, bound = {}",
+                cfg.noise.name(),
+                cfg.time,
+                cfg.dt,
+                bound_str(cfg.bound)
+            )?,
+            Some(_) => out!(
+                "GRAPE, {} noise, {n} qubits ({} probe), T = {}, dt = {}, bound = {}",
+                cfg.noise.name(),
+                sensor.config().probe.name(),
+                cfg.time,
+                cfg.dt,
+                bound_str(cfg.bound)
+            )?,
+        }
         out!("QFI reached         {:.6}", result.qfi)?;
         out!("no-control QFI      {:.6}", result.no_control_qfi)?;
-        out!("noiseless limit T²  {:.6}", result.noiseless_limit)?;
+        match &one {
+            None => out!("noiseless limit T²  {:.6}", result.noiseless_limit)?,
+            Some(r) => {
+                out!("one-qubit GRAPE F1  {:.6}", r.one_qubit)?;
+                out!("SQL n·F1            {:.6}", r.sql)?;
+                out!("Heisenberg n²·F1    {:.6}", r.heisenberg)?;
+                out!("noiseless (nT)²     {:.6}", result.noiseless_limit)?;
+            }
+        }
         out!("QCRB (M = 1)        {:.6}", qcrb(result.qfi, 1))?;
         out!("max |mu|            {max_abs:.4}")?;
+        if one.is_some() {
+            out!("max |zz coupling|   {:.4}", max_coupling(&result, n))?;
+        }
         let per: Vec<String> = result
             .restarts
             .iter()
@@ -173,9 +243,42 @@ fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
         )?;
         out!("L-BFGS iterations   {iterations}")?;
         out!("seconds             {seconds:.3}")?;
+        if let Some(r) = &one {
+            out!("one-qubit seconds   {:.3}", r.seconds)?;
+        }
         out!("controls written to {}", args.out.display())?;
     }
     Ok(())
+}
+
+/// The reference levels of an n-qubit result, from the one-qubit GRAPE optimum `F1` at the
+/// same T, noise and options: the standard quantum limit `n·F1` (n independent optimally
+/// controlled qubits) and the Heisenberg scaling `n²·F1` of that optimum.
+struct References {
+    one_qubit: f64,
+    sql: f64,
+    heisenberg: f64,
+    seconds: f64,
+}
+
+impl References {
+    fn new(n: usize, one_qubit: f64, seconds: f64) -> Self {
+        let n = n as f64;
+        Self {
+            one_qubit,
+            sql: n * one_qubit,
+            heisenberg: n * n * one_qubit,
+            seconds,
+        }
+    }
+}
+
+/// Largest |amplitude| of the σz⊗σz couplings (the last n − 1 columns).
+fn max_coupling(r: &GrapeResult, n: usize) -> f64 {
+    r.controls
+        .iter()
+        .flat_map(|row| row[row.len() + 1 - n..].iter())
+        .fold(0.0f64, |m, v| m.max(v.abs()))
 }
 
 fn bound_str(b: Option<f64>) -> String {
@@ -183,9 +286,13 @@ fn bound_str(b: Option<f64>) -> String {
 }
 
 fn qfi_cmd(args: QfiArgs) -> anyhow::Result<()> {
-    let cfg = args.task.config()?;
+    let sensor = args.task.sensor()?;
+    let cfg = sensor.config().base.clone();
+    let n = sensor.qubits();
     let steps = cfg.steps()?;
-    let raw = read_controls(&args.controls, cfg.noise.control_names(), steps)?;
+    let names = sensor.control_names();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    let raw = read_controls(&args.controls, &names, steps)?;
     let mut clipped = 0usize;
     let controls: Vec<Vec<f64>> = raw
         .iter()
@@ -199,26 +306,46 @@ fn qfi_cmd(args: QfiArgs) -> anyhow::Result<()> {
                 .collect()
         })
         .collect();
-    let f = final_qfi(&cfg, &controls)?;
-    let f_nc = *no_control_qfi(&cfg)?.last().expect("at least one step");
+    let f = final_qfi(&sensor, &controls)?;
+    let f_nc = *no_control_qfi(&sensor)?.last().expect("at least one step");
+    let limit = sensor.noiseless_limit();
     if args.json {
-        let out = serde_json::json!({
+        let mut out = serde_json::json!({
             "noise": cfg.noise.name(), "time": cfg.time, "dt": cfg.dt, "bound": cfg.bound,
-            "qfi": f, "no_control_qfi": f_nc, "noiseless_limit": cfg.noiseless_limit(),
+            "qfi": f, "no_control_qfi": f_nc, "noiseless_limit": limit,
             "qcrb": qcrb(f, 1), "clipped": clipped, "controls": args.controls.display().to_string(),
         });
+        if n > 1 {
+            out["qubits"] = n.into();
+            out["probe"] = sensor.config().probe.name().into();
+        }
         out!("{out}")?;
     } else {
-        out!(
-            "{} noise, T = {}, dt = {}, bound = {}",
-            cfg.noise.name(),
-            cfg.time,
-            cfg.dt,
-            bound_str(cfg.bound)
-        )?;
+        if n > 1 {
+            out!(
+                "{} noise, {n} qubits ({} probe), T = {}, dt = {}, bound = {}",
+                cfg.noise.name(),
+                sensor.config().probe.name(),
+                cfg.time,
+                cfg.dt,
+                bound_str(cfg.bound)
+            )?;
+        } else {
+            out!(
+                "{} noise, T = {}, dt = {}, bound = {}",
+                cfg.noise.name(),
+                cfg.time,
+                cfg.dt,
+                bound_str(cfg.bound)
+            )?;
+        }
         out!("QFI                 {f:.6}")?;
         out!("no-control QFI      {f_nc:.6}")?;
-        out!("noiseless limit T²  {:.6}", cfg.noiseless_limit())?;
+        if n > 1 {
+            out!("noiseless (nT)²     {limit:.6}")?;
+        } else {
+            out!("noiseless limit T²  {limit:.6}")?;
+        }
         out!("QCRB (M = 1)        {:.6}", qcrb(f, 1))?;
         out!("clipped amplitudes  {clipped}")?;
     }
