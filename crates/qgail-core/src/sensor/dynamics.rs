@@ -19,7 +19,7 @@ use nalgebra::{
 use super::block::{expm_frechet_tri_rank1, expm_tri, Pair, Tri};
 use super::lindblad::{CMat, HermitianBasis, LindbladModel};
 use super::qfi::{sld, Sld};
-use super::taylor::Taylor;
+use super::taylor::{Scratch, Taylor};
 use super::SensorError;
 
 /// Which propagation kernel [`Dynamics`] uses. Both compute the step exponentials to double
@@ -396,14 +396,11 @@ impl Dynamics {
         let (qfi, mut g) = self.final_cotangent(traj.last().expect("non-empty"));
         let steps = traj.len() - 1;
         let mut grad = vec![0.0; steps * p];
+        let mut scratch = Scratch::default();
         for k in (0..steps).rev() {
             let mu = &controls[k * p..(k + 1) * p];
-            g = e.step_back(
-                &e.generator(mu),
-                &traj[k],
-                &g,
-                &mut grad[k * p..(k + 1) * p],
-            );
+            let out = &mut grad[k * p..(k + 1) * p];
+            g = e.step_back(&e.generator(mu), &traj[k], &g, out, &mut scratch);
         }
         (qfi, grad)
     }

@@ -86,6 +86,25 @@ impl Csr {
         s
     }
 
+    /// The transposed pattern, and for each of its entries the index of the same entry here.
+    fn transpose(&self) -> (Self, Vec<usize>) {
+        let mut order: Vec<usize> = (0..self.col.len()).collect();
+        order.sort_by_key(|&e| (self.col[e], self.row[e]));
+        let n = self.start.len() - 1;
+        let mut t = Csr {
+            start: vec![0; n + 1],
+            row: order.iter().map(|&e| self.col[e]).collect(),
+            col: order.iter().map(|&e| self.row[e]).collect(),
+        };
+        for &r in &t.row {
+            t.start[r + 1] += 1;
+        }
+        for i in 0..n {
+            t.start[i + 1] += t.start[i];
+        }
+        (t, order)
+    }
+
     /// Values of `m` on the pattern (entries outside it must be zero).
     fn values(&self, m: &DMatrix<f64>) -> Vec<f64> {
         self.row
@@ -107,9 +126,14 @@ pub struct Taylor {
     ctrl: Vec<Vec<(usize, f64)>>,
     /// Pattern indices where some control is nonzero (where the gradient is contracted).
     grad_entries: Vec<usize>,
-    /// `Δt ∂ωL` on its own pattern, and its column sums of |·|.
+    /// The transposed pattern and where its entries are in `pattern`.
+    pattern_t: Csr,
+    perm_t: Vec<usize>,
+    /// `Δt ∂ωL` on its own pattern, transposed too, and its column sums of |·|.
     q: Csr,
     q_val: Vec<f64>,
+    q_t: Csr,
+    q_t_val: Vec<f64>,
     q_colsum: Vec<f64>,
     x0: Vec<f64>,
     thetas: Vec<f64>,
@@ -117,11 +141,24 @@ pub struct Taylor {
     beta: Vec<f64>,
 }
 
-/// One step's `Δt L` on the pattern, with its plan.
+/// One step's `Δt L` on the pattern (and on the transposed pattern), with its plan.
 #[derive(Clone, Debug)]
 pub struct StepGen {
     p: Vec<f64>,
+    p_t: Vec<f64>,
     pub plan: Plan,
+}
+
+/// Buffers of the backward sweep, allocated once per gradient.
+#[derive(Debug, Default)]
+pub struct Scratch {
+    t: Vec<f64>,
+    tmp: Vec<f64>,
+    states: Vec<Vec<f64>>,
+    tt: Vec<f64>,
+    ss: Vec<f64>,
+    hh: Vec<f64>,
+    contracted: Vec<f64>,
 }
 
 impl Taylor {
@@ -160,6 +197,9 @@ impl Taylor {
             .collect();
         let q = Csr::union(n, &[dl]);
         let q_val: Vec<f64> = q.values(dl).iter().map(|v| v * dt).collect();
+        let (q_t, q_perm) = q.transpose();
+        let q_t_val = q_perm.iter().map(|&e| q_val[e]).collect();
+        let (pattern_t, perm_t) = pattern.transpose();
         let mut q_colsum = vec![0.0; n];
         for (&j, v) in q.col.iter().zip(&q_val) {
             q_colsum[j] += v.abs();
@@ -178,8 +218,12 @@ impl Taylor {
             p0,
             ctrl,
             grad_entries,
+            pattern_t,
+            perm_t,
             q,
             q_val,
+            q_t,
+            q_t_val,
             q_colsum,
             x0: x0.iter().copied().collect(),
             thetas: (0..=MAX_DEGREE).map(theta).collect(),
@@ -220,7 +264,8 @@ impl Taylor {
             })
             .min_by_key(|p| p.degree * p.substeps)
             .expect("a degree");
-        StepGen { p, plan }
+        let p_t = self.perm_t.iter().map(|&e| p[e]).collect();
+        StepGen { p, p_t, plan }
     }
 
     /// `y = s X x` for the block generator with `Δt L` values `p`.
@@ -244,22 +289,24 @@ impl Taylor {
         }
     }
 
-    /// `y = s Xᵀ x`.
-    fn apply_tr(&self, p: &[f64], s: f64, x: &[f64], y: &mut [f64]) {
+    /// `y = s Xᵀ x` (`p_t`: the step's values on the transposed pattern).
+    fn apply_tr(&self, p_t: &[f64], s: f64, x: &[f64], y: &mut [f64]) {
         let n = self.n;
-        y.fill(0.0);
+        let (xt, xb) = x.split_at(n);
         let (yt, yb) = y.split_at_mut(n);
-        for i in 0..n {
-            let (xt, xb) = (s * x[i], s * x[n + i]);
-            let (a, b) = (self.pattern.start[i], self.pattern.start[i + 1]);
-            for (&j, &v) in self.pattern.col[a..b].iter().zip(&p[a..b]) {
-                yt[j] += v * xt;
-                yb[j] += v * xb;
+        for j in 0..n {
+            let (a, b) = (self.pattern_t.start[j], self.pattern_t.start[j + 1]);
+            let (mut top, mut bot) = (0.0, 0.0);
+            for (&i, &v) in self.pattern_t.col[a..b].iter().zip(&p_t[a..b]) {
+                top += v * xt[i];
+                bot += v * xb[i];
             }
-            let (a, b) = (self.q.start[i], self.q.start[i + 1]);
-            for (&j, &v) in self.q.col[a..b].iter().zip(&self.q_val[a..b]) {
-                yb[j] += v * xt;
+            let (a, b) = (self.q_t.start[j], self.q_t.start[j + 1]);
+            for (&i, &v) in self.q_t.col[a..b].iter().zip(&self.q_t_val[a..b]) {
+                bot += v * xt[i];
             }
+            yt[j] = s * top;
+            yb[j] = s * bot;
         }
     }
 
@@ -286,30 +333,52 @@ impl Taylor {
 
     /// One step backwards: from the state `v` at the step's start and the cotangent `g` of
     /// the state after it, the cotangent before it (`exp(A)ᵀ g`, returned) and `∂F/∂μ_j`
-    /// of this step's controls (written to `grad`).
-    pub fn step_back(&self, gen: &StepGen, v: &[f64], g: &[f64], grad: &mut [f64]) -> Vec<f64> {
+    /// of this step's controls (written to `grad`). `scratch` is reused across steps.
+    pub fn step_back(
+        &self,
+        gen: &StepGen,
+        v: &[f64],
+        g: &[f64],
+        grad: &mut [f64],
+        scratch: &mut Scratch,
+    ) -> Vec<f64> {
         let (k, m) = (gen.plan.degree, gen.plan.substeps);
         let len = v.len();
-        let (mut t, mut tmp) = (vec![0.0; len], vec![0.0; len]);
-        // The substep states, recomputed (memory stays one step's worth).
-        let mut states = Vec::with_capacity(m);
-        let mut cur = v.to_vec();
-        for _ in 0..m {
-            states.push(cur.clone());
-            self.substep(gen, &mut cur, &mut t, &mut tmp);
+        let Scratch {
+            t,
+            tmp,
+            states,
+            tt,
+            ss,
+            hh,
+            contracted,
+        } = scratch;
+        for buf in [&mut *t, &mut *tmp] {
+            buf.resize(len, 0.0);
         }
-        // Coordinate-major Krylov vectors: tt[i·k + a] = (t_a)_i, hh[i·k + a] = (h_a)_i.
-        let (mut tt, mut hh) = (vec![0.0; len * k], vec![0.0; len * k]);
-        let mut ss = vec![0.0; len * k];
-        let mut contracted = vec![0.0; self.grad_entries.len()];
+        // Coordinate-major Krylov vectors: tt[i·k + a] = (t_a)_i, ss[i·k + b] = (s_b)_i,
+        // hh[i·k + a] = (h_a)_i.
+        for buf in [&mut *tt, &mut *ss, &mut *hh] {
+            buf.resize(len * k, 0.0);
+        }
+        contracted.clear();
+        contracted.resize(self.grad_entries.len(), 0.0);
+        // The substep states, recomputed (memory stays one step's worth).
+        states.resize_with(m, Vec::new);
+        let mut cur = v.to_vec();
+        for state in states.iter_mut() {
+            state.clear();
+            state.extend_from_slice(&cur);
+            self.substep(gen, &mut cur, t, tmp);
+        }
         let mut g = g.to_vec();
         for state in states.iter().rev() {
             // t_a = Xᵃ v / a!, a < k.
             t.copy_from_slice(state);
             for a in 0..k {
                 if a > 0 {
-                    self.apply(&gen.p, 1.0 / (m * a) as f64, &t, &mut tmp);
-                    std::mem::swap(&mut t, &mut tmp);
+                    self.apply(&gen.p, 1.0 / (m * a) as f64, t, tmp);
+                    std::mem::swap(t, tmp);
                 }
                 for (i, x) in t.iter().enumerate() {
                     tt[i * k + a] = *x;
@@ -319,24 +388,21 @@ impl Taylor {
             t.copy_from_slice(&g);
             for b in 0..=k {
                 if b > 0 {
-                    self.apply_tr(&gen.p, 1.0 / (m * b) as f64, &t, &mut tmp);
-                    std::mem::swap(&mut t, &mut tmp);
+                    self.apply_tr(&gen.p_t, 1.0 / (m * b) as f64, t, tmp);
+                    std::mem::swap(t, tmp);
                     g.iter_mut().zip(t.iter()).for_each(|(g, t)| *g += t);
                 }
                 if b < k {
-                    ss[b * len..(b + 1) * len].copy_from_slice(&t);
+                    for (i, x) in t.iter().enumerate() {
+                        ss[i * k + b] = *x;
+                    }
                 }
             }
             // h_a = Σ_{b ≤ k−1−a} β_ab s_b.
-            for i in 0..len {
-                let h = &mut hh[i * k..(i + 1) * k];
+            for (h, s) in hh.chunks_exact_mut(k).zip(ss.chunks_exact(k)) {
                 for (a, h) in h.iter_mut().enumerate() {
                     let beta = &self.beta[a * MAX_DEGREE..a * MAX_DEGREE + k - a];
-                    *h = beta
-                        .iter()
-                        .enumerate()
-                        .map(|(b, w)| w * ss[b * len + i])
-                        .sum();
+                    *h = beta.iter().zip(s).map(|(w, s)| w * s).sum();
                 }
             }
             // (G11 + G22)_rc = Σ_a h_a[r] t_a[c] + h_a[n+r] t_a[n+c], on the control entries.
