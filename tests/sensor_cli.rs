@@ -392,3 +392,57 @@ fn qubits_out_of_range_give_one_clear_line() {
         assert!(err.contains("`qubits` must be between 1 and 4"), "{err}");
     }
 }
+
+#[test]
+fn scaling_writes_the_figure_and_its_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("q.png");
+    let o = qgail(&[
+        "sensor",
+        "scaling",
+        "--noise",
+        "dephasing",
+        "--max-qubits",
+        "2",
+        "--restarts",
+        "1",
+        "--max-iter",
+        "5",
+        "--out",
+        png.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (r1, r2) = (&rows[0], &rows[1]);
+    let f1 = r1["grape_product"].as_f64().unwrap();
+    assert_eq!(r1["grape_ghz"], r1["grape_product"]);
+    assert!((r1["no_control_product"].as_f64().unwrap() - 12.1238).abs() < 5e-5);
+    assert!((r2["sql"].as_f64().unwrap() - 2.0 * f1).abs() < 1e-12);
+    assert!((r2["heisenberg"].as_f64().unwrap() - 4.0 * f1).abs() < 1e-12);
+    assert_eq!(r2["noiseless"].as_f64().unwrap(), 100.0);
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 10_000);
+    let csv = std::fs::read_to_string(dir.path().join("q.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 3, "{csv}");
+    assert!(lines[0].starts_with("n,grape_product,grape_ghz,no_control_product"));
+    assert!(lines[2].starts_with("2,"));
+    let o = qgail(&[
+        "sensor",
+        "scaling",
+        "--noise",
+        "dephasing",
+        "--max-qubits",
+        "5",
+        "--out",
+        png.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("--max-qubits: must be between 1 and 4, is 5"),
+        "{err}"
+    );
+}

@@ -31,6 +31,7 @@ mod progress;
 pub mod reproduce;
 mod scaling;
 pub mod sensor;
+mod sensor_scaling;
 pub mod train;
 
 use clap::{CommandFactory, Parser, Subcommand};

@@ -25,11 +25,15 @@ pub enum SensorCmd {
     Grape(GrapeArgs),
     /// QFI reached by a control sequence read from a CSV file.
     Qfi(QfiArgs),
+    /// QFI against the number of qubits n = 1..=max (GRAPE from the product and the GHZ
+    /// probe, no control, the standard quantum limit n·F1 and the Heisenberg scaling n²·F1):
+    /// a PNG figure with its CSV beside it.
+    Scaling(super::sensor_scaling::ScalingArgs),
 }
 
-/// The sensor task shared by both subcommands.
+/// The one-qubit task (every qubit's, for n qubits).
 #[derive(Debug, Args)]
-pub struct TaskArgs {
+pub struct QubitArgs {
     /// Noise channel: dephasing (eq 34, controls σ1 σ2 σ3) or emission (eq 37, controls σ1 σ2).
     #[arg(long, value_parser = ["dephasing", "emission"])]
     pub noise: String,
@@ -42,18 +46,10 @@ pub struct TaskArgs {
     /// Amplitude bound |μ| ≤ bound, or `none`.
     #[arg(long, default_value = "4")]
     pub bound: String,
-    /// Number of qubits (1 to 4): the one-qubit sensor (its controls and noise) on every
-    /// qubit, plus one σz⊗σz coupling amplitude per neighbour pair. 1 is the paper's sensor.
-    #[arg(long, default_value_t = 1)]
-    pub qubits: usize,
-    /// Probe state of n qubits: `product` (|+⟩ on every qubit) or `ghz`
-    /// ((|0…0⟩ + |1…1⟩)/√2).
-    #[arg(long, default_value = "product", value_parser = super::named(&Probe::ALL, Probe::name))]
-    pub probe: Probe,
 }
 
-impl TaskArgs {
-    fn config(&self) -> anyhow::Result<SensorConfig> {
+impl QubitArgs {
+    pub(super) fn config(&self) -> anyhow::Result<SensorConfig> {
         let bound = match self.bound.as_str() {
             "none" => None,
             s => Some(
@@ -75,21 +71,37 @@ impl TaskArgs {
         cfg.validate()?;
         Ok(cfg)
     }
+}
 
-    /// The n-qubit sensor of `--qubits` and `--probe` on the one-qubit task [`Self::config`].
+/// The sensor task shared by `grape` and `qfi`.
+#[derive(Debug, Args)]
+pub struct TaskArgs {
+    #[command(flatten)]
+    pub qubit: QubitArgs,
+    /// Number of qubits (1 to 4): the one-qubit sensor (its controls and noise) on every
+    /// qubit, plus one σz⊗σz coupling amplitude per neighbour pair. 1 is the paper's sensor.
+    #[arg(long, default_value_t = 1)]
+    pub qubits: usize,
+    /// Probe state of n qubits: `product` (|+⟩ on every qubit) or `ghz`
+    /// ((|0…0⟩ + |1…1⟩)/√2).
+    #[arg(long, default_value = "product", value_parser = super::named(&Probe::ALL, Probe::name))]
+    pub probe: Probe,
+}
+
+impl TaskArgs {
+    /// The n-qubit sensor of `--qubits` and `--probe` on the one-qubit task.
     fn sensor(&self) -> anyhow::Result<MultiQubitSensor> {
         Ok(MultiQubitSensor::new(MultiQubitConfig {
-            base: self.config()?,
+            base: self.qubit.config()?,
             qubits: self.qubits,
             probe: self.probe,
         })?)
     }
 }
 
+/// GRAPE's settings.
 #[derive(Debug, Args)]
-pub struct GrapeArgs {
-    #[command(flatten)]
-    pub task: TaskArgs,
+pub struct OptimiserArgs {
     /// Number of random restarts (run in parallel; the best is kept).
     #[arg(long, default_value_t = GrapeOptions::default().restarts)]
     pub restarts: usize,
@@ -106,6 +118,28 @@ pub struct GrapeArgs {
     /// Maximum L-BFGS iterations per restart.
     #[arg(long, default_value_t = GrapeOptions::default().lbfgs.max_iter)]
     pub max_iter: usize,
+}
+
+impl OptimiserArgs {
+    pub(super) fn options(&self) -> GrapeOptions {
+        let mut opts = GrapeOptions {
+            restarts: self.restarts,
+            seed: self.seed,
+            init_scale: self.init_scale,
+            cancel_drift: !self.no_cancel_drift,
+            ..GrapeOptions::default()
+        };
+        opts.lbfgs.max_iter = self.max_iter;
+        opts
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct GrapeArgs {
+    #[command(flatten)]
+    pub task: TaskArgs,
+    #[command(flatten)]
+    pub optimiser: OptimiserArgs,
     /// Output CSV: one row per step, one column per control.
     #[arg(long)]
     pub out: PathBuf,
@@ -131,6 +165,7 @@ pub fn run(cmd: SensorCmd) -> anyhow::Result<()> {
     match cmd {
         SensorCmd::Grape(args) => grape_cmd(args),
         SensorCmd::Qfi(args) => qfi_cmd(args),
+        SensorCmd::Scaling(args) => super::sensor_scaling::run(args),
     }
 }
 
@@ -139,16 +174,9 @@ fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
     let cfg = sensor.config().base.clone();
     let n = sensor.qubits();
     qgail_core::output::check("--out", &args.out, None)?;
-    let mut opts = GrapeOptions {
-        restarts: args.restarts,
-        seed: args.seed,
-        init_scale: args.init_scale,
-        cancel_drift: !args.no_cancel_drift,
-        ..GrapeOptions::default()
-    };
-    opts.lbfgs.max_iter = args.max_iter;
+    let opts = args.optimiser.options();
     // n > 1: the one-qubit optimum (same task and options) is run after, for the references.
-    let runs = args.restarts * if n > 1 { 2 } else { 1 };
+    let runs = opts.restarts * if n > 1 { 2 } else { 1 };
     let bar = indicatif::ProgressBar::new(runs as u64).with_message("GRAPE restarts");
     if args.json {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
@@ -160,7 +188,7 @@ fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
         bar.set_message("GRAPE restarts (one-qubit reference)");
         let start = Instant::now();
         let r = grape_with_progress(&cfg, &opts, &|_| bar.inc(1))?;
-        Some(References::new(n, r.qfi, start.elapsed().as_secs_f64()))
+        Some((References::new(n, r.qfi), start.elapsed().as_secs_f64()))
     } else {
         None
     };
@@ -184,12 +212,12 @@ fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
             "max_abs_control": max_abs, "restart_qfi": restarts, "best_restart": result.best_restart,
             "iterations": iterations, "seconds": seconds, "out": args.out.display().to_string(),
         });
-        if let Some(r) = &one {
+        if let Some((r, one_seconds)) = &one {
             let extra = serde_json::json!({
                 "qubits": n, "probe": sensor.config().probe.name(),
                 "max_abs_coupling": max_coupling(&result, n),
                 "one_qubit_qfi": r.one_qubit, "sql": r.sql, "heisenberg": r.heisenberg,
-                "one_qubit_seconds": r.seconds,
+                "one_qubit_seconds": one_seconds,
             });
             out.as_object_mut()
                 .expect("an object")
@@ -218,7 +246,7 @@ fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
         out!("no-control QFI      {:.6}", result.no_control_qfi)?;
         match &one {
             None => out!("noiseless limit T²  {:.6}", result.noiseless_limit)?,
-            Some(r) => {
+            Some((r, _)) => {
                 out!("one-qubit GRAPE F1  {:.6}", r.one_qubit)?;
                 out!("SQL n·F1            {:.6}", r.sql)?;
                 out!("Heisenberg n²·F1    {:.6}", r.heisenberg)?;
@@ -243,8 +271,8 @@ fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
         )?;
         out!("L-BFGS iterations   {iterations}")?;
         out!("seconds             {seconds:.3}")?;
-        if let Some(r) = &one {
-            out!("one-qubit seconds   {:.3}", r.seconds)?;
+        if let Some((_, one_seconds)) = &one {
+            out!("one-qubit seconds   {one_seconds:.3}")?;
         }
         out!("controls written to {}", args.out.display())?;
     }
@@ -254,27 +282,25 @@ fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
 /// The reference levels of an n-qubit result, from the one-qubit GRAPE optimum `F1` at the
 /// same T, noise and options: the standard quantum limit `n·F1` (n independent optimally
 /// controlled qubits) and the Heisenberg scaling `n²·F1` of that optimum.
-struct References {
-    one_qubit: f64,
-    sql: f64,
-    heisenberg: f64,
-    seconds: f64,
+pub(super) struct References {
+    pub one_qubit: f64,
+    pub sql: f64,
+    pub heisenberg: f64,
 }
 
 impl References {
-    fn new(n: usize, one_qubit: f64, seconds: f64) -> Self {
+    pub(super) fn new(n: usize, one_qubit: f64) -> Self {
         let n = n as f64;
         Self {
             one_qubit,
             sql: n * one_qubit,
             heisenberg: n * n * one_qubit,
-            seconds,
         }
     }
 }
 
 /// Largest |amplitude| of the σz⊗σz couplings (the last n − 1 columns).
-fn max_coupling(r: &GrapeResult, n: usize) -> f64 {
+pub(super) fn max_coupling(r: &GrapeResult, n: usize) -> f64 {
     r.controls
         .iter()
         .flat_map(|row| row[row.len() + 1 - n..].iter())

@@ -4,11 +4,13 @@
 //! - [`curves`]: a run's learning curve (`learning_curve.png`).
 //! - [`charts`]: multi-panel figures with bands, reference levels and insets (the paper's
 //!   figures in `reproduce`).
+//! - [`sensing`]: values against the number of qubits (`qgail sensor scaling`).
 //!
 //! The robustness figure of `device` draws with the same font through [`register_font`].
 
 pub mod charts;
 pub mod curves;
+pub mod sensing;
 
 use std::sync::Once;
 

@@ -1,0 +1,216 @@
+//! One panel of values against the number of qubits (integer x ticks only), with the
+//! legend in its own column right of the data, a light major grid and no minor grid, and
+//! y tick labels shortened with k/M when large (`qgail sensor scaling`).
+
+use std::path::Path;
+
+use anyhow::{anyhow, Result};
+use plotters::prelude::*;
+
+use super::charts::Line;
+
+/// `1234 → 1.2k`, `2.5e6 → 2.5M`, `40 → 40`, `0.5 → 0.5`.
+pub fn tick_label(v: f64) -> String {
+    let trim = |s: String| {
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    };
+    let a = v.abs();
+    if a >= 1e6 {
+        format!("{}M", trim(format!("{:.1}", v / 1e6)))
+    } else if a >= 1e3 {
+        format!("{}k", trim(format!("{:.1}", v / 1e3)))
+    } else if a >= 10.0 || a == 0.0 {
+        format!("{v:.0}")
+    } else {
+        trim(format!("{v:.2}"))
+    }
+}
+
+/// Draw `lines` (x = number of qubits) into `path` (PNG, 1100×560) under `title`; the points
+/// of the lines numbered in `labelled` carry their values, and `note` is printed under the
+/// legend.
+pub fn draw_vs_qubits(
+    path: &Path,
+    title: &str,
+    lines: &[Line],
+    labelled: &[usize],
+    note: &[String],
+) -> Result<()> {
+    super::register_font();
+    let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw {}: {e}", path.display());
+    let pts = || lines.iter().flat_map(|l| l.points.iter().copied());
+    let n_max = pts().map(|p| p.0).fold(1.0, f64::max);
+    let y_max = pts().map(|p| p.1).fold(0.0, f64::max).max(1.0) * 1.06;
+    super::save_png(path, (1100, 560), |root| {
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let root = root
+            .titled(title, ("sans-serif", 20))
+            .map_err(|e| err(&e))?;
+        let (plot, legend) = root.split_horizontally(780);
+        let mut chart = ChartBuilder::on(&plot)
+            .margin(14)
+            .x_label_area_size(44)
+            .y_label_area_size(64)
+            .build_cartesian_2d(0.75..n_max + 0.25, 0.0..y_max)
+            .map_err(|e| err(&e))?;
+        let whole = |v: &f64| {
+            if (v - v.round()).abs() < 1e-9 {
+                format!("{}", v.round())
+            } else {
+                String::new()
+            }
+        };
+        chart
+            .configure_mesh()
+            .x_desc("number of qubits n")
+            .y_desc("QFI F(T)")
+            .x_labels(n_max as usize)
+            .x_label_formatter(&whole)
+            .y_labels(8)
+            .y_label_formatter(&|v| tick_label(*v))
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 16))
+            .disable_x_mesh()
+            .bold_line_style(RGBColor(225, 225, 225))
+            .light_line_style(TRANSPARENT)
+            .draw()
+            .map_err(|e| err(&e))?;
+        for l in lines {
+            let style = l.color.stroke_width(if l.dashed { 2 } else { 3 });
+            if l.dashed {
+                let dashes = l.points.windows(2).flat_map(|w| {
+                    (0..24).filter(|k| k % 2 == 0).map(move |k| {
+                        let at = |u: f64| {
+                            (
+                                w[0].0 + (w[1].0 - w[0].0) * u,
+                                w[0].1 + (w[1].1 - w[0].1) * u,
+                            )
+                        };
+                        PathElement::new(
+                            vec![at(k as f64 / 24.0), at((k + 1) as f64 / 24.0)],
+                            style,
+                        )
+                    })
+                });
+                chart.draw_series(dashes).map_err(|e| err(&e))?;
+            } else {
+                chart
+                    .draw_series(LineSeries::new(l.points.clone(), style))
+                    .map_err(|e| err(&e))?;
+            }
+            if l.markers {
+                let c = l.color;
+                chart
+                    .draw_series(l.points.iter().map(|&p| Circle::new(p, 5, c.filled())))
+                    .map_err(|e| err(&e))?;
+            }
+        }
+        // Values: at each n the highest labelled point's above left, the others' below
+        // right; a point already labelled at the same place is not labelled again.
+        let label_font = ("sans-serif", 14).into_font();
+        let labelled: Vec<&Line> = labelled.iter().filter_map(|&k| lines.get(k)).collect();
+        let mut done: Vec<(f64, f64)> = Vec::new();
+        for l in &labelled {
+            let style = label_font.clone().color(&l.color);
+            for &(x, y) in &l.points {
+                if done
+                    .iter()
+                    .any(|q| (x - q.0).abs() + (y - q.1).abs() < 1e-9)
+                {
+                    continue;
+                }
+                done.push((x, y));
+                let top = labelled
+                    .iter()
+                    .flat_map(|m| m.points.iter())
+                    .all(|q| (q.0 - x).abs() > 1e-9 || q.1 <= y);
+                let at = if top { (-40, -26) } else { (10, 4) };
+                chart
+                    .draw_series(std::iter::once(
+                        EmptyElement::at((x, y)) + Text::new(format!("{y:.1}"), at, style.clone()),
+                    ))
+                    .map_err(|e| err(&e))?;
+            }
+        }
+        // The legend, in its own column.
+        let font = ("sans-serif", 15).into_font();
+        for (k, l) in lines.iter().enumerate() {
+            let y = 90 + 34 * k as i32;
+            let style = l.color.stroke_width(if l.dashed { 2 } else { 3 });
+            let segs: Vec<(i32, i32)> = if l.dashed {
+                vec![(10, y), (20, y), (26, y), (36, y), (42, y), (52, y)]
+            } else {
+                vec![(10, y), (52, y)]
+            };
+            for pair in segs.chunks(2) {
+                legend
+                    .draw(&PathElement::new(pair.to_vec(), style))
+                    .map_err(|e| err(&e))?;
+            }
+            if l.markers {
+                legend
+                    .draw(&Circle::new((31, y), 5, l.color.filled()))
+                    .map_err(|e| err(&e))?;
+            }
+            legend
+                .draw(&Text::new(l.name.clone(), (62, y - 9), font.clone()))
+                .map_err(|e| err(&e))?;
+        }
+        let small = ("sans-serif", 13).into_font().color(&RGBColor(80, 80, 80));
+        for (k, line) in note.iter().enumerate() {
+            let y = 110 + 34 * lines.len() as i32 + 20 * k as i32;
+            legend
+                .draw(&Text::new(line.clone(), (10, y), small.clone()))
+                .map_err(|e| err(&e))?;
+        }
+        root.present().map_err(|e| err(&e))?;
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::charts::PALETTE;
+
+    #[test]
+    fn tick_labels_shorten_large_values() {
+        for (v, want) in [
+            (0.0, "0"),
+            (0.5, "0.5"),
+            (2.25, "2.25"),
+            (40.0, "40"),
+            (250.0, "250"),
+            (1000.0, "1k"),
+            (1250.0, "1.2k"),
+            (2.5e6, "2.5M"),
+        ] {
+            assert_eq!(tick_label(v), want, "{v}");
+        }
+    }
+
+    #[test]
+    fn draws_a_png() -> Result<()> {
+        let dir = tempfile::tempdir()?;
+        let path = dir.path().join("q.png");
+        let mut a = Line::new(
+            "GRAPE",
+            PALETTE[0],
+            vec![(1.0, 15.2), (2.0, 45.9), (3.0, 89.3)],
+        );
+        a.markers = true;
+        let mut b = Line::new(
+            "SQL",
+            PALETTE[2],
+            vec![(1.0, 15.2), (2.0, 30.4), (3.0, 45.7)],
+        );
+        b.dashed = true;
+        draw_vs_qubits(&path, "test", &[a, b], &[0], &["a note".into()])?;
+        assert!(crate::plot::is_whole_png(&path));
+        Ok(())
+    }
+}
