@@ -1,8 +1,12 @@
 //! Sensor throughput: one final QFI, one QFI + adjoint gradient, one GRAPE restart
-//! (dephasing, T = 5, Δt = 0.1, 50 steps × 3 controls). `cargo bench --bench sensor`.
+//! (dephasing, T = 5, Δt = 0.1, 50 steps × 3 controls), and the QFI + gradient of the
+//! 2- and 3-qubit sensor on both kernels. `cargo bench --bench sensor`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use qgail_core::sensor::{grape, GrapeOptions, SensorConfig};
+use qgail_core::sensor::dynamics::{Dynamics, Kernel};
+use qgail_core::sensor::{
+    grape, ControlTask, GrapeOptions, MultiQubitConfig, MultiQubitSensor, SensorConfig,
+};
 
 fn bench(c: &mut Criterion) {
     let cfg = SensorConfig::default();
@@ -43,6 +47,30 @@ fn bench(c: &mut Criterion) {
             .qfi
         })
     });
+    group.finish();
+    let mut group = c.benchmark_group("qubits");
+    group.sample_size(10);
+    for n in [2, 3] {
+        let s = MultiQubitSensor::new(MultiQubitConfig {
+            qubits: n,
+            ..MultiQubitConfig::default()
+        })
+        .unwrap();
+        let controls: Vec<f64> = (0..steps * s.n_controls())
+            .map(|i| ((i * 37 % 11) as f64 - 5.0) * 0.4)
+            .collect();
+        for (name, kernel) in [("dense", Kernel::Dense), ("taylor", Kernel::Taylor)] {
+            let d = Dynamics::with_kernel(&s.model(), s.probe(), 0.1, kernel).unwrap();
+            let id = format!("{n} qubits QFI + adjoint gradient, {name} kernel");
+            group.bench_function(id, |b| {
+                b.iter(|| {
+                    d.qfi_and_gradient(std::hint::black_box(&controls))
+                        .unwrap()
+                        .0
+                })
+            });
+        }
+    }
     group.finish();
 }
 
