@@ -26,6 +26,8 @@ pub mod lindblad;
 pub mod multi;
 pub mod presets;
 pub mod qfi;
+#[cfg(test)]
+mod reference;
 pub mod task;
 pub mod taylor;
 

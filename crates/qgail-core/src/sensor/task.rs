@@ -1,7 +1,7 @@
 //! What GRAPE and the QFI helpers need to know about a sensor task: its Lindblad model,
 //! exact dynamics, number of steps and amplitude bound. Implemented by the paper's
 //! one-qubit [`SensorConfig`] and by the n-qubit [`super::multi::MultiQubitSensor`], so
-//! both run through the same optimiser ([`super::grape`]).
+//! both run through the same optimiser ([`super::grape()`]).
 
 use super::dynamics::Dynamics;
 use super::lindblad::LindbladModel;

@@ -15,8 +15,21 @@
 //! `d(gᵀ T_K(X) v) = Σ_{a+b≤K−1} a!b!/(a+b+1)! · s_bᵀ dX t_a` with `t_a = Xᵃv/a!` and
 //! `s_b = (Xᵀ)ᵇg/b!` (derivation in `notes.md`), so the gradient is exact for the computed
 //! map (L-BFGS sees a consistent function and gradient).
+//!
+//! - this file: the plan (degree, substeps), the sparse products, the forward step;
+//! - `adjoint.rs`: the backward step and its gradient contraction;
+//! - `sparse.rs`: the compressed-row patterns.
+//!
+//! Tests compare it with a plain Runge–Kutta on the complex `(ρ, ∂ωρ)`
+//! (`sensor/reference.rs`) and with the dense kernel.
 
 use nalgebra::{DMatrix, DVector};
+
+mod adjoint;
+mod sparse;
+
+pub use adjoint::Scratch;
+use sparse::Csr;
 
 /// Truncation level of the Taylor remainder (as in [`super::expm`]).
 const TOL: f64 = 1.2e-16;
@@ -59,62 +72,6 @@ pub struct Plan {
     pub substeps: usize,
 }
 
-/// A sparse matrix in compressed rows, with the row of every entry.
-#[derive(Clone, Debug, Default)]
-struct Csr {
-    start: Vec<usize>,
-    row: Vec<usize>,
-    col: Vec<usize>,
-}
-
-impl Csr {
-    /// The union of the nonzero patterns of `mats` (all n×n).
-    fn union(n: usize, mats: &[&DMatrix<f64>]) -> Self {
-        let mut s = Csr {
-            start: vec![0],
-            ..Default::default()
-        };
-        for i in 0..n {
-            for j in 0..n {
-                if mats.iter().any(|m| m[(i, j)] != 0.0) {
-                    s.row.push(i);
-                    s.col.push(j);
-                }
-            }
-            s.start.push(s.col.len());
-        }
-        s
-    }
-
-    /// The transposed pattern, and for each of its entries the index of the same entry here.
-    fn transpose(&self) -> (Self, Vec<usize>) {
-        let mut order: Vec<usize> = (0..self.col.len()).collect();
-        order.sort_by_key(|&e| (self.col[e], self.row[e]));
-        let n = self.start.len() - 1;
-        let mut t = Csr {
-            start: vec![0; n + 1],
-            row: order.iter().map(|&e| self.col[e]).collect(),
-            col: order.iter().map(|&e| self.row[e]).collect(),
-        };
-        for &r in &t.row {
-            t.start[r + 1] += 1;
-        }
-        for i in 0..n {
-            t.start[i + 1] += t.start[i];
-        }
-        (t, order)
-    }
-
-    /// Values of `m` on the pattern (entries outside it must be zero).
-    fn values(&self, m: &DMatrix<f64>) -> Vec<f64> {
-        self.row
-            .iter()
-            .zip(&self.col)
-            .map(|(&i, &j)| m[(i, j)])
-            .collect()
-    }
-}
-
 /// The step generators of a controlled model as sparse real matrices.
 #[derive(Clone, Debug)]
 pub struct Taylor {
@@ -147,18 +104,6 @@ pub struct StepGen {
     p: Vec<f64>,
     p_t: Vec<f64>,
     pub plan: Plan,
-}
-
-/// Buffers of the backward sweep, allocated once per gradient.
-#[derive(Debug, Default)]
-pub struct Scratch {
-    t: Vec<f64>,
-    tmp: Vec<f64>,
-    states: Vec<Vec<f64>>,
-    tt: Vec<f64>,
-    ss: Vec<f64>,
-    hh: Vec<f64>,
-    contracted: Vec<f64>,
 }
 
 impl Taylor {
@@ -330,118 +275,19 @@ impl Taylor {
         }
         v
     }
-
-    /// One step backwards: from the state `v` at the step's start and the cotangent `g` of
-    /// the state after it, the cotangent before it (`exp(A)ᵀ g`, returned) and `∂F/∂μ_j`
-    /// of this step's controls (written to `grad`). `scratch` is reused across steps.
-    pub fn step_back(
-        &self,
-        gen: &StepGen,
-        v: &[f64],
-        g: &[f64],
-        grad: &mut [f64],
-        scratch: &mut Scratch,
-    ) -> Vec<f64> {
-        let (k, m) = (gen.plan.degree, gen.plan.substeps);
-        let len = v.len();
-        let Scratch {
-            t,
-            tmp,
-            states,
-            tt,
-            ss,
-            hh,
-            contracted,
-        } = scratch;
-        for buf in [&mut *t, &mut *tmp] {
-            buf.resize(len, 0.0);
-        }
-        // Coordinate-major Krylov vectors: tt[i·k + a] = (t_a)_i, ss[i·k + b] = (s_b)_i,
-        // hh[i·k + a] = (h_a)_i.
-        for buf in [&mut *tt, &mut *ss, &mut *hh] {
-            buf.resize(len * k, 0.0);
-        }
-        contracted.clear();
-        contracted.resize(self.grad_entries.len(), 0.0);
-        // The substep states, recomputed (memory stays one step's worth).
-        states.resize_with(m, Vec::new);
-        let mut cur = v.to_vec();
-        for state in states.iter_mut() {
-            state.clear();
-            state.extend_from_slice(&cur);
-            self.substep(gen, &mut cur, t, tmp);
-        }
-        let mut g = g.to_vec();
-        for state in states.iter().rev() {
-            // t_a = Xᵃ v / a!, a < k.
-            t.copy_from_slice(state);
-            for a in 0..k {
-                if a > 0 {
-                    self.apply(&gen.p, 1.0 / (m * a) as f64, t, tmp);
-                    std::mem::swap(t, tmp);
-                }
-                for (i, x) in t.iter().enumerate() {
-                    tt[i * k + a] = *x;
-                }
-            }
-            // s_b = (Xᵀ)ᵇ g / b!, b ≤ k; the new cotangent is their sum.
-            t.copy_from_slice(&g);
-            for b in 0..=k {
-                if b > 0 {
-                    self.apply_tr(&gen.p_t, 1.0 / (m * b) as f64, t, tmp);
-                    std::mem::swap(t, tmp);
-                    g.iter_mut().zip(t.iter()).for_each(|(g, t)| *g += t);
-                }
-                if b < k {
-                    for (i, x) in t.iter().enumerate() {
-                        ss[i * k + b] = *x;
-                    }
-                }
-            }
-            // h_a = Σ_{b ≤ k−1−a} β_ab s_b.
-            for (h, s) in hh.chunks_exact_mut(k).zip(ss.chunks_exact(k)) {
-                for (a, h) in h.iter_mut().enumerate() {
-                    let beta = &self.beta[a * MAX_DEGREE..a * MAX_DEGREE + k - a];
-                    *h = beta.iter().zip(s).map(|(w, s)| w * s).sum();
-                }
-            }
-            // (G11 + G22)_rc = Σ_a h_a[r] t_a[c] + h_a[n+r] t_a[n+c], on the control entries.
-            let n = self.n;
-            let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
-            for (acc, &e) in contracted.iter_mut().zip(&self.grad_entries) {
-                let (r, c) = (self.pattern.row[e], self.pattern.col[e]);
-                *acc += dot(&hh[r * k..(r + 1) * k], &tt[c * k..(c + 1) * k])
-                    + dot(
-                        &hh[(n + r) * k..(n + r + 1) * k],
-                        &tt[(n + c) * k..(n + c + 1) * k],
-                    );
-            }
-        }
-        // ∂X/∂μ_j = blockdiag(Δt L_j, Δt L_j) / m.
-        for (gj, c) in grad.iter_mut().zip(&self.ctrl) {
-            *gj = c.iter().map(|&(u, v)| v * contracted[u]).sum::<f64>() / m as f64;
-        }
-        g
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sensor::dynamics::{Dynamics, Kernel};
-    use crate::sensor::lindblad::{CMat, LindbladModel};
+    use crate::sensor::lindblad::CMat;
     use crate::sensor::multi::{MultiQubitConfig, MultiQubitSensor, Probe};
+    use crate::sensor::reference::rk4;
     use crate::sensor::task::ControlTask;
     use crate::sensor::{flatten, Noise, SensorConfig};
-    use num_complex::Complex64;
-    use proptest::prelude::*;
     use rand::Rng as _;
 
-    fn c(x: f64) -> Complex64 {
-        Complex64::new(x, 0.0)
-    }
-
-    fn sensor(noise: Noise, qubits: usize, probe: Probe, time: f64) -> MultiQubitSensor {
+    pub(super) fn sensor(noise: Noise, qubits: usize, probe: Probe, time: f64) -> MultiQubitSensor {
         let base = SensorConfig {
             time,
             ..SensorConfig::with_noise(noise)
@@ -454,7 +300,7 @@ mod tests {
         .unwrap()
     }
 
-    fn random_controls(s: &MultiQubitSensor, seed: u64, scale: f64) -> Vec<Vec<f64>> {
+    pub(super) fn random_controls(s: &MultiQubitSensor, seed: u64, scale: f64) -> Vec<Vec<f64>> {
         let mut rng = crate::rng::rng(seed);
         (0..s.steps().unwrap())
             .map(|_| {
@@ -463,59 +309,6 @@ mod tests {
                     .collect()
             })
             .collect()
-    }
-
-    /// The Lindblad right-hand side (eq 25, 30) on a complex matrix, written out:
-    /// `−i[H, ρ] + Σ_k γ_k (A_k ρ A_k† − ½{A_k†A_k, ρ})`.
-    fn lindblad_rhs(model: &LindbladModel, h: &CMat, rho: &CMat) -> CMat {
-        let i = Complex64::new(0.0, 1.0);
-        let mut out = (h * rho - rho * h) * (-i);
-        for jump in &model.jumps {
-            let ad = jump.op.adjoint();
-            let ada = &ad * &jump.op;
-            out += (&jump.op * rho * &ad - (&ada * rho + rho * &ada) * c(0.5)) * c(jump.rate);
-        }
-        out
-    }
-
-    /// Plain reference: classical fourth-order Runge–Kutta with `sub` substeps per control
-    /// step on the complex pair `(ρ, ∂ωρ)`, `d∂ωρ/dt = L(∂ωρ) − i[∂ωH, ρ]`. No real basis,
-    /// no superoperator, no exponential.
-    fn rk4(
-        model: &LindbladModel,
-        rho0: &CMat,
-        controls: &[Vec<f64>],
-        dt: f64,
-        sub: usize,
-    ) -> (CMat, CMat) {
-        let i = Complex64::new(0.0, 1.0);
-        let (mut rho, mut drho) = (rho0.clone(), CMat::zeros(rho0.nrows(), rho0.ncols()));
-        let h_step = dt / sub as f64;
-        for mu in controls {
-            let mut h = model.h0.clone();
-            for (hj, &u) in model.controls.iter().zip(mu) {
-                h += hj * c(u);
-            }
-            let f = |r: &CMat, dr: &CMat| {
-                let dh = (&model.dh0 * r - r * &model.dh0) * (-i);
-                (lindblad_rhs(model, &h, r), lindblad_rhs(model, &h, dr) + dh)
-            };
-            for _ in 0..sub {
-                let (k1, l1) = f(&rho, &drho);
-                let (k2, l2) = f(
-                    &(&rho + &k1 * c(h_step / 2.0)),
-                    &(&drho + &l1 * c(h_step / 2.0)),
-                );
-                let (k3, l3) = f(
-                    &(&rho + &k2 * c(h_step / 2.0)),
-                    &(&drho + &l2 * c(h_step / 2.0)),
-                );
-                let (k4, l4) = f(&(&rho + &k3 * c(h_step)), &(&drho + &l3 * c(h_step)));
-                rho += (k1 + k2 * c(2.0) + k3 * c(2.0) + k4) * c(h_step / 6.0);
-                drho += (l1 + l2 * c(2.0) + l3 * c(2.0) + l4) * c(h_step / 6.0);
-            }
-        }
-        (rho, drho)
     }
 
     fn max_abs(m: &CMat) -> f64 {
@@ -574,85 +367,6 @@ mod tests {
                 (fs.sld.qfi - f_ref).abs() < 1e-8 * f_ref,
                 "{} vs {f_ref}",
                 fs.sld.qfi
-            );
-        }
-    }
-
-    #[test]
-    fn agrees_with_the_dense_kernel_state_and_gradient() {
-        for (noise, probe) in [
-            (Noise::dephasing(), Probe::Product),
-            (Noise::emission(), Probe::Ghz),
-        ] {
-            let s = sensor(noise, 2, probe, 5.0);
-            let flat = flatten(&random_controls(&s, 7, 3.0), s.n_controls()).unwrap();
-            let at = |kernel| {
-                Dynamics::with_kernel(&s.model(), s.probe(), 0.1, kernel)
-                    .unwrap()
-                    .qfi_and_gradient(&flat)
-                    .unwrap()
-            };
-            let ((f_t, g_t), (f_d, g_d)) = (at(Kernel::Taylor), at(Kernel::Dense));
-            assert!((f_t - f_d).abs() < 1e-12 * f_d, "{f_t} vs {f_d}");
-            let scale = g_d.iter().fold(1.0f64, |m, g| m.max(g.abs()));
-            for (a, b) in g_t.iter().zip(&g_d) {
-                assert!((a - b).abs() < 1e-10 * scale, "{a} vs {b}");
-            }
-        }
-    }
-
-    proptest! {
-        #![proptest_config(ProptestConfig { cases: 12, ..ProptestConfig::default() })]
-
-        /// The adjoint gradient through the Taylor substeps against central differences, on
-        /// random two-qubit tasks, controls and components.
-        #[test]
-        fn gradient_matches_finite_differences(seed in 0u64..1_000_000, emission: bool, ghz: bool) {
-            let noise = if emission { Noise::emission() } else { Noise::dephasing() };
-            let probe = if ghz { Probe::Ghz } else { Probe::Product };
-            let s = sensor(noise, 2, probe, 2.0);
-            let dynamics = s.dynamics().unwrap();
-            let steps = s.steps().unwrap();
-            let flat = flatten(&random_controls(&s, seed, 2.5), s.n_controls()).unwrap();
-            let (f, grad) = dynamics.qfi_and_gradient(&flat).unwrap();
-            let direct = dynamics.final_state(&flat, steps).unwrap().sld.qfi;
-            prop_assert!((f - direct).abs() < 1e-12 * f);
-            let gmax = grad.iter().fold(1.0f64, |m, g| m.max(g.abs()));
-            let mut rng = crate::rng::rng(seed ^ 0x5eed);
-            let h = 1e-5;
-            for _ in 0..4 {
-                let i = rng.random_range(0..flat.len());
-                let (mut up, mut dn) = (flat.clone(), flat.clone());
-                up[i] += h;
-                dn[i] -= h;
-                let fd = (dynamics.final_state(&up, steps).unwrap().sld.qfi
-                    - dynamics.final_state(&dn, steps).unwrap().sld.qfi)
-                    / (2.0 * h);
-                prop_assert!((fd - grad[i]).abs() < 1e-6 * gmax, "component {}: {} vs FD {}", i, grad[i], fd);
-            }
-        }
-    }
-
-    #[test]
-    fn three_qubit_gradient_matches_finite_differences() {
-        let s = sensor(Noise::dephasing(), 3, Probe::Product, 1.0);
-        let dynamics = s.dynamics().unwrap();
-        let flat = flatten(&random_controls(&s, 9, 2.0), s.n_controls()).unwrap();
-        let (_, grad) = dynamics.qfi_and_gradient(&flat).unwrap();
-        let gmax = grad.iter().fold(1.0f64, |m, g| m.max(g.abs()));
-        let h = 1e-5;
-        // Every control kind of one step: local σ1 σ2 σ3 of each qubit, both couplings.
-        for i in (4 * 11..5 * 11).chain([flat.len() - 1]) {
-            let (mut up, mut dn) = (flat.clone(), flat.clone());
-            up[i] += h;
-            dn[i] -= h;
-            let fd = (dynamics.final_state(&up, 10).unwrap().sld.qfi
-                - dynamics.final_state(&dn, 10).unwrap().sld.qfi)
-                / (2.0 * h);
-            assert!(
-                (fd - grad[i]).abs() < 1e-6 * gmax,
-                "component {i}: {} vs FD {fd}",
-                grad[i]
             );
         }
     }
