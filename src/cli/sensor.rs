@@ -1,4 +1,5 @@
-//! `qgail sensor`: the GRAPE benchmark and the QFI of a control sequence (eq 25–37).
+//! `qgail sensor`: the GRAPE benchmark and the QFI of a control sequence (eq 25–37), on
+//! the paper's qubit or on n = 2..4 qubits (`--qubits`, [`qgail_core::sensor::multi`]).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -9,20 +10,30 @@ use clap::{Args, Subcommand};
 use qgail_core::sensor::controls::{read_controls, write_controls};
 use qgail_core::sensor::grape::grape_with_progress;
 use qgail_core::sensor::qfi::qcrb;
-use qgail_core::sensor::{final_qfi, no_control_qfi, GrapeOptions, Noise, SensorConfig};
+use qgail_core::sensor::{
+    final_qfi, no_control_qfi, ControlTask as _, GrapeOptions, GrapeResult, MultiQubitConfig,
+    MultiQubitSensor, Noise, Probe, SensorConfig,
+};
 
 #[derive(Debug, Subcommand)]
 pub enum SensorCmd {
     /// GRAPE: maximise the final QFI over piecewise-constant controls (exact adjoint
     /// gradient, L-BFGS, seeded restarts in parallel) and write the optimal controls.
+    /// With `--qubits n` > 1 it also runs the one-qubit GRAPE (same task and options) for
+    /// the reference lines: the standard quantum limit n·F1 and the Heisenberg scaling n²·F1
+    /// of that one-qubit optimum F1.
     Grape(GrapeArgs),
     /// QFI reached by a control sequence read from a CSV file.
     Qfi(QfiArgs),
+    /// QFI against the number of qubits n = 1..=max (GRAPE from the product and the GHZ
+    /// probe, no control, the standard quantum limit n·F1 and the Heisenberg scaling n²·F1):
+    /// a PNG figure with its CSV beside it.
+    Scaling(super::sensor_scaling::ScalingArgs),
 }
 
-/// The sensor task shared by both subcommands.
+/// The one-qubit task (every qubit's, for n qubits).
 #[derive(Debug, Args)]
-pub struct TaskArgs {
+pub struct QubitArgs {
     /// Noise channel: dephasing (eq 34, controls σ1 σ2 σ3) or emission (eq 37, controls σ1 σ2).
     #[arg(long, value_parser = ["dephasing", "emission"])]
     pub noise: String,
@@ -37,8 +48,8 @@ pub struct TaskArgs {
     pub bound: String,
 }
 
-impl TaskArgs {
-    fn config(&self) -> anyhow::Result<SensorConfig> {
+impl QubitArgs {
+    pub(super) fn config(&self) -> anyhow::Result<SensorConfig> {
         let bound = match self.bound.as_str() {
             "none" => None,
             s => Some(
@@ -62,10 +73,35 @@ impl TaskArgs {
     }
 }
 
+/// The sensor task shared by `grape` and `qfi`.
 #[derive(Debug, Args)]
-pub struct GrapeArgs {
+pub struct TaskArgs {
     #[command(flatten)]
-    pub task: TaskArgs,
+    pub qubit: QubitArgs,
+    /// Number of qubits (1 to 4): the one-qubit sensor (its controls and noise) on every
+    /// qubit, plus one σz⊗σz coupling amplitude per neighbour pair. 1 is the paper's sensor.
+    #[arg(long, default_value_t = 1)]
+    pub qubits: usize,
+    /// Probe state of n qubits: `product` (|+⟩ on every qubit) or `ghz`
+    /// ((|0…0⟩ + |1…1⟩)/√2).
+    #[arg(long, default_value = "product", value_parser = super::named(&Probe::ALL, Probe::name))]
+    pub probe: Probe,
+}
+
+impl TaskArgs {
+    /// The n-qubit sensor of `--qubits` and `--probe` on the one-qubit task.
+    fn sensor(&self) -> anyhow::Result<MultiQubitSensor> {
+        Ok(MultiQubitSensor::new(MultiQubitConfig {
+            base: self.qubit.config()?,
+            qubits: self.qubits,
+            probe: self.probe,
+        })?)
+    }
+}
+
+/// GRAPE's settings.
+#[derive(Debug, Args)]
+pub struct OptimiserArgs {
     /// Number of random restarts (run in parallel; the best is kept).
     #[arg(long, default_value_t = GrapeOptions::default().restarts)]
     pub restarts: usize,
@@ -82,6 +118,28 @@ pub struct GrapeArgs {
     /// Maximum L-BFGS iterations per restart.
     #[arg(long, default_value_t = GrapeOptions::default().lbfgs.max_iter)]
     pub max_iter: usize,
+}
+
+impl OptimiserArgs {
+    pub(super) fn options(&self) -> GrapeOptions {
+        let mut opts = GrapeOptions {
+            restarts: self.restarts,
+            seed: self.seed,
+            init_scale: self.init_scale,
+            cancel_drift: !self.no_cancel_drift,
+            ..GrapeOptions::default()
+        };
+        opts.lbfgs.max_iter = self.max_iter;
+        opts
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct GrapeArgs {
+    #[command(flatten)]
+    pub task: TaskArgs,
+    #[command(flatten)]
+    pub optimiser: OptimiserArgs,
     /// Output CSV: one row per step, one column per control.
     #[arg(long)]
     pub out: PathBuf,
@@ -107,29 +165,37 @@ pub fn run(cmd: SensorCmd) -> anyhow::Result<()> {
     match cmd {
         SensorCmd::Grape(args) => grape_cmd(args),
         SensorCmd::Qfi(args) => qfi_cmd(args),
+        SensorCmd::Scaling(args) => super::sensor_scaling::run(args),
     }
 }
 
 fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
-    let cfg = args.task.config()?;
+    let sensor = args.task.sensor()?;
+    let cfg = sensor.config().base.clone();
+    let n = sensor.qubits();
     qgail_core::output::check("--out", &args.out, None)?;
-    let mut opts = GrapeOptions {
-        restarts: args.restarts,
-        seed: args.seed,
-        init_scale: args.init_scale,
-        cancel_drift: !args.no_cancel_drift,
-        ..GrapeOptions::default()
-    };
-    opts.lbfgs.max_iter = args.max_iter;
-    let bar = indicatif::ProgressBar::new(args.restarts as u64).with_message("GRAPE restarts");
+    let opts = args.optimiser.options();
+    // n > 1: the one-qubit optimum (same task and options) is run after, for the references.
+    let runs = opts.restarts * if n > 1 { 2 } else { 1 };
+    let bar = indicatif::ProgressBar::new(runs as u64).with_message("GRAPE restarts");
     if args.json {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     let start = Instant::now();
-    let result = grape_with_progress(&cfg, &opts, &|_| bar.inc(1))?;
+    let result = grape_with_progress(&sensor, &opts, &|_| bar.inc(1))?;
     let seconds = start.elapsed().as_secs_f64();
+    let one = if n > 1 {
+        bar.set_message("GRAPE restarts (one-qubit reference)");
+        let start = Instant::now();
+        let r = grape_with_progress(&cfg, &opts, &|_| bar.inc(1))?;
+        Some((References::new(n, r.qfi), start.elapsed().as_secs_f64()))
+    } else {
+        None
+    };
     bar.finish_and_clear();
-    write_controls(&args.out, cfg.noise.control_names(), &result.controls)
+    let names = sensor.control_names();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    write_controls(&args.out, &names, &result.controls)
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     let max_abs = result
         .controls
@@ -139,27 +205,59 @@ fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
     let iterations: usize = result.restarts.iter().map(|r| r.iterations).sum();
     if args.json {
         let restarts: Vec<f64> = result.restarts.iter().map(|r| r.qfi).collect();
-        let out = serde_json::json!({
+        let mut out = serde_json::json!({
             "noise": cfg.noise.name(), "time": cfg.time, "dt": cfg.dt, "bound": cfg.bound,
             "qfi": result.qfi, "no_control_qfi": result.no_control_qfi,
             "noiseless_limit": result.noiseless_limit, "qcrb": qcrb(result.qfi, 1),
             "max_abs_control": max_abs, "restart_qfi": restarts, "best_restart": result.best_restart,
             "iterations": iterations, "seconds": seconds, "out": args.out.display().to_string(),
         });
+        if let Some((r, one_seconds)) = &one {
+            let extra = serde_json::json!({
+                "qubits": n, "probe": sensor.config().probe.name(),
+                "max_abs_coupling": max_coupling(&result, n),
+                "one_qubit_qfi": r.one_qubit, "sql": r.sql, "heisenberg": r.heisenberg,
+                "one_qubit_seconds": one_seconds,
+            });
+            out.as_object_mut()
+                .expect("an object")
+                .extend(extra.as_object().expect("an object").clone());
+        }
         out!("{out}")?;
     } else {
-        out!(
-            "GRAPE, {} noise, T = {}, dt = {}, bound = {}",
-            cfg.noise.name(),
-            cfg.time,
-            cfg.dt,
-            bound_str(cfg.bound)
-        )?;
+        match &one {
+            None => out!(
+                "GRAPE, {} noise, T = {}, dt = {}, bound = {}",
+                cfg.noise.name(),
+                cfg.time,
+                cfg.dt,
+                bound_str(cfg.bound)
+            )?,
+            Some(_) => out!(
+                "GRAPE, {} noise, {n} qubits ({} probe), T = {}, dt = {}, bound = {}",
+                cfg.noise.name(),
+                sensor.config().probe.name(),
+                cfg.time,
+                cfg.dt,
+                bound_str(cfg.bound)
+            )?,
+        }
         out!("QFI reached         {:.6}", result.qfi)?;
         out!("no-control QFI      {:.6}", result.no_control_qfi)?;
-        out!("noiseless limit T²  {:.6}", result.noiseless_limit)?;
+        match &one {
+            None => out!("noiseless limit T²  {:.6}", result.noiseless_limit)?,
+            Some((r, _)) => {
+                out!("one-qubit GRAPE F1  {:.6}", r.one_qubit)?;
+                out!("SQL n·F1            {:.6}", r.sql)?;
+                out!("Heisenberg n²·F1    {:.6}", r.heisenberg)?;
+                out!("noiseless (nT)²     {:.6}", result.noiseless_limit)?;
+            }
+        }
         out!("QCRB (M = 1)        {:.6}", qcrb(result.qfi, 1))?;
         out!("max |mu|            {max_abs:.4}")?;
+        if one.is_some() {
+            out!("max |zz coupling|   {:.4}", max_coupling(&result, n))?;
+        }
         let per: Vec<String> = result
             .restarts
             .iter()
@@ -173,9 +271,40 @@ fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
         )?;
         out!("L-BFGS iterations   {iterations}")?;
         out!("seconds             {seconds:.3}")?;
+        if let Some((_, one_seconds)) = &one {
+            out!("one-qubit seconds   {one_seconds:.3}")?;
+        }
         out!("controls written to {}", args.out.display())?;
     }
     Ok(())
+}
+
+/// The reference levels of an n-qubit result, from the one-qubit GRAPE optimum `F1` at the
+/// same T, noise and options: the standard quantum limit `n·F1` (n independent optimally
+/// controlled qubits) and the Heisenberg scaling `n²·F1` of that optimum.
+pub(super) struct References {
+    pub one_qubit: f64,
+    pub sql: f64,
+    pub heisenberg: f64,
+}
+
+impl References {
+    pub(super) fn new(n: usize, one_qubit: f64) -> Self {
+        let n = n as f64;
+        Self {
+            one_qubit,
+            sql: n * one_qubit,
+            heisenberg: n * n * one_qubit,
+        }
+    }
+}
+
+/// Largest |amplitude| of the σz⊗σz couplings (the last n − 1 columns).
+pub(super) fn max_coupling(r: &GrapeResult, n: usize) -> f64 {
+    r.controls
+        .iter()
+        .flat_map(|row| row[row.len() + 1 - n..].iter())
+        .fold(0.0f64, |m, v| m.max(v.abs()))
 }
 
 fn bound_str(b: Option<f64>) -> String {
@@ -183,9 +312,13 @@ fn bound_str(b: Option<f64>) -> String {
 }
 
 fn qfi_cmd(args: QfiArgs) -> anyhow::Result<()> {
-    let cfg = args.task.config()?;
+    let sensor = args.task.sensor()?;
+    let cfg = sensor.config().base.clone();
+    let n = sensor.qubits();
     let steps = cfg.steps()?;
-    let raw = read_controls(&args.controls, cfg.noise.control_names(), steps)?;
+    let names = sensor.control_names();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    let raw = read_controls(&args.controls, &names, steps)?;
     let mut clipped = 0usize;
     let controls: Vec<Vec<f64>> = raw
         .iter()
@@ -199,26 +332,46 @@ fn qfi_cmd(args: QfiArgs) -> anyhow::Result<()> {
                 .collect()
         })
         .collect();
-    let f = final_qfi(&cfg, &controls)?;
-    let f_nc = *no_control_qfi(&cfg)?.last().expect("at least one step");
+    let f = final_qfi(&sensor, &controls)?;
+    let f_nc = *no_control_qfi(&sensor)?.last().expect("at least one step");
+    let limit = sensor.noiseless_limit();
     if args.json {
-        let out = serde_json::json!({
+        let mut out = serde_json::json!({
             "noise": cfg.noise.name(), "time": cfg.time, "dt": cfg.dt, "bound": cfg.bound,
-            "qfi": f, "no_control_qfi": f_nc, "noiseless_limit": cfg.noiseless_limit(),
+            "qfi": f, "no_control_qfi": f_nc, "noiseless_limit": limit,
             "qcrb": qcrb(f, 1), "clipped": clipped, "controls": args.controls.display().to_string(),
         });
+        if n > 1 {
+            out["qubits"] = n.into();
+            out["probe"] = sensor.config().probe.name().into();
+        }
         out!("{out}")?;
     } else {
-        out!(
-            "{} noise, T = {}, dt = {}, bound = {}",
-            cfg.noise.name(),
-            cfg.time,
-            cfg.dt,
-            bound_str(cfg.bound)
-        )?;
+        if n > 1 {
+            out!(
+                "{} noise, {n} qubits ({} probe), T = {}, dt = {}, bound = {}",
+                cfg.noise.name(),
+                sensor.config().probe.name(),
+                cfg.time,
+                cfg.dt,
+                bound_str(cfg.bound)
+            )?;
+        } else {
+            out!(
+                "{} noise, T = {}, dt = {}, bound = {}",
+                cfg.noise.name(),
+                cfg.time,
+                cfg.dt,
+                bound_str(cfg.bound)
+            )?;
+        }
         out!("QFI                 {f:.6}")?;
         out!("no-control QFI      {f_nc:.6}")?;
-        out!("noiseless limit T²  {:.6}", cfg.noiseless_limit())?;
+        if n > 1 {
+            out!("noiseless (nT)²     {limit:.6}")?;
+        } else {
+            out!("noiseless limit T²  {limit:.6}")?;
+        }
         out!("QCRB (M = 1)        {:.6}", qcrb(f, 1))?;
         out!("clipped amplitudes  {clipped}")?;
     }
