@@ -7,8 +7,8 @@ use anyhow::{Context, Result};
 use clap::{ArgGroup, Args};
 
 use crate::device::QuantumRun;
-use qgail_core::gail::trained::final_eval_seed;
 use qgail_core::envs::{Action, Space};
+use qgail_core::gail::trained::final_eval_seed;
 use qgail_core::gail::trained::TrainedRun;
 use qgail_core::noise::{Method, NoiseModel, Simulation};
 use qgail_core::policy::Policy;

@@ -7,6 +7,6 @@ mod random;
 mod study;
 
 pub use plot::plot_robustness;
-pub use random::RandomPolicy;
 pub use qgail_core::gail::quantum_run::QuantumRun;
+pub use random::RandomPolicy;
 pub use study::{robustness, Level, NoiseFamily, RobustnessTable, StudyOptions};
