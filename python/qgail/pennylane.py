@@ -104,7 +104,7 @@ class QgailQubit(Device):
     # --- execution -----------------------------------------------------------------------
 
     def execute(self, circuits, execution_config=None):
-        return tuple(self._run(tape)[0] for tape in circuits)
+        return tuple(self._run(tape) for tape in circuits)
 
     def compute_vjp(self, circuits, cotangents, execution_config=None):
         return tuple(self._vjp(tape, cot) for tape, cot in zip(circuits, cotangents))
@@ -155,7 +155,7 @@ class QgailQubit(Device):
         return Circuit(spec), np.ascontiguousarray(inputs), owner, batch, outputs
 
     def _run(self, tape):
-        circuit, inputs, owner, batch, outputs = self._build(tape)
+        circuit, inputs, _, batch, outputs = self._build(tape)
         h = circuit.expval(None, inputs)
         results = []
         for out in outputs:
@@ -164,11 +164,12 @@ class QgailQubit(Device):
             else:
                 r = h[:, out[2]] - h[:, out[1]] ** 2
             results.append(r[0] if batch is None else r)
-        single = results[0] if len(results) == 1 else tuple(results)
-        return single, (circuit, inputs, owner, batch, outputs, h)
+        return results[0] if len(results) == 1 else tuple(results)
 
     def _vjp(self, tape, cotangent):
-        _, (circuit, inputs, owner, batch, outputs, h) = self._run(tape)
+        circuit, inputs, owner, batch, outputs = self._build(tape)
+        # The forward pass is needed only for a variance's −2⟨H⟩ term.
+        h = circuit.expval(None, inputs) if any(o[0] == "var" for o in outputs) else None
         cots = [cotangent] if len(outputs) == 1 else list(cotangent)
         rows = inputs.shape[0]
         cot_h = np.zeros((rows, circuit.num_outputs))
@@ -182,20 +183,16 @@ class QgailQubit(Device):
         _, d_inputs = circuit.vjp(None, inputs, cot_h)
         grads = {}
         for col, p in enumerate(owner):
-            g = d_inputs[:, col]
-            grads[p] = grads.get(p, 0.0) + g
+            grads[p] = grads.get(p, 0.0) + d_inputs[:, col]
+        n_op_params = sum(len(op.data) for op in tape.operations)
+        values = tape.get_parameters(trainable_only=False)
         result = []
         for p in tape.trainable_params:
-            if p not in grads and p >= sum(len(op.data) for op in tape.operations):
+            if p >= n_op_params:
                 raise DeviceError("qgail.qubit: cannot differentiate an observable's "
                                   "coefficients; mark them non-trainable")
             g = grads.get(p, np.zeros(rows))
-            result.append(g[0] if batch is None else self._batched(tape, p, g))
+            if batch is not None and qml.math.ndim(values[p]) == 0:
+                g = np.sum(g)  # one value for the whole batch: its derivative is the sum
+            result.append(g[0] if batch is None else g)
         return tuple(result)
-
-    @staticmethod
-    def _batched(tape, p, g):
-        """A broadcast tape's derivative for parameter ``p``: per sample where ``p`` is
-        broadcast, summed over the batch where it is one value."""
-        value = tape.get_parameters(trainable_only=False)[p]
-        return g if qml.math.ndim(value) > 0 else np.sum(g)

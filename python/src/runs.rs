@@ -4,7 +4,7 @@
 //! Python side (`qgail/runs.py`, `qgail/experts.py`) turns into dicts and arrays.
 
 use std::path::PathBuf;
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
 
 use pyo3::exceptions::PyRuntimeError;
 
@@ -16,9 +16,10 @@ use qgail_core::envs::{Action, Space};
 use qgail_core::gail::config::GailConfig;
 use qgail_core::gail::launch::{self, ConfigSource, Event, RunRequest, RunTarget};
 use qgail_core::gail::quantum_run::QuantumRun;
+use qgail_core::gail::run::evaluate_seeded;
 use qgail_core::gail::run_dir::{read_metrics, RunDir};
 use qgail_core::gail::stop::{StopFlag, StopKind};
-use qgail_core::gail::trained::{evaluate, final_eval_seed, TrainedRun};
+use qgail_core::gail::trained::{final_eval_seed, TrainedRun};
 use qgail_core::policy::Policy;
 use qgail_core::rl::demos::{DemoActions, Demonstrations};
 use qgail_core::rng::stream;
@@ -144,6 +145,8 @@ pub struct NativeRun {
     policy: Box<dyn Policy>,
     obs_dim: usize,
     action: Space,
+    /// The run as its quantum policy's parts, opened by the first `to_qasm`.
+    quantum: OnceLock<QuantumRun>,
 }
 
 #[pymethods]
@@ -164,6 +167,7 @@ impl NativeRun {
                     policy,
                     obs_dim,
                     action,
+                    quantum: OnceLock::new(),
                 })
             };
             load().map_err(cli_error)
@@ -246,11 +250,15 @@ impl NativeRun {
     /// with its header, as `qgail policy qasm --obs` (QC and CQC runs).
     fn to_qasm(&self, obs: &Bound<'_, PyAny>) -> PyResult<String> {
         let row = slice(&f64_array(obs, "obs", 1)?)?.to_vec();
-        let path = self.dir.path.clone();
         guard(|| {
-            QuantumRun::open(&path)
-                .and_then(|q| q.qasm(&row, "obs"))
-                .map_err(cli_error)
+            let q = match self.quantum.get() {
+                Some(q) => q,
+                None => {
+                    let q = QuantumRun::open(&self.dir.path).map_err(cli_error)?;
+                    self.quantum.get_or_init(|| q)
+                }
+            };
+            q.qasm(&row, "obs").map_err(cli_error)
         })
     }
 
@@ -274,7 +282,7 @@ impl NativeRun {
     ) -> PyResult<(F64Array<'py>, F64Array<'py>, Vec<u64>)> {
         let (cfg, policy) = (&self.cfg, self.policy.as_ref());
         let ev = py.detach(|| {
-            guard(|| evaluate(cfg, policy, episodes, seed, deterministic).map_err(cli_error))
+            guard(|| evaluate_seeded(cfg, policy, episodes, seed, deterministic).map_err(cli_error))
         })?;
         let seeds = (0..episodes as u64)
             .map(|k| rand::Rng::random(&mut stream(seed, k)))

@@ -9,7 +9,8 @@ use candle_core::Device;
 
 use super::build::{mlp, quantum_config};
 use super::config::PolicyKind;
-use super::trained::{evaluate, TrainedRun};
+use super::run::evaluate_seeded;
+use super::trained::TrainedRun;
 use crate::failure::BadInput;
 use crate::noise::{NoiseModel, Simulation};
 use crate::policy::export::QuantumParts;
@@ -78,7 +79,7 @@ impl QuantumRun {
         seed: u64,
         deterministic: bool,
     ) -> Result<Vec<Episode>> {
-        evaluate(&self.run.cfg, policy, episodes, seed, deterministic)
+        evaluate_seeded(&self.run.cfg, policy, episodes, seed, deterministic)
     }
 
     /// The circuit bound to one observation as OpenQASM 2.0 with its header

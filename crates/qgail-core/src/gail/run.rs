@@ -50,6 +50,24 @@ pub fn evaluate_policy(
     run_evaluation(cfg, policy, episodes, index, false)
 }
 
+/// `episodes` episodes of `policy` on `cfg.env` from `seed` (recording nothing), made as a
+/// run's own evaluations are: how a front end repeats or extends one.
+pub fn evaluate_seeded(
+    cfg: &GailConfig,
+    policy: &dyn Policy,
+    episodes: usize,
+    seed: u64,
+    deterministic: bool,
+) -> Result<Vec<Episode>> {
+    let opts = EpisodeOptions {
+        episodes,
+        seed,
+        deterministic,
+        record: false,
+    };
+    task_episodes(cfg, policy, &opts)
+}
+
 /// [`evaluate_policy`], keeping the episodes' observations and actions when `record`.
 fn run_evaluation(
     cfg: &GailConfig,
@@ -58,15 +76,24 @@ fn run_evaluation(
     index: u64,
     record: bool,
 ) -> Result<Vec<Episode>> {
-    let make = || crate::tasks::make(&cfg.env);
-    let make: &dyn Fn() -> Result<Box<dyn Env>, EnvError> = &make;
     let opts = EpisodeOptions {
         episodes,
         seed: stream(cfg.seed, index).random(),
         deterministic: cfg.eval_deterministic,
         record,
     };
-    Ok(run_episodes(make, policy, &opts)?)
+    task_episodes(cfg, policy, &opts)
+}
+
+/// [`run_episodes`] on fresh copies of `cfg.env`.
+fn task_episodes(
+    cfg: &GailConfig,
+    policy: &dyn Policy,
+    opts: &EpisodeOptions,
+) -> Result<Vec<Episode>> {
+    let make = || crate::tasks::make(&cfg.env);
+    let make: &dyn Fn() -> Result<Box<dyn Env>, EnvError> = &make;
+    Ok(run_episodes(make, policy, opts)?)
 }
 
 fn evaluate(gail: &Gail, episodes: usize, index: u64) -> Result<Vec<Episode>> {

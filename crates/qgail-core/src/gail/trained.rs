@@ -15,9 +15,7 @@ use super::run::selected_policy;
 use super::run_dir::{CheckpointMeta, RunDir};
 use super::select::SelectedMeta;
 use super::state::load_policy;
-use crate::envs::{Env, EnvError};
 use crate::policy::Policy;
-use crate::rl::episodes::{run_episodes, Episode, EpisodeOptions};
 use crate::rl::experts::Progress;
 
 /// The config's expert demonstrations as pairs, recorded first if the file is missing
@@ -150,25 +148,6 @@ impl TrainedRun {
 /// The seed of a run's final evaluation (evaluating with it repeats `summary.json`'s).
 pub fn final_eval_seed(cfg: &GailConfig) -> u64 {
     rand::Rng::random(&mut crate::rng::stream(cfg.seed, streams::FINAL_EVAL))
-}
-
-/// `episodes` episodes of `policy` on `cfg.env` from `seed` (recording nothing), as a
-/// run's evaluations are made ([`run_episodes`]).
-pub fn evaluate(
-    cfg: &GailConfig,
-    policy: &dyn Policy,
-    episodes: usize,
-    seed: u64,
-    deterministic: bool,
-) -> Result<Vec<Episode>> {
-    let make = || -> Result<Box<dyn Env>, EnvError> { crate::tasks::make(&cfg.env) };
-    let opts = EpisodeOptions {
-        episodes,
-        seed,
-        deterministic,
-        record: false,
-    };
-    Ok(run_episodes(&make, policy, &opts)?)
 }
 
 #[cfg(test)]
