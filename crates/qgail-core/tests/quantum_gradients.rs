@@ -148,6 +148,10 @@ fn check_all(c: &Circuit, seed: u64) {
     } = shift::vjp(c, &p, &x, bb, cot).unwrap();
     let eps = 1e-5;
     let fd = |f: &dyn Fn(f64) -> f64| (f(eps) - f(-eps)) / (2.0 * eps);
+    // The central difference's own error (eps² f'''/6, plus rounding) grows with the
+    // derivative's size (1.1e-8 was seen at a derivative of 4.5); the exact methods are
+    // held to 1e-10 against each other.
+    let fd_tol = |g: f64| 1e-8 * (1.0 + g.abs());
     for j in 0..np {
         let g_fd = fd(&|d| {
             let mut q = p.clone();
@@ -161,7 +165,7 @@ fn check_all(c: &Circuit, seed: u64) {
             dp2[j]
         );
         assert!(
-            (dp[j] - g_fd).abs() < 1e-8,
+            (dp[j] - g_fd).abs() < fd_tol(g_fd),
             "param {j}: adjoint {} vs FD {g_fd}",
             dp[j]
         );
@@ -179,7 +183,7 @@ fn check_all(c: &Circuit, seed: u64) {
             dx2[j]
         );
         assert!(
-            (dx[j] - g_fd).abs() < 1e-8,
+            (dx[j] - g_fd).abs() < fd_tol(g_fd),
             "input {j}: adjoint {} vs FD {g_fd}",
             dx[j]
         );
