@@ -16,6 +16,13 @@
 //! So the minimum is taken over the same computed values as the double loop (a minimum
 //! does not depend on the order it is taken in), and NaN never prunes (`NaN > best` is
 //! false) and is never the minimum, as in the reference's `f64::min`.
+//!
+//! **Warm start.** Each query starts from the computed distance to the previous query's
+//! nearest point instead of +∞ (an episode's states follow each other closely, so that
+//! bound is already tight and prunes most of the tree). It is the computed `dist2` of a
+//! point of the set, so the minimum is still taken over the same values; a NaN start (a
+//! query with a NaN coordinate) is replaced by +∞, as the reference's `f64::min` would
+//! never return it. The sum over the queries keeps their order.
 
 /// Chamfer distance: the mean Euclidean distance from each point of `a` to its nearest
 /// point of `b`, plus the same from `b` to `a`. Zero only when the two sets coincide; the
@@ -24,7 +31,15 @@
 pub fn chamfer(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
     let one_way = |from: &[Vec<f64>], to: &[Vec<f64>]| {
         let to = KdTree::new(to);
-        from.iter().map(|p| to.nearest(p)).sum::<f64>() / from.len() as f64
+        let mut hint = None;
+        from.iter()
+            .map(|p| {
+                let (d, i) = to.nearest_from(p, hint);
+                hint = i.or(hint);
+                d
+            })
+            .sum::<f64>()
+            / from.len() as f64
     };
     one_way(a, b) + one_way(b, a)
 }
@@ -82,38 +97,47 @@ impl KdTree {
         &self.flat[i * self.d..(i + 1) * self.d]
     }
 
-    /// The Euclidean distance from `x` to its nearest point of the set (`inf` when empty).
-    fn nearest(&self, x: &[f64]) -> f64 {
-        let mut best = f64::INFINITY;
+    /// The Euclidean distance from `x` to its nearest point of the set (`inf` when empty)
+    /// and that point's index in tree order, the search starting from the distance to the
+    /// point `hint` (see the module docs: the result does not depend on it).
+    fn nearest_from(&self, x: &[f64], hint: Option<usize>) -> (f64, Option<usize>) {
         let n = self.axes.len();
         if self.d == 0 {
             // Zero-dimensional points: every distance is the empty sum.
-            if n > 0 {
-                best = dist2(x, &[]);
-            }
-        } else {
-            self.search(0, n, x, &mut best);
+            return if n > 0 {
+                (dist2(x, &[]).sqrt(), Some(0))
+            } else {
+                (f64::INFINITY, None)
+            };
         }
-        best.sqrt()
+        let mut best = Best {
+            d2: f64::INFINITY,
+            at: None,
+        };
+        if let Some(h) = hint.filter(|&h| h < n) {
+            let dd = dist2(x, self.point(h));
+            if !dd.is_nan() {
+                best = Best {
+                    d2: dd,
+                    at: Some(h),
+                };
+            }
+        }
+        self.search(0, n, x, &mut best);
+        (best.d2.sqrt(), best.at)
     }
 
-    fn search(&self, lo: usize, hi: usize, x: &[f64], best: &mut f64) {
+    fn search(&self, lo: usize, hi: usize, x: &[f64], best: &mut Best) {
         if hi - lo <= LEAF {
             for i in lo..hi {
-                let dd = dist2(x, self.point(i));
-                if dd < *best {
-                    *best = dd;
-                }
+                best.offer(dist2(x, self.point(i)), i);
             }
             return;
         }
         let mid = (lo + hi) / 2;
         let a = self.axes[mid];
         let s = self.point(mid)[a];
-        let dd = dist2(x, self.point(mid));
-        if dd < *best {
-            *best = dd;
-        }
+        best.offer(dist2(x, self.point(mid)), mid);
         let t = x[a] - s;
         let (near, far) = if x[a] < s {
             ((lo, mid), (mid + 1, hi))
@@ -121,8 +145,24 @@ impl KdTree {
             ((mid + 1, hi), (lo, mid))
         };
         self.search(near.0, near.1, x, best);
-        if t * t <= *best || t.is_nan() {
+        if t * t <= best.d2 || t.is_nan() {
             self.search(far.0, far.1, x, best);
+        }
+    }
+}
+
+/// The smallest squared distance found so far and the point that has it.
+struct Best {
+    d2: f64,
+    at: Option<usize>,
+}
+
+impl Best {
+    #[inline]
+    fn offer(&mut self, dd: f64, i: usize) {
+        if dd < self.d2 {
+            self.d2 = dd;
+            self.at = Some(i);
         }
     }
 }
@@ -236,6 +276,29 @@ mod tests {
                 chamfer(&a, &b).to_bits(),
                 chamfer_reference(&a, &b).to_bits()
             );
+        }
+    }
+
+    /// The warm start changes the work, never the answer: every hint gives the bits of the
+    /// cold search, NaN queries included.
+    #[test]
+    fn nearest_does_not_depend_on_the_hint() {
+        use rand::Rng as _;
+        let mut r = crate::rng::rng(13);
+        let pts: Vec<Vec<f64>> = (0..600)
+            .map(|_| (0..3).map(|_| r.random_range(-2.0..2.0)).collect())
+            .collect();
+        let tree = KdTree::new(&pts);
+        for q in 0..200 {
+            let mut x: Vec<f64> = (0..3).map(|_| r.random_range(-3.0..3.0)).collect();
+            if q % 50 == 0 {
+                x[1] = f64::NAN;
+            }
+            let (cold, _) = tree.nearest_from(&x, None);
+            for hint in [0, 17, 599, 600, 10_000] {
+                let (warm, _) = tree.nearest_from(&x, Some(hint));
+                assert_eq!(warm.to_bits(), cold.to_bits(), "query {q}, hint {hint}");
+            }
         }
     }
 

@@ -34,7 +34,14 @@ pub struct Circuit {
     pub(crate) obs_diag: Option<Vec<Vec<f64>>>,
     /// The observables' Pauli supports, for the product-state kernel (product circuits only).
     pub(crate) product_terms: Option<ProductTerms>,
+    /// Distinct for every circuit built (a clone keeps it: a circuit never changes after
+    /// it is built), so that the kernels can recognise one across calls
+    /// (`kernels::prepared_cache`).
+    id: u64,
 }
+
+/// The next [`Circuit`]'s identity.
+static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// Bytes of one n-qubit state vector of `Complex<f64>`.
 pub fn state_bytes(n: usize) -> u128 {
@@ -149,7 +156,13 @@ impl Circuit {
             sched,
             obs_diag,
             product_terms,
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         })
+    }
+
+    /// This circuit's identity (see the field).
+    pub(crate) fn id(&self) -> u64 {
+        self.id
     }
 
     /// Number of qubits.

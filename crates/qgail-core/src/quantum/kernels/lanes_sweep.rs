@@ -182,7 +182,7 @@ pub(in crate::quantum) fn forward_lanes<const F: bool>(
     let stages = &c.schedule().stages;
     let k0 = c.schedule().const_prefix;
     if k0 > 0 {
-        for (a, v) in ls.psi.iter_mut().zip(&p.psi_const) {
+        for (a, v) in ls.psi.iter_mut().zip(p.psi_const.iter()) {
             *a = C::splat(v.re, v.im);
         }
     } else if let Some(Stage::Singles(bs)) = stages.first() {

@@ -19,6 +19,7 @@ pub(crate) mod lanes_ops;
 pub(crate) mod lanes_sweep;
 pub(crate) mod pool;
 pub(crate) mod prepared;
+pub(crate) mod prepared_cache;
 pub(crate) mod product;
 pub(crate) mod product_terms;
 pub(crate) mod scalar;

@@ -3,9 +3,12 @@
 //! the constant diagonals of CZ/RZZ stages, per-chunk scratch buffers, and the per-sample
 //! block matrix and encoding-gate gradients of the scalar kernels.
 
+use std::sync::Arc;
+
 use num_complex::Complex64 as C64;
 
 use super::compile::{Diag, Op1, Single, Stage};
+use super::prepared_cache;
 use crate::quantum::circuit::Circuit;
 use crate::quantum::gates::{
     apply_1q, frame_rot, hadamard, mul, pauli_x, rot, Angle, Axis, I2, M2,
@@ -32,10 +35,10 @@ pub(in crate::quantum) enum PrepDiag {
 pub struct Prepared<'a> {
     pub(in crate::quantum) circuit: &'a Circuit,
     pub(in crate::quantum) params: &'a [f64],
-    pub(in crate::quantum) singles: Vec<PrepSingle>,
-    pub(in crate::quantum) diags: Vec<PrepDiag>,
+    pub(in crate::quantum) singles: Arc<Vec<PrepSingle>>,
+    pub(in crate::quantum) diags: Arc<Vec<PrepDiag>>,
     /// The state after the batch-constant leading stages (`Schedule::const_prefix`).
-    pub(in crate::quantum) psi_const: Vec<C64>,
+    pub(in crate::quantum) psi_const: Arc<Vec<C64>>,
 }
 
 fn frame_op(t: &mut [f64; 3], op: &Op1, cs: (f64, f64)) {
@@ -150,8 +153,22 @@ fn const_cs(op: &Op1, params: &[f64]) -> (f64, f64) {
 }
 
 impl<'a> Prepared<'a> {
-    /// Precompute the batch-constant parts. `params` must have been checked.
+    /// Precompute the batch-constant parts, or take them from this thread's last calls on
+    /// the same circuit with the same parameters (`prepared_cache`: the same values, so the
+    /// same bits). `params` must have been checked.
     pub fn new(circuit: &'a Circuit, params: &'a [f64]) -> Self {
+        match prepared_cache::get(circuit, params) {
+            Some(p) => p,
+            None => {
+                let p = Self::compute(circuit, params);
+                prepared_cache::put(&p);
+                p
+            }
+        }
+    }
+
+    /// [`Prepared::new`] without the cache.
+    pub(in crate::quantum) fn compute(circuit: &'a Circuit, params: &'a [f64]) -> Self {
         let n = circuit.num_qubits();
         let sched = circuit.schedule();
         let singles = sched
@@ -178,11 +195,11 @@ impl<'a> Prepared<'a> {
         let mut p = Self {
             circuit,
             params,
-            singles,
-            diags,
-            psi_const: Vec::new(),
+            singles: Arc::new(singles),
+            diags: Arc::new(diags),
+            psi_const: Arc::default(),
         };
-        p.psi_const = p.const_state();
+        p.psi_const = Arc::new(p.const_state());
         p
     }
 
