@@ -5,13 +5,22 @@
 //! **Why the tree gives the reference's number bit for bit.** The reference takes, for each
 //! query x, the minimum over every point p of the computed `dist2(x, p)`, the squared
 //! differences summed in coordinate order. The tree computes `dist2` with the same
-//! expression and only skips a subtree when its split's axis term alone, `(x_a − s)²`,
-//! exceeds the best distance found so far. That skips nothing the minimum could take:
+//! expression and only skips a subtree when a lower bound of its points' computed
+//! distances exceeds the best distance found so far. Take first the split's axis term
+//! alone, `(x_a − s)²`, as that bound: it skips nothing the minimum could take:
 //! - every point p of the far side lies at least as far from x along axis a as the split
 //!   does, and rounding is monotone, so its computed axis term `(x_a − p_a)²` is at least
 //!   `(x_a − s)²`;
 //! - every term of `dist2` is ≥ 0, and adding a non-negative number never rounds below
 //!   either addend, so p's computed distance is at least its computed axis term.
+//!
+//! The same argument holds for the bound the search actually uses, the cell's offsets summed
+//! over every axis: descending into the far side of a split on axis a sets that axis'
+//! offset to the computed `(x_a − s)²`; every point of the far cell has a computed term
+//! at least its axis' offset on each axis (0 where x lies within the cell's range), and
+//! rounded addition is monotone in each addend, so the offsets summed in coordinate order
+//! never exceed the point's computed `dist2`. A cell is skipped only when that sum is
+//! strictly greater than the best distance so far.
 //!
 //! So the minimum is taken over the same computed values as the double loop (a minimum
 //! does not depend on the order it is taken in), and NaN never prunes (`NaN > best` is
@@ -123,11 +132,14 @@ impl KdTree {
                 };
             }
         }
-        self.search(0, n, x, &mut best);
+        let mut off = vec![0.0; self.d];
+        self.search(0, n, x, &mut best, &mut off);
         (best.d2.sqrt(), best.at)
     }
 
-    fn search(&self, lo: usize, hi: usize, x: &[f64], best: &mut Best) {
+    /// Search `lo..hi`, a cell of the tree: `off[i]` is the computed squared distance from
+    /// `x` to the cell along axis `i` (0 where `x` lies within the cell's range of axis i).
+    fn search(&self, lo: usize, hi: usize, x: &[f64], best: &mut Best, off: &mut [f64]) {
         if hi - lo <= LEAF {
             for i in lo..hi {
                 best.offer(dist2(x, self.point(i)), i);
@@ -144,10 +156,15 @@ impl KdTree {
         } else {
             ((mid + 1, hi), (lo, mid))
         };
-        self.search(near.0, near.1, x, best);
-        if t * t <= best.d2 || t.is_nan() {
-            self.search(far.0, far.1, x, best);
+        self.search(near.0, near.1, x, best, off);
+        // The far cell lies beyond the split along axis a: its offset there is t².
+        let kept = off[a];
+        off[a] = t * t;
+        let bound = off.iter().sum::<f64>();
+        if !(bound > best.d2) || t.is_nan() {
+            self.search(far.0, far.1, x, best, off);
         }
+        off[a] = kept;
     }
 }
 
