@@ -28,7 +28,7 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check \
     "maturin>=1.9,<2" numpy "gymnasium>=1.0,<2" pennylane pytest tensorboard \
-    "minari[create,hdf5]" pillow jax
+    "minari[create,hdf5]" pillow jax pytest-mock flaky
 echo "run-tests.sh: virtualenv ready after $(( $(date +%s) - start )) s"
 
 # `maturin develop` builds the extension and installs it into the virtualenv.
@@ -39,5 +39,12 @@ echo "run-tests.sh: extension built ($PROFILE) after $(( $(date +%s) - start )) 
 cd "$HERE"
 status=0
 "$VENV/bin/python" -m pytest -q tests "$@" || status=$?
+# PennyLane's own device test suite, analytic and with shots (it runs the `pytest` on PATH;
+# the skipped tests and why are in docs/python.md).
+for shots in "" "--shots 10000"; do
+    # shellcheck disable=SC2086
+    PATH="$VENV/bin:$PATH" "$VENV/bin/pl-device-test" --device qgail.qubit $shots -q \
+        -p no:cacheprovider || status=$?
+done
 echo "run-tests.sh: done after $(( $(date +%s) - start )) s (pytest exit $status)"
 exit "$status"

@@ -1,16 +1,23 @@
-"""``qml.device("qgail.qubit", wires=n)``: qgail's batched state-vector simulator as a
-PennyLane device, with qgail's adjoint vector-Jacobian product as the device gradient.
+"""``qml.device("qgail.qubit", wires=n, shots=None, seed=None)``: qgail's batched state-vector
+simulator as a PennyLane device, with qgail's adjoint vector-Jacobian product as the device
+gradient.
 
 Every circuit is decomposed by PennyLane into the gates qgail simulates (``RX``, ``RY``,
 ``RZ``, ``Hadamard``, ``PauliX``, ``CZ``, ``CNOT``, ``IsingZZ``; a ``GlobalPhase`` changes no
-expectation value and is dropped) and becomes a :class:`qgail.Circuit` whose gate angles are
-its inputs: a broadcast batch of parameters is qgail's batch dimension, and the VJP with
+measurement and is dropped) and becomes a :class:`qgail.Circuit` whose gate angles are its
+inputs: a broadcast batch of parameters is qgail's batch dimension, and the VJP with
 respect to the inputs is the VJP with respect to the tape's parameters.
 
-Measurements: ``expval`` and ``var`` of any observable with a Pauli representation (Pauli
-words, their sums and products, Hamiltonians), analytic (``shots=None``). Differentiation:
-``diff_method="adjoint"`` or ``"device"`` (qgail's adjoint VJP), and PennyLane's own
-methods (``"parameter-shift"``, ``"finite-diff"``) on top of ``execute``.
+Measurements, analytic (``shots=None``): ``expval`` and ``var`` of observables with a Pauli
+representation (Pauli words, their sums and products, Hamiltonians) by qgail's fused kernels;
+every other state measurement (``probs``, ``state``, ``density_matrix``, ``expval`` of a
+``Hermitian``, ...) by PennyLane's own measurement functions on the final state qgail
+computes (:meth:`qgail.Circuit.state`). With shots: ``sample``, ``counts``, ``probs``,
+``expval`` and ``var``, drawn from that state by PennyLane's sampling functions with the
+device's generator, ``numpy.random.default_rng(seed)``: the same seed gives the same
+results. Differentiation: ``diff_method="adjoint"`` or ``"device"`` (qgail's adjoint VJP,
+analytic ``expval``/``var`` only; ``"best"`` picks it), and PennyLane's own methods
+(``"parameter-shift"``, ``"finite-diff"``, and ``"best"`` with shots) on top of ``execute``.
 """
 
 from dataclasses import replace
@@ -23,8 +30,14 @@ from pennylane.devices.preprocess import (
     validate_device_wires,
     validate_measurements,
 )
-from pennylane.exceptions import DeviceError
-from pennylane.measurements import ExpectationMP, VarianceMP
+from pennylane.exceptions import DecompositionUndefinedError, DeviceError
+from pennylane.devices.qubit.simulate import measure_final_state
+from pennylane.measurements import (
+    ExpectationMP,
+    SampleMeasurement,
+    StateMeasurement,
+    VarianceMP,
+)
 from pennylane.transforms.core import CompilePipeline
 
 from . import Circuit
@@ -43,9 +56,37 @@ def _supported_op(op):
     return op.name in _NATIVE or op.name in ("GlobalPhase", "Identity")
 
 
-def _supported_measurement(m):
+def _fast_measurement(m):
+    """Analytic measurements qgail's fused kernels compute (and differentiate)."""
     return isinstance(m, (ExpectationMP, VarianceMP)) and m.obs is not None \
         and m.obs.pauli_rep is not None
+
+
+def _analytic_measurement(m):
+    return isinstance(m, StateMeasurement)
+
+
+def _sample_measurement(m):
+    return isinstance(m, SampleMeasurement)
+
+
+def _decompose_one(op):
+    """PennyLane's decomposition of ``op``; an operator without one but with a matrix (a
+    ``BlockEncode``, say) becomes a ``QubitUnitary`` of that matrix, which PennyLane then
+    decomposes into rotations and CNOTs."""
+    if op.has_matrix and not _decomposes(op):
+        return [qml.QubitUnitary(op.matrix(), wires=op.wires)]
+    return op.decomposition()
+
+
+def _decomposes(op):
+    if not op.has_decomposition:
+        return False
+    try:
+        op.decomposition()
+    except DecompositionUndefinedError:
+        return False
+    return True
 
 
 def _pauli_text(sentence, wire_index):
@@ -66,21 +107,18 @@ class QgailQubit(Device):
 
     name = "qgail.qubit"
 
-    def __init__(self, wires=None, shots=None):
-        if shots is not None:
-            raise DeviceError("qgail.qubit: only analytic execution (shots=None) is supported; "
-                              "for shot noise use qgail.Circuit(spec, method='shots:N:SEED')")
-        if wires is None:
-            raise DeviceError("qgail.qubit: give the wires, e.g. qml.device('qgail.qubit', wires=4)")
+    def __init__(self, wires=None, shots=None, seed=None):
         super().__init__(wires=wires, shots=shots)
+        self._rng = np.random.default_rng(seed)
 
     # --- configuration -------------------------------------------------------------------
 
     def setup_execution_config(self, config=None, circuit=None):
         config = config or ExecutionConfig()
         method = config.gradient_method
+        shots = circuit is not None and bool(circuit.shots)
         if method == "best":
-            method = "adjoint"
+            method = "parameter-shift" if shots else "adjoint"
         device_grad = method in _GRADIENT_METHODS
         return replace(config, gradient_method=method,
                        use_device_gradient=device_grad,
@@ -89,13 +127,20 @@ class QgailQubit(Device):
 
     def preprocess_transforms(self, execution_config=None):
         program = CompilePipeline()
-        program.add_transform(decompose, stopping_condition=_supported_op, name=self.name)
+        # State preparations are decomposed too (into rotations, CNOTs and a global phase).
+        program.add_transform(decompose, stopping_condition=_supported_op,
+                              skip_initial_state_prep=False, decomposer=_decompose_one,
+                              name=self.name)
         program.add_transform(validate_device_wires, self.wires, name=self.name)
         program.add_transform(validate_measurements,
-                              analytic_measurements=_supported_measurement, name=self.name)
+                              analytic_measurements=_analytic_measurement,
+                              sample_measurements=_sample_measurement, name=self.name)
         return program
 
     def supports_derivatives(self, execution_config=None, circuit=None):
+        if circuit is not None and (circuit.shots or not all(
+                _fast_measurement(m) for m in circuit.measurements)):
+            return False
         return execution_config is None or execution_config.gradient_method in _GRADIENT_METHODS
 
     def supports_vjp(self, execution_config=None, circuit=None):
@@ -104,7 +149,16 @@ class QgailQubit(Device):
     # --- execution -----------------------------------------------------------------------
 
     def execute(self, circuits, execution_config=None):
-        return tuple(self._run(tape) for tape in circuits)
+        results = tuple(self._run(tape) for tape in circuits)
+        if self.tracker.active:
+            self.tracker.update(batches=1)
+            self.tracker.record()
+            for tape, r in zip(circuits, results):
+                shots = tape.shots.total_shots
+                self.tracker.update(executions=1, results=r,
+                                    **({"shots": shots} if shots else {}))
+                self.tracker.record()
+        return results
 
     def compute_vjp(self, circuits, cotangents, execution_config=None):
         return tuple(self._vjp(tape, cot) for tape, cot in zip(circuits, cotangents))
@@ -118,14 +172,21 @@ class QgailQubit(Device):
     def _build(self, tape):
         """The tape as a qgail circuit with one input column per gate angle: the circuit,
         its inputs ``[B, n_angles]``, the tape's parameter index of each angle column, the
-        batch size (None: not broadcast) and, per measurement, its output columns."""
-        index = {w: i for i, w in enumerate(self.wires)}
+        batch size (None: not broadcast), per measurement its output columns, and the
+        global phase φ of each row (the state is exp(−iφ) times qgail's)."""
+        wires = self._wires_of(tape)
+        index = {w: i for i, w in enumerate(wires)}
         batch = tape.batch_size
         rows = 1 if batch is None else batch
         gates, columns, owner = [], [], []
+        phase = np.zeros(rows)
         param = 0
         for op in tape.operations:
             n = len(op.data)
+            if op.name == "GlobalPhase":
+                # exp(−iφ) on the whole state: no expectation sees it, the state does.
+                phase = phase + np.broadcast_to(
+                    qml.math.toarray(op.data[0]).astype(np.float64), (rows,))
             if op.name in ("GlobalPhase", "Identity"):
                 param += n
                 continue
@@ -140,6 +201,9 @@ class QgailQubit(Device):
             param += n
         observables, outputs = [], []
         for m in tape.measurements:
+            if tape.shots or not _fast_measurement(m):
+                outputs.append(("state",))
+                continue
             text = _pauli_text(m.obs.pauli_rep, index)
             if isinstance(m, VarianceMP):
                 square = m.obs.pauli_rep @ m.obs.pauli_rep
@@ -149,25 +213,60 @@ class QgailQubit(Device):
                 outputs.append(("expval", len(observables)))
                 observables.append(text)
         inputs = np.stack(columns, axis=1) if columns else np.zeros((rows, 0))
-        spec = {"qubits": len(self.wires), "gates": gates or [{"gate": "rz", "qubits": [0],
+        spec = {"qubits": max(len(wires), 1), "gates": gates or [{"gate": "rz", "qubits": [0],
                                                                "angle": 0.0}],
-                "observables": observables, "num_inputs": inputs.shape[1], "num_params": 0}
-        return Circuit(spec), np.ascontiguousarray(inputs), owner, batch, outputs
+                "observables": observables or ["Z0"], "num_inputs": inputs.shape[1],
+                "num_params": 0}
+        return Circuit(spec), np.ascontiguousarray(inputs), owner, batch, outputs, phase
+
+    def _wires_of(self, tape):
+        """The device's wires, or the tape's where the device was made without any."""
+        return self.wires if self.wires is not None else tape.wires
 
     def _run(self, tape):
-        circuit, inputs, _, batch, outputs = self._build(tape)
+        circuit, inputs, _, batch, outputs, phase = self._build(tape)
+        if any(o[0] == "state" for o in outputs):
+            return self._measure_state(tape, circuit, inputs, batch, outputs, phase)
         h = circuit.expval(None, inputs)
+        results = [self._fast_result(h, out, batch) for out in outputs]
+        return results[0] if len(results) == 1 else tuple(results)
+
+    @staticmethod
+    def _fast_result(h, out, batch):
+        if out[0] == "expval":
+            r = h[:, out[1]]
+        else:
+            r = h[:, out[2]] - h[:, out[1]] ** 2
+        return r[0] if batch is None else r
+
+    def _measure_state(self, tape, circuit, inputs, batch, outputs, phase):
+        """The tape's measurements on qgail's final state, by PennyLane's measurement and
+        sampling functions (wires relabelled to the device's indices, the state's axes)."""
+        wires = self._wires_of(tape)
+        n = max(len(wires), 1)
+        psi = circuit.state(None, inputs)  # [B, 2^n], qubit q = bit q
+        psi = psi * np.exp(-1j * phase)[:, None]
+        # PennyLane's axes are wires 0 … n−1, wire 0 the most significant: reverse qgail's.
+        psi = psi.reshape((psi.shape[0],) + (2,) * n).transpose((0,) + tuple(range(n, 0, -1)))
+        if batch is None:
+            psi = psi[0]
+        index = {w: i for i, w in enumerate(wires)}
+        mapped = qml.tape.QuantumScript(
+            [], [m.map_wires(index) for m in tape.measurements], shots=tape.shots)
+        if tape.shots:
+            return measure_final_state(mapped, psi, batch is not None, rng=self._rng)
+        h = circuit.expval(None, inputs) if any(o[0] != "state" for o in outputs) else None
         results = []
-        for out in outputs:
-            if out[0] == "expval":
-                r = h[:, out[1]]
+        for m, out in zip(mapped.measurements, outputs):
+            if out[0] == "state":
+                results.append(measure_final_state(
+                    mapped.copy(measurements=[m]), psi, batch is not None))
             else:
-                r = h[:, out[2]] - h[:, out[1]] ** 2
-            results.append(r[0] if batch is None else r)
+                results.append(self._fast_result(h, out, batch))
         return results[0] if len(results) == 1 else tuple(results)
 
     def _vjp(self, tape, cotangent):
-        circuit, inputs, owner, batch, outputs = self._build(tape)
+        circuit, inputs, owner, batch, outputs, _ = self._build(tape)
         # The forward pass is needed only for a variance's −2⟨H⟩ term.
         h = circuit.expval(None, inputs) if any(o[0] == "var" for o in outputs) else None
         cots = [cotangent] if len(outputs) == 1 else list(cotangent)

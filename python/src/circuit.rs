@@ -270,6 +270,30 @@ impl PyCircuit {
         to_numpy(py, out, &[b, k])
     }
 
+    /// The final state vector of every row, complex `[B, 2^n]` (`params=None`: the spec's).
+    /// Amplitude `x` is the basis state whose qubit q is bit q of x (qubit 0 least
+    /// significant; PennyLane's wire order is the reverse). The plain gate-by-gate
+    /// simulator, not the fused kernels: for probabilities and samples, not for speed.
+    #[pyo3(signature = (params, inputs = None))]
+    fn state<'py>(
+        &self,
+        py: Python<'py>,
+        params: Option<&Bound<'py, PyAny>>,
+        inputs: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, numpy::PyArrayDyn<numpy::Complex64>>> {
+        let p = self.params_of(params)?;
+        let (x, b) = self.inputs_of(inputs)?;
+        let c = &*self.circuit;
+        let psi = py.detach(|| {
+            guard(|| qgail_core::quantum::state::states(c, &p, &x, b).map_err(value_error))
+        })?;
+        let psi: Vec<numpy::Complex64> = psi
+            .into_iter()
+            .map(|a| numpy::Complex64::new(a.re, a.im))
+            .collect();
+        to_numpy(py, psi, &[b, 1 << c.num_qubits()])
+    }
+
     /// The vector–Jacobian product of the batch: `(d_params [P], d_inputs [B, n_inputs])`
     /// for `cotangent` `[B, K]` (∂L/∂h); `d_params` is summed over the batch.
     #[pyo3(signature = (params, inputs, cotangent))]

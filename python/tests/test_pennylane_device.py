@@ -119,15 +119,93 @@ def test_a_variational_classifier_trains_as_on_default_qubit():
         assert abs(c - c_ref) < 1e-10
 
 
+def state_ops(x):
+    qml.StatePrep(np.array([0.6, 0.0, 0.0, 0.8j]), wires=[0, 1])  # a prepared start
+    qml.RX(x[0], wires=0)
+    qml.CRY(x[1], wires=[0, 2])
+    qml.Hadamard(wires=1)
+    qml.Rot(0.3, x[2], -0.7, wires=2)
+    qml.QubitUnitary(qml.matrix(qml.IsingXY(0.4, wires=[1, 2])), wires=[1, 2])
+
+
+def test_state_measurements_match_default_qubit():
+    """probs, state (global phase included), density matrices and a Hermitian expectation,
+    by PennyLane's measurement functions on qgail's state; broadcast too."""
+    def circuit(x):
+        state_ops(x)
+        return (qml.probs(wires=[0, 2]), qml.state(), qml.density_matrix(wires=[1]),
+                qml.expval(qml.Hermitian(np.diag([1.0, 2.0]), wires=1)),
+                qml.expval(qml.PauliZ(0) @ qml.PauliX(1)))
+    x = np.array([0.4, -1.1, 0.8])
+    xb = np.stack([x, [1.0, 0.2, -0.3], [-2.0, 0.5, 3.0]], axis=1)
+    for arg in (x, xb):
+        want = qml.QNode(circuit, qml.device("default.qubit", wires=3))(arg)
+        got = qml.QNode(circuit, qml.device("qgail.qubit", wires=3))(arg)
+        for w, g in zip(want, got):
+            np.testing.assert_allclose(np.asarray(g), np.asarray(w), atol=1e-12)
+
+
+def test_wire_labels_and_no_device_wires():
+    """Arbitrary wire labels map onto qgail's qubits in the device's order; a device made
+    without wires takes the tape's."""
+    def circuit():
+        qml.RY(0.7, wires="a")
+        qml.CNOT(wires=["a", 7])
+        return qml.probs(wires=[7]), qml.expval(qml.PauliZ("a"))
+    for wires in (["a", 7], [7, "a"]):
+        want = qml.QNode(circuit, qml.device("default.qubit", wires=wires))()
+        got = qml.QNode(circuit, qml.device("qgail.qubit", wires=wires))()
+        for w, g in zip(want, got):
+            np.testing.assert_allclose(np.asarray(g), np.asarray(w), atol=1e-12)
+    got = qml.QNode(circuit, qml.device("qgail.qubit"))()
+    np.testing.assert_allclose(got[0], [np.cos(0.35) ** 2, np.sin(0.35) ** 2], atol=1e-12)
+
+
+def shot_circuit(x):
+    qml.RX(x, wires=0)
+    qml.CNOT(wires=[0, 1])
+    return (qml.sample(wires=[0, 1]), qml.counts(wires=[0]), qml.expval(qml.PauliZ(0)),
+            qml.probs(wires=[1]), qml.var(qml.PauliX(0)))
+
+
+def test_shots_are_seeded_and_estimate_the_exact_values():
+    shots = 20000
+    run = lambda seed: qml.set_shots(  # noqa: E731
+        qml.QNode(shot_circuit, qml.device("qgail.qubit", wires=2, seed=seed)), shots=shots)(0.9)
+    a, b, c = run(5), run(5), run(6)
+    assert np.array_equal(a[0], b[0]) and not np.array_equal(a[0], c[0])
+    samples, counts, z, p1, vx = a
+    assert samples.shape == (shots, 2) and np.all(samples[:, 0] == samples[:, 1])
+    assert sum(counts.values()) == shots
+    p = np.sin(0.45) ** 2  # P(qubit 0 = 1)
+    sd = np.sqrt(p * (1 - p) / shots)
+    assert abs(z - np.cos(0.9)) < 5 * 2 * sd
+    assert abs(p1[1] - p) < 5 * sd
+    assert abs(vx - 1.0) < 0.05  # ⟨X⟩ = 0 on a Z-basis mixture
+
+
+def test_shot_gradients_use_parameter_shift():
+    """With shots, "best" differentiates by the parameter-shift rule on the device's own
+    shot estimates: near the exact derivative, and seeded."""
+    def f(x):
+        qml.RX(x, wires=0)
+        return qml.expval(qml.PauliZ(0))
+    def grad(seed):
+        dev = qml.device("qgail.qubit", wires=1, seed=seed)
+        node = qml.set_shots(qml.QNode(f, dev, diff_method="best"), shots=20000)
+        return qml.grad(node)(pnp.array(0.7, requires_grad=True))
+    g = grad(3)
+    assert g == grad(3)
+    assert abs(g + np.sin(0.7)) < 0.05
+
+
 def test_refusals_name_the_problem():
-    with pytest.raises(Exception, match="shots"):
-        qml.device("qgail.qubit", wires=1, shots=100)
     dev = qml.device("qgail.qubit", wires=1)
 
-    @qml.qnode(dev)
-    def probs():
-        qml.RX(0.3, wires=0)
+    @qml.qnode(dev, diff_method="adjoint")
+    def probs(x):
+        qml.RX(x, wires=0)
         return qml.probs(wires=0)
 
-    with pytest.raises(Exception, match="not accepted for analytic simulation on qgail.qubit"):
-        probs()
+    with pytest.raises(Exception, match="adjoint"):
+        qml.jacobian(probs)(pnp.array(0.3, requires_grad=True))

@@ -1,10 +1,17 @@
 //! A plain gate-by-gate state-vector simulator, independent of the fused batch kernels.
 //! It is the reference for tests and the engine of the parameter-shift rule and of shots
-//! (each gate's angle can be offset, see [`simulate`]).
+//! (each gate's angle can be offset, see [`simulate`]); [`states`] runs it on a batch, for
+//! front ends that need the state itself (probabilities, samples).
+//!
+//! Basis order: amplitude `x` is the basis state whose qubit q is bit q of x (qubit 0 is the
+//! least significant bit).
 
 use num_complex::Complex64 as C64;
 
+use rayon::prelude::*;
+
 use crate::quantum::circuit::Circuit;
+use crate::quantum::QuantumError;
 use crate::quantum::gates::{apply_1q, hadamard, pauli_x, rot, Gate};
 
 /// Apply one gate with angle `theta` (ignored for fixed gates).
@@ -72,7 +79,79 @@ pub fn expectations(circuit: &Circuit, params: &[f64], inputs: &[f64]) -> Vec<f6
         .collect()
 }
 
+/// The final state of every row of `inputs` (`[batch, n_inputs]`), `[batch, 2^n]` row-major;
+/// rows run in parallel (no randomness: the result does not depend on the thread count).
+/// The whole output is checked against the allocation budget before anything is allocated.
+pub fn states(
+    circuit: &Circuit,
+    params: &[f64],
+    inputs: &[f64],
+    batch: usize,
+) -> Result<Vec<C64>, QuantumError> {
+    let b = circuit.check_call(inputs, params)?;
+    let ni = circuit.num_inputs();
+    if ni > 0 && b != batch {
+        return Err(QuantumError::InputShape {
+            n_inputs: ni,
+            len: inputs.len(),
+        });
+    }
+    let dim = 1usize << circuit.num_qubits();
+    crate::limits::check_alloc("states (batch × 2^qubits)", batch as f64 * dim as f64, 16)
+        .map_err(|e| QuantumError::Invalid(e.to_string()))?;
+    let mut out = vec![C64::new(0.0, 0.0); batch * dim];
+    out.par_chunks_mut(dim).enumerate().for_each(|(i, psi)| {
+        let x = if ni > 0 { &inputs[i * ni..(i + 1) * ni] } else { &[][..] };
+        psi.copy_from_slice(&simulate(circuit, params, x, None));
+    });
+    Ok(out)
+}
+
 /// ‖ψ‖².
 pub fn norm_sqr(psi: &[C64]) -> f64 {
     psi.iter().map(|a| a.norm_sqr()).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::quantum::{AnsatzConfig, Observable};
+
+    /// Basis order: H on qubit 0 of two qubits puts weight on x = 0 and x = 1 (bit 0).
+    #[test]
+    fn qubit_zero_is_the_least_significant_bit() {
+        let obs = vec![Observable::parse("Z0", 2).unwrap()];
+        let c = Circuit::from_gates(2, 0, 0, vec![Gate::H(0)], obs, vec![]).unwrap();
+        let psi = states(&c, &[], &[], 1).unwrap();
+        let r = std::f64::consts::FRAC_1_SQRT_2;
+        let want = [r, r, 0.0, 0.0];
+        for (a, w) in psi.iter().zip(want) {
+            assert!((a.re - w).abs() < 1e-15 && a.im == 0.0, "{psi:?}");
+        }
+    }
+
+    /// Every row is that row's [`simulate`], and its expectations are the fast kernels'.
+    #[test]
+    fn batch_states_are_the_rows_states() {
+        let c = AnsatzConfig::new(3, 2, "ZZZ").build().unwrap();
+        let mut r = crate::rng::rng(3);
+        use rand::Rng as _;
+        let params: Vec<f64> = (0..c.num_params()).map(|_| r.random_range(-3.0..3.0)).collect();
+        let batch = 37;
+        let inputs: Vec<f64> = (0..batch * c.num_inputs())
+            .map(|_| r.random_range(-2.0..2.0))
+            .collect();
+        let psi = states(&c, &params, &inputs, batch).unwrap();
+        let mut h = vec![0.0; batch * c.num_outputs()];
+        crate::quantum::batch::forward(&c, &params, &inputs, batch, &mut h).unwrap();
+        let (dim, ni) = (1 << c.num_qubits(), c.num_inputs());
+        for i in 0..batch {
+            let row = &psi[i * dim..(i + 1) * dim];
+            let x = &inputs[i * ni..(i + 1) * ni];
+            assert_eq!(row, &simulate(&c, &params, x, None)[..]);
+            let e = c.observables()[0].expectation(row);
+            assert!((e - h[i]).abs() < 1e-12, "row {i}: {e} vs {}", h[i]);
+        }
+        assert!(states(&c, &params, &inputs[1..], batch).is_err());
+    }
 }
