@@ -11,8 +11,8 @@ use num_complex::Complex64 as C64;
 use rayon::prelude::*;
 
 use crate::quantum::circuit::Circuit;
-use crate::quantum::QuantumError;
 use crate::quantum::gates::{apply_1q, hadamard, pauli_x, rot, Gate};
+use crate::quantum::QuantumError;
 
 /// Apply one gate with angle `theta` (ignored for fixed gates).
 pub fn apply_gate(psi: &mut [C64], g: &Gate, theta: f64) {
@@ -101,7 +101,11 @@ pub fn states(
         .map_err(|e| QuantumError::Invalid(e.to_string()))?;
     let mut out = vec![C64::new(0.0, 0.0); batch * dim];
     out.par_chunks_mut(dim).enumerate().for_each(|(i, psi)| {
-        let x = if ni > 0 { &inputs[i * ni..(i + 1) * ni] } else { &[][..] };
+        let x = if ni > 0 {
+            &inputs[i * ni..(i + 1) * ni]
+        } else {
+            &[][..]
+        };
         psi.copy_from_slice(&simulate(circuit, params, x, None));
     });
     Ok(out)
@@ -136,7 +140,9 @@ mod tests {
         let c = AnsatzConfig::new(3, 2, "ZZZ").build().unwrap();
         let mut r = crate::rng::rng(3);
         use rand::Rng as _;
-        let params: Vec<f64> = (0..c.num_params()).map(|_| r.random_range(-3.0..3.0)).collect();
+        let params: Vec<f64> = (0..c.num_params())
+            .map(|_| r.random_range(-3.0..3.0))
+            .collect();
         let batch = 37;
         let inputs: Vec<f64> = (0..batch * c.num_inputs())
             .map(|_| r.random_range(-2.0..2.0))
