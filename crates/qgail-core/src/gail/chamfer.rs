@@ -161,7 +161,8 @@ impl KdTree {
         let kept = off[a];
         off[a] = t * t;
         let bound = off.iter().sum::<f64>();
-        if !(bound > best.d2) || t.is_nan() {
+        // NaN never prunes (best.d2 is never NaN).
+        if bound <= best.d2 || bound.is_nan() || t.is_nan() {
             self.search(far.0, far.1, x, best, off);
         }
         off[a] = kept;
