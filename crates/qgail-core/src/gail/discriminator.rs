@@ -113,6 +113,16 @@ impl Discriminator {
 
     /// Input matrix `[len, in_dim]`: normalised observation, action encoding, absorbing flag.
     pub fn features(&self, pairs: &Pairs) -> Result<Tensor> {
+        self.features_of(pairs, 0..pairs.len())
+    }
+
+    /// The rows `rows` of [`Discriminator::features`], in that order (each row the same
+    /// arithmetic, so the same bits, as in the whole matrix).
+    fn features_of(
+        &self,
+        pairs: &Pairs,
+        rows: impl ExactSizeIterator<Item = usize>,
+    ) -> Result<Tensor> {
         if pairs.obs_dim != self.obs_dim || pairs.act_dim != self.act_dim {
             candle_core::bail!(
                 "pairs have obs/act dims {}/{}, the discriminator expects {}/{}",
@@ -123,8 +133,9 @@ impl Discriminator {
             );
         }
         let width = self.obs_dim + self.act_dim + usize::from(self.absorbing);
-        let mut x = Vec::with_capacity(pairs.len() * width);
-        for i in 0..pairs.len() {
+        let n = rows.len();
+        let mut x = Vec::with_capacity(n * width);
+        for i in rows {
             let absorbing = pairs.absorbing[i] > 0.5;
             for j in 0..self.obs_dim {
                 let v = pairs.obs[i * self.obs_dim + j];
@@ -139,7 +150,7 @@ impl Discriminator {
                 x.push(pairs.absorbing[i]);
             }
         }
-        Tensor::from_vec(x, (pairs.len(), width), &self.dev)
+        Tensor::from_vec(x, (n, width), &self.dev)
     }
 
     /// Logits z = logit D for a feature matrix, shape `[N]`.
@@ -170,15 +181,14 @@ impl Discriminator {
         expert: &Pairs,
         rng: &mut Rng,
     ) -> std::result::Result<DiscStats, RlError> {
-        let px = self.features(policy)?;
-        let ex = self.features(expert)?;
         let mut stats = DiscStats::default();
         let mut norm_sum = 0.0;
         for _ in 0..self.updates_per_iter {
-            let pi = sample_idx(policy.len(), self.batch_size, rng, &self.dev)?;
-            let ei = sample_idx(expert.len(), self.batch_size, rng, &self.dev)?;
-            let pb = self.with_noise(px.index_select(&pi, 0)?, rng)?;
-            let eb = self.with_noise(ex.index_select(&ei, 0)?, rng)?;
+            // Only the sampled rows' features are formed (the expert has tens of thousands).
+            let pi = sample_idx(policy.len(), self.batch_size, rng);
+            let ei = sample_idx(expert.len(), self.batch_size, rng);
+            let pb = self.with_noise(self.features_of(policy, pi.into_iter())?, rng)?;
+            let eb = self.with_noise(self.features_of(expert, ei.into_iter())?, rng)?;
             let (loss, d_policy, d_expert) = self.loss(&pb, &eb)?;
             let loss_value = loss.to_dtype(DType::F64)?.to_scalar::<f64>()?;
             if !loss_value.is_finite() {
@@ -260,9 +270,8 @@ impl Discriminator {
     }
 }
 
-fn sample_idx(len: usize, n: usize, rng: &mut Rng, dev: &Device) -> Result<Tensor> {
-    let idx: Vec<u32> = (0..n).map(|_| rng.random_range(0..len) as u32).collect();
-    Tensor::from_vec(idx, n, dev)
+fn sample_idx(len: usize, n: usize, rng: &mut Rng) -> Vec<usize> {
+    (0..n).map(|_| rng.random_range(0..len)).collect()
 }
 
 #[cfg(test)]
