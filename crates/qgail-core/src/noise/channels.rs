@@ -119,6 +119,28 @@ pub fn damp(rho: &mut [C64], n: usize, q: usize, g: f64) {
     }
 }
 
+/// The adjoint (Heisenberg-picture) amplitude damping of rate `g` on qubit `q`, acting on
+/// an observable Λ: A†(Λ) = K₀†ΛK₀ + K₁†ΛK₁, i.e. Λ₁₁ ↦ (1−γ) Λ₁₁ + γ Λ₀₀, Λ₀₀ unchanged,
+/// Λ₀₁, Λ₁₀ ↦ √(1−γ) Λ₀₁, √(1−γ) Λ₁₀, so that Tr(Λ A(ρ)) = Tr(A†(Λ) ρ) (`gradient.md`).
+/// The depolarizing channel is its own adjoint, so [`depolarize`] serves both pictures.
+pub fn damp_adjoint(lam: &mut [C64], n: usize, q: usize, g: f64) {
+    if g == 0.0 {
+        return;
+    }
+    let dim = 1usize << n;
+    let b = 1usize << q;
+    let s = (1.0 - g).sqrt();
+    for r in (0..dim).filter(|r| r & b == 0) {
+        for c in (0..dim).filter(|c| c & b == 0) {
+            let e = lam[r * dim + c];
+            let one = &mut lam[(r | b) * dim + (c | b)];
+            *one = *one * (1.0 - g) + e * g;
+            lam[r * dim + (c | b)] *= s;
+            lam[(r | b) * dim + c] *= s;
+        }
+    }
+}
+
 /// Reference: ρ ↦ Σ_k K_k ρ K_k† with each d×d Kraus operator (on `qubits`, the first
 /// qubit the low bit) embedded as a dense dim×dim matrix. O(dim³) per operator.
 pub fn apply_kraus_dense(rho: &mut [C64], n: usize, qubits: &[usize], kraus: &[Matrix]) {
@@ -198,6 +220,45 @@ mod tests {
             damp(&mut fast, n, q, 0.37);
             apply_kraus_dense(&mut slow, n, &[q], &damping_kraus(0.37));
             assert!(max_diff(&fast, &slow) < 1e-14, "damping on {q}");
+        }
+    }
+
+    /// Tr(A B) of two dim×dim matrices.
+    fn trace_product(a: &[C64], b: &[C64], dim: usize) -> C64 {
+        (0..dim)
+            .flat_map(|r| (0..dim).map(move |k| (r, k)))
+            .map(|(r, k)| a[r * dim + k] * b[k * dim + r])
+            .sum()
+    }
+
+    #[test]
+    fn adjoint_channels_are_the_duals_of_the_channels() {
+        // Tr(Λ E(ρ)) = Tr(E†(Λ) ρ) for a Hermitian Λ (another valid ρ serves) and every ρ.
+        let n = 3;
+        let dim = 1 << n;
+        let mut lam = some_rho(n);
+        lam.iter_mut().for_each(|v| *v *= 5.0);
+        for q in 0..n {
+            let (mut rho, mut l) = (some_rho(n), lam.clone());
+            let before = some_rho(n);
+            damp(&mut rho, n, q, 0.37);
+            damp_adjoint(&mut l, n, q, 0.37);
+            let (lhs, rhs) = (
+                trace_product(&lam, &rho, dim),
+                trace_product(&l, &before, dim),
+            );
+            assert!((lhs - rhs).norm() < 1e-13, "damping on {q}: {lhs} vs {rhs}");
+        }
+        for (qubits, p) in [(vec![1], 0.3), (vec![2, 0], 0.45)] {
+            let (mut rho, mut l) = (some_rho(n), lam.clone());
+            let before = some_rho(n);
+            depolarize(&mut rho, n, &qubits, p);
+            depolarize(&mut l, n, &qubits, p);
+            let (lhs, rhs) = (
+                trace_product(&lam, &rho, dim),
+                trace_product(&l, &before, dim),
+            );
+            assert!((lhs - rhs).norm() < 1e-13, "depolarizing {qubits:?}");
         }
     }
 

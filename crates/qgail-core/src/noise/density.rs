@@ -28,7 +28,7 @@ pub fn density_bytes(n: usize) -> u128 {
 }
 
 /// A zeroed dim²-entry matrix, or an error instead of an abort when memory is short.
-fn alloc(n: usize) -> Result<Vec<C64>, NoiseError> {
+pub(crate) fn alloc(n: usize) -> Result<Vec<C64>, NoiseError> {
     let len = 1usize << (2 * n);
     let mut v = Vec::new();
     v.try_reserve_exact(len)
@@ -97,14 +97,22 @@ pub fn simulate(
     x: &[f64],
     model: &NoiseModel,
 ) -> Result<Vec<C64>, NoiseError> {
-    let n = c.num_qubits();
+    simulate_gates(c.num_qubits(), &bound_gates(c, params, x), model)
+}
+
+/// The final ρ of a bound gate list on `n` qubits (starting from |0…0⟩⟨0…0|).
+pub fn simulate_gates(
+    n: usize,
+    gates: &[(Gate, f64)],
+    model: &NoiseModel,
+) -> Result<Vec<C64>, NoiseError> {
     check_size(n)?;
     let mut rho = alloc(n)?;
     rho[0] = C64::new(1.0, 0.0);
-    for (g, theta) in bound_gates(c, params, x) {
-        apply_gate_dm(&mut rho, n, &g, theta);
+    for (g, theta) in gates {
+        apply_gate_dm(&mut rho, n, g, *theta);
         if !model.gates_are_ideal() {
-            apply_noise_dm(&mut rho, n, &g, model);
+            apply_noise_dm(&mut rho, n, g, model);
         }
     }
     Ok(rho)
@@ -182,7 +190,7 @@ pub(crate) fn run(job: &Job) -> Result<Estimate, NoiseError> {
     let rows: Result<Vec<Row>, NoiseError> = (0..job.batch)
         .into_par_iter()
         .map(|i| {
-            let rho = simulate(c, job.params, job.row(i), model)?;
+            let rho = simulate_gates(c.num_qubits(), &job.gates(i), model)?;
             let (mut h, mut err) = (vec![0.0; k], vec![0.0; k]);
             match sim.shots() {
                 None => observe(c, &rho, model.readout(), &mut h),

@@ -15,10 +15,14 @@
 //! The channel maths (Kraus operators, readout on Pauli strings, the trajectory
 //! unravelling and its error) is in `notes.md`. Noise knows nothing of policies or RL.
 
+pub mod adjoint;
 pub mod channels;
 pub mod density;
+pub mod ledger;
 mod model;
+pub mod op;
 pub mod sample;
+pub mod shift;
 mod simulation;
 mod stats;
 pub mod trajectory;
@@ -68,6 +72,20 @@ pub fn estimate(
     model: &NoiseModel,
     sim: &Simulation,
 ) -> Result<Estimate, NoiseError> {
+    estimate_shifted(circuit, params, inputs, batch, model, sim, None)
+}
+
+/// [`estimate`] with the angle of gate `shift.0` offset by `shift.1` in every row (the
+/// parameter-shift rule's ±π/2, [`shift`]).
+pub fn estimate_shifted(
+    circuit: &Circuit,
+    params: &[f64],
+    inputs: &[f64],
+    batch: usize,
+    model: &NoiseModel,
+    sim: &Simulation,
+    shift: Option<(usize, f64)>,
+) -> Result<Estimate, NoiseError> {
     let b = circuit.check_call(inputs, params)?;
     if circuit.num_inputs() > 0 && b != batch {
         return Err(QuantumError::InputShape {
@@ -76,6 +94,14 @@ pub fn estimate(
         }
         .into());
     }
+    if let Some((g, d)) = shift {
+        if g >= circuit.gates().len() || !d.is_finite() {
+            return Err(NoiseError::Invalid(format!(
+                "shift of gate {g} by {d}: the circuit has {} gates and the shift must be finite",
+                circuit.gates().len()
+            )));
+        }
+    }
     let job = Job {
         c: circuit,
         params,
@@ -83,6 +109,7 @@ pub fn estimate(
         batch,
         model,
         sim,
+        shift,
     };
     match sim.method() {
         Method::DensityMatrix => density::run(&job),
@@ -110,6 +137,8 @@ pub(crate) struct Job<'a> {
     pub batch: usize,
     pub model: &'a NoiseModel,
     pub sim: &'a Simulation,
+    /// Offset of one gate's angle (gate index, δ), for the parameter-shift rule.
+    pub shift: Option<(usize, f64)>,
 }
 
 impl Job<'_> {
@@ -117,6 +146,15 @@ impl Job<'_> {
     pub fn row(&self, i: usize) -> &[f64] {
         let ni = self.c.num_inputs();
         &self.inputs[i * ni..(i + 1) * ni]
+    }
+
+    /// The bound gate list of row `i`, with the job's shift applied.
+    pub fn gates(&self, i: usize) -> Vec<(Gate, f64)> {
+        let mut g = bound_gates(self.c, self.params, self.row(i));
+        if let Some((j, d)) = self.shift {
+            g[j].1 += d;
+        }
+        g
     }
 }
 

@@ -16,7 +16,7 @@ use rayon::prelude::*;
 
 use super::sample::{basis_gates, cdf, draw_shot, readout_factor};
 use super::stats::Stats;
-use super::{bound_gates, Estimate, Job, NoiseError, NoiseModel};
+use super::{Estimate, Job, NoiseError, NoiseModel};
 use crate::quantum::gates::{apply_1q, pauli_x, Gate, M2};
 use crate::quantum::state::apply_gate;
 
@@ -110,7 +110,7 @@ pub(crate) fn run(job: &Job, count: u64) -> Result<Estimate, NoiseError> {
         .into_par_iter()
         .map(|j| {
             let (i, ch) = (j / chunks, j % chunks);
-            let gates = bound_gates(c, job.params, job.row(i as usize));
+            let gates = job.gates(i as usize);
             let mut rng = crate::rng::stream(sim.seed(), j);
             let mut psi = vec![C64::new(0.0, 0.0); 1 << n];
             let (mut phi, mut cdfs) = (Vec::new(), vec![Vec::new(); groups.len()]);

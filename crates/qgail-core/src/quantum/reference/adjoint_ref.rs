@@ -12,7 +12,7 @@ use crate::quantum::observable::PauliString;
 use crate::quantum::QuantumError;
 
 /// The Pauli generator P of a gate exp(−iθP/2), if the gate has an angle.
-fn generator(g: &Gate) -> Option<PauliString> {
+pub(crate) fn generator(g: &Gate) -> Option<PauliString> {
     match *g {
         Gate::Rot { axis, q, .. } => Some(match axis {
             Axis::X => PauliString { x: 1 << q, z: 0 },

@@ -1,0 +1,124 @@
+//! Quantum resource accounting of a noisy run: the circuit executions and shots its noisy
+//! circuit ops spent, training and evaluation apart, and the call counter every op call's
+//! seed comes from (so a resumed run draws the same shots as an uninterrupted one).
+//!
+//! What counts: one *circuit execution* is one circuit bound to one input row and run once
+//! (each parameter-shifted copy is its own execution); its *shots* are `shots` per
+//! measurement basis (qubit-wise commuting group of the observables' terms), 0 for exact
+//! expectations. The exact density-matrix gradient ([`super::adjoint`]) is a simulator
+//! shortcut no device can run: its backward sweep adds no executions.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+use serde::{Deserialize, Serialize};
+
+/// The counters as numbers (a checkpoint stores them; `summary.json` reports them).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Spent {
+    /// Circuit executions while training (rollouts, the PPO update's forward and gradient).
+    pub train_circuits: u64,
+    /// Shots while training.
+    pub train_shots: u64,
+    /// Circuit executions of the evaluations (periodic and final).
+    pub eval_circuits: u64,
+    /// Shots of the evaluations.
+    pub eval_shots: u64,
+    /// Noisy-op calls so far: the index of the next call's seed.
+    pub calls: u64,
+}
+
+/// Shared counters of one policy's noisy circuit (see the module docs).
+#[derive(Debug, Default)]
+pub struct Ledger {
+    evaluating: AtomicBool,
+    train_circuits: AtomicU64,
+    train_shots: AtomicU64,
+    eval_circuits: AtomicU64,
+    eval_shots: AtomicU64,
+    calls: AtomicU64,
+}
+
+impl Ledger {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The index of this call's seed (0, 1, 2, … in call order).
+    pub fn next_call(&self) -> u64 {
+        self.calls.fetch_add(1, Ordering::Relaxed)
+    }
+
+    /// Add `circuits` executions and `shots` shots to the current phase.
+    pub fn add(&self, circuits: u64, shots: u64) {
+        let (c, s) = if self.evaluating.load(Ordering::Relaxed) {
+            (&self.eval_circuits, &self.eval_shots)
+        } else {
+            (&self.train_circuits, &self.train_shots)
+        };
+        c.fetch_add(circuits, Ordering::Relaxed);
+        s.fetch_add(shots, Ordering::Relaxed);
+    }
+
+    /// Run `f` with everything it spends counted as evaluation.
+    pub fn evaluating<T>(&self, f: impl FnOnce() -> T) -> T {
+        struct Restore<'a>(&'a AtomicBool, bool);
+        impl Drop for Restore<'_> {
+            fn drop(&mut self) {
+                self.0.store(self.1, Ordering::Relaxed);
+            }
+        }
+        let _r = Restore(
+            &self.evaluating,
+            self.evaluating.swap(true, Ordering::Relaxed),
+        );
+        f()
+    }
+
+    pub fn spent(&self) -> Spent {
+        Spent {
+            train_circuits: self.train_circuits.load(Ordering::Relaxed),
+            train_shots: self.train_shots.load(Ordering::Relaxed),
+            eval_circuits: self.eval_circuits.load(Ordering::Relaxed),
+            eval_shots: self.eval_shots.load(Ordering::Relaxed),
+            calls: self.calls.load(Ordering::Relaxed),
+        }
+    }
+
+    /// Continue from `s` (a resumed run).
+    pub fn restore(&self, s: &Spent) {
+        self.train_circuits
+            .store(s.train_circuits, Ordering::Relaxed);
+        self.train_shots.store(s.train_shots, Ordering::Relaxed);
+        self.eval_circuits.store(s.eval_circuits, Ordering::Relaxed);
+        self.eval_shots.store(s.eval_shots, Ordering::Relaxed);
+        self.calls.store(s.calls, Ordering::Relaxed);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn phases_are_counted_apart_and_restored() {
+        let l = Ledger::new();
+        l.add(3, 300);
+        l.evaluating(|| l.add(2, 20));
+        l.add(1, 0);
+        assert_eq!(l.next_call(), 0);
+        let s = l.spent();
+        assert_eq!(
+            (
+                s.train_circuits,
+                s.train_shots,
+                s.eval_circuits,
+                s.eval_shots
+            ),
+            (4, 300, 2, 20)
+        );
+        let m = Ledger::new();
+        m.restore(&s);
+        assert_eq!(m.spent(), s);
+        assert_eq!(m.next_call(), 1);
+    }
+}
