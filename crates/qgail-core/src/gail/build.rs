@@ -85,8 +85,12 @@ pub fn build_policy(
         .into());
     }
     let qc = quantum_config(cfg, qubits, action, seed);
-    let quantum =
+    let mut quantum =
         QuantumPolicy::new(&qc, dev).map_err(|e| anyhow::anyhow!("quantum policy: {e}"))?;
+    // The device's shots and trajectories draw from their own stream of the policy's seed.
+    if let Some(device) = p.noisy_device(rand::Rng::random(&mut crate::rng::stream(seed, 2)))? {
+        quantum = quantum.with_noise(device);
+    }
     if p.kind == PolicyKind::Qc {
         return Ok(Box::new(quantum));
     }

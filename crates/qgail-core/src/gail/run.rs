@@ -15,7 +15,9 @@ use super::config::GailConfig;
 use super::pairs::Pairs;
 use super::run_dir::events::EventWriter;
 use super::run_dir::grad_steps::GradStepsWriter;
-use super::run_dir::{CheckpointMeta, MetricsRow, MetricsWriter, PolicyEval, RunDir, Summary};
+use super::run_dir::{
+    CheckpointMeta, MetricsRow, MetricsWriter, PolicyEval, QuantumResources, RunDir, Summary,
+};
 use super::select::{improves, ExpertProbe, SelectedMeta};
 use super::state::{load_policy, ResumeState};
 use super::stop::{Interrupted, StopFlag, StopKind};
@@ -93,7 +95,9 @@ fn task_episodes(
 ) -> Result<Vec<Episode>> {
     let make = || crate::tasks::make(&cfg.env);
     let make: &dyn Fn() -> Result<Box<dyn Env>, EnvError> = &make;
-    Ok(run_episodes(make, policy, opts)?)
+    Ok(crate::policy::evaluating(policy, || {
+        run_episodes(make, policy, opts)
+    })?)
 }
 
 fn evaluate(gail: &Gail, episodes: usize, index: u64) -> Result<Vec<Episode>> {
@@ -168,7 +172,14 @@ pub fn train(
         groups.push(format!("{g}_max"));
         groups.insert(groups.len() - 1, g);
     }
-    let mut metrics = MetricsWriter::open(run, &groups, resume.then_some(gail.iteration))?;
+    let ledger = gail.policy.ledger();
+    let extra: &[&str] = if ledger.is_some() {
+        &QUANTUM_COLUMNS
+    } else {
+        &[]
+    };
+    let mut metrics =
+        MetricsWriter::open_with(run, &groups, extra, resume.then_some(gail.iteration))?;
     let mut steps = if cfg.log_grad_steps {
         let names = gail.optimizer.names();
         Some(GradStepsWriter::open(
@@ -225,7 +236,9 @@ pub fn train(
             }
             // Model selection looks at the expert data and the states the evaluation
             // visited, never at its rewards.
-            let fit = probe.fit(gail.policy.as_ref(), &ev)?;
+            let fit = crate::policy::evaluating(gail.policy.as_ref(), || {
+                probe.fit(gail.policy.as_ref(), &ev)
+            })?;
             row.expert_nll = fit.nll;
             row.expert_mode_err = fit.mode_err;
             row.expert_state_dist = fit.state_dist;
@@ -251,7 +264,8 @@ pub fn train(
         }
         row.wall_s = wall0 + clock.elapsed().as_secs_f64();
         let norms = norm_columns(&stats);
-        metrics.write(&row, &norms)?;
+        let spent = ledger.as_ref().map(|l| quantum_cells(&l.spent()));
+        metrics.write_with(&row, &norms, &spent.unwrap_or_default())?;
         if let Some(ev) = &mut events {
             ev.write_row(&row, &norms)?;
         }
@@ -281,6 +295,53 @@ pub fn train(
     final_summary(&gail, run, &meta, wall_seconds, stopped_early)
 }
 
+/// The columns a noisy run adds to `metrics.csv`: cumulative circuit executions and shots,
+/// training and evaluation apart ([`crate::noise::ledger`]).
+pub const QUANTUM_COLUMNS: [&str; 4] = [
+    "q_train_circuits",
+    "q_train_shots",
+    "q_eval_circuits",
+    "q_eval_shots",
+];
+
+fn quantum_cells(s: &crate::noise::ledger::Spent) -> BTreeMap<String, f64> {
+    let v = [
+        s.train_circuits,
+        s.train_shots,
+        s.eval_circuits,
+        s.eval_shots,
+    ];
+    QUANTUM_COLUMNS
+        .iter()
+        .zip(v)
+        .map(|(k, v)| (k.to_string(), v as f64))
+        .collect()
+}
+
+/// `summary.json`'s record of a noisy run's device and spending (`None` without noise);
+/// `extra_eval` adds what another copy of the policy spent evaluating (the selected one).
+fn quantum_resources(
+    cfg: &GailConfig,
+    policy: &dyn Policy,
+    extra_eval: crate::noise::ledger::Spent,
+) -> Option<QuantumResources> {
+    let s = policy.ledger()?.spent();
+    let p = &cfg.policy;
+    Some(QuantumResources {
+        noise: p.noise_model().map_or(p.noise.clone(), |m| m.to_string()),
+        noise_method: serde_json::to_value(p.noise_method)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default(),
+        shots: p.shots as u64,
+        trajectories: p.noise_trajectories,
+        train_circuits: s.train_circuits,
+        train_shots: s.train_shots,
+        eval_circuits: s.eval_circuits + extra_eval.eval_circuits,
+        eval_shots: s.eval_shots + extra_eval.eval_shots,
+    })
+}
+
 fn final_summary(
     gail: &Gail,
     run: &RunDir,
@@ -292,6 +353,7 @@ fn final_summary(
     let mut ev = evaluate(gail, cfg.final_eval_episodes, streams::FINAL_EVAL)?;
     let (mut checkpoint, mut last_policy) = ("last".to_string(), None);
     let selected = meta.selected.clone().filter(|_| cfg.select.selects());
+    let mut extra_eval = crate::noise::ledger::Spent::default();
     if selected.is_some() {
         let policy = selected_policy(cfg, run)?;
         let sel = evaluate_policy(
@@ -307,6 +369,9 @@ fn final_summary(
         });
         ev = sel;
         checkpoint = "selected".into();
+        if let Some(l) = policy.ledger() {
+            extra_eval = l.spent();
+        }
     }
     let summary = Summary {
         env: cfg.env.clone(),
@@ -331,6 +396,8 @@ fn final_summary(
         selected,
         last_policy,
         stopped_early,
+        quantum: quantum_resources(cfg, gail.policy.as_ref(), extra_eval),
+        parent: None,
     };
     run.write_summary(&summary)?;
     Ok(summary)

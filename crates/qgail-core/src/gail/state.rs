@@ -18,6 +18,10 @@ pub struct ResumeState {
     pub collector: CollectorSnapshot,
     pub disc_rng: RngState,
     pub update_rng: RngState,
+    /// A noisy policy's ledger: executions and shots so far and its call counter, the
+    /// index of the next call's seed ([`crate::noise::ledger`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quantum: Option<crate::noise::ledger::Spent>,
 }
 
 impl Gail {
@@ -51,6 +55,7 @@ impl Gail {
             collector: self.collector.snapshot()?,
             disc_rng: RngState::of(&self.disc_rng),
             update_rng: RngState::of(&self.update_rng),
+            quantum: self.policy.ledger().map(|l| l.spent()),
         })
     }
 
@@ -71,6 +76,9 @@ impl Gail {
         self.disc_rng = rng(&state.disc_rng)?;
         self.update_rng = rng(&state.update_rng)?;
         self.iteration = state.iteration;
+        if let (Some(l), Some(s)) = (self.policy.ledger(), &state.quantum) {
+            l.restore(s);
+        }
         Ok(())
     }
 }

@@ -29,7 +29,7 @@ pub mod trajectory;
 
 pub use density::MAX_DENSITY_QUBITS;
 pub use model::{NoiseModel, Rates};
-pub use simulation::{Method, Simulation};
+pub use simulation::{Method, Simulation, MAX_TRAJECTORIES};
 
 use crate::quantum::{Circuit, Gate, QuantumError};
 

@@ -38,6 +38,10 @@ impl Policy for CqcPolicy {
         self.quantum.dist(&self.pre.forward(obs)?)
     }
 
+    fn ledger(&self) -> Option<std::sync::Arc<crate::noise::ledger::Ledger>> {
+        self.quantum.ledger()
+    }
+
     fn param_groups(&self) -> Vec<ParamGroup> {
         let mut g = vec![ParamGroup::new("pre", self.pre.vars())];
         g.extend(self.quantum.param_groups());

@@ -35,6 +35,12 @@ pub trait Policy: Send + Sync {
         Vec::new()
     }
 
+    /// The resource ledger of a policy whose circuit runs on a noisy device
+    /// ([`crate::noise::ledger`]); `None` (the default) for every other policy.
+    fn ledger(&self) -> Option<std::sync::Arc<crate::noise::ledger::Ledger>> {
+        None
+    }
+
     /// Total number of trainable scalars.
     fn num_params(&self) -> usize {
         self.param_groups().iter().map(ParamGroup::num_params).sum()
@@ -47,4 +53,13 @@ pub trait Policy: Send + Sync {
 /// those of `dist`, bit for bit.
 pub fn dist_for_inference(policy: &dyn Policy, obs: &Tensor) -> Result<ActionDist> {
     crate::quantum::op::inference(|| policy.dist(obs))
+}
+
+/// Run `f` with what `policy`'s noisy circuit spends counted as evaluation (nothing
+/// changes for a policy without a ledger).
+pub fn evaluating<T>(policy: &dyn Policy, f: impl FnOnce() -> T) -> T {
+    match policy.ledger() {
+        Some(l) => l.evaluating(f),
+        None => f(),
+    }
 }

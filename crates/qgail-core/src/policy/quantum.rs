@@ -20,6 +20,8 @@ use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 
 use super::{ActionDist, ParamGroup, Policy};
+use crate::noise::ledger::Ledger;
+use crate::noise::op::NoisyDevice;
 use crate::quantum::{expectations_with, AnsatzConfig, Circuit, Convention, GradMethod};
 
 /// The action head.
@@ -73,6 +75,9 @@ pub struct QuantumPolicy {
     /// `config.input_scale` as `[1, n_inputs]` rows in f32 and f64 (the two observation
     /// dtypes `dist` accepts), built once; `None`: all 1.
     input_scale: Option<(Tensor, Tensor)>,
+    /// Training under noise: the circuit runs on this simulated device instead
+    /// ([`crate::noise::op`]).
+    noise: Option<NoisyDevice>,
 }
 
 fn bad(msg: String) -> candle_core::Error {
@@ -147,7 +152,23 @@ impl QuantumPolicy {
             method: cfg.method.clone(),
             calls: AtomicU64::new(0),
             input_scale,
+            noise: None,
         })
+    }
+
+    /// The same policy with its circuit on a noisy device: the expectations and their
+    /// gradient come from [`crate::noise::op::expectations`] (the policy's own `method` is
+    /// then unused).
+    pub fn with_noise(self, device: NoisyDevice) -> Self {
+        Self {
+            noise: Some(device),
+            ..self
+        }
+    }
+
+    /// The noisy device, if the policy has one.
+    pub fn noise(&self) -> Option<&NoisyDevice> {
+        self.noise.as_ref()
     }
 
     /// The circuit.
@@ -163,6 +184,14 @@ impl QuantumPolicy {
 
     /// **h** for a batch `[B, n]` → `[B, K]`, in the graph.
     pub fn expectations(&self, obs: &Tensor) -> Result<Tensor> {
+        if let Some(device) = &self.noise {
+            return crate::noise::op::expectations(
+                obs,
+                &self.circuit_params()?,
+                &self.circuit,
+                device,
+            );
+        }
         let method = match &self.method {
             GradMethod::Shots { shots, seed } => {
                 // A fresh pair of seeds (forward, backward) for every call.
@@ -215,6 +244,10 @@ impl Policy for QuantumPolicy {
             },
             _ => unreachable!("Gaussian head without log_std"),
         })
+    }
+
+    fn ledger(&self) -> Option<Arc<Ledger>> {
+        self.noise.as_ref().map(|d| d.ledger.clone())
     }
 
     fn param_groups(&self) -> Vec<ParamGroup> {

@@ -191,7 +191,10 @@ impl super::PolicyConfig {
                     format!("{} is more than 10⁸ shots per expectation", self.shots),
                 );
             }
-            if self.shots > 0 && self.grad_method == super::CircuitGradient::Adjoint {
+            if self.shots > 0
+                && self.grad_method == super::CircuitGradient::Adjoint
+                && !self.is_noisy()
+            {
                 return bad(
                     &key("grad_method"),
                     format!(
@@ -205,6 +208,7 @@ impl super::PolicyConfig {
                 );
             }
         }
+        self.validate_noise(prefix, obs_dim)?;
         if self.kind == PolicyKind::Cqc && self.qubits == 0 {
             return bad(
                 &key("qubits"),

@@ -10,6 +10,7 @@
 //! - [`validate`]: ranges, cross-field constraints and sizes (checked before any allocation).
 
 mod checks;
+mod noise;
 pub mod sections;
 mod validate;
 
@@ -22,8 +23,8 @@ use serde::{Deserialize, Serialize};
 pub use crate::overrides::ConfigError;
 pub use crate::rl::ppo::PpoConfig;
 pub use sections::{
-    BcConfig, CircuitGradient, DiscConfig, PolicyConfig, PolicyKind, RewardKind, Selection,
-    ValueConfig,
+    BcConfig, CircuitGradient, DiscConfig, NoiseMethod, PolicyConfig, PolicyKind, RewardKind,
+    Selection, ValueConfig,
 };
 
 /// The algorithm label of a run (its directory name and summary).

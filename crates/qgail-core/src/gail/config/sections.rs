@@ -31,6 +31,17 @@ pub enum CircuitGradient {
     ParamShift,
 }
 
+/// The circuit gradient of a policy trained under `policy.noise`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NoiseMethod {
+    /// Exact expectations and the exact adjoint gradient on the density matrix.
+    #[default]
+    DensityMatrix,
+    /// The parameter-shift rule on noisy (finite-shot) estimates.
+    ParameterShift,
+}
+
 /// Which policy a run reports (its `summary.json`, `qgail eval --run`, the study's figures).
 /// Neither choice looks at the true return: that would tune the result on the test.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -104,8 +115,22 @@ pub struct PolicyConfig {
     /// `shots` > 0, where each shifted circuit is estimated from its own shots).
     pub grad_method: CircuitGradient,
     /// Finite-shot estimation of expectation values and gradients (0 = exact expectation;
-    /// needs `grad_method = "param-shift"`).
+    /// needs `grad_method = "param-shift"`, or under `noise` `noise_method =
+    /// "parameter-shift"`): shots per measurement basis and circuit execution.
     pub shots: usize,
+    /// Train the QC / CQC policy on a noisy device: a noise model in the `--noise` grammar
+    /// (`depolarizing:0.01,readout:0.02`, `docs/noise.md`) applied to every circuit run of
+    /// training and evaluation; `none` (the default): the exact state vector.
+    pub noise: String,
+    /// The circuit gradient under `noise`: `density-matrix` (exact expectations, the exact
+    /// adjoint gradient on the density matrix: the simulator's shortcut) or
+    /// `parameter-shift` (eq 21 on noisy estimates, every shifted circuit with its own
+    /// `shots`: what a device would run).
+    pub noise_method: NoiseMethod,
+    /// With `noise_method = "parameter-shift"`: simulate each circuit by this many
+    /// Monte-Carlo trajectories instead of the density matrix (0, the default: the density
+    /// matrix; at least 2 otherwise).
+    pub noise_trajectories: u64,
     /// Half-width of the uniform initialisation of the observable weights w.
     pub out_init: f64,
     /// QC / CQC policy: fixed factor per circuit input before the encoding (empty: all 1),
@@ -258,6 +283,9 @@ impl Default for PolicyConfig {
             convention: Convention::Paper,
             grad_method: CircuitGradient::Adjoint,
             shots: 0,
+            noise: "none".into(),
+            noise_method: NoiseMethod::DensityMatrix,
+            noise_trajectories: 0,
             out_init: 1.0,
             input_scale: Vec::new(),
             hidden: vec![256, 128],

@@ -45,6 +45,9 @@ pub const LATER_KEYS: &[&str] = &[
     "policy.log_std_min",
     "disc.input_noise",
     "bc.gail_lr_scale",
+    "policy.noise",
+    "policy.noise_method",
+    "policy.noise_trajectories",
 ];
 
 /// Hash of everything in `cfg` a checkpoint depends on (all keys but [`UNHASHED_KEYS`], and
@@ -155,6 +158,9 @@ mod tests {
             "policy.log_std_min = -inf",
             "disc.input_noise = 0.0",
             "bc.gail_lr_scale = 1.0",
+            "policy.noise = \"none\"",
+            "policy.noise_method = \"density-matrix\"",
+            "policy.noise_trajectories = 0",
         ];
         want.sort();
         assert_eq!(got, want);

@@ -64,6 +64,8 @@ pub struct MetricsRow {
 pub struct MetricsWriter {
     writer: csv::Writer<std::fs::File>,
     groups: Vec<String>,
+    /// Further columns after the gradient norms (a noisy run's resource counts).
+    extra: Vec<String>,
     _lock: Arc<RunLock>,
 }
 
@@ -187,6 +189,17 @@ impl MetricsWriter {
     /// `1..=iteration` (refusing a missing or shorter file) and append after them. Takes
     /// the run directory's lock ([`RunDir::lock`]) first.
     pub fn open(run: &RunDir, groups: &[String], resume_from: Option<usize>) -> Result<Self> {
+        Self::open_with(run, groups, &[], resume_from)
+    }
+
+    /// [`MetricsWriter::open`] with `extra` columns after the gradient norms, filled by
+    /// [`MetricsWriter::write_with`].
+    pub fn open_with(
+        run: &RunDir,
+        groups: &[String],
+        extra: &[&str],
+        resume_from: Option<usize>,
+    ) -> Result<Self> {
         let lock = run.lock()?;
         let path = run.file(METRICS);
         let kept = match resume_from {
@@ -194,7 +207,9 @@ impl MetricsWriter {
             None => Vec::new(),
         };
         let mut w = csv::Writer::from_writer(Vec::new());
-        w.write_record(header(groups))?;
+        let mut head = header(groups);
+        head.extend(extra.iter().map(|s| s.to_string()));
+        w.write_record(head)?;
         for rec in &kept {
             w.write_record(rec)?;
         }
@@ -207,15 +222,31 @@ impl MetricsWriter {
         Ok(Self {
             writer,
             groups: groups.to_vec(),
+            extra: extra.iter().map(|s| s.to_string()).collect(),
             _lock: lock,
         })
     }
 
     /// Append one row; `grad_norms` maps group name → norm (a missing group is `nan`).
     pub fn write(&mut self, row: &MetricsRow, grad_norms: &BTreeMap<String, f64>) -> Result<()> {
+        self.write_with(row, grad_norms, &BTreeMap::new())
+    }
+
+    /// [`MetricsWriter::write`] with the values of the extra columns (by name; a missing
+    /// one is `nan`; whole numbers are written without decimals).
+    pub fn write_with(
+        &mut self,
+        row: &MetricsRow,
+        grad_norms: &BTreeMap<String, f64>,
+        extra: &BTreeMap<String, f64>,
+    ) -> Result<()> {
         let mut rec = fields(row);
         for g in &self.groups {
             rec.push(cell(grad_norms.get(g).copied().unwrap_or(f64::NAN), 6));
+        }
+        for e in &self.extra {
+            let v = extra.get(e).copied().unwrap_or(f64::NAN);
+            rec.push(cell(v, if v.fract() == 0.0 { 0 } else { 6 }));
         }
         self.writer.write_record(&rec)?;
         self.writer.flush()?;

@@ -110,6 +110,43 @@ pub struct Summary {
     /// [`crate::gail::stop`]): not a reportable result; its checkpoint resumes it.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub stopped_early: bool,
+    /// A run under `policy.noise`: the device and what it spent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quantum: Option<QuantumResources>,
+    /// A fine-tuned run (`gail::finetune`): the run it started from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parent: Option<Parent>,
+}
+
+/// The quantum resources of a noisy run (`summary.json`'s `quantum`): circuit executions
+/// and shots, training and evaluation apart ([`crate::noise::ledger`] says what counts).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct QuantumResources {
+    /// The noise model (`policy.noise`, canonical text form).
+    pub noise: String,
+    /// `density-matrix` or `parameter-shift`.
+    pub noise_method: String,
+    /// Shots per measurement basis and execution (0: exact expectations).
+    pub shots: u64,
+    /// Trajectories per execution (0: the density matrix).
+    pub trajectories: u64,
+    pub train_circuits: u64,
+    pub train_shots: u64,
+    pub eval_circuits: u64,
+    pub eval_shots: u64,
+}
+
+/// The run a fine-tuned run started from.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Parent {
+    /// The parent run's directory (absolute).
+    pub run: String,
+    /// [`config_hash`] of the parent's `config.toml`.
+    pub config_hash: String,
+    /// The iteration of the parent's checkpoint it started from, and which checkpoint
+    /// (`last` or `selected`).
+    pub iteration: usize,
+    pub checkpoint: String,
 }
 
 fn last() -> String {

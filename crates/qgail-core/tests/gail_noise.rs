@@ -1,0 +1,186 @@
+//! Training under noise (`policy.noise`, `policy.noise_method`, `policy.shots`): a noisy run
+//! is bit-reproducible from its seed with any thread count, resumes exactly after an
+//! interrupt, and counts its circuit executions and shots (training and evaluation apart)
+//! in `metrics.csv` and `summary.json`.
+
+use std::path::{Path, PathBuf};
+
+use qgail_core::envs::Action;
+use qgail_core::gail::launch::{self, ConfigSource, Event, RunRequest, RunTarget};
+use qgail_core::gail::stop::{StopFlag, StopKind};
+use qgail_core::rl::demos::{DemoActions, Demonstrations};
+
+#[path = "../../../tests/smoke_common/mod.rs"]
+mod smoke_common;
+
+/// Two episodes of a hand-written CartPole controller, saved as an expert file.
+fn expert(dir: &Path) -> PathBuf {
+    let mut env = qgail_core::tasks::make("CartPole-v1").unwrap();
+    let mut d = Demonstrations {
+        env_id: "CartPole-v1".into(),
+        algo: "heuristic".into(),
+        seed: Some(0),
+        obs_dim: 4,
+        observations: Vec::new(),
+        actions: DemoActions::Discrete(Vec::new()),
+        rewards: Vec::new(),
+        episode_lengths: Vec::new(),
+        episode_returns: Vec::new(),
+        qfi: None,
+        terminated: None,
+        truncated: None,
+    };
+    let DemoActions::Discrete(acts) = &mut d.actions else {
+        unreachable!()
+    };
+    for e in 0..2 {
+        let mut o = env.reset(Some(e)).unwrap();
+        let (mut len, mut ret) = (0, 0.0);
+        loop {
+            let a = usize::from(3.0 * o[2] + o[3] > 0.0);
+            d.observations.extend(&o);
+            acts.push(a as i64);
+            let s = env.step(&Action::Discrete(a)).unwrap();
+            d.rewards.push(s.reward);
+            (len, ret, o) = (len + 1, ret + s.reward, s.observation);
+            if s.terminated || s.truncated || len >= 100 {
+                break;
+            }
+        }
+        d.episode_lengths.push(len);
+        d.episode_returns.push(ret);
+    }
+    let path = dir.join("expert.npz");
+    d.save(&path).unwrap();
+    path
+}
+
+fn request(expert: &Path, dir: &Path, extra: &[&str]) -> RunRequest {
+    let mut sets: Vec<String> = smoke_common::TINY.iter().map(|s| s.to_string()).collect();
+    sets.extend([
+        "iterations=3".into(),
+        "expert_episodes=0".into(),
+        "policy.layers=2".into(),
+    ]);
+    sets.push(format!("expert={}", expert.display()));
+    sets.extend(extra.iter().map(|s| s.to_string()));
+    RunRequest {
+        config: ConfigSource::Named("cartpole_qgail".into()),
+        sets,
+        seed: Some(1),
+        experts_dir: None,
+        target: RunTarget::Fixed(dir.to_path_buf()),
+        tensorboard: None,
+    }
+}
+
+fn metrics_without_times(dir: &Path) -> (Vec<String>, Vec<String>) {
+    let text = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let timing = ["collect_s", "disc_s", "update_s", "eval_s", "wall_s"];
+    let rows = lines
+        .map(|l| {
+            l.split(',')
+                .zip(&header)
+                .filter(|(_, h)| !timing.contains(h))
+                .map(|(v, _)| v)
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect();
+    (header.iter().map(|s| s.to_string()).collect(), rows)
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+/// Train `extra` uninterrupted on one thread, and interrupted after iteration 2 and resumed
+/// on two: the same metrics (timings aside) and the same final evaluation and resources.
+fn same_run_interrupted_and_threaded(extra: &[&str]) -> serde_json::Value {
+    let tmp = tempfile::tempdir().unwrap();
+    let e = expert(tmp.path());
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    let mut sa: Vec<&str> = extra.to_vec();
+    sa.push("threads=1");
+    launch::run(&request(&e, &a, &sa), &mut |_| {}).unwrap();
+    let mut sb: Vec<&str> = extra.to_vec();
+    sb.push("threads=2");
+    let req = request(&e, &b, &sb);
+    let stop = StopFlag::new();
+    let s2 = stop.clone();
+    let first = launch::run_stoppable(
+        &req,
+        &mut |ev| {
+            if let Event::Iteration(row) = ev {
+                if row.iteration == 2 {
+                    s2.request(StopKind::Interrupt);
+                }
+            }
+        },
+        &stop,
+    );
+    assert!(first.is_err(), "the first run stops after iteration 2");
+    launch::run(&req, &mut |_| {}).unwrap();
+    let (ha, ra) = metrics_without_times(&a);
+    let (_, rb) = metrics_without_times(&b);
+    assert_eq!(ra, rb, "{extra:?}");
+    assert_eq!(ra.len(), 3);
+    for col in [
+        "q_train_circuits",
+        "q_train_shots",
+        "q_eval_circuits",
+        "q_eval_shots",
+    ] {
+        assert!(ha.iter().any(|h| h == col), "{col} in {ha:?}");
+    }
+    let (qa, qb) = (summary(&a), summary(&b));
+    assert_eq!(qa["mean_return"], qb["mean_return"]);
+    assert_eq!(qa["quantum"], qb["quantum"]);
+    qa["quantum"].clone()
+}
+
+#[test]
+fn exact_noisy_training_resumes_exactly_and_counts_its_circuits() {
+    let q = same_run_interrupted_and_threaded(&["policy.noise=\"depolarizing:0.01,readout:0.02\""]);
+    assert_eq!(q["noise"], "depolarizing:0.01,readout:0.02");
+    assert_eq!(q["noise_method"], "density-matrix");
+    assert_eq!(q["train_shots"], 0);
+    // Three iterations of 64 rollout steps at least, each one execution.
+    assert!(q["train_circuits"].as_u64().unwrap() >= 3 * 64, "{q}");
+    assert!(q["eval_circuits"].as_u64().unwrap() > 0, "{q}");
+}
+
+#[test]
+fn shot_parameter_shift_training_resumes_exactly_and_counts_its_shots() {
+    let q = same_run_interrupted_and_threaded(&[
+        "policy.noise=\"depolarizing:0.01/0.02,amplitude-damping:0.005\"",
+        "policy.noise_method=\"parameter-shift\"",
+        "policy.shots=50",
+    ]);
+    assert_eq!(q["noise_method"], "parameter-shift");
+    assert_eq!(q["shots"], 50);
+    let (c, s) = (
+        q["train_circuits"].as_u64().unwrap(),
+        q["train_shots"].as_u64().unwrap(),
+    );
+    // One measurement basis (ZZZZ): 50 shots per execution.
+    assert_eq!(s, 50 * c);
+    assert_eq!(
+        q["eval_shots"].as_u64().unwrap(),
+        50 * q["eval_circuits"].as_u64().unwrap()
+    );
+}
+
+#[test]
+fn a_noiseless_run_has_no_quantum_columns() {
+    let tmp = tempfile::tempdir().unwrap();
+    let e = expert(tmp.path());
+    let a = tmp.path().join("a");
+    launch::run(&request(&e, &a, &["iterations=1"]), &mut |_| {}).unwrap();
+    let (h, _) = metrics_without_times(&a);
+    assert!(!h.iter().any(|c| c.starts_with("q_")), "{h:?}");
+    assert!(summary(&a).get("quantum").is_none());
+}
