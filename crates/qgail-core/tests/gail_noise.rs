@@ -184,3 +184,53 @@ fn a_noiseless_run_has_no_quantum_columns() {
     assert!(!h.iter().any(|c| c.starts_with("q_")), "{h:?}");
     assert!(summary(&a).get("quantum").is_none());
 }
+
+#[test]
+fn a_finetuned_run_starts_from_its_parent_and_records_it() {
+    use qgail_core::gail::finetune::{self, FinetuneRequest};
+    use qgail_core::gail::run_dir::{config_hash, RunDir};
+    let tmp = tempfile::tempdir().unwrap();
+    let e = expert(tmp.path());
+    let parent = tmp.path().join("parent");
+    launch::run(&request(&e, &parent, &["iterations=2"]), &mut |_| {}).unwrap();
+    let mut req = FinetuneRequest::new(&parent, "depolarizing:0.02,readout:0.01");
+    req.iterations = 1;
+    req.out = Some(tmp.path().join("child"));
+    let (child, s) = finetune::finetune(&req, &mut |_| {}).unwrap();
+    let p = s.parent.expect("the summary names its parent");
+    let parent_run = RunDir::open(&parent).unwrap();
+    let pcfg = parent_run.read_config().unwrap();
+    assert_eq!(p.config_hash, config_hash(&pcfg).unwrap());
+    let reported = parent_run.read_summary().unwrap();
+    assert_eq!(p.checkpoint, reported.checkpoint);
+    let want = reported.selected.as_ref().map_or(2, |s| s.iteration);
+    assert_eq!(p.iteration, want);
+    assert_eq!(
+        std::path::PathBuf::from(&p.run),
+        std::fs::canonicalize(&parent).unwrap()
+    );
+    assert!(child.join("parent.json").is_file());
+    let q = s.quantum.expect("a noisy run reports its resources");
+    assert!(q.train_circuits > 0 && q.eval_circuits > 0);
+    assert_eq!(s.iterations, 1);
+    // The value network moved by one iteration of Adam steps from the parent's, not from a
+    // fresh initialisation.
+    let child_run = RunDir::open(&child).unwrap();
+    let w = |r: &RunDir| {
+        let (c, _) = r.load_checkpoint().unwrap();
+        let t = c.get("critic.layer0.weight").unwrap().clone();
+        t.flatten_all().unwrap().to_vec1::<f32>().unwrap()
+    };
+    let (a, b) = (w(&parent_run), w(&child_run));
+    let diff = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max);
+    assert!(diff < 0.02, "the child's value net moved by {diff}");
+    // A second fine-tune into the same directory is refused; an MLP run cannot be tuned.
+    let err = finetune::finetune(&req, &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("already holds a run"), "{err}");
+}

@@ -123,6 +123,9 @@ pub struct Launch {
     pub stop: StopFlag,
     /// Where the run's TensorBoard event files go (none: not written).
     pub tensorboard: Option<PathBuf>,
+    /// A new run starts from these weights (policy, value network, discriminator) instead
+    /// of its initialisation ([`super::finetune`]); ignored when resuming.
+    pub init: Option<crate::nn::Checkpoint>,
 }
 
 /// The config `spec` names with `sets` applied (see [`ConfigSource::Named`]).
@@ -246,6 +249,7 @@ pub fn prepare(req: &RunRequest, on_event: &mut dyn FnMut(Event)) -> Result<Prep
             .as_ref()
             .map(|d| d.join(run.path.file_name().unwrap_or_default())),
         run,
+        init: None,
     })))
 }
 
@@ -260,6 +264,7 @@ impl Launch {
             resume,
             stop,
             tensorboard,
+            init,
         } = self;
         let mut on_row = |r: &MetricsRow| on_event(Event::Iteration(r));
         let go = || {
@@ -267,6 +272,7 @@ impl Launch {
                 on_row: &mut on_row,
                 stop: &stop,
                 tensorboard: tensorboard.as_deref(),
+                init: init.as_ref(),
             };
             train(&cfg, expert.pairs, &run, resume, hooks)
         };

@@ -10,6 +10,8 @@
 //! - [`discriminator`]: D(s, a) (eq 10) and its BCE loss (eq 9, 22); [`reward`]: the expert
 //!   reward from its logit (eq 16 and variants); [`pairs`]: the state–action pairs it judges.
 //! - [`expert`]: expert demonstrations as pairs (recorded first if missing).
+//! - [`finetune`]: a trained run's policy, value network and discriminator trained on under
+//!   a noise model (appendix E), in a new run directory that records its parent.
 //! - [`bc`]: the optional behaviour-cloning warm start of the policy.
 //! - [`select`]: which of a run's policies it reports (model selection on the expert data);
 //!   [`chamfer`]: the state distance it can select by.
@@ -25,6 +27,7 @@ pub mod chamfer;
 pub mod config;
 pub mod discriminator;
 pub mod expert;
+pub mod finetune;
 pub mod launch;
 pub mod pairs;
 pub mod quantum_run;

@@ -126,6 +126,9 @@ pub struct Hooks<'a> {
     /// Also write every row as TensorBoard scalars into this directory
     /// ([`super::run_dir::events`]).
     pub tensorboard: Option<&'a std::path::Path>,
+    /// A new run's starting weights (policy, value network, discriminator; see
+    /// [`Gail::load_weights`]); ignored when resuming.
+    pub init: Option<&'a crate::nn::Checkpoint>,
 }
 
 /// Train `cfg` in `run` (a fresh directory, or one to resume when `resume`), imitating
@@ -142,6 +145,7 @@ pub fn train(
         on_row,
         stop,
         tensorboard,
+        init,
     } = hooks;
     let mut events = tensorboard.map(EventWriter::create).transpose()?;
     let probe = ExpertProbe::new(&expert, &crate::tasks::task(&cfg.env)?.action_space())?;
@@ -158,6 +162,9 @@ pub fn train(
         gail.restore(&ckpt, &state)
             .context("restoring the checkpoint")?;
         meta = m;
+    } else if let Some(ckpt) = init {
+        gail.load_weights(ckpt)
+            .context("loading the starting weights")?;
     } else if cfg.bc.epochs > 0 {
         let mut stats = gail
             .behaviour_clone()
@@ -397,7 +404,7 @@ fn final_summary(
         last_policy,
         stopped_early,
         quantum: quantum_resources(cfg, gail.policy.as_ref(), extra_eval),
-        parent: None,
+        parent: run.read_parent()?,
     };
     run.write_summary(&summary)?;
     Ok(summary)

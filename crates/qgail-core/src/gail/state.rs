@@ -59,6 +59,21 @@ impl Gail {
         })
     }
 
+    /// Set the policy, value network and discriminator (weights and input normalisation)
+    /// from another run's checkpoint, leaving the optimizers and RNG streams fresh: the
+    /// start of a fine-tuning run ([`super::finetune`]).
+    pub fn load_weights(&mut self, ckpt: &Checkpoint) -> anyhow::Result<()> {
+        let get = |k: &str| ckpt.get(k).cloned();
+        load_policy(self.policy.as_ref(), &get)?;
+        ckpt.restore(&self.critic.named_vars())?;
+        ckpt.restore(&self.disc.net().named_vars("disc."))?;
+        if let (Some(m), Some(s)) = (get("disc.obs_mean"), get("disc.obs_std")) {
+            self.disc
+                .set_obs_stats(m.to_vec1::<f32>()?, s.to_vec1::<f32>()?);
+        }
+        Ok(())
+    }
+
     /// Restore what [`Gail::checkpoint_tensors`] and [`Gail::resume_state`] saved.
     pub fn restore(&mut self, ckpt: &Checkpoint, state: &ResumeState) -> anyhow::Result<()> {
         let get = |k: &str| ckpt.get(k).cloned();

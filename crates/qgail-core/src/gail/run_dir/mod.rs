@@ -143,8 +143,8 @@ pub struct Parent {
     pub run: String,
     /// [`config_hash`] of the parent's `config.toml`.
     pub config_hash: String,
-    /// The iteration of the parent's checkpoint it started from, and which checkpoint
-    /// (`last` or `selected`).
+    /// The iteration of the parent's policy it started from, and which one (`last` or
+    /// `selected`; the value network and discriminator are always the last checkpoint's).
     pub iteration: usize,
     pub checkpoint: String,
 }
@@ -335,6 +335,27 @@ impl RunDir {
             &self.file(SUMMARY),
             serde_json::to_string_pretty(s)?.as_bytes(),
         )
+    }
+
+    /// Record the run a fine-tuned run started from (`parent.json`).
+    pub fn write_parent(&self, p: &Parent) -> Result<()> {
+        write_atomic(
+            &self.file(crate::gail::finetune::PARENT),
+            serde_json::to_string_pretty(p)?.as_bytes(),
+        )
+    }
+
+    /// The run's parent, when it is a fine-tuned run (`None`: no `parent.json`).
+    pub fn read_parent(&self) -> Result<Option<Parent>> {
+        let p = self.file(crate::gail::finetune::PARENT);
+        if !p.is_file() {
+            return Ok(None);
+        }
+        let text =
+            std::fs::read_to_string(&p).with_context(|| format!("cannot read {}", p.display()))?;
+        Ok(Some(
+            serde_json::from_str(&text).with_context(|| format!("{} is damaged", p.display()))?,
+        ))
     }
 
     pub fn read_summary(&self) -> Result<Summary> {
