@@ -25,6 +25,7 @@ pub mod completions;
 pub mod env;
 pub mod eval;
 pub mod expert;
+pub mod finetune;
 pub mod policy;
 pub mod presets;
 mod progress;
@@ -81,6 +82,9 @@ pub enum Command {
     Expert(expert::ExpertArgs),
     /// Train QGAIL or classical GAIL from a preset.
     Train(train::TrainArgs),
+    /// Fine-tune a trained quantum run on a simulated noisy device, into a new run
+    /// directory that records its parent.
+    Finetune(finetune::FinetuneArgs),
     /// List the built-in presets (task, algorithm, the paper's and the measured result),
     /// or print one with `presets show NAME`.
     Presets(presets::PresetsArgs),
@@ -120,6 +124,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sensor(cmd) => sensor::run(cmd),
         Command::Expert(args) => expert::run(args),
         Command::Train(args) => train::run(args),
+        Command::Finetune(args) => finetune::run(args),
         Command::Presets(args) => presets::run(args),
         Command::Eval(args) => eval::eval(args),
         Command::Policy(cmd) => policy::run(cmd),

@@ -40,6 +40,16 @@ pub struct FinetuneRequest {
     pub experts_dir: Option<PathBuf>,
 }
 
+impl FinetuneRequest {
+    /// The gradient method's text form (`density-matrix` or `parameter-shift`).
+    pub fn noise_method_name(&self) -> &'static str {
+        match self.noise_method {
+            NoiseMethod::DensityMatrix => "density-matrix",
+            NoiseMethod::ParameterShift => "parameter-shift",
+        }
+    }
+}
+
 /// The default number of fine-tuning iterations.
 pub const DEFAULT_ITERATIONS: usize = 10;
 
