@@ -173,6 +173,31 @@ def train(config=None, seed=None, overrides=None, out_dir="runs", progress=False
     return out
 
 
+def finetune(run, noise, shots=0, *, noise_method=None, trajectories=0, iterations=10,
+             out=None, experts_dir=None):
+    """Fine-tune a trained QC or CQC run on a simulated noisy device, exactly as ``qgail
+    finetune --run RUN --noise NOISE --shots SHOTS --iterations ITERATIONS [--out OUT]``
+    (both call the library's ``gail::finetune``): the run's reported policy, value network
+    and discriminator train ``iterations`` more iterations under ``noise`` (the ``--noise``
+    grammar, docs/noise.md) in a new run directory that records its parent. Returns the
+    new run's summary (``summary.json``, with ``parent`` and ``quantum``: the circuit
+    executions and shots spent) as a dict with ``run_dir`` added.
+
+    ``noise_method``: ``"density-matrix"`` (exact gradient) or ``"parameter-shift"``
+    (default with shots or trajectories); ``trajectories``: simulate each circuit by that
+    many trajectories (parameter shift only). Bad values raise ``ValueError`` with the CLI's
+    message.
+    """
+    summary, run_dir = _native.finetune(
+        _path("run", run), str(noise), _int("shots", shots), noise_method,
+        _int("trajectories", trajectories), _int("iterations", iterations),
+        _path("out", out), _path("experts_dir", experts_dir),
+    )
+    result = json.loads(summary)
+    result["run_dir"] = run_dir
+    return result
+
+
 class Run:
     """A trained run directory: its config, summary, metrics and policy."""
 

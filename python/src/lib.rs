@@ -26,6 +26,7 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vec_env::NativeVecEnv>()?;
     m.add_class::<runs::NativeRun>()?;
     m.add_function(wrap_pyfunction!(runs::train, m)?)?;
+    m.add_function(wrap_pyfunction!(runs::finetune, m)?)?;
     m.add_function(wrap_pyfunction!(runs::save_npz, m)?)?;
     m.add_function(wrap_pyfunction!(py_env::register_env, m)?)?;
     m.add_function(wrap_pyfunction!(py_env::unregister_env, m)?)?;

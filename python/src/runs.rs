@@ -137,6 +137,56 @@ pub fn train(
     }
 }
 
+/// `qgail finetune` as a function: the library's [`qgail_core::gail::finetune::finetune`]
+/// on the request the command line builds (`noise_method` `None`: parameter shift with
+/// shots or trajectories, the exact density-matrix gradient otherwise). Returns
+/// `(summary JSON, new run directory)`.
+#[pyfunction]
+#[pyo3(signature = (run, noise, shots = 0, noise_method = None, trajectories = 0,
+    iterations = qgail_core::gail::finetune::DEFAULT_ITERATIONS, out = None, experts_dir = None))]
+#[allow(clippy::too_many_arguments)]
+pub fn finetune(
+    py: Python<'_>,
+    run: PathBuf,
+    noise: String,
+    shots: u64,
+    noise_method: Option<String>,
+    trajectories: u64,
+    iterations: usize,
+    out: Option<PathBuf>,
+    experts_dir: Option<PathBuf>,
+) -> PyResult<(String, String)> {
+    use qgail_core::gail::config::NoiseMethod;
+    use qgail_core::gail::finetune::{self, FinetuneRequest};
+    let noise_method = match noise_method.as_deref() {
+        None if shots > 0 || trajectories > 0 => NoiseMethod::ParameterShift,
+        None | Some("density-matrix") => NoiseMethod::DensityMatrix,
+        Some("parameter-shift") => NoiseMethod::ParameterShift,
+        Some(other) => {
+            return Err(value_error(format!(
+                "noise_method {other:?}: expected \"density-matrix\" or \"parameter-shift\""
+            )))
+        }
+    };
+    let req = FinetuneRequest {
+        parent: run,
+        noise,
+        noise_method,
+        shots,
+        trajectories,
+        iterations,
+        out,
+        experts_dir,
+    };
+    py.detach(|| {
+        guard(|| {
+            let (dir, summary) = finetune::finetune(&req, &mut |_| {}).map_err(cli_error)?;
+            let json = serde_json::to_string(&summary).map_err(value_error)?;
+            Ok((json, dir.to_string_lossy().into_owned()))
+        })
+    })
+}
+
 /// A trained run loaded from its directory: config, summary, metrics and the policy.
 #[pyclass(module = "qgail._native", name = "NativeRun", frozen)]
 pub struct NativeRun {
