@@ -132,3 +132,22 @@ def test_bad_input_raises_value_error(tmp_path, trained):
         qgail.experts.save_npz(tmp_path / "x.npz", "CartPole-v1", np.zeros(2),
                                np.array([0, 1]), np.ones(2), np.array([2]))
     assert not (tmp_path / "x.npz").exists()
+
+
+def test_finetune_continues_a_run_on_a_noisy_device(trained, tmp_path):
+    summary, _, _ = trained
+    out = qgail.finetune(summary["run_dir"], "depolarizing:0.01,readout:0.02", shots=20,
+                         iterations=1, out=tmp_path / "ft")
+    assert out["run_dir"] == str(tmp_path / "ft")
+    assert out["iterations"] == 1
+    parent = out["parent"]
+    assert Path(parent["run"]) == Path(summary["run_dir"]).resolve()
+    assert parent["config_hash"].startswith("fnv1a64:")
+    q = out["quantum"]
+    assert q["noise_method"] == "parameter-shift" and q["shots"] == 20
+    assert q["train_shots"] == 20 * q["train_circuits"] > 0
+    run = qgail.load_run(out["run_dir"])
+    assert run.summary["parent"] == parent
+    with pytest.raises(ValueError, match="policy.shots"):
+        qgail.finetune(summary["run_dir"], "depolarizing:0.01", shots=10,
+                       noise_method="density-matrix", out=tmp_path / "bad")
