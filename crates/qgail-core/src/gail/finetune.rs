@@ -157,7 +157,7 @@ pub fn prepare(req: &FinetuneRequest, on_event: &mut dyn FnMut(Event)) -> Result
         }
     };
     run.write_config(&cfg)?;
-    let abs = std::fs::canonicalize(&parent.path).unwrap_or(parent.path.clone());
+    let abs = std::fs::canonicalize(&parent.path).unwrap_or_else(|_| parent.path.clone());
     run.write_parent(&Parent {
         run: abs.display().to_string(),
         config_hash: config_hash(&parent_cfg)?,

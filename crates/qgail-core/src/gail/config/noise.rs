@@ -12,7 +12,7 @@ impl PolicyConfig {
     /// Whether the policy's circuit runs under a noise model (`policy.noise` other than
     /// `none`; a model that does not parse counts as noisy, and validation refuses it).
     pub fn is_noisy(&self) -> bool {
-        NoiseModel::parse(&self.noise).map_or(true, |m| !m.is_ideal())
+        !NoiseModel::parse(&self.noise).is_ok_and(|m| m.is_ideal())
     }
 
     /// The noise model of `policy.noise` (`none` when not noisy).
