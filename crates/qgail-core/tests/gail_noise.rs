@@ -175,6 +175,34 @@ fn shot_parameter_shift_training_resumes_exactly_and_counts_its_shots() {
 }
 
 #[test]
+fn a_reopened_shot_run_replays_its_final_evaluation() {
+    use qgail_core::gail::run::evaluate_seeded;
+    use qgail_core::gail::trained::{final_eval_seed, TrainedRun};
+    let tmp = tempfile::tempdir().unwrap();
+    let e = expert(tmp.path());
+    let a = tmp.path().join("a");
+    // The last policy: its evaluation follows the training's own noisy calls.
+    let sets = [
+        "select=last",
+        "iterations=1",
+        "policy.noise=\"depolarizing:0.01\"",
+        "policy.noise_method=\"parameter-shift\"",
+        "policy.shots=5",
+    ];
+    let (_, s) = launch::run(&request(&e, &a, &sets), &mut |_| {}).unwrap();
+    let run = TrainedRun::open(&a).unwrap();
+    let ev = evaluate_seeded(
+        &run.cfg,
+        run.policy.as_ref(),
+        run.cfg.final_eval_episodes,
+        final_eval_seed(&run.cfg),
+        run.cfg.eval_deterministic,
+    )
+    .unwrap();
+    assert_eq!(qgail_core::rl::episodes::mean_return(&ev), s.mean_return);
+}
+
+#[test]
 fn a_noiseless_run_has_no_quantum_columns() {
     let tmp = tempfile::tempdir().unwrap();
     let e = expert(tmp.path());

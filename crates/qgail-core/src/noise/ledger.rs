@@ -2,6 +2,11 @@
 //! circuit ops spent, training and evaluation apart, and the call counter every op call's
 //! seed comes from (so a resumed run draws the same shots as an uninterrupted one).
 //!
+//! Training calls are numbered 0, 1, 2, … over the whole run; the calls of an evaluation
+//! ([`Ledger::evaluating`]) are numbered afresh from 0 in a space of their own
+//! (2⁶³ + k), so an evaluation's shots depend on its own episodes alone and a reopened run
+//! replays its final evaluation exactly (`qgail eval --run`).
+//!
 //! What counts: one *circuit execution* is one circuit bound to one input row and run once
 //! (each parameter-shifted copy is its own execution); its *shots* are `shots` per
 //! measurement basis (qubit-wise commuting group of the observables' terms), 0 for exact
@@ -36,16 +41,25 @@ pub struct Ledger {
     eval_circuits: AtomicU64,
     eval_shots: AtomicU64,
     calls: AtomicU64,
+    eval_calls: AtomicU64,
 }
+
+/// The first index of the evaluation calls' seeds.
+const EVAL_CALLS: u64 = 1 << 63;
 
 impl Ledger {
     pub fn new() -> Self {
         Self::default()
     }
 
-    /// The index of this call's seed (0, 1, 2, … in call order).
+    /// The index of this call's seed (0, 1, 2, … in call order; during an evaluation
+    /// 2⁶³ + 0, 1, 2, … from its start).
     pub fn next_call(&self) -> u64 {
-        self.calls.fetch_add(1, Ordering::Relaxed)
+        if self.evaluating.load(Ordering::Relaxed) {
+            EVAL_CALLS + self.eval_calls.fetch_add(1, Ordering::Relaxed)
+        } else {
+            self.calls.fetch_add(1, Ordering::Relaxed)
+        }
     }
 
     /// Add `circuits` executions and `shots` shots to the current phase.
@@ -59,8 +73,12 @@ impl Ledger {
         s.fetch_add(shots, Ordering::Relaxed);
     }
 
-    /// Run `f` with everything it spends counted as evaluation.
+    /// Run `f` with everything it spends counted as evaluation; the outermost call starts
+    /// the evaluation seeds from 0.
     pub fn evaluating<T>(&self, f: impl FnOnce() -> T) -> T {
+        if !self.evaluating.load(Ordering::Relaxed) {
+            self.eval_calls.store(0, Ordering::Relaxed);
+        }
         struct Restore<'a>(&'a AtomicBool, bool);
         impl Drop for Restore<'_> {
             fn drop(&mut self) {
@@ -106,6 +124,11 @@ mod tests {
         l.evaluating(|| l.add(2, 20));
         l.add(1, 0);
         assert_eq!(l.next_call(), 0);
+        // Evaluation calls restart at each evaluation and leave the training count alone.
+        for _ in 0..2 {
+            let idx: Vec<u64> = l.evaluating(|| (0..3).map(|_| l.next_call()).collect());
+            assert_eq!(idx, [EVAL_CALLS, EVAL_CALLS + 1, EVAL_CALLS + 2]);
+        }
         let s = l.spent();
         assert_eq!(
             (
