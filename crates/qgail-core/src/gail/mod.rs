@@ -17,6 +17,7 @@
 //!   [`chamfer`]: the state distance it can select by.
 //! - [`state`]: what a checkpoint holds; [`trained`]: preparing a run's expert and reopening a
 //!   trained run.
+//! - [`resources`]: a noisy run's circuit executions and shots in its metrics and summary.
 //! - [`run_dir`]: run directories, metrics, summaries, checkpoint files.
 
 pub mod adapt;
@@ -31,6 +32,7 @@ pub mod finetune;
 pub mod launch;
 pub mod pairs;
 pub mod quantum_run;
+pub mod resources;
 pub mod reward;
 pub mod run;
 pub mod run_dir;

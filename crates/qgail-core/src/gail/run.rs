@@ -15,9 +15,7 @@ use super::config::GailConfig;
 use super::pairs::Pairs;
 use super::run_dir::events::EventWriter;
 use super::run_dir::grad_steps::GradStepsWriter;
-use super::run_dir::{
-    CheckpointMeta, MetricsRow, MetricsWriter, PolicyEval, QuantumResources, RunDir, Summary,
-};
+use super::run_dir::{CheckpointMeta, MetricsRow, MetricsWriter, PolicyEval, RunDir, Summary};
 use super::select::{improves, ExpertProbe, SelectedMeta};
 use super::state::{load_policy, ResumeState};
 use super::stop::{Interrupted, StopFlag, StopKind};
@@ -181,7 +179,7 @@ pub fn train(
     }
     let ledger = gail.policy.ledger();
     let extra: &[&str] = if ledger.is_some() {
-        &QUANTUM_COLUMNS
+        &super::resources::QUANTUM_COLUMNS
     } else {
         &[]
     };
@@ -271,7 +269,7 @@ pub fn train(
         }
         row.wall_s = wall0 + clock.elapsed().as_secs_f64();
         let norms = norm_columns(&stats);
-        let spent = ledger.as_ref().map(|l| quantum_cells(&l.spent()));
+        let spent = ledger.as_ref().map(|l| super::resources::cells(&l.spent()));
         metrics.write_with(&row, &norms, &spent.unwrap_or_default())?;
         if let Some(ev) = &mut events {
             ev.write_row(&row, &norms)?;
@@ -300,53 +298,6 @@ pub fn train(
     // An interrupt has returned above, so a stop before the last iteration is an early one.
     let stopped_early = gail.iteration < cfg.iterations && stop.requested().is_some();
     final_summary(&gail, run, &meta, wall_seconds, stopped_early)
-}
-
-/// The columns a noisy run adds to `metrics.csv`: cumulative circuit executions and shots,
-/// training and evaluation apart ([`crate::noise::ledger`]).
-pub const QUANTUM_COLUMNS: [&str; 4] = [
-    "q_train_circuits",
-    "q_train_shots",
-    "q_eval_circuits",
-    "q_eval_shots",
-];
-
-fn quantum_cells(s: &crate::noise::ledger::Spent) -> BTreeMap<String, f64> {
-    let v = [
-        s.train_circuits,
-        s.train_shots,
-        s.eval_circuits,
-        s.eval_shots,
-    ];
-    QUANTUM_COLUMNS
-        .iter()
-        .zip(v)
-        .map(|(k, v)| (k.to_string(), v as f64))
-        .collect()
-}
-
-/// `summary.json`'s record of a noisy run's device and spending (`None` without noise);
-/// `extra_eval` adds what another copy of the policy spent evaluating (the selected one).
-fn quantum_resources(
-    cfg: &GailConfig,
-    policy: &dyn Policy,
-    extra_eval: crate::noise::ledger::Spent,
-) -> Option<QuantumResources> {
-    let s = policy.ledger()?.spent();
-    let p = &cfg.policy;
-    Some(QuantumResources {
-        noise: p.noise_model().map_or(p.noise.clone(), |m| m.to_string()),
-        noise_method: serde_json::to_value(p.noise_method)
-            .ok()
-            .and_then(|v| v.as_str().map(str::to_string))
-            .unwrap_or_default(),
-        shots: p.shots as u64,
-        trajectories: p.noise_trajectories,
-        train_circuits: s.train_circuits,
-        train_shots: s.train_shots,
-        eval_circuits: s.eval_circuits + extra_eval.eval_circuits,
-        eval_shots: s.eval_shots + extra_eval.eval_shots,
-    })
 }
 
 fn final_summary(
@@ -403,7 +354,7 @@ fn final_summary(
         selected,
         last_policy,
         stopped_early,
-        quantum: quantum_resources(cfg, gail.policy.as_ref(), extra_eval),
+        quantum: super::resources::resources(cfg, gail.policy.as_ref(), extra_eval),
         parent: run.read_parent()?,
     };
     run.write_summary(&summary)?;

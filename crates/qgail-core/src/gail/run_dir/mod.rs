@@ -32,6 +32,7 @@ pub mod grad_steps;
 mod hash;
 pub mod lock;
 pub mod metrics;
+mod parent;
 mod selected;
 
 use std::collections::BTreeMap;
@@ -45,10 +46,12 @@ use serde::{Deserialize, Serialize};
 use super::bc::BcStats;
 use super::config::GailConfig;
 use super::select::SelectedMeta;
+pub use crate::gail::resources::QuantumResources;
 use crate::nn::checkpoint::{load_checkpoint, save_tensors, Checkpoint};
 pub use hash::{config_hash, UNHASHED_KEYS};
 pub use lock::{RunLock, LOCK};
 pub use metrics::{read_metrics, MetricsRow, MetricsWriter};
+pub use parent::Parent;
 pub use selected::PolicyEval;
 
 /// File names inside a run directory.
@@ -116,37 +119,6 @@ pub struct Summary {
     /// A fine-tuned run (`gail::finetune`): the run it started from.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub parent: Option<Parent>,
-}
-
-/// The quantum resources of a noisy run (`summary.json`'s `quantum`): circuit executions
-/// and shots, training and evaluation apart ([`crate::noise::ledger`] says what counts).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct QuantumResources {
-    /// The noise model (`policy.noise`, canonical text form).
-    pub noise: String,
-    /// `density-matrix` or `parameter-shift`.
-    pub noise_method: String,
-    /// Shots per measurement basis and execution (0: exact expectations).
-    pub shots: u64,
-    /// Trajectories per execution (0: the density matrix).
-    pub trajectories: u64,
-    pub train_circuits: u64,
-    pub train_shots: u64,
-    pub eval_circuits: u64,
-    pub eval_shots: u64,
-}
-
-/// The run a fine-tuned run started from.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Parent {
-    /// The parent run's directory (absolute).
-    pub run: String,
-    /// [`config_hash`] of the parent's `config.toml`.
-    pub config_hash: String,
-    /// The iteration of the parent's policy it started from, and which one (`last` or
-    /// `selected`; the value network and discriminator are always the last checkpoint's).
-    pub iteration: usize,
-    pub checkpoint: String,
 }
 
 fn last() -> String {
@@ -335,27 +307,6 @@ impl RunDir {
             &self.file(SUMMARY),
             serde_json::to_string_pretty(s)?.as_bytes(),
         )
-    }
-
-    /// Record the run a fine-tuned run started from (`parent.json`).
-    pub fn write_parent(&self, p: &Parent) -> Result<()> {
-        write_atomic(
-            &self.file(crate::gail::finetune::PARENT),
-            serde_json::to_string_pretty(p)?.as_bytes(),
-        )
-    }
-
-    /// The run's parent, when it is a fine-tuned run (`None`: no `parent.json`).
-    pub fn read_parent(&self) -> Result<Option<Parent>> {
-        let p = self.file(crate::gail::finetune::PARENT);
-        if !p.is_file() {
-            return Ok(None);
-        }
-        let text =
-            std::fs::read_to_string(&p).with_context(|| format!("cannot read {}", p.display()))?;
-        Ok(Some(
-            serde_json::from_str(&text).with_context(|| format!("{} is damaged", p.display()))?,
-        ))
     }
 
     pub fn read_summary(&self) -> Result<Summary> {
