@@ -93,7 +93,9 @@ fn task_episodes(
 ) -> Result<Vec<Episode>> {
     let make = || crate::tasks::make(&cfg.env);
     let make: &dyn Fn() -> Result<Box<dyn Env>, EnvError> = &make;
-    Ok(run_episodes(make, policy, opts)?)
+    Ok(crate::policy::evaluating(policy, || {
+        run_episodes(make, policy, opts)
+    })?)
 }
 
 fn evaluate(gail: &Gail, episodes: usize, index: u64) -> Result<Vec<Episode>> {
@@ -122,6 +124,9 @@ pub struct Hooks<'a> {
     /// Also write every row as TensorBoard scalars into this directory
     /// ([`super::run_dir::events`]).
     pub tensorboard: Option<&'a std::path::Path>,
+    /// A new run's starting weights (policy, value network, discriminator; see
+    /// [`Gail::load_weights`]); ignored when resuming.
+    pub init: Option<&'a crate::nn::Checkpoint>,
 }
 
 /// Train `cfg` in `run` (a fresh directory, or one to resume when `resume`), imitating
@@ -138,6 +143,7 @@ pub fn train(
         on_row,
         stop,
         tensorboard,
+        init,
     } = hooks;
     let mut events = tensorboard.map(EventWriter::create).transpose()?;
     let probe = ExpertProbe::new(&expert, &crate::tasks::task(&cfg.env)?.action_space())?;
@@ -154,6 +160,9 @@ pub fn train(
         gail.restore(&ckpt, &state)
             .context("restoring the checkpoint")?;
         meta = m;
+    } else if let Some(ckpt) = init {
+        gail.load_weights(ckpt)
+            .context("loading the starting weights")?;
     } else if cfg.bc.epochs > 0 {
         let mut stats = gail
             .behaviour_clone()
@@ -168,7 +177,14 @@ pub fn train(
         groups.push(format!("{g}_max"));
         groups.insert(groups.len() - 1, g);
     }
-    let mut metrics = MetricsWriter::open(run, &groups, resume.then_some(gail.iteration))?;
+    let ledger = gail.policy.ledger();
+    let extra: &[&str] = if ledger.is_some() {
+        &super::resources::QUANTUM_COLUMNS
+    } else {
+        &[]
+    };
+    let mut metrics =
+        MetricsWriter::open_with(run, &groups, extra, resume.then_some(gail.iteration))?;
     let mut steps = if cfg.log_grad_steps {
         let names = gail.optimizer.names();
         Some(GradStepsWriter::open(
@@ -225,7 +241,9 @@ pub fn train(
             }
             // Model selection looks at the expert data and the states the evaluation
             // visited, never at its rewards.
-            let fit = probe.fit(gail.policy.as_ref(), &ev)?;
+            let fit = crate::policy::evaluating(gail.policy.as_ref(), || {
+                probe.fit(gail.policy.as_ref(), &ev)
+            })?;
             row.expert_nll = fit.nll;
             row.expert_mode_err = fit.mode_err;
             row.expert_state_dist = fit.state_dist;
@@ -251,7 +269,8 @@ pub fn train(
         }
         row.wall_s = wall0 + clock.elapsed().as_secs_f64();
         let norms = norm_columns(&stats);
-        metrics.write(&row, &norms)?;
+        let spent = ledger.as_ref().map(|l| super::resources::cells(&l.spent()));
+        metrics.write_with(&row, &norms, &spent.unwrap_or_default())?;
         if let Some(ev) = &mut events {
             ev.write_row(&row, &norms)?;
         }
@@ -292,6 +311,7 @@ fn final_summary(
     let mut ev = evaluate(gail, cfg.final_eval_episodes, streams::FINAL_EVAL)?;
     let (mut checkpoint, mut last_policy) = ("last".to_string(), None);
     let selected = meta.selected.clone().filter(|_| cfg.select.selects());
+    let mut extra_eval = crate::noise::ledger::Spent::default();
     if selected.is_some() {
         let policy = selected_policy(cfg, run)?;
         let sel = evaluate_policy(
@@ -307,6 +327,9 @@ fn final_summary(
         });
         ev = sel;
         checkpoint = "selected".into();
+        if let Some(l) = policy.ledger() {
+            extra_eval = l.spent();
+        }
     }
     let summary = Summary {
         env: cfg.env.clone(),
@@ -331,6 +354,8 @@ fn final_summary(
         selected,
         last_policy,
         stopped_early,
+        quantum: super::resources::resources(cfg, gail.policy.as_ref(), extra_eval),
+        parent: run.read_parent()?,
     };
     run.write_summary(&summary)?;
     Ok(summary)

@@ -18,6 +18,10 @@ pub struct ResumeState {
     pub collector: CollectorSnapshot,
     pub disc_rng: RngState,
     pub update_rng: RngState,
+    /// A noisy policy's ledger: executions and shots so far and its call counter, the
+    /// index of the next call's seed ([`crate::noise::ledger`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quantum: Option<crate::noise::ledger::Spent>,
 }
 
 impl Gail {
@@ -51,7 +55,23 @@ impl Gail {
             collector: self.collector.snapshot()?,
             disc_rng: RngState::of(&self.disc_rng),
             update_rng: RngState::of(&self.update_rng),
+            quantum: self.policy.ledger().map(|l| l.spent()),
         })
+    }
+
+    /// Set the policy, value network and discriminator (weights and input normalisation)
+    /// from another run's checkpoint, leaving the optimizers and RNG streams fresh: the
+    /// start of a fine-tuning run ([`super::finetune`]).
+    pub fn load_weights(&mut self, ckpt: &Checkpoint) -> anyhow::Result<()> {
+        let get = |k: &str| ckpt.get(k).cloned();
+        load_policy(self.policy.as_ref(), &get)?;
+        ckpt.restore(&self.critic.named_vars())?;
+        ckpt.restore(&self.disc.net().named_vars("disc."))?;
+        if let (Some(m), Some(s)) = (get("disc.obs_mean"), get("disc.obs_std")) {
+            self.disc
+                .set_obs_stats(m.to_vec1::<f32>()?, s.to_vec1::<f32>()?);
+        }
+        Ok(())
     }
 
     /// Restore what [`Gail::checkpoint_tensors`] and [`Gail::resume_state`] saved.
@@ -71,6 +91,9 @@ impl Gail {
         self.disc_rng = rng(&state.disc_rng)?;
         self.update_rng = rng(&state.update_rng)?;
         self.iteration = state.iteration;
+        if let (Some(l), Some(s)) = (self.policy.ledger(), &state.quantum) {
+            l.restore(s);
+        }
         Ok(())
     }
 }

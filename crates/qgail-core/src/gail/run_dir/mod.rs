@@ -32,6 +32,7 @@ pub mod grad_steps;
 mod hash;
 pub mod lock;
 pub mod metrics;
+mod parent;
 mod selected;
 
 use std::collections::BTreeMap;
@@ -45,10 +46,12 @@ use serde::{Deserialize, Serialize};
 use super::bc::BcStats;
 use super::config::GailConfig;
 use super::select::SelectedMeta;
+pub use crate::gail::resources::QuantumResources;
 use crate::nn::checkpoint::{load_checkpoint, save_tensors, Checkpoint};
 pub use hash::{config_hash, UNHASHED_KEYS};
 pub use lock::{RunLock, LOCK};
 pub use metrics::{read_metrics, MetricsRow, MetricsWriter};
+pub use parent::Parent;
 pub use selected::PolicyEval;
 
 /// File names inside a run directory.
@@ -110,6 +113,12 @@ pub struct Summary {
     /// [`crate::gail::stop`]): not a reportable result; its checkpoint resumes it.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub stopped_early: bool,
+    /// A run under `policy.noise`: the device and what it spent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quantum: Option<QuantumResources>,
+    /// A fine-tuned run (`gail::finetune`): the run it started from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parent: Option<Parent>,
 }
 
 fn last() -> String {
