@@ -50,7 +50,7 @@ impl Grape {
                 return Ok(g);
             }
         }
-        let sensor = qgail_core::sensor::make_env(&cfg.env)?.config().clone();
+        let sensor = qgail_core::sensor::make_env(&cfg.env)?.sensor().clone();
         let r = qgail_core::sensor::grape(&sensor, &qgail_core::sensor::GrapeOptions::default())?;
         let g = Grape {
             qfi: r.qfi,

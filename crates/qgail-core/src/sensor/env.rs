@@ -1,5 +1,14 @@
 //! The quantum sensor as an [`Env`]: observation eq 32, action = control amplitudes
-//! (clipped to the bound), `T/Δt` steps per episode, reward eq 33.
+//! (clipped to the bound), `T/Δt` steps per episode, reward eq 33. The same environment
+//! runs the paper's qubit and the n-qubit sensor of [`super::multi`] (n ≤ 4).
+//!
+//! n qubits: the observation is eq 32 on the `2ⁿ × 2ⁿ` density matrix (real parts of every
+//! entry row-major, then imaginary parts: `2·4ⁿ` numbers, 32 for two qubits), and the action
+//! every control amplitude, in [`MultiQubitSensor::control_names`]' order (per-qubit fields,
+//! then the σz⊗σz couplings). The QC policy encodes one observation entry per qubit, so
+//! beyond one qubit the policy is the CQC one (`kind = "cqc"`), whose classical front layer
+//! maps the `2·4ⁿ` entries to the circuit's inputs (`configs/sensor_dephasing_n2_qgail.toml`).
+//! F and `F_nc` are the n-qubit QFIs, so eq 33 is unchanged.
 //!
 //! Reward of step `k = 0..N−1` (it takes the state from `kΔt` to `(k+1)Δt`):
 //! `r_k = 10 (F(k+1) − ξ F_nc(k+1)) / F_nc(k+1)`, multiplied by the final-step factor `C`
@@ -10,17 +19,17 @@
 use crate::envs::{Action, Env, EnvError, Space, Step, StepInfo};
 
 use super::dynamics::Dynamics;
-use super::presets::{Noise, SensorConfig};
+use super::ids::{default_config, task_id};
+use super::multi::{MultiQubitConfig, MultiQubitSensor};
+use super::presets::SensorConfig;
 use super::qfi::qfi;
+use super::task::ControlTask;
 
-/// Registered environment ids.
-pub const ENV_IDS: &[&str] = &["sensor-dephasing", "sensor-emission"];
-
-/// The sensor environment.
+/// The sensor environment, on the paper's qubit or on n ≤ 4 qubits.
 #[derive(Clone, Debug)]
 pub struct SensorEnv {
     id: String,
-    cfg: SensorConfig,
+    sensor: MultiQubitSensor,
     dynamics: Dynamics,
     steps: usize,
     f_nc: Vec<f64>,
@@ -30,86 +39,19 @@ pub struct SensorEnv {
     last_qfi: f64,
 }
 
-/// The paper's environment `id` with default settings (ω0 = 1, ρ0 = |+⟩⟨+|, Δt = 0.1,
-/// T = 5, bound 4, ξ = 1.001, C = 10), or with another evolution time and step when the id
-/// says so: `sensor-dephasing-T10`, `sensor-emission-T10-dt0.05` ([`task_id`]; appendix D's
-/// T = 10 runs). To change anything else use [`SensorEnv::new`] with a modified
-/// [`SensorConfig`].
+/// The environment of the sensor task `id` with default settings ([`default_config`]):
+/// `sensor-dephasing`, `sensor-emission-T10-dt0.05` (appendix D's T = 10 runs),
+/// `sensor-dephasing-n2` (two qubits). To change anything else use [`SensorEnv::new`] or
+/// [`SensorEnv::with_qubits`] with a modified config.
 pub fn make_env(id: &str) -> Result<SensorEnv, EnvError> {
-    SensorEnv::new(default_config(id)?)
-}
-
-/// The default [`SensorConfig`] of the paper's environment `id`.
-pub fn default_config(id: &str) -> Result<SensorConfig, EnvError> {
-    let unknown = || {
-        EnvError::UnknownEnv(
-            id.to_string(),
-            format!(
-                "{} (optionally with -T<time> and -dt<step>)",
-                ENV_IDS.join(", ")
-            ),
-        )
-    };
-    let (base, suffix) = ENV_IDS
-        .iter()
-        .find_map(|b| id.strip_prefix(b).map(|rest| (*b, rest)))
-        .ok_or_else(unknown)?;
-    let mut cfg = SensorConfig::with_noise(match base {
-        "sensor-dephasing" => Noise::dephasing(),
-        _ => Noise::emission(),
-    });
-    if suffix.is_empty() {
-        return Ok(cfg);
-    }
-    let bad = |reason: String| EnvError::InvalidConfig {
-        env: id.to_string(),
-        reason,
-    };
-    let Some(suffix) = suffix.strip_prefix('-') else {
-        return Err(unknown());
-    };
-    for part in suffix.split('-') {
-        let (slot, digits) = if let Some(d) = part.strip_prefix("dt") {
-            (&mut cfg.dt, d)
-        } else if let Some(d) = part.strip_prefix('T') {
-            (&mut cfg.time, d)
-        } else {
-            return Err(bad(format!(
-                "`{part}`: a sensor id takes `-T<time>` and `-dt<step>`, e.g. {base}-T10"
-            )));
-        };
-        *slot = digits
-            .parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite() && *v > 0.0)
-            .ok_or_else(|| bad(format!("`{part}`: expected a positive number")))?;
-    }
-    cfg.validate().map_err(|e| bad(e.to_string()))?;
-    let canonical = task_id(&cfg);
-    if canonical != id {
-        return Err(bad(format!("write this task as `{canonical}`")));
-    }
-    Ok(cfg)
-}
-
-/// The task id of `cfg`: `sensor-<noise>`, then `-T<time>` and `-dt<Δt>` where they differ
-/// from the paper's T = 5 and Δt = 0.1 (other settings are not part of the id).
-pub fn task_id(cfg: &SensorConfig) -> String {
-    let d = SensorConfig::default();
-    let mut id = format!("sensor-{}", cfg.noise.name());
-    if cfg.time != d.time {
-        id.push_str(&format!("-T{}", cfg.time));
-    }
-    if cfg.dt != d.dt {
-        id.push_str(&format!("-dt{}", cfg.dt));
-    }
-    id
+    SensorEnv::with_qubits(default_config(id)?)
 }
 
 /// The observation space of `cfg`'s environment (eq 32): the real and imaginary parts of
-/// the density matrix's `d²` coordinates in the Hermitian basis, each in [−1, 1].
-pub fn observation_space(cfg: &SensorConfig) -> Space {
-    let d = cfg.probe().nrows();
+/// the `2ⁿ × 2ⁿ` density matrix's entries, `2·4ⁿ` numbers in [−1, 1] (8 for the paper's
+/// qubit, 32 for two qubits).
+pub fn observation_space(cfg: &MultiQubitConfig) -> Space {
+    let d = 1usize << cfg.qubits;
     let n = 2 * d * d;
     Space::Box {
         low: vec![-1.0; n],
@@ -117,32 +59,37 @@ pub fn observation_space(cfg: &SensorConfig) -> Space {
     }
 }
 
-/// The action space of `cfg`'s environment: one amplitude per control within the bound.
-pub fn action_space(cfg: &SensorConfig) -> Space {
-    let p = cfg.n_controls();
-    let b = cfg.bound.unwrap_or(f64::INFINITY);
+/// The action space of `cfg`'s environment: every control amplitude within the bound (the
+/// one-qubit controls on each qubit, then the n − 1 σz⊗σz couplings; [`MultiQubitSensor`]).
+pub fn action_space(cfg: &MultiQubitConfig) -> Space {
+    let p = cfg.qubits * cfg.base.n_controls() + cfg.qubits.saturating_sub(1);
+    let b = cfg.base.bound.unwrap_or(f64::INFINITY);
     Space::Box {
         low: vec![-b; p],
         high: vec![b; p],
     }
 }
 
-/// Whether `id` names a sensor task ([`default_config`] accepts it).
-pub fn is_sensor_id(id: &str) -> bool {
-    default_config(id).is_ok()
-}
-
 impl SensorEnv {
-    /// Environment for any valid configuration; its id is `sensor-<noise>`.
+    /// Environment of the paper's one-qubit sensor for any valid configuration.
     pub fn new(cfg: SensorConfig) -> Result<Self, EnvError> {
+        Self::with_qubits(MultiQubitConfig {
+            base: cfg,
+            ..MultiQubitConfig::default()
+        })
+    }
+
+    /// Environment of the n-qubit sensor `cfg` (one qubit is [`Self::new`]'s, exactly).
+    pub fn with_qubits(cfg: MultiQubitConfig) -> Result<Self, EnvError> {
         let id = task_id(&cfg);
         let err = |e: super::SensorError| EnvError::InvalidConfig {
             env: id.clone(),
             reason: e.to_string(),
         };
-        let dynamics = cfg.dynamics().map_err(err)?;
-        let steps = cfg.steps().map_err(err)?;
-        let f_nc = super::no_control_qfi(&cfg).map_err(err)?;
+        let sensor = MultiQubitSensor::new(cfg).map_err(err)?;
+        let dynamics = sensor.dynamics().map_err(err)?;
+        let steps = sensor.steps().map_err(err)?;
+        let f_nc = super::no_control_qfi(&sensor).map_err(err)?;
         if let Some(k) = f_nc.iter().position(|&f| f.is_nan() || f <= 0.0) {
             return Err(EnvError::InvalidConfig {
                 env: id,
@@ -155,7 +102,7 @@ impl SensorEnv {
         }
         Ok(Self {
             id,
-            cfg,
+            sensor,
             dynamics,
             steps,
             f_nc,
@@ -165,9 +112,14 @@ impl SensorEnv {
         })
     }
 
-    /// The configuration.
+    /// The one-qubit configuration (every qubit's for n qubits: noise, Δt, T, bound, ξ, C).
     pub fn config(&self) -> &SensorConfig {
-        &self.cfg
+        &self.sensor.config().base
+    }
+
+    /// The sensor task (its model, probe and controls; GRAPE runs on it).
+    pub fn sensor(&self) -> &MultiQubitSensor {
+        &self.sensor
     }
 
     /// Episode length `T/Δt`.
@@ -211,11 +163,11 @@ impl Env for SensorEnv {
     }
 
     fn observation_space(&self) -> Space {
-        observation_space(&self.cfg)
+        observation_space(self.sensor.config())
     }
 
     fn action_space(&self) -> Space {
-        action_space(&self.cfg)
+        action_space(self.sensor.config())
     }
 
     /// The sensor is deterministic: `seed` is accepted and has no effect.
@@ -250,7 +202,7 @@ impl Env for SensorEnv {
                         a[j]
                     )));
                 }
-                a.iter().map(|&u| self.cfg.clip(u)).collect()
+                a.iter().map(|&u| self.sensor.clip(u)).collect()
             }
             Action::Continuous(a) => {
                 return Err(invalid(format!("expected {p} amplitudes, got {}", a.len())))
@@ -268,10 +220,10 @@ impl Env for SensorEnv {
         self.t += 1;
         self.last_qfi = f;
         let f_nc = self.f_nc[self.t - 1];
-        let mut reward = 10.0 * (f - self.cfg.xi * f_nc) / f_nc;
+        let mut reward = 10.0 * (f - self.config().xi * f_nc) / f_nc;
         let last = self.t == self.steps;
         if last {
-            reward *= self.cfg.final_factor;
+            reward *= self.config().final_factor;
         }
         Ok(Step {
             observation: self.observe(),

@@ -10,7 +10,8 @@
 //! - [`multi`]: the same sensor on n = 1..4 qubits with σz⊗σz couplings ([`MultiQubitSensor`]).
 //! - [`task`]: what GRAPE needs of a task ([`ControlTask`]), for both.
 //! - [`grape`] + [`lbfgs`]: the GRAPE benchmark (bounded L-BFGS with seeded restarts).
-//! - [`env`]: the sensor as an [`crate::envs::Env`] (observation eq 32, reward eq 33).
+//! - [`env`]: the sensor as an [`crate::envs::Env`] (observation eq 32, reward eq 33), on
+//!   one qubit or n; [`ids`]: its task ids (`sensor-dephasing`, `sensor-dephasing-n2`).
 //! - [`controls`]: control-sequence CSV files.
 //!
 //! Derivations of the QFI gradient and of GRAPE are in `src/sensor/notes.md`.
@@ -21,6 +22,7 @@ pub mod dynamics;
 pub mod env;
 pub mod expm;
 pub mod grape;
+pub mod ids;
 pub mod lbfgs;
 pub mod lindblad;
 pub mod multi;
@@ -34,8 +36,9 @@ pub mod taylor;
 use thiserror::Error;
 
 pub use dynamics::Dynamics;
-pub use env::{default_config, is_sensor_id, make_env, task_id, SensorEnv, ENV_IDS};
+pub use env::{make_env, SensorEnv};
 pub use grape::{grape, GrapeOptions, GrapeResult};
+pub use ids::{default_config, is_sensor_id, task_id, ENV_IDS};
 pub use multi::{MultiQubitConfig, MultiQubitSensor, Probe};
 pub use presets::{Noise, SensorConfig};
 pub use task::ControlTask;

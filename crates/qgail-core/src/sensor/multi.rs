@@ -116,13 +116,17 @@ impl MultiQubitSensor {
         let n = cfg.qubits;
         let steps = cfg.base.steps()?;
         // Per step, the trajectory keeps (∂x, x) (2·4ⁿ reals) for the adjoint gradient, and
-        // `qfi_trajectory` the complex (ρ_k, ∂ωρ_k) (2·4ⁿ complex): 48·4ⁿ bytes.
-        crate::limits::check_alloc("steps = T/Δt", steps as f64, 48 << (2 * n)).map_err(|e| {
-            SensorError::InvalidConfig {
-                field: "time".into(),
-                reason: format!("{n} qubits: {e}"),
-            }
-        })?;
+        // `qfi_trajectory` the complex (ρ_k, ∂ωρ_k) (2·4ⁿ complex): 48·4ⁿ bytes. One qubit
+        // keeps the paper sensor's own limit (checked by `validate`), so it accepts exactly
+        // the tasks [`SensorConfig`] does.
+        if n > 1 {
+            crate::limits::check_alloc("steps = T/Δt", steps as f64, 48 << (2 * n)).map_err(
+                |e| SensorError::InvalidConfig {
+                    field: "time".into(),
+                    reason: format!("{n} qubits: {e}"),
+                },
+            )?;
+        }
         let one = cfg.base.model();
         let mut controls = Vec::with_capacity(n * one.controls.len() + n - 1);
         for i in 0..n {

@@ -9,7 +9,7 @@ use std::str::FromStr;
 use std::sync::Arc;
 
 use crate::envs::{Env, EnvError, Space, VecEnv, CLASSIC_IDS};
-use crate::sensor::SensorConfig;
+use crate::sensor::MultiQubitConfig;
 
 /// A task, parsed once from its id: it knows its spaces and time limit without building
 /// an environment. Its `Display` is the id it was parsed from (ids are canonical: the
@@ -22,9 +22,9 @@ pub enum TaskId {
     MountainCar,
     /// Gymnasium's `Acrobot-v1`.
     Acrobot,
-    /// A quantum-sensor task: its noise, evolution time T and step Δt, with the paper's
-    /// other settings ([`crate::sensor::default_config`]).
-    Sensor(Box<SensorConfig>),
+    /// A quantum-sensor task: its noise, number of qubits, probe, evolution time T and step
+    /// Δt, with the paper's other settings ([`crate::sensor::default_config`]).
+    Sensor(Box<MultiQubitConfig>),
     /// A task registered from outside qgail ([`custom::register`]).
     Custom(Arc<custom::CustomTask>),
 }
@@ -35,7 +35,7 @@ pub(crate) fn builtin(id: &str) -> Option<Result<TaskId, EnvError>> {
         "CartPole-v1" => Some(Ok(TaskId::CartPole)),
         "MountainCar-v0" => Some(Ok(TaskId::MountainCar)),
         "Acrobot-v1" => Some(Ok(TaskId::Acrobot)),
-        // Reports a malformed `-T…`/`-dt…` suffix as such.
+        // Reports a malformed `-n…`/`-T…`/`-dt…` suffix as such.
         _ if SENSOR_IDS.iter().any(|b| id.starts_with(b)) => {
             Some(crate::sensor::default_config(id).map(|cfg| TaskId::Sensor(Box::new(cfg))))
         }
@@ -134,19 +134,22 @@ impl TaskId {
     /// A fresh environment of this task (call `reset` before stepping).
     pub fn make(&self) -> Result<Box<dyn Env>, EnvError> {
         match self {
-            Self::Sensor(cfg) => Ok(Box::new(crate::sensor::SensorEnv::new((**cfg).clone())?)),
+            Self::Sensor(cfg) => Ok(Box::new(crate::sensor::SensorEnv::with_qubits(
+                (**cfg).clone(),
+            )?)),
             Self::Custom(task) => task.make(),
             classic => crate::envs::make(&classic.to_string()),
         }
     }
 }
 
-/// Ids of the quantum-sensor tasks at the paper's T = 5, Δt = 0.1 (other times and steps:
-/// `sensor-dephasing-T10`, `sensor-emission-T10-dt0.05`; [`is_sensor`]).
+/// Ids of the quantum-sensor tasks at the paper's T = 5, Δt = 0.1 on one qubit (other times,
+/// steps and qubit numbers: `sensor-dephasing-T10`, `sensor-emission-T10-dt0.05`,
+/// `sensor-dephasing-n2`; [`is_sensor`]).
 pub const SENSOR_IDS: [&str; 2] = ["sensor-dephasing", "sensor-emission"];
 
-/// Whether `id` is a quantum-sensor task (one of [`SENSOR_IDS`], possibly with `-T<time>`
-/// and `-dt<step>`).
+/// Whether `id` is a quantum-sensor task (one of [`SENSOR_IDS`], possibly with `-n<qubits>`,
+/// `-ghz`, `-T<time>` and `-dt<step>`).
 pub fn is_sensor(id: &str) -> bool {
     crate::sensor::is_sensor_id(id)
 }
@@ -216,8 +219,8 @@ pub fn make_with(id: &str, options: &[String]) -> Result<Box<dyn Env>, EnvError>
             ))
         })?;
         match key.trim() {
-            "xi" => cfg.xi = v,
-            "final_factor" => cfg.final_factor = v,
+            "xi" => cfg.base.xi = v,
+            "final_factor" => cfg.base.final_factor = v,
             other => {
                 return Err(bad(format!(
                     "unknown --env-set key `{other}` (known: {})",
@@ -226,7 +229,7 @@ pub fn make_with(id: &str, options: &[String]) -> Result<Box<dyn Env>, EnvError>
             }
         }
     }
-    Ok(Box::new(crate::sensor::SensorEnv::new(cfg)?))
+    Ok(Box::new(crate::sensor::SensorEnv::with_qubits(cfg)?))
 }
 
 #[cfg(test)]
@@ -267,7 +270,12 @@ mod tests {
 
     #[test]
     fn a_task_id_knows_the_spaces_of_the_environment_it_builds() {
-        let more = ["sensor-dephasing-T10", "sensor-emission-T10-dt0.05"];
+        let more = [
+            "sensor-dephasing-T10",
+            "sensor-emission-T10-dt0.05",
+            "sensor-dephasing-n2",
+            "sensor-emission-n3-ghz",
+        ];
         for id in ids().into_iter().chain(more) {
             let task: TaskId = id.parse().unwrap();
             assert_eq!(task.to_string(), id);

@@ -23,13 +23,13 @@ pub(super) fn train(spec: &ExpertSpec) -> anyhow::Result<Trained> {
             "--algo grape has no checkpoint to load; drop --from"
         ));
     }
-    let cfg = crate::sensor::make_env(&spec.env)?.config().clone();
+    let sensor = crate::sensor::make_env(&spec.env)?.sensor().clone();
     let opts = crate::sensor::GrapeOptions {
         seed: spec.seed,
         ..Default::default()
     };
     let t0 = Instant::now();
-    let result = crate::sensor::grape(&cfg, &opts)?;
+    let result = crate::sensor::grape(&sensor, &opts)?;
     let wall = t0.elapsed().as_secs_f64();
     let mut episodes = Vec::with_capacity(spec.episodes);
     for _ in 0..spec.episodes {
