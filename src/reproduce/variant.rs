@@ -94,7 +94,9 @@ mod tests {
                 "acrobot_qgail",
                 "mountaincar_qgail",
                 "sensor_dephasing_qgail",
-                "sensor_dephasing_gail"
+                "sensor_dephasing_gail",
+                "sensor_dephasing_n2_qgail",
+                "sensor_dephasing_n2_gail"
             ]
         );
         assert!(!warm_started("no_such_preset"));

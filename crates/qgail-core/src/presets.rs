@@ -36,6 +36,8 @@ pub const PRESETS: &[Preset] = &[
     preset!("sensor_dephasing_cqc"),
     preset!("sensor_emission_qgail"),
     preset!("sensor_emission_gail"),
+    preset!("sensor_dephasing_n2_qgail"),
+    preset!("sensor_dephasing_n2_gail"),
 ];
 
 /// The preset `qgail train` runs without `--config`.
