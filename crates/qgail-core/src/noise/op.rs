@@ -99,14 +99,7 @@ struct NoisyOp {
 }
 
 fn to_f64(s: &CpuStorage, l: &Layout) -> Result<Vec<f64>> {
-    let (a, b) = l.contiguous_offsets().ok_or_else(|| {
-        candle_core::Error::Msg("noisy circuit op: non-contiguous argument".into())
-    })?;
-    match s {
-        CpuStorage::F64(v) => Ok(v[a..b].to_vec()),
-        CpuStorage::F32(v) => Ok(v[a..b].iter().map(|&x| x as f64).collect()),
-        _ => candle_core::bail!("noisy circuit op: unsupported dtype {:?}", s.dtype()),
-    }
+    crate::quantum::op::storage_f64(s, l, "noisy circuit op")
 }
 
 fn msg(e: impl fmt::Display) -> candle_core::Error {

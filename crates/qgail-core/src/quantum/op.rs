@@ -101,14 +101,20 @@ struct CircuitOp {
 }
 
 fn to_f64(s: &CpuStorage, l: &Layout) -> Result<Vec<f64>> {
-    let (a, b) = l.contiguous_offsets().ok_or_else(|| {
-        candle_core::Error::Msg("quantum circuit op: non-contiguous argument".into())
-    })?;
+    storage_f64(s, l, "quantum circuit op")
+}
+
+/// An op argument's contiguous f32 or f64 storage as f64 (`op` names the op in errors);
+/// also the noisy circuit op's (`noise::op`).
+pub(crate) fn storage_f64(s: &CpuStorage, l: &Layout, op: &str) -> Result<Vec<f64>> {
+    let (a, b) = l
+        .contiguous_offsets()
+        .ok_or_else(|| candle_core::Error::Msg(format!("{op}: non-contiguous argument")))?;
     match s {
         CpuStorage::F64(v) => Ok(v[a..b].to_vec()),
         CpuStorage::F32(v) => Ok(v[a..b].iter().map(|&x| x as f64).collect()),
         _ => Err(candle_core::Error::Msg(format!(
-            "quantum circuit op: unsupported dtype {:?} (use f32 or f64)",
+            "{op}: unsupported dtype {:?} (use f32 or f64)",
             s.dtype()
         ))),
     }
