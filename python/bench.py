@@ -4,7 +4,7 @@
 1. ``Circuit.vjp`` (forward + adjoint VJP) on the CartPole policy circuit (4 qubits,
    3 variational layers, CZ ring, observable Z0 Z1 Z2 Z3) at batch 4096, against
    ``qgail bench circuit --json`` on the same circuit (its ``forward_vjp_samples_per_s``).
-   Target: Python ≥ 80 % of the binary.
+   Target: Python ≥ 90 % of the binary.
 2. Gymnasium's own ``CartPole-v1`` (``gymnasium.make``, its default wrappers) against
    ``qgail/CartPole-v1`` (``gymnasium.make`` after ``qgail.gym.register()``): steps/s of
    one environment, random actions drawn beforehand, reset when an episode ends (the
@@ -119,7 +119,7 @@ def main():
         return
     print(f"medians of {args.rounds} interleaved rounds (rayon threads: {args.threads or 'all'})")
     print(f"Circuit.vjp, batch {args.batch}:  python {med['vjp_python']:>12.0f} samples/s   "
-          f"qgail bench circuit {med['vjp_binary']:>12.0f}   ratio {ratios['vjp_python_over_binary']:.2f} (target ≥ 0.80)")
+          f"qgail bench circuit {med['vjp_binary']:>12.0f}   ratio {ratios['vjp_python_over_binary']:.2f} (target ≥ 0.90)")
     print(f"CartPole single env:  qgail {med['qgail_single']:>12.0f} steps/s   "
           f"Gymnasium {med['gym_single']:>10.0f}   ratio {ratios['single_qgail_over_gymnasium']:.1f}× (target ≥ 20×)")
     print(f"CartPole {args.num_envs} copies:    qgail {med['qgail_vec']:>12.0f} steps/s   "

@@ -10,6 +10,14 @@
 
 use pyo3::prelude::*;
 
+// mimalloc for the extension's own (Rust) allocations, as in the `qgail` binary: the circuit's
+// recorded VJP and candle's tensors allocate large and many small buffers per call, and
+// glibc returned the large ones to the system after every call (page faults and clearing on
+// the next). Python's objects keep Python's allocator; a buffer is always freed by the
+// allocator that made it.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 mod arrays;
 mod circuit;
 mod env;

@@ -19,6 +19,7 @@
 use candle_core::backprop::GradStore;
 use candle_core::{DType, Result as CResult, Tensor, Var};
 
+use super::native_step::{step_var, StepConsts};
 use super::{AdamConfig, OptimError, Precision};
 
 /// What one step did to one group.
@@ -203,8 +204,9 @@ impl Adam {
         )
     }
 
-    /// The same step as candle tensor operations in the variables' dtype. The order of the
-    /// operations is part of the contract: recorded GAIL runs depend on it bit for bit.
+    /// The same step in the variables' dtype, with the element operations of candle's tensor
+    /// arithmetic in their order ([`super::native_step`]): recorded GAIL runs depend on it
+    /// bit for bit.
     fn step_native(&mut self, grads: &GradStore) -> CResult<GroupStats> {
         let mut gs: Vec<Option<Tensor>> = self
             .vars
@@ -232,24 +234,21 @@ impl Adam {
         let Moments::Native { m: ms, v: vs } = &mut self.moments else {
             unreachable!("native precision keeps tensor moments")
         };
+        let consts = StepConsts {
+            beta1: c.beta1,
+            beta2: c.beta2,
+            eps: c.eps,
+            lr: c.lr,
+            weight_decay: c.weight_decay,
+            lower_bound: c.lower_bound,
+            bc1,
+            bc2,
+        };
         for ((g, var), (m, v)) in gs.iter().zip(&self.vars).zip(ms.iter_mut().zip(vs)) {
             let Some(g) = g else { continue };
-            // Detached: a gradient carries the backward graph it was computed in, and a
-            // moment built from it would keep every step's graph alive in one chain (memory
-            // growing with the steps, and a recursive drop that overflowed a 2 MiB thread
-            // stack after about 15 000 steps). The values are the same.
-            *m = ((&*m * c.beta1)? + (g * (1.0 - c.beta1))?)?.detach();
-            *v = ((&*v * c.beta2)? + (g.sqr()? * (1.0 - c.beta2))?)?.detach();
-            let update = ((&*m / bc1)? / ((&*v / bc2)?.sqrt()? + c.eps)?)?;
-            let mut next = var.as_tensor().clone();
-            if c.weight_decay > 0.0 {
-                next = (next * (1.0 - c.lr * c.weight_decay))?;
-            }
-            let mut next = (next - (update * c.lr)?)?;
-            if let Some(b) = c.lower_bound {
-                next = next.maximum(b)?;
-            }
-            var.set(&next)?;
+            let (m_next, v_next, theta) = step_var(g, m, v, var.as_tensor(), &consts)?;
+            (*m, *v) = (m_next, v_next);
+            var.set(&theta)?;
         }
         Ok(GroupStats {
             name: self.name.clone(),

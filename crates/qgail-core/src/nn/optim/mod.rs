@@ -22,11 +22,14 @@
 //! - [`adam`]: one group's [`Adam`] and the [`GroupStats`] a step reports;
 //! - [`state`]: an Adam's step count and moments as named tensors, and back;
 //! - [`group`]: [`GroupOptimizer`], one Adam per named group;
+//! - `native_step`: the element loop of a native-precision step, candle's tensor
+//!   expression bit for bit;
 //! - [`clip`]: free gradient-norm and clipping functions over a `GradStore`.
 
 pub mod adam;
 pub mod clip;
 pub mod group;
+mod native_step;
 pub mod state;
 
 use serde::{Deserialize, Serialize};
