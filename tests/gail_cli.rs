@@ -154,9 +154,9 @@ fn every_preset_trains_two_iterations_and_evaluates() {
     presets.sort();
     assert_eq!(
         presets.len(),
-        13,
-        "QGAIL and GAIL for five tasks and for the two-qubit dephasing sensor, and the CQC \
-         sensor preset: {presets:?}"
+        15,
+        "QGAIL and GAIL for five tasks, for the two-qubit dephasing sensor and for the \
+         two-parameter dephasing sensor, and the CQC sensor preset: {presets:?}"
     );
     for preset in &presets {
         let env = env_of(preset);

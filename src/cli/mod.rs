@@ -32,6 +32,7 @@ mod progress;
 pub mod reproduce;
 mod scaling;
 pub mod sensor;
+mod sensor_mp;
 mod sensor_scaling;
 pub mod train;
 

@@ -9,6 +9,7 @@ use clap::{Args, Subcommand};
 
 use qgail_core::sensor::controls::{read_controls, write_controls};
 use qgail_core::sensor::grape::grape_with_progress;
+use qgail_core::sensor::mp::{MpSensor, Params};
 use qgail_core::sensor::qfi::qcrb;
 use qgail_core::sensor::{
     final_qfi, no_control_qfi, ControlTask as _, GrapeOptions, GrapeResult, MultiQubitConfig,
@@ -86,6 +87,15 @@ pub struct TaskArgs {
     /// ((|0…0⟩ + |1…1⟩)/√2).
     #[arg(long, default_value = "product", value_parser = super::named(&Probe::ALL, Probe::name))]
     pub probe: Probe,
+    /// Estimated parameters: `omega` (the paper's QFI) or `omega,eta` (ω and the noise rate
+    /// η — eq 34's η, eq 37's γ+ — jointly: GRAPE minimises Tr(W F⁻¹), `qfi` reports the QFI
+    /// matrix, the bound and the classical Fisher information of fixed measurements).
+    #[arg(long, default_value = "omega")]
+    pub params: String,
+    /// Diagonal of W in Tr(W F⁻¹), one positive weight per parameter (with `--params
+    /// omega,eta`; default 1,1).
+    #[arg(long, value_delimiter = ',')]
+    pub weights: Option<Vec<f64>>,
 }
 
 impl TaskArgs {
@@ -95,7 +105,23 @@ impl TaskArgs {
             base: self.qubit.config()?,
             qubits: self.qubits,
             probe: self.probe,
+            params: Params::parse(&self.params)?,
         })?)
+    }
+
+    /// The multi-parameter task of `--params` and `--weights` (None for `--params omega`).
+    fn mp(&self, sensor: &MultiQubitSensor) -> anyhow::Result<Option<MpSensor>> {
+        let params = sensor.config().params;
+        match (params, &self.weights) {
+            (Params::Omega, None) => Ok(None),
+            (Params::Omega, Some(_)) => Err(usage!(
+                "--weights: weights apply to several parameters; add `--params omega,eta`"
+            )),
+            (_, w) => {
+                let w = w.clone().unwrap_or_else(|| params.default_weights());
+                Ok(Some(MpSensor::new(sensor.clone(), w)?))
+            }
+        }
     }
 }
 
@@ -171,6 +197,9 @@ pub fn run(cmd: SensorCmd) -> anyhow::Result<()> {
 
 fn grape_cmd(args: GrapeArgs) -> anyhow::Result<()> {
     let sensor = args.task.sensor()?;
+    if let Some(task) = args.task.mp(&sensor)? {
+        return super::sensor_mp::grape(&task, &args.optimiser.options(), &args.out, args.json);
+    }
     let cfg = sensor.config().base.clone();
     let n = sensor.qubits();
     qgail_core::output::check("--out", &args.out, None)?;
@@ -332,6 +361,9 @@ fn qfi_cmd(args: QfiArgs) -> anyhow::Result<()> {
                 .collect()
         })
         .collect();
+    if let Some(task) = args.task.mp(&sensor)? {
+        return super::sensor_mp::qfi(&task, &controls, clipped, &args.controls, args.json);
+    }
     let f = final_qfi(&sensor, &controls)?;
     let f_nc = *no_control_qfi(&sensor)?.last().expect("at least one step");
     let limit = sensor.noiseless_limit();

@@ -91,6 +91,7 @@ pub fn run(args: ScalingArgs) -> anyhow::Result<()> {
             base: base.clone(),
             qubits: n,
             probe,
+            ..MultiQubitConfig::default()
         })
     };
     // Check every task (sizes, memory) before the first run.

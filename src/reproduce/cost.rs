@@ -12,7 +12,7 @@ use super::plan::{load_preset, Job, Presets};
 /// binary's runs of `python3 scripts/bench-presets.py OLD NEW --seeds 0 1 2 3 4 --jobs 2`
 /// (the benchmark and a measured sample of jobs against these estimates:
 /// `docs/results/speed.md`).
-const SECONDS_PER_ITERATION: [(&str, f64); 13] = [
+const SECONDS_PER_ITERATION: [(&str, f64); 15] = [
     ("cartpole_qgail", 0.033),
     ("cartpole_gail", 0.044),
     ("mountaincar_qgail", 0.072),
@@ -28,6 +28,10 @@ const SECONDS_PER_ITERATION: [(&str, f64); 13] = [
     // Not in the benchmark: one job at a time, seeds 0–4 (docs/results/multiqubit-sensing.md).
     ("sensor_dephasing_n2_qgail", 0.095),
     ("sensor_dephasing_n2_gail", 0.097),
+    // Not in the benchmark: one job at a time beside a compilation, seeds 0–4 (wall seconds /
+    // 200 iterations, docs/results/multiparameter-sensing.md), so likely an overestimate.
+    ("sensor_dephasing_mp_qgail", 0.251),
+    ("sensor_dephasing_mp_gail", 0.193),
 ];
 
 /// Extra seconds per iteration for each variational layer a variant adds to (or removes

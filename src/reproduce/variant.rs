@@ -96,7 +96,9 @@ mod tests {
                 "sensor_dephasing_qgail",
                 "sensor_dephasing_gail",
                 "sensor_dephasing_n2_qgail",
-                "sensor_dephasing_n2_gail"
+                "sensor_dephasing_n2_gail",
+                "sensor_dephasing_mp_qgail",
+                "sensor_dephasing_mp_gail"
             ]
         );
         assert!(!warm_started("no_such_preset"));

@@ -38,6 +38,8 @@ pub const PRESETS: &[Preset] = &[
     preset!("sensor_emission_gail"),
     preset!("sensor_dephasing_n2_qgail"),
     preset!("sensor_dephasing_n2_gail"),
+    preset!("sensor_dephasing_mp_qgail"),
+    preset!("sensor_dephasing_mp_gail"),
 ];
 
 /// The preset `qgail train` runs without `--config`.

@@ -241,7 +241,7 @@ fn task_ids_carry_the_evolution_time_and_step() {
             "write this task as `sensor-dephasing`",
         ),
         ("sensor-dephasing-T-1", "`T`: expected a positive number"),
-        ("sensor-dephasing-X3", "`-ghz`, `-T<time>` and `-dt<step>`"),
+        ("sensor-dephasing-X3", "`-ghz`, `-mp`, `-T<time>` and"),
         ("sensor-dephasing-Tabc", "expected a positive number"),
     ] {
         let e = make_env(id).err().unwrap().to_string();

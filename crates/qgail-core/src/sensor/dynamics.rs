@@ -197,6 +197,28 @@ impl Dynamics {
         dt: f64,
         kernel: Kernel,
     ) -> Result<Self, SensorError> {
+        Self::build(model, rho0, dt, kernel, None)
+    }
+
+    /// [`Self::new`] for another parameter θ: the augmented vector carries `∂θx` instead of
+    /// `∂ωx`, with `dl` the real superoperator `∂θL` (in the basis of [`HermitianBasis::new`])
+    /// in place of `∂ωL`. ρ itself evolves exactly as with [`Self::new`].
+    pub fn with_derivative(
+        model: &LindbladModel,
+        rho0: &CMat,
+        dt: f64,
+        dl: &DMatrix<f64>,
+    ) -> Result<Self, SensorError> {
+        Self::build(model, rho0, dt, Kernel::Auto, Some(dl))
+    }
+
+    fn build(
+        model: &LindbladModel,
+        rho0: &CMat,
+        dt: f64,
+        kernel: Kernel,
+        dl: Option<&DMatrix<f64>>,
+    ) -> Result<Self, SensorError> {
         model.validate()?;
         let d = model.dim();
         if rho0.nrows() != d || rho0.ncols() != d {
@@ -212,8 +234,17 @@ impl Dynamics {
             });
         }
         let basis = HermitianBasis::new(d);
-        let ops = model.superops(&basis);
+        let mut ops = model.superops(&basis);
         let n = basis.len();
+        if let Some(dl) = dl {
+            if dl.shape() != (n, n) {
+                return Err(SensorError::InvalidModel {
+                    field: "dl".into(),
+                    reason: format!("must be {n}×{n}"),
+                });
+            }
+            ops.domega = dl.clone();
+        }
         let x0 = basis.to_real(rho0);
         let engine = if kernel == Kernel::Taylor || (kernel == Kernel::Auto && n != 4) {
             Engine::Taylor(Box::new(Taylor::new(
@@ -312,6 +343,14 @@ impl Dynamics {
     /// Final `(ρ, ∂ωρ)` and SLD after `steps` steps (`controls` row-major; with no
     /// controls in the model pass an empty slice).
     pub fn final_state(&self, controls: &[f64], steps: usize) -> Result<FinalState, SensorError> {
+        let v = self.final_real(controls, steps)?;
+        let (rho, drho) = self.split(&v);
+        let sld = sld(&rho, &drho);
+        Ok(FinalState { rho, drho, sld })
+    }
+
+    /// Final augmented vector `(∂x, x)` after `steps` steps (see [`Self::final_state`]).
+    pub fn final_real(&self, controls: &[f64], steps: usize) -> Result<Vec<f64>, SensorError> {
         let n = self.check(controls)?;
         if self.n_controls > 0 && n != steps {
             return Err(SensorError::InvalidControls(format!(
@@ -335,9 +374,7 @@ impl Dynamics {
                 v
             }
         };
-        let (rho, drho) = self.split(&v);
-        let sld = sld(&rho, &drho);
-        Ok(FinalState { rho, drho, sld })
+        Ok(v)
     }
 
     /// One exact step of `(∂x, x)` with amplitudes `mu` (used by the environment).
@@ -369,11 +406,35 @@ impl Dynamics {
                 "the model has no controls".into(),
             ));
         }
-        Ok(match &self.engine {
-            Engine::Qubit(e) => self.grad_impl(e, controls, p),
-            Engine::General(e) => self.grad_impl(e, controls, p),
-            Engine::Taylor(e) => self.grad_taylor(e, controls, p),
-        })
+        Ok(self.pullback(controls, p, |last| self.final_cotangent(last)))
+    }
+
+    /// Vector–Jacobian product: `Σ_a g_a ∂v_a(T)/∂μ_kj` for a cotangent `g_final` of the
+    /// final augmented vector `(∂x, x)` (row-major like `controls`). Lets an objective of
+    /// several derivative vectors (the QFI matrix, [`super::mp`]) reuse the adjoint sweep.
+    pub fn vjp(&self, controls: &[f64], g_final: &[f64]) -> Result<Vec<f64>, SensorError> {
+        self.check(controls)?;
+        let p = self.n_controls;
+        if p == 0 || g_final.len() != 2 * self.basis.len() {
+            return Err(SensorError::InvalidControls(format!(
+                "the cotangent must have {} entries and the model controls",
+                2 * self.basis.len()
+            )));
+        }
+        Ok(self.pullback(controls, p, |_| (0.0, g_final.to_vec())).1)
+    }
+
+    fn pullback(
+        &self,
+        controls: &[f64],
+        p: usize,
+        cot: impl FnOnce(&[f64]) -> (f64, Vec<f64>),
+    ) -> (f64, Vec<f64>) {
+        match &self.engine {
+            Engine::Qubit(e) => self.grad_impl(e, controls, p, cot),
+            Engine::General(e) => self.grad_impl(e, controls, p, cot),
+            Engine::Taylor(e) => self.grad_taylor(e, controls, p, cot),
+        }
     }
 
     /// The cotangent `∂F/∂(∂x, x)` of the final state and the QFI.
@@ -391,9 +452,15 @@ impl Dynamics {
         (s.qfi, g)
     }
 
-    fn grad_taylor(&self, e: &Taylor, controls: &[f64], p: usize) -> (f64, Vec<f64>) {
+    fn grad_taylor(
+        &self,
+        e: &Taylor,
+        controls: &[f64],
+        p: usize,
+        cot: impl FnOnce(&[f64]) -> (f64, Vec<f64>),
+    ) -> (f64, Vec<f64>) {
         let traj = taylor_trajectory(e, controls, p);
-        let (qfi, mut g) = self.final_cotangent(traj.last().expect("non-empty"));
+        let (qfi, mut g) = cot(traj.last().expect("non-empty"));
         let steps = traj.len() - 1;
         let mut grad = vec![0.0; steps * p];
         let mut scratch = Scratch::default();
@@ -405,13 +472,19 @@ impl Dynamics {
         (qfi, grad)
     }
 
-    fn grad_impl<D: Dim>(&self, e: &Propagator<D>, controls: &[f64], p: usize) -> (f64, Vec<f64>)
+    fn grad_impl<D: Dim>(
+        &self,
+        e: &Propagator<D>,
+        controls: &[f64],
+        p: usize,
+        cot: impl FnOnce(&[f64]) -> (f64, Vec<f64>),
+    ) -> (f64, Vec<f64>)
     where
         DefaultAllocator: Allocator<D, D> + Allocator<D>,
     {
         let traj = e.trajectory(controls, p);
         let last = traj.last().expect("non-empty");
-        let (qfi, g) = self.final_cotangent(&concat(last));
+        let (qfi, g) = cot(&concat(last));
         let g = split_pair(last.0.shape_generic().0, &g);
         (qfi, e.backward(controls, p, &traj, g))
     }

@@ -15,11 +15,22 @@
 //! on the last step (`C` = [`SensorConfig::final_factor`], default 10). `F_nc` is the QFI
 //! of the uncontrolled evolution, precomputed once. `Step.info.qfi` carries `F(k+1)`.
 //! The last step is `truncated` (the time horizon), never `terminated`.
+//!
+//! Several parameters (`-mp` ids, [`super::mp`]): F in eq 33 becomes the effective information
+//! `F_W = 1/Tr(W F⁻¹)` with `W = I` (F the QFI matrix of ω and η), and `F_nc` the same of the
+//! uncontrolled evolution: `r_k = 10 (F_W(k+1) − ξ F_W,nc(k+1)) / F_W,nc(k+1)`, times `C` on the
+//! last step. `F_W` grows as the bound `Tr(W F⁻¹)` falls, so maximising the return lowers the
+//! bound at T (the terminal term dominates with `C = 10`, as for one parameter), and with one
+//! parameter `F_W = F`: this *is* eq 33. A state whose QFI matrix is singular (the bound is
+//! infinite) has `F_W = 0`. `Step.info.qfi` (and so every "QFI" of a training run on an `-mp`
+//! task) carries `F_W(k+1)`; the bound is its inverse. The state is ω's `(∂ωx, x)` followed by
+//! η's `(∂ηx, x)`; the observation is eq 32 on ρ as before.
 
 use crate::envs::{Action, Env, EnvError, Space, Step, StepInfo};
 
 use super::dynamics::Dynamics;
 use super::ids::{default_config, task_id};
+use super::mp::{MpSensor, Params};
 use super::multi::{MultiQubitConfig, MultiQubitSensor};
 use super::presets::SensorConfig;
 use super::qfi::qfi;
@@ -31,6 +42,8 @@ pub struct SensorEnv {
     id: String,
     sensor: MultiQubitSensor,
     dynamics: Dynamics,
+    /// The ω and η derivatives (`-mp` ids); None for ω alone.
+    mp: Option<Box<MpSensor>>,
     steps: usize,
     f_nc: Vec<f64>,
     /// Augmented real state `(∂x, x)`; None before the first reset.
@@ -89,12 +102,35 @@ impl SensorEnv {
         let sensor = MultiQubitSensor::new(cfg).map_err(err)?;
         let dynamics = sensor.dynamics().map_err(err)?;
         let steps = sensor.steps().map_err(err)?;
-        let f_nc = super::no_control_qfi(&sensor).map_err(err)?;
+        let mp = match sensor.config().params {
+            Params::Omega => None,
+            Params::OmegaEta => Some(Box::new(
+                MpSensor::with_default_weights(sensor.clone()).map_err(err)?,
+            )),
+        };
+        let f_nc = match &mp {
+            None => super::no_control_qfi(&sensor).map_err(err)?,
+            Some(mp) => {
+                let zeros = vec![0.0; sensor.n_controls()];
+                let mut v = mp.initial_real();
+                (0..steps)
+                    .map(|_| {
+                        v = mp.step_real(&v, &zeros);
+                        effective_information(mp, &v)
+                    })
+                    .collect()
+            }
+        };
         if let Some(k) = f_nc.iter().position(|&f| f.is_nan() || f <= 0.0) {
             return Err(EnvError::InvalidConfig {
                 env: id,
                 reason: format!(
-                    "the uncontrolled QFI after step {} is {} — reward eq 33 divides by it",
+                    "the uncontrolled {} after step {} is {} — reward eq 33 divides by it",
+                    if mp.is_some() {
+                        "1/Tr(W F⁻¹)"
+                    } else {
+                        "QFI"
+                    },
                     k + 1,
                     f_nc[k]
                 ),
@@ -104,6 +140,7 @@ impl SensorEnv {
             id,
             sensor,
             dynamics,
+            mp,
             steps,
             f_nc,
             state: None,
@@ -127,19 +164,25 @@ impl SensorEnv {
         self.steps
     }
 
-    /// Uncontrolled QFI `F_nc(k)` for `k = 1..=N`.
+    /// The multi-parameter task (`-mp` ids), whose GRAPE minimises `Tr(W F⁻¹)`.
+    pub fn mp(&self) -> Option<&MpSensor> {
+        self.mp.as_deref()
+    }
+
+    /// Uncontrolled QFI `F_nc(k)` for `k = 1..=N` (`1/Tr(W F⁻¹)` for `-mp` ids).
     pub fn no_control_qfi(&self) -> &[f64] {
         &self.f_nc
     }
 
-    /// QFI of the current state (0 at reset).
+    /// QFI of the current state (0 at reset; `1/Tr(W F⁻¹)` for `-mp` ids).
     pub fn qfi(&self) -> f64 {
         self.last_qfi
     }
 
     fn observe(&self) -> Vec<f64> {
         let v = self.state.as_ref().expect("reset first");
-        let (rho, _) = self.dynamics.unpack(v);
+        let one = 2 * self.dynamics.basis().len();
+        let (rho, _) = self.dynamics.unpack(&v[..one]);
         // eq 32: real parts of every element (row-major), then imaginary parts.
         let d = rho.nrows();
         let mut obs = Vec::with_capacity(2 * d * d);
@@ -157,6 +200,11 @@ impl SensorEnv {
     }
 }
 
+/// `1/Tr(W F⁻¹)` of a combined state, 0 where F is singular (the bound is infinite).
+fn effective_information(mp: &MpSensor, v: &[f64]) -> f64 {
+    mp.bound_of(v).map_or(0.0, |j| 1.0 / j)
+}
+
 impl Env for SensorEnv {
     fn id(&self) -> &str {
         &self.id
@@ -172,7 +220,10 @@ impl Env for SensorEnv {
 
     /// The sensor is deterministic: `seed` is accepted and has no effect.
     fn reset(&mut self, _seed: Option<u64>) -> Result<Vec<f64>, EnvError> {
-        self.state = Some(self.dynamics.initial_real());
+        self.state = Some(match &self.mp {
+            None => self.dynamics.initial_real(),
+            Some(mp) => mp.initial_real(),
+        });
         self.t = 0;
         self.last_qfi = 0.0;
         Ok(self.observe())
@@ -213,9 +264,19 @@ impl Env for SensorEnv {
                 )))
             }
         };
-        let next = self.dynamics.step_real(v, &mu);
-        let (rho, drho) = self.dynamics.unpack(&next);
-        let f = qfi(&rho, &drho);
+        let (next, f) = match &self.mp {
+            None => {
+                let next = self.dynamics.step_real(v, &mu);
+                let (rho, drho) = self.dynamics.unpack(&next);
+                let f = qfi(&rho, &drho);
+                (next, f)
+            }
+            Some(mp) => {
+                let next = mp.step_real(v, &mu);
+                let f = effective_information(mp, &next);
+                (next, f)
+            }
+        };
         self.state = Some(next);
         self.t += 1;
         self.last_qfi = f;
@@ -250,7 +311,10 @@ impl Env for SensorEnv {
     }
 
     fn restore(&mut self, s: &crate::envs::EnvSnapshot) -> Result<(), EnvError> {
-        let len = self.dynamics.initial_real().len();
+        let len = match &self.mp {
+            None => self.dynamics.initial_real().len(),
+            Some(mp) => mp.initial_real().len(),
+        };
         s.check(&self.id, &[0, len])?;
         if s.elapsed > self.steps || s.extra.len() != 1 || s.started == s.state.is_empty() {
             return Err(EnvError::InvalidState {

@@ -99,14 +99,19 @@ fn map(theta: f64, bound: Option<f64>) -> (f64, f64) {
     }
 }
 
-fn run_restart<T: ControlTask + ?Sized>(
-    dynamics: &Dynamics,
+/// Objective of one restart: the value to *minimise* at amplitudes `μ` and its gradient in μ.
+pub(super) type Objective<'a> = dyn Fn(&[f64]) -> (f64, Vec<f64>) + Sync + 'a;
+
+/// One seeded restart of L-BFGS on `objective` (drift-cancelling start plus noise, the box
+/// bound by `μ = b sin(θ/b)`); returns the controls and L-BFGS's report (`f` is the minimum).
+pub(super) fn minimise_restart<T: ControlTask + ?Sized>(
     cfg: &T,
     opts: &GrapeOptions,
     r: usize,
     steps: usize,
-) -> (Vec<f64>, RestartReport) {
-    let p = dynamics.n_controls();
+    objective: &Objective,
+) -> (Vec<f64>, super::lbfgs::LbfgsReport) {
+    let p = cfg.n_controls();
     let mut rng = crate::rng::stream(opts.seed, r as u64);
     let cap = cfg.bound().map_or(f64::INFINITY, |b| 0.9 * b);
     let centre = if opts.cancel_drift {
@@ -130,16 +135,32 @@ fn run_restart<T: ControlTask + ?Sized>(
         for i in 0..theta.len() {
             (mu[i], dmu[i]) = map(theta[i], cfg.bound());
         }
-        let (f, grad) = dynamics
-            .qfi_and_gradient(&mu)
-            .expect("finite controls of the right shape");
+        let (f, grad) = objective(&mu);
         for i in 0..theta.len() {
-            g[i] = -grad[i] * dmu[i];
+            g[i] = grad[i] * dmu[i];
         }
-        -f
+        f
     };
     let rep = minimize(fg, theta0, &opts.lbfgs);
     let controls: Vec<f64> = rep.x.iter().map(|&t| map(t, cfg.bound()).0).collect();
+    (controls, rep)
+}
+
+fn run_restart<T: ControlTask + ?Sized>(
+    dynamics: &Dynamics,
+    cfg: &T,
+    opts: &GrapeOptions,
+    r: usize,
+    steps: usize,
+) -> (Vec<f64>, RestartReport) {
+    // Maximise F: minimise −F (negation is exact, so this is the same iteration as before).
+    let objective = |mu: &[f64]| {
+        let (f, grad) = dynamics
+            .qfi_and_gradient(mu)
+            .expect("finite controls of the right shape");
+        (-f, grad.iter().map(|g| -g).collect::<Vec<f64>>())
+    };
+    let (controls, rep) = minimise_restart(cfg, opts, r, steps, &objective);
     let report = RestartReport {
         qfi: -rep.f,
         iterations: rep.iterations,
@@ -149,14 +170,11 @@ fn run_restart<T: ControlTask + ?Sized>(
     (controls, report)
 }
 
-/// Run GRAPE on the task `cfg` (the one-qubit [`super::SensorConfig`] or the n-qubit
-/// [`super::multi::MultiQubitSensor`]); `on_restart` is called as each restart finishes (for
-/// progress bars). Deterministic for a given seed, whatever the number of threads.
-pub fn grape_with_progress<T: ControlTask + ?Sized>(
+/// Check GRAPE's options and the memory the restarts keep; returns `T/Δt`.
+pub(super) fn check_options<T: ControlTask + ?Sized>(
     cfg: &T,
     opts: &GrapeOptions,
-    on_restart: &(dyn Fn(&RestartReport) + Sync),
-) -> Result<GrapeResult, SensorError> {
+) -> Result<usize, SensorError> {
     if opts.restarts == 0 {
         return Err(SensorError::InvalidConfig {
             field: "restarts".into(),
@@ -169,7 +187,6 @@ pub fn grape_with_progress<T: ControlTask + ?Sized>(
             reason: format!("must be ≥ 0, is {}", opts.init_scale),
         });
     }
-    let dynamics = cfg.dynamics()?;
     let steps = cfg.steps()?;
     // Every restart's controls are kept until the best is chosen.
     let kept = opts.restarts as f64 * steps as f64;
@@ -182,6 +199,19 @@ pub fn grape_with_progress<T: ControlTask + ?Sized>(
         field: "restarts".into(),
         reason: e.to_string(),
     })?;
+    Ok(steps)
+}
+
+/// Run GRAPE on the task `cfg` (the one-qubit [`super::SensorConfig`] or the n-qubit
+/// [`super::multi::MultiQubitSensor`]); `on_restart` is called as each restart finishes (for
+/// progress bars). Deterministic for a given seed, whatever the number of threads.
+pub fn grape_with_progress<T: ControlTask + ?Sized>(
+    cfg: &T,
+    opts: &GrapeOptions,
+    on_restart: &(dyn Fn(&RestartReport) + Sync),
+) -> Result<GrapeResult, SensorError> {
+    let steps = check_options(cfg, opts)?;
+    let dynamics = cfg.dynamics()?;
     let runs: Vec<(Vec<f64>, RestartReport)> = (0..opts.restarts)
         .into_par_iter()
         .map(|r| {

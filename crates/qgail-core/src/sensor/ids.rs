@@ -1,12 +1,14 @@
 //! Sensor task ids: `sensor-<noise>` for the paper's qubit, with optional parts
 //! `-n<qubits>` (2..=4, [`super::multi`]), `-ghz` (the GHZ probe instead of |+⟩^⊗n, n ≥ 2),
-//! `-T<time>` and `-dt<step>`, in that order: `sensor-dephasing-n2`,
-//! `sensor-emission-n3-ghz-T10`. Ids are canonical (run directories and expert files are
+//! `-mp` (estimate ω and the noise rate η jointly, [`super::mp`]), `-T<time>` and
+//! `-dt<step>`, in that order: `sensor-dephasing-n2`, `sensor-emission-n3-ghz-T10`,
+//! `sensor-dephasing-mp`, `sensor-dephasing-n2-mp-T10`. Ids are canonical (run directories and expert files are
 //! named by them): a part equal to its default is left out, so `sensor-dephasing-T5` and
 //! `sensor-dephasing-n1` are refused with the spelling to use, `sensor-dephasing`.
 
 use crate::envs::EnvError;
 
+use super::mp::Params;
 use super::multi::{MultiQubitConfig, MAX_QUBITS};
 use super::presets::{Noise, SensorConfig};
 use super::Probe;
@@ -22,7 +24,7 @@ pub fn default_config(id: &str) -> Result<MultiQubitConfig, EnvError> {
         EnvError::UnknownEnv(
             id.to_string(),
             format!(
-                "{} (optionally with -n<qubits>, -ghz, -T<time> and -dt<step>)",
+                "{} (optionally with -n<qubits>, -ghz, -mp, -T<time> and -dt<step>)",
                 ENV_IDS.join(", ")
             ),
         )
@@ -58,6 +60,8 @@ pub fn default_config(id: &str) -> Result<MultiQubitConfig, EnvError> {
     for part in suffix.split('-') {
         if part == "ghz" {
             cfg.probe = Probe::Ghz;
+        } else if part == "mp" {
+            cfg.params = Params::OmegaEta;
         } else if let Some(d) = part.strip_prefix("dt") {
             cfg.base.dt = positive(part, d)?;
         } else if let Some(d) = part.strip_prefix('T') {
@@ -74,8 +78,8 @@ pub fn default_config(id: &str) -> Result<MultiQubitConfig, EnvError> {
                 })?;
         } else {
             return Err(bad(format!(
-                "`{part}`: a sensor id takes `-n<qubits>`, `-ghz`, `-T<time>` and `-dt<step>`, \
-                 e.g. {base}-n2 or {base}-T10"
+                "`{part}`: a sensor id takes `-n<qubits>`, `-ghz`, `-mp`, `-T<time>` and \
+                 `-dt<step>`, e.g. {base}-n2, {base}-mp or {base}-T10"
             )));
         }
     }
@@ -88,10 +92,14 @@ pub fn default_config(id: &str) -> Result<MultiQubitConfig, EnvError> {
 }
 
 /// The task id of `cfg`: `sensor-<noise>`, then `-n<qubits>` for n ≥ 2, `-ghz` for the
-/// GHZ probe on n ≥ 2 qubits (on one qubit it is |+⟩), `-T<time>` and `-dt<Δt>` where they
+/// GHZ probe on n ≥ 2 qubits (on one qubit it is |+⟩), `-mp` when ω and η are estimated
+/// jointly, `-T<time>` and `-dt<Δt>` where they
 /// differ from the paper's T = 5 and Δt = 0.1 (other settings are not part of the id).
 pub fn task_id(cfg: &MultiQubitConfig) -> String {
     let mut id = one_qubit_id(&cfg.base, cfg.qubits, cfg.probe);
+    if cfg.params == Params::OmegaEta {
+        id.push_str("-mp");
+    }
     let d = SensorConfig::default();
     if cfg.base.time != d.time {
         id.push_str(&format!("-T{}", cfg.base.time));
@@ -130,6 +138,8 @@ mod tests {
             "sensor-dephasing-n2",
             "sensor-emission-n3-ghz-T10",
             "sensor-dephasing-n4-dt0.05",
+            "sensor-dephasing-mp",
+            "sensor-emission-n2-ghz-mp-T10",
         ] {
             assert_eq!(task_id(&default_config(id).unwrap()), id);
         }
@@ -139,6 +149,9 @@ mod tests {
         let two = default_config("sensor-emission-n2-ghz").unwrap();
         assert_eq!((two.qubits, two.probe), (2, Probe::Ghz));
         assert_eq!(two.base, SensorConfig::with_noise(Noise::emission()));
+        assert_eq!(two.params, Params::Omega);
+        let mp = default_config("sensor-dephasing-mp").unwrap();
+        assert_eq!((mp.qubits, mp.params), (1, Params::OmegaEta));
     }
 
     #[test]
@@ -166,7 +179,19 @@ mod tests {
             ),
             ("sensor-dephasing-n0", "must be 1 to 4"),
             ("sensor-dephasing-nx", "must be 1 to 4"),
-            ("sensor-emission-X3", "takes `-n<qubits>`, `-ghz`"),
+            ("sensor-emission-X3", "takes `-n<qubits>`, `-ghz`, `-mp`"),
+            (
+                "sensor-dephasing-mp-n2",
+                "write this task as `sensor-dephasing-n2-mp`",
+            ),
+            (
+                "sensor-dephasing-T10-mp",
+                "write this task as `sensor-dephasing-mp-T10`",
+            ),
+            (
+                "sensor-dephasing-mp-mp",
+                "write this task as `sensor-dephasing-mp`",
+            ),
         ] {
             let e = default_config(id).unwrap_err().to_string();
             assert!(e.contains(says), "{id}: {e}");

@@ -200,16 +200,8 @@ impl LindbladModel {
             let h = h.clone();
             move |x: &CMat| (&h * x - x * &h) * (-I)
         };
-        let drift_h = basis.superop(comm(&self.h0));
-        let mut drift = drift_h;
-        for jump in &self.jumps {
-            let a = jump.op.clone();
-            let ad = a.adjoint();
-            let ada = &ad * &a;
-            let rate = Complex64::from(jump.rate);
-            drift += basis
-                .superop(|x| (&a * x * &ad - (&ada * x + x * &ada) * Complex64::from(0.5)) * rate);
-        }
+        let mut drift = basis.superop(comm(&self.h0));
+        add_dissipator(&mut drift, &self.jumps, basis);
         Superops {
             drift,
             domega: basis.superop(comm(&self.dh0)),
@@ -219,6 +211,21 @@ impl LindbladModel {
                 .map(|h| basis.superop(comm(h)))
                 .collect(),
         }
+    }
+}
+
+/// Add the real superoperator of the dissipators `Σ_j rate_j (A_j ρ A_j† − ½{A_j†A_j, ρ})`
+/// (eq 30) to `out`, one jump after the other. Linear in the rates, so with the rates
+/// replaced by their derivatives `∂rate_j/∂η` it is the exact `∂L/∂η` of a noise strength η
+/// ([`super::mp`]).
+pub fn add_dissipator(out: &mut DMatrix<f64>, jumps: &[Jump], basis: &HermitianBasis) {
+    for jump in jumps {
+        let a = jump.op.clone();
+        let ad = a.adjoint();
+        let ada = &ad * &a;
+        let rate = Complex64::from(jump.rate);
+        *out +=
+            basis.superop(|x| (&a * x * &ad - (&ada * x + x * &ada) * Complex64::from(0.5)) * rate);
     }
 }
 

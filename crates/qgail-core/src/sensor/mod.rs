@@ -8,6 +8,8 @@
 //! - [`qfi`]: SLD, QFI and quantum Cramér–Rao bound (eq 27–29).
 //! - [`presets`]: the paper's dephasing and spontaneous-emission qubit ([`SensorConfig`]).
 //! - [`multi`]: the same sensor on n = 1..4 qubits with σz⊗σz couplings ([`MultiQubitSensor`]).
+//! - [`mp`]: ω and the noise rate η estimated jointly: QFI matrix, `Tr(W F⁻¹)`, its GRAPE and
+//!   the classical Fisher information of fixed measurements (`-mp` task ids).
 //! - [`task`]: what GRAPE needs of a task ([`ControlTask`]), for both.
 //! - [`grape`] + [`lbfgs`]: the GRAPE benchmark (bounded L-BFGS with seeded restarts).
 //! - [`env`]: the sensor as an [`crate::envs::Env`] (observation eq 32, reward eq 33), on
@@ -25,6 +27,7 @@ pub mod grape;
 pub mod ids;
 pub mod lbfgs;
 pub mod lindblad;
+pub mod mp;
 pub mod multi;
 pub mod presets;
 pub mod qfi;
@@ -52,6 +55,12 @@ pub enum SensorError {
     InvalidModel { field: String, reason: String },
     #[error("invalid controls: {0}")]
     InvalidControls(String),
+    #[error(
+        "the {matrix} is singular (eigenvalues {min:.3e} to {max:.3e}): some combination of the \
+         parameters cannot be estimated from this state, so Tr(W F⁻¹) is infinite; use a longer \
+         time, other controls or fewer parameters (`--params omega`)"
+    )]
+    Singular { matrix: String, min: f64, max: f64 },
 }
 
 /// Flatten per-step rows into the row-major layout used by [`Dynamics`].

@@ -18,6 +18,7 @@ use num_complex::Complex64;
 
 use super::dynamics::Dynamics;
 use super::lindblad::{CMat, Jump, LindbladModel};
+use super::mp::Params;
 use super::presets::{pauli, SensorConfig};
 use super::task::ControlTask;
 use super::SensorError;
@@ -55,6 +56,9 @@ pub struct MultiQubitConfig {
     pub base: SensorConfig,
     /// Number of qubits, 1..=[`MAX_QUBITS`].
     pub qubits: usize,
+    /// The estimated parameters: ω alone (eq 27–29) or ω and the noise rate η
+    /// ([`super::mp`]; the environment's reward and GRAPE then use `Tr(W F⁻¹)`).
+    pub params: Params,
     /// Probe state.
     pub probe: Probe,
 }
@@ -65,6 +69,7 @@ impl Default for MultiQubitConfig {
         Self {
             base: SensorConfig::default(),
             qubits: 1,
+            params: Params::Omega,
             probe: Probe::Product,
         }
     }
@@ -233,6 +238,7 @@ mod tests {
             base,
             qubits,
             probe,
+            ..MultiQubitConfig::default()
         })
         .unwrap()
     }
@@ -263,6 +269,7 @@ mod tests {
             base,
             qubits: 2,
             probe: Probe::Ghz,
+            ..MultiQubitConfig::default()
         })
         .unwrap_err();
         assert!(err.to_string().contains("`dt`"), "{err}");

@@ -149,7 +149,7 @@ impl TaskId {
 pub const SENSOR_IDS: [&str; 2] = ["sensor-dephasing", "sensor-emission"];
 
 /// Whether `id` is a quantum-sensor task (one of [`SENSOR_IDS`], possibly with `-n<qubits>`,
-/// `-ghz`, `-T<time>` and `-dt<step>`).
+/// `-ghz`, `-mp`, `-T<time>` and `-dt<step>`).
 pub fn is_sensor(id: &str) -> bool {
     crate::sensor::is_sensor_id(id)
 }

@@ -296,6 +296,7 @@ mod tests {
             base,
             qubits,
             probe,
+            ..MultiQubitConfig::default()
         })
         .unwrap()
     }
