@@ -177,6 +177,7 @@ pub fn finetune(
         iterations,
         out,
         experts_dir,
+        sets: Vec::new(),
     };
     py.detach(|| {
         guard(|| {

@@ -42,6 +42,10 @@ pub struct FinetuneArgs {
     /// The experts cache (as for `qgail train`).
     #[arg(long, value_name = "DIR")]
     pub experts_dir: Option<PathBuf>,
+    /// Override a key of the fine-tuned run's config (repeatable), e.g.
+    /// `--set final_eval_episodes=20`; applied after the device and --iterations.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -70,6 +74,7 @@ impl FinetuneArgs {
             iterations: self.iterations,
             out: self.out.clone(),
             experts_dir: self.experts_dir.clone(),
+            sets: self.sets.clone(),
         })
     }
 }

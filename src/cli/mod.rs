@@ -35,6 +35,7 @@ pub mod sensor;
 mod sensor_mp;
 mod sensor_scaling;
 pub mod train;
+pub mod transfer;
 
 use clap::{CommandFactory, Parser, Subcommand};
 

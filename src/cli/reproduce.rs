@@ -81,6 +81,8 @@ pub struct ReproduceArgs {
     /// nothing.
     #[arg(long)]
     pub dry_run: bool,
+    #[command(flatten)]
+    pub transfer: super::transfer::TransferArgs,
 }
 
 /// The Slurm options of `args`, or an error naming a Slurm flag given without
@@ -143,6 +145,9 @@ pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
         return Err(usage!("--jobs must be in 1..=256, got {}", args.jobs));
     }
     let slurm = slurm_options(&args)?;
+    if args.figure == Figure::Transfer {
+        return transfer(&args, &command, slurm.is_some());
+    }
     let mut seeds = args.seeds.clone();
     if args.quick && !command.contains("--seeds") {
         seeds.truncate(2);
@@ -211,6 +216,34 @@ pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
         out!("  {}", p.display())?;
     }
     Ok(())
+}
+
+/// `reproduce transfer`: the study runs here, one job at a time, on the tuning seeds
+/// (0..2 unless --seeds is given); `--collect DIR` redraws from the study folder DIR.
+fn transfer(args: &ReproduceArgs, command: &str, slurm: bool) -> Result<()> {
+    if slurm || args.quick {
+        return Err(usage!(
+            "reproduce transfer runs here at its own budget: drop --executor slurm and --quick"
+        ));
+    }
+    let seeds = if command.contains("--seeds") {
+        args.seeds.clone()
+    } else {
+        vec![0, 1, 2]
+    };
+    let opts = args
+        .transfer
+        .options(Presets::from_flag(args.configs.clone()), seeds);
+    if args.plan {
+        return super::transfer::plan(&opts, &args.out);
+    }
+    match args.collect.as_slice() {
+        [] => super::transfer::run(&opts, &args.out, false),
+        [dir] => super::transfer::run(&opts, dir, true),
+        _ => Err(usage!(
+            "reproduce transfer --collect takes one study folder (its runs/ and evals/)"
+        )),
+    }
 }
 
 /// `--executor slurm --dry-run`: write the array, print how to submit it.

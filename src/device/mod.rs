@@ -9,4 +9,4 @@ mod study;
 pub use plot::plot_robustness;
 pub use qgail_core::gail::quantum_run::QuantumRun;
 pub use random::RandomPolicy;
-pub use study::{robustness, Level, NoiseFamily, RobustnessTable, StudyOptions};
+pub use study::{level, robustness, Level, NoiseFamily, RobustnessTable, StudyOptions};

@@ -139,7 +139,7 @@ impl RobustnessTable {
 }
 
 /// Per-episode metric: the final QFI where the task reports one, else the return.
-fn level(x: f64, eps: &[Episode]) -> Level {
+pub fn level(x: f64, eps: &[Episode]) -> Level {
     let v: Vec<f64> = eps
         .iter()
         .map(|e| e.final_qfi().unwrap_or_else(|| e.total_reward()))

@@ -100,6 +100,7 @@ mod tests {
                 sets: sets.iter().map(|s| s.to_string()).collect(),
             },
             seed: 0,
+            finetune: None,
         }
     }
 

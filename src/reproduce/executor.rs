@@ -48,6 +48,19 @@ pub fn job_config(configs: &Presets, job: &Job) -> Option<GailConfig> {
     Some(cfg)
 }
 
+/// The config `job`'s run in the study folder `out` resolves to: [`job_config`], or for a
+/// fine-tuning the parent run's config under the job's device (`None` before the parent
+/// has run).
+pub fn job_config_in(configs: &Presets, out: &Path, job: &Job) -> Option<GailConfig> {
+    let Some(f) = &job.finetune else {
+        return job_config(configs, job);
+    };
+    let parent = RunDir::at(out.join("runs").join(&f.parent))
+        .read_config()
+        .ok()?;
+    qgail_core::gail::finetune::finetune_config(&parent, &f.request(out, &job.id)).ok()
+}
+
 /// Whether `job`'s run directory holds a finished run of the job's config: a summary of all
 /// its iterations, a `metrics.csv` row for each, and a config with the plan's hash (which
 /// leaves out the expert's pinned path and the run length). A run of a changed preset, or a
@@ -61,12 +74,13 @@ pub fn finished(configs: &Presets, out: &Path, job: &Job) -> bool {
     let (Ok(summary), Ok(old), Some(want)) = (
         run.read_summary(),
         run.read_config(),
-        job_config(configs, job),
+        job_config_in(configs, out, job),
     ) else {
         return false;
     };
     let same = matches!((config_hash(&old), config_hash(&want)), (Ok(a), Ok(b)) if a == b);
-    let complete = summary.iterations == want.iterations || want.stop_at_target;
+    let complete =
+        summary.iterations == want.iterations || want.stop_at_target || summary.stopped_at_budget;
     let rows = read_metrics(&run).map_or(0, |(_, rows)| rows.len());
     same && complete && rows == summary.iterations
 }
@@ -207,6 +221,7 @@ mod tests {
             id: variant.job_id(0),
             variant,
             seed: 0,
+            finetune: None,
         }
     }
 

@@ -21,6 +21,7 @@ mod signals;
 pub mod slurm;
 pub mod spikes;
 pub mod stats;
+pub mod transfer;
 pub mod variant;
 
 use std::path::{Path, PathBuf};
@@ -237,7 +238,7 @@ pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<R
                 png("figD5")
             }
             Figure::Claims => continue,
-            Figure::All | Figure::Appendix => continue,
+            Figure::All | Figure::Appendix | Figure::Transfer => continue,
         };
         report.written.push(path);
     }

@@ -39,6 +39,10 @@ pub enum Figure {
     FigD5,
     /// Figures D1–D5 and the appendix rows of `results.md`.
     Appendix,
+    /// The transfer study (paper appendix E): the noiseless policy on a noisy device,
+    /// fine-tuned there, and trained there from scratch on the same shot budget
+    /// (`transfer.md`, `figures/transfer.png`; the flags under "Transfer study").
+    Transfer,
 }
 
 impl Figure {
@@ -78,6 +82,36 @@ pub struct Job {
     pub id: String,
     pub variant: Variant,
     pub seed: u64,
+    /// A fine-tuning of another job's run instead of a training from the preset
+    /// (`qgail finetune`; the variant then only names the preset).
+    pub finetune: Option<FinetuneOf>,
+}
+
+/// A job that fine-tunes the run of job `parent` (in the same study) on a noisy device.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct FinetuneOf {
+    /// The parent job's id.
+    pub parent: String,
+    /// The noise model (text form).
+    pub noise: String,
+    pub iterations: usize,
+    /// `--set` overrides of the fine-tuned config.
+    pub sets: Vec<String>,
+}
+
+impl FinetuneOf {
+    /// The library's request for this fine-tuning in the study folder `out` (exact
+    /// density-matrix gradient, no shots).
+    pub fn request(&self, out: &Path, id: &str) -> qgail_core::gail::finetune::FinetuneRequest {
+        let mut req = qgail_core::gail::finetune::FinetuneRequest::new(
+            out.join("runs").join(&self.parent),
+            &self.noise,
+        );
+        req.iterations = self.iterations;
+        req.out = Some(out.join("runs").join(id));
+        req.sets = self.sets.clone();
+        req
+    }
 }
 
 /// Where the study reads its presets: the compiled-in ones (the default, so that the study
@@ -288,7 +322,7 @@ pub fn variants(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Variant>> 
                 }
                 set.extend(sub);
             }
-            Figure::Fig5 | Figure::All | Figure::Appendix => {}
+            Figure::Fig5 | Figure::All | Figure::Appendix | Figure::Transfer => {}
             d => set.extend(appendix_variants(d)),
         }
     }
@@ -339,6 +373,7 @@ pub fn jobs(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Job>> {
                 id: v.job_id(seed),
                 variant: v.clone(),
                 seed,
+                finetune: None,
             });
         }
     }
@@ -346,8 +381,36 @@ pub fn jobs(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Job>> {
 }
 
 impl Job {
-    /// The `qgail train` arguments of this job, training into `runs/<id>` under `out`.
+    /// The `qgail train` arguments of this job, training into `runs/<id>` under `out`
+    /// (`qgail finetune` for a fine-tuning, `qgail train --resume` once its directory
+    /// holds an interrupted one).
     pub fn args(&self, configs: &Presets, out: &Path) -> Vec<String> {
+        let dir = out.join("runs").join(&self.id);
+        if let Some(f) = &self.finetune {
+            if dir.join(qgail_core::gail::run_dir::CONFIG).is_file() {
+                let resume = ["train", "--resume", &dir.display().to_string(), "--quiet"];
+                return resume.iter().map(|s| s.to_string()).collect();
+            }
+            let mut a: Vec<String> = [
+                "finetune",
+                "--run",
+                &out.join("runs").join(&f.parent).display().to_string(),
+                "--noise",
+                &f.noise,
+                "--iterations",
+                &f.iterations.to_string(),
+                "--out",
+                &dir.display().to_string(),
+                "--quiet",
+            ]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+            for s in &f.sets {
+                a.extend(["--set".to_string(), s.clone()]);
+            }
+            return a;
+        }
         let mut a = vec![
             "train".to_string(),
             "--config".into(),

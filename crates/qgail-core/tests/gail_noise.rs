@@ -114,6 +114,55 @@ fn exact_noisy_training_resumes_exactly_and_counts_its_circuits() {
     // Three iterations of 64 rollout steps at least, each one execution.
     assert!(q["train_circuits"].as_u64().unwrap() >= 3 * 64, "{q}");
     assert!(q["eval_circuits"].as_u64().unwrap() > 0, "{q}");
+    // What the exact sweep stood in for: the shifted executions of every gradient row.
+    assert!(q["train_shortcut_circuits"].as_u64().unwrap() > 0, "{q}");
+}
+
+/// `budget_circuits`: the run stops after the first iteration whose device executions
+/// (training, the shortcut's, periodic evaluations) reach the budget, says so, and is a
+/// finished run of its config (opening it again trains nothing).
+#[test]
+fn a_device_budget_stops_the_run_at_the_first_iteration_that_reaches_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = expert(dir.path());
+    let noise = "policy.noise=\"depolarizing:0.01\"";
+    let free = dir.path().join("free");
+    launch::run(&request(&exp, &free, &[noise]), &mut |_| {}).unwrap();
+    let (head, _) = metrics_without_times(&free);
+    let text = std::fs::read_to_string(free.join("metrics.csv")).unwrap();
+    let col = |n: &str| head.iter().position(|h| h == n).unwrap();
+    let cols = [
+        col("q_train_circuits"),
+        col("q_train_shortcut_circuits"),
+        col("q_eval_circuits"),
+    ];
+    let spent: Vec<u64> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            cols.iter()
+                .map(|&c| v[c].parse::<f64>().unwrap() as u64)
+                .sum()
+        })
+        .collect();
+    assert_eq!(spent.len(), 3);
+    // A budget just above the first iteration's spending stops the run after the second.
+    let budget = format!("budget_circuits={}", spent[0] + 1);
+    let capped = dir.path().join("capped");
+    let req = request(&exp, &capped, &[noise, &budget]);
+    let (_, s) = launch::run(&req, &mut |_| {}).unwrap();
+    assert_eq!(s.iterations, 2);
+    assert!(s.stopped_at_budget && !s.stopped_early);
+    let again = launch::run(&req, &mut |_| {}).unwrap().1;
+    assert_eq!(
+        again.wall_seconds, s.wall_seconds,
+        "a finished run is not trained again"
+    );
+    let none =
+        qgail_core::gail::config::GailConfig::from_toml_str("", "t", &["budget_circuits=5".into()])
+            .unwrap_err();
+    assert!(none.to_string().contains("budget_circuits"), "{none}");
 }
 
 #[test]

@@ -38,6 +38,9 @@ pub struct FinetuneRequest {
     pub out: Option<PathBuf>,
     /// The experts cache (as for [`super::launch::RunRequest`]).
     pub experts_dir: Option<PathBuf>,
+    /// `key=value` overrides of the fine-tuned run's config, applied after the device and
+    /// the budget (`qgail finetune --set`; e.g. `final_eval_episodes=20`).
+    pub sets: Vec<String>,
 }
 
 impl FinetuneRequest {
@@ -69,6 +72,7 @@ impl FinetuneRequest {
             iterations: DEFAULT_ITERATIONS,
             out: None,
             experts_dir: None,
+            sets: Vec::new(),
         }
     }
 }
@@ -87,6 +91,9 @@ pub fn finetune_config(parent: &GailConfig, req: &FinetuneRequest) -> Result<Gai
     cfg.policy.noise_trajectories = req.trajectories;
     cfg.iterations = req.iterations;
     cfg.bc.epochs = 0;
+    if !req.sets.is_empty() {
+        cfg = crate::overrides::apply(&cfg, toml::Table::new(), &req.sets)?;
+    }
     if cfg.iterations == 0 {
         bail!(BadInput::new("--iterations must be at least 1"));
     }
@@ -209,6 +216,14 @@ mod tests {
         assert!(finetune_config(&parent, &shots).is_ok());
         let none = FinetuneRequest::new("p", "none");
         assert!(e(&none, &parent).contains("give a noise model"));
+        let mut sets = req.clone();
+        sets.sets = vec!["final_eval_episodes=7".into()];
+        assert_eq!(
+            finetune_config(&parent, &sets).unwrap().final_eval_episodes,
+            7
+        );
+        sets.sets = vec!["ppo.nope=1".into()];
+        assert!(e(&sets, &parent).contains("`ppo.nope`"));
         let mlp = GailConfig::from_toml_str("", "t", &["policy.kind=mlp".into()]).unwrap();
         assert!(e(&req, &mlp).contains("mlp"));
     }

@@ -339,7 +339,7 @@ fn fixed_run_dir(dir: &Path, cfg: &GailConfig) -> Result<FixedRun> {
             );
         }
         if let Ok(s) = run.read_summary() {
-            if s.iterations == cfg.iterations || cfg.stop_at_target {
+            if s.iterations == cfg.iterations || cfg.stop_at_target || s.stopped_at_budget {
                 let rows = read_metrics(&run).map_or(0, |(_, rows)| rows.len());
                 if rows != s.iterations {
                     bail!(

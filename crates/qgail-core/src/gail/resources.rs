@@ -25,15 +25,22 @@ pub struct QuantumResources {
     pub train_shots: u64,
     pub eval_circuits: u64,
     pub eval_shots: u64,
+    /// Executions the parameter-shift rule would have run for the gradients the exact
+    /// density-matrix sweep computed (a device's cost of the shortcut; 0 with
+    /// `parameter-shift`).
+    #[serde(default)]
+    pub train_shortcut_circuits: u64,
 }
 
 /// The columns a noisy run adds to `metrics.csv`: cumulative circuit executions and shots,
-/// training and evaluation apart ([`crate::noise::ledger`]).
-pub const QUANTUM_COLUMNS: [&str; 4] = [
+/// training and evaluation apart, and the executions the density-matrix gradient's
+/// shortcut replaced ([`crate::noise::ledger`]).
+pub const QUANTUM_COLUMNS: [&str; 5] = [
     "q_train_circuits",
     "q_train_shots",
     "q_eval_circuits",
     "q_eval_shots",
+    "q_train_shortcut_circuits",
 ];
 
 /// The values of [`QUANTUM_COLUMNS`] for `s`.
@@ -43,6 +50,7 @@ pub(crate) fn cells(s: &Spent) -> BTreeMap<String, f64> {
         s.train_shots,
         s.eval_circuits,
         s.eval_shots,
+        s.shortcut_circuits,
     ];
     QUANTUM_COLUMNS
         .iter()
@@ -72,6 +80,7 @@ pub(crate) fn resources(
         train_shots: s.train_shots,
         eval_circuits: s.eval_circuits + extra_eval.eval_circuits,
         eval_shots: s.eval_shots + extra_eval.eval_shots,
+        train_shortcut_circuits: s.shortcut_circuits,
     })
 }
 
@@ -87,9 +96,10 @@ mod tests {
             eval_circuits: 3,
             eval_shots: 4,
             calls: 9,
+            shortcut_circuits: 5,
         };
         let c = cells(&s);
         let v: Vec<f64> = QUANTUM_COLUMNS.iter().map(|k| c[*k]).collect();
-        assert_eq!(v, [1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(v, [1.0, 2.0, 3.0, 4.0, 5.0]);
     }
 }

@@ -197,6 +197,7 @@ pub fn train(
     };
     let clock = Instant::now();
     let wall0 = meta.wall_s;
+    let mut budget_hit = false;
     while gail.iteration < cfg.iterations {
         let stats = gail.iteration()?;
         let it = gail.iteration;
@@ -269,8 +270,13 @@ pub fn train(
         }
         row.wall_s = wall0 + clock.elapsed().as_secs_f64();
         let norms = norm_columns(&stats);
-        let spent = ledger.as_ref().map(|l| super::resources::cells(&l.spent()));
-        metrics.write_with(&row, &norms, &spent.unwrap_or_default())?;
+        let spent = ledger.as_ref().map(|l| l.spent());
+        let cells = spent.as_ref().map(super::resources::cells);
+        metrics.write_with(&row, &norms, &cells.unwrap_or_default())?;
+        // The device budget: what was spent, never what the policy scores.
+        let at_budget = cfg.budget_circuits > 0
+            && spent.is_some_and(|s| s.device_circuits() >= cfg.budget_circuits);
+        budget_hit = at_budget && !last;
         if let Some(ev) = &mut events {
             ev.write_row(&row, &norms)?;
         }
@@ -279,7 +285,7 @@ pub fn train(
         }
         on_row(&row);
         let asked = stop.requested().filter(|_| !last);
-        let end = reached && cfg.stop_at_target || asked.is_some();
+        let end = reached && cfg.stop_at_target || at_budget || asked.is_some();
         if last || end || (cfg.checkpoint_every > 0 && it % cfg.checkpoint_every == 0) {
             meta.iteration = it;
             meta.env_steps = gail.env_steps();
@@ -297,7 +303,20 @@ pub fn train(
     let wall_seconds = wall0 + clock.elapsed().as_secs_f64();
     // An interrupt has returned above, so a stop before the last iteration is an early one.
     let stopped_early = gail.iteration < cfg.iterations && stop.requested().is_some();
-    final_summary(&gail, run, &meta, wall_seconds, stopped_early)
+    let stops = Stops {
+        early: stopped_early,
+        budget: budget_hit,
+    };
+    final_summary(&gail, run, &meta, wall_seconds, stops)
+}
+
+/// Why a run ended before its `iterations`.
+#[derive(Clone, Copy, Debug, Default)]
+struct Stops {
+    /// Asked to by its front end.
+    early: bool,
+    /// At its device budget.
+    budget: bool,
 }
 
 fn final_summary(
@@ -305,7 +324,7 @@ fn final_summary(
     run: &RunDir,
     meta: &CheckpointMeta,
     wall_seconds: f64,
-    stopped_early: bool,
+    stops: Stops,
 ) -> Result<Summary> {
     let cfg = &gail.cfg;
     let mut ev = evaluate(gail, cfg.final_eval_episodes, streams::FINAL_EVAL)?;
@@ -353,7 +372,8 @@ fn final_summary(
         checkpoint,
         selected,
         last_policy,
-        stopped_early,
+        stopped_early: stops.early,
+        stopped_at_budget: stops.budget,
         quantum: super::resources::resources(cfg, gail.policy.as_ref(), extra_eval),
         parent: run.read_parent()?,
     };

@@ -11,7 +11,10 @@
 //! (each parameter-shifted copy is its own execution); its *shots* are `shots` per
 //! measurement basis (qubit-wise commuting group of the observables' terms), 0 for exact
 //! expectations. The exact density-matrix gradient ([`super::adjoint`]) is a simulator
-//! shortcut no device can run: its backward sweep adds no executions.
+//! shortcut no device can run: its backward sweep adds no executions, and counts apart
+//! (`shortcut_circuits`) the executions the parameter-shift rule would have run for the
+//! same gradient, so a study can charge a shortcut run what a device would have spent
+//! ([`Spent::device_circuits`]).
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
@@ -30,6 +33,19 @@ pub struct Spent {
     pub eval_shots: u64,
     /// Noisy-op calls so far: the index of the next call's seed.
     pub calls: u64,
+    /// Executions the parameter-shift rule would have run for the gradients the exact
+    /// density-matrix sweep computed instead (0 for a parameter-shift run, whose shifted
+    /// circuits are in `train_circuits`).
+    #[serde(default)]
+    pub shortcut_circuits: u64,
+}
+
+impl Spent {
+    /// Every execution a device would have run so far: training (with the executions the
+    /// density-matrix shortcut replaced) and evaluations.
+    pub fn device_circuits(&self) -> u64 {
+        self.train_circuits + self.shortcut_circuits + self.eval_circuits
+    }
 }
 
 /// Shared counters of one policy's noisy circuit (see the module docs).
@@ -42,6 +58,7 @@ pub struct Ledger {
     eval_shots: AtomicU64,
     calls: AtomicU64,
     eval_calls: AtomicU64,
+    shortcut_circuits: AtomicU64,
 }
 
 /// The first index of the evaluation calls' seeds.
@@ -73,6 +90,13 @@ impl Ledger {
         s.fetch_add(shots, Ordering::Relaxed);
     }
 
+    /// Add `circuits` executions the parameter-shift rule would have run for a gradient the
+    /// density-matrix sweep computed (module docs).
+    pub fn add_shortcut(&self, circuits: u64) {
+        self.shortcut_circuits
+            .fetch_add(circuits, Ordering::Relaxed);
+    }
+
     /// Run `f` with everything it spends counted as evaluation; the outermost call starts
     /// the evaluation seeds from 0.
     pub fn evaluating<T>(&self, f: impl FnOnce() -> T) -> T {
@@ -99,6 +123,7 @@ impl Ledger {
             eval_circuits: self.eval_circuits.load(Ordering::Relaxed),
             eval_shots: self.eval_shots.load(Ordering::Relaxed),
             calls: self.calls.load(Ordering::Relaxed),
+            shortcut_circuits: self.shortcut_circuits.load(Ordering::Relaxed),
         }
     }
 
@@ -110,6 +135,8 @@ impl Ledger {
         self.eval_circuits.store(s.eval_circuits, Ordering::Relaxed);
         self.eval_shots.store(s.eval_shots, Ordering::Relaxed);
         self.calls.store(s.calls, Ordering::Relaxed);
+        self.shortcut_circuits
+            .store(s.shortcut_circuits, Ordering::Relaxed);
     }
 }
 
@@ -123,6 +150,7 @@ mod tests {
         l.add(3, 300);
         l.evaluating(|| l.add(2, 20));
         l.add(1, 0);
+        l.add_shortcut(5);
         assert_eq!(l.next_call(), 0);
         // Evaluation calls restart at each evaluation and leave the training count alone.
         for _ in 0..2 {
@@ -139,6 +167,7 @@ mod tests {
             ),
             (4, 300, 2, 20)
         );
+        assert_eq!((s.shortcut_circuits, s.device_circuits()), (5, 11));
         let m = Ledger::new();
         m.restore(&s);
         assert_eq!(m.spent(), s);

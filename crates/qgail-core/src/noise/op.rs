@@ -152,7 +152,10 @@ impl CustomOp2 for NoisyOp {
         let (x, p, g) = (f64s(inputs)?, f64s(params)?, f64s(grad_res)?);
         let (c, d) = (&self.circuit, &self.device);
         let r = match d.gradient {
-            NoisyGradient::DensityMatrix => adjoint::vjp(c, &p, &x, b, &g, &d.model),
+            NoisyGradient::DensityMatrix => {
+                d.ledger.add_shortcut(b as u64 * shift::runs_per_row(c));
+                adjoint::vjp(c, &p, &x, b, &g, &d.model)
+            }
             NoisyGradient::ParameterShift => {
                 let runs = b as u64 * shift::runs_per_row(c);
                 d.ledger.add(runs, runs * d.shots_per_execution(c));
@@ -220,8 +223,12 @@ mod tests {
         for (u, v) in a.0.iter().chain(&a.1).zip(b.0.iter().chain(&b.1)) {
             assert!((u - v).abs() < 1e-12, "{u} vs {v}");
         }
-        assert_eq!(dm.ledger.spent().train_circuits, 2);
         let c = AnsatzConfig::new(2, 2, "Z0 Z1").build().unwrap();
+        // The exact sweep runs nothing more, and counts what the shift rule would have run.
+        let d = dm.ledger.spent();
+        assert_eq!(d.train_circuits, 2);
+        assert_eq!(d.shortcut_circuits, 2 * shift::runs_per_row(&c));
+        assert_eq!(ps.ledger.spent().shortcut_circuits, 0);
         assert_eq!(
             ps.ledger.spent().train_circuits,
             2 + 2 * shift::runs_per_row(&c)

@@ -109,6 +109,13 @@ pub struct GailConfig {
     /// Stop training as soon as a periodic evaluation reaches `target`. Off in every preset:
     /// a reported result must never stop on the true return.
     pub stop_at_target: bool,
+    /// A device budget: stop after the first iteration at which the run has spent this many
+    /// circuit executions as a device would count them (training, the executions the exact
+    /// density-matrix gradient stands in for, and the periodic evaluations:
+    /// `noise::ledger::Spent::device_circuits`); 0 (the default): no budget. Needs
+    /// `policy.noise`. A budget, never the return, decides the stop (`qgail reproduce
+    /// transfer` gives a run trained from scratch the budget of a fine-tuned one).
+    pub budget_circuits: u64,
     /// Which policy the run reports: `last`, or among the periodic evaluations' policies
     /// (`eval_every > 0`) `expert-nll` (the one that makes the expert's actions most likely),
     /// `expert-action` (whose most likely action is closest to the expert's) or
@@ -161,6 +168,7 @@ impl Default for GailConfig {
             eval_deterministic: true,
             target: 475.0,
             stop_at_target: false,
+            budget_circuits: 0,
             select: Selection::Last,
             select_from: 0.0,
             checkpoint_every: 10,

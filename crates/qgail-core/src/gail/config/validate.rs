@@ -48,6 +48,13 @@ impl GailConfig {
                 ),
             );
         }
+        if self.budget_circuits > 0 && !self.policy.is_noisy() {
+            return bad(
+                "budget_circuits",
+                "counts a device's circuit executions; it needs policy.noise (a noise model)"
+                    .into(),
+            );
+        }
         if self.num_envs == 0 {
             return bad("num_envs", "must be at least 1".into());
         }

@@ -48,6 +48,7 @@ pub const LATER_KEYS: &[&str] = &[
     "policy.noise",
     "policy.noise_method",
     "policy.noise_trajectories",
+    "budget_circuits",
 ];
 
 /// Hash of everything in `cfg` a checkpoint depends on (all keys but [`UNHASHED_KEYS`], and
@@ -161,6 +162,7 @@ mod tests {
             "policy.noise = \"none\"",
             "policy.noise_method = \"density-matrix\"",
             "policy.noise_trajectories = 0",
+            "budget_circuits = 0",
         ];
         want.sort();
         assert_eq!(got, want);

@@ -113,6 +113,10 @@ pub struct Summary {
     /// [`crate::gail::stop`]): not a reportable result; its checkpoint resumes it.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub stopped_early: bool,
+    /// The run stopped at its device budget (`budget_circuits`) before `iterations`: a
+    /// finished run of its budget.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub stopped_at_budget: bool,
     /// A run under `policy.noise`: the device and what it spent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub quantum: Option<QuantumResources>,
