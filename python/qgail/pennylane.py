@@ -4,9 +4,10 @@ gradient.
 
 Every circuit is decomposed by PennyLane into the gates qgail simulates (``RX``, ``RY``,
 ``RZ``, ``Hadamard``, ``PauliX``, ``CZ``, ``CNOT``, ``IsingZZ``; a ``GlobalPhase`` changes no
-measurement and is dropped) and becomes a :class:`qgail.Circuit` whose gate angles are its
-inputs: a broadcast batch of parameters is qgail's batch dimension, and the VJP with
-respect to the inputs is the VJP with respect to the tape's parameters.
+expectation) and becomes a :class:`qgail.Circuit` (``qgail.pennylane_tape``): scalar gate
+angles are its parameters and broadcast ones its inputs, so a broadcast batch of parameters
+is qgail's batch dimension. The device keeps each structure's compiled circuit, so a
+training loop compiles once.
 
 Measurements, analytic (``shots=None``): ``expval`` and ``var`` of observables with a Pauli
 representation (Pauli words, their sums and products, Hamiltonians) by qgail's fused kernels;
@@ -32,34 +33,16 @@ from pennylane.devices.preprocess import (
 )
 from pennylane.exceptions import DecompositionUndefinedError, DeviceError
 from pennylane.devices.qubit.simulate import measure_final_state
-from pennylane.measurements import (
-    ExpectationMP,
-    SampleMeasurement,
-    StateMeasurement,
-    VarianceMP,
-)
+from pennylane.measurements import SampleMeasurement, StateMeasurement
 from pennylane.transforms.core import CompilePipeline
 
-from . import Circuit
+from .pennylane_tape import NATIVE, compile_tape, fast_measurement
 
-# PennyLane's names of the gates qgail simulates natively, with qgail's names and whether
-# the gate has an angle.
-_NATIVE = {
-    "RX": ("rx", True), "RY": ("ry", True), "RZ": ("rz", True), "IsingZZ": ("rzz", True),
-    "Hadamard": ("h", False), "PauliX": ("x", False), "CZ": ("cz", False),
-    "CNOT": ("cnot", False),
-}
 _GRADIENT_METHODS = ("adjoint", "device")
 
 
 def _supported_op(op):
-    return op.name in _NATIVE or op.name in ("GlobalPhase", "Identity")
-
-
-def _fast_measurement(m):
-    """Analytic measurements qgail's fused kernels compute (and differentiate)."""
-    return isinstance(m, (ExpectationMP, VarianceMP)) and m.obs is not None \
-        and m.obs.pauli_rep is not None
+    return op.name in NATIVE or op.name in ("GlobalPhase", "Identity")
 
 
 def _analytic_measurement(m):
@@ -89,17 +72,8 @@ def _decomposes(op):
     return True
 
 
-def _pauli_text(sentence, wire_index):
-    """qgail's observable text of a PennyLane ``PauliSentence``."""
-    terms = []
-    for word, coeff in sentence.items():
-        c = complex(qml.math.toarray(coeff))
-        if abs(c.imag) > 1e-12:
-            raise DeviceError(f"qgail.qubit: an observable's coefficient {c} is not real")
-        factors = " ".join(f"{p}{wire_index[w]}" for w, p in sorted(
-            word.items(), key=lambda wp: wire_index[wp[0]]))
-        terms.append(f"{c.real!r}*{factors or 'I'}")
-    return " + ".join(terms) if terms else "0.0*I"
+# How many built tapes a device keeps.
+_BUILDS_KEPT = 64
 
 
 class QgailQubit(Device):
@@ -110,6 +84,12 @@ class QgailQubit(Device):
     def __init__(self, wires=None, shots=None, seed=None):
         super().__init__(wires=wires, shots=shots)
         self._rng = np.random.default_rng(seed)
+        # Built tapes (`execute_and_compute_vjp` builds the same tape objects twice; the
+        # tape is kept with its build so that its id stays unique) and compiled
+        # circuits by structure (gate names, wires, angle kinds, observables), so that a
+        # training loop compiles its circuit once and the simulator keeps its preparations.
+        self._builds = {}
+        self._circuits = {}
 
     # --- configuration -------------------------------------------------------------------
 
@@ -139,7 +119,7 @@ class QgailQubit(Device):
 
     def supports_derivatives(self, execution_config=None, circuit=None):
         if circuit is not None and (circuit.shots or not all(
-                _fast_measurement(m) for m in circuit.measurements)):
+                fast_measurement(m) for m in circuit.measurements)):
             return False
         return execution_config is None or execution_config.gradient_method in _GRADIENT_METHODS
 
@@ -170,64 +150,26 @@ class QgailQubit(Device):
     # --- one tape ------------------------------------------------------------------------
 
     def _build(self, tape):
-        """The tape as a qgail circuit with one input column per gate angle: the circuit,
-        its inputs ``[B, n_angles]``, the tape's parameter index of each angle column, the
-        batch size (None: not broadcast), per measurement its output columns, and the
-        global phase φ of each row (the state is exp(−iφ) times qgail's)."""
-        wires = self._wires_of(tape)
-        index = {w: i for i, w in enumerate(wires)}
-        batch = tape.batch_size
-        rows = 1 if batch is None else batch
-        gates, columns, owner = [], [], []
-        phase = np.zeros(rows)
-        param = 0
-        for op in tape.operations:
-            n = len(op.data)
-            if op.name == "GlobalPhase":
-                # exp(−iφ) on the whole state: no expectation sees it, the state does.
-                phase = phase + np.broadcast_to(
-                    qml.math.toarray(op.data[0]).astype(np.float64), (rows,))
-            if op.name in ("GlobalPhase", "Identity"):
-                param += n
-                continue
-            qgail_name, has_angle = _NATIVE[op.name]
-            g = {"gate": qgail_name, "qubits": [index[w] for w in op.wires]}
-            if has_angle:
-                angle = qml.math.toarray(op.data[0]).astype(np.float64)
-                g["input"] = len(columns)
-                columns.append(np.broadcast_to(angle, (rows,)))
-                owner.append(param)
-            gates.append(g)
-            param += n
-        observables, outputs = [], []
-        for m in tape.measurements:
-            if tape.shots or not _fast_measurement(m):
-                outputs.append(("state",))
-                continue
-            text = _pauli_text(m.obs.pauli_rep, index)
-            if isinstance(m, VarianceMP):
-                square = m.obs.pauli_rep @ m.obs.pauli_rep
-                outputs.append(("var", len(observables), len(observables) + 1))
-                observables += [text, _pauli_text(square, index)]
-            else:
-                outputs.append(("expval", len(observables)))
-                observables.append(text)
-        inputs = np.stack(columns, axis=1) if columns else np.zeros((rows, 0))
-        spec = {"qubits": max(len(wires), 1), "gates": gates or [{"gate": "rz", "qubits": [0],
-                                                               "angle": 0.0}],
-                "observables": observables or ["Z0"], "num_inputs": inputs.shape[1],
-                "num_params": 0}
-        return Circuit(spec), np.ascontiguousarray(inputs), owner, batch, outputs, phase
+        """The tape as a qgail circuit (``pennylane_tape.compile_tape``), cached per tape
+        object."""
+        hit = self._builds.get(id(tape))
+        if hit is not None and hit[0] is tape:
+            return hit[1]
+        built = compile_tape(tape, self._wires_of(tape), self._circuits)
+        if len(self._builds) >= _BUILDS_KEPT:
+            self._builds.clear()
+        self._builds[id(tape)] = (tape, built)
+        return built
 
     def _wires_of(self, tape):
         """The device's wires, or the tape's where the device was made without any."""
         return self.wires if self.wires is not None else tape.wires
 
     def _run(self, tape):
-        circuit, inputs, _, batch, outputs, phase = self._build(tape)
+        circuit, params, inputs, _, _, batch, outputs, phase = self._build(tape)
         if any(o[0] == "state" for o in outputs):
-            return self._measure_state(tape, circuit, inputs, batch, outputs, phase)
-        h = circuit.expval(None, inputs)
+            return self._measure_state(tape, circuit, params, inputs, batch, outputs, phase)
+        h = circuit.expval(params, inputs)
         results = [self._fast_result(h, out, batch) for out in outputs]
         return results[0] if len(results) == 1 else tuple(results)
 
@@ -239,12 +181,12 @@ class QgailQubit(Device):
             r = h[:, out[2]] - h[:, out[1]] ** 2
         return r[0] if batch is None else r
 
-    def _measure_state(self, tape, circuit, inputs, batch, outputs, phase):
+    def _measure_state(self, tape, circuit, params, inputs, batch, outputs, phase):
         """The tape's measurements on qgail's final state, by PennyLane's measurement and
         sampling functions (wires relabelled to the device's indices, the state's axes)."""
         wires = self._wires_of(tape)
         n = max(len(wires), 1)
-        psi = circuit.state(None, inputs)  # [B, 2^n], qubit q = bit q
+        psi = circuit.state(params, inputs)  # [B, 2^n], qubit q = bit q
         psi = psi * np.exp(-1j * phase)[:, None]
         # PennyLane's axes are wires 0 … n−1, wire 0 the most significant: reverse qgail's.
         psi = psi.reshape((psi.shape[0],) + (2,) * n).transpose((0,) + tuple(range(n, 0, -1)))
@@ -255,7 +197,7 @@ class QgailQubit(Device):
             [], [m.map_wires(index) for m in tape.measurements], shots=tape.shots)
         if tape.shots:
             return measure_final_state(mapped, psi, batch is not None, rng=self._rng)
-        h = circuit.expval(None, inputs) if any(o[0] != "state" for o in outputs) else None
+        h = circuit.expval(params, inputs) if any(o[0] != "state" for o in outputs) else None
         results = []
         for m, out in zip(mapped.measurements, outputs):
             if out[0] == "state":
@@ -266,9 +208,9 @@ class QgailQubit(Device):
         return results[0] if len(results) == 1 else tuple(results)
 
     def _vjp(self, tape, cotangent):
-        circuit, inputs, owner, batch, outputs, _ = self._build(tape)
+        circuit, params, inputs, par_owner, in_owner, batch, outputs, _ = self._build(tape)
         # The forward pass is needed only for a variance's −2⟨H⟩ term.
-        h = circuit.expval(None, inputs) if any(o[0] == "var" for o in outputs) else None
+        h = circuit.expval(params, inputs) if any(o[0] == "var" for o in outputs) else None
         cots = [cotangent] if len(outputs) == 1 else list(cotangent)
         rows = inputs.shape[0]
         cot_h = np.zeros((rows, circuit.num_outputs))
@@ -279,19 +221,26 @@ class QgailQubit(Device):
             else:  # var = <H²> − <H>²
                 cot_h[:, out[2]] += c
                 cot_h[:, out[1]] -= 2.0 * h[:, out[1]] * c
-        _, d_inputs = circuit.vjp(None, inputs, cot_h)
+        d_params, d_inputs = circuit.vjp(params, inputs, cot_h)
+        # A scalar angle's derivative is summed over the batch (one value shared by every
+        # row); a broadcast angle's is one per row.
         grads = {}
-        for col, p in enumerate(owner):
+        for k, p in enumerate(par_owner):
+            grads[p] = grads.get(p, 0.0) + d_params[k]
+        for col, p in enumerate(in_owner):
             grads[p] = grads.get(p, 0.0) + d_inputs[:, col]
         n_op_params = sum(len(op.data) for op in tape.operations)
-        values = tape.get_parameters(trainable_only=False)
+        values = None
         result = []
         for p in tape.trainable_params:
             if p >= n_op_params:
                 raise DeviceError("qgail.qubit: cannot differentiate an observable's "
                                   "coefficients; mark them non-trainable")
-            g = grads.get(p, np.zeros(rows))
-            if batch is not None and qml.math.ndim(values[p]) == 0:
-                g = np.sum(g)  # one value for the whole batch: its derivative is the sum
-            result.append(g[0] if batch is None else g)
+            g = grads.get(p)
+            if g is None:  # a parameter no gate angle reads (a global phase)
+                values = values or tape.get_parameters(trainable_only=False)
+                g = np.zeros(rows) if np.ndim(values[p]) == 1 else 0.0
+            elif np.ndim(g) == 1 and batch is None:
+                g = g[0]
+            result.append(g)
         return tuple(result)

@@ -87,6 +87,31 @@ def test_parameter_broadcasting_is_the_batch():
     np.testing.assert_allclose(gw, rw, atol=1e-10)
 
 
+def test_one_structure_compiles_once_and_new_values_give_new_results():
+    # The device keeps the compiled circuit of a structure and passes each call's angles as
+    # its parameters (scalars) or inputs (broadcast): a stale value would show here.
+    dev = qml.device("qgail.qubit", wires=2)
+
+    def f(a, b):
+        qml.RX(a, wires=0)
+        qml.RY(b, wires=1)
+        qml.CNOT(wires=[0, 1])
+        qml.RZ(a, wires=1)
+        return qml.expval(qml.PauliZ(0) @ qml.PauliX(1))
+
+    ours = qml.QNode(f, dev, diff_method="adjoint")
+    ref = qml.QNode(f, qml.device("default.qubit", wires=2), diff_method="backprop")
+    for a, b in [(0.3, -1.1), (2.0, 0.4), (-0.7, 3.0)]:
+        a, b = pnp.array(a, requires_grad=True), pnp.array(b, requires_grad=True)
+        np.testing.assert_allclose(ours(a, b), ref(a, b), atol=1e-12)
+        np.testing.assert_allclose(qml.grad(ours)(a, b), qml.grad(ref)(a, b), atol=1e-10)
+    assert len(dev._circuits) == 1
+    # A broadcast angle is another structure (an input column instead of a parameter).
+    x = pnp.array([0.1, 0.5, 0.9], requires_grad=False)
+    np.testing.assert_allclose(ours(x, pnp.array(0.2)), ref(x, pnp.array(0.2)), atol=1e-12)
+    assert len(dev._circuits) == 2
+
+
 def test_a_variational_classifier_trains_as_on_default_qubit():
     rng = np.random.default_rng(0)
     x = rng.uniform(-1, 1, (16, 2))
@@ -209,3 +234,38 @@ def test_refusals_name_the_problem():
 
     with pytest.raises(Exception, match="adjoint"):
         qml.jacobian(probs)(pnp.array(0.3, requires_grad=True))
+
+
+def test_a_qnode_becomes_a_qgail_circuit():
+    from qgail.pennylane_tape import circuit_from_qnode
+
+    @qml.qnode(qml.device("default.qubit", wires=3))
+    def f(w, x):
+        qml.Rot(w[0], w[1], w[2], wires=0)
+        qml.PhaseShift(w[3], wires=1)
+        qml.Hadamard(wires=2)
+        qml.RY(x, wires=1)
+        qml.CRX(w[4], wires=[1, 2])
+        qml.IsingXX(w[5], wires=[0, 2])
+        qml.S(wires=0)
+        return (qml.expval(qml.PauliZ(0) @ qml.PauliY(2)),
+                qml.expval(0.5 * qml.PauliX(1) - 2.0 * qml.PauliZ(2)))
+
+    w = np.array([0.3, -1.2, 0.8, 0.5, 1.7, -0.4])
+    x = np.array([0.1, 0.9, -2.0, 3.0])
+    circuit, params, inputs = circuit_from_qnode(f, w, x)
+    assert inputs.shape[0] == 4 and circuit.num_outputs == 2
+    got = circuit.expval(params, inputs)
+    np.testing.assert_allclose(got, np.stack(f(w, x), axis=1), atol=1e-12)
+    # Without broadcasting: one row, the angles all parameters.
+    circuit, params, inputs = circuit_from_qnode(f, w, 0.25)
+    assert inputs.shape == (1, 0)
+    np.testing.assert_allclose(circuit.expval(params, inputs)[0], f(w, 0.25), atol=1e-12)
+
+    @qml.qnode(qml.device("default.qubit", wires=1))
+    def g(a):
+        qml.RX(a, wires=0)
+        return qml.probs(wires=0)
+
+    with pytest.raises(ValueError, match="expectation values"):
+        circuit_from_qnode(g, 0.3)
