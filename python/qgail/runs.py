@@ -174,7 +174,7 @@ def train(config=None, seed=None, overrides=None, out_dir="runs", progress=False
 
 
 def finetune(run, noise, shots=0, *, noise_method=None, trajectories=0, iterations=10,
-             out=None, experts_dir=None):
+             out=None, experts_dir=None, overrides=None):
     """Fine-tune a trained QC or CQC run on a simulated noisy device, exactly as ``qgail
     finetune --run RUN --noise NOISE --shots SHOTS --iterations ITERATIONS [--out OUT]``
     (both call the library's ``gail::finetune``): the run's reported policy, value network
@@ -185,13 +185,16 @@ def finetune(run, noise, shots=0, *, noise_method=None, trajectories=0, iteratio
 
     ``noise_method``: ``"density-matrix"`` (exact gradient) or ``"parameter-shift"``
     (default with shots or trajectories); ``trajectories``: simulate each circuit by that
-    many trajectories (parameter shift only). Bad values raise ``ValueError`` with the CLI's
-    message.
+    many trajectories (parameter shift only); ``overrides``: config keys of the fine-tuning
+    run, as for :func:`train` and ``qgail finetune --set`` (``{"ppo.epochs": 2}``). Bad values
+    raise ``ValueError`` with the CLI's message.
     """
+    if overrides is not None and not isinstance(overrides, dict):
+        raise TypeError(f"overrides must be a dict, not {type(overrides).__name__}")
     summary, run_dir = _native.finetune(
         _path("run", run), str(noise), _int("shots", shots), noise_method,
         _int("trajectories", trajectories), _int("iterations", iterations),
-        _path("out", out), _path("experts_dir", experts_dir),
+        _path("out", out), _path("experts_dir", experts_dir), _sets(overrides or {}),
     )
     result = json.loads(summary)
     result["run_dir"] = run_dir

@@ -139,11 +139,13 @@ pub fn train(
 
 /// `qgail finetune` as a function: the library's [`qgail_core::gail::finetune::finetune`]
 /// on the request the command line builds (`noise_method` `None`: parameter shift with
-/// shots or trajectories, the exact density-matrix gradient otherwise). Returns
-/// `(summary JSON, new run directory)`.
+/// shots or trajectories, the exact density-matrix gradient otherwise); `sets` are
+/// `--set key=value` overrides of the fine-tuning config. Returns `(summary JSON, new run
+/// directory)`.
 #[pyfunction]
 #[pyo3(signature = (run, noise, shots = 0, noise_method = None, trajectories = 0,
-    iterations = qgail_core::gail::finetune::DEFAULT_ITERATIONS, out = None, experts_dir = None))]
+    iterations = qgail_core::gail::finetune::DEFAULT_ITERATIONS, out = None, experts_dir = None,
+    sets = Vec::new()))]
 #[allow(clippy::too_many_arguments)]
 pub fn finetune(
     py: Python<'_>,
@@ -155,6 +157,7 @@ pub fn finetune(
     iterations: usize,
     out: Option<PathBuf>,
     experts_dir: Option<PathBuf>,
+    sets: Vec<String>,
 ) -> PyResult<(String, String)> {
     use qgail_core::gail::config::NoiseMethod;
     use qgail_core::gail::finetune::{self, FinetuneRequest};
@@ -177,7 +180,7 @@ pub fn finetune(
         iterations,
         out,
         experts_dir,
-        sets: Vec::new(),
+        sets,
     };
     py.detach(|| {
         guard(|| {

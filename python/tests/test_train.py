@@ -151,3 +151,15 @@ def test_finetune_continues_a_run_on_a_noisy_device(trained, tmp_path):
     with pytest.raises(ValueError, match="policy.shots"):
         qgail.finetune(summary["run_dir"], "depolarizing:0.01", shots=10,
                        noise_method="density-matrix", out=tmp_path / "bad")
+
+
+def test_finetune_overrides_reach_the_fine_tuning_config(trained, tmp_path):
+    summary, _, _ = trained
+    out = qgail.finetune(summary["run_dir"], "depolarizing:0.01", shots=20, iterations=1,
+                         out=tmp_path / "ft", overrides={"final_eval_episodes": 3})
+    assert qgail.load_run(out["run_dir"]).config["final_eval_episodes"] == 3
+    with pytest.raises(ValueError, match="ppo.nope"):
+        qgail.finetune(summary["run_dir"], "depolarizing:0.01", shots=20, iterations=1,
+                       out=tmp_path / "bad", overrides={"ppo": {"nope": 1}})
+    with pytest.raises(TypeError, match="overrides"):
+        qgail.finetune(summary["run_dir"], "depolarizing:0.01", overrides=["x=1"])
