@@ -79,7 +79,7 @@ fn differentiable(g: &Gate) -> bool {
 fn check_kept(c: &Circuit) -> Result<usize, NoiseError> {
     let n = c.num_qubits();
     check_size(n)?;
-    let kept = c.gates().iter().filter(|g| differentiable(g)).count();
+    let kept = c.primitives().iter().filter(|g| differentiable(g)).count();
     let need = density_bytes(n) * kept as u128;
     if need > MAX_KEPT_BYTES {
         return Err(NoiseError::Invalid(format!(
@@ -144,8 +144,9 @@ pub fn vjp_one(
             let a = g.angle().expect("differentiable gate");
             a.accumulate(d, params, x, &mut r.dparams, &mut r.dinputs);
         }
-        // U(θ)† = U(−θ) for the rotations; H, X, CZ and CNOT are their own inverses.
-        apply_gate_dm(&mut lam, n, g, -theta);
+        // U† (`state::inverse`): U(−θ) for the rotations, m† for a unitary.
+        let (gi, ti) = crate::quantum::state::inverse(g, *theta);
+        apply_gate_dm(&mut lam, n, &gi, ti);
     }
     Ok(r)
 }

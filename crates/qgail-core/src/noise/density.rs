@@ -4,7 +4,9 @@
 //! bits n..2n and Ū on the column bits 0..n, so every gate is two state-vector gate
 //! applications by [`crate::quantum::state::apply_gate`]: the gate moved up by n qubits,
 //! then its complex conjugate (RX(θ)‾ = RX(−θ), RZ(θ)‾ = RZ(−θ), RZZ(θ)‾ = RZZ(−θ); RY, H,
-//! X, CZ and CNOT are real).
+//! X, CZ and CNOT are real; a unitary's conjugate is its entries' conjugates). It runs the
+//! circuit's primitives ([`Circuit::primitives`]), so a named gate such as CRX gets the
+//! channels of each primitive it is lowered onto, as it did when PennyLane decomposed it.
 
 use num_complex::Complex64 as C64;
 use rayon::prelude::*;
@@ -16,6 +18,7 @@ use super::{bound_gates, Estimate, Job, NoiseError, NoiseModel};
 use crate::quantum::gates::{Axis, Gate};
 use crate::quantum::observable::PauliString;
 use crate::quantum::state::apply_gate;
+use crate::quantum::unitary::conj4;
 use crate::quantum::Circuit;
 
 /// Largest qubit count for the density matrix: 16·4¹⁰ bytes = 16 MiB per matrix (one or
@@ -64,6 +67,15 @@ fn row_gate(g: &Gate, n: usize) -> Gate {
         Gate::Cz(a, b) => Gate::Cz(a + n, b + n),
         Gate::Cnot(a, b) => Gate::Cnot(a + n, b + n),
         Gate::Rzz(a, b, angle) => Gate::Rzz(a + n, b + n, angle),
+        Gate::Unitary2 { a, b, m } => Gate::Unitary2 {
+            a: a + n,
+            b: b + n,
+            m,
+        },
+        _ => unreachable!(
+            "{} is lowered onto primitives before it is simulated",
+            g.name()
+        ),
     }
 }
 
@@ -74,10 +86,15 @@ fn conj_angle(g: &Gate, theta: f64) -> f64 {
     }
 }
 
-/// ρ ↦ U ρ U† for gate `g` with angle `theta`.
+/// ρ ↦ U ρ U† for the primitive gate `g` with angle `theta`.
 pub fn apply_gate_dm(rho: &mut [C64], n: usize, g: &Gate, theta: f64) {
     apply_gate(rho, &row_gate(g, n), theta);
-    apply_gate(rho, g, conj_angle(g, theta));
+    match *g {
+        Gate::Unitary2 { a, b, ref m } => {
+            apply_gate(rho, &Gate::Unitary2 { a, b, m: conj4(m) }, 0.0)
+        }
+        _ => apply_gate(rho, g, conj_angle(g, theta)),
+    }
 }
 
 /// The gate's channels: depolarizing on its qubits, then amplitude damping on each.

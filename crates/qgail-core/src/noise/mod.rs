@@ -95,10 +95,10 @@ pub fn estimate_shifted(
         .into());
     }
     if let Some((g, d)) = shift {
-        if g >= circuit.gates().len() || !d.is_finite() {
+        if g >= circuit.primitives().len() || !d.is_finite() {
             return Err(NoiseError::Invalid(format!(
                 "shift of gate {g} by {d}: the circuit has {} gates and the shift must be finite",
-                circuit.gates().len()
+                circuit.primitives().len()
             )));
         }
     }
@@ -160,7 +160,7 @@ impl Job<'_> {
 
 /// The gate list with every angle evaluated for `params` and one row `x`.
 pub(crate) fn bound_gates(c: &Circuit, params: &[f64], x: &[f64]) -> Vec<(Gate, f64)> {
-    c.gates()
+    c.primitives()
         .iter()
         .map(|g| (*g, g.angle().map_or(0.0, |a| a.value(params, x))))
         .collect()

@@ -22,7 +22,7 @@ const HALF_PI: f64 = std::f64::consts::FRAC_PI_2;
 
 /// The gates whose angle is differentiated (trainable or encoded), in circuit order.
 pub fn shifted_gates(c: &Circuit) -> Vec<usize> {
-    c.gates()
+    c.primitives()
         .iter()
         .enumerate()
         .filter(|(_, g)| g.angle().is_some_and(|a| !matches!(a, Angle::Const(_))))
@@ -63,7 +63,9 @@ pub fn vjp(
         };
         let plus = run(HALF_PI, 2 * g as u64 + 1)?.values;
         let minus = run(-HALF_PI, 2 * g as u64 + 2)?.values;
-        let angle = c.gates()[g].angle().expect("a shifted gate has an angle");
+        let angle = c.primitives()[g]
+            .angle()
+            .expect("a shifted gate has an angle");
         for i in 0..batch {
             let rows = i * k..(i + 1) * k;
             let d: f64 = (plus[rows.clone()].iter())

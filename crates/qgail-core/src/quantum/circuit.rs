@@ -10,6 +10,7 @@ use super::gates::{Angle, Gate, Scale};
 use super::kernels::compile::{compile, Schedule};
 use super::kernels::product_terms::ProductTerms;
 use super::observable::Observable;
+use super::unitary::{unitarity_error, UNITARY_TOL};
 use super::{QuantumError, MAX_QUBITS};
 
 /// A named contiguous range of the flat parameter vector.
@@ -26,7 +27,10 @@ pub struct Circuit {
     n: usize,
     n_inputs: usize,
     n_params: usize,
+    /// The gates as built (named: `rot`, `crx`, …).
     gates: Vec<Gate>,
+    /// The same circuit on primitives ([`super::lower`]): what every simulator runs.
+    prims: Vec<Gate>,
     observables: Vec<Observable>,
     groups: Vec<GroupRange>,
     pub(crate) sched: Schedule,
@@ -113,9 +117,10 @@ impl Circuit {
                     qs[0]
                 )));
             }
-            if let Some(a) = g.angle() {
+            for a in g.angles() {
                 check_angle(&a, i, n_inputs, n_params)?;
             }
+            check_matrix(g, i)?;
         }
         let groups = if groups.is_empty() {
             vec![GroupRange {
@@ -141,7 +146,8 @@ impl Circuit {
         }
         let dim = 1usize << n;
         let diagonal = observables.iter().all(Observable::is_diagonal);
-        let sched = compile(n, &gates, diagonal);
+        let prims = super::lower::lower_all(&gates);
+        let sched = compile(n, &prims, diagonal);
         let obs_diag = diagonal.then(|| observables.iter().map(|o| o.diagonal(dim)).collect());
         let product_terms = sched
             .is_product()
@@ -151,6 +157,7 @@ impl Circuit {
             n_inputs,
             n_params,
             gates,
+            prims,
             observables,
             groups,
             sched,
@@ -181,9 +188,15 @@ impl Circuit {
     pub fn num_outputs(&self) -> usize {
         self.observables.len()
     }
-    /// The gate list, in application order.
+    /// The gate list as built, in application order.
     pub fn gates(&self) -> &[Gate] {
         &self.gates
+    }
+    /// The gate list on primitives ([`super::lower`]), in application order: what the
+    /// simulators, the parameter-shift rule and the noisy simulators run. A gate index of
+    /// the shift rules and of the noisy simulators' per-gate channels is an index here.
+    pub fn primitives(&self) -> &[Gate] {
+        &self.prims
     }
     /// The observables.
     pub fn observables(&self) -> &[Observable] {
@@ -245,6 +258,27 @@ impl Circuit {
     }
 }
 
+/// A constant unitary's entries are finite and it is unitary to [`UNITARY_TOL`].
+fn check_matrix(g: &Gate, i: usize) -> Result<(), QuantumError> {
+    let (m, d): (&[num_complex::Complex64], usize) = match g {
+        Gate::Unitary1 { m, .. } => (m, 2),
+        Gate::Unitary2 { m, .. } => (m, 4),
+        _ => return Ok(()),
+    };
+    if m.iter().any(|v| !v.re.is_finite() || !v.im.is_finite()) {
+        return Err(QuantumError::NonFinite {
+            what: format!("an entry of the matrix of gate {i} (unitary)"),
+        });
+    }
+    let e = unitarity_error(m, d);
+    if e > UNITARY_TOL {
+        return Err(QuantumError::Invalid(format!(
+            "gate {i} (unitary): the matrix is not unitary (largest entry of |U†U − I| is {e:.3e}, above {UNITARY_TOL:e})"
+        )));
+    }
+    Ok(())
+}
+
 fn check_angle(a: &Angle, i: usize, n_inputs: usize, n_params: usize) -> Result<(), QuantumError> {
     let bad_p = |p: usize| {
         QuantumError::Invalid(format!(
@@ -255,7 +289,10 @@ fn check_angle(a: &Angle, i: usize, n_inputs: usize, n_params: usize) -> Result<
         Angle::Const(v) if !v.is_finite() => Err(QuantumError::NonFinite {
             what: format!("angle of gate {i}"),
         }),
-        Angle::Param(p) if p >= n_params => Err(bad_p(p)),
+        Angle::Param(p) | Angle::ParamTimes { param: p, .. } if p >= n_params => Err(bad_p(p)),
+        Angle::ParamTimes { coef, .. } if !coef.is_finite() => Err(QuantumError::NonFinite {
+            what: format!("coefficient of the angle of gate {i}"),
+        }),
         Angle::Input { input, scale } => {
             if input >= n_inputs {
                 return Err(QuantumError::Invalid(format!(
@@ -263,7 +300,14 @@ fn check_angle(a: &Angle, i: usize, n_inputs: usize, n_params: usize) -> Result<
                 )));
             }
             match scale {
-                Scale::Param(p) if p >= n_params => Err(bad_p(p)),
+                Scale::Param(p) | Scale::ParamTimes { param: p, .. } if p >= n_params => {
+                    Err(bad_p(p))
+                }
+                Scale::ParamTimes { coef, .. } if !coef.is_finite() => {
+                    Err(QuantumError::NonFinite {
+                        what: format!("coefficient of the scale of gate {i}"),
+                    })
+                }
                 Scale::Fixed(v) if !v.is_finite() => Err(QuantumError::NonFinite {
                     what: format!("scale of gate {i}"),
                 }),

@@ -74,6 +74,12 @@ pub fn per_sample(c: &Circuit, kernel: Kernel) -> Flops {
                 bwd += dim * (undo + if zz > 0 { 3 + zz as u64 } else { 0 });
             }
             Stage::Cnot(..) => {}
+            Stage::Dense(_) => {
+                // Per group of four amplitudes, four rows of four complex products: 16·6
+                // + 12 complex additions of 2 = 120, i.e. 30 per amplitude.
+                fwd += 30 * dim;
+                bwd += if lanes { 30 } else { 60 } * dim;
+            }
         }
     }
     let k = c.num_outputs() as u64;

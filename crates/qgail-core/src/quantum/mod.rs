@@ -2,7 +2,9 @@
 //!
 //! - [`AnsatzConfig`] builds the paper's ansatz (variational layers eq 3, encoding layers
 //!   eq 4, data re-uploading eq 2) into a validated [`Circuit`]; [`Circuit::from_gates`]
-//!   accepts any gate list (RX, RY, RZ, H, X, CZ, CNOT, RZZ).
+//!   accepts any gate list (RX, RY, RZ, H, X, CZ, CNOT, RZZ, and PennyLane's `Rot`,
+//!   `PhaseShift`, Y, Z, S, T, CRX, CRY, CRZ, `IsingXX`, `IsingYY`, one- and two-qubit
+//!   unitaries, which [`lower`] rewrites onto the first ones exactly, up to a global phase).
 //! - [`batch::forward`] evaluates **h** = (⟨O_1⟩, …, ⟨O_K⟩) for a batch of inputs in f64,
 //!   in parallel over samples; [`batch::vjp`] is the adjoint-method vector–Jacobian product
 //!   with respect to the parameters *and* the inputs (derivation in `adjoint.md`). Both run
@@ -27,21 +29,24 @@ pub mod gates;
 pub mod gradients;
 pub mod jacobian;
 pub mod kernels;
+pub mod lower;
 pub mod observable;
 pub mod op;
 pub mod qasm;
 pub mod record;
 pub mod reference;
 pub mod spec;
+mod spec_gate;
+pub mod unitary;
 
 pub use gradients::{shift, shots};
 pub use kernels::{lanes, trig};
-pub use reference::{adjoint_ref, state};
+pub use reference::{adjoint_ref, state, textbook};
 
 pub use ansatz::{AnsatzConfig, Convention, EntanglerKind, Topology};
 pub use batch::Vjp;
 pub use circuit::{Circuit, GroupRange};
-pub use gates::{Angle, Axis, Gate, Scale};
+pub use gates::{Angle, Axis, Fixed1, Gate, Scale};
 pub use jacobian::{jacobian, Jacobian};
 pub use observable::{Observable, PauliString};
 pub use op::{expectations, expectations_with, GradMethod};

@@ -20,7 +20,7 @@ pub fn gate_derivatives(
     c: &Circuit,
     mut eval: impl FnMut(Option<(usize, f64)>) -> Vec<f64>,
 ) -> Vec<(usize, Vec<f64>)> {
-    c.gates()
+    c.primitives()
         .iter()
         .enumerate()
         .filter(|(_, g)| g.angle().is_some_and(|a| !matches!(a, Angle::Const(_))))
@@ -63,7 +63,7 @@ pub fn jacobian_one(
     let mut jp = vec![vec![0.0; c.num_params()]; k];
     let mut ji = vec![vec![0.0; c.num_inputs()]; k];
     for (gi, d) in gate_derivatives(c, eval) {
-        let a = c.gates()[gi].angle().expect("differentiable gate");
+        let a = c.primitives()[gi].angle().expect("differentiable gate");
         for (o, dk) in d.iter().enumerate() {
             a.accumulate(*dk, params, inputs, &mut jp[o], &mut ji[o]);
         }

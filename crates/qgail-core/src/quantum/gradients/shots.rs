@@ -104,7 +104,7 @@ fn run_index(c: &Circuit, i: usize, shift: Option<(usize, f64)>) -> u64 {
         None => 0,
         Some((g, d)) => 2 * g + if d > 0.0 { 1 } else { 2 },
     };
-    (i * (2 * c.gates().len() + 1) + r) as u64
+    (i * (2 * c.primitives().len() + 1) + r) as u64
 }
 
 /// Most shots per expectation: each shot is drawn one by one, so 10⁸ already takes seconds

@@ -7,13 +7,14 @@
 //! 2. Blocks are moved as early as commutation allows: a single-qubit block past any stage
 //!    that does not touch its qubit, a diagonal (CZ, RZZ) past other diagonals. The result
 //!    alternates [`Stage::Singles`] (blocks on distinct qubits, which commute) with one
-//!    merged [`Stage::Diag`] or a [`Stage::Cnot`]: the ansatz's CZ ring is one diagonal,
-//!    not n of them.
+//!    merged [`Stage::Diag`], a [`Stage::Cnot`] or a constant two-qubit unitary
+//!    ([`Stage::Dense`]): the ansatz's CZ ring is one diagonal, not n of them.
 //! 3. When every observable is diagonal, a trailing diagonal stage commutes with them and
 //!    is dropped: it changes no expectation, and the derivative of each of its RZZ angles
 //!    is Im⟨ψ|O_c Z_aZ_b|ψ⟩ = 0.
 
-use crate::quantum::gates::{Angle, Axis, Gate};
+use crate::quantum::gates::{Angle, Axis, Gate, M4};
+use crate::quantum::unitary::dagger4;
 
 /// A single-qubit operation inside a fused block.
 #[derive(Clone, Copy, Debug)]
@@ -57,6 +58,17 @@ pub(crate) enum Stage {
     Diag(Diag),
     /// CNOT (control, target).
     Cnot(usize, usize),
+    /// A constant two-qubit unitary `m` on `(a, b)` ([`Gate::Unitary2`]) and `md = m†`.
+    Dense(Box<Dense>),
+}
+
+/// The matrices of a [`Stage::Dense`].
+#[derive(Clone, Debug)]
+pub(crate) struct Dense {
+    pub a: usize,
+    pub b: usize,
+    pub m: M4,
+    pub md: M4,
 }
 
 impl Stage {
@@ -65,6 +77,7 @@ impl Stage {
             Stage::Singles(bs) => bs.iter().any(|b| b.q == q),
             Stage::Diag(d) => d.touches(q),
             Stage::Cnot(c, t) => *c == q || *t == q,
+            Stage::Dense(d) => d.a == q || d.b == q,
         }
     }
 }
@@ -101,9 +114,10 @@ enum Raw {
     Single(usize, Vec<Op1>),
     Diag(Diag),
     Cnot(usize, usize),
+    Dense(Box<Dense>),
 }
 
-/// Fuse single-qubit runs, in gate order.
+/// Fuse single-qubit runs, in gate order (`gates` are primitives, [`crate::quantum::lower`]).
 fn fuse(n: usize, gates: &[Gate]) -> Vec<Raw> {
     let mut raw = Vec::new();
     let mut pending: Vec<Vec<Op1>> = vec![Vec::new(); n];
@@ -139,6 +153,13 @@ fn fuse(n: usize, gates: &[Gate]) -> Vec<Raw> {
                 }
                 raw.push(Raw::Diag(d));
             }
+            Gate::Unitary2 { a, b, m } => {
+                flush(a, &mut pending, &mut raw);
+                flush(b, &mut pending, &mut raw);
+                let md = dagger4(&m);
+                raw.push(Raw::Dense(Box::new(Dense { a, b, m, md })));
+            }
+            _ => unreachable!("{} is lowered onto primitives before compiling", g.name()),
         }
     }
     for q in 0..n {
@@ -196,6 +217,7 @@ fn schedule(raw: Vec<Raw>) -> Vec<Stage> {
                 }
             }
             Raw::Cnot(c, t) => stages.push(Stage::Cnot(c, t)),
+            Raw::Dense(d) => stages.push(Stage::Dense(d)),
         }
     }
     stages
@@ -228,7 +250,7 @@ pub(crate) fn compile(n: usize, gates: &[Gate], diagonal_obs: bool) -> Schedule 
         .take_while(|st| match st {
             Stage::Singles(bs) => bs.iter().all(|b| b.split == 0),
             Stage::Diag(d) => d.constant,
-            Stage::Cnot(..) => true,
+            Stage::Cnot(..) | Stage::Dense(_) => true,
         })
         .count();
     Schedule {
@@ -251,6 +273,7 @@ mod tests {
                 Stage::Singles(bs) => format!("S{}", bs.len()),
                 Stage::Diag(d) => format!("D{}", d.cz.len() + d.zz.len()),
                 Stage::Cnot(..) => "C".into(),
+                Stage::Dense(_) => "U".into(),
             })
             .collect()
     }

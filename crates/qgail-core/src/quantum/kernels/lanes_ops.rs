@@ -1,12 +1,14 @@
 //! State passes of the lane kernels over `[C]` arrays (one complex per lane per basis
 //! state): single-qubit blocks one or two qubits per pass, the read-only pass that
-//! measures τ of one or two qubits, the product-state start, diagonals and CNOT.
+//! measures τ of one or two qubits, the product-state start, diagonals, CNOT and a
+//! constant two-qubit unitary.
 //!
 //! Two blocks on distinct qubits a < b are applied in one pass over the quadruples
 //! (x, x+2^a, x+2^b, x+2^a+2^b): the same arithmetic as two passes with half the memory
 //! traffic. τ of both qubits is read in one pass too.
 
 use super::lanes::{mat_vec, C, M, V};
+use crate::quantum::gates::M4;
 
 /// τ = (τ_X, τ_Y, τ_Z) per lane.
 pub(in crate::quantum) type Tau = [V; 3];
@@ -178,6 +180,28 @@ pub(in crate::quantum) fn product_state<const F: bool>(psi: &mut [C], phis: &[(C
 pub(in crate::quantum) fn scale_signs(v: &mut [C], d: &[f64]) {
     for (a, &s) in v.iter_mut().zip(d) {
         *a = a.scale(V::splat(s));
+    }
+}
+
+/// A constant two-qubit unitary `m` (indexed by `2·bit_a + bit_b`, `Gate::Unitary2`) on
+/// every lane; `unitary::apply_2q` is its one-sample reference.
+#[inline(always)]
+pub(in crate::quantum) fn dense<const F: bool>(psi: &mut [C], a: usize, b: usize, m: &M4) {
+    let mc = m.map(|e| C::splat(e.re, e.im));
+    let (ma, mb) = (1usize << a, 1usize << b);
+    for x in 0..psi.len() {
+        if x & (ma | mb) != 0 {
+            continue;
+        }
+        let idx = [x, x | mb, x | ma, x | ma | mb];
+        let v = idx.map(|i| psi[i]);
+        for (r, &i) in idx.iter().enumerate() {
+            let row = &mc[4 * r..4 * r + 4];
+            let acc = row[0].cmul::<F>(v[0]);
+            let acc = row[1].mul_add::<F>(v[1], acc);
+            let acc = row[2].mul_add::<F>(v[2], acc);
+            psi[i] = row[3].mul_add::<F>(v[3], acc);
+        }
     }
 }
 

@@ -18,7 +18,7 @@ use num_complex::Complex64 as C64;
 use super::compile::{Diag, Single, Stage};
 use super::lanes::{dagger, C, M, V, W};
 use super::lanes_block::{block_lanes, prefix_grads_lanes};
-use super::lanes_ops::{apply1, apply2, cnot, product_state, scale_signs, tau1, tau2, Tau};
+use super::lanes_ops::{apply1, apply2, cnot, dense, product_state, scale_signs, tau1, tau2, Tau};
 use super::prepared::{diag_phases, PrepDiag, Prepared, Scratch};
 use crate::quantum::gates::Angle;
 
@@ -225,6 +225,7 @@ pub(in crate::quantum) fn forward_lanes<const F: bool>(
                 _ => per_sample_diag(p, s, &mut ls.psi, mul_lane, d, xs, false),
             },
             Stage::Cnot(ctl, t) => cnot(&mut ls.psi, *ctl, *t),
+            Stage::Dense(d) => dense::<F>(&mut ls.psi, d.a, d.b, &d.m),
         }
     }
     match &c.obs_diag {
@@ -326,6 +327,7 @@ pub(in crate::quantum) fn backward_lanes<const F: bool>(
                 }
             }
             Stage::Cnot(ctl, t) => cnot(lam, *ctl, *t),
+            Stage::Dense(d) => dense::<F>(lam, d.a, d.b, &d.md),
         }
     }
     if k0 > 0 {

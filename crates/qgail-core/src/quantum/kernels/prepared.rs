@@ -13,6 +13,7 @@ use crate::quantum::circuit::Circuit;
 use crate::quantum::gates::{
     apply_1q, frame_rot, hadamard, mul, pauli_x, rot, Angle, Axis, I2, M2,
 };
+use crate::quantum::unitary::apply_2q;
 
 type Cols = [[f64; 3]; 3];
 
@@ -228,6 +229,7 @@ impl<'a> Prepared<'a> {
                         }
                     }
                 }
+                (Stage::Dense(d), _) => apply_2q(&mut psi, d.a, d.b, &d.m),
                 _ => unreachable!("a constant diagonal has prepared phases"),
             }
         }

@@ -7,6 +7,7 @@ use num_complex::Complex64 as C64;
 use super::compile::Stage;
 use super::prepared::{block_matrix, diag_phases, prefix_grads, PrepDiag, Prepared, Scratch};
 use crate::quantum::gates::{apply_1q, dagger, Angle, M2};
+use crate::quantum::unitary::apply_2q;
 
 /// CNOT on a state vector.
 pub(in crate::quantum) fn cnot(psi: &mut [C64], ctl: usize, t: usize) {
@@ -55,6 +56,7 @@ pub(in crate::quantum) fn forward_one(
                 scale(&mut s.psi, &p.diags[si], &s.tmp, false);
             }
             Stage::Cnot(ctl, t) => cnot(&mut s.psi, *ctl, *t),
+            Stage::Dense(d) => apply_2q(&mut s.psi, d.a, d.b, &d.m),
         }
     }
     match &c.obs_diag {
@@ -146,6 +148,10 @@ fn backward_stages(p: &Prepared, s: &mut Scratch, end: usize, inputs: &[f64], di
             Stage::Cnot(ctl, t) => {
                 cnot(&mut s.psi, *ctl, *t);
                 cnot(&mut s.lam, *ctl, *t);
+            }
+            Stage::Dense(d) => {
+                apply_2q(&mut s.psi, d.a, d.b, &d.md);
+                apply_2q(&mut s.lam, d.a, d.b, &d.md);
             }
         }
     }

@@ -4,7 +4,7 @@
 
 use num_complex::Complex64 as C64;
 
-use super::state::{apply_gate, simulate};
+use super::state::{apply_gate, inverse, simulate};
 use crate::quantum::batch::Vjp;
 use crate::quantum::circuit::Circuit;
 use crate::quantum::gates::{Axis, Gate};
@@ -51,7 +51,7 @@ pub fn vjp_one(c: &Circuit, params: &[f64], inputs: &[f64], cot: &[f64]) -> Vjp 
         dinputs: vec![0.0; c.num_inputs()],
     };
     let mut p_psi = vec![C64::new(0.0, 0.0); psi.len()];
-    for g in c.gates().iter().rev() {
+    for g in c.primitives().iter().rev() {
         let theta = g.angle().map_or(0.0, |a| a.value(params, inputs));
         // ψ and λ are in the frame right after g: ∂L/∂θ = Im⟨λ|P|ψ⟩.
         if let (Some(p), Some(angle)) = (generator(g), g.angle()) {
@@ -60,9 +60,10 @@ pub fn vjp_one(c: &Circuit, params: &[f64], inputs: &[f64], cot: &[f64]) -> Vjp 
             let d: f64 = lam.iter().zip(&p_psi).map(|(l, v)| (l.conj() * v).im).sum();
             angle.accumulate(d, params, inputs, &mut r.dparams, &mut r.dinputs);
         }
-        // Undo g: rotations by −θ; H, X, CZ and CNOT are their own inverses.
-        apply_gate(&mut psi, g, -theta);
-        apply_gate(&mut lam, g, -theta);
+        // Undo g (`state::inverse`).
+        let (gi, ti) = inverse(g, theta);
+        apply_gate(&mut psi, &gi, ti);
+        apply_gate(&mut lam, &gi, ti);
     }
     r
 }

@@ -1,7 +1,8 @@
-//! A plain gate-by-gate state-vector simulator, independent of the fused batch kernels.
-//! It is the reference for tests and the engine of the parameter-shift rule and of shots
-//! (each gate's angle can be offset, see [`simulate`]); [`states`] runs it on a batch, for
-//! front ends that need the state itself (probabilities, samples).
+//! A plain state-vector simulator over a circuit's primitives, gate by gate, independent
+//! of the fused batch kernels. It is the reference for tests and the engine of the
+//! parameter-shift rule and of shots (each gate's angle can be offset, see [`simulate`]);
+//! [`states`] runs the textbook simulator ([`super::textbook`]) on a batch, for front ends
+//! that need the state itself (probabilities, samples).
 //!
 //! Basis order: amplitude `x` is the basis state whose qubit q is bit q of x (qubit 0 is the
 //! least significant bit).
@@ -12,9 +13,11 @@ use rayon::prelude::*;
 
 use crate::quantum::circuit::Circuit;
 use crate::quantum::gates::{apply_1q, hadamard, pauli_x, rot, Gate};
+use crate::quantum::unitary::{apply_2q, dagger4};
 use crate::quantum::QuantumError;
 
-/// Apply one gate with angle `theta` (ignored for fixed gates).
+/// Apply one primitive gate ([`Gate::is_primitive`], the gates of
+/// [`Circuit::primitives`]) with angle `theta` (ignored for fixed gates).
 pub fn apply_gate(psi: &mut [C64], g: &Gate, theta: f64) {
     let (c, s) = ((theta / 2.0).cos(), (theta / 2.0).sin());
     match *g {
@@ -44,6 +47,27 @@ pub fn apply_gate(psi: &mut [C64], g: &Gate, theta: f64) {
                 *v *= if agree { same } else { diff };
             }
         }
+        Gate::Unitary2 { a, b, ref m } => apply_2q(psi, a, b, m),
+        _ => unreachable!(
+            "{} is lowered onto primitives before it is simulated",
+            g.name()
+        ),
+    }
+}
+
+/// The gate and angle that undo a primitive gate with angle `theta`: the rotations by
+/// −θ, a unitary by its conjugate transpose; H, X, CZ and CNOT are their own inverses.
+pub fn inverse(g: &Gate, theta: f64) -> (Gate, f64) {
+    match *g {
+        Gate::Unitary2 { a, b, ref m } => (
+            Gate::Unitary2 {
+                a,
+                b,
+                m: dagger4(m),
+            },
+            0.0,
+        ),
+        _ => (*g, -theta),
     }
 }
 
@@ -57,7 +81,7 @@ pub fn simulate(
 ) -> Vec<C64> {
     let mut psi = vec![C64::new(0.0, 0.0); 1 << circuit.num_qubits()];
     psi[0] = C64::new(1.0, 0.0);
-    for (i, g) in circuit.gates().iter().enumerate() {
+    for (i, g) in circuit.primitives().iter().enumerate() {
         let mut theta = g.angle().map_or(0.0, |a| a.value(params, inputs));
         if let Some((j, d)) = shift {
             if i == j {
@@ -69,9 +93,10 @@ pub fn simulate(
     psi
 }
 
-/// **h** for one sample, by the reference simulator.
+/// **h** for one sample, by the textbook simulator ([`super::textbook`]: the gates as
+/// built, each as its dense matrix), the oracle of every kernel's test.
 pub fn expectations(circuit: &Circuit, params: &[f64], inputs: &[f64]) -> Vec<f64> {
-    let psi = simulate(circuit, params, inputs, None);
+    let psi = super::textbook::simulate(circuit, params, inputs);
     circuit
         .observables()
         .iter()
@@ -79,7 +104,8 @@ pub fn expectations(circuit: &Circuit, params: &[f64], inputs: &[f64]) -> Vec<f6
         .collect()
 }
 
-/// The final state of every row of `inputs` (`[batch, n_inputs]`), `[batch, 2^n]` row-major;
+/// The final state of every row of `inputs` (`[batch, n_inputs]`), `[batch, 2^n]` row-major,
+/// by the textbook simulator (the gates as built, so with their exact global phases);
 /// rows run in parallel (no randomness: the result does not depend on the thread count).
 /// The whole output is checked against the allocation budget before anything is allocated.
 pub fn states(
@@ -106,7 +132,7 @@ pub fn states(
         } else {
             &[][..]
         };
-        psi.copy_from_slice(&simulate(circuit, params, x, None));
+        psi.copy_from_slice(&super::textbook::simulate(circuit, params, x));
     });
     Ok(out)
 }
@@ -134,7 +160,7 @@ mod tests {
         }
     }
 
-    /// Every row is that row's [`simulate`], and its expectations are the fast kernels'.
+    /// Every row is that row's textbook state, and its expectations are the fast kernels'.
     #[test]
     fn batch_states_are_the_rows_states() {
         let c = AnsatzConfig::new(3, 2, "ZZZ").build().unwrap();
@@ -154,7 +180,7 @@ mod tests {
         for i in 0..batch {
             let row = &psi[i * dim..(i + 1) * dim];
             let x = &inputs[i * ni..(i + 1) * ni];
-            assert_eq!(row, &simulate(&c, &params, x, None)[..]);
+            assert_eq!(row, &super::super::textbook::simulate(&c, &params, x)[..]);
             let e = c.observables()[0].expectation(row);
             assert!((e - h[i]).abs() < 1e-12, "row {i}: {e} vs {}", h[i]);
         }
