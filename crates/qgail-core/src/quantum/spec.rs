@@ -8,17 +8,19 @@ use serde::Deserialize;
 
 use super::ansatz::{AnsatzConfig, Convention, EntanglerKind, Topology};
 use super::circuit::Circuit;
-use super::gates::{Angle, Axis, Gate, Scale};
 use super::observable::Observable;
+pub use super::spec_gate::AngleSpec;
 use super::QuantumError;
 
 /// One gate of an explicit gate list.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GateSpec {
-    /// `rx`, `ry`, `rz`, `h`, `x`, `cz`, `cnot` (or `cx`), `rzz`.
+    /// `rx`, `ry`, `rz`, `p` (or `phase`, `u1`: PennyLane's `PhaseShift`), `rot`, `h`, `x`,
+    /// `y`, `z`, `s`, `sdg`, `t`, `tdg`, `cz`, `cnot` (or `cx`), `rzz`, `rxx`, `ryy`, `crx`,
+    /// `cry`, `crz`, `unitary`.
     pub gate: String,
-    /// One qubit, or two for `cz`/`cnot` (control first)/`rzz`.
+    /// One qubit, or two for the two-qubit gates (control first for `cnot` and `cr*`).
     pub qubits: Vec<usize>,
     /// Constant angle.
     pub angle: Option<f64>,
@@ -28,6 +30,12 @@ pub struct GateSpec {
     pub input: Option<usize>,
     /// Fixed scale λ of an encoded angle (default 1).
     pub scale: Option<f64>,
+    /// `rot`: its three angles φ, θ, ω (`Rot(φ, θ, ω) = RZ(ω)·RY(θ)·RZ(φ)`), each given as
+    /// one gate's angle is.
+    pub angles: Option<Vec<AngleSpec>>,
+    /// `unitary`: the 2×2 or 4×4 matrix, rows of `[re, im]` entries (for two qubits,
+    /// indexed by `2·bit(qubits[0]) + bit(qubits[1])`, PennyLane's `QubitUnitary` order).
+    pub matrix: Option<Vec<Vec<[f64; 2]>>>,
 }
 
 /// A circuit description with values to evaluate.
@@ -183,76 +191,9 @@ impl CircuitSpec {
         let mut gates = Vec::new();
         let (mut np, mut ni) = (0, 0);
         for (i, g) in specs.iter().enumerate() {
-            let bad = |m: String| QuantumError::Invalid(format!("gates[{i}]: {m}"));
-            let name = g.gate.to_ascii_lowercase();
-            let arity = match name.as_str() {
-                "rx" | "ry" | "rz" | "h" | "x" => 1,
-                "cz" | "cnot" | "cx" | "rzz" => 2,
-                other => {
-                    return Err(bad(format!(
-                        "unknown gate `{other}` (expected rx, ry, rz, h, x, cz, cnot, rzz)"
-                    )))
-                }
-            };
-            if g.qubits.len() != arity {
-                return Err(bad(format!(
-                    "`{name}` takes {arity} qubit(s), got {}",
-                    g.qubits.len()
-                )));
-            }
-            let rotation = matches!(name.as_str(), "rx" | "ry" | "rz" | "rzz");
-            let angle = match (g.angle, g.param, g.input) {
-                _ if !rotation => {
-                    if g.angle.is_some() || g.param.is_some() || g.input.is_some() || g.scale.is_some() {
-                        return Err(bad(format!("`{name}` has no angle")));
-                    }
-                    None
-                }
-                (Some(a), None, None) if g.scale.is_none() => Some(Angle::Const(a)),
-                (None, Some(p), None) if g.scale.is_none() => {
-                    np = np.max(p.saturating_add(1));
-                    Some(Angle::Param(p))
-                }
-                (None, p, Some(input)) if !(p.is_some() && g.scale.is_some()) => {
-                    ni = ni.max(input.saturating_add(1));
-                    let scale = match p {
-                        Some(p) => {
-                            np = np.max(p.saturating_add(1));
-                            Scale::Param(p)
-                        }
-                        None => Scale::Fixed(g.scale.unwrap_or(1.0)),
-                    };
-                    Some(Angle::Input { input, scale })
-                }
-                _ => {
-                    return Err(bad(
-                        "give exactly one of `angle`, `param`, or `input` (with `param` or `scale` for λ)".into(),
-                    ))
-                }
-            };
-            let q = &g.qubits;
-            gates.push(match (name.as_str(), angle) {
-                ("rx", Some(a)) => Gate::Rot {
-                    axis: Axis::X,
-                    q: q[0],
-                    angle: a,
-                },
-                ("ry", Some(a)) => Gate::Rot {
-                    axis: Axis::Y,
-                    q: q[0],
-                    angle: a,
-                },
-                ("rz", Some(a)) => Gate::Rot {
-                    axis: Axis::Z,
-                    q: q[0],
-                    angle: a,
-                },
-                ("rzz", Some(a)) => Gate::Rzz(q[0], q[1], a),
-                ("h", _) => Gate::H(q[0]),
-                ("x", _) => Gate::X(q[0]),
-                ("cz", _) => Gate::Cz(q[0], q[1]),
-                _ => Gate::Cnot(q[0], q[1]),
-            });
+            let g = super::spec_gate::gate(g, &mut np, &mut ni)
+                .map_err(|m| QuantumError::Invalid(format!("gates[{i}]: {m}")))?;
+            gates.push(g);
         }
         let np = match self.num_params {
             Some(p) if p < np => {

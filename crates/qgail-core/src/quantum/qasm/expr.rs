@@ -19,6 +19,25 @@ pub(super) fn matching_paren(s: &str) -> Option<usize> {
     None
 }
 
+/// Values of a comma-separated list of angle expressions (commas inside parentheses do
+/// not split).
+pub(super) fn expr_list(text: &str) -> Result<Vec<f64>, String> {
+    let (mut out, mut depth, mut start) = (Vec::new(), 0usize, 0);
+    for (i, c) in text.char_indices() {
+        match c {
+            '(' => depth += 1,
+            ')' => depth = depth.saturating_sub(1),
+            ',' if depth == 0 => {
+                out.push(expr_value(&text[start..i])?);
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    out.push(expr_value(&text[start..])?);
+    Ok(out)
+}
+
 /// Value of an angle expression; a finite number or an error.
 pub(super) fn expr_value(text: &str) -> Result<f64, String> {
     let mut e = Expr {

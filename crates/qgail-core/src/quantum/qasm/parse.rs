@@ -1,9 +1,9 @@
 //! The OpenQASM 2.0 parser (the subset described in [`super`]): statements split at `;`
 //! with the line each starts on, one `qreg`, gates with constant angles.
 
-use super::expr::{expr_value, matching_paren};
+use super::gate::gate;
 use crate::quantum::circuit::Circuit;
-use crate::quantum::gates::{Angle, Axis, Gate};
+use crate::quantum::gates::{Angle, Gate};
 use crate::quantum::observable::Observable;
 use crate::quantum::{QuantumError, MAX_QUBITS};
 
@@ -59,6 +59,23 @@ impl Program {
                     angle: free(angle),
                 },
                 Gate::Rzz(a, b, angle) => Gate::Rzz(a, b, free(angle)),
+                Gate::Phase(q, angle) => Gate::Phase(q, free(angle)),
+                Gate::Euler { q, angles } => Gate::Euler {
+                    q,
+                    angles: angles.map(&mut free),
+                },
+                Gate::Controlled { axis, c, t, angle } => Gate::Controlled {
+                    axis,
+                    c,
+                    t,
+                    angle: free(angle),
+                },
+                Gate::Ising { axis, a, b, angle } => Gate::Ising {
+                    axis,
+                    a,
+                    b,
+                    angle: free(angle),
+                },
                 other => other,
             })
             .collect();
@@ -212,7 +229,7 @@ fn index(text: &str) -> Result<(String, usize), String> {
     Ok((name.to_string(), i))
 }
 
-fn operand(text: &str, reg: &str, n: usize) -> Result<usize, String> {
+pub(super) fn operand(text: &str, reg: &str, n: usize) -> Result<usize, String> {
     let (name, i) = index(text)?;
     if name != reg {
         return Err(format!("unknown quantum register `{name}`"));
@@ -221,61 +238,6 @@ fn operand(text: &str, reg: &str, n: usize) -> Result<usize, String> {
         return Err(format!("{name}[{i}] is out of range for {n} qubits"));
     }
     Ok(i)
-}
-
-/// One gate statement: `NAME[(ANGLE)] q[i][,q[j]]`.
-fn gate(name: &str, rest: &str, reg: &str, n: usize) -> Result<Gate, String> {
-    let (want_angle, arity) = match name {
-        "rx" | "ry" | "rz" => (true, 1),
-        "h" | "x" => (false, 1),
-        "cz" | "cx" => (false, 2),
-        "rzz" => (true, 2),
-        _ => {
-            return Err(format!(
-                "gate `{name}` is not in qgail's subset (rx ry rz h x cz cx rzz)"
-            ))
-        }
-    };
-    let (angle, args) = match rest.strip_prefix('(') {
-        Some(inner) => {
-            let close = matching_paren(inner).ok_or("unbalanced parentheses")?;
-            (Some(expr_value(&inner[..close])?), &inner[close + 1..])
-        }
-        None => (None, rest),
-    };
-    let qs = args
-        .split(',')
-        .map(|a| operand(a, reg, n))
-        .collect::<Result<Vec<_>, _>>()?;
-    if angle.is_some() != want_angle {
-        let need = if want_angle { "needs" } else { "takes no" };
-        return Err(format!("`{name}` {need} an angle"));
-    }
-    if qs.len() != arity {
-        return Err(format!(
-            "`{name}` acts on {arity} qubit(s), got {}",
-            qs.len()
-        ));
-    }
-    if arity == 2 && qs[0] == qs[1] {
-        return Err(format!("`{name}` acts twice on qubit {}", qs[0]));
-    }
-    let a = Angle::Const(angle.unwrap_or(0.0));
-    let rot = |axis| Gate::Rot {
-        axis,
-        q: qs[0],
-        angle: a,
-    };
-    Ok(match name {
-        "rx" => rot(Axis::X),
-        "ry" => rot(Axis::Y),
-        "rz" => rot(Axis::Z),
-        "h" => Gate::H(qs[0]),
-        "x" => Gate::X(qs[0]),
-        "cz" => Gate::Cz(qs[0], qs[1]),
-        "cx" => Gate::Cnot(qs[0], qs[1]),
-        _ => Gate::Rzz(qs[0], qs[1], a),
-    })
 }
 
 #[cfg(test)]
@@ -330,7 +292,8 @@ mod tests {
     #[test]
     fn errors_name_the_line() {
         let err = |t: &str| parse(t).unwrap_err().to_string();
-        assert!(err("qreg q[2];\nu3(1,2,3) q[0];").contains("line 2: gate `u3` is not in"));
+        assert!(err("qreg q[2];\nccx q[0],q[1];").contains("line 2: gate `ccx` is not in"));
+        assert!(err("qreg q[2];\nu3(1,2) q[0];").contains("`u3` takes 3 angles, got 2"));
         assert!(err("qreg q[2];\nh q[2];").contains("line 2: q[2] is out of range"));
         assert!(err("qreg q[2];\nrx q[0];").contains("`rx` needs an angle"));
         assert!(err("qreg q[2];\ncz q[1],q[1];").contains("acts twice on qubit 1"));
