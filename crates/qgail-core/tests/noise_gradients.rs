@@ -1,9 +1,11 @@
 //! Gradients of noisy expectations (`noise/gradient.md`): on random circuits of every gate
-//! kind under random noise models (depolarizing, amplitude damping, readout), the exact
+//! kind (the named gates lowered onto primitives included) under random noise models (depolarizing, amplitude damping, readout), the exact
 //! adjoint sweep on the density matrix agrees with the exact noisy parameter-shift rule to
 //! 1e-10 and with central finite differences of `noise::expectations`; the finite-shot
 //! parameter-shift estimator is seeded per row and run (identical under any thread count)
 //! and unbiased.
+
+mod common_gates;
 
 use proptest::prelude::*;
 use qgail_core::noise::{self, adjoint, shift, NoiseModel, Rates, Simulation};
@@ -51,7 +53,10 @@ fn random_circuit(seed: u64) -> Circuit {
             r += 1;
         }
         let axis = [Axis::X, Axis::Y, Axis::Z][rng.random_range(0..3)];
-        gates.push(match rng.random_range(0..8) {
+        gates.push(match rng.random_range(0..10) {
+            8 | 9 => common_gates::random_named_gate(&mut rng, q, r, n >= 2, &mut |g| {
+                random_angle(g, np, ni)
+            }),
             5 if n >= 2 => Gate::Cz(q, r),
             6 if n >= 2 => Gate::Cnot(q, r),
             7 if n >= 2 => Gate::Rzz(q, r, random_angle(&mut rng, np, ni)),

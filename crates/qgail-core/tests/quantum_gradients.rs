@@ -1,8 +1,10 @@
-//! Property tests: on random circuits (every gate kind, topology, convention and angle
-//! kind, random inputs) the adjoint VJP, the parameter-shift VJP and central finite
+//! Property tests: on random circuits (every gate kind, the named gates lowered onto
+//! primitives included, every topology, convention and angle kind, random inputs) the adjoint VJP, the parameter-shift VJP and central finite
 //! differences agree to 1e-8; every fused batch kernel (scalar, SIMD lanes, product
 //! state) agrees with the gate-by-gate reference adjoint (`quantum::adjoint_ref`) to
 //! 1e-10; the state norm stays 1.
+
+mod common_gates;
 
 use proptest::prelude::*;
 use qgail_core::quantum::batch::Kernel;
@@ -56,7 +58,10 @@ fn random_circuit_with(seed: u64, max_n: usize, max_g: usize, two: bool) -> Circ
         }
         let two = two && n >= 2;
         let axis = [Axis::X, Axis::Y, Axis::Z][rng.random_range(0..3)];
-        gates.push(match rng.random_range(0..8) {
+        gates.push(match rng.random_range(0..11) {
+            8..=10 => common_gates::random_named_gate(&mut rng, q, r, two, &mut |g| {
+                random_angle(g, np, ni)
+            }),
             5 if two => Gate::Cz(q, r),
             6 if two => Gate::Cnot(q, r),
             7 if two => Gate::Rzz(q, r, random_angle(&mut rng, np, ni)),
