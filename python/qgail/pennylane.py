@@ -2,11 +2,13 @@
 simulator as a PennyLane device, with qgail's adjoint vector-Jacobian product as the device
 gradient.
 
-Every circuit is decomposed by PennyLane into the gates qgail simulates (``RX``, ``RY``,
-``RZ``, ``Hadamard``, ``PauliX``, ``CZ``, ``CNOT``, ``IsingZZ``; a ``GlobalPhase`` changes no
-expectation) and becomes a :class:`qgail.Circuit` (``qgail.pennylane_tape``): scalar gate
-angles are its parameters and broadcast ones its inputs, so a broadcast batch of parameters
-is qgail's batch dimension. The device keeps each structure's compiled circuit, so a
+Every circuit is decomposed by PennyLane into the gates qgail simulates natively (``RX``,
+``RY``, ``RZ``, ``PhaseShift``, ``Rot``, ``Hadamard``, ``PauliX``, ``PauliY``, ``PauliZ``,
+``S``, ``T`` and their adjoints, ``CZ``, ``CNOT``, ``CRX``, ``CRY``, ``CRZ``, ``IsingXX``,
+``IsingYY``, ``IsingZZ``, ``QubitUnitary`` on one or two wires; these are not decomposed; a
+``GlobalPhase`` changes no expectation) and becomes a :class:`qgail.Circuit`
+(``qgail.pennylane_tape``): scalar gate angles are its parameters and broadcast ones its
+inputs, so a broadcast batch of parameters is qgail's batch dimension. The device keeps each structure's compiled circuit, so a
 training loop compiles once.
 
 Measurements, analytic (``shots=None``): ``expval`` and ``var`` of observables with a Pauli
@@ -36,13 +38,13 @@ from pennylane.devices.qubit.simulate import measure_final_state
 from pennylane.measurements import SampleMeasurement, StateMeasurement
 from pennylane.transforms.core import CompilePipeline
 
-from .pennylane_tape import NATIVE, compile_tape, fast_measurement
+from .pennylane_tape import compile_tape, fast_measurement, is_native
 
 _GRADIENT_METHODS = ("adjoint", "device")
 
 
 def _supported_op(op):
-    return op.name in NATIVE or op.name in ("GlobalPhase", "Identity")
+    return is_native(op) or op.name in ("GlobalPhase", "Identity")
 
 
 def _analytic_measurement(m):
@@ -55,8 +57,8 @@ def _sample_measurement(m):
 
 def _decompose_one(op):
     """PennyLane's decomposition of ``op``; an operator without one but with a matrix (a
-    ``BlockEncode``, say) becomes a ``QubitUnitary`` of that matrix, which PennyLane then
-    decomposes into rotations and CNOTs."""
+    ``BlockEncode``, say) becomes a ``QubitUnitary`` of that matrix, which qgail runs as it
+    is on one or two wires and PennyLane decomposes into rotations and CNOTs on more."""
     if op.has_matrix and not _decomposes(op):
         return [qml.QubitUnitary(op.matrix(), wires=op.wires)]
     return op.decomposition()
@@ -166,7 +168,7 @@ class QgailQubit(Device):
         return self.wires if self.wires is not None else tape.wires
 
     def _run(self, tape):
-        circuit, params, inputs, _, _, batch, outputs, phase = self._build(tape)
+        circuit, params, inputs, _, _, batch, outputs, phase, _ = self._build(tape)
         if any(o[0] == "state" for o in outputs):
             return self._measure_state(tape, circuit, params, inputs, batch, outputs, phase)
         h = circuit.expval(params, inputs)
@@ -208,7 +210,8 @@ class QgailQubit(Device):
         return results[0] if len(results) == 1 else tuple(results)
 
     def _vjp(self, tape, cotangent):
-        circuit, params, inputs, par_owner, in_owner, batch, outputs, _ = self._build(tape)
+        circuit, params, inputs, par_owner, in_owner, batch, outputs, _, fixed = \
+            self._build(tape)
         # The forward pass is needed only for a variance's −2⟨H⟩ term.
         h = circuit.expval(params, inputs) if any(o[0] == "var" for o in outputs) else None
         cots = [cotangent] if len(outputs) == 1 else list(cotangent)
@@ -236,6 +239,9 @@ class QgailQubit(Device):
             if p >= n_op_params:
                 raise DeviceError("qgail.qubit: cannot differentiate an observable's "
                                   "coefficients; mark them non-trainable")
+            if p in fixed:
+                raise DeviceError("qgail.qubit: cannot differentiate a QubitUnitary's matrix; "
+                                  "mark it non-trainable or use diff_method='parameter-shift'")
             g = grads.get(p)
             if g is None:  # a parameter no gate angle reads (a global phase)
                 values = values or tape.get_parameters(trainable_only=False)

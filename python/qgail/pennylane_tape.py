@@ -1,11 +1,15 @@
 """PennyLane tapes as qgail circuits: what the ``qgail.qubit`` device runs, and a circuit a
 user can take out of PennyLane (``circuit_from_tape``, ``circuit_from_qnode``).
 
-A tape whose gates are all native to qgail (``RX``, ``RY``, ``RZ``, ``IsingZZ``,
-``Hadamard``, ``PauliX``, ``CZ``, ``CNOT``; ``GlobalPhase`` and ``Identity`` change no
-expectation) becomes one :class:`qgail.Circuit`: a gate angle shared by the whole batch (a
-scalar) becomes a circuit parameter, in tape order; a broadcast angle (one value per row)
-becomes an input column. The simulator folds the batch-constant gates into each block once
+A tape whose gates are all native to qgail (``RX``, ``RY``, ``RZ``, ``PhaseShift``, ``Rot``,
+``IsingXX``, ``IsingYY``, ``IsingZZ``, ``CRX``, ``CRY``, ``CRZ``, ``Hadamard``, ``PauliX``,
+``PauliY``, ``PauliZ``, ``S``, ``T`` and the adjoints of ``S`` and ``T``, ``CZ``, ``CNOT``,
+``QubitUnitary`` on one or two wires; ``GlobalPhase`` and ``Identity`` change no
+expectation) becomes one :class:`qgail.Circuit` with the same gates (qgail lowers them onto
+its primitives when it builds the circuit): a gate angle shared by the whole batch (a
+scalar) becomes a circuit parameter, in tape order (``Rot``'s three in its order); a
+broadcast angle (one value per row) becomes an input column. A ``QubitUnitary``'s matrix is
+a constant of the circuit (not differentiated). The simulator folds the batch-constant gates into each block once
 per call, and the VJP with respect to parameters and inputs is the VJP with respect to the
 tape's parameters (a parameter's derivative summed over the batch, an input's one per row).
 """
@@ -19,13 +23,26 @@ from pennylane.measurements import ExpectationMP, VarianceMP
 
 from . import Circuit
 
-# PennyLane's names of the gates qgail simulates natively, with qgail's names and whether
-# the gate has an angle.
+# PennyLane's names of the gates qgail simulates natively, with qgail's names and the
+# number of angles (in the order of the operation's parameters); ``QubitUnitary`` (on one
+# or two wires) carries its matrix instead.
 NATIVE = {
-    "RX": ("rx", True), "RY": ("ry", True), "RZ": ("rz", True), "IsingZZ": ("rzz", True),
-    "Hadamard": ("h", False), "PauliX": ("x", False), "CZ": ("cz", False),
-    "CNOT": ("cnot", False),
+    "RX": ("rx", 1), "RY": ("ry", 1), "RZ": ("rz", 1), "PhaseShift": ("p", 1),
+    "Rot": ("rot", 3), "IsingXX": ("rxx", 1), "IsingYY": ("ryy", 1), "IsingZZ": ("rzz", 1),
+    "CRX": ("crx", 1), "CRY": ("cry", 1), "CRZ": ("crz", 1),
+    "Hadamard": ("h", 0), "PauliX": ("x", 0), "PauliY": ("y", 0), "PauliZ": ("z", 0),
+    "S": ("s", 0), "T": ("t", 0), "Adjoint(S)": ("sdg", 0), "Adjoint(T)": ("tdg", 0),
+    "CZ": ("cz", 0), "CNOT": ("cnot", 0), "QubitUnitary": ("unitary", 0),
 }
+
+
+def is_native(op):
+    """Whether qgail runs ``op`` as it is: a gate of :data:`NATIVE` (a ``QubitUnitary`` on
+    one or two wires with one matrix, not a broadcast stack of them)."""
+    if op.name != "QubitUnitary":
+        return op.name in NATIVE
+    return len(op.wires) <= 2 and qml.math.ndim(op.data[0]) == 2
+
 
 # How many compiled circuits a cache keeps.
 CIRCUITS_KEPT = 64
@@ -39,6 +56,7 @@ Compiled = namedtuple("Compiled", [
     "batch",      # the broadcast batch size, None if not broadcast
     "outputs",    # per measurement: ("expval", k), ("var", k, k²) or ("state",)
     "phase",      # the global phase φ of each row: the state is exp(−iφ) times qgail's
+    "fixed",      # the tape's parameter indices that are constant matrices (QubitUnitary)
 ])
 
 
@@ -72,19 +90,26 @@ def pauli_text(sentence, wire_index):
 
 
 def _angles(tape):
-    """Each operation's first parameter as an array (None without one), and the batch."""
+    """Each operation's parameters as arrays (a ``QubitUnitary``'s matrix left as it is),
+    and the batch."""
     angles, batch = [], None
     for op in tape.operations:
         if op.name == "Identity" or not op.data:
-            angles.append(None)
+            angles.append([])
             continue
-        a = angle_array(op.data[0])
-        if a.ndim > 1 or (a.ndim == 1 and batch not in (None, a.shape[0])):
-            raise DeviceError(f"qgail.qubit: {op.name} has parameters of shape {a.shape}; "
-                              f"the batch size is {batch}")
-        if a.ndim == 1:
-            batch = a.shape[0]
-        angles.append(a)
+        if op.name == "QubitUnitary":
+            angles.append([np.asarray(qml.math.toarray(op.data[0]), dtype=np.complex128)])
+            continue
+        row = []
+        for d in op.data:
+            a = angle_array(d)
+            if a.ndim > 1 or (a.ndim == 1 and batch not in (None, a.shape[0])):
+                raise DeviceError(f"qgail.qubit: {op.name} has parameters of shape {a.shape}; "
+                                  f"the batch size is {batch}")
+            if a.ndim == 1:
+                batch = a.shape[0]
+            row.append(a)
+        angles.append(row)
     return angles, batch
 
 
@@ -97,27 +122,38 @@ def compile_tape(tape, wires, circuits=None):
     gates, columns, in_owner, params, par_owner = [], [], [], [], []
     phase = np.zeros(rows)
     param = 0
-    for op, angle in zip(tape.operations, angles):
+    fixed = []  # the tape's parameters that are a gate's constant matrix
+    for op, data in zip(tape.operations, angles):
         n = len(op.data)
         if op.name == "GlobalPhase":
             # exp(−iφ) on the whole state: no expectation sees it, the state does.
-            phase = phase + np.broadcast_to(angle, (rows,))
+            phase = phase + np.broadcast_to(data[0], (rows,))
         if op.name in ("GlobalPhase", "Identity"):
             param += n
             continue
-        if op.name not in NATIVE:
+        if not is_native(op):
             raise DeviceError(f"qgail.qubit: {op.name} is not a native gate; decompose the "
                               "tape first (the device's preprocess_transforms)")
-        qgail_name, has_angle = NATIVE[op.name]
+        qgail_name, n_angles = NATIVE[op.name]
         g = {"gate": qgail_name, "qubits": [index[w] for w in op.wires]}
-        if has_angle and angle.ndim == 0:
-            g["param"] = len(params)
-            params.append(float(angle))
-            par_owner.append(param)
-        elif has_angle:
-            g["input"] = len(columns)
-            columns.append(angle)
-            in_owner.append(param)
+        if qgail_name == "unitary":
+            g["matrix"] = [[[float(v.real), float(v.imag)] for v in row] for row in data[0]]
+            fixed.append(param)
+        specs = []
+        for k, angle in enumerate(data[:n_angles]):
+            # A scalar angle is a circuit parameter, a broadcast one an input column.
+            if angle.ndim == 0:
+                specs.append({"param": len(params)})
+                params.append(float(angle))
+                par_owner.append(param + k)
+            else:
+                specs.append({"input": len(columns)})
+                columns.append(angle)
+                in_owner.append(param + k)
+        if n_angles == 1:
+            g.update(specs[0])
+        elif n_angles > 1:
+            g["angles"] = specs
         gates.append(g)
         param += n
     observables, outputs = [], []
@@ -138,13 +174,21 @@ def compile_tape(tape, wires, circuits=None):
                        circuits)
     params = np.asarray(params, dtype=np.float64) if params else None
     return Compiled(circuit, params, np.ascontiguousarray(inputs), par_owner, in_owner, batch,
-                    outputs, phase)
+                    outputs, phase, fixed)
+
+
+def _gate_key(g):
+    """What identifies a gate of a spec: name, qubits, where its angles come from and its
+    matrix."""
+    angles = tuple((a.get("param"), a.get("input")) for a in g.get("angles", ()))
+    matrix = tuple(v for row in g.get("matrix", ()) for e in row for v in e)
+    return (g["gate"], tuple(g["qubits"]), g.get("param"), g.get("input"), angles, matrix)
 
 
 def _circuit(qubits, gates, observables, num_params, num_inputs, circuits):
     """The compiled circuit of this structure (from ``circuits`` if it holds it)."""
-    key = (qubits, tuple((g["gate"], tuple(g["qubits"]), g.get("param"), g.get("input"))
-                         for g in gates), tuple(observables), num_params, num_inputs)
+    key = (qubits, tuple(_gate_key(g) for g in gates), tuple(observables), num_params,
+           num_inputs)
     if circuits is not None and key in circuits:
         return circuits[key]
     spec = {"qubits": qubits,

@@ -269,3 +269,66 @@ def test_a_qnode_becomes_a_qgail_circuit():
 
     with pytest.raises(ValueError, match="expectation values"):
         circuit_from_qnode(g, 0.3)
+
+
+# The gates qgail runs without decomposing them (beyond RX, RY, RZ, Hadamard, PauliX, CZ,
+# CNOT and IsingZZ), as the device's tape names them.
+NAMED = ["Rot", "PhaseShift", "PauliY", "PauliZ", "S", "T", "Adjoint(S)", "Adjoint(T)", "CRX",
+         "CRY", "CRZ", "IsingXX", "IsingYY", "QubitUnitary"]
+U1 = qml.matrix(qml.Rot(0.3, -1.1, 0.8, wires=0)) * np.exp(0.2j)
+U2 = qml.matrix(qml.prod(qml.CRX(1.3, wires=[1, 0]), qml.RY(0.4, wires=0)), wire_order=[0, 1])
+
+
+def named_gates(w, x):
+    qml.RY(0.4, wires=0)
+    qml.Hadamard(wires=2)
+    qml.Rot(w[0], w[1], w[2], wires=1)
+    qml.PhaseShift(w[3], wires=0)
+    qml.PauliY(2)
+    qml.PauliZ(1)
+    qml.S(0)
+    qml.T(2)
+    qml.adjoint(qml.S(1))
+    qml.adjoint(qml.T(0))
+    qml.CRX(w[4], wires=[0, 1])
+    qml.CRY(w[5], wires=[2, 0])
+    qml.CRZ(x, wires=[1, 2])
+    qml.IsingXX(w[6], wires=[0, 2])
+    qml.IsingYY(w[7], wires=[1, 0])
+    qml.QubitUnitary(U1, wires=2)
+    qml.QubitUnitary(U2, wires=[2, 1])
+    qml.RX(w[8], wires=1)
+    h = qml.Hamiltonian([0.7, -0.4], [qml.PauliZ(0), qml.PauliY(0) @ qml.PauliX(2)])
+    return qml.expval(h), qml.expval(qml.PauliX(1) @ qml.PauliZ(2))
+
+
+@pytest.mark.parametrize("broadcast", [False, True])
+def test_named_gates_run_natively_and_match_default_qubit(broadcast):
+    ours = qml.QNode(named_gates, qml.device("qgail.qubit", wires=3), diff_method="adjoint")
+    ref = qml.QNode(named_gates, qml.device("default.qubit", wires=3), diff_method="backprop")
+    w = pnp.array([0.3, -1.2, 2.1, 0.7, -0.4, 1.9, 0.6, -2.2, 0.35], requires_grad=True)
+    x = pnp.array([0.5, -1.1, 2.4] if broadcast else 0.8, requires_grad=True)
+    # The device runs the gates as they are: none is decomposed.
+    (tape,), _ = qml.workflow.construct_batch(ours, level="device")(w, x)
+    names = [op.name for op in tape.operations]
+    assert set(NAMED) <= set(names), names
+    assert len(names) == 18, names
+    np.testing.assert_allclose(np.array(ours(w, x)), np.array(ref(w, x)), atol=1e-10)
+
+    def cost(f):
+        return lambda w, x: pnp.sum(qml.math.stack(f(w, x)) * pnp.array([[1.0], [-0.6]]))
+    gw, gx = qml.grad(cost(ours), argnums=[0, 1])(w, x)
+    rw, rx = qml.grad(cost(ref), argnums=[0, 1])(w, x)
+    np.testing.assert_allclose(gw, rw, atol=1e-10)
+    np.testing.assert_allclose(gx, rx, atol=1e-10)
+
+
+def test_a_trainable_unitary_is_refused_by_the_adjoint_gradient():
+    dev = qml.device("qgail.qubit", wires=1)
+
+    @qml.qnode(dev, diff_method="adjoint")
+    def f(u):
+        qml.QubitUnitary(u, wires=0)
+        return qml.expval(qml.PauliZ(0))
+    with pytest.raises(Exception, match="QubitUnitary's matrix"):
+        qml.jacobian(f)(pnp.array(U1, requires_grad=True))
