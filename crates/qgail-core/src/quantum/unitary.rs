@@ -139,7 +139,7 @@ mod tests {
         assert_eq!(psi[(1 << 2) | 1], o);
         apply_2q(&mut psi, 2, 0, &dagger4(&m));
         assert_eq!(psi[1 << 2], o);
-        m[0] = C64::new(1.0, 1e-9);
+        m[0] = C64::new(1.0 + 1e-9, 0.0);
         assert!(unitarity_error(&m, 4) > UNITARY_TOL);
     }
 }
