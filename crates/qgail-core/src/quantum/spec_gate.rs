@@ -153,21 +153,22 @@ pub(super) fn gate(g: &GateSpec, np: &mut usize, ni: &mut usize) -> Result<Gate,
         input: g.input,
         scale: g.scale,
     };
-    let angles: Vec<Angle> =
-        match (n_angles, &g.angles) {
-            (0, None) if own.is_empty() => Vec::new(),
-            (0, _) => return Err(format!("`{name}` has no angle")),
-            (1, None) => vec![own.build(np, ni)?],
-            (3, Some(list)) if own.is_empty() && list.len() == 3 => list
-                .iter()
-                .map(|a| a.build(np, ni))
-                .collect::<Result<_, _>>()
-                .map_err(|e| format!("angles: {e}"))?,
-            (3, _) => return Err(format!(
+    let angles: Vec<Angle> = match (n_angles, &g.angles) {
+        (0, None) if own.is_empty() => Vec::new(),
+        (0, _) => return Err(format!("`{name}` has no angle")),
+        (1, None) => vec![own.build(np, ni)?],
+        (3, Some(list)) if own.is_empty() && list.len() == 3 => list
+            .iter()
+            .map(|a| a.build(np, ni))
+            .collect::<Result<_, _>>()
+            .map_err(|e| format!("angles: {e}"))?,
+        (3, _) => {
+            return Err(format!(
                 "`{name}` takes `angles`, a list of 3 angles (φ, θ, ω), and no other angle field"
-            )),
-            _ => return Err(format!("`{name}` takes one angle, not `angles`")),
-        };
+            ))
+        }
+        _ => return Err(format!("`{name}` takes one angle, not `angles`")),
+    };
     let a = angles.first().copied().unwrap_or(Angle::Const(0.0));
     let rot = |axis| Gate::Rot {
         axis,
