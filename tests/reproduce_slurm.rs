@@ -17,13 +17,17 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
+mod reproduce_common;
+
 const EXE: &str = env!("CARGO_BIN_EXE_qgail");
-const JOBS: [&str; 6] = [
-    "sensor_dephasing_gail__no-warm-start__s100",
+const JOBS: [&str; 8] = [
+    "sensor_dephasing_gail__paper__s100",
     "sensor_dephasing_gail__preset__s100",
     "sensor_dephasing_qgail__T5-L1-fixed__s100",
     "sensor_dephasing_qgail__preset__s100",
+    "sensor_emission_gail__paper__s100",
     "sensor_emission_gail__preset__s100",
+    "sensor_emission_qgail__T5-L1-fixed__s100",
     "sensor_emission_qgail__preset__s100",
 ];
 
@@ -38,6 +42,7 @@ fn root() -> PathBuf {
 
 /// `qgail reproduce fig4 --quick …` into `out`, from the repository root, with `extra` flags.
 fn reproduce(out: &Path, extra: &[&str]) -> Command {
+    reproduce_common::record_toy_paper_experts(&root().join("target").join("test-experts"));
     let mut c = Command::new(EXE);
     c.current_dir(root())
         .args([

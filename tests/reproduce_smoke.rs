@@ -1,17 +1,20 @@
 //! `qgail reproduce` end to end at a toy budget (two iterations, one seed): figure 4 trains its
-//! six sensor runs (two presets per sensor and the warm-started dephasing presets' cells
-//! without the warm start, which the convergence claim reads) and draws the figure, a second invocation reuses every run, `--collect`
+//! eight sensor runs (per sensor, the two presets and their headline cells on the paper's
+//! Algorithm 1) and draws the figure, a second invocation reuses every run, `--collect`
 //! from another folder draws the same figure, and `results.md` from those runs fills the
 //! sensor rows with numbers and says "no data" (never a number or NaN) where runs are missing.
 //! Runs in a temporary directory with its own expert cache (`QGAIL_EXPERTS`), where the GRAPE
-//! experts are recorded.
+//! experts are recorded and toy A3C+PPO ones ([`reproduce_common`]).
 
 use std::path::Path;
 use std::process::Output;
 
+mod reproduce_common;
+
 /// `qgail reproduce ARGS --quick --iterations 2 --seeds 100 --jobs 2 --configs CONFIGS` in
 /// `cwd`, with its own experts cache, whatever its exit status.
 fn reproduce_with(cwd: &Path, args: &[&str], configs: &Path) -> Output {
+    reproduce_common::record_toy_paper_experts(&cwd.join("experts"));
     std::process::Command::new(env!("CARGO_BIN_EXE_qgail"))
         .current_dir(cwd)
         .arg("reproduce")
@@ -58,18 +61,18 @@ fn figure_4_trains_reuses_collects_and_the_claims_table_never_invents_numbers() 
     let dir = tempfile::tempdir().unwrap();
     let cwd = dir.path();
     let o = reproduce(cwd, &["fig4", "--out", "st"]);
-    assert!(stdout(&o).contains("6 jobs trained"), "{}", stdout(&o));
+    assert!(stdout(&o).contains("8 jobs trained"), "{}", stdout(&o));
     let runs: Vec<String> = std::fs::read_dir(cwd.join("st/runs"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
         .collect();
-    assert_eq!(runs.len(), 6, "{runs:?}");
+    assert_eq!(runs.len(), 8, "{runs:?}");
     assert!(
         runs.iter()
             .any(|r| r == "sensor_dephasing_qgail__T5-L1-fixed__s100")
             && runs
                 .iter()
-                .any(|r| r == "sensor_dephasing_gail__no-warm-start__s100"),
+                .any(|r| r == "sensor_dephasing_gail__paper__s100"),
         "{runs:?}"
     );
     for r in &runs {
@@ -87,7 +90,7 @@ fn figure_4_trains_reuses_collects_and_the_claims_table_never_invents_numbers() 
 
     let o = reproduce(cwd, &["fig4", "--out", "st"]);
     assert!(stdout(&o).contains("0 jobs trained"), "{}", stdout(&o));
-    assert!(stdout(&o).contains("6 reused"), "{}", stdout(&o));
+    assert!(stdout(&o).contains("8 reused"), "{}", stdout(&o));
 
     reproduce(cwd, &["fig4", "--out", "drawn", "--collect", "st"]);
     assert_eq!(
@@ -139,16 +142,21 @@ fn figure_4_trains_reuses_collects_and_the_claims_table_never_invents_numbers() 
     let md = std::fs::read_to_string(cwd.join("table/results.md")).unwrap();
     assert!(md.contains("QUICK RUN"), "{md}");
     assert!(!md.contains("NaN"), "{md}");
-    let rows: Vec<&str> = md.lines().filter(|l| l.starts_with("| 5.")).collect();
-    let sensor: Vec<&&str> = rows.iter().filter(|l| l.starts_with("| 5.3")).collect();
-    assert_eq!(sensor.len(), 6, "{md}");
+    let rows: Vec<&str> = md
+        .lines()
+        .filter(|l| l.starts_with("| C") || l.starts_with("| 5."))
+        .collect();
+    // Per sensor: QGAIL reaches GRAPE, GAIL beside it, above no control, 100 iterations,
+    // faster than GAIL (the figure-5 controls are not in figure 4's plan).
+    let sensor: Vec<&&str> = rows.iter().filter(|l| l.contains("fig 4(")).collect();
+    assert_eq!(sensor.len(), 10, "{md}");
     for l in &sensor {
-        assert!(l.contains("(n = 1)") || l.contains("reached"), "{l}");
+        assert!(l.contains("(n = 1") || l.contains("reached"), "{l}");
         assert!(!l.ends_with("| no data |"), "{l}");
     }
     for l in rows
         .iter()
-        .filter(|l| l.contains("CartPole-v1") && !l.contains("5.4"))
+        .filter(|l| l.contains("CartPole-v1") && !l.contains("fig 5"))
     {
         assert!(l.ends_with("| no data |"), "{l}");
     }
@@ -185,13 +193,22 @@ fn figure_d4_trains_the_cqc_runs_and_results_md_gains_the_appendix_rows() {
     );
     let md = std::fs::read_to_string(cwd.join("table/results.md")).unwrap();
     let appendix = &md[md.find("## Appendix D").expect("an appendix section")..];
-    let rows: Vec<&str> = appendix.lines().filter(|l| l.starts_with("| D")).collect();
-    assert_eq!(rows.len(), 6, "{appendix}");
-    let d4 = rows.iter().find(|l| l.contains("fig D4")).unwrap();
-    assert!(
-        !d4.ends_with("| no data |") && d4.contains("× GRAPE"),
-        "{d4}"
-    );
+    let rows: Vec<&str> = appendix.lines().filter(|l| l.starts_with("| C1")).collect();
+    assert_eq!(rows.len(), 7, "{appendix}");
+    let d4: Vec<&&str> = rows.iter().filter(|l| l.contains("fig D4")).collect();
+    assert_eq!(d4.len(), 2, "{appendix}");
+    // One seed: no interval, and never "reproduced" or "contradicted".
+    for l in &d4 {
+        assert!(
+            !l.ends_with("| no data |") && l.contains("too few runs for an interval"),
+            "{l}"
+        );
+        assert!(
+            l.ends_with("| partly reproduced |") || l.ends_with("| not reproduced |"),
+            "{l}"
+        );
+    }
+    assert!(d4[0].contains("× GRAPE"), "{}", d4[0]);
     for l in rows.iter().filter(|l| !l.contains("fig D4")) {
         assert!(l.ends_with("| no data |"), "{l}");
     }
@@ -226,6 +243,7 @@ fn sigterm_to_reproduce_stops_its_children_and_the_study_resumes() {
     let cwd = dir.path();
     let out = cwd.join("sigstudy");
     let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+    reproduce_common::record_toy_paper_experts(&cwd.join("experts"));
     let start = || {
         std::process::Command::new(env!("CARGO_BIN_EXE_qgail"))
             .current_dir(cwd)

@@ -26,16 +26,16 @@ pub struct ReproduceArgs {
     /// appendix D's figures figD1 … figD5, or appendix (all five and results.md).
     #[arg(value_enum)]
     pub figure: Figure,
-    /// Seeds: a range `100..109` (inclusive) or a list `100,101`. The reporting seeds are
-    /// 100–109; 0–4 are the tuning seeds.
-    #[arg(long, default_value = "100..109", value_parser = parse_seeds)]
+    /// Seeds: a range `1000..1009` (inclusive) or a list `1000,1001`. The sealed study's
+    /// reporting seeds are 1000–1009, trained once on frozen presets; tuning uses seeds 0–99
+    /// only (docs/reproduce.md, "The protocol").
+    #[arg(long, default_value = "1000..1009", value_parser = parse_seeds)]
     pub seeds: std::vec::Vec<u64>,
-    /// Seeds of the appendix figures' own variants (figD1–figD5), as --seeds. Three by
-    /// default: the appendix's 36 variants on all ten reporting seeds would cost about
-    /// 9 CPU hours on a 2-core machine (`qgail reproduce appendix --plan --appendix-seeds
-    /// 100..109`), mostly the sensor's deeper circuits; the presets the appendix shares with
-    /// figures 3–4 keep --seeds.
-    #[arg(long, default_value = "100..102", value_parser = parse_seeds)]
+    /// Seeds of the appendix figures' own variants (figD1–figD5), as --seeds: the same ten
+    /// reporting seeds by default (`--plan` prints the cost: several CPU hours, mostly the
+    /// sensor's deeper circuits); the presets the appendix shares with figures 3–4 keep
+    /// --seeds.
+    #[arg(long, default_value = "1000..1009", value_parser = parse_seeds)]
     pub appendix_seeds: std::vec::Vec<u64>,
     /// A short version (a tenth of every budget, two seeds unless --seeds is given, L ∈ {1, 2}
     /// in the sweeps) that finishes in minutes; every figure says "QUICK".

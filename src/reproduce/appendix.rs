@@ -81,12 +81,21 @@ pub fn d2_d3(clipped: bool) -> Vec<Variant> {
     out
 }
 
+/// The CQC preset of figure D4.
+pub const D4_PRESET: &str = "sensor_dephasing_cqc";
+
+/// The variant name of figure D4's λ-fixed cell at L = 4: the CQC preset's own settings on
+/// the paper's algorithm (`L4-fixed`, or `preset` where the preset runs it).
+pub fn d4_fixed_name() -> String {
+    cell_name(D4_PRESET, true, "L4-fixed")
+}
+
 /// Figure D4: the CQC policy on the dephasing sensor (`configs/sensor_dephasing_cqc.toml`:
 /// λ fixed, L = 4), with λ trained at L = 4 and L = 10.
 pub fn d4() -> Vec<Variant> {
-    let p = "sensor_dephasing_cqc";
+    let p = D4_PRESET;
     vec![
-        Variant::preset(p),
+        Variant::paper(p, &d4_fixed_name(), &[]),
         Variant::paper(p, "L4-trained", &["policy.train_scaling=true".into()]),
         Variant::paper(
             p,
@@ -170,32 +179,30 @@ mod tests {
     use super::*;
 
     #[test]
-    fn d5_has_twelve_panels_of_two_curves_and_reuses_the_presets() {
+    fn d5_has_twelve_panels_of_two_curves_on_the_papers_algorithm() {
         let v = d5();
         assert_eq!(v.len(), 24);
-        let presets: Vec<_> = v.iter().filter(|v| v.name == "preset").collect();
-        assert_eq!(
-            presets.len(),
-            1,
-            "T = 5, L = 1, λ fixed is the emission preset itself"
-        );
-        assert_eq!(presets[0].preset, "sensor_emission_qgail");
-        // The dephasing preset's warm start is off in every one of its cells.
+        // Both sensor presets depart from Algorithm 1 (GRAPE expert, selection), so no cell
+        // is a preset itself.
+        assert!(v.iter().all(|v| v.name != "preset"));
+        // The dephasing preset's warm start, selection and expert are undone in every cell.
         let own = v
             .iter()
             .find(|v| v.preset == "sensor_dephasing_qgail" && v.name == "T5-L1-fixed")
             .unwrap();
-        assert_eq!(own.sets, ["bc.epochs=0"]);
+        assert_eq!(own.sets, ["bc.epochs=0", "select=last", "expert_algo=auto"]);
         let t10 = v.iter().find(|v| v.name == "T10-L6-trained").unwrap();
         assert_eq!(
             t10.sets,
             [
+                "bc.epochs=0",
+                "select=last",
+                "expert_algo=auto",
                 "env=sensor-dephasing-T10",
                 "expert=experts/sensor-dephasing-T10.npz",
                 "target=43.0265",
                 "policy.layers=6",
-                "policy.train_scaling=true",
-                "bc.epochs=0"
+                "policy.train_scaling=true"
             ]
         );
         let emission = v

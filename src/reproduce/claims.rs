@@ -1,5 +1,8 @@
-//! `results.md`: one row per claim of the paper's results section — what it says, our number
-//! with its 95 % confidence interval, whether it is reproduced, and the command.
+//! `results.md`: one row per claim — what the paper says (or, in the rows marked "ours",
+//! what our improvement on the paper's algorithm says), our number with its 95 %
+//! confidence interval, and the verdict of the one rule in [`super::verdict`].
+//! The rows themselves: [`super::claims_main`] (the paper's claims, each on the paper's
+//! Algorithm 1) and [`super::claims_ours`] (our improvements, each beside its baseline).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -7,35 +10,17 @@ use std::path::Path;
 use anyhow::Result;
 
 use super::collect::{Results, RunResult};
-use super::figures::param_table;
 use super::plan::{load_preset, Job, Presets, CLASSIC, SENSORS};
-use super::references::Grape;
-use super::stats::{iqm_ci, mean, std, Estimate};
-
-/// A verdict on a claim.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Verdict {
-    Reproduced,
-    Partly,
-    Not,
-    /// Some runs are missing.
-    NoData,
-}
-
-impl Verdict {
-    fn word(self) -> &'static str {
-        match self {
-            Verdict::Reproduced => "reproduced",
-            Verdict::Partly => "partly",
-            Verdict::Not => "not reproduced",
-            Verdict::NoData => "no data",
-        }
-    }
-}
+use super::references::{solved, Grape, GRAPE_FRACTION};
+use super::stats::{iqm_ci, mean, std};
+pub use super::verdict::Verdict;
+use super::verdict::{MIN_RUNS, RESAMPLES};
+use qgail_core::gail::config::GailConfig;
 
 /// One row of `results.md`.
 pub struct Claim {
-    pub section: &'static str,
+    /// The claim's id in docs/results/claims.md and the paper's section, e.g. `C1 (4, fig 3(a))`.
+    pub section: String,
     pub says: String,
     pub ours: String,
     pub verdict: Verdict,
@@ -45,11 +30,31 @@ pub(super) fn scores(runs: &[&RunResult]) -> Vec<f64> {
     runs.iter().map(|r| r.score()).collect()
 }
 
+/// The score of a run's last policy (its reported one where it reports the last).
+pub(super) fn last_score(r: &RunResult) -> f64 {
+    match &r.summary.last_policy {
+        Some(p) if r.config.is_sensor() => p.final_qfi.unwrap_or(f64::NAN),
+        Some(p) => p.mean_return,
+        None => r.score(),
+    }
+}
+
+/// `IQM v [lo, hi], mean m ± s (n = k)`; below [`MIN_RUNS`] runs without the interval.
 pub(super) fn describe(x: &[f64], digits: usize) -> String {
     if x.is_empty() {
         return "no runs".into();
     }
-    let e: Estimate = iqm_ci(x, 2000, 0);
+    let e = iqm_ci(x, RESAMPLES, 0);
+    if x.len() < MIN_RUNS {
+        return format!(
+            "IQM {:.d$}, mean {:.d$} ± {:.d$} (n = {}, too few runs for an interval)",
+            e.value,
+            mean(x),
+            std(x),
+            x.len(),
+            d = digits
+        );
+    }
     format!(
         "IQM {:.d$} [{:.d$}, {:.d$}], mean {:.d$} ± {:.d$} (n = {})",
         e.value,
@@ -62,31 +67,21 @@ pub(super) fn describe(x: &[f64], digits: usize) -> String {
     )
 }
 
-/// `value [lo, hi]` of an estimate over `x`, or "no runs".
-fn interval(x: &[f64], e: &Estimate, digits: usize) -> String {
+/// `value [lo, hi]` of the IQM over `x` (without the interval below [`MIN_RUNS`] runs), or
+/// "no runs".
+pub(super) fn interval(x: &[f64], digits: usize) -> String {
     if x.is_empty() {
         return "no runs".into();
+    }
+    let e = iqm_ci(x, RESAMPLES, 0);
+    if x.len() < MIN_RUNS {
+        return format!("{:.d$} (n = {})", e.value, x.len(), d = digits);
     }
     format!("{:.d$} [{:.d$}, {:.d$}]", e.value, e.lo, e.hi, d = digits)
 }
 
-/// Reproduced when the IQM reaches `target`, partly when the CI's upper end does.
-pub(super) fn reach(x: &[f64], target: f64) -> Verdict {
-    if x.is_empty() {
-        return Verdict::NoData;
-    }
-    let e = iqm_ci(x, 2000, 0);
-    if e.value >= target {
-        Verdict::Reproduced
-    } else if e.hi >= target {
-        Verdict::Partly
-    } else {
-        Verdict::Not
-    }
-}
-
 /// Steps to the target per run; runs that never reached it count as their whole budget.
-fn steps_to_target(runs: &[&RunResult]) -> (Vec<f64>, usize) {
+pub(super) fn steps_to_target(runs: &[&RunResult]) -> (Vec<f64>, usize) {
     let reached = runs
         .iter()
         .filter(|r| r.summary.steps_to_target.is_some())
@@ -98,236 +93,52 @@ fn steps_to_target(runs: &[&RunResult]) -> (Vec<f64>, usize) {
     (v, reached)
 }
 
-/// Figure 5's control on `stem`: classical GAIL at QGAIL's parameter count (`matched…`) and at
-/// figure 5's width (`mlp…`); `None` without those runs in the plan.
-fn control_claim(
-    jobs: &[Job],
-    res: &Results,
-    stem: &str,
-    env: &str,
-    target: f64,
-    digits: usize,
-) -> Option<Claim> {
-    let gail = format!("{stem}_gail");
-    let controls: Vec<(String, Vec<f64>)> = jobs
-        .iter()
-        .filter(|j| j.variant.preset == gail)
-        .map(|j| j.variant.name.clone())
-        .filter(|n| n.starts_with("matched") || n.starts_with("mlp"))
-        .collect::<std::collections::BTreeSet<_>>()
-        .into_iter()
-        .map(|n| {
-            let x = scores(&res.of(jobs, &gail, &n));
-            (n, x)
-        })
-        .collect();
-    if controls.is_empty() {
-        return None;
-    }
-    let solved: Vec<String> = controls
-        .iter()
-        .map(|(n, x)| format!("{n}: {} ({})", describe(x, digits), reach(x, target).word()))
-        .collect();
-    // QGAIL's parameter advantage is more than size when classical GAIL with as many policy
-    // parameters (the `matched…` control) does not reach the target.
-    let matched = controls.iter().find(|(n, _)| n.starts_with("matched"));
-    let verdict = match matched.map(|(_, x)| reach(x, target)) {
-        None | Some(Verdict::NoData) => Verdict::NoData,
-        Some(Verdict::Reproduced) => Verdict::Not,
-        Some(Verdict::Partly) => Verdict::Partly,
-        Some(Verdict::Not) => Verdict::Reproduced,
-    };
-    Some(Claim {
-        section: "5.2, fig 5 control",
-        says: format!("QGAIL's few parameters matter on {env}: classical GAIL with as many policy parameters (one hidden layer, `matched…`) does not reach {target}; figure 5's width (`mlp…`) shown beside it"),
-        ours: solved.join("; "),
-        verdict,
-    })
+/// A task's level of success: Gymnasium's `reward_threshold` on the classic tasks (final
+/// return), [`GRAPE_FRACTION`] of the GRAPE optimum on the sensor (final QFI over GRAPE's).
+pub(super) struct Level {
+    /// The level, in the units of [`Level::of`].
+    pub value: f64,
+    /// What reaching it means, for the table.
+    pub words: String,
+    /// Digits of the scores in the table.
+    pub digits: usize,
+    /// Scores are divided by this (GRAPE's QFI on the sensor, else 1).
+    pub per: f64,
 }
 
-/// Every claim, from the runs of `jobs`.
-pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Result<Vec<Claim>> {
-    let mut c = Vec::new();
-    for stem in CLASSIC {
-        let cfg = load_preset(configs, &format!("{stem}_qgail"))?;
-        for (algo, sec) in [("qgail", "5.2, fig 3(a–c)"), ("gail", "5.2, fig 3(a–c)")] {
-            let runs = res.of(jobs, &format!("{stem}_{algo}"), "preset");
-            let x = scores(&runs);
-            let who = if algo == "qgail" {
-                format!("QGAIL (L = {})", cfg.policy.layers)
-            } else {
-                "classical GAIL".into()
-            };
-            c.push(Claim {
-                section: sec,
-                says: format!("{who} solves {} (final return ≥ {})", cfg.env, cfg.target),
-                ours: describe(&x, 1),
-                verdict: reach(&x, cfg.target),
+impl Level {
+    /// The level of `cfg`'s task (GRAPE cached in `out`).
+    pub fn of_task(cfg: &GailConfig, out: &Path) -> Result<Self> {
+        if let Some((threshold, optimum)) = solved(&cfg.env) {
+            return Ok(Self {
+                value: threshold,
+                words: format!("final return ≥ {threshold}, Gymnasium's reward_threshold; table B1's optimum {optimum}"),
+                digits: 1,
+                per: 1.0,
             });
         }
-        let sweep = |name: &str| scores(&res.of(jobs, &format!("{stem}_qgail"), name));
-        let preset = format!("{stem}_qgail");
-        let name = |l: usize, trained: bool| super::plan::sweep_name(&cfg, &preset, l, trained);
-        let by_layer: Vec<String> = (1..=5)
-            .map(|l| (l, sweep(&name(l, true))))
-            .filter(|(_, x)| !x.is_empty())
-            .map(|(l, x)| format!("L{l} {:.1}", iqm_ci(&x, 2000, 0).value))
-            .collect();
-        let (t, f) = (
-            sweep(&name(cfg.policy.layers, true)),
-            sweep(&name(cfg.policy.layers, false)),
-        );
-        let (et, ef) = (iqm_ci(&t, 2000, 0), iqm_ci(&f, 2000, 0));
-        let overlap = et.lo <= ef.hi && ef.lo <= et.hi;
-        let (says, verdict) = match stem {
-            "cartpole" => (
-                "a single layer (L = 1) saturates CartPole; fixing λ makes no difference"
-                    .to_string(),
-                {
-                    let l1 = sweep(&name(1, true));
-                    match (reach(&l1, cfg.target), overlap) {
-                        (Verdict::NoData, _) => Verdict::NoData,
-                        (Verdict::Reproduced, true) => Verdict::Reproduced,
-                        (Verdict::Not, false) => Verdict::Not,
-                        _ => Verdict::Partly,
-                    }
-                },
+        let grape = Grape::cached(cfg, out)?;
+        Ok(Self {
+            value: GRAPE_FRACTION,
+            words: format!(
+                "final QFI / GRAPE ≥ {GRAPE_FRACTION}; GRAPE {:.4}",
+                grape.qfi
             ),
-            "mountaincar" => (
-                "larger L perform better on MountainCar; fixing λ behaves poorly".to_string(),
-                if t.is_empty() || f.is_empty() {
-                    Verdict::NoData
-                } else if ef.hi < et.lo {
-                    Verdict::Reproduced
-                } else {
-                    Verdict::Partly
-                },
-            ),
-            _ => (
-                "L = 2, 3 are most stable on Acrobot, L = 5 is not best; fixing λ helps"
-                    .to_string(),
-                if t.is_empty() || f.is_empty() {
-                    Verdict::NoData
-                } else if ef.lo > et.hi {
-                    Verdict::Reproduced
-                } else {
-                    Verdict::Partly
-                },
-            ),
-        };
-        c.push(Claim {
-            section: "5.2, fig 3(d–f)",
-            says,
-            ours: format!(
-                "λ trained by L (IQM): {}; at L = {}: λ trained {}, λ fixed {}",
-                if by_layer.is_empty() {
-                    "no runs".to_string()
-                } else {
-                    by_layer.join(", ")
-                },
-                cfg.policy.layers,
-                interval(&t, &et, 1),
-                interval(&f, &ef, 1),
-            ),
-            verdict,
-        });
-        if stem == "mountaincar" {
-            // Convergence is a claim about Algorithm 1: a warm-started preset starts at the
-            // expert's level, so its sweep cell without the warm start answers it.
-            let paper = super::plan::sweep_name(
-                &cfg,
-                "mountaincar_qgail",
-                cfg.policy.layers,
-                cfg.policy.train_scaling,
-            );
-            let (q, qn) = steps_to_target(&res.of(jobs, "mountaincar_qgail", &paper));
-            let (g, gn) = steps_to_target(&res.of(jobs, "mountaincar_gail", "preset"));
-            let (eq, eg) = (iqm_ci(&q, 2000, 0), iqm_ci(&g, 2000, 0));
-            c.push(Claim {
-                section: "5.2, fig 3(b)",
-                says: format!("QGAIL converges faster than GAIL on MountainCar (steps to {})", cfg.target),
-                ours: format!(
-                    "steps to target (IQM, unreached runs count as their budget): QGAIL {} ({qn}/{} reached), GAIL {} ({gn}/{} reached)",
-                    interval(&q, &eq, 0), q.len(), interval(&g, &eg, 0), g.len()
-                ),
-                verdict: if q.is_empty() || g.is_empty() { Verdict::NoData } else if eq.hi < eg.lo { Verdict::Reproduced } else if eq.value < eg.value { Verdict::Partly } else { Verdict::Not },
-            });
-        }
-        c.extend(control_claim(jobs, res, stem, &cfg.env, cfg.target, 1));
-    }
-    for stem in SENSORS {
-        let cfg = load_preset(configs, &format!("{stem}_qgail"))?;
-        let grape = Grape::cached(&cfg, out)?;
-        for algo in ["qgail", "gail"] {
-            let x: Vec<f64> = scores(&res.of(jobs, &format!("{stem}_{algo}"), "preset"))
-                .iter()
-                .map(|q| q / grape.qfi)
-                .collect();
-            let who = if algo == "qgail" {
-                "QGAIL (one layer)"
-            } else {
-                "classical GAIL"
-            };
-            c.push(Claim {
-                section: "5.3, fig 4",
-                says: format!(
-                    "{who} reaches the GRAPE optimum on {} (final QFI / GRAPE ≥ 0.98; GRAPE {:.4})",
-                    cfg.env, grape.qfi
-                ),
-                ours: describe(&x, 4),
-                verdict: reach(&x, 0.98),
-            });
-        }
-        // As on MountainCar: the preset's cell of the paper's algorithm (its warm start off).
-        let preset = format!("{stem}_qgail");
-        let paper = super::plan::sensor_paper_name(&cfg, &preset);
-        let (q, qn) = steps_to_target(&res.of(jobs, &preset, &paper));
-        let gail = format!("{stem}_gail");
-        let gail_paper = super::plan::sensor_paper_name(&load_preset(configs, &gail)?, &gail);
-        let (g, gn) = steps_to_target(&res.of(jobs, &gail, &gail_paper));
-        let (eq, eg) = (iqm_ci(&q, 2000, 0), iqm_ci(&g, 2000, 0));
-        c.push(Claim {
-            section: "5.3, fig 4",
-            says: format!(
-                "QGAIL converges slightly faster than GAIL on {} (steps to 0.98 × GRAPE)",
-                cfg.env
-            ),
-            ours: format!(
-                "QGAIL {} ({qn}/{} reached), GAIL {} ({gn}/{} reached)",
-                interval(&q, &eq, 0),
-                q.len(),
-                interval(&g, &eg, 0),
-                g.len()
-            ),
-            verdict: if q.is_empty() || g.is_empty() {
-                Verdict::NoData
-            } else if eq.value < eg.value {
-                Verdict::Reproduced
-            } else {
-                Verdict::Not
-            },
-        });
-        c.extend(control_claim(jobs, res, stem, &cfg.env, cfg.target, 3));
-    }
-    let params = param_table(configs)?;
-    let ratio: Vec<String> = params
-        .iter()
-        .map(|r| {
-            format!(
-                "{} {} vs {} ({:.0}×)",
-                r.0,
-                r.2,
-                r.4,
-                r.4 as f64 / r.2 as f64
-            )
+            digits: 4,
+            per: grape.qfi,
         })
-        .collect();
-    c.push(Claim {
-        section: "5.4, fig 5",
-        says: "QGAIL needs notably fewer parameters than GAIL (L = 3, CZ, against one hidden layer of 32/64/64/128)".into(),
-        ours: ratio.join("; "),
-        verdict: if params.iter().all(|r| r.2 < r.4) { Verdict::Reproduced } else { Verdict::Not },
-    });
+    }
+
+    /// The runs' scores in the level's units.
+    pub fn of(&self, runs: &[&RunResult]) -> Vec<f64> {
+        scores(runs).iter().map(|s| s / self.per).collect()
+    }
+}
+
+/// Every claim, from the runs of `jobs`: the paper's, then ours.
+pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Result<Vec<Claim>> {
+    let mut c = super::claims_main::rows(jobs, res, configs, out)?;
+    c.extend(super::claims_ours::rows(jobs, res, configs, out)?);
     Ok(c)
 }
 
@@ -363,8 +174,9 @@ pub fn markdown(
             "**QUICK RUN: shortened budgets and few seeds; these are not results.**\n"
         );
     }
-    let _ = writeln!(s, "Command: `{command}`. Seeds: {seeds:?} (reporting seeds never choose anything; see docs/reproduce.md).");
-    let _ = writeln!(s, "Numbers are each run's reported policy at its preset's fixed budget (the policy after the last iteration, or where the preset says `select`, the periodic evaluation's policy chosen on the expert data, never on the true return: {}): the interquartile mean over seeds with its 95 % bootstrap confidence interval (2000 resamples), then mean ± standard deviation.\n", selection.join(", "));
+    let _ = writeln!(s, "Command: `{command}`. Seeds: {seeds:?}.\n");
+    let _ = writeln!(s, "**Protocol** (docs/reproduce.md, written before the run): the presets were frozen before these seeds were first trained, and each run was trained once at its preset's fixed budget; tuning used seeds 0–99 only. The paper's claims are judged on the paper's Algorithm 1 as the paper describes it (no warm start, the last policy, the paper's experts: PPO/DQN on the classic tasks, A3C+PPO on the sensor); the rows marked \"ours\" are our improvements, each beside the headline row of its task. \"Solves\" means Gymnasium's `reward_threshold`; on the sensor, a final QFI of at least {GRAPE_FRACTION} × GRAPE's. Each row gives the interquartile mean (IQM) over seeds with its 95 % bootstrap confidence interval ({RESAMPLES} resamples; no interval under {MIN_RUNS} runs), then mean ± standard deviation. The presets' reported policies: {}.\n", selection.join(", "));
+    let _ = writeln!(s, "**Verdicts**, one rule for every row (`src/reproduce/verdict.rs`): a level is *reproduced* when the IQM reaches it and the interval's lower end lies within {:.0} % of it, *partly* when the IQM reaches it but the interval reaches lower, *not reproduced* when the IQM misses it but the interval includes it, *contradicted* when the whole interval misses it; an order (\"A above B\") is reproduced when the intervals are disjoint in the claimed direction, partly when only the IQMs are ordered so, not reproduced when they are not, contradicted when the intervals are disjoint the other way; \"no difference\" is reproduced when the intervals overlap, contradicted when they do not. Groups of fewer than {MIN_RUNS} runs are not judged.\n", super::verdict::TOLERANCE * 100.0);
     table(&mut s, claims, "runs", missing);
     s
 }

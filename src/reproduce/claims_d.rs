@@ -8,15 +8,16 @@ use std::path::Path;
 use anyhow::Result;
 
 use super::appendix::{d5_name, D2_TASKS, D5_GRID};
-use super::claims::{describe, reach, scores, Claim, Verdict};
+use super::claims::{describe, scores, Claim, Level, Verdict};
 use super::collect::{Results, RunResult};
 use super::figures_d::{d2_variants, metric_columns, variant_config};
 use super::plan::{Job, Presets};
-use super::references::Grape;
+use super::references::{Grape, GRAPE_FRACTION};
 use super::spikes::{
     spikes_and_drops, SpikeStats, DROP_FRACTION, DROP_WITHIN, SPIKE_FACTOR, SPIKE_WINDOW,
 };
 use super::stats::mean;
+use super::verdict::{all, beats, does_not_beat, meets, Better, Row};
 
 /// [`spikes_and_drops`] over runs, in the entangling and λ groups.
 fn anomaly(runs: &[&RunResult]) -> SpikeStats {
@@ -95,38 +96,36 @@ fn steps_over(runs: &[&RunResult], bound: f64) -> (usize, usize) {
 /// The policy groups of the ZZ circuits of figures D2–D3.
 const D2_POLICY_GROUPS: [&str; 4] = ["var", "ent", "enc", "out"];
 
-fn verdict_if(ok: bool) -> Verdict {
-    if ok {
-        Verdict::Reproduced
-    } else {
-        Verdict::Not
-    }
-}
-
 /// The appendix rows, from the runs of `jobs`.
 pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Result<Vec<Claim>> {
     let mut c = Vec::new();
     // D1.
     let a = "acrobot_qgail";
-    let target = super::plan::load_preset(configs, a)?.target;
+    let level = Level::of_task(&super::plan::load_preset(configs, a)?, out)?;
     let per = scores(&res.of(jobs, a, &super::appendix::d1_per_group_name()));
     let singles: Vec<(&str, Vec<f64>)> = ["single-fixed", "single-decay"]
         .iter()
         .map(|n| (*n, scores(&res.of(jobs, a, n))))
         .collect();
-    let ok = !per.is_empty()
-        && singles.iter().all(|(_, s)| {
-            !s.is_empty() && mean(s) < mean(&per) && reach(s, target) == Verdict::Not
-        });
+    // Fails: below the per-group optimizers and short of the level, for both rates.
+    let parts: Vec<Verdict> = singles
+        .iter()
+        .flat_map(|(_, s)| {
+            [
+                beats(&per, s, Better::Higher, Row::Faithful),
+                meets(s, level.value, Better::Lower, Row::Faithful),
+            ]
+        })
+        .collect();
     let mut ours = format!("per-group (preset): {}", describe(&per, 2));
     for (n, s) in &singles {
         ours.push_str(&format!("; {n}: {}", describe(s, 2)));
     }
     c.push(Claim {
-        section: "D, fig D1",
+        section: "C108–C109 (D, fig D1)".into(),
         says: "one Adam for every PQC group fails on Acrobot-v1, with a fixed or an exponentially decaying rate".into(),
         ours,
-        verdict: if per.is_empty() || singles.iter().any(|s| s.1.is_empty()) { Verdict::NoData } else { verdict_if(ok) },
+        verdict: all(&parts),
     });
     // D2–D3.
     for (preset, layers) in D2_TASKS {
@@ -174,7 +173,7 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Res
             "MountainCar-v0"
         };
         c.push(Claim {
-            section: "D, figs D2–D3",
+            section: "C111, C118–C120 (D, figs D2–D3)".into(),
             says: format!("{task} (L = {layers}, trainable ZZ): a gradient spike in θ_ent or λ precedes a return drop, and clipping removes it (spike: {SPIKE_FACTOR}× the median of the previous {SPIKE_WINDOW} iterations; drop: within {DROP_WITHIN} iterations, by {DROP_FRACTION} of the run's return range)"),
             ours,
             verdict: if no.iterations == 0 {
@@ -184,16 +183,17 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Res
                 match (precede, removes) {
                     (true, true) => Verdict::Reproduced,
                     (true, false) => Verdict::Partly,
-                    (false, _) => Verdict::Not,
+                    (false, _) => Verdict::NotReproduced,
                 }
             },
         });
     }
     // D4.
     let p = "sensor_dephasing_cqc";
-    let grape = Grape::cached(&variant_config(configs, jobs, p, "preset")?, out)?;
+    let fixed = super::appendix::d4_fixed_name();
+    let grape = Grape::cached(&variant_config(configs, jobs, p, &fixed)?, out)?;
     let cqc: Vec<(&str, Vec<f64>)> = [
-        ("λ fixed L = 4", "preset"),
+        ("λ fixed L = 4", fixed.as_str()),
         ("λ trained L = 4", "L4-trained"),
         ("λ trained L = 10", "L10-trained"),
     ]
@@ -210,27 +210,31 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Res
             )
         })
         .collect();
-    let reached = cqc[..2]
-        .iter()
-        .all(|(_, s)| reach(s, 0.98 * grape.qfi) == Verdict::Reproduced);
-    let deeper_worse = mean(&cqc[2].1) <= mean(&cqc[1].1);
+    let r = |x: &[f64]| -> Vec<f64> { x.iter().map(|q| q / grape.qfi).collect() };
+    let reached = all(&[
+        meets(&r(&cqc[0].1), GRAPE_FRACTION, Better::Higher, Row::Faithful),
+        meets(&r(&cqc[1].1), GRAPE_FRACTION, Better::Higher, Row::Faithful),
+    ]);
     c.push(Claim {
-        section: "D, fig D4",
-        says: "the CQC policy reaches the optimal QFI with L = 4 (λ fixed or trained); L = 10 is worse than L = 4".into(),
+        section: "C121–C122 (D, fig D4)".into(),
+        says: format!("the CQC policy reaches the optimal QFI with L = 4, λ fixed and λ trained (final QFI / GRAPE ≥ {GRAPE_FRACTION})"),
         ours: ours.join("; "),
-        verdict: if cqc.iter().any(|s| s.1.is_empty()) { Verdict::NoData } else {
-            match (reached, deeper_worse) {
-                (true, true) => Verdict::Reproduced,
-                (false, false) => Verdict::Not,
-                _ => Verdict::Partly,
-            }
-        },
+        verdict: reached,
+    });
+    c.push(Claim {
+        section: "C125 (D, fig D4)".into(),
+        says: "the CQC policy with L = 10 is worse than with L = 4 (λ trained)".into(),
+        ours: format!(
+            "L = 4 {}; L = 10 {}",
+            describe(&r(&cqc[1].1), 3),
+            describe(&r(&cqc[2].1), 3)
+        ),
+        verdict: beats(&r(&cqc[1].1), &r(&cqc[2].1), Better::Higher, Row::Faithful),
     });
     // D5.
     let mut deeper = Vec::new();
-    let (mut any_missing, mut helps) = (false, false);
+    let (mut helps, mut t10_parts) = (Vec::new(), Vec::new());
     let mut t10 = Vec::new();
-    let mut t10_ok = true;
     for (preset, layers) in D5_GRID {
         let noise = if preset.contains("dephasing") {
             "dephasing"
@@ -243,32 +247,35 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Res
                 out,
             )?;
             for trained in [false, true] {
-                let base = scores(&res.of(jobs, preset, &d5_name(preset, t, 1, trained)));
-                any_missing |= base.is_empty();
+                let base: Vec<f64> = scores(&res.of(jobs, preset, &d5_name(preset, t, 1, trained)))
+                    .iter()
+                    .map(|q| q / g.qfi)
+                    .collect();
                 let lam = if trained { "trained" } else { "fixed" };
-                let mut row = format!("{noise} T = {t} λ {lam}: L = 1 {}", ratio(&base, g.qfi, 3));
+                let mut row = format!("{noise} T = {t} λ {lam}: L = 1 {}", ratio(&base, 1.0, 3));
                 for &l in &layers[1..] {
-                    let s = scores(&res.of(jobs, preset, &d5_name(preset, t, l, trained)));
-                    any_missing |= s.is_empty();
-                    row.push_str(&format!(", L = {l} {}", ratio(&s, g.qfi, 3)));
-                    helps |= !s.is_empty() && mean(&s) > mean(&base) + 0.01 * g.qfi;
+                    let s: Vec<f64> =
+                        scores(&res.of(jobs, preset, &d5_name(preset, t, l, trained)))
+                            .iter()
+                            .map(|q| q / g.qfi)
+                            .collect();
+                    row.push_str(&format!(", L = {l} {}", ratio(&s, 1.0, 3)));
+                    helps.push(does_not_beat(&s, &base, Better::Higher, Row::Faithful));
                 }
                 deeper.push(row);
                 if t == 10 {
-                    let ok = reach(&base, 0.98 * g.qfi) == Verdict::Reproduced;
-                    t10_ok &= ok;
+                    t10_parts.push(meets(&base, GRAPE_FRACTION, Better::Higher, Row::Faithful));
                     t10.push(format!(
-                        "{noise} λ {lam}: {} = {} × GRAPE {:.4}",
-                        describe(&base, 3),
-                        ratio(&base, g.qfi, 3),
-                        g.qfi
+                        "{noise} λ {lam}: final QFI / GRAPE {:.4}: {}",
+                        g.qfi,
+                        describe(&base, 3)
                     ));
                 }
             }
         }
     }
     c.push(Claim {
-        section: "D, fig D5",
+        section: "C132–C133 (D, fig D5)".into(),
         says:
             "more variational layers (L = 4, 6, 10) do not give a larger final QFI than one layer"
                 .into(),
@@ -276,17 +283,13 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Res
             "mean final QFI / GRAPE at the panel's T: {}",
             deeper.join("; ")
         ),
-        verdict: if any_missing {
-            Verdict::NoData
-        } else {
-            verdict_if(!helps)
-        },
+        verdict: all(&helps),
     });
     c.push(Claim {
-        section: "D, fig D5",
-        says: "at T = 10 one layer reaches (the paper: surpasses) the GRAPE optimum; ours is the optimum of the same piecewise-constant problem, so it cannot be surpassed: we test IQM ≥ 0.98 × GRAPE".into(),
+        section: "C135, C139 (D, fig D5)".into(),
+        says: "at T = 10 one layer reaches (the paper: surpasses) the GRAPE optimum; ours is the optimum of the same piecewise-constant problem, so it cannot be surpassed: we test final QFI / GRAPE ≥ 0.98".into(),
         ours: t10.join("; "),
-        verdict: if any_missing { Verdict::NoData } else { verdict_if(t10_ok) },
+        verdict: all(&t10_parts),
     });
     Ok(c)
 }

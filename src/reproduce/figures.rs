@@ -89,8 +89,7 @@ pub fn fig3(
     let mut panels = Vec::new();
     for (k, stem) in CLASSIC.iter().enumerate() {
         let cfg = load_preset(configs, &format!("{stem}_qgail"))?;
-        let q = res.of(jobs, &format!("{stem}_qgail"), "preset");
-        let g = res.of(jobs, &format!("{stem}_gail"), "preset");
+        let (q, g) = headline_runs(jobs, res, configs, stem)?;
         let mut levels = vec![(format!("target {}", cfg.target), cfg.target)];
         if let Some(e) = expert_level(&cfg) {
             levels.push((format!("expert {e:.1}"), e));
@@ -193,8 +192,7 @@ pub fn fig4(
     for (k, stem) in SENSORS.iter().enumerate() {
         let cfg: GailConfig = load_preset(configs, &format!("{stem}_qgail"))?;
         let grape = Grape::cached(&cfg, out)?;
-        let q = res.of(jobs, &format!("{stem}_qgail"), "preset");
-        let g = res.of(jobs, &format!("{stem}_gail"), "preset");
+        let (q, g) = headline_runs(jobs, res, configs, stem)?;
         let levels = vec![
             (format!("GRAPE {:.4}", grape.qfi), grape.qfi),
             (
@@ -340,4 +338,22 @@ pub fn fig5(path: &Path, configs: &Presets) -> Result<()> {
         &[panel],
         1,
     )
+}
+
+/// The runs of a task's headline cells, QGAIL's and GAIL's: the paper's Algorithm 1
+/// ([`super::plan::paper_name`]), which figures 3 and 4 show.
+fn headline_runs<'a>(
+    jobs: &'a [Job],
+    res: &'a Results,
+    configs: &Presets,
+    stem: &str,
+) -> Result<(Vec<&'a RunResult>, Vec<&'a RunResult>)> {
+    let cell = |preset: String| -> Result<Vec<&'a RunResult>> {
+        let cfg = load_preset(configs, &preset)?;
+        Ok(res.of(jobs, &preset, &super::plan::paper_name(&cfg, &preset)))
+    };
+    Ok((
+        cell(format!("{stem}_qgail"))?,
+        cell(format!("{stem}_gail"))?,
+    ))
 }

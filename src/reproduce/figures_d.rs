@@ -237,8 +237,9 @@ pub fn fig_d4(
     let p = "sensor_dephasing_cqc";
     let levels = sensor_levels(&load_preset(configs, p)?, out)?;
     let mut panels = Vec::new();
+    let fixed = super::appendix::d4_fixed_name();
     for (k, (name, title)) in [
-        ("preset", "λ fixed, L = 4"),
+        (fixed.as_str(), "λ fixed, L = 4"),
         ("L4-trained", "λ trained, L = 4"),
         ("L10-trained", "λ trained, L = 10"),
     ]

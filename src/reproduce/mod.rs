@@ -10,6 +10,8 @@
 pub mod appendix;
 pub mod claims;
 pub mod claims_d;
+mod claims_main;
+mod claims_ours;
 pub mod collect;
 pub mod cost;
 pub mod executor;
@@ -23,6 +25,7 @@ pub mod spikes;
 pub mod stats;
 pub mod transfer;
 pub mod variant;
+pub mod verdict;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;

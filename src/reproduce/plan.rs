@@ -5,7 +5,7 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 
 use qgail_core::gail::config::GailConfig;
 
@@ -198,26 +198,27 @@ fn quick_iterations(cfg: &GailConfig) -> usize {
 /// encoding layer with one variational layer); the preset's own (L, λ) is the preset variant
 /// unless the preset is warm-started ([`super::variant::warm_started`]).
 fn sweep(cfg: &GailConfig, stem: &str, quick: bool) -> Vec<Variant> {
-    let preset = format!("{stem}_qgail");
     let layers: Vec<usize> = if quick { vec![1, 2] } else { (1..=5).collect() };
     let mut out = Vec::new();
     for l in layers {
         for trained in [true, false] {
-            let mut sets = vec![
-                format!("policy.layers={l}"),
-                format!("policy.train_scaling={trained}"),
-            ];
-            if l == 1 {
-                sets.push("policy.convention=encode-first".into());
-            }
-            out.push(Variant::paper(
-                &preset,
-                &sweep_name(cfg, &preset, l, trained),
-                &sets,
-            ));
+            out.push(sweep_cell(cfg, stem, l, trained));
         }
     }
     out
+}
+
+/// The layer-sweep cell (L = `l`, λ trained or fixed) of a classic task's QGAIL preset.
+fn sweep_cell(cfg: &GailConfig, stem: &str, l: usize, trained: bool) -> Variant {
+    let preset = format!("{stem}_qgail");
+    let mut sets = vec![
+        format!("policy.layers={l}"),
+        format!("policy.train_scaling={trained}"),
+    ];
+    if l == 1 {
+        sets.push("policy.convention=encode-first".into());
+    }
+    Variant::paper(&preset, &sweep_name(cfg, &preset, l, trained), &sets)
 }
 
 /// The variant name of the layer-sweep cell (L, λ trained or fixed) of a classic task's QGAIL
@@ -230,13 +231,62 @@ pub fn sweep_name(cfg: &GailConfig, preset: &str, l: usize, trained: bool) -> St
 }
 
 /// The variant name of a sensor preset's own settings under the paper's algorithm: for QGAIL
-/// its figure-D5 cell (`T5-L1-fixed` for a warm-started preset), for GAIL `no-warm-start`;
+/// its figure-D5 cell (`T5-L1-fixed` for a preset that departs from it), for GAIL `paper`;
 /// `preset` where the preset runs the paper's algorithm itself.
 pub fn sensor_paper_name(cfg: &GailConfig, preset: &str) -> String {
     if cfg.algo == qgail_core::gail::config::Algo::Gail {
-        return super::variant::cell_name(preset, true, "no-warm-start");
+        return super::variant::cell_name(preset, true, "paper");
     }
     super::appendix::d5_name(preset, 5, cfg.policy.layers, cfg.policy.train_scaling)
+}
+
+/// The variant name of a preset's headline cell: the paper's Algorithm 1 with the preset's
+/// hyperparameters (its layer-sweep or figure-D5 cell for QGAIL, `paper` for GAIL; `preset`
+/// where the preset runs the paper's algorithm itself).
+pub fn paper_name(cfg: &GailConfig, preset: &str) -> String {
+    if cfg.is_sensor() || cfg.algo == qgail_core::gail::config::Algo::Gail {
+        return sensor_paper_name(cfg, preset);
+    }
+    sweep_name(cfg, preset, cfg.policy.layers, cfg.policy.train_scaling)
+}
+
+/// The rows of our improvements beside a preset's headline cell, each a single change to the
+/// paper's algorithm: the warm start alone (`bc-only`: the clone, no iteration of
+/// Algorithm 1), the warm start followed by Algorithm 1 (`bc`), and on the sensor GRAPE's
+/// demonstrations instead of A3C+PPO's (`grape-expert`); the preset as shipped (`preset`)
+/// combines its departures.
+pub fn improvements(cfg: &GailConfig, preset: &str) -> Vec<Variant> {
+    let bc = super::variant::bc_sets(preset);
+    let mut only = bc.clone();
+    only.push(BC_ONLY.into());
+    let mut out = vec![
+        Variant::preset(preset),
+        Variant::paper(preset, "bc-only", &only),
+        Variant::paper(preset, "bc", &bc),
+    ];
+    if cfg.is_sensor() {
+        out.push(Variant::paper(
+            preset,
+            "grape-expert",
+            &["expert_algo=grape".into()],
+        ));
+    }
+    out
+}
+
+/// The override of the `bc-only` rows: no iteration of Algorithm 1 after the warm start
+/// (kept by `--quick` and `--iterations`, which shorten the other jobs).
+pub const BC_ONLY: &str = "iterations=0";
+
+/// `v`, or the preset itself where `v`'s overrides leave the preset's config unchanged (a
+/// warm-start row of a preset whose only departure is that warm start), so that the same
+/// configuration is never trained twice under two names.
+fn canonical(configs: &Presets, v: Variant) -> Result<Variant> {
+    if v.sets.is_empty() {
+        return Ok(Variant::preset(&v.preset));
+    }
+    let same = configs.load(&v.preset, &v.sets)? == configs.load(&v.preset, &[])?;
+    Ok(if same { Variant::preset(&v.preset) } else { v })
 }
 
 /// Figure 5's hidden width for a task (one hidden layer: 32, 64, 64, 128 for observation
@@ -256,8 +306,8 @@ pub fn matched_width(params: usize, obs_dim: usize, act_dim: usize) -> usize {
     w.round().max(1.0) as usize
 }
 
-/// The parameter-count controls of a task (claims): classical GAIL with figure 5's small MLP
-/// and with a parameter-matched MLP.
+/// The parameter-count controls of a task (claims): classical GAIL (the paper's algorithm)
+/// with figure 5's small MLP and with a parameter-matched MLP.
 fn controls(configs: &Presets, stem: &str) -> Result<Vec<Variant>> {
     let q = load_preset(configs, &format!("{stem}_qgail"))?;
     let task = qgail_core::tasks::task(&q.env)?;
@@ -273,52 +323,67 @@ fn controls(configs: &Presets, stem: &str) -> Result<Vec<Variant>> {
     let matched = matched_width(policy.num_params(), obs, act);
     let preset = format!("{stem}_gail");
     Ok(vec![
-        Variant {
-            preset: preset.clone(),
-            name: format!("mlp{}", fig5_width(obs)),
-            sets: vec![format!("policy.hidden=[{}]", fig5_width(obs))],
-        },
-        Variant {
-            preset,
-            name: format!("matched{matched}"),
-            sets: vec![format!("policy.hidden=[{matched}]")],
-        },
+        Variant::paper(
+            &preset,
+            &format!("mlp{}", fig5_width(obs)),
+            &[format!("policy.hidden=[{}]", fig5_width(obs))],
+        ),
+        Variant::paper(
+            &preset,
+            &format!("matched{matched}"),
+            &[format!("policy.hidden=[{matched}]")],
+        ),
     ])
 }
 
-/// Every variant the figures need (deduplicated).
+/// The headline cell of each of a task's two presets (the paper's Algorithm 1) and the
+/// presets as shipped.
+fn main_cells(opts: &PlanOptions, stem: &str) -> Result<Vec<Variant>> {
+    let mut out = Vec::new();
+    for preset in [format!("{stem}_qgail"), format!("{stem}_gail")] {
+        let cfg = load_preset(&opts.configs, &preset)?;
+        out.push(Variant::preset(&preset));
+        if cfg.algo == qgail_core::gail::config::Algo::Qgail && !cfg.is_sensor() {
+            // The layer sweep's cell at the preset's own (L, λ).
+            out.push(sweep_cell(
+                &cfg,
+                stem,
+                cfg.policy.layers,
+                cfg.policy.train_scaling,
+            ));
+        } else {
+            out.push(Variant::paper(&preset, &paper_name(&cfg, &preset), &[]));
+        }
+    }
+    Ok(out)
+}
+
+/// Every variant the figures need (deduplicated; a variant that leaves its preset unchanged
+/// is the preset, [`canonical`]).
 pub fn variants(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Variant>> {
     let mut set = BTreeSet::new();
     for f in figures.iter().flat_map(|f| f.expand()) {
         match f {
             Figure::Fig3 => {
                 for stem in CLASSIC {
-                    set.insert(Variant::preset(&format!("{stem}_qgail")));
-                    set.insert(Variant::preset(&format!("{stem}_gail")));
+                    set.extend(main_cells(opts, stem)?);
                     let cfg = load_preset(&opts.configs, &format!("{stem}_qgail"))?;
                     set.extend(sweep(&cfg, stem, opts.quick));
                 }
             }
             Figure::Fig4 => {
                 for stem in SENSORS {
-                    for preset in [format!("{stem}_qgail"), format!("{stem}_gail")] {
-                        set.insert(Variant::preset(&preset));
-                        // The convergence claim's runs: the paper's algorithm (the preset
-                        // itself unless it is warm-started; for QGAIL figure D5's cell of the
-                        // same settings).
-                        let cfg = load_preset(&opts.configs, &preset)?;
-                        set.insert(Variant::paper(
-                            &preset,
-                            &sensor_paper_name(&cfg, &preset),
-                            &[],
-                        ));
-                    }
+                    set.extend(main_cells(opts, stem)?);
                 }
             }
             Figure::Claims => {
                 let mut sub = variants(&[Figure::Fig3, Figure::Fig4], opts)?;
                 for stem in CLASSIC.iter().chain(SENSORS.iter()) {
                     sub.extend(controls(&opts.configs, stem)?);
+                    for preset in [format!("{stem}_qgail"), format!("{stem}_gail")] {
+                        let cfg = load_preset(&opts.configs, &preset)?;
+                        sub.extend(improvements(&cfg, &preset));
+                    }
                 }
                 set.extend(sub);
             }
@@ -326,7 +391,11 @@ pub fn variants(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Variant>> 
             d => set.extend(appendix_variants(d)),
         }
     }
-    Ok(set.into_iter().collect())
+    let mut out = BTreeSet::new();
+    for v in set {
+        out.insert(canonical(&opts.configs, v)?);
+    }
+    Ok(out.into_iter().collect())
 }
 
 /// The variants of one of appendix D's figures (empty for the main figures).
@@ -360,7 +429,9 @@ pub fn jobs(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Job>> {
     }
     let mut out = BTreeSet::new();
     for (mut v, seeds) in planned {
+        let bc_only = v.sets.iter().any(|s| s == BC_ONLY);
         let iterations = match (opts.iterations, opts.quick) {
+            _ if bc_only => None,
             (Some(n), _) => Some(n),
             (None, true) => Some(quick_iterations(&load_preset(&opts.configs, &v.preset)?)),
             (None, false) => None,
@@ -377,7 +448,18 @@ pub fn jobs(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Job>> {
             });
         }
     }
-    Ok(out.into_iter().collect())
+    let jobs: Vec<Job> = out.into_iter().collect();
+    for w in jobs.windows(2) {
+        if w[0].id == w[1].id {
+            bail!(
+                "two different study cells share the job id {} ({:?} and {:?}): a plan bug",
+                w[0].id,
+                w[0].variant.sets,
+                w[1].variant.sets
+            );
+        }
+    }
+    Ok(jobs)
 }
 
 impl Job {
@@ -466,8 +548,13 @@ mod tests {
     fn the_sweep_reuses_the_preset_and_l1_is_encode_first() {
         let v = variants(&[Figure::Fig3], &opts(false)).unwrap();
         let cart: Vec<&Variant> = v.iter().filter(|v| v.preset == "cartpole_qgail").collect();
-        // 5 layers × 2 λ, one of which is the preset itself.
-        assert_eq!(cart.len(), 10, "{cart:?}");
+        // 5 layers × 2 λ and the preset (which departs from the paper's algorithm: it
+        // selects its reported policy, so no sweep cell is the preset itself).
+        assert_eq!(cart.len(), 11, "{cart:?}");
+        assert!(cart
+            .iter()
+            .filter(|v| v.name != "preset")
+            .all(|v| v.sets[0] == "select=last"));
         let l1 = cart.iter().find(|v| v.name == "L1-fixed").unwrap();
         assert!(l1
             .sets
@@ -482,13 +569,14 @@ mod tests {
     #[test]
     fn quick_jobs_are_short_and_command_lines_quote() {
         let j = jobs(&[Figure::Fig4], &opts(true)).unwrap();
-        // 2 sensors × (QGAIL, GAIL) and the warm-started dephasing presets' paper-algorithm
-        // cells (the convergence claim), on 2 seeds.
-        assert_eq!(j.len(), 12);
+        // 2 sensors × (QGAIL, GAIL) × (the preset, its headline cell of the paper's
+        // algorithm), on 2 seeds.
+        assert_eq!(j.len(), 16);
         assert!(j
             .iter()
-            .any(|j| j.id == "sensor_dephasing_gail__no-warm-start__s100"
-                && j.variant.sets.contains(&"bc.epochs=0".to_string())));
+            .any(|j| j.id == "sensor_dephasing_gail__paper__s100"
+                && j.variant.sets.contains(&"bc.epochs=0".to_string())
+                && j.variant.sets.contains(&"expert_algo=auto".to_string())));
         assert!(j
             .iter()
             .any(|j| j.id == "sensor_dephasing_qgail__T5-L1-fixed__s100"

@@ -63,3 +63,19 @@ impl Grape {
         Ok(g)
     }
 }
+
+/// What "solves" means on a classic task, from outside the paper: Gymnasium's registered
+/// `reward_threshold` of the environment (`gymnasium.spec(id).reward_threshold`:
+/// CartPole-v1 475, MountainCar-v0 −110, Acrobot-v1 −100), and table B1's optimal return
+/// beside it (500, −110, −81.12). `None` for other tasks.
+pub fn solved(env: &str) -> Option<(f64, f64)> {
+    match env {
+        "CartPole-v1" => Some((475.0, 500.0)),
+        "MountainCar-v0" => Some((-110.0, -110.0)),
+        "Acrobot-v1" => Some((-100.0, -81.12)),
+        _ => None,
+    }
+}
+
+/// "Reaches the GRAPE optimum" on the sensor: final QFI ≥ this fraction of GRAPE's.
+pub const GRAPE_FRACTION: f64 = 0.98;

@@ -76,6 +76,35 @@ pub fn iqm_ci(x: &[f64], resamples: usize, seed: u64) -> Estimate {
     }
 }
 
+/// The difference of IQMs, IQM(a) − IQM(b), with the 2.5 / 97.5 percentiles of the
+/// differences over `resamples` bootstrap resamples, each arm resampled from its own seeds
+/// (the two arms are independent runs; seeded).
+pub fn iqm_diff_ci(a: &[f64], b: &[f64], resamples: usize, seed: u64) -> Estimate {
+    let value = iqm(a) - iqm(b);
+    if a.len() < 2 && b.len() < 2 {
+        return Estimate {
+            value,
+            lo: value,
+            hi: value,
+        };
+    }
+    let mut rng = qgail_core::rng::rng(seed);
+    let mut draw = |x: &[f64]| -> f64 {
+        let s: Vec<f64> = (0..x.len())
+            .map(|_| x[rng.random_range(0..x.len())])
+            .collect();
+        iqm(&s)
+    };
+    let mut stats: Vec<f64> = (0..resamples).map(|_| draw(a) - draw(b)).collect();
+    stats.sort_by(f64::total_cmp);
+    let at = |q: f64| stats[((q * (stats.len() - 1) as f64).round() as usize).min(stats.len() - 1)];
+    Estimate {
+        value,
+        lo: at(0.025),
+        hi: at(0.975),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -108,5 +137,12 @@ mod tests {
         assert_eq!(iqm_ci(&x, 2000, 0), e, "seeded");
         let c = iqm_ci(&[3.0; 10], 500, 1);
         assert_eq!((c.lo, c.value, c.hi), (3.0, 3.0, 3.0));
+        let y: Vec<f64> = x.iter().map(|v| v + 10.0).collect();
+        let d = iqm_diff_ci(&y, &x, 2000, 0);
+        assert!(
+            (d.value - 10.0).abs() < 1e-12 && d.lo < 10.0 && d.hi > 10.0 && d.lo > 8.0,
+            "{d:?}"
+        );
+        assert_eq!(iqm_diff_ci(&y, &x, 2000, 0), d, "seeded");
     }
 }

@@ -127,7 +127,7 @@ impl Cell {
             None => "budget_circuits=<(a)+(b)>".into(),
         });
         let name = format!("scratch-p{}-K{}", self.p, opts.iterations);
-        let variant = Variant::paper(&self.preset, &name, &sets);
+        let variant = Variant::without_warm_start(&self.preset, &name, &sets);
         Job {
             id: variant.job_id(self.seed),
             variant,
