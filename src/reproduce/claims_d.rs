@@ -63,37 +63,15 @@ fn ratio(x: &[f64], scale: f64, digits: usize) -> String {
 /// norm does.
 fn steps_over(runs: &[&RunResult], bound: f64) -> (usize, usize) {
     let (mut over, mut all) = (0, 0);
-    for r in runs {
-        let path = r
-            .dir
-            .join(qgail_core::gail::run_dir::grad_steps::GRAD_STEPS);
-        let Ok(mut rdr) = csv::Reader::from_path(&path) else {
-            continue;
-        };
-        let Ok(header) = rdr.headers().cloned() else {
-            continue;
-        };
-        let cols: Vec<usize> = header
+    for steps in runs.iter().filter_map(|r| r.grad_step_max()) {
+        all += steps.len();
+        over += steps
             .iter()
-            .enumerate()
-            .filter(|(_, h)| D2_POLICY_GROUPS.contains(h))
-            .map(|(i, _)| i)
-            .collect();
-        for rec in rdr.records().flatten() {
-            all += 1;
-            let big = cols.iter().any(|&i| {
-                rec.get(i)
-                    .and_then(|c| c.parse::<f64>().ok())
-                    .is_some_and(|v| v > bound)
-            });
-            over += big as usize;
-        }
+            .filter(|m| m.is_some_and(|v| v > bound))
+            .count();
     }
     (over, all)
 }
-
-/// The policy groups of the ZZ circuits of figures D2–D3.
-const D2_POLICY_GROUPS: [&str; 4] = ["var", "ent", "enc", "out"];
 
 fn verdict_if(ok: bool) -> Verdict {
     if ok {

@@ -19,6 +19,12 @@ pub struct RunResult {
     /// Evaluated iterations: `(iteration, env_steps, mean evaluation return, QFI)` (QFI NaN
     /// for the classic tasks).
     pub evals: Vec<(usize, f64, f64, f64)>,
+    /// Drawn from the evidence: its recorded replay of this run's policy (`Some(None)`: none
+    /// recorded); `None` replays the checkpoint ([`RunResult::replay`]).
+    pub recorded_replay: Option<Option<super::sidecar::Replay>>,
+    /// Drawn from the evidence: its recorded gradient-step maxima; `None` reads
+    /// `grad_steps.csv` ([`RunResult::grad_step_max`]).
+    pub recorded_grad_step_max: Option<Option<Vec<Option<f64>>>>,
 }
 
 impl RunResult {
@@ -41,6 +47,9 @@ pub struct Results {
     pub runs: BTreeMap<String, RunResult>,
     pub missing: Vec<String>,
     pub corrupt: Vec<(String, String)>,
+    /// Drawn from the evidence: its recorded expert levels; `None` reads the experts cache
+    /// ([`Results::expert_level`]).
+    pub recorded_experts: Option<BTreeMap<String, f64>>,
 }
 
 impl Results {
@@ -86,18 +95,25 @@ fn load(dir: &Path) -> Result<RunResult> {
         config,
         summary,
         evals,
+        recorded_replay: None,
+        recorded_grad_step_max: None,
     })
+}
+
+/// The folder of job `id`'s run under `roots`: the first `<root>/runs/<id>` or `<root>/<id>`
+/// that holds a `summary.json`.
+pub fn find_run(id: &str, roots: &[PathBuf]) -> Option<PathBuf> {
+    roots
+        .iter()
+        .flat_map(|r| [r.join("runs").join(id), r.join(id)])
+        .find(|d| d.join(qgail_core::gail::run_dir::SUMMARY).is_file())
 }
 
 /// Find and read every job's run under `roots`.
 pub fn collect(jobs: &[Job], roots: &[PathBuf]) -> Results {
     let mut out = Results::default();
     for job in jobs {
-        let found = roots
-            .iter()
-            .flat_map(|r| [r.join("runs").join(&job.id), r.join(&job.id)])
-            .find(|d| d.join(qgail_core::gail::run_dir::SUMMARY).is_file());
-        match found.map(|d| load(&d)) {
+        match find_run(&job.id, roots).map(|d| load(&d)) {
             Some(Ok(r)) => {
                 out.runs.insert(job.id.clone(), r);
             }
@@ -147,6 +163,8 @@ mod tests {
                 ..Default::default()
             },
             evals: Vec::new(),
+            recorded_replay: None,
+            recorded_grad_step_max: None,
         };
         assert!(r.score().is_nan());
         r.summary.final_qfi = Some(15.1);

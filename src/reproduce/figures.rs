@@ -7,11 +7,9 @@ use anyhow::Result;
 
 use super::collect::{band, Results, RunResult};
 use super::plan::{fig5_width, load_preset, Job, Presets, CLASSIC, SENSORS};
-use super::references::{expert_level, Grape};
+use super::references::Grape;
 use crate::plot::charts::{draw, Line, Panel, PALETTE};
-use qgail_core::envs::Action;
 use qgail_core::gail::config::GailConfig;
-use qgail_core::rl::episodes::{run_episodes, EpisodeOptions};
 
 /// "seeds a–b" (or "QUICK …") for a figure's title.
 pub fn seeds_label(quick: bool, seeds: &[u64]) -> String {
@@ -92,7 +90,7 @@ pub fn fig3(
         let q = res.of(jobs, &format!("{stem}_qgail"), "preset");
         let g = res.of(jobs, &format!("{stem}_gail"), "preset");
         let mut levels = vec![(format!("target {}", cfg.target), cfg.target)];
-        if let Some(e) = expert_level(&cfg) {
+        if let Some(e) = res.expert_level(&cfg) {
             levels.push((format!("expert {e:.1}"), e));
         }
         let title = format!(
@@ -144,27 +142,14 @@ pub fn fig3(
     )
 }
 
-/// One deterministic episode of the best run's policy: its controls, one row per step.
+/// One deterministic episode of the best run's policy: its controls, one row per step
+/// ([`RunResult::replay`]).
 fn best_controls(runs: &[&RunResult]) -> Result<Option<(Vec<Vec<f64>>, f64)>> {
     let Some(best) = runs.iter().max_by(|a, b| a.score().total_cmp(&b.score())) else {
         return Ok(None);
     };
-    let t = qgail_core::gail::trained::TrainedRun::open(&best.dir)?;
-    let make = || qgail_core::tasks::make(&t.cfg.env);
-    let opts = EpisodeOptions {
-        record: true,
-        ..EpisodeOptions::evaluation(1, 0)
-    };
-    let ep = run_episodes(&make, t.policy.as_ref(), &opts)?.remove(0);
-    let rows = ep
-        .actions
-        .iter()
-        .map(|a| match a {
-            Action::Continuous(v) => v.clone(),
-            Action::Discrete(i) => vec![*i as f64],
-        })
-        .collect();
-    Ok(Some((rows, ep.final_qfi().unwrap_or(f64::NAN))))
+    let r = best.replay()?;
+    Ok(Some((r.controls, r.qfi.unwrap_or(f64::NAN))))
 }
 
 /// Box-shaped controls: every step's amplitude held over its interval of width `dt`.

@@ -11,7 +11,7 @@ use anyhow::Result;
 use super::appendix::{d5_name, D1_DECAY, D1_LR, D2_TASKS, D5_GRID};
 use super::collect::{band, Results, RunResult};
 use super::plan::{load_preset, Job, Presets};
-use super::references::{expert_level, Grape};
+use super::references::Grape;
 use crate::plot::charts::{draw, Line, Panel, PALETTE};
 use qgail_core::gail::config::GailConfig;
 use qgail_core::gail::run_dir::{read_metrics, RunDir};
@@ -112,7 +112,7 @@ pub fn fig_d1(
         ),
     ];
     let mut panel = banded("Acrobot-v1 (L = 2)", "environment steps", &runs, false);
-    if let Some(e) = expert_level(&load_preset(configs, p)?) {
+    if let Some(e) = res.expert_level(&load_preset(configs, p)?) {
         add_levels(&mut panel, &[(format!("expert {e:.1}"), e)]);
     }
     draw(

@@ -17,6 +17,7 @@ pub mod figures;
 pub mod figures_d;
 pub mod plan;
 pub mod references;
+pub mod sidecar;
 mod signals;
 pub mod slurm;
 pub mod spikes;
