@@ -54,6 +54,15 @@ pub struct ReproduceArgs {
     /// Draw the figures from run folders made elsewhere (each holding runs/<job id>).
     #[arg(long, value_name = "DIR", num_args = 1..)]
     pub collect: Vec<PathBuf>,
+    /// After drawing, write the study's evidence to FILE: every run's config.toml,
+    /// metrics.csv and summary.json, the GRAPE caches and what else drawing reads
+    /// (references.json), in one zip archive that the same runs make byte for byte.
+    #[arg(long, value_name = "FILE")]
+    pub evidence: Option<PathBuf>,
+    /// Draw the figures and results.md from an evidence archive (`--evidence`) alone, with
+    /// no runs, checkpoints or experts cache: the same bytes as the study drew.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["collect", "plan", "dry_run"])]
+    pub from_evidence: Option<PathBuf>,
     /// Read the presets from the `<preset>.toml` files of this folder instead of the
     /// compiled-in ones (which need no repository).
     #[arg(long, value_name = "DIR")]
@@ -145,32 +154,45 @@ pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
         return Err(usage!("--jobs must be in 1..=256, got {}", args.jobs));
     }
     let slurm = slurm_options(&args)?;
+    if args.from_evidence.is_some() && slurm.is_some() {
+        return Err(usage!(
+            "--from-evidence trains nothing: drop --executor slurm"
+        ));
+    }
     if args.figure == Figure::Transfer {
+        if args.evidence.is_some() || args.from_evidence.is_some() {
+            return Err(usage!(
+                "reproduce transfer has no evidence archive: drop --evidence and --from-evidence"
+            ));
+        }
         return transfer(&args, &command, slurm.is_some());
     }
     let mut seeds = args.seeds.clone();
     if args.quick && !command.contains("--seeds") {
         seeds.truncate(2);
     }
+    let plan = PlanOptions {
+        configs: Presets::from_flag(args.configs.clone()),
+        seeds,
+        appendix_seeds: if args.quick && !command.contains("--appendix-seeds") {
+            args.appendix_seeds.iter().copied().take(1).collect()
+        } else {
+            args.appendix_seeds.clone()
+        },
+        quick: args.quick,
+        iterations: args.iterations,
+    };
     let opts = Options {
         figure: args.figure,
-        plan: PlanOptions {
-            configs: Presets::from_flag(args.configs.clone()),
-            seeds,
-            appendix_seeds: if args.quick && !command.contains("--appendix-seeds") {
-                args.appendix_seeds.iter().copied().take(1).collect()
-            } else {
-                args.appendix_seeds.clone()
-            },
-            quick: args.quick,
-            iterations: args.iterations,
-        },
+        command: crate::reproduce::command::study_command(args.figure, &plan),
+        plan,
         out: args.out.clone(),
         jobs: args.jobs,
         slurm: slurm.clone(),
         collect: args.collect.clone(),
+        from_evidence: args.from_evidence.clone(),
+        evidence: args.evidence.clone(),
         exe: std::env::current_exe()?,
-        command,
     };
     if args.plan {
         let (jobs, lines) = plan_lines(&opts)?;
@@ -202,6 +224,12 @@ pub fn run(args: ReproduceArgs, command: String) -> Result<()> {
     }
     for (id, why) in &r.corrupt {
         eprintln!("corrupt: {id}: {why}");
+    }
+    for (id, why) in &r.unreplayed {
+        eprintln!("evidence: no replay of {id}'s policy (figure 4 cannot show its controls from the evidence): {why}");
+    }
+    if let Some(file) = &opts.evidence {
+        out!("evidence: {} runs in {}", r.evidence_runs, file.display())?;
     }
     out!(
         "{} jobs trained ({:.0} s of job time), {} reused, {} missing, {} corrupt; {:.0} s wall",

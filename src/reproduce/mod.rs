@@ -6,12 +6,16 @@
 //! (a pool of processes; finished jobs are reused and interrupted ones resumed) or as a
 //! [`slurm`] job array on a cluster (the same reuse and resume), read back
 //! by [`collect`] from wherever the runs were made, and drawn by [`figures`] and [`claims`].
+//! Its [`evidence`] (the runs' files and what else drawing reads, in one archive) redraws
+//! the same figures and `results.md` byte for byte.
 
 pub mod appendix;
 pub mod claims;
 pub mod claims_d;
 pub mod collect;
+pub mod command;
 pub mod cost;
+pub mod evidence;
 pub mod executor;
 pub mod figures;
 pub mod figures_d;
@@ -32,9 +36,10 @@ use anyhow::{bail, Context, Result};
 use qgail_core::failure::BadInput;
 use qgail_core::gail::run_dir::RunLock;
 
-use collect::collect;
+use collect::{collect, Results};
 use executor::{LocalExecutor, Outcome};
 use plan::{jobs, Figure, Job, PlanOptions};
+use sidecar::Recorded;
 
 /// What `qgail reproduce` was asked to do.
 #[derive(Clone, Debug)]
@@ -51,7 +56,11 @@ pub struct Options {
     pub collect: Vec<PathBuf>,
     /// The `qgail` binary for the jobs.
     pub exe: PathBuf,
-    /// The command line, for the figures' provenance.
+    /// Draw from this evidence archive ([`evidence`]) instead of training.
+    pub from_evidence: Option<PathBuf>,
+    /// After drawing, write the study's evidence to this archive.
+    pub evidence: Option<PathBuf>,
+    /// The command line `results.md` names ([`command::study_command`]).
     pub command: String,
 }
 
@@ -68,6 +77,10 @@ pub struct Report {
     /// CPU seconds of the jobs trained now (sum of their wall times at one thread each).
     pub job_seconds: f64,
     pub written: Vec<PathBuf>,
+    /// Runs in the evidence written (`--evidence`).
+    pub evidence_runs: usize,
+    /// Sensor runs the evidence could not replay (id, why).
+    pub unreplayed: Vec<(String, String)>,
 }
 
 /// The plan of `opts` as `(jobs, shell command lines)`.
@@ -83,10 +96,14 @@ pub fn plan_lines(opts: &Options) -> Result<(Vec<Job>, Vec<String>)> {
 
 /// `results.md`: the main claims from the main plan's runs and appendix D's from the
 /// appendix plan's, both read from `roots` (whichever command trained them).
-fn write_results(opts: &Options, roots: &[PathBuf]) -> Result<PathBuf> {
+fn write_results(
+    opts: &Options,
+    roots: &[PathBuf],
+    recorded: Option<&Recorded>,
+) -> Result<PathBuf> {
     let cfgs = &opts.plan.configs;
     let main_jobs = jobs(&[Figure::Claims], &opts.plan)?;
-    let main = collect(&main_jobs, roots);
+    let main = collect_with(&main_jobs, roots, recorded);
     let c = claims::claims(&main_jobs, &main, cfgs, &opts.out)?;
     let sel = claims::selection(cfgs)?;
     let seeds = &opts.plan.seeds;
@@ -99,7 +116,7 @@ fn write_results(opts: &Options, roots: &[PathBuf]) -> Result<PathBuf> {
         &sel,
     );
     let app_jobs = jobs(&[Figure::Appendix], &opts.plan)?;
-    let app = collect(&app_jobs, roots);
+    let app = collect_with(&app_jobs, roots, recorded);
     let d = claims_d::claims(&app_jobs, &app, cfgs, &opts.out)?;
     text.push_str(&claims::appendix_markdown(
         &d,
@@ -109,6 +126,57 @@ fn write_results(opts: &Options, roots: &[PathBuf]) -> Result<PathBuf> {
     let p = opts.out.join("results.md");
     qgail_core::output::write_file(&p, text.as_bytes())?;
     Ok(p)
+}
+
+/// [`collect`], answering from `recorded` where drawn from the evidence.
+fn collect_with(jobs: &[Job], roots: &[PathBuf], recorded: Option<&Recorded>) -> Results {
+    let mut res = collect(jobs, roots);
+    if let Some(r) = recorded {
+        r.attach(&mut res);
+    }
+    res
+}
+
+/// Whether `figures` draws `results.md`.
+fn draws_results(opts: &Options) -> bool {
+    opts.figure.expand().contains(&Figure::Claims) || opts.figure == Figure::Appendix
+}
+
+/// The jobs whose runs the evidence of `opts` carries: the figure's, and where it draws
+/// `results.md`, the main and the appendix plan's (which `results.md` reads).
+fn evidence_jobs(opts: &Options) -> Result<Vec<Job>> {
+    let mut figs = vec![opts.figure];
+    if draws_results(opts) {
+        figs.extend([Figure::Claims, Figure::Appendix]);
+    }
+    jobs(&figs, &opts.plan)
+}
+
+/// Write the evidence of the study drawn from `roots` to `file`.
+fn write_evidence(
+    opts: &Options,
+    file: &Path,
+    roots: &[PathBuf],
+    recorded: Option<&Recorded>,
+    report: &mut Report,
+) -> Result<()> {
+    let ev_jobs = evidence_jobs(opts)?;
+    let res = collect_with(&ev_jobs, roots, recorded);
+    // Expert levels of every preset a figure could draw, whichever figure this is.
+    let presets_of = jobs(&[Figure::All, Figure::Appendix], &opts.plan)?;
+    let g = evidence::files(
+        &ev_jobs,
+        roots,
+        &res,
+        &opts.out,
+        &presets_of,
+        &opts.plan.configs,
+    )?;
+    evidence::write(file, &g.files)?;
+    report.evidence_runs = g.runs;
+    report.unreplayed = g.unreplayed;
+    report.written.push(file.to_path_buf());
+    Ok(())
 }
 
 /// Whether `root` holds a finished run where `collect` looks: `root/runs/<id>/` or
@@ -145,7 +213,21 @@ pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<R
     let (jobs, _) = plan_lines(opts)?;
     let _lock = lock_study(&opts.out)?;
     let mut report = Report::default();
-    let roots = if opts.collect.is_empty() {
+    // Drawn from the evidence: its runs unpacked here (removed when drawn) and its records.
+    let mut unpacked = None;
+    let mut recorded = None;
+    let roots = if let Some(file) = &opts.from_evidence {
+        let ev = evidence::Evidence::open(file).map_err(|e| BadInput(e.to_string()))?;
+        let tmp = tempfile::Builder::new()
+            .prefix("qgail-evidence-")
+            .tempdir()
+            .context("cannot make a temporary folder to unpack the evidence into")?;
+        ev.unpack(tmp.path(), &opts.out)?;
+        recorded = Some(ev.recorded);
+        let roots = vec![tmp.path().to_path_buf()];
+        unpacked = Some(tmp);
+        roots
+    } else if opts.collect.is_empty() {
         let outcomes = match &opts.slurm {
             Some(s) => slurm::SlurmExecutor {
                 exe: opts.exe.clone(),
@@ -195,7 +277,7 @@ pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<R
                 .join(", ")
         )));
     }
-    let res = collect(&jobs, &roots);
+    let res = collect_with(&jobs, &roots, recorded.as_ref());
     report.missing = res.missing.clone();
     report.corrupt = res.corrupt.clone();
     let dir = opts.out.join("figures");
@@ -243,9 +325,15 @@ pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<R
         };
         report.written.push(path);
     }
-    if figures.contains(&Figure::Claims) || opts.figure == Figure::Appendix {
-        report.written.push(write_results(opts, &roots)?);
+    if draws_results(opts) {
+        report
+            .written
+            .push(write_results(opts, &roots, recorded.as_ref())?);
     }
+    if let Some(file) = &opts.evidence {
+        write_evidence(opts, file, &roots, recorded.as_ref(), &mut report)?;
+    }
+    drop(unpacked);
     report.wall_seconds = t0.elapsed().as_secs_f64();
     if !report.failed.is_empty() {
         let list: Vec<String> = report
