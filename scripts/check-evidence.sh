@@ -3,57 +3,18 @@
 # --evidence`) redraws the committed figures and results.md byte for byte: it is drawn again
 # into a temporary folder, from the archive alone (an empty experts cache, no runs), with the
 # flags of the `Command:` line of docs/results/results.md, and every file is compared with
-# the committed one. Without an evidence file it says so and passes. Exits non-zero naming
-# each file that differs.
+# the committed one (tests/evidence_check.rs, ignored by a plain `cargo test`). Without an
+# evidence file it says so in one line and passes; otherwise it names each file that differs.
+# CHECK_EVIDENCE_RESULTS names another folder laid out the same way (results.md, the figures
+# and evidence.zip side by side), to try the check on a toy study.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-results=docs/results
-evidence=$results/evidence.zip
-if [[ ! -f $evidence ]]; then
-  echo "check-evidence: no $evidence (the sealed study has not been exported yet); nothing to check"
-  exit 0
-fi
-# `Command: \`qgail reproduce all --seeds ...\``: the target, then the flags.
-command=$(sed -n 's/^Command: `qgail reproduce \([^`]*\)`.*/\1/p' "$results/results.md" | head -n 1)
-if [[ -z $command ]]; then
-  echo "check-evidence: $results/results.md has no \`Command: \`qgail reproduce ...\`\` line" >&2
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
+# The test profile's build, which `cargo test` has just made: no second build of the tree.
+if cargo test --quiet --test evidence_check -- --ignored --nocapture >"$log" 2>&1; then
+  grep '^check-evidence:' "$log"
+else
+  cat "$log" >&2
   exit 1
 fi
-read -r target flags <<<"$command"
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-mkdir "$tmp/experts"
-cargo build --quiet --bin qgail
-qgail=${CARGO_TARGET_DIR:-target}/debug/qgail
-draw() {
-  # shellcheck disable=SC2086 # $flags is the flag list of the Command: line
-  QGAIL_EXPERTS="$tmp/experts" "$qgail" reproduce "$1" $flags \
-    --from-evidence "$evidence" --out "$tmp/$1" >"$tmp/$1.log" 2>&1 || {
-    cat "$tmp/$1.log" >&2
-    echo "check-evidence: drawing $1 from $evidence failed" >&2
-    exit 1
-  }
-}
-draw "$target"
-draw appendix
-differ=0
-compare() { # committed drawn
-  if [[ ! -f $2 ]]; then
-    echo "check-evidence: $1: not drawn from the evidence" >&2
-    differ=1
-  elif ! cmp -s "$1" "$2"; then
-    echo "check-evidence: $1 differs from its redraw from the evidence" >&2
-    differ=1
-  fi
-}
-compare "$results/results.md" "$tmp/$target/results.md"
-for f in "$tmp/$target"/figures/*.png; do
-  compare "$results/$(basename "$f")" "$f"
-done
-for f in "$tmp"/appendix/figures/*.png; do
-  compare "$results/$(basename "$f")" "$f"
-done
-if ((differ)); then
-  exit 1
-fi
-echo "check-evidence: $evidence redraws $results/results.md and every figure byte for byte"
