@@ -98,7 +98,8 @@ pub enum Command {
     /// Robustness of a trained quantum policy against noise and shots (PNG and CSV).
     NoiseStudy(policy::NoiseStudyArgs),
     /// Reproduce the paper's figures 3–5 and its claims (results.md) under a fixed protocol.
-    Reproduce(reproduce::ReproduceArgs),
+    // Boxed: its flags make it the largest variant by far.
+    Reproduce(Box<reproduce::ReproduceArgs>),
     /// Print figure 5's table: policy parameters of QGAIL and GAIL per task.
     Params(reproduce::ParamsArgs),
     /// Benchmarks: simulator and environment throughput.
@@ -133,7 +134,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::NoiseStudy(args) => policy::noise_study(args),
         Command::Reproduce(args) => {
             let command = std::env::args().collect::<Vec<_>>().join(" ");
-            reproduce::run(args, command)
+            reproduce::run(*args, command)
         }
         Command::Params(args) => reproduce::params(args),
         Command::Bench(BenchCmd::Circuit(args)) => circuit::bench(args),
