@@ -5,12 +5,17 @@
 //! - [`charts`]: multi-panel figures with bands, reference levels and insets (the paper's
 //!   figures in `reproduce`).
 //! - [`sensing`]: values against the number of qubits (`qgail sensor scaling`).
+//! - [`style`], [`legend`], [`layout`]: the one look every figure shares (tick labels,
+//!   grid, fonts, bands), legends in their own column, and the panel grid's arithmetic.
 //!
 //! The robustness figure of `device` draws with the same font through [`register_font`].
 
 pub mod charts;
 pub mod curves;
+pub mod layout;
+pub mod legend;
 pub mod sensing;
+pub mod style;
 
 use std::sync::Once;
 
