@@ -12,6 +12,31 @@ use plotters::prelude::*;
 
 use super::study::{Level, RobustnessTable};
 
+/// The trained policy's colour and the random policy's level colour.
+const BLUE_POLICY: RGBColor = RGBColor(30, 80, 200);
+const RED_RANDOM: RGBColor = RGBColor(200, 30, 30);
+
+/// The legend column, right of both panels.
+fn legend_column<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shift>) -> Result<()> {
+    use crate::plot::legend::{draw, Entry, Marker};
+    let entries = [
+        Entry {
+            marker: Some(Marker::Circle),
+            ..Entry::line("trained policy (± 1 standard error)", BLUE_POLICY)
+        },
+        Entry {
+            dashed: true,
+            ..Entry::line("noiseless", BLACK)
+        },
+        Entry {
+            dashed: true,
+            ..Entry::line("random policy", RED_RANDOM)
+        },
+    ];
+    draw(area, &entries, 60)?;
+    Ok(())
+}
+
 /// The y range covering every mean ± error and both levels, padded by 5 %.
 fn y_range(t: &RobustnessTable) -> Range<f64> {
     let pts = t.vs_strength.iter().chain(&t.vs_shots);
@@ -50,21 +75,15 @@ where
         .y_label_area_size(60)
         .build_cartesian_2d(xs, y_range(t))
         .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
+    crate::plot::style::mesh(&mut chart.configure_mesh(), (6, 6))
         .x_desc(x_label)
         .y_desc(format!("mean {}", t.metric))
-        .label_style(("sans-serif", 14))
         .draw()
         .map_err(|e| err(&e))?;
     let (x0, x1) = x_span;
     for (level, name, style) in [
         (t.noiseless.mean, "noiseless", BLACK.stroke_width(2)),
-        (
-            t.random.mean,
-            "random policy",
-            RGBColor(200, 30, 30).stroke_width(2),
-        ),
+        (t.random.mean, "random policy", RED_RANDOM.stroke_width(2)),
     ] {
         let dash = if name == "noiseless" { 30 } else { 80 };
         let segs: Vec<PathElement<(f64, f64)>> = (0..dash)
@@ -81,19 +100,13 @@ where
                 PathElement::new(vec![(f(k), level), (f(k + 1), level)], style)
             })
             .collect();
-        chart
-            .draw_series(segs)
-            .map_err(|e| err(&e))?
-            .label(name)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+        chart.draw_series(segs).map_err(|e| err(&e))?;
     }
-    let blue = RGBColor(30, 80, 200);
+    let blue = BLUE_POLICY;
     let line: Vec<(f64, f64)> = points.iter().map(|l| (l.x, l.mean)).collect();
     chart
         .draw_series(LineSeries::new(line, blue.stroke_width(2)))
-        .map_err(|e| err(&e))?
-        .label("trained policy")
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], blue.stroke_width(2)));
+        .map_err(|e| err(&e))?;
     let bars = points.iter().filter(|l| l.std_err.is_finite()).map(|l| {
         let (lo, hi) = (l.mean - l.std_err, l.mean + l.std_err);
         PathElement::new(vec![(l.x, lo), (l.x, hi)], blue.stroke_width(1))
@@ -103,14 +116,6 @@ where
         .iter()
         .map(|l| Circle::new((l.x, l.mean), 3, blue.filled()));
     chart.draw_series(dots).map_err(|e| err(&e))?;
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .position(SeriesLabelPosition::LowerLeft)
-        .draw()
-        .map_err(|e| err(&e))?;
     Ok(())
 }
 
@@ -122,17 +127,18 @@ fn span(points: &[Level], log: bool) -> (f64, f64) {
     match (a.is_finite(), log) {
         (false, true) => (1.0, 10.0),
         (false, false) => (0.0, 1.0),
-        (true, true) if b <= a => (a / 2.0, b * 2.0),
+        (true, true) if b <= a => crate::plot::style::log_range(a / 2.0, b * 2.0),
+        (true, true) => crate::plot::style::log_range(a, b),
         (true, false) if b <= a => (a - 0.5, b + 0.5),
         _ => (a, b),
     }
 }
 
-/// Draw `t` into `path` (PNG, 1200×520).
+/// Draw `t` into `path` (PNG, 1440×520: two panels and the legend column right of them).
 pub fn plot_robustness(t: &RobustnessTable, path: &Path) -> Result<()> {
     crate::plot::register_font();
     let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw {}: {e}", path.display());
-    crate::plot::save_png(path, (1200, 520), |root| {
+    crate::plot::save_png(path, (1440, 520), |root| {
         root.fill(&WHITE).map_err(|e| err(&e))?;
         let title = format!(
             "{}: trained QGAIL policy on a noisy device ({} episodes per point)",
@@ -141,7 +147,9 @@ pub fn plot_robustness(t: &RobustnessTable, path: &Path) -> Result<()> {
         let root = root
             .titled(&title, ("sans-serif", 20))
             .map_err(|e| err(&e))?;
-        let (left, right) = root.split_horizontally(600);
+        let (panels, side) = root.split_horizontally(1200);
+        let (left, right) = panels.split_horizontally(600);
+        legend_column(&side)?;
         // A log axis for strengths when every one is positive (p = 0 has no place on it).
         let log = !t.vs_strength.is_empty() && t.vs_strength.iter().all(|l| l.x > 0.0);
         let (a, b) = span(&t.vs_strength, log);

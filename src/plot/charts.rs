@@ -1,11 +1,17 @@
-//! Multi-panel PNG figures: lines with mean ± std bands,
-//! dashed reference levels, markers, and an optional inset per panel.
+//! Multi-panel PNG figures: lines with mean ± std bands (translucent, under every line),
+//! dashed reference levels and markers. Each panel keeps its legend in a column right of
+//! its plotting area, and its optional inset below that legend, so neither hides data or
+//! axis labels; the axes take the study's look from [`super::style`].
 
 use std::path::Path;
 
 use anyhow::{anyhow, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+
+use super::layout::{self, Grid};
+use super::legend::{self, Entry, Marker};
+use super::style::{self, CAPTION_FONT, TITLE_FONT};
 
 /// One curve of a panel.
 #[derive(Clone, Debug)]
@@ -44,7 +50,8 @@ impl Line {
     }
 }
 
-/// One panel: axes, curves, and optionally a small inset chart in its lower right corner.
+/// One panel: axes, curves, and optionally a small inset chart (drawn beside the plotting
+/// area, under the legend).
 #[derive(Clone, Debug, Default)]
 pub struct Panel {
     pub title: String,
@@ -80,6 +87,7 @@ fn bounds(p: &Panel) -> (f64, f64, f64, f64) {
                 continue;
             }
             let s = l.band.as_ref().map_or(0.0, |b| b[k]);
+            let s = if s.is_finite() { s } else { 0.0 };
             x0 = x0.min(x);
             x1 = x1.max(x);
             y0 = y0.min(y - s);
@@ -99,30 +107,111 @@ fn bounds(p: &Panel) -> (f64, f64, f64, f64) {
     (x0, x1, y0 - pad, y1 + pad)
 }
 
-fn draw_panel(area: &DrawingArea<BitMapBackend, Shift>, p: &Panel, small: bool) -> Result<()> {
-    let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw panel `{}`: {e}", p.title);
-    let (x0, x1, mut y0, y1) = bounds(p);
-    if p.log_y {
-        y0 = y0.max(1e-3 * y1.max(1.0));
+/// The y range of a log axis: the positive values (bands' lower edges included), padded
+/// by 5 % of their decades on both sides, widened to whole decades when it spans fewer
+/// than two (so that at least two ticks are labelled); `None` without a positive value.
+fn log_bounds(p: &Panel) -> Option<(f64, f64)> {
+    let ys = p.lines.iter().flat_map(|l| {
+        l.points.iter().enumerate().flat_map(move |(k, &(_, y))| {
+            let s = l.band.as_ref().map_or(0.0, |b| b[k]);
+            [y - s, y + s, y]
+        })
+    });
+    let (lo, hi) = ys
+        .filter(|y| y.is_finite() && *y > 0.0)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+            (a.min(y), b.max(y))
+        });
+    if !lo.is_finite() {
+        return None;
     }
-    let (font, title) = if small { (11, 12) } else { (13, 16) };
+    let pad = (hi / lo).max(10.0).powf(0.05);
+    Some(style::log_range(lo / pad, hi * pad))
+}
+
+/// The legend entries of a panel, in the order of its lines.
+fn entries(p: &Panel) -> Vec<Entry> {
+    p.lines
+        .iter()
+        .map(|l| Entry {
+            dashed: l.dashed,
+            band: l.band.is_some(),
+            marker: l.markers.then_some(Marker::Circle),
+            ..Entry::line(l.name.clone(), l.color)
+        })
+        .collect()
+}
+
+/// The polygon of a line's band, `y ± s`, its lower edge kept above `floor`.
+fn band_polygon(l: &Line, band: &[f64], floor: f64) -> Vec<(f64, f64)> {
+    let ok = |(&(x, y), s): (&(f64, f64), &f64)| x.is_finite() && y.is_finite() && s.is_finite();
+    let rows: Vec<(f64, f64, f64)> = l
+        .points
+        .iter()
+        .zip(band)
+        .filter(|r| ok(*r))
+        .map(|(&(x, y), &s)| (x, y, s))
+        .collect();
+    let mut poly: Vec<(f64, f64)> = rows.iter().map(|&(x, y, s)| (x, y + s)).collect();
+    poly.extend(rows.iter().rev().map(|&(x, y, s)| (x, (y - s).max(floor))));
+    poly
+}
+
+fn draw_panel(area: &DrawingArea<BitMapBackend, Shift>, p: &Panel, side_w: u32) -> Result<()> {
+    let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw panel `{}`: {e}", p.title);
+    let area = area
+        .titled(&p.title, ("sans-serif", CAPTION_FONT))
+        .map_err(|e| err(&e))?;
+    let (w, h) = area.dim_in_pixel();
+    let (plot, side) = area.split_horizontally(w.saturating_sub(side_w));
+    draw_axes(&plot, p, false)?;
+    let bottom = legend::draw(&side, &entries(p), layout::LEGEND_TOP)?;
+    if let Some(inset) = &p.inset {
+        let top = (bottom + layout::INSET_GAP).min(h as i32 / 2);
+        let (_, below) = side.split_vertically(top);
+        draw_axes(&below, inset, true)?;
+    }
+    Ok(())
+}
+
+/// The axes and curves of `p` on `area` (`small`: an inset, fewer ticks and no axis
+/// descriptions).
+fn draw_axes(area: &DrawingArea<BitMapBackend, Shift>, p: &Panel, small: bool) -> Result<()> {
+    let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw panel `{}`: {e}", p.title);
+    let (x0, x1, mut y0, mut y1) = bounds(p);
+    if p.log_y {
+        (y0, y1) = log_bounds(p).unwrap_or((y0.max(1e-3 * y1.max(1.0)), y1));
+    }
     let mut b = ChartBuilder::on(area);
-    b.caption(&p.title, ("sans-serif", title))
-        .margin(if small { 4 } else { 10 })
-        .x_label_area_size(if small { 18 } else { 36 })
-        .y_label_area_size(if small { 34 } else { 56 });
+    if small {
+        b.caption(&p.title, ("sans-serif", style::TICK_FONT));
+    }
+    b.margin(if small { 6 } else { 10 })
+        .x_label_area_size(if small { 22 } else { 44 })
+        .y_label_area_size(if small { 44 } else { 62 });
+    let ticks = if small { (3, 4) } else { (6, 6) };
     macro_rules! body {
         ($chart:expr) => {{
             let mut chart = $chart;
-            chart
-                .configure_mesh()
-                .x_desc(p.x_label.as_str())
-                .y_desc(p.y_label.as_str())
-                .label_style(("sans-serif", font))
-                .x_labels(if small { 3 } else { 6 })
-                .y_labels(if small { 3 } else { 6 })
-                .draw()
-                .map_err(|e| err(&e))?;
+            let mut m = chart.configure_mesh();
+            style::mesh(&mut m, ticks);
+            if !small {
+                m.x_desc(p.x_label.as_str()).y_desc(p.y_label.as_str());
+            }
+            m.draw().map_err(|e| err(&e))?;
+            // Every band first, so that no band covers another series' line.
+            let alpha = style::band_alpha(p.lines.iter().filter(|l| l.band.is_some()).count());
+            for l in &p.lines {
+                if let Some(band) = &l.band {
+                    let poly = band_polygon(l, band, y0);
+                    chart
+                        .draw_series(std::iter::once(Polygon::new(
+                            poly,
+                            l.color.mix(alpha).filled(),
+                        )))
+                        .map_err(|e| err(&e))?;
+                }
+            }
             for l in &p.lines {
                 let pts: Vec<(f64, f64)> = l
                     .points
@@ -130,74 +219,23 @@ fn draw_panel(area: &DrawingArea<BitMapBackend, Shift>, p: &Panel, small: bool) 
                     .copied()
                     .filter(|(x, y)| x.is_finite() && y.is_finite())
                     .collect();
-                if let Some(band) = &l.band {
-                    let mut poly: Vec<(f64, f64)> = l
-                        .points
-                        .iter()
-                        .zip(band)
-                        .map(|(&(x, y), s)| (x, y + s))
-                        .collect();
-                    poly.extend(
-                        l.points
-                            .iter()
-                            .zip(band)
-                            .rev()
-                            .map(|(&(x, y), s)| (x, (y - s).max(y0))),
-                    );
-                    chart
-                        .draw_series(std::iter::once(Polygon::new(
-                            poly,
-                            l.color.mix(0.18).filled(),
-                        )))
-                        .map_err(|e| err(&e))?;
-                }
-                let color = l.color;
-                let style = color.stroke_width(if l.dashed { 1 } else { 2 });
+                let style = l.color.stroke_width(if l.dashed { 1 } else { 2 });
                 if l.dashed {
-                    let dashes: Vec<PathElement<(f64, f64)>> = pts
-                        .windows(2)
-                        .flat_map(|w| {
-                            (0..30).filter(|k| k % 2 == 0).map(move |k| {
-                                let t = |u: f64| {
-                                    (
-                                        w[0].0 + (w[1].0 - w[0].0) * u,
-                                        w[0].1 + (w[1].1 - w[0].1) * u,
-                                    )
-                                };
-                                PathElement::new(
-                                    vec![t(k as f64 / 30.0), t((k + 1) as f64 / 30.0)],
-                                    style,
-                                )
-                            })
-                        })
-                        .collect();
+                    let pieces = style::dashes(&pts, 30);
                     chart
-                        .draw_series(dashes)
-                        .map_err(|e| err(&e))?
-                        .label(l.name.as_str())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], style));
+                        .draw_series(pieces.iter().map(|d| PathElement::new(d.to_vec(), style)))
+                        .map_err(|e| err(&e))?;
                 } else {
                     chart
                         .draw_series(LineSeries::new(pts.clone(), style))
-                        .map_err(|e| err(&e))?
-                        .label(l.name.as_str())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], style));
-                }
-                if l.markers {
-                    chart
-                        .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
                         .map_err(|e| err(&e))?;
                 }
-            }
-            if !small {
-                chart
-                    .configure_series_labels()
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK)
-                    .label_font(("sans-serif", 11))
-                    .position(SeriesLabelPosition::UpperLeft)
-                    .draw()
-                    .map_err(|e| err(&e))?;
+                if l.markers {
+                    let c = l.color;
+                    chart
+                        .draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))
+                        .map_err(|e| err(&e))?;
+                }
             }
         }};
     }
@@ -208,31 +246,41 @@ fn draw_panel(area: &DrawingArea<BitMapBackend, Shift>, p: &Panel, small: bool) 
     } else {
         body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| err(&e))?);
     }
-    if let Some(inset) = &p.inset {
-        let (w, h) = area.dim_in_pixel();
-        let (iw, ih) = (w as i32 * 2 / 5, h as i32 * 2 / 5);
-        let sub = area.margin(h as i32 - ih - 44, 8, w as i32 - iw - 8, 44);
-        sub.fill(&WHITE.mix(0.9)).map_err(|e| err(&e))?;
-        draw_panel(&sub, inset, true)?;
-    }
     Ok(())
 }
 
-/// Draw `panels` in a grid of `cols` columns under `title` into `path` (PNG).
+/// Draw `panels` in a grid of `cols` columns under `title` into `path` (PNG); every panel
+/// has a legend column as wide as the widest legend entry of the figure needs.
 pub fn draw(path: &Path, title: &str, panels: &[Panel], cols: usize) -> Result<()> {
     super::register_font();
-    let cols = cols.max(1);
-    let rows = panels.len().div_ceil(cols).max(1);
-    let title_w = 12 * title.chars().count() as u32 + 40;
-    let (w, h) = ((560 * cols as u32).max(title_w), 420 * rows as u32 + 40);
+    let names = panels
+        .iter()
+        .flat_map(|p| p.lines.iter().map(|l| l.name.as_str()));
+    let mut side_w = legend::column_width(legend::widest(names));
+    if panels.iter().any(|p| p.inset.is_some()) {
+        side_w = side_w.max(layout::INSET_SIDE_WIDTH);
+    }
+    let tallest = panels
+        .iter()
+        .map(|p| {
+            let lines: Vec<usize> = entries(p)
+                .iter()
+                .map(|e| legend::wrap(&e.name, side_w, legend::measure).len())
+                .collect();
+            legend::height(&lines)
+        })
+        .max()
+        .unwrap_or(0);
+    let grid = Grid::new(panels.len(), cols, side_w, tallest);
+    let (w, h) = grid.size(style::text_width(title, TITLE_FONT));
     crate::plot::save_png(path, (w, h), |root| {
         let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw {}: {e}", path.display());
         root.fill(&WHITE).map_err(|e| err(&e))?;
         let root = root
-            .titled(title, ("sans-serif", 22))
+            .titled(title, ("sans-serif", TITLE_FONT))
             .map_err(|e| err(&e))?;
-        for (area, p) in root.split_evenly((rows, cols)).iter().zip(panels) {
-            draw_panel(area, p, false)?;
+        for (area, p) in root.split_evenly((grid.rows, grid.cols)).iter().zip(panels) {
+            draw_panel(area, p, side_w)?;
         }
         root.present().map_err(|e| err(&e))?;
         Ok(())
@@ -242,6 +290,30 @@ pub fn draw(path: &Path, title: &str, panels: &[Panel], cols: usize) -> Result<(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_log_axis_spans_the_positive_values_padded() {
+        let p = Panel {
+            lines: vec![Line::new(
+                "n",
+                PALETTE[0],
+                vec![(0.0, -1.0), (1.0, 10.0), (2.0, 1000.0)],
+            )],
+            log_y: true,
+            ..Default::default()
+        };
+        let (lo, hi) = log_bounds(&p).unwrap();
+        let pad = 100f64.powf(0.05);
+        assert!((lo - 10.0 / pad).abs() < 1e-9 && (hi - 1000.0 * pad).abs() < 1e-9);
+        assert!(log_bounds(&Panel::default()).is_none());
+        let mut narrow = p.clone();
+        narrow.lines[0].points = vec![(0.0, 0.02), (1.0, 0.4)];
+        let (lo, hi) = log_bounds(&narrow).unwrap();
+        assert!(
+            (lo - 0.01).abs() < 1e-12 && (hi - 1.0).abs() < 1e-12,
+            "{lo} {hi}"
+        );
+    }
 
     #[test]
     fn a_grid_with_bands_levels_markers_and_an_inset_is_a_png() -> Result<()> {

@@ -1,6 +1,7 @@
 //! A run's `learning_curve.png` from its `metrics.csv`: evaluation return (or QFI for the
 //! sensor) and the return of training episodes against environment steps, with the target
-//! as a dashed line.
+//! as a dashed line; the legend in its own column right of the plot, the axes in the
+//! study's look ([`super::style`]).
 
 use std::path::Path;
 
@@ -9,7 +10,9 @@ use plotters::prelude::*;
 use qgail_core::gail::config::GailConfig;
 use qgail_core::gail::run_dir::{read_metrics, RunDir, CURVE};
 
+use super::legend::{self, Entry};
 use super::register_font;
+use super::style::{self, CAPTION_FONT, TITLE_FONT};
 
 /// One plotted series: name, colour, (x, y) points (NaN y values are skipped).
 pub struct Series<'a> {
@@ -51,21 +54,34 @@ pub fn plot_curves(
         y1 = y0 + 1.0;
     }
     let pad = 0.05 * (y1 - y0);
-    crate::plot::save_png(path, (900, 560), |root| {
+    let target_name = target.map(|t| format!("target {}", style::tick_label(t)));
+    let mut entries: Vec<Entry> = series
+        .iter()
+        .map(|s| Entry::line(s.name, s.color))
+        .collect();
+    if let Some(name) = &target_name {
+        entries.push(Entry {
+            dashed: true,
+            ..Entry::line(name.clone(), BLACK)
+        });
+    }
+    let side_w = legend::column_width(legend::widest(entries.iter().map(|e| e.name.as_str())));
+    crate::plot::save_png(path, (660 + side_w, 520), |root| {
         let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw {}: {e}", path.display());
         root.fill(&WHITE).map_err(|e| err(&e))?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 22))
+        let root = root
+            .titled(title, ("sans-serif", CAPTION_FONT.max(TITLE_FONT - 4)))
+            .map_err(|e| err(&e))?;
+        let (plot, side) = root.split_horizontally(660);
+        let mut chart = ChartBuilder::on(&plot)
             .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
+            .x_label_area_size(44)
+            .y_label_area_size(62)
             .build_cartesian_2d(x0..x1.max(x0 + 1.0), (y0 - pad)..(y1 + pad))
             .map_err(|e| err(&e))?;
-        chart
-            .configure_mesh()
+        style::mesh(&mut chart.configure_mesh(), (6, 6))
             .x_desc(x_label)
             .y_desc(y_label)
-            .label_style(("sans-serif", 14))
             .draw()
             .map_err(|e| err(&e))?;
         for s in series {
@@ -75,40 +91,21 @@ pub fn plot_curves(
                 .copied()
                 .filter(|(_, y)| y.is_finite())
                 .collect();
-            let color = s.color;
             chart
-                .draw_series(LineSeries::new(line, color.stroke_width(2)))
-                .map_err(|e| err(&e))?
-                .label(s.name)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
+                .draw_series(LineSeries::new(line, s.color.stroke_width(2)))
+                .map_err(|e| err(&e))?;
         }
         if let Some(t) = target {
-            let dashes: Vec<PathElement<(f64, f64)>> = (0..40)
-                .filter(|k| k % 2 == 0)
-                .map(|k| {
-                    let a = x0 + (x1 - x0) * k as f64 / 40.0;
-                    let b = x0 + (x1 - x0) * (k + 1) as f64 / 40.0;
-                    PathElement::new(vec![(a, t), (b, t)], BLACK.stroke_width(1))
-                })
-                .collect();
+            let pieces = style::dashes(&[(x0, t), (x1, t)], 40);
             chart
-                .draw_series(dashes)
-                .map_err(|e| err(&e))?
-                .label(format!("target {t}"))
-                .legend(|(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1))
-                });
+                .draw_series(
+                    pieces
+                        .iter()
+                        .map(|d| PathElement::new(d.to_vec(), BLACK.stroke_width(1))),
+                )
+                .map_err(|e| err(&e))?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .position(SeriesLabelPosition::LowerRight)
-            .draw()
-            .map_err(|e| err(&e))?;
+        legend::draw(&side, &entries, 40)?;
         root.present().map_err(|e| err(&e))?;
         Ok(())
     })

@@ -1,6 +1,6 @@
 //! One panel of values against the number of qubits (integer x ticks only), with the
-//! legend in its own column right of the data, a light major grid and no minor grid, and
-//! y tick labels shortened with k/M when large (`qgail sensor scaling`).
+//! legend in its own column right of the data, in the study's look ([`super::style`]: a
+//! light major grid, no minor grid, k/M tick labels) (`qgail sensor scaling`).
 
 use std::path::Path;
 
@@ -8,27 +8,8 @@ use anyhow::{anyhow, Result};
 use plotters::prelude::*;
 
 use super::charts::Line;
-
-/// `1234 → 1.2k`, `2.5e6 → 2.5M`, `40 → 40`, `0.5 → 0.5`.
-pub fn tick_label(v: f64) -> String {
-    let trim = |s: String| {
-        if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            s
-        }
-    };
-    let a = v.abs();
-    if a >= 1e6 {
-        format!("{}M", trim(format!("{:.1}", v / 1e6)))
-    } else if a >= 1e3 {
-        format!("{}k", trim(format!("{:.1}", v / 1e3)))
-    } else if a >= 10.0 || a == 0.0 {
-        format!("{v:.0}")
-    } else {
-        trim(format!("{v:.2}"))
-    }
-}
+use super::legend::{self, Entry, Marker};
+use super::style;
 
 /// Draw `lines` (x = number of qubits) into `path` (PNG, 1100×560) under `title`; the points
 /// of the lines numbered in `labelled` carry their values, and `note` is printed under the
@@ -57,46 +38,21 @@ pub fn draw_vs_qubits(
             .y_label_area_size(64)
             .build_cartesian_2d(0.75..n_max + 0.25, 0.0..y_max)
             .map_err(|e| err(&e))?;
-        let whole = |v: &f64| {
-            if (v - v.round()).abs() < 1e-9 {
-                format!("{}", v.round())
-            } else {
-                String::new()
-            }
-        };
-        chart
-            .configure_mesh()
+        let whole = |v: &f64| style::integer_tick_label(*v);
+        style::mesh(&mut chart.configure_mesh(), (n_max as usize, 8))
             .x_desc("number of qubits n")
             .y_desc("QFI F(T)")
-            .x_labels(n_max as usize)
             .x_label_formatter(&whole)
-            .y_labels(8)
-            .y_label_formatter(&|v| tick_label(*v))
-            .label_style(("sans-serif", 15))
-            .axis_desc_style(("sans-serif", 16))
             .disable_x_mesh()
-            .bold_line_style(RGBColor(225, 225, 225))
-            .light_line_style(TRANSPARENT)
             .draw()
             .map_err(|e| err(&e))?;
         for l in lines {
             let style = l.color.stroke_width(if l.dashed { 2 } else { 3 });
             if l.dashed {
-                let dashes = l.points.windows(2).flat_map(|w| {
-                    (0..24).filter(|k| k % 2 == 0).map(move |k| {
-                        let at = |u: f64| {
-                            (
-                                w[0].0 + (w[1].0 - w[0].0) * u,
-                                w[0].1 + (w[1].1 - w[0].1) * u,
-                            )
-                        };
-                        PathElement::new(
-                            vec![at(k as f64 / 24.0), at((k + 1) as f64 / 24.0)],
-                            style,
-                        )
-                    })
-                });
-                chart.draw_series(dashes).map_err(|e| err(&e))?;
+                let pieces = style::dashes(&l.points, 24);
+                chart
+                    .draw_series(pieces.iter().map(|d| PathElement::new(d.to_vec(), style)))
+                    .map_err(|e| err(&e))?;
             } else {
                 chart
                     .draw_series(LineSeries::new(l.points.clone(), style))
@@ -137,32 +93,18 @@ pub fn draw_vs_qubits(
             }
         }
         // The legend, in its own column.
-        let font = ("sans-serif", 15).into_font();
-        for (k, l) in lines.iter().enumerate() {
-            let y = 90 + 34 * k as i32;
-            let style = l.color.stroke_width(if l.dashed { 2 } else { 3 });
-            let segs: Vec<(i32, i32)> = if l.dashed {
-                vec![(10, y), (20, y), (26, y), (36, y), (42, y), (52, y)]
-            } else {
-                vec![(10, y), (52, y)]
-            };
-            for pair in segs.chunks(2) {
-                legend
-                    .draw(&PathElement::new(pair.to_vec(), style))
-                    .map_err(|e| err(&e))?;
-            }
-            if l.markers {
-                legend
-                    .draw(&Circle::new((31, y), 5, l.color.filled()))
-                    .map_err(|e| err(&e))?;
-            }
-            legend
-                .draw(&Text::new(l.name.clone(), (62, y - 9), font.clone()))
-                .map_err(|e| err(&e))?;
-        }
+        let entries: Vec<Entry> = lines
+            .iter()
+            .map(|l| Entry {
+                dashed: l.dashed,
+                marker: l.markers.then_some(Marker::Circle),
+                ..Entry::line(l.name.clone(), l.color)
+            })
+            .collect();
+        let below = legend::draw(&legend, &entries, 80)?;
         let small = ("sans-serif", 13).into_font().color(&RGBColor(80, 80, 80));
         for (k, line) in note.iter().enumerate() {
-            let y = 110 + 34 * lines.len() as i32 + 20 * k as i32;
+            let y = below + 16 + 20 * k as i32;
             legend
                 .draw(&Text::new(line.clone(), (10, y), small.clone()))
                 .map_err(|e| err(&e))?;
@@ -176,22 +118,6 @@ pub fn draw_vs_qubits(
 mod tests {
     use super::*;
     use crate::plot::charts::PALETTE;
-
-    #[test]
-    fn tick_labels_shorten_large_values() {
-        for (v, want) in [
-            (0.0, "0"),
-            (0.5, "0.5"),
-            (2.25, "2.25"),
-            (40.0, "40"),
-            (250.0, "250"),
-            (1000.0, "1k"),
-            (1250.0, "1.2k"),
-            (2.5e6, "2.5M"),
-        ] {
-            assert_eq!(tick_label(v), want, "{v}");
-        }
-    }
 
     #[test]
     fn draws_a_png() -> Result<()> {

@@ -12,7 +12,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::cells::Arm;
-use super::table::{shots_text, Row};
+use super::table::Row;
 use crate::plot::charts::PALETTE;
 
 fn color(strengths: &[f64], p: f64) -> RGBColor {
@@ -57,17 +57,9 @@ fn panel(
         .y_label_area_size(58)
         .build_cartesian_2d((x0..x1).log_scale(), (y0 - pad)..(y1 + pad))
         .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
+    crate::plot::style::mesh(&mut chart.configure_mesh(), (6, 6))
         .x_desc("device shots spent before the evaluation")
         .y_desc(y_label)
-        .x_labels(6)
-        .y_labels(6)
-        .x_label_formatter(&|v| shots_text(*v))
-        .y_label_formatter(&|v| crate::plot::sensing::tick_label(*v))
-        .label_style(("sans-serif", 13))
-        .bold_line_style(RGBColor(225, 225, 225))
-        .light_line_style(TRANSPARENT)
         .draw()
         .map_err(|e| err(&e))?;
     if let Some(level) = rows.first().map(|r| r.noiseless).filter(|y| y.is_finite()) {

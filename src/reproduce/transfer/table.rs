@@ -112,7 +112,7 @@ pub fn shots_text(v: f64) -> String {
         let t = format!("{:.1}", v / 1e9);
         format!("{}G", t.strip_suffix(".0").unwrap_or(&t))
     } else {
-        crate::plot::sensing::tick_label(v)
+        crate::plot::style::compact(v)
     }
 }
 
