@@ -77,7 +77,7 @@ fn curves(
 }
 
 /// Figure 3: (a–c) QGAIL and GAIL on the classic tasks, (d–f) the layer sweeps (mean
-/// curves; solid λ trained, dashed λ fixed).
+/// curves with their ± std bands over seeds; solid λ trained, dashed λ fixed).
 pub fn fig3(
     path: &Path,
     jobs: &[Job],
@@ -116,11 +116,8 @@ pub fn fig3(
                 let rows = band(&runs, |e| e.2);
                 let lam = if trained { "λ trained" } else { "λ fixed" };
                 let enc = if l == 1 { ", encode-first" } else { "" };
-                let mut line = Line::new(
-                    format!("L = {l}, {lam}{enc}"),
-                    PALETTE[(l - 1) % 5],
-                    rows.iter().map(|r| (r.0, r.1)).collect(),
-                );
+                let mut line =
+                    Line::banded(format!("L = {l}, {lam}{enc}"), PALETTE[(l - 1) % 5], &rows);
                 line.dashed = !trained;
                 lines.push(line);
             }
