@@ -14,6 +14,7 @@ use plotters::prelude::*;
 use super::cells::Arm;
 use super::table::Row;
 use crate::plot::charts::PALETTE;
+use crate::plot::legend::{self, Entry, Marker};
 
 fn color(strengths: &[f64], p: f64) -> RGBColor {
     let k = strengths.iter().position(|&q| q == p).unwrap_or(0);
@@ -146,61 +147,34 @@ pub fn draw(
                 panel(&areas[i * cols + j], &t, y_label, &sel, strengths)?;
             }
         }
-        let font = ("sans-serif", 15).into_font();
-        let mut y = 70;
-        for &p in strengths {
-            let c = color(strengths, p);
-            legend
-                .draw(&PathElement::new(vec![(12, y), (48, y)], c.stroke_width(3)))
-                .map_err(|e| err(&e))?;
-            legend
-                .draw(&Text::new(
-                    format!("depolarizing p = {p}"),
-                    (58, y - 9),
-                    font.clone(),
-                ))
-                .map_err(|e| err(&e))?;
-            y += 30;
-        }
-        y += 10;
+        let mut entries: Vec<Entry> = strengths
+            .iter()
+            .map(|&p| Entry::line(format!("depolarizing p = {p}"), color(strengths, p)))
+            .collect();
         for arm in Arm::ALL {
-            let label = match arm {
-                Arm::Transferred => "(a) noiseless policy, transferred",
-                Arm::FineTuned => "(b) fine-tuned on the device",
-                Arm::Scratch => "(c) from scratch, same budget",
+            let (name, marker) = match arm {
+                Arm::Transferred => ("(a) noiseless policy, transferred", Marker::Circle),
+                Arm::FineTuned => ("(b) fine-tuned on the device", Marker::Triangle),
+                Arm::Scratch => ("(c) from scratch, same budget", Marker::Square),
             };
-            let f = BLACK.filled();
-            match arm {
-                Arm::Transferred => legend.draw(&Circle::new((30, y), 6, f)),
-                Arm::FineTuned => legend.draw(&TriangleMarker::new((30, y), 8, f)),
-                Arm::Scratch => legend.draw(&Rectangle::new([(25, y - 5), (35, y + 5)], f)),
-            }
-            .map_err(|e| err(&e))?;
-            legend
-                .draw(&Text::new(label, (58, y - 9), font.clone()))
-                .map_err(|e| err(&e))?;
-            y += 30;
+            entries.push(Entry {
+                no_line: true,
+                marker: Some(marker),
+                ..Entry::line(name, BLACK)
+            });
         }
-        let grey = RGBColor(110, 110, 110).stroke_width(1);
-        for x in (12..48).step_by(8) {
-            legend
-                .draw(&PathElement::new(vec![(x, y), (x + 4, y)], grey))
-                .map_err(|e| err(&e))?;
-        }
-        legend
-            .draw(&Text::new("noiseless parents", (58, y - 9), font.clone()))
-            .map_err(|e| err(&e))?;
-        y += 30;
-        legend
-            .draw(&Text::new(
-                "bars: ± 1 std over seeds",
-                (12, y - 9),
-                font.clone(),
-            ))
-            .map_err(|e| err(&e))?;
+        entries.push(Entry {
+            dashed: true,
+            ..Entry::line("noiseless parents", RGBColor(110, 110, 110))
+        });
+        entries.push(Entry {
+            no_line: true,
+            ..Entry::line("bars: ± 1 std over seeds", BLACK)
+        });
+        let y = legend::draw(&legend, &entries, 60)?;
         let small = ("sans-serif", 12).into_font().color(&RGBColor(80, 80, 80));
         for (k, line) in note.iter().enumerate() {
-            let yy = y + 30 + 18 * k as i32;
+            let yy = y + 16 + 18 * k as i32;
             legend
                 .draw(&Text::new(line.clone(), (12, yy), small.clone()))
                 .map_err(|e| err(&e))?;
