@@ -292,6 +292,49 @@ mod tests {
     use super::*;
 
     #[test]
+    fn legend_entries_mirror_how_each_line_is_drawn() {
+        let mut m = Line::new("m", PALETTE[1], vec![(0.0, 1.0)]);
+        m.markers = true;
+        let p = Panel {
+            lines: vec![
+                Line::banded("b", PALETTE[0], &[(0.0, 1.0, 0.1)]),
+                Line::level("l", PALETTE[3], 1.0, 0.0, 1.0),
+                m,
+            ],
+            ..Default::default()
+        };
+        let e = entries(&p);
+        let flags: Vec<(bool, bool, bool)> = e
+            .iter()
+            .map(|e| (e.band, e.dashed, e.marker.is_some()))
+            .collect();
+        assert_eq!(
+            flags,
+            [
+                (true, false, false),
+                (false, true, false),
+                (false, false, true)
+            ]
+        );
+    }
+
+    #[test]
+    fn the_same_panels_draw_byte_identical_pngs() -> Result<()> {
+        let dir = tempfile::tempdir()?;
+        let rows: Vec<(f64, f64, f64)> = (0..8).map(|i| (i as f64 * 1e5, i as f64, 0.5)).collect();
+        let p = Panel {
+            title: "(a)".into(),
+            lines: vec![Line::banded("QGAIL (n = 2)", PALETTE[0], &rows)],
+            ..Default::default()
+        };
+        let (a, b) = (dir.path().join("a.png"), dir.path().join("b.png"));
+        draw(&a, "t", std::slice::from_ref(&p), 1)?;
+        draw(&b, "t", &[p], 1)?;
+        assert_eq!(std::fs::read(a)?, std::fs::read(b)?);
+        Ok(())
+    }
+
+    #[test]
     fn a_log_axis_spans_the_positive_values_padded() {
         let p = Panel {
             lines: vec![Line::new(
