@@ -165,6 +165,7 @@ pub fn markdown(
     missing: &[String],
     quick: bool,
     selection: &[String],
+    frozen: Option<&super::manifest::Manifest>,
 ) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# Reproduction of the paper's results\n");
@@ -175,6 +176,18 @@ pub fn markdown(
         );
     }
     let _ = writeln!(s, "Command: `{command}`. Seeds: {seeds:?}.\n");
+    match frozen {
+        Some(m) => {
+            let _ = writeln!(s, "{}", m.markdown());
+        }
+        None if !quick => {
+            let _ = writeln!(
+                s,
+                "**Frozen on**: no study manifest (`manifest.json`) beside these runs.\n"
+            );
+        }
+        None => {}
+    }
     let _ = writeln!(s, "**Protocol** (docs/reproduce.md, written before the run): the presets were frozen before these seeds were first trained, and each run was trained once at its preset's fixed budget; tuning used seeds 0–99 only. The paper's claims are judged on the paper's Algorithm 1 as the paper describes it (no warm start, the last policy, the paper's experts: PPO/DQN on the classic tasks, A3C+PPO on the sensor); the rows marked \"ours\" are our improvements, each beside the headline row of its task. \"Solves\" means Gymnasium's `reward_threshold`; on the sensor, a final QFI of at least {GRAPE_FRACTION} × GRAPE's. Each row gives the interquartile mean (IQM) over seeds with its 95 % bootstrap confidence interval ({RESAMPLES} resamples; no interval under {MIN_RUNS} runs), then mean ± standard deviation. The presets' reported policies: {}.\n", selection.join(", "));
     let _ = writeln!(s, "**Verdicts**, one rule for every row (`src/reproduce/verdict.rs`): a level is *reproduced* when the IQM reaches it and the interval's lower end lies within {:.0} % of it, *partly* when the IQM reaches it but the interval reaches lower, *not reproduced* when the IQM misses it but the interval includes it, *contradicted* when the whole interval misses it; an order (\"A above B\") is reproduced when the intervals are disjoint in the claimed direction, partly when only the IQMs are ordered so, not reproduced when they are not, contradicted when the intervals are disjoint the other way; \"no difference\" is reproduced when the intervals overlap, contradicted when they do not. Groups of fewer than {MIN_RUNS} runs are not judged.\n", super::verdict::TOLERANCE * 100.0);
     table(&mut s, claims, "runs", missing);
@@ -188,6 +201,14 @@ pub fn appendix_markdown(claims: &[Claim], seeds: &[u64], missing: &[String]) ->
     let _ = writeln!(s, "Figures D1–D5 (`qgail reproduce appendix`), seeds {seeds:?} for the appendix's own variants (the presets they share with figures 3–4 use the seeds above); the same protocol: fixed budgets, the preset's reported policy.\n");
     table(&mut s, claims, "appendix runs", missing);
     s
+}
+
+/// The study's measured cost: `runs` runs that took `seconds` of wall time at one thread each.
+pub fn cost_markdown(runs: usize, seconds: f64) -> String {
+    format!(
+        "\n**Cost**, measured: {runs} runs, {:.2} CPU hours (the sum of the runs' own wall times, each at one thread; the experts' recordings not included).\n",
+        seconds / 3600.0
+    )
 }
 
 /// The claims' table, then the runs still missing (`what` names them).

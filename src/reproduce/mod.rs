@@ -21,6 +21,7 @@ pub mod evidence;
 pub mod executor;
 pub mod figures;
 pub mod figures_d;
+pub mod manifest;
 pub mod plan;
 pub mod references;
 pub mod sidecar;
@@ -110,6 +111,11 @@ fn write_results(
     let c = claims::claims(&main_jobs, &main, cfgs, &opts.out)?;
     let sel = claims::selection(cfgs)?;
     let seeds = &opts.plan.seeds;
+    // The study's manifest: in a folder collected from, else in the study folder.
+    let frozen = roots
+        .iter()
+        .chain(std::iter::once(&opts.out))
+        .find_map(|d| manifest::Manifest::read(d));
     let mut text = claims::markdown(
         &c,
         &opts.command,
@@ -117,6 +123,7 @@ fn write_results(
         &main.missing,
         opts.plan.quick,
         &sel,
+        frozen.as_ref(),
     );
     let app_jobs = jobs(&[Figure::Appendix], &opts.plan)?;
     let app = collect_with(&app_jobs, roots, recorded);
@@ -125,6 +132,15 @@ fn write_results(
         &d,
         &opts.plan.appendix_seeds,
         &app.missing,
+    ));
+    // The measured cost: every run's own wall time (one thread each), main and appendix.
+    let mut seconds = std::collections::BTreeMap::new();
+    for (id, r) in main.runs.iter().chain(app.runs.iter()) {
+        seconds.insert(id.clone(), r.summary.wall_seconds);
+    }
+    text.push_str(&claims::cost_markdown(
+        seconds.len(),
+        seconds.values().sum(),
     ));
     let p = opts.out.join("results.md");
     qgail_core::output::write_file(&p, text.as_bytes())?;
@@ -231,6 +247,9 @@ pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<R
         unpacked = Some(tmp);
         roots
     } else if opts.collect.is_empty() {
+        if !opts.plan.quick {
+            manifest::Manifest::of(&jobs, &opts.plan.configs)?.record(&opts.out)?;
+        }
         let outcomes = match &opts.slurm {
             Some(s) => slurm::SlurmExecutor {
                 exe: opts.exe.clone(),

@@ -5,7 +5,8 @@
 //! Its entries, in sorted order:
 //! - `runs/<job id>/config.toml`, `metrics.csv`, `summary.json` of every job of the plan
 //!   that has a run (never a checkpoint, a log or a figure);
-//! - `grape_<env>.json`, the study folder's GRAPE optima (recomputable, but slow);
+//! - `grape_<env>.json`, the study folder's GRAPE optima (recomputable, but slow), and its
+//!   `manifest.json` (what the study was frozen on, [`super::manifest`]);
 //! - `references.json` ([`Recorded`]): the experts' levels, each sensor run's replayed
 //!   episode and each run's gradient-step maxima, which drawing would otherwise read from
 //!   the experts cache, the checkpoints and `grad_steps.csv`.
@@ -27,6 +28,12 @@ use qgail_core::gail::run_dir::{CONFIG, METRICS, SUMMARY};
 pub const REFERENCES: &str = "references.json";
 /// The files of a run the evidence carries.
 pub const RUN_FILES: [&str; 3] = [CONFIG, METRICS, SUMMARY];
+
+/// Whether `name` is a file of the study folder the evidence carries: a GRAPE cache or the
+/// study's manifest.
+fn is_study_file(name: &str) -> bool {
+    is_grape(name) || name == super::manifest::MANIFEST
+}
 
 /// Whether `name` is a GRAPE cache's file name, `grape_<env>.json`.
 fn is_grape(name: &str) -> bool {
@@ -80,7 +87,7 @@ pub fn files(
     if let Ok(entries) = std::fs::read_dir(out) {
         for e in entries.flatten() {
             let name = e.file_name().to_string_lossy().to_string();
-            if is_grape(&name) && e.path().is_file() {
+            if is_study_file(&name) && e.path().is_file() {
                 let bytes = std::fs::read(e.path())
                     .with_context(|| format!("cannot read {}", e.path().display()))?;
                 g.files.insert(name, bytes);
@@ -134,10 +141,10 @@ impl Evidence {
                 .strip_prefix("runs/")
                 .and_then(|r| r.split_once('/'))
                 .is_some_and(|(id, f)| !id.is_empty() && RUN_FILES.contains(&f));
-            if !(run_file || is_grape(name) || name == REFERENCES) {
+            if !(run_file || is_study_file(name) || name == REFERENCES) {
                 return Err(err(
                     Some(name),
-                    "not an evidence file (runs/<id>/{config.toml,metrics.csv,summary.json}, grape_<env>.json, references.json)".into(),
+                    "not an evidence file (runs/<id>/{config.toml,metrics.csv,summary.json}, grape_<env>.json, manifest.json, references.json)".into(),
                 ));
             }
         }
@@ -162,7 +169,7 @@ impl Evidence {
         for (name, bytes) in &self.files {
             let path = if name.starts_with("runs/") {
                 root.join(name)
-            } else if is_grape(name) {
+            } else if is_study_file(name) {
                 out.join(name)
             } else {
                 continue;
