@@ -76,10 +76,26 @@ pub fn d2_d3(clipped: bool) -> Vec<Variant> {
             "policy.max_grad_norm=3".into(),
             "policy.max_grad_norm_groups=[\"ent\",\"enc\"]".into(),
         ]);
-        out.push(Variant::paper(preset, "zz-norm3", &norm));
+        out.push(Variant::paper(preset, "zz-norm3", &norm.clone()));
+        // A bound that binds: the paper's clip and norm bound almost never act on our
+        // gradients, so this one is set where it changes a fair share of the steps.
+        let mut binding = norm;
+        binding.retain(|s| !s.starts_with("policy.max_grad_norm="));
+        binding.push(format!("policy.max_grad_norm={D3_BINDING_NORM}"));
+        out.push(Variant::paper(preset, D3_BINDING, &binding));
     }
     out
 }
+
+/// Figure D3's binding norm bound on θ_ent and λ, chosen on the tuning seeds 0–1 of the
+/// unclipped ZZ runs (`qgail reproduce figD2 --appendix-seeds 0,1`): their 90th percentiles
+/// of the per-step norms are 0.10 (θ_ent) and 0.43 (λ) on Acrobot-v1 and 0.16 and 0.17 on
+/// MountainCar-v0, while the paper's [−2, 2] clip and ‖g‖₂ ≤ 3 bound acted on at most 0.1 %
+/// of the steps.
+pub const D3_BINDING_NORM: f64 = 0.15;
+
+/// The variant name of figure D3's binding norm bound.
+pub const D3_BINDING: &str = "zz-norm0.15";
 
 /// The CQC preset of figure D4.
 pub const D4_PRESET: &str = "sensor_dephasing_cqc";
@@ -220,7 +236,12 @@ mod tests {
     #[test]
     fn d2_and_d3_share_the_zz_circuits_and_differ_in_clipping() {
         let (d2, d3) = (d2_d3(false), d2_d3(true));
-        assert_eq!((d2.len(), d3.len()), (2, 4));
+        assert_eq!((d2.len(), d3.len()), (2, 6));
+        let binding = d3.iter().find(|v| v.name == D3_BINDING).unwrap();
+        assert!(binding
+            .sets
+            .contains(&format!("policy.max_grad_norm={D3_BINDING_NORM}")));
+        assert!(!binding.sets.contains(&"policy.max_grad_norm=3".to_string()));
         for v in d2.iter().chain(&d3) {
             assert!(v.sets.contains(&"policy.entangler=zz".to_string()), "{v:?}");
         }

@@ -63,8 +63,18 @@ fn ratio(x: &[f64], scale: f64, digits: usize) -> String {
 /// norm exceeds `bound`, and all steps. An element can exceed the clip only where its group's
 /// norm does.
 fn steps_over(runs: &[&RunResult], bound: f64) -> (usize, usize) {
+    steps_over_in(runs, bound, RunResult::grad_step_max)
+}
+
+/// As [`steps_over`], with the per-step maxima `series` gives (all policy groups, or the
+/// groups a norm bound applies to).
+fn steps_over_in(
+    runs: &[&RunResult],
+    bound: f64,
+    series: fn(&RunResult) -> Option<Vec<Option<f64>>>,
+) -> (usize, usize) {
     let (mut over, mut all) = (0, 0);
-    for steps in runs.iter().filter_map(|r| r.grad_step_max()) {
+    for steps in runs.iter().filter_map(|r| series(r)) {
         all += steps.len();
         over += steps
             .iter()
@@ -73,7 +83,6 @@ fn steps_over(runs: &[&RunResult], bound: f64) -> (usize, usize) {
     }
     (over, all)
 }
-
 
 /// The appendix rows, from the runs of `jobs`.
 pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Result<Vec<Claim>> {
@@ -125,10 +134,47 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Res
             ));
             clipped_drops.push((s, pc));
         }
-        let finals: Vec<String> = ["zz-noclip", "zz-clip2", "zz-norm3"]
-            .iter()
-            .map(|n| format!("{n} {}", ratio(&scores(&res.of(jobs, preset, n)), 1.0, 2)))
-            .collect();
+        // Where each bound acted: the logged norms are taken before clipping.
+        let acted = |name: &str, bound: f64, bounded: bool| {
+            let runs = res.of(jobs, preset, name);
+            if bounded {
+                steps_over_in(&runs, bound, RunResult::grad_step_max_bounded)
+            } else {
+                steps_over(&runs, bound)
+            }
+        };
+        let binds: Vec<String> = [
+            (
+                "zz-clip2",
+                2.0,
+                false,
+                "an element-wise clip to [−2, 2] can act (some group's norm above 2)",
+            ),
+            ("zz-norm3", 3.0, true, "‖g‖₂ ≤ 3 acted"),
+            (
+                super::appendix::D3_BINDING,
+                super::appendix::D3_BINDING_NORM,
+                true,
+                "‖g‖₂ ≤ 0.15 acted",
+            ),
+        ]
+        .iter()
+        .map(|(n, b, bounded, what)| {
+            let (o, a) = acted(n, *b, *bounded);
+            let share = if a == 0 { 0.0 } else { o as f64 / a as f64 };
+            format!("{n}: {what} in {o} of {a} steps ({:.1} %)", 100.0 * share)
+        })
+        .collect();
+        ours.push_str(&format!("; where the bounds act: {}", binds.join(", ")));
+        let finals: Vec<String> = [
+            "zz-noclip",
+            "zz-clip2",
+            "zz-norm3",
+            super::appendix::D3_BINDING,
+        ]
+        .iter()
+        .map(|n| format!("{n} {}", ratio(&scores(&res.of(jobs, preset, n)), 1.0, 2)))
+        .collect();
         ours.push_str(&format!(" (final returns, means: {})", finals.join(", ")));
         // A bound that never binds leaves a deterministic run bit-identical: say so.
         let base = scores(&res.of(jobs, preset, "zz-noclip"));

@@ -25,6 +25,9 @@ pub struct RunResult {
     /// Drawn from the evidence: its recorded gradient-step maxima; `None` reads
     /// `grad_steps.csv` ([`RunResult::grad_step_max`]).
     pub recorded_grad_step_max: Option<Option<Vec<Option<f64>>>>,
+    /// The same over the groups figure D3's norm bounds apply to
+    /// ([`RunResult::grad_step_max_bounded`]).
+    pub recorded_grad_step_max_bounded: Option<Option<Vec<Option<f64>>>>,
 }
 
 impl RunResult {
@@ -97,6 +100,7 @@ fn load(dir: &Path) -> Result<RunResult> {
         evals,
         recorded_replay: None,
         recorded_grad_step_max: None,
+        recorded_grad_step_max_bounded: None,
     })
 }
 
@@ -165,6 +169,7 @@ mod tests {
             evals: Vec::new(),
             recorded_replay: None,
             recorded_grad_step_max: None,
+            recorded_grad_step_max_bounded: None,
         };
         assert!(r.score().is_nan());
         r.summary.final_qfi = Some(15.1);

@@ -161,6 +161,10 @@ pub fn d2_variants(clipped: bool) -> Vec<(&'static str, &'static str)> {
         vec![
             ("zz-clip2", "clip to [−2, 2]"),
             ("zz-norm3", "‖g‖₂ ≤ 3 on θ_ent and λ"),
+            (
+                super::appendix::D3_BINDING,
+                "‖g‖₂ ≤ 0.15 on θ_ent and λ (binds)",
+            ),
         ]
     } else {
         vec![("zz-noclip", "no clipping")]

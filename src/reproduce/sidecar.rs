@@ -102,6 +102,9 @@ pub struct Recorded {
     /// [`grad_step_max_of`] the policy groups of figures D2–D3, by job id of the runs that
     /// logged their steps.
     pub grad_step_max: BTreeMap<String, Vec<Option<f64>>>,
+    /// [`grad_step_max_of`] the groups figure D3's norm bounds apply to
+    /// ([`D3_BOUND_GROUPS`]), by job id.
+    pub grad_step_max_bounded: BTreeMap<String, Vec<Option<f64>>>,
 }
 
 impl Recorded {
@@ -140,6 +143,9 @@ impl Recorded {
             if let Some(m) = run.grad_step_max() {
                 rec.grad_step_max.insert(id.clone(), m);
             }
+            if let Some(m) = run.grad_step_max_bounded() {
+                rec.grad_step_max_bounded.insert(id.clone(), m);
+            }
         }
         Ok((rec, unreplayed))
     }
@@ -151,12 +157,16 @@ impl Recorded {
         for (id, run) in res.runs.iter_mut() {
             run.recorded_replay = Some(self.replays.get(id).cloned());
             run.recorded_grad_step_max = Some(self.grad_step_max.get(id).cloned());
+            run.recorded_grad_step_max_bounded = Some(self.grad_step_max_bounded.get(id).cloned());
         }
     }
 }
 
 /// The policy groups whose norms figures D2–D3 and their claims count.
 pub const D2_POLICY_GROUPS: [&str; 4] = ["var", "ent", "enc", "out"];
+
+/// The groups figure D3's norm bounds apply to: θ_ent and λ (`policy.max_grad_norm_groups`).
+pub const D3_BOUND_GROUPS: [&str; 2] = ["ent", "enc"];
 
 impl RunResult {
     /// The run's [`Replay`]: the recorded one when drawn from the evidence, else replayed
@@ -178,6 +188,15 @@ impl RunResult {
         match &self.recorded_grad_step_max {
             Some(r) => r.clone(),
             None => grad_step_max_of(&self.dir, &D2_POLICY_GROUPS),
+        }
+    }
+
+    /// [`grad_step_max_of`] the run over [`D3_BOUND_GROUPS`], the recorded one when drawn
+    /// from the evidence.
+    pub fn grad_step_max_bounded(&self) -> Option<Vec<Option<f64>>> {
+        match &self.recorded_grad_step_max_bounded {
+            Some(r) => r.clone(),
+            None => grad_step_max_of(&self.dir, &D3_BOUND_GROUPS),
         }
     }
 }
