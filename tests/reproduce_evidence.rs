@@ -1,5 +1,5 @@
-//! The evidence of a study at a toy budget (two iterations, one seed): figure 4's six sensor
-//! runs are trained, the study is drawn (`all`: figures 3–5 and results.md, and `appendix`)
+//! The evidence of a study at a toy budget (two iterations, one seed): figure 4's eight sensor
+//! runs are trained (with toy A3C+PPO experts, [`reproduce_common`]), the study is drawn (`all`: figures 3–5 and results.md, and `appendix`)
 //! and its evidence exported twice to the same bytes; drawn again from the evidence alone —
 //! in a fresh directory, with an empty experts cache and no runs — every figure and
 //! results.md are byte-identical to the study's own. A missing or damaged archive is refused
@@ -7,6 +7,8 @@
 
 use std::path::Path;
 use std::process::Output;
+
+mod reproduce_common;
 
 /// `qgail reproduce ARGS --quick --iterations 2 --seeds 100 --appendix-seeds 100 --jobs 2
 /// --configs <repo>/configs` in `cwd`, with the experts cache `experts`.
@@ -67,8 +69,9 @@ fn the_evidence_alone_redraws_the_study_byte_for_byte() {
     let dir = tempfile::tempdir().unwrap();
     let cwd = dir.path();
     let experts = cwd.join("experts");
+    reproduce_common::record_toy_paper_experts(&experts);
     let out = ok(reproduce_with(cwd, &experts, &["fig4", "--out", "st"]));
-    assert!(out.contains("6 jobs trained"), "{out}");
+    assert!(out.contains("8 jobs trained"), "{out}");
     let fig4 = std::fs::read(cwd.join("st/figures/fig4.png")).unwrap();
 
     // The study drawn from its folder, and its evidence exported twice.
@@ -85,7 +88,7 @@ fn the_evidence_alone_redraws_the_study_byte_for_byte() {
             "ev.zip",
         ],
     ));
-    assert!(out.contains("evidence: 6 runs in ev.zip"), "{out}");
+    assert!(out.contains("evidence: 8 runs in ev.zip"), "{out}");
     assert_eq!(
         std::fs::read(cwd.join("st/figures/fig4.png")).unwrap(),
         fig4
@@ -120,7 +123,7 @@ fn the_evidence_alone_redraws_the_study_byte_for_byte() {
     let names: Vec<&str> = zip.file_names().collect();
     assert_eq!(
         names.iter().filter(|n| n.starts_with("runs/")).count(),
-        18,
+        24,
         "{names:?}"
     );
     for n in &names {
