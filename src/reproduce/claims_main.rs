@@ -312,7 +312,7 @@ fn controls(
         c.push(claim(
             if cartpole { "C16" } else { "as C16" },
             "5.1, fig 5",
-            format!("QGAIL's few parameters are superior on {env}: classical GAIL with as many policy parameters (`{name}`) falls short ({})", level.words),
+            format!("QGAIL's few parameters are superior on {env}: classical GAIL with as many policy parameters (`{name}`) falls short of the level ({})", level.words),
             describe(&x, level.digits),
             meets(&x, level.value, Better::Lower, F),
         ));

@@ -73,7 +73,8 @@ pub fn rows(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Resul
             let mut seen = Vec::new();
             for v in improvements(&cfg, &preset) {
                 let name = planned(jobs, &preset, &v.name).to_string();
-                if seen.contains(&name) {
+                // A preset that departs from nothing is its own headline row.
+                if seen.contains(&name) || (name == "preset" && departures(&preset).is_empty()) {
                     continue;
                 }
                 seen.push(name.clone());
