@@ -3,7 +3,7 @@
 //! interquartile mean (IQM) with a 95 % bootstrap confidence interval. With one task per
 //! claim the stratified bootstrap is the plain one over that task's seeds.
 
-use rand::Rng as _;
+use rand::Rng;
 
 /// Arithmetic mean (NaN for no values).
 pub fn mean(x: &[f64]) -> f64 {
@@ -59,14 +59,20 @@ pub fn iqm_ci(x: &[f64], resamples: usize, seed: u64) -> Estimate {
         };
     }
     let mut rng = qgail_core::rng::rng(seed);
-    let mut stats: Vec<f64> = (0..resamples)
-        .map(|_| {
-            let s: Vec<f64> = (0..x.len())
-                .map(|_| x[rng.random_range(0..x.len())])
-                .collect();
-            iqm(&s)
-        })
+    let stats: Vec<f64> = (0..resamples).map(|_| resampled_iqm(x, &mut rng)).collect();
+    central_95(value, stats)
+}
+
+/// The IQM of one bootstrap resample of `x` (as many draws with replacement as values).
+fn resampled_iqm(x: &[f64], rng: &mut impl Rng) -> f64 {
+    let s: Vec<f64> = (0..x.len())
+        .map(|_| x[rng.random_range(0..x.len())])
         .collect();
+    iqm(&s)
+}
+
+/// `value` with the 2.5 / 97.5 percentiles of the bootstrap statistics `stats`.
+fn central_95(value: f64, mut stats: Vec<f64>) -> Estimate {
     stats.sort_by(f64::total_cmp);
     let at = |q: f64| stats[((q * (stats.len() - 1) as f64).round() as usize).min(stats.len() - 1)];
     Estimate {
@@ -89,20 +95,10 @@ pub fn iqm_diff_ci(a: &[f64], b: &[f64], resamples: usize, seed: u64) -> Estimat
         };
     }
     let mut rng = qgail_core::rng::rng(seed);
-    let mut draw = |x: &[f64]| -> f64 {
-        let s: Vec<f64> = (0..x.len())
-            .map(|_| x[rng.random_range(0..x.len())])
-            .collect();
-        iqm(&s)
-    };
-    let mut stats: Vec<f64> = (0..resamples).map(|_| draw(a) - draw(b)).collect();
-    stats.sort_by(f64::total_cmp);
-    let at = |q: f64| stats[((q * (stats.len() - 1) as f64).round() as usize).min(stats.len() - 1)];
-    Estimate {
-        value,
-        lo: at(0.025),
-        hi: at(0.975),
-    }
+    let stats: Vec<f64> = (0..resamples)
+        .map(|_| resampled_iqm(a, &mut rng) - resampled_iqm(b, &mut rng))
+        .collect();
+    central_95(value, stats)
 }
 
 #[cfg(test)]
