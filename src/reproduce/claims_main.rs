@@ -2,7 +2,7 @@
 //! `docs/results/claims.md` (its ids, C1 …), each on the paper's Algorithm 1 as the paper
 //! describes it: no warm start, the last policy, the paper's experts (PPO/DQN on the classic
 //! tasks, A3C+PPO on the sensor) — the presets' headline cells
-//! ([`super::plan::paper_name`]). Section numbers are the paper's (classic control 5.1,
+//! ([`super::main_text::paper_name`]). Section numbers are the paper's (classic control 5.1,
 //! the sensor 5.2).
 
 use std::path::Path;
@@ -11,8 +11,9 @@ use anyhow::Result;
 
 use super::claims::{describe, interval, steps_to_target, Claim, Level};
 use super::collect::{Results, RunResult};
-use super::figures::param_table;
-use super::plan::{load_preset, paper_name, sweep_name, Job, Presets, CLASSIC, SENSORS};
+use super::figures::{headline_runs, param_table};
+use super::main_text::sweep_name;
+use super::plan::{load_preset, Job, Presets, CLASSIC, SENSORS};
 use super::references::{solved, Grape};
 use super::stats::iqm;
 use super::verdict::{
@@ -37,15 +38,26 @@ fn claim(id: &str, where_: &str, says: String, ours: String, verdict: Verdict) -
 
 /// Every row of the paper's claims.
 pub fn rows(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Result<Vec<Claim>> {
+    let task = |k: usize, stem: &'static str| Task::new(jobs, res, configs, out, stem, k);
+    let classic_tasks: Vec<Task> = CLASSIC
+        .iter()
+        .enumerate()
+        .map(|(k, s)| task(k, s))
+        .collect::<Result<_>>()?;
+    let sensor_tasks: Vec<Task> = SENSORS
+        .iter()
+        .enumerate()
+        .map(|(k, s)| task(k, s))
+        .collect::<Result<_>>()?;
     let mut c = Vec::new();
-    for (k, stem) in CLASSIC.iter().enumerate() {
-        classic(&mut c, jobs, res, configs, out, stem, k)?;
+    for t in &classic_tasks {
+        classic(&mut c, t);
     }
-    for (k, stem) in SENSORS.iter().enumerate() {
-        sensor(&mut c, jobs, res, configs, out, stem, k)?;
+    for t in &sensor_tasks {
+        sensor(&mut c, t, out)?;
     }
-    for stem in CLASSIC.iter().chain(SENSORS.iter()) {
-        c.push(compounding(jobs, res, configs, out, stem)?);
+    for t in classic_tasks.iter().chain(&sensor_tasks) {
+        c.push(compounding(t));
     }
     for (k, r) in param_table(configs)?.iter().enumerate() {
         c.push(claim(
@@ -62,86 +74,84 @@ pub fn rows(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Resul
 /// C88: "BC suffers from the compounding error caused by covariate shift": QGAIL
 /// (Algorithm 1) beats behaviour cloning alone (`bc-only`, the same circuit cloned from the
 /// same expert data, no iteration of Algorithm 1).
-fn compounding(
-    jobs: &[Job],
-    res: &Results,
-    configs: &Presets,
-    out: &Path,
-    stem: &str,
-) -> Result<Claim> {
-    let h = headline(jobs, res, configs, stem)?;
-    let level = Level::of_task(&h.cfg, out)?;
-    let preset = format!("{stem}_qgail");
-    let (q, bc) = (level.of(&h.q), level.of(&res.of(jobs, &preset, "bc-only")));
-    Ok(claim(
+fn compounding(t: &Task) -> Claim {
+    let preset = format!("{}_qgail", t.stem);
+    let level = &t.level;
+    let (q, bc) = (level.of(&t.q), level.of(&t.runs(&preset, "bc-only")));
+    claim(
         "C88",
         "A.3",
-        format!("behaviour cloning suffers from compounding error on {}: QGAIL (Algorithm 1) beats the same circuit cloned from the same expert data", h.cfg.env),
+        format!("behaviour cloning suffers from compounding error on {}: QGAIL (Algorithm 1) beats the same circuit cloned from the same expert data", t.cfg.env),
         format!("QGAIL {}; behaviour cloning alone {}", interval(&q, level.digits), interval(&bc, level.digits)),
         beats(&q, &bc, UP, F),
-    ))
+    )
 }
 
-/// A task's two headline cells' runs and names.
-struct Headline<'a> {
+/// One task of the claims: where its runs are, its QGAIL preset's config, its level and
+/// the runs of its two headline cells (QGAIL's and GAIL's).
+struct Task<'a> {
+    jobs: &'a [Job],
+    res: &'a Results,
+    stem: &'static str,
+    /// Its place among the classic tasks or among the sensors (panel letters, claim ids).
+    k: usize,
     cfg: GailConfig,
+    level: Level,
     q: Vec<&'a RunResult>,
     g: Vec<&'a RunResult>,
 }
 
-fn headline<'a>(
-    jobs: &'a [Job],
-    res: &'a Results,
-    configs: &Presets,
-    stem: &str,
-) -> Result<Headline<'a>> {
-    let (q, g) = (format!("{stem}_qgail"), format!("{stem}_gail"));
-    let cfg = load_preset(configs, &q)?;
-    let gc = load_preset(configs, &g)?;
-    Ok(Headline {
-        q: res.of(jobs, &q, &paper_name(&cfg, &q)),
-        g: res.of(jobs, &g, &paper_name(&gc, &g)),
-        cfg,
-    })
+impl<'a> Task<'a> {
+    fn new(
+        jobs: &'a [Job],
+        res: &'a Results,
+        configs: &Presets,
+        out: &Path,
+        stem: &'static str,
+        k: usize,
+    ) -> Result<Self> {
+        let cfg = load_preset(configs, &format!("{stem}_qgail"))?;
+        let (q, g) = headline_runs(jobs, res, configs, stem)?;
+        Ok(Self {
+            jobs,
+            res,
+            stem,
+            k,
+            level: Level::of_task(&cfg, out)?,
+            q,
+            g,
+            cfg,
+        })
+    }
+
+    /// The runs of the cell `name` of `preset`, by seed.
+    fn runs(&self, preset: &str, name: &str) -> Vec<&'a RunResult> {
+        self.res.of(self.jobs, preset, name)
+    }
 }
 
 /// The returns of the parameter-count control `prefix…` (`matched`, `mlp`) of a task.
-fn control<'a>(
-    jobs: &'a [Job],
-    res: &'a Results,
-    stem: &str,
-    prefix: &str,
-) -> Option<(String, Vec<&'a RunResult>)> {
-    let gail = format!("{stem}_gail");
-    let name = jobs
+fn control<'a>(t: &Task<'a>, prefix: &str) -> Option<(String, Vec<&'a RunResult>)> {
+    let gail = format!("{}_gail", t.stem);
+    let name = t
+        .jobs
         .iter()
         .find(|j| j.variant.preset == gail && j.variant.name.starts_with(prefix))?
         .variant
         .name
         .clone();
-    let runs = res.of(jobs, &gail, &name);
+    let runs = t.runs(&gail, &name);
     Some((name, runs))
 }
 
-#[allow(clippy::too_many_arguments)]
-fn classic(
-    c: &mut Vec<Claim>,
-    jobs: &[Job],
-    res: &Results,
-    configs: &Presets,
-    out: &Path,
-    stem: &str,
-    k: usize,
-) -> Result<()> {
-    let h = headline(jobs, res, configs, stem)?;
-    let cfg = &h.cfg;
+fn classic(c: &mut Vec<Claim>, task: &Task) {
+    let (cfg, level, k, stem) = (&task.cfg, &task.level, task.k, task.stem);
     let env = cfg.env.as_str();
-    let level = Level::of_task(cfg, out)?;
     let (t, optimum) = solved(env).unwrap_or((level.value, level.value));
     let delta = TOLERANCE * t.abs();
     let fig = ["fig 3(a)", "fig 3(b)", "fig 3(c)"][k];
-    let q = level.of(&h.q);
-    let g = level.of(&h.g);
+    let q = level.of(&task.q);
+    let g = level.of(&task.g);
     c.push(claim(
         ["C1", "C2", "C3"][k],
         &format!("4, {fig}"),
@@ -171,7 +181,7 @@ fn classic(
     // The layer sweep (figure 3(d–f)), λ trained and fixed.
     let preset = format!("{stem}_qgail");
     let cell = |l: usize, trained: bool| {
-        level.of(&res.of(jobs, &preset, &sweep_name(cfg, &preset, l, trained)))
+        level.of(&task.runs(&preset, &sweep_name(cfg, &preset, l, trained)))
     };
     let by_layer: Vec<String> = (1..=5)
         .map(|l| (l, cell(l, true)))
@@ -281,8 +291,8 @@ fn classic(
         does_not_beat(&fx, &tr, UP, F),
     ));
     if env == "MountainCar-v0" {
-        let (qs, qn) = steps_to_target(&h.q);
-        let (gs, gn) = steps_to_target(&h.g);
+        let (qs, qn) = steps_to_target(&task.q);
+        let (gs, gn) = steps_to_target(&task.g);
         c.push(claim(
             "C39",
             "5.1, fig 3(b)",
@@ -291,23 +301,15 @@ fn classic(
             beats(&qs, &gs, Better::Lower, F),
         ));
     }
-    controls(c, jobs, res, stem, env, &level, k == 0);
-    Ok(())
+    controls(c, task, k == 0);
 }
 
 /// Figure 5's parameter-count controls of a task: classical GAIL (Algorithm 1) with as many
 /// policy parameters as QGAIL (C16 on CartPole; the same test on the other tasks) and with
 /// figure 5's single hidden layer (C78–C82).
-fn controls(
-    c: &mut Vec<Claim>,
-    jobs: &[Job],
-    res: &Results,
-    stem: &str,
-    env: &str,
-    level: &Level,
-    cartpole: bool,
-) {
-    if let Some((name, runs)) = control(jobs, res, stem, "matched") {
+fn controls(c: &mut Vec<Claim>, task: &Task, cartpole: bool) {
+    let (level, env) = (&task.level, task.cfg.env.as_str());
+    if let Some((name, runs)) = control(task, "matched") {
         let x = level.of(&runs);
         c.push(claim(
             if cartpole { "C16" } else { "as C16" },
@@ -317,9 +319,9 @@ fn controls(
             meets(&x, level.value, Better::Lower, F),
         ));
     }
-    if let Some((name, runs)) = control(jobs, res, stem, "mlp") {
+    if let Some((name, runs)) = control(task, "mlp") {
         let x = level.of(&runs);
-        let id = match stem {
+        let id = match task.stem {
             "cartpole" => "C78",
             "mountaincar" => "C79",
             "acrobot" => "C80",
@@ -336,23 +338,12 @@ fn controls(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn sensor(
-    c: &mut Vec<Claim>,
-    jobs: &[Job],
-    res: &Results,
-    configs: &Presets,
-    out: &Path,
-    stem: &str,
-    k: usize,
-) -> Result<()> {
-    let h = headline(jobs, res, configs, stem)?;
-    let cfg = &h.cfg;
+fn sensor(c: &mut Vec<Claim>, task: &Task, out: &Path) -> Result<()> {
+    let (cfg, level, k) = (&task.cfg, &task.level, task.k);
     let env = cfg.env.as_str();
-    let level = Level::of_task(cfg, out)?;
     let grape = Grape::cached(cfg, out)?;
     let fig = ["fig 4(a)", "fig 4(c)"][k];
-    let (q, g) = (level.of(&h.q), level.of(&h.g));
+    let (q, g) = (level.of(&task.q), level.of(&task.g));
     c.push(claim(
         ["C49", "C50"][k],
         &format!("5.2, {fig}"),
@@ -377,8 +368,8 @@ fn sensor(
         format!("final QFI / GRAPE {} against {floor:.4}", interval(&q, 4)),
         meets(&q, floor, UP, F),
     ));
-    let (qs, qn) = steps_to_target(&h.q);
-    let (gs, gn) = steps_to_target(&h.g);
+    let (qs, qn) = steps_to_target(&task.q);
+    let (gs, gn) = steps_to_target(&task.g);
     c.push(claim(
         ["C51", "C52"][k],
         &format!("5.2, {fig}"),
@@ -393,6 +384,6 @@ fn sensor(
         format!("QGAIL {} ({qn}/{} reached), GAIL {} ({gn}/{} reached)", interval(&qs, 0), qs.len(), interval(&gs, 0), gs.len()),
         beats(&qs, &gs, Better::Lower, F),
     ));
-    controls(c, jobs, res, stem, env, &level, false);
+    controls(c, task, false);
     Ok(())
 }

@@ -10,7 +10,8 @@ use anyhow::Result;
 
 use super::claims::{describe, interval, last_score, Claim, Level};
 use super::collect::Results;
-use super::plan::{improvements, load_preset, Job, Presets, CLASSIC, SENSORS};
+use super::main_text::improvements;
+use super::plan::{load_preset, Job, Presets, CLASSIC, SENSORS};
 use super::variant::{departures, Departure};
 use super::verdict::{beats, meets, Better, Row};
 use qgail_core::gail::config::{Algo, GailConfig};

@@ -6,7 +6,8 @@ use std::path::Path;
 use anyhow::Result;
 
 use super::collect::{band, Results, RunResult};
-use super::plan::{fig5_width, load_preset, Job, Presets, CLASSIC, SENSORS};
+use super::main_text::{fig5_width, paper_name, sweep_name};
+use super::plan::{load_preset, Job, Presets, CLASSIC, SENSORS};
 use super::references::Grape;
 use crate::plot::charts::{draw, Line, Panel, PALETTE};
 use qgail_core::gail::config::GailConfig;
@@ -105,7 +106,7 @@ pub fn fig3(
         let mut lines = Vec::new();
         for l in 1..=5usize {
             for trained in [true, false] {
-                let name = super::plan::sweep_name(&cfg, &format!("{stem}_qgail"), l, trained);
+                let name = sweep_name(&cfg, &format!("{stem}_qgail"), l, trained);
                 let runs = res.of(jobs, &format!("{stem}_qgail"), &name);
                 if runs.is_empty() {
                     continue;
@@ -323,8 +324,8 @@ pub fn fig5(path: &Path, configs: &Presets) -> Result<()> {
 }
 
 /// The runs of a task's headline cells, QGAIL's and GAIL's: the paper's Algorithm 1
-/// ([`super::plan::paper_name`]), which figures 3 and 4 show.
-fn headline_runs<'a>(
+/// ([`paper_name`]), which figures 3 and 4 show and the paper's claims judge.
+pub(super) fn headline_runs<'a>(
     jobs: &'a [Job],
     res: &'a Results,
     configs: &Presets,
@@ -332,7 +333,7 @@ fn headline_runs<'a>(
 ) -> Result<(Vec<&'a RunResult>, Vec<&'a RunResult>)> {
     let cell = |preset: String| -> Result<Vec<&'a RunResult>> {
         let cfg = load_preset(configs, &preset)?;
-        Ok(res.of(jobs, &preset, &super::plan::paper_name(&cfg, &preset)))
+        Ok(res.of(jobs, &preset, &paper_name(&cfg, &preset)))
     };
     Ok((
         cell(format!("{stem}_qgail"))?,

@@ -21,6 +21,7 @@ pub mod evidence;
 pub mod executor;
 pub mod figures;
 pub mod figures_d;
+pub mod main_text;
 pub mod manifest;
 pub mod plan;
 pub mod references;

@@ -74,6 +74,7 @@ impl Figure {
 pub const CLASSIC: [&str; 3] = ["cartpole", "mountaincar", "acrobot"];
 pub const SENSORS: [&str; 2] = ["sensor_dephasing", "sensor_emission"];
 
+use super::main_text::{controls, improvements, main_cells, sweep, BC_ONLY};
 pub use super::variant::Variant;
 
 /// One training run.
@@ -193,91 +194,6 @@ fn quick_iterations(cfg: &GailConfig) -> usize {
     (cfg.iterations / 10).max(2)
 }
 
-/// The layer sweep of figure 3(d–f) for a classic task: L ∈ 1..=5 (1 and 2 when quick), λ
-/// trained and fixed. L = 1 needs the encode-first convention (the paper's convention has no
-/// encoding layer with one variational layer); the preset's own (L, λ) is the preset variant
-/// unless the preset is warm-started ([`super::variant::warm_started`]).
-fn sweep(cfg: &GailConfig, stem: &str, quick: bool) -> Vec<Variant> {
-    let layers: Vec<usize> = if quick { vec![1, 2] } else { (1..=5).collect() };
-    let mut out = Vec::new();
-    for l in layers {
-        for trained in [true, false] {
-            out.push(sweep_cell(cfg, stem, l, trained));
-        }
-    }
-    out
-}
-
-/// The layer-sweep cell (L = `l`, λ trained or fixed) of a classic task's QGAIL preset.
-fn sweep_cell(cfg: &GailConfig, stem: &str, l: usize, trained: bool) -> Variant {
-    let preset = format!("{stem}_qgail");
-    let mut sets = vec![
-        format!("policy.layers={l}"),
-        format!("policy.train_scaling={trained}"),
-    ];
-    if l == 1 {
-        sets.push("policy.convention=encode-first".into());
-    }
-    Variant::paper(&preset, &sweep_name(cfg, &preset, l, trained), &sets)
-}
-
-/// The variant name of the layer-sweep cell (L, λ trained or fixed) of a classic task's QGAIL
-/// preset: `L<l>-trained` / `L<l>-fixed`, or `preset` for the preset's own (L, λ) where the
-/// preset runs the paper's algorithm ([`super::variant::cell_name`]).
-pub fn sweep_name(cfg: &GailConfig, preset: &str, l: usize, trained: bool) -> String {
-    let own = format!("L{l}-{}", if trained { "trained" } else { "fixed" });
-    let is_preset = l == cfg.policy.layers && trained == cfg.policy.train_scaling;
-    super::variant::cell_name(preset, is_preset, &own)
-}
-
-/// The variant name of a sensor preset's own settings under the paper's algorithm: for QGAIL
-/// its figure-D5 cell (`T5-L1-fixed` for a preset that departs from it), for GAIL `paper`;
-/// `preset` where the preset runs the paper's algorithm itself.
-pub fn sensor_paper_name(cfg: &GailConfig, preset: &str) -> String {
-    if cfg.algo == qgail_core::gail::config::Algo::Gail {
-        return super::variant::cell_name(preset, true, "paper");
-    }
-    super::appendix::d5_name(preset, 5, cfg.policy.layers, cfg.policy.train_scaling)
-}
-
-/// The variant name of a preset's headline cell: the paper's Algorithm 1 with the preset's
-/// hyperparameters (its layer-sweep or figure-D5 cell for QGAIL, `paper` for GAIL; `preset`
-/// where the preset runs the paper's algorithm itself).
-pub fn paper_name(cfg: &GailConfig, preset: &str) -> String {
-    if cfg.is_sensor() || cfg.algo == qgail_core::gail::config::Algo::Gail {
-        return sensor_paper_name(cfg, preset);
-    }
-    sweep_name(cfg, preset, cfg.policy.layers, cfg.policy.train_scaling)
-}
-
-/// The rows of our improvements beside a preset's headline cell, each a single change to the
-/// paper's algorithm: the warm start alone (`bc-only`: the clone, no iteration of
-/// Algorithm 1), the warm start followed by Algorithm 1 (`bc`), and on the sensor GRAPE's
-/// demonstrations instead of A3C+PPO's (`grape-expert`); the preset as shipped (`preset`)
-/// combines its departures.
-pub fn improvements(cfg: &GailConfig, preset: &str) -> Vec<Variant> {
-    let bc = super::variant::bc_sets(preset);
-    let mut only = bc.clone();
-    only.push(BC_ONLY.into());
-    let mut out = vec![
-        Variant::preset(preset),
-        Variant::paper(preset, "bc-only", &only),
-        Variant::paper(preset, "bc", &bc),
-    ];
-    if cfg.is_sensor() {
-        out.push(Variant::paper(
-            preset,
-            "grape-expert",
-            &["expert_algo=grape".into()],
-        ));
-    }
-    out
-}
-
-/// The override of the `bc-only` rows: no iteration of Algorithm 1 after the warm start
-/// (kept by `--quick` and `--iterations`, which shorten the other jobs).
-pub const BC_ONLY: &str = "iterations=0";
-
 /// `v`, or the preset itself where `v`'s overrides leave the preset's config unchanged (a
 /// warm-start row of a preset whose only departure is that warm start), so that the same
 /// configuration is never trained twice under two names.
@@ -289,73 +205,11 @@ fn canonical(configs: &Presets, v: Variant) -> Result<Variant> {
     Ok(if same { Variant::preset(&v.preset) } else { v })
 }
 
-/// Figure 5's hidden width for a task (one hidden layer: 32, 64, 64, 128 for observation
-/// dimensions 2, 4, 6, 8 — MountainCar, CartPole, Acrobot, the sensor).
-pub fn fig5_width(obs_dim: usize) -> usize {
-    match obs_dim {
-        0..=2 => 32,
-        3..=6 => 64,
-        _ => 128,
-    }
-}
-
-/// The one-hidden-layer width whose MLP policy has about `params` parameters:
-/// (obs + 1)·w + (w + 1)·act ≈ params.
-pub fn matched_width(params: usize, obs_dim: usize, act_dim: usize) -> usize {
-    let w = (params as f64 - act_dim as f64) / (obs_dim + 1 + act_dim) as f64;
-    w.round().max(1.0) as usize
-}
-
-/// The parameter-count controls of a task (claims): classical GAIL (the paper's algorithm)
-/// with figure 5's small MLP and with a parameter-matched MLP.
-fn controls(configs: &Presets, stem: &str) -> Result<Vec<Variant>> {
-    let q = load_preset(configs, &format!("{stem}_qgail"))?;
-    let task = qgail_core::tasks::task(&q.env)?;
-    let (obs, act) = (task.observation_space().dim(), task.action_space().dim());
-    let space = task.action_space();
-    let policy = qgail_core::gail::build::build_policy(
-        &q,
-        obs,
-        &space,
-        &mut qgail_core::rng::rng(0),
-        &candle_core::Device::Cpu,
-    )?;
-    let matched = matched_width(policy.num_params(), obs, act);
-    let preset = format!("{stem}_gail");
-    Ok(vec![
-        Variant::paper(
-            &preset,
-            &format!("mlp{}", fig5_width(obs)),
-            &[format!("policy.hidden=[{}]", fig5_width(obs))],
-        ),
-        Variant::paper(
-            &preset,
-            &format!("matched{matched}"),
-            &[format!("policy.hidden=[{matched}]")],
-        ),
-    ])
-}
-
-/// The headline cell of each of a task's two presets (the paper's Algorithm 1) and the
-/// presets as shipped.
-fn main_cells(opts: &PlanOptions, stem: &str) -> Result<Vec<Variant>> {
-    let mut out = Vec::new();
-    for preset in [format!("{stem}_qgail"), format!("{stem}_gail")] {
-        let cfg = load_preset(&opts.configs, &preset)?;
-        out.push(Variant::preset(&preset));
-        if cfg.algo == qgail_core::gail::config::Algo::Qgail && !cfg.is_sensor() {
-            // The layer sweep's cell at the preset's own (L, λ).
-            out.push(sweep_cell(
-                &cfg,
-                stem,
-                cfg.policy.layers,
-                cfg.policy.train_scaling,
-            ));
-        } else {
-            out.push(Variant::paper(&preset, &paper_name(&cfg, &preset), &[]));
-        }
-    }
-    Ok(out)
+/// [`main_cells`] of the task `stem`, its presets read from `opts`.
+fn task_cells(opts: &PlanOptions, stem: &str) -> Result<Vec<Variant>> {
+    let q = load_preset(&opts.configs, &format!("{stem}_qgail"))?;
+    let g = load_preset(&opts.configs, &format!("{stem}_gail"))?;
+    Ok(main_cells(stem, [&q, &g]))
 }
 
 /// Every variant the figures need (deduplicated; a variant that leaves its preset unchanged
@@ -366,20 +220,21 @@ pub fn variants(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Variant>> 
         match f {
             Figure::Fig3 => {
                 for stem in CLASSIC {
-                    set.extend(main_cells(opts, stem)?);
+                    set.extend(task_cells(opts, stem)?);
                     let cfg = load_preset(&opts.configs, &format!("{stem}_qgail"))?;
                     set.extend(sweep(&cfg, stem, opts.quick));
                 }
             }
             Figure::Fig4 => {
                 for stem in SENSORS {
-                    set.extend(main_cells(opts, stem)?);
+                    set.extend(task_cells(opts, stem)?);
                 }
             }
             Figure::Claims => {
                 let mut sub = variants(&[Figure::Fig3, Figure::Fig4], opts)?;
                 for stem in CLASSIC.iter().chain(SENSORS.iter()) {
-                    sub.extend(controls(&opts.configs, stem)?);
+                    let q = load_preset(&opts.configs, &format!("{stem}_qgail"))?;
+                    sub.extend(controls(&q, stem)?);
                     for preset in [format!("{stem}_qgail"), format!("{stem}_gail")] {
                         let cfg = load_preset(&opts.configs, &preset)?;
                         sub.extend(improvements(&cfg, &preset));
@@ -596,10 +451,5 @@ mod tests {
             "{built_in}"
         );
         assert!(line.contains("--run-dir 'out dir/runs/"), "{line}");
-        assert_eq!(matched_width(54, 4, 2), 7);
-        assert_eq!(
-            (fig5_width(2), fig5_width(4), fig5_width(6), fig5_width(8)),
-            (32, 64, 64, 128)
-        );
     }
 }
