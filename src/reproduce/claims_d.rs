@@ -299,6 +299,30 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Res
             }
         }
     }
+    // C60: fixing λ does not affect the sensor's performance (dephasing, T = 5, L = 1).
+    let dephasing = D5_GRID[0].0;
+    let g = Grape::cached(
+        &variant_config(configs, jobs, dephasing, &d5_name(dephasing, 5, 1, true))?,
+        out,
+    )?;
+    let arm = |trained: bool| -> Vec<f64> {
+        scores(&res.of(jobs, dephasing, &d5_name(dephasing, 5, 1, trained)))
+            .iter()
+            .map(|q| q / g.qfi)
+            .collect()
+    };
+    let (fixed, trained) = (arm(false), arm(true));
+    let margin = super::verdict::TOLERANCE * GRAPE_FRACTION;
+    c.push(Claim {
+        section: "C60 (5.2, fig D5)".into(),
+        says: format!("the fixed QC architecture (λ fixed) does not affect QGAIL's performance on the dephasing sensor (T = 5, L = 1; no difference within ±{margin:.3} of final QFI / GRAPE)"),
+        ours: format!(
+            "final QFI / GRAPE: λ fixed {}; λ trained {}",
+            describe(&fixed, 3),
+            describe(&trained, 3)
+        ),
+        verdict: super::verdict::no_difference(&fixed, &trained, margin, Row::Faithful),
+    });
     c.push(Claim {
         section: "C132–C133 (D, fig D5)".into(),
         says:

@@ -24,7 +24,7 @@ pub fn sweep(cfg: &GailConfig, stem: &str, quick: bool) -> Vec<Variant> {
 }
 
 /// The layer-sweep cell (L = `l`, λ trained or fixed) of a classic task's QGAIL preset.
-fn sweep_cell(cfg: &GailConfig, stem: &str, l: usize, trained: bool) -> Variant {
+pub(super) fn sweep_cell(cfg: &GailConfig, stem: &str, l: usize, trained: bool) -> Variant {
     let preset = format!("{stem}_qgail");
     let mut sets = vec![
         format!("policy.layers={l}"),

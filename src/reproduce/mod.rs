@@ -10,7 +10,9 @@
 //! the same figures and `results.md` byte for byte.
 
 pub mod appendix;
+pub mod claim_cells;
 pub mod claims;
+mod claims_ablations;
 pub mod claims_d;
 mod claims_main;
 mod claims_ours;

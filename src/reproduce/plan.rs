@@ -235,6 +235,11 @@ pub fn variants(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Variant>> 
                 for stem in CLASSIC.iter().chain(SENSORS.iter()) {
                     let q = load_preset(&opts.configs, &format!("{stem}_qgail"))?;
                     sub.extend(controls(&q, stem)?);
+                    if CLASSIC.contains(stem) {
+                        sub.extend(super::claim_cells::classic(&q, stem)?);
+                    } else {
+                        sub.extend(super::claim_cells::sensor(stem));
+                    }
                     for preset in [format!("{stem}_qgail"), format!("{stem}_gail")] {
                         let cfg = load_preset(&opts.configs, &preset)?;
                         sub.extend(improvements(&cfg, &preset));
