@@ -138,6 +138,7 @@ impl Level {
 /// Every claim, from the runs of `jobs`: the paper's, then ours.
 pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Result<Vec<Claim>> {
     let mut c = super::claims_main::rows(jobs, res, configs, out)?;
+    c.extend(super::claims_stability::rows(jobs, res, configs, out)?);
     c.extend(super::claims_ablations::rows(jobs, res, configs, out)?);
     c.extend(super::claims_ours::rows(jobs, res, configs, out)?);
     Ok(c)

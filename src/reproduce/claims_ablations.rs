@@ -1,8 +1,7 @@
 //! The paper's claims that one change to Algorithm 1 tests against the task's headline cell
 //! ([`super::claim_cells`]): deeper circuits on MountainCar, the gradient clip on the
-//! sensor, the amount of expert data, the rate of the variational angles, the observables;
-//! and the training-stability claims read from the headline runs' training returns. Ids
-//! and tests are those of `docs/results/claims.md`.
+//! sensor, the amount of expert data, the rate of the variational angles, the observables.
+//! Ids and tests are those of `docs/results/claims.md`.
 
 use std::path::Path;
 
@@ -13,12 +12,11 @@ use super::claim_cells::{
     LR_VAR_LARGE_VALUE, NO_CLIP,
 };
 use super::claims::{interval, steps_to_target, Claim, Level};
+use super::claims_stability::{drop_words, drops};
 use super::collect::{Results, RunResult};
 use super::figures::headline_runs;
-use super::figures_d::metric_columns;
 use super::main_text::sweep_name;
 use super::plan::{load_preset, Job, Presets, CLASSIC, SENSORS};
-use super::spikes::{spikes_and_drops, DROP_FRACTION, DROP_WITHIN};
 use super::stats::iqm;
 use super::verdict::{all, beats, does_not_beat, no_difference, Better, Row, TOLERANCE};
 
@@ -40,41 +38,6 @@ fn claim(
     }
 }
 
-/// A run's training return per iteration from its first finished episode on, an iteration
-/// that finished none holding the last value.
-pub(super) fn training_return(r: &RunResult) -> Vec<f64> {
-    let cols = metric_columns(r, &["train_return"]);
-    let Some(col) = cols.first() else {
-        return Vec::new();
-    };
-    let Some(first) = col.iter().position(|v| v.is_finite()) else {
-        return Vec::new();
-    };
-    let mut ret = col[first..].to_vec();
-    for i in 1..ret.len() {
-        if !ret[i].is_finite() {
-            ret[i] = ret[i - 1];
-        }
-    }
-    ret
-}
-
-/// Return drops per run ([`spikes_and_drops`]: iterations after which the training return
-/// falls, within [`DROP_WITHIN`] iterations, by more than [`DROP_FRACTION`] of the run's
-/// range below its recent mean), one count per run.
-pub(super) fn drops(runs: &[&RunResult]) -> Vec<f64> {
-    runs.iter()
-        .map(|r| spikes_and_drops(&training_return(r), &[]).calm_then_drop as f64)
-        .collect()
-}
-
-/// What a drop is, for the table.
-fn drop_words() -> String {
-    format!(
-        "drops per run (iterations after which the training return falls by more than {DROP_FRACTION} of the run's range within {DROP_WITHIN} iterations)"
-    )
-}
-
 /// Every row of this file.
 pub fn rows(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Result<Vec<Claim>> {
     let mut c = Vec::new();
@@ -82,18 +45,9 @@ pub fn rows(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Resul
         let preset = format!("{stem}_qgail");
         let cfg = load_preset(configs, &preset)?;
         let level = Level::of_task(&cfg, out)?;
-        let (q, g) = headline_runs(jobs, res, configs, stem)?;
+        let (q, _) = headline_runs(jobs, res, configs, stem)?;
         let env = cfg.env.as_str();
         let head = level.of(&q);
-        // C31–C33: QGAIL's training is less stable than classical GAIL's.
-        let (dq, dg) = (drops(&q), drops(&g));
-        c.push(claim(
-            ["C31", "C32", "C33"][k],
-            "5.1",
-            format!("QGAIL's training is not as stable as classical GAIL's on {env} (more return drops per run)"),
-            format!("{}: QGAIL {}, GAIL {}", drop_words(), interval(&dq, 1), interval(&dg, 1)),
-            beats(&dq, &dg, UP, F),
-        ));
         // C145–C147: the observables have no vital impact.
         let obs = observables_name(stem);
         let other = level.of(&res.of(jobs, &preset, obs));
@@ -241,29 +195,4 @@ fn episodes(
             rises(&q_steps, UP),
         ),
     ]
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn drops_count_a_collapse_and_not_a_climb() {
-        // One collapse from 100 to 0 at iteration 33 of a run that climbs to 100.
-        let ret: Vec<f64> = (0..60)
-            .map(|i| {
-                if i < 20 {
-                    i as f64 * 5.0
-                } else if i < 33 {
-                    100.0
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        let s = spikes_and_drops(&ret, &[]);
-        assert!(s.calm_then_drop > 0 && s.spikes == 0, "{s:?}");
-        let climb: Vec<f64> = (0..60).map(|i| i as f64).collect();
-        assert_eq!(spikes_and_drops(&climb, &[]).calm_then_drop, 0);
-    }
 }

@@ -299,30 +299,32 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Res
             }
         }
     }
-    // C60: fixing λ does not affect the sensor's performance (dephasing, T = 5, L = 1).
-    let dephasing = D5_GRID[0].0;
-    let g = Grape::cached(
-        &variant_config(configs, jobs, dephasing, &d5_name(dephasing, 5, 1, true))?,
-        out,
-    )?;
-    let arm = |trained: bool| -> Vec<f64> {
-        scores(&res.of(jobs, dephasing, &d5_name(dephasing, 5, 1, trained)))
-            .iter()
-            .map(|q| q / g.qfi)
-            .collect()
-    };
-    let (fixed, trained) = (arm(false), arm(true));
-    let margin = super::verdict::TOLERANCE * GRAPE_FRACTION;
-    c.push(Claim {
-        section: "C60 (5.2, fig D5)".into(),
-        says: format!("the fixed QC architecture (λ fixed) does not affect QGAIL's performance on the dephasing sensor (T = 5, L = 1; no difference within ±{margin:.3} of final QFI / GRAPE)"),
-        ours: format!(
-            "final QFI / GRAPE: λ fixed {}; λ trained {}",
-            describe(&fixed, 3),
-            describe(&trained, 3)
-        ),
-        verdict: super::verdict::no_difference(&fixed, &trained, margin, Row::Faithful),
-    });
+    // C60–C61: fixing λ does not affect the sensor's performance (T = 5, L = 1).
+    for (k, (preset, _)) in D5_GRID.iter().enumerate() {
+        let g = Grape::cached(
+            &variant_config(configs, jobs, preset, &d5_name(preset, 5, 1, true))?,
+            out,
+        )?;
+        let arm = |trained: bool| -> Vec<f64> {
+            scores(&res.of(jobs, preset, &d5_name(preset, 5, 1, trained)))
+                .iter()
+                .map(|q| q / g.qfi)
+                .collect()
+        };
+        let (fixed, trained) = (arm(false), arm(true));
+        let margin = super::verdict::TOLERANCE * GRAPE_FRACTION;
+        let noise = ["dephasing", "emission"][k];
+        c.push(Claim {
+            section: format!("{} (5.2, fig D5)", ["C60", "C61"][k]),
+            says: format!("the fixed QC architecture (λ fixed) does not affect QGAIL's performance on the {noise} sensor (T = 5, L = 1; no difference within ±{margin:.3} of final QFI / GRAPE)"),
+            ours: format!(
+                "final QFI / GRAPE: λ fixed {}; λ trained {}",
+                describe(&fixed, 3),
+                describe(&trained, 3)
+            ),
+            verdict: super::verdict::no_difference(&fixed, &trained, margin, Row::Faithful),
+        });
+    }
     c.push(Claim {
         section: "C132–C133 (D, fig D5)".into(),
         says:
@@ -340,5 +342,6 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Res
         ours: t10.join("; "),
         verdict: all(&t10_parts),
     });
+    c.extend(super::claims_d_dynamics::rows(jobs, res)?);
     Ok(c)
 }

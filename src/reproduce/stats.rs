@@ -39,6 +39,33 @@ pub fn iqm(x: &[f64]) -> f64 {
     sum / (hi - lo)
 }
 
+/// The `q`-quantile of `x` with linear interpolation between order statistics (numpy's
+/// default, `np.quantile(x, q)`); NaN for no values.
+pub fn quantile(x: &[f64], q: f64) -> f64 {
+    let mut v: Vec<f64> = x.iter().copied().filter(|v| !v.is_nan()).collect();
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let h = q.clamp(0.0, 1.0) * (v.len() - 1) as f64;
+    let (i, f) = (h.floor() as usize, h - h.floor());
+    if i + 1 < v.len() {
+        v[i] + f * (v[i + 1] - v[i])
+    } else {
+        v[i]
+    }
+}
+
+/// The median of the values of `x` that are not NaN.
+pub fn median(x: &[f64]) -> f64 {
+    quantile(x, 0.5)
+}
+
+/// The interquartile range: the 0.75 quantile minus the 0.25 quantile.
+pub fn iqr(x: &[f64]) -> f64 {
+    quantile(x, 0.75) - quantile(x, 0.25)
+}
+
 /// A point estimate with its 95 % bootstrap confidence interval.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Estimate {
@@ -120,6 +147,17 @@ mod tests {
         let w = [0.0, 0.0, 1.0, 2.0, 2.0, 3.0, 9.0, 9.0, 9.0, 9.0];
         // Middle 5 of the sorted values: ½·1 + 2 + 2 + 3 + 9 + ½·9 → / 5.
         assert!((iqm(&w) - (0.5 + 2.0 + 2.0 + 3.0 + 9.0 + 4.5) / 5.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn quantiles_interpolate_as_numpy_does() {
+        // np.quantile([1, 2, 3, 4], [0.25, 0.5, 0.75]) == [1.75, 2.5, 3.25]
+        let x = [4.0, 1.0, 3.0, 2.0];
+        assert_eq!(quantile(&x, 0.25), 1.75);
+        assert_eq!(median(&x), 2.5);
+        assert_eq!(iqr(&x), 1.5);
+        assert_eq!(median(&[f64::NAN, 5.0]), 5.0);
+        assert!(median(&[]).is_nan());
     }
 
     #[test]

@@ -205,6 +205,19 @@ pub fn no_difference(a: &[f64], b: &[f64], delta: f64, row: Row) -> Verdict {
     }
 }
 
+/// A claim about a statistic that has no interval here (a spread over seeds, a median
+/// gradient norm, a count of drops): reproduced when it holds with at least [`MIN_RUNS`]
+/// runs in its smallest group, partly when it holds on fewer, not reproduced when it fails;
+/// never contradicted, since nothing bounds the statistic's own sampling error.
+pub fn pattern(holds: bool, smallest_group: usize) -> Verdict {
+    match (smallest_group, holds) {
+        (0, _) => Verdict::NoData,
+        (_, false) => Verdict::NotReproduced,
+        (n, true) if n >= MIN_RUNS => Verdict::Reproduced,
+        _ => Verdict::Partly,
+    }
+}
+
 /// A claim that must hold for several groups at once: contradicted if any part is, else
 /// the weakest part's verdict.
 pub fn all(parts: &[Verdict]) -> Verdict {
@@ -291,6 +304,10 @@ mod tests {
         assert_eq!(no_difference(&a, &b, 5.0, F), Verdict::Contradicted);
         assert_eq!(no_difference(&a, &c, 0.5, F), Verdict::Partly);
         assert_eq!(no_difference(&a, &b[..2], 5.0, F), Verdict::NotReproduced);
+        assert_eq!(pattern(true, 10), Verdict::Reproduced);
+        assert_eq!(pattern(true, 2), Verdict::Partly);
+        assert_eq!(pattern(false, 10), Verdict::NotReproduced);
+        assert_eq!(pattern(true, 0), Verdict::NoData);
         assert_eq!(
             all(&[Verdict::Reproduced, Verdict::Partly]),
             Verdict::Partly
