@@ -7,6 +7,7 @@
 //! - [`dynamics`]: exact propagation of `(∂ωρ, ρ)` and the adjoint QFI gradient.
 //! - [`qfi`]: SLD, QFI and quantum Cramér–Rao bound (eq 27–29).
 //! - [`presets`]: the paper's dephasing and spontaneous-emission qubit ([`SensorConfig`]).
+//! - [`all_paulis`]: the same qubit with the controls σ1 σ2 σ3 under either noise ([`AllPaulis`]).
 //! - [`multi`]: the same sensor on n = 1..4 qubits with σz⊗σz couplings ([`MultiQubitSensor`]).
 //! - [`mp`]: ω and the noise rate η estimated jointly: QFI matrix, `Tr(W F⁻¹)`, its GRAPE and
 //!   the classical Fisher information of fixed measurements (`-mp` task ids).
@@ -18,6 +19,7 @@
 //!
 //! Derivations of the QFI gradient and of GRAPE are in `src/sensor/notes.md`.
 
+pub mod all_paulis;
 pub mod block;
 pub mod controls;
 pub mod dynamics;
@@ -38,6 +40,7 @@ pub mod taylor;
 
 use thiserror::Error;
 
+pub use all_paulis::AllPaulis;
 pub use dynamics::Dynamics;
 pub use env::{make_env, SensorEnv};
 pub use grape::{grape, GrapeOptions, GrapeResult};
