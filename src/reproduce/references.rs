@@ -5,10 +5,12 @@
 use std::path::Path;
 
 use anyhow::{Context, Result};
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use qgail_core::gail::config::GailConfig;
 use qgail_core::rl::demos::Demonstrations;
+use qgail_core::sensor::{ControlTask, GrapeOptions};
 
 /// The expert's level: its demonstrations' mean return (the final QFI for the sensor), if
 /// the file is there (a preset's expert is the one in the default experts cache).
@@ -44,24 +46,47 @@ impl Grape {
     /// GRAPE on `cfg`'s sensor (default options, seed 0), cached as
     /// `out/grape_<env>.json` so a study computes it once.
     pub fn cached(cfg: &GailConfig, out: &Path) -> Result<Self> {
-        let path = out.join(format!("grape_{}.json", cfg.env));
-        if let Ok(text) = std::fs::read_to_string(&path) {
-            if let Ok(g) = serde_json::from_str(&text) {
-                return Ok(g);
-            }
-        }
-        let sensor = qgail_core::sensor::make_env(&cfg.env)?.sensor().clone();
-        let r = qgail_core::sensor::grape(&sensor, &qgail_core::sensor::GrapeOptions::default())?;
-        let g = Grape {
-            qfi: r.qfi,
-            no_control_qfi: r.no_control_qfi,
-            controls: r.controls,
-        };
-        std::fs::create_dir_all(out)?;
-        qgail_core::nn::checkpoint::write_atomic(&path, serde_json::to_string(&g)?.as_bytes())
-            .with_context(|| format!("writing {}", path.display()))?;
-        Ok(g)
+        Self::cached_task(out, &cfg.env, || {
+            Ok(qgail_core::sensor::make_env(&cfg.env)?.sensor().clone())
+        })
     }
+
+    /// GRAPE (default options, seed 0) on the task `task` builds, cached as
+    /// `out/grape_<name>.json` (the evidence carries every such file).
+    pub fn cached_task<T: ControlTask>(
+        out: &Path,
+        name: &str,
+        task: impl FnOnce() -> Result<T>,
+    ) -> Result<Self> {
+        cached_json(out, name, || {
+            let r = qgail_core::sensor::grape(&task()?, &GrapeOptions::default())?;
+            Ok(Grape {
+                qfi: r.qfi,
+                no_control_qfi: r.no_control_qfi,
+                controls: r.controls,
+            })
+        })
+    }
+}
+
+/// The value cached as `out/grape_<name>.json`, computed and written there when that file is
+/// missing or unreadable (`name` holds no `/`, so the evidence carries the file).
+pub fn cached_json<V: Serialize + DeserializeOwned>(
+    out: &Path,
+    name: &str,
+    compute: impl FnOnce() -> Result<V>,
+) -> Result<V> {
+    let path = out.join(format!("grape_{name}.json"));
+    if let Ok(text) = std::fs::read_to_string(&path) {
+        if let Ok(v) = serde_json::from_str(&text) {
+            return Ok(v);
+        }
+    }
+    let v = compute()?;
+    std::fs::create_dir_all(out)?;
+    qgail_core::nn::checkpoint::write_atomic(&path, serde_json::to_string(&v)?.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(v)
 }
 
 /// What "solves" means on a classic task, from outside the paper: Gymnasium's registered

@@ -5,7 +5,8 @@
 //! Its entries, in sorted order:
 //! - `runs/<job id>/config.toml`, `metrics.csv`, `summary.json` of every job of the plan
 //!   that has a run (never a checkpoint, a log or a figure);
-//! - `grape_<env>.json`, the study folder's GRAPE optima (recomputable, but slow), and its
+//! - `grape_<name>.json`, the study folder's GRAPE caches (recomputable, but slow: the
+//!   optimum of each sensor task and the reference computations of `results.md`), and its
 //!   `manifest.json` (what the study was frozen on, [`super::manifest`]);
 //! - `references.json` ([`Recorded`]): the experts' levels, each sensor run's replayed
 //!   episode and each run's gradient-step maxima, which drawing would otherwise read from
@@ -35,7 +36,7 @@ fn is_study_file(name: &str) -> bool {
     is_grape(name) || name == super::manifest::MANIFEST
 }
 
-/// Whether `name` is a GRAPE cache's file name, `grape_<env>.json`.
+/// Whether `name` is a GRAPE cache's file name, `grape_<name>.json`.
 fn is_grape(name: &str) -> bool {
     name.strip_prefix("grape_")
         .and_then(|n| n.strip_suffix(".json"))
