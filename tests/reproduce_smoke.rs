@@ -154,9 +154,10 @@ fn figure_4_trains_reuses_collects_and_the_claims_table_never_invents_numbers() 
         assert!(l.contains("(n = 1") || l.contains("reached"), "{l}");
         assert!(!l.ends_with("| no data |"), "{l}");
     }
+    // Table B1's specification rows are checks that need no runs.
     for l in rows
         .iter()
-        .filter(|l| l.contains("CartPole-v1") && !l.contains("fig 5"))
+        .filter(|l| l.contains("CartPole-v1") && !l.contains("fig 5") && !l.contains("(B1"))
     {
         assert!(l.ends_with("| no data |"), "{l}");
     }

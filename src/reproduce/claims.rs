@@ -2,7 +2,9 @@
 //! what our improvement on the paper's algorithm says), our number with its 95 %
 //! confidence interval, and the verdict of the one rule in [`super::verdict`].
 //! The rows themselves: [`super::claims_main`] (the paper's claims, each on the paper's
-//! Algorithm 1) and [`super::claims_ours`] (our improvements, each beside its baseline).
+//! Algorithm 1), [`super::claims_refs`] (the paper's claims that reference computations
+//! decide, with no runs) and [`super::claims_ours`] (our improvements, each beside its
+//! baseline).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -139,6 +141,7 @@ impl Level {
 pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Result<Vec<Claim>> {
     let mut c = super::claims_main::rows(jobs, res, configs, out)?;
     c.extend(super::claims_ablations::rows(jobs, res, configs, out)?);
+    c.extend(super::claims_refs::rows(configs, out)?);
     c.extend(super::claims_ours::rows(jobs, res, configs, out)?);
     Ok(c)
 }
@@ -190,7 +193,7 @@ pub fn markdown(
         None => {}
     }
     let _ = writeln!(s, "**Protocol** (docs/reproduce.md, written before the run): the presets were frozen before these seeds were first trained, and each run was trained once at its preset's fixed budget; tuning used seeds 0–99 only. The paper's claims are judged on the paper's Algorithm 1 as the paper describes it (no warm start, the last policy, the paper's experts: PPO/DQN on the classic tasks, A3C+PPO on the sensor); the rows marked \"ours\" are our improvements, each beside the headline row of its task. \"Solves\" means Gymnasium's `reward_threshold`; on the sensor, a final QFI of at least {GRAPE_FRACTION} × GRAPE's. Each row gives the interquartile mean (IQM) over seeds with its 95 % bootstrap confidence interval ({RESAMPLES} resamples; no interval under {MIN_RUNS} runs), then mean ± standard deviation. The presets' reported policies: {}.\n", selection.join(", "));
-    let _ = writeln!(s, "**Verdicts**, one rule for every row (docs/results/claims.md, \"Verdicts\"; `src/reproduce/verdict.rs`), with the tolerance δ = {:.0} % of the threshold's magnitude: a threshold T is *reproduced* when the IQM meets T and the interval's far end lies within δ of it, *partly reproduced* when the IQM meets T but the interval reaches further, *not reproduced* when the IQM misses T but the interval still reaches it, *contradicted* when the whole interval misses T. \"A beats B\" reads the bootstrap interval of d = IQM(A) − IQM(B) (each arm resampled from its own runs): reproduced when it lies above 0, partly when only d > 0, not reproduced when d ≤ 0 but the interval includes 0, contradicted when it lies below 0; \"no difference\" is reproduced when that interval lies inside ±δ and contradicted when it lies outside; \"does not beat\" is the negation of \"beats\". Under {MIN_RUNS} runs a row is at most partly reproduced and never contradicted.\n", super::verdict::TOLERANCE * 100.0);
+    let _ = writeln!(s, "**Verdicts**, one rule for every row (docs/results/claims.md, \"Verdicts\"; `src/reproduce/verdict.rs`), with the tolerance δ = {:.0} % of the threshold's magnitude: a threshold T is *reproduced* when the IQM meets T and the interval's far end lies within δ of it, *partly reproduced* when the IQM meets T but the interval reaches further, *not reproduced* when the IQM misses T but the interval still reaches it, *contradicted* when the whole interval misses T. \"A beats B\" reads the bootstrap interval of d = IQM(A) − IQM(B) (each arm resampled from its own runs): reproduced when it lies above 0, partly when only d > 0, not reproduced when d ≤ 0 but the interval includes 0, contradicted when it lies below 0; \"no difference\" is reproduced when that interval lies inside ±δ and contradicted when it lies outside; \"does not beat\" is the negation of \"beats\". Under {MIN_RUNS} runs a row is at most partly reproduced and never contradicted. The rows that reference computations decide (GRAPE optima, environment specifications, parameter counts, presets; no runs) are deterministic checks: reproduced when the computed value satisfies the claim (floats within 1 %), contradicted when it does not.\n", super::verdict::TOLERANCE * 100.0);
     table(&mut s, claims, "runs", missing);
     s
 }

@@ -16,6 +16,7 @@ mod claims_ablations;
 pub mod claims_d;
 mod claims_main;
 mod claims_ours;
+mod claims_refs;
 pub mod collect;
 pub mod command;
 pub mod cost;

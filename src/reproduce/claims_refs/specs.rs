@@ -1,0 +1,133 @@
+//! Table B1's environment specifications (C90–C92, C94, C96–C97), each read from the
+//! task itself and from one episode of a constant action.
+
+use anyhow::{bail, Result};
+
+use super::{check, claim};
+use crate::reproduce::claims::Claim;
+use qgail_core::envs::{Action, Space};
+
+/// What one episode of `env` with a constant action showed: its length, how it ended, every
+/// reward, and the first observation component at each step.
+struct Episode {
+    len: usize,
+    truncated: bool,
+    rewards: Vec<f64>,
+    first: Vec<f64>,
+}
+
+fn episode(env: &str, action: Action) -> Result<Episode> {
+    let mut e = qgail_core::tasks::make(env)?;
+    let mut ep = Episode {
+        len: 0,
+        truncated: false,
+        rewards: Vec::new(),
+        first: vec![e.reset(Some(0))?[0]],
+    };
+    loop {
+        let s = e.step(&action)?;
+        ep.len += 1;
+        ep.rewards.push(s.reward);
+        ep.first.push(s.observation[0]);
+        if s.terminated || s.truncated {
+            ep.truncated = s.truncated && !s.terminated;
+            return Ok(ep);
+        }
+        if ep.len > 100_000 {
+            bail!("{env}: an episode of more than 100 000 steps");
+        }
+    }
+}
+
+/// `(observation dimension, actions or controls, discrete)` of `env`.
+fn spaces(env: &str) -> Result<(usize, usize, bool)> {
+    let t = qgail_core::tasks::task(env)?;
+    let a = t.action_space();
+    Ok((t.obs_dim(), a.dim(), matches!(a, Space::Discrete { .. })))
+}
+
+/// C90–C92, C94, C96–C97: table B1's environment specifications.
+pub(super) fn rows(c: &mut Vec<Claim>) -> Result<()> {
+    let all = |r: &[f64], v: f64| r.iter().all(|x| *x == v);
+    // CartPole: +1 per step until termination; the maximum is the horizon times that.
+    let (o, a, d) = spaces("CartPole-v1")?;
+    let h = qgail_core::tasks::time_limit("CartPole-v1").unwrap_or(0);
+    let ep = episode("CartPole-v1", Action::Discrete(0))?;
+    c.push(claim(
+        "C90",
+        "B1",
+        "CartPole-v1: observation 4, Discrete 2, horizon 500, reward +1 until termination, maximum 500.0",
+        format!("observation {o}, {} {a}, horizon {h}; an episode of action 0: {} steps, every reward +1: {}, so a maximum of {h}", if d { "Discrete" } else { "continuous" }, ep.len, all(&ep.rewards, 1.0)),
+        check(o == 4 && a == 2 && d && h == 500 && all(&ep.rewards, 1.0)),
+    ));
+    // MountainCar: the horizon, and the reward against the height sin(3x).
+    let (o, a, d) = spaces("MountainCar-v0")?;
+    let h = qgail_core::tasks::time_limit("MountainCar-v0").unwrap_or(0);
+    let ep = episode("MountainCar-v0", Action::Discrete(0))?;
+    c.push(claim(
+        "C91",
+        "B1",
+        "MountainCar-v0: observation 2, Discrete 3, horizon 200",
+        format!(
+            "observation {o}, {} {a}, horizon {h} (an episode of action 0 truncated at {})",
+            if d { "Discrete" } else { "continuous" },
+            ep.len
+        ),
+        check(o == 2 && a == 3 && d && h == 200 && ep.len == 200 && ep.truncated),
+    ));
+    let heights: Vec<f64> = ep.first.iter().map(|x| (3.0 * x).sin()).collect();
+    let (lo, hi) = heights
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+            (l.min(*v), h.max(*v))
+        });
+    let flat = all(&ep.rewards, -1.0);
+    c.push(claim(
+        "C92",
+        "B1",
+        "MountainCar-v0's reward is −1 + height until termination",
+        format!("MountainCar-v0 (Gymnasium's) gives {} at each of {} steps while the height sin(3x) ran over [{lo:.3}, {hi:.3}]: no height term", if flat { "−1" } else { "rewards other than −1" }, ep.len),
+        check(!flat && hi > lo),
+    ));
+    let (o, a, d) = spaces("Acrobot-v1")?;
+    let h = qgail_core::tasks::time_limit("Acrobot-v1").unwrap_or(0);
+    let ep = episode("Acrobot-v1", Action::Discrete(1))?;
+    c.push(claim(
+        "C94",
+        "B1",
+        "Acrobot-v1: observation 6, Discrete 3, horizon 500, reward −1 until termination",
+        format!("observation {o}, {} {a}, horizon {h}; an episode of action 1: {} steps, every reward −1: {}", if d { "Discrete" } else { "continuous" }, ep.len, all(&ep.rewards, -1.0)),
+        check(o == 6 && a == 3 && d && h == 500 && all(&ep.rewards, -1.0)),
+    ));
+    for (id, env) in ["C96", "C97"].iter().zip(qgail_core::sensor::ENV_IDS) {
+        let (o, a, d) = spaces(env)?;
+        let ep = episode(env, Action::Continuous(vec![0.0; a]))?;
+        c.push(claim(
+            id,
+            "B1, B",
+            &format!("{env}: observation 8 (the density matrix's elements), continuous, p = 3 Pauli controls, horizon T/Δt = 50"),
+            format!("observation {o}, {} {a}, an episode of {} steps", if d { "Discrete" } else { "continuous" }, ep.len),
+            check(o == 8 && a == 3 && !d && ep.len == 50),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reproduce::verdict::Verdict;
+
+    #[test]
+    fn the_specification_rows_are_decided_without_runs() {
+        let mut c = Vec::new();
+        rows(&mut c).unwrap();
+        let ids: Vec<&str> = c
+            .iter()
+            .map(|r| r.section.split(' ').next().unwrap())
+            .collect();
+        assert_eq!(ids, ["C90", "C91", "C92", "C94", "C96", "C97"]);
+        assert_eq!(c[0].verdict, Verdict::Reproduced, "{}", c[0].ours);
+        assert_eq!(c[4].verdict, Verdict::Reproduced, "{}", c[4].ours);
+    }
+}
