@@ -141,7 +141,7 @@ impl Level {
 pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Result<Vec<Claim>> {
     let mut c = super::claims_main::rows(jobs, res, configs, out)?;
     c.extend(super::claims_ablations::rows(jobs, res, configs, out)?);
-    c.extend(super::claims_refs::rows(configs, out)?);
+    c.extend(super::claims_refs::rows(configs, out, res)?);
     c.extend(super::claims_ours::rows(jobs, res, configs, out)?);
     Ok(c)
 }

@@ -4,7 +4,7 @@
 //! reproduced when the computed value satisfies the claim (floats within 1 %), contradicted
 //! when it does not. GRAPE results are cached in the study folder (`grape_refs-*.json`,
 //! carried by the evidence like the figures' GRAPE optima); table B1's environment
-//! specifications are [`specs`].
+//! specifications and optimal returns are [`specs`].
 
 mod specs;
 
@@ -14,6 +14,7 @@ use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
 
 use super::claims::Claim;
+use super::collect::Results;
 use super::figures::param_table;
 use super::plan::{load_preset, Presets, CLASSIC, SENSORS};
 use super::references::{cached_json, Grape};
@@ -62,11 +63,13 @@ fn claim(id: &str, where_: &str, says: &str, ours: String, verdict: Verdict) -> 
 }
 
 /// Every row of this file, in the order of docs/results/claims.md.
-pub fn rows(configs: &Presets, out: &Path) -> Result<Vec<Claim>> {
+/// `res` gives the experts' levels (C93, C95).
+pub fn rows(configs: &Presets, out: &Path, res: &Results) -> Result<Vec<Claim>> {
     let mut c = Vec::new();
     grape_rows(&mut c, configs, out)?;
     param_rows(&mut c, configs)?;
     specs::rows(&mut c)?;
+    specs::optima(&mut c, configs, res)?;
     let eps: Vec<String> = CLASSIC
         .iter()
         .flat_map(|s| [format!("{s}_qgail"), format!("{s}_gail")])
@@ -369,7 +372,11 @@ mod tests {
     #[test]
     fn every_row_is_decided_and_redrawn_from_its_caches() {
         let dir = tempfile::tempdir().unwrap();
-        let a = rows(&Presets::BuiltIn, dir.path()).unwrap();
+        let res = Results {
+            recorded_experts: Some(Default::default()),
+            ..Results::default()
+        };
+        let a = rows(&Presets::BuiltIn, dir.path(), &res).unwrap();
         let caches = std::fs::read_dir(dir.path())
             .unwrap()
             .filter(|e| {
@@ -383,17 +390,25 @@ mod tests {
             })
             .count();
         assert_eq!(caches, 4);
-        let b = rows(&Presets::BuiltIn, dir.path()).unwrap();
-        assert_eq!(a.len(), 20);
+        let b = rows(&Presets::BuiltIn, dir.path(), &res).unwrap();
+        assert_eq!(a.len(), 22);
         for (x, y) in a.iter().zip(&b) {
             assert_eq!(
                 (&x.section, &x.ours, x.verdict),
                 (&y.section, &y.ours, y.verdict)
             );
-            assert!(matches!(
-                x.verdict,
-                Verdict::Reproduced | Verdict::Contradicted
-            ));
+            // Without an expert, the optimal returns have no data; the rest is decided.
+            let expert = x.section.starts_with("C93 ") || x.section.starts_with("C95 ");
+            let decided = matches!(x.verdict, Verdict::Reproduced | Verdict::Contradicted);
+            assert!(
+                if expert {
+                    x.verdict == Verdict::NoData
+                } else {
+                    decided
+                },
+                "{}",
+                x.ours
+            );
             for cell in [&x.says, &x.ours] {
                 assert!(!cell.replace("\\|", "").contains('|'), "{cell}");
             }

@@ -1,10 +1,14 @@
 //! Table B1's environment specifications (C90–C92, C94, C96–C97), each read from the
-//! task itself and from one episode of a constant action.
+//! task itself and from one episode of a constant action, and its optimal returns (C93,
+//! C95) against the experts' mean returns.
 
 use anyhow::{bail, Result};
 
-use super::{check, claim};
+use super::{check, claim, REL};
 use crate::reproduce::claims::Claim;
+use crate::reproduce::collect::Results;
+use crate::reproduce::plan::{load_preset, Presets};
+use crate::reproduce::verdict::Verdict;
 use qgail_core::envs::{Action, Space};
 
 /// What one episode of `env` with a constant action showed: its length, how it ended, every
@@ -113,10 +117,47 @@ pub(super) fn rows(c: &mut Vec<Claim>) -> Result<()> {
     Ok(())
 }
 
+/// C93, C95: table B1's "Opt. re." is the best attainable mean return, so no expert of the
+/// task's presets beats it (its demonstrations' mean return, recorded in the evidence; by
+/// more than 1 % of it). No data without an expert.
+pub(super) fn optima(c: &mut Vec<Claim>, configs: &Presets, res: &Results) -> Result<()> {
+    for (id, stem, opt) in [("C93", "mountaincar", -110.0), ("C95", "acrobot", -81.12)] {
+        let mut levels = Vec::new();
+        for algo in ["qgail", "gail"] {
+            let cfg = load_preset(configs, &format!("{stem}_{algo}"))?;
+            if let Some(l) = res.expert_level(&cfg) {
+                levels.push((format!("{stem}_{algo}"), l));
+            }
+        }
+        let env = load_preset(configs, &format!("{stem}_qgail"))?.env;
+        let ours = levels
+            .iter()
+            .map(|(p, l)| format!("{p} {l:.2}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let beaten = levels.iter().any(|(_, l)| *l > opt + REL * f64::abs(opt));
+        c.push(claim(
+            id,
+            "B1",
+            &format!("{env}'s optimal return is {opt}: no expert's mean return beats it"),
+            if levels.is_empty() {
+                "no expert file".into()
+            } else {
+                format!("the experts' mean returns: {ours}")
+            },
+            if levels.is_empty() {
+                Verdict::NoData
+            } else {
+                check(!beaten)
+            },
+        ));
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::reproduce::verdict::Verdict;
 
     #[test]
     fn the_specification_rows_are_decided_without_runs() {
@@ -129,5 +170,26 @@ mod tests {
         assert_eq!(ids, ["C90", "C91", "C92", "C94", "C96", "C97"]);
         assert_eq!(c[0].verdict, Verdict::Reproduced, "{}", c[0].ours);
         assert_eq!(c[4].verdict, Verdict::Reproduced, "{}", c[4].ours);
+    }
+
+    #[test]
+    fn an_expert_that_beats_the_optimal_return_contradicts_it() {
+        let configs = Presets::BuiltIn;
+        let key =
+            |p: &str| crate::reproduce::sidecar::expert_key(&load_preset(&configs, p).unwrap());
+        let verdicts = |mc: f64| {
+            let mut m = std::collections::BTreeMap::new();
+            m.insert(key("mountaincar_qgail"), mc);
+            let res = Results {
+                recorded_experts: Some(m),
+                ..Results::default()
+            };
+            let mut c = Vec::new();
+            optima(&mut c, &configs, &res).unwrap();
+            (c[0].verdict, c[1].verdict)
+        };
+        assert_eq!(verdicts(-120.0), (Verdict::Reproduced, Verdict::NoData));
+        assert_eq!(verdicts(-110.5), (Verdict::Reproduced, Verdict::NoData));
+        assert_eq!(verdicts(-105.0).0, Verdict::Contradicted);
     }
 }
