@@ -17,6 +17,7 @@ pub mod claims_d;
 mod claims_d_dynamics;
 mod claims_main;
 mod claims_ours;
+mod claims_refs;
 mod claims_stability;
 pub mod collect;
 pub mod command;
