@@ -195,9 +195,11 @@ fn figure_d4_trains_the_cqc_runs_and_results_md_gains_the_appendix_rows() {
     let md = std::fs::read_to_string(cwd.join("table/results.md")).unwrap();
     let appendix = &md[md.find("## Appendix D").expect("an appendix section")..];
     let rows: Vec<&str> = appendix.lines().filter(|l| l.starts_with("| C1")).collect();
-    assert_eq!(rows.len(), 7, "{appendix}");
+    // D1, D2–D3 (two tasks), D4 (four), D5 (two), and the dynamics of D2 (seven: C110,
+    // C112–C117) and D5 (four: C130, C131, C134, C136).
+    assert_eq!(rows.len(), 20, "{appendix}");
     let d4: Vec<&&str> = rows.iter().filter(|l| l.contains("fig D4")).collect();
-    assert_eq!(d4.len(), 2, "{appendix}");
+    assert_eq!(d4.len(), 4, "{appendix}");
     // One seed: no interval, and never "reproduced" or "contradicted".
     for l in &d4 {
         assert!(

@@ -82,6 +82,24 @@ pub(super) fn interval(x: &[f64], digits: usize) -> String {
     format!("{:.d$} [{:.d$}, {:.d$}]", e.value, e.lo, e.hi, d = digits)
 }
 
+/// `v` to `digits` decimals, or "no runs" for NaN (a statistic of no runs).
+pub(super) fn num(v: f64, digits: usize) -> String {
+    if v.is_nan() {
+        "no runs".into()
+    } else {
+        format!("{v:.digits$}")
+    }
+}
+
+/// `v` in scientific notation with three decimals, or "no runs" for NaN.
+pub(super) fn sci(v: f64) -> String {
+    if v.is_nan() {
+        "no runs".into()
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
 /// Steps to the target per run; runs that never reached it count as their whole budget.
 pub(super) fn steps_to_target(runs: &[&RunResult]) -> (Vec<f64>, usize) {
     let reached = runs

@@ -342,6 +342,6 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Res
         ours: t10.join("; "),
         verdict: all(&t10_parts),
     });
-    c.extend(super::claims_d_dynamics::rows(jobs, res)?);
+    c.extend(super::claims_d_dynamics::rows(jobs, res, configs)?);
     Ok(c)
 }

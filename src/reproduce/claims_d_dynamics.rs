@@ -7,7 +7,7 @@
 use anyhow::Result;
 
 use super::appendix::{d4_fixed_name, d5_name, D2_TASKS, D4_PRESET, D5_GRID};
-use super::claims::{interval, steps_to_target, Claim};
+use super::claims::{describe, interval, num, sci, steps_to_target, Claim};
 use super::claims_stability::{drops, median_of, training_return};
 use super::collect::{Results, RunResult};
 use super::figures_d::metric_columns;
@@ -61,7 +61,7 @@ fn late_over_early(runs: &[&RunResult], column: &str) -> f64 {
 }
 
 /// Every row of this file.
-pub fn rows(jobs: &[Job], res: &Results) -> Result<Vec<Claim>> {
+pub fn rows(jobs: &[Job], res: &Results, configs: &super::plan::Presets) -> Result<Vec<Claim>> {
     let mut c = Vec::new();
     let mut quantum_small = Vec::new();
     let mut quantum_words = Vec::new();
@@ -77,7 +77,7 @@ pub fn rows(jobs: &[Job], res: &Results) -> Result<Vec<Claim>> {
             "MountainCar-v0"
         };
         let m = group_medians(&runs);
-        let words: Vec<String> = m.iter().map(|(g, v)| format!("{g} {v:.3e}")).collect();
+        let words: Vec<String> = m.iter().map(|(g, v)| format!("{g} {}", sci(*v))).collect();
         let at = |g: &str| m.iter().find(|x| x.0 == g).map_or(f64::NAN, |x| x.1);
         quantum_small.push(at("θ_var").max(at("θ_ent")) < at("λ").min(at("w")));
         quantum_words.push(format!("{task}: {}", words.join(", ")));
@@ -93,7 +93,7 @@ pub fn rows(jobs: &[Job], res: &Results) -> Result<Vec<Claim>> {
         for (g, name) in GROUPS {
             let r = late_over_early(&runs, &format!("grad_norm_{g}_max"));
             bounded.push(r.is_nan() || r >= 0.1);
-            bounded_words.push(format!("{task} {name} {r:.2}"));
+            bounded_words.push(format!("{task} {name} {}", num(r, 2)));
         }
         if task == "MountainCar-v0" {
             // C114–C115: no anomaly and no drop on MountainCar.
@@ -177,18 +177,16 @@ pub fn rows(jobs: &[Job], res: &Results) -> Result<Vec<Claim>> {
     c.push(claim(
         "C123 (D, fig D4)",
         "more CQC layers give no advantage in convergence on the dephasing sensor: steps to 0.98 × GRAPE at L = 10 do not beat L = 4 (λ trained; an unreached run counts as its budget)".into(),
-        format!("L = 4 {}, L = 10 {}", interval(&trained4, 0), interval(&trained10, 0)),
+        format!("L = 4 {}; L = 10 {}", describe(&trained4, 0), describe(&trained10, 0)),
         does_not_beat(&trained10, &trained4, LOWER, F),
     ));
-    let budget = res
-        .of(jobs, D4_PRESET, &d4_fixed_name())
-        .first()
-        .map_or(f64::NAN, |r| r.summary.env_steps as f64);
+    let cqc = super::plan::load_preset(configs, D4_PRESET)?;
+    let budget = (cqc.iterations * cqc.steps_per_iter) as f64;
     let margin = super::verdict::TOLERANCE * budget;
     c.push(claim(
         "C126 (D, fig D4)",
         format!("fixing λ does not affect the CQC policy's convergence at L = 4: steps to 0.98 × GRAPE, no difference within ±{margin:.0} steps (5 % of the budget)"),
-        format!("λ fixed {}, λ trained {}", interval(&fixed4, 0), interval(&trained4, 0)),
+        format!("λ fixed {}; λ trained {}", describe(&fixed4, 0), describe(&trained4, 0)),
         no_difference(&fixed4, &trained4, margin, F),
     ));
     // Figure D5: the QC policy's convergence against depth (T = 5, λ fixed and trained).
@@ -258,7 +256,7 @@ pub fn rows(jobs: &[Job], res: &Results) -> Result<Vec<Claim>> {
     c.push(claim(
         "C136 (D, fig D5)",
         "larger layers show no barren plateau on the dephasing sensor: the median `grad_norm_var_max` at L = 10 is at least 0.1 × that at L = 1 (T = 5, λ fixed)".into(),
-        format!("L = 1 {g1:.3e}, L = 10 {g10:.3e}"),
+        format!("L = 1 {}, L = 10 {}", sci(g1), sci(g10)),
         pattern(g10 >= 0.1 * g1, n),
     ));
     Ok(c)

@@ -9,7 +9,7 @@ use std::path::Path;
 
 use anyhow::Result;
 
-use super::claims::{interval, Claim, Level};
+use super::claims::{interval, num, sci, Claim, Level};
 use super::collect::{Results, RunResult};
 use super::figures::headline_runs;
 use super::figures_d::metric_columns;
@@ -149,7 +149,7 @@ pub fn rows(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Resul
             let n = by_l.iter().map(|x| x.2).min().unwrap_or(0);
             let words: Vec<String> = by_l
                 .iter()
-                .map(|(l, v, _)| format!("L{l} {v:.1}"))
+                .map(|(l, v, _)| format!("L{l} {}", num(*v, 1)))
                 .collect();
             c.push(claim(
                 "C21",
@@ -166,7 +166,7 @@ pub fn rows(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Resul
         );
         plateau_n = plateau_n.min(cell(1, true).len().min(cell(5, true).len()));
         plateau.push(g5 >= 0.1 * g1);
-        plateau_words.push(format!("{env}: L = 1 {g1:.3e}, L = 5 {g5:.3e}"));
+        plateau_words.push(format!("{env}: L = 1 {}, L = 5 {}", sci(g1), sci(g5)));
     }
     let of = |env: &str| {
         spread
@@ -179,7 +179,7 @@ pub fn rows(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Resul
         "C17",
         "5.1, fig 3(e)",
         "QGAIL is more unstable on MountainCar-v0 than on CartPole-v1: over the ten sweep cells, the median seed IQR of the final return over |T| is larger".into(),
-        format!("median IQR / |T|: CartPole-v1 {cart:.3}, MountainCar-v0 {mount:.3}"),
+        format!("median IQR / |T|: CartPole-v1 {}, MountainCar-v0 {}", num(cart, 3), num(mount, 3)),
         pattern(mount > cart, nc.min(nm)),
     ));
     c.push(claim(

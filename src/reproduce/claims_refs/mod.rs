@@ -179,7 +179,10 @@ fn grape_rows(c: &mut Vec<Claim>, configs: &Presets, out: &Path) -> Result<()> {
         "C42",
         "5.2",
         "the optimal measurement (the X basis) obtains the largest QFI given the optimal control: its classical Fisher information on GRAPE's final state equals the QFI (within 1 %), each noise",
-        fisher.join("; "),
+        format!(
+            "{} (GRAPE maximises the QFI alone; controls that would also turn the final state towards the X basis are not searched here)",
+            fisher.join("; ")
+        ),
         check(fisher_ok),
     ));
     // C43: the noiseless sensor (dephasing rate η = 0).
