@@ -214,7 +214,7 @@ pub fn cost_markdown(runs: usize, seconds: f64) -> String {
 }
 
 /// The claims' table, then the runs still missing (`what` names them).
-fn table(s: &mut String, claims: &[Claim], what: &str, missing: &[String]) {
+pub(super) fn table(s: &mut String, claims: &[Claim], what: &str, missing: &[String]) {
     let _ = writeln!(s, "| section | the paper says | ours | verdict |");
     let _ = writeln!(s, "|---|---|---|---|");
     for c in claims {

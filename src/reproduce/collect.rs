@@ -116,7 +116,12 @@ pub fn find_run(id: &str, roots: &[PathBuf]) -> Option<PathBuf> {
 /// Find and read every job's run under `roots`.
 pub fn collect(jobs: &[Job], roots: &[PathBuf]) -> Results {
     let mut out = Results::default();
-    for job in jobs {
+    // An expert job records demonstrations, not a training run (`super::claims_experts`
+    // reads those).
+    let trained = jobs
+        .iter()
+        .filter(|j| !matches!(j.kind, super::plan::JobKind::Expert(_)));
+    for job in trained {
         match find_run(&job.id, roots).map(|d| load(&d)) {
             Some(Ok(r)) => {
                 out.runs.insert(job.id.clone(), r);

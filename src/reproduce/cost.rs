@@ -3,7 +3,7 @@
 
 use anyhow::Result;
 
-use super::plan::{load_preset, Job, Presets};
+use super::plan::{load_preset, Job, JobKind, Presets};
 
 /// Seconds per iteration of each preset at one thread on the 2-core machine this project
 /// is developed on, two jobs at a time (as `--jobs 2` runs them): the median over tuning
@@ -51,6 +51,37 @@ const SECONDS_PER_LAYER: [(&str, f64, f64); 6] = [
     ("mountaincar_qgail", 0.004, 0.0),
 ];
 
+/// Wall seconds of one expert job of each cell (`super::experts::CELLS`), tuning seed 0, one
+/// job at a time at one thread beside the training study on the 2-core development machine
+/// (so likely overestimates), recording the 100 episodes included:
+/// `RAYON_NUM_THREADS=1 /usr/bin/time qgail expert --env E --algo A [--set …] --seed 0
+/// --out X.npz --quiet`.
+const EXPERT_SECONDS: [(&str, f64); 7] = [
+    ("cartpole-ppo", 3.8),
+    ("acrobot-ppo", 29.9),
+    ("mountaincar-ppo", 18.3),
+    ("mountaincar-dqn", 300.0),
+    ("mountaincar-dqn-paper", 300.0),
+    ("dephasing-a3c-paper", 300.0),
+    ("emission-a3c-paper", 300.0),
+];
+
+/// Seconds a quick expert job (its budget shortened to a few seconds) is priced at.
+const QUICK_EXPERT_SECONDS: f64 = 2.0;
+
+/// The estimate of expert job `j`: its cell's measured seconds (quick: a few seconds; a cell
+/// not measured: ten minutes).
+fn expert_seconds(j: &Job, e: &super::experts::ExpertJob) -> f64 {
+    let cell = super::experts::cell_of(j);
+    if e.sets.len() > cell.map_or(0, |c| c.sets.len()) {
+        return QUICK_EXPERT_SECONDS;
+    }
+    EXPERT_SECONDS
+        .iter()
+        .find(|(name, _)| *name == j.variant.name)
+        .map_or(600.0, |(_, s)| *s)
+}
+
 /// A `--set key=value` of a job, parsed.
 fn set_value<T: std::str::FromStr>(job: &Job, key: &str) -> Option<T> {
     job.variant
@@ -60,10 +91,14 @@ fn set_value<T: std::str::FromStr>(job: &Job, key: &str) -> Option<T> {
 }
 
 /// The estimated CPU seconds of `jobs` (each job's iterations × its preset's cost, plus the
-/// layers it adds).
+/// layers it adds; an expert job its cell's measured seconds, `super::experts::CELLS`).
 pub fn estimate_seconds(jobs: &[Job], configs: &Presets) -> Result<f64> {
     let mut total = 0.0;
     for j in jobs {
+        if let JobKind::Expert(e) = &j.kind {
+            total += expert_seconds(j, e);
+            continue;
+        }
         let cfg = load_preset(configs, &j.variant.preset)?;
         let iterations = set_value(j, "iterations").unwrap_or(cfg.iterations);
         let mut per = SECONDS_PER_ITERATION
@@ -100,7 +135,7 @@ mod tests {
                 sets: sets.iter().map(|s| s.to_string()).collect(),
             },
             seed: 0,
-            finetune: None,
+            kind: JobKind::Train,
         }
     }
 
@@ -122,5 +157,10 @@ mod tests {
         // A preset without a per-layer cost ignores the depth.
         let gail = est(job("cartpole_gail", &["policy.layers=7"]));
         assert!((gail - 0.044 * 60.0).abs() < 1e-9, "{gail}");
+        // An expert job costs its cell's measured seconds.
+        let experts = super::super::experts::jobs(&[1000, 1001], false);
+        let cells: f64 = EXPERT_SECONDS.iter().map(|(_, s)| s).sum();
+        assert_eq!(EXPERT_SECONDS.len(), super::super::experts::CELLS.len());
+        assert!((estimate_seconds(&experts, &p).unwrap() - 2.0 * cells).abs() < 1e-9);
     }
 }

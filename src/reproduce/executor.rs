@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 
-use super::plan::{Job, Presets};
+use super::plan::{Job, JobKind, Presets};
 use qgail_core::gail::config::GailConfig;
 use qgail_core::gail::expert::expert_path;
 use qgail_core::gail::run_dir::{config_hash, read_metrics, RunDir, SUMMARY};
@@ -43,6 +43,9 @@ pub enum Outcome {
 /// The config `job`'s training resolves to (its preset file, the variant's overrides, its
 /// seed), or `None` where it does not resolve (the child then reports why).
 pub fn job_config(configs: &Presets, job: &Job) -> Option<GailConfig> {
+    if let JobKind::Expert(_) = job.kind {
+        return None;
+    }
     let mut cfg = configs.load(&job.variant.preset, &job.variant.sets).ok()?;
     cfg.seed = job.seed;
     Some(cfg)
@@ -52,7 +55,7 @@ pub fn job_config(configs: &Presets, job: &Job) -> Option<GailConfig> {
 /// fine-tuning the parent run's config under the job's device (`None` before the parent
 /// has run).
 pub fn job_config_in(configs: &Presets, out: &Path, job: &Job) -> Option<GailConfig> {
-    let Some(f) = &job.finetune else {
+    let Some(f) = job.finetune() else {
         return job_config(configs, job);
     };
     let parent = RunDir::at(out.join("runs").join(&f.parent))
@@ -65,8 +68,12 @@ pub fn job_config_in(configs: &Presets, out: &Path, job: &Job) -> Option<GailCon
 /// its iterations, a `metrics.csv` row for each, and a config with the plan's hash (which
 /// leaves out the expert's pinned path and the run length). A run of a changed preset, or a
 /// truncated one, is not finished: its job runs again, and `train --run-dir` then refuses a
-/// directory that holds another config, naming it.
+/// directory that holds another config, naming it. An expert job is finished once its
+/// summary reads ([`super::experts::finished`]).
 pub fn finished(configs: &Presets, out: &Path, job: &Job) -> bool {
+    if let JobKind::Expert(_) = job.kind {
+        return super::experts::finished(out, &job.id);
+    }
     let run = RunDir::at(out.join("runs").join(&job.id));
     if !run.file(SUMMARY).is_file() {
         return false;
@@ -97,7 +104,8 @@ pub fn last_line(log: &Path) -> String {
 }
 
 /// The expert file `job`'s training reads (and records first when it is missing), or `None`
-/// where its config does not resolve (the child then reports why).
+/// where its config does not resolve (the child then reports why) or the job records an
+/// expert itself.
 pub fn job_expert(configs: &Presets, job: &Job) -> Option<PathBuf> {
     expert_path(&job_config(configs, job)?, None).ok()
 }
@@ -221,7 +229,7 @@ mod tests {
             id: variant.job_id(0),
             variant,
             seed: 0,
-            finetune: None,
+            kind: JobKind::Train,
         }
     }
 
@@ -258,5 +266,18 @@ mod tests {
         let name = p.file_name().unwrap().to_string_lossy().to_string();
         assert!(name.starts_with("CartPole-v1__"), "{name}");
         assert!(job_expert(&configs, &job("no_such_preset")).is_none());
+    }
+
+    #[test]
+    fn an_expert_job_waits_for_nothing_and_is_finished_by_its_summary() {
+        let dir = tempfile::tempdir().unwrap();
+        let configs = Presets::BuiltIn;
+        let e = super::super::experts::jobs(&[0], true).remove(0);
+        assert!(job_expert(&configs, &e).is_none());
+        assert!(!finished(&configs, dir.path(), &e));
+        let run = dir.path().join("runs").join(&e.id);
+        std::fs::create_dir_all(&run).unwrap();
+        std::fs::write(run.join("expert.json"), "{}").unwrap();
+        assert!(finished(&configs, dir.path(), &e));
     }
 }

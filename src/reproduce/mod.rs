@@ -15,6 +15,7 @@ pub mod claims;
 mod claims_ablations;
 pub mod claims_d;
 mod claims_d_dynamics;
+mod claims_experts;
 mod claims_main;
 mod claims_ours;
 mod claims_stability;
@@ -23,6 +24,7 @@ pub mod command;
 pub mod cost;
 pub mod evidence;
 pub mod executor;
+pub mod experts;
 pub mod figures;
 pub mod figures_d;
 pub mod main_text;
@@ -143,6 +145,10 @@ fn write_results(
     for (id, r) in main.runs.iter().chain(app.runs.iter()) {
         seconds.insert(id.clone(), r.summary.wall_seconds);
     }
+    if opts.figure == Figure::Experts {
+        let (e, missing) = claims_experts::claims(seeds, roots, cfgs, &opts.out)?;
+        text.push_str(&claims_experts::markdown(&e, seeds, &missing));
+    }
     text.push_str(&claims::cost_markdown(
         seconds.len(),
         seconds.values().sum(),
@@ -161,9 +167,10 @@ fn collect_with(jobs: &[Job], roots: &[PathBuf], recorded: Option<&Recorded>) ->
     res
 }
 
-/// Whether `figures` draws `results.md`.
+/// Whether `figures` draws `results.md` (`experts` with its section "The experts").
 fn draws_results(opts: &Options) -> bool {
-    opts.figure.expand().contains(&Figure::Claims) || opts.figure == Figure::Appendix
+    opts.figure.expand().contains(&Figure::Claims)
+        || matches!(opts.figure, Figure::Appendix | Figure::Experts)
 }
 
 /// The jobs whose runs the evidence of `opts` carries: the figure's, and where it draws
@@ -235,6 +242,11 @@ pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<R
     let t0 = Instant::now();
     let figures = opts.figure.expand();
     let (jobs, _) = plan_lines(opts)?;
+    if opts.figure == Figure::Experts && (opts.evidence.is_some() || opts.from_evidence.is_some()) {
+        bail!(BadInput(
+            "the evidence does not carry expert jobs yet: drop --evidence and --from-evidence from `reproduce experts`".into()
+        ));
+    }
     let _lock = lock_study(&opts.out)?;
     let mut report = Report::default();
     // Drawn from the evidence: its runs unpacked here (removed when drawn) and its records.
@@ -252,7 +264,8 @@ pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<R
         unpacked = Some(tmp);
         roots
     } else if opts.collect.is_empty() {
-        if !opts.plan.quick {
+        // The experts train from no preset, so they freeze nothing in the manifest.
+        if !opts.plan.quick && opts.figure != Figure::Experts {
             manifest::Manifest::of(&jobs, &opts.plan.configs)?.record(&opts.out)?;
         }
         let outcomes = match &opts.slurm {
@@ -348,7 +361,7 @@ pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<R
                 png("figD5")
             }
             Figure::Claims => continue,
-            Figure::All | Figure::Appendix | Figure::Transfer => continue,
+            Figure::All | Figure::Appendix | Figure::Transfer | Figure::Experts => continue,
         };
         report.written.push(path);
     }

@@ -43,6 +43,9 @@ pub enum Figure {
     /// fine-tuned there, and trained there from scratch on the same shot budget
     /// (`transfer.md`, `figures/transfer.png`; the flags under "Transfer study").
     Transfer,
+    /// The experts themselves on the reporting seeds (`qgail expert`, the claims about
+    /// PPO, DQN and A3C+PPO; `results.md`'s "The experts"): not part of `all`.
+    Experts,
 }
 
 impl Figure {
@@ -83,9 +86,30 @@ pub struct Job {
     pub id: String,
     pub variant: Variant,
     pub seed: u64,
-    /// A fine-tuning of another job's run instead of a training from the preset
-    /// (`qgail finetune`; the variant then only names the preset).
-    pub finetune: Option<FinetuneOf>,
+    /// What the job runs.
+    pub kind: JobKind,
+}
+
+/// What a job runs: a training from its variant, a fine-tuning of another job's run, or
+/// an expert (for these two the variant only names the preset, or the expert's cell).
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum JobKind {
+    /// `qgail train` of the variant.
+    Train,
+    /// `qgail finetune` of another job's run.
+    Finetune(FinetuneOf),
+    /// `qgail expert` ([`super::experts`]).
+    Expert(super::experts::ExpertJob),
+}
+
+impl Job {
+    /// The fine-tuning this job runs, if it is one.
+    pub fn finetune(&self) -> Option<&FinetuneOf> {
+        match &self.kind {
+            JobKind::Finetune(f) => Some(f),
+            _ => None,
+        }
+    }
 }
 
 /// A job that fine-tunes the run of job `parent` (in the same study) on a noisy device.
@@ -247,7 +271,7 @@ pub fn variants(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Variant>> 
                 }
                 set.extend(sub);
             }
-            Figure::Fig5 | Figure::All | Figure::Appendix | Figure::Transfer => {}
+            Figure::Fig5 | Figure::All | Figure::Appendix | Figure::Transfer | Figure::Experts => {}
             d => set.extend(appendix_variants(d)),
         }
     }
@@ -274,6 +298,16 @@ fn appendix_variants(f: Figure) -> Vec<Variant> {
 /// The jobs: every variant on every seed (the appendix figures' own variants on the
 /// appendix seeds), quick ones shortened.
 pub fn jobs(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Job>> {
+    if figures.contains(&Figure::Experts) {
+        let others: Vec<Figure> = figures
+            .iter()
+            .copied()
+            .filter(|f| *f != Figure::Experts)
+            .collect();
+        let mut all = jobs(&others, opts)?;
+        all.extend(super::experts::jobs(&opts.seeds, opts.quick));
+        return Ok(all);
+    }
     let expanded: Vec<Figure> = figures.iter().flat_map(|f| f.expand()).collect();
     let (appendix, main): (Vec<Figure>, Vec<Figure>) =
         expanded.into_iter().partition(|f| f.is_appendix());
@@ -304,7 +338,7 @@ pub fn jobs(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Job>> {
                 id: v.job_id(seed),
                 variant: v.clone(),
                 seed,
-                finetune: None,
+                kind: JobKind::Train,
             });
         }
     }
@@ -325,10 +359,13 @@ pub fn jobs(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Job>> {
 impl Job {
     /// The `qgail train` arguments of this job, training into `runs/<id>` under `out`
     /// (`qgail finetune` for a fine-tuning, `qgail train --resume` once its directory
-    /// holds an interrupted one).
+    /// holds an interrupted one; `qgail expert` for an expert).
     pub fn args(&self, configs: &Presets, out: &Path) -> Vec<String> {
         let dir = out.join("runs").join(&self.id);
-        if let Some(f) = &self.finetune {
+        if let JobKind::Expert(e) = &self.kind {
+            return e.args(out, &self.id, self.seed);
+        }
+        if let Some(f) = self.finetune() {
             if dir.join(qgail_core::gail::run_dir::CONFIG).is_file() {
                 let resume = ["train", "--resume", &dir.display().to_string(), "--quiet"];
                 return resume.iter().map(|s| s.to_string()).collect();
@@ -456,5 +493,23 @@ mod tests {
             "{built_in}"
         );
         assert!(line.contains("--run-dir 'out dir/runs/"), "{line}");
+    }
+
+    #[test]
+    fn the_experts_target_plans_qgail_expert_jobs_only() {
+        let j = jobs(&[Figure::Experts], &opts(false)).unwrap();
+        assert_eq!(j.len(), super::super::experts::CELLS.len() * 2);
+        assert!(j.iter().all(|j| matches!(j.kind, JobKind::Expert(_))));
+        let a3c = j
+            .iter()
+            .find(|j| j.id == "expert__emission-a3c-paper__s101")
+            .unwrap();
+        assert_eq!(
+            a3c.command_line("qgail", &Presets::BuiltIn, Path::new("o")),
+            "qgail expert --env sensor-emission --algo a3c-ppo --seed 101 \
+             --out o/runs/expert__emission-a3c-paper__s101/expert.npz --set preset=paper --quiet"
+        );
+        assert!(!Figure::All.expand().contains(&Figure::Experts));
+        assert!(!Figure::Appendix.expand().contains(&Figure::Experts));
     }
 }

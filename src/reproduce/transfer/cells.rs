@@ -8,7 +8,7 @@ use std::path::Path;
 use anyhow::Result;
 
 use super::TransferOptions;
-use crate::reproduce::plan::{FinetuneOf, Job, Variant};
+use crate::reproduce::plan::{FinetuneOf, Job, JobKind, Variant};
 
 /// The three arms of a cell (the (a), (b), (c)).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -76,7 +76,7 @@ impl Cell {
             id: variant.job_id(self.seed),
             variant,
             seed: self.seed,
-            finetune: None,
+            kind: JobKind::Train,
         }
     }
 
@@ -103,7 +103,7 @@ impl Cell {
             id: variant.job_id(self.seed),
             variant,
             seed: self.seed,
-            finetune: Some(FinetuneOf {
+            kind: JobKind::Finetune(FinetuneOf {
                 parent: self.parent(opts).id,
                 noise: self.noise(opts),
                 iterations: opts.iterations,
@@ -132,7 +132,7 @@ impl Cell {
             id: variant.job_id(self.seed),
             variant,
             seed: self.seed,
-            finetune: None,
+            kind: JobKind::Train,
         }
     }
 
@@ -277,7 +277,7 @@ mod tests {
         };
         assert_eq!(c.parent(&opts).id, "acrobot_qgail__preset__s2");
         let b = c.finetuned(&opts);
-        let f = b.finetune.as_ref().unwrap();
+        let f = b.finetune().unwrap();
         assert_eq!(f.parent, "acrobot_qgail__preset__s2");
         assert_eq!(f.noise, "depolarizing:0.1,readout:0.02");
         let sc = c.scratch(&opts, Some(1234));
