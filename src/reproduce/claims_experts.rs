@@ -12,7 +12,7 @@ use anyhow::{Context, Result};
 use super::claims::{describe, Claim};
 use super::experts::{self, ExpertCell, CELLS};
 use super::plan::{load_preset, Presets};
-use super::references::{Grape, GRAPE_FRACTION};
+use super::references::{solved, Grape, GRAPE_FRACTION};
 use super::verdict::{all, meets, pattern, Better, Row};
 
 /// One seed's recorded expert.
@@ -122,14 +122,18 @@ fn return_rows(seeds: &[u64], roots: &[PathBuf], missing: &mut Vec<String>) -> V
     ];
     let mut out = Vec::new();
     for (section, name, says, t, way, words) in rows {
-        let (found, lost) = recorded(cell(name), seeds, roots);
+        let c = cell(name);
+        let (found, lost) = recorded(c, seeds, roots);
         missing.extend(lost);
         let x: Vec<f64> = found.iter().map(|r| field(r, "mean_return")).collect();
+        let optimum = solved(c.env).map_or(String::new(), |(_, o)| {
+            format!(" (Gymnasium's reward_threshold; table B1's optimum {o})")
+        });
         out.push(Claim {
             section: section.into(),
             says: says.into(),
             ours: format!(
-                "mean return of 100 recorded episodes {}; {words} (table B1's optimum beside it)",
+                "mean return of 100 recorded episodes {}; {words}{optimum}",
                 describe(&x, 1)
             ),
             verdict: meets(&x, t, way, Row::Faithful),

@@ -60,10 +60,10 @@ const EXPERT_SECONDS: [(&str, f64); 7] = [
     ("cartpole-ppo", 3.8),
     ("acrobot-ppo", 29.9),
     ("mountaincar-ppo", 18.3),
-    ("mountaincar-dqn", 300.0),
+    ("mountaincar-dqn", 635.5),
     ("mountaincar-dqn-paper", 300.0),
-    ("dephasing-a3c-paper", 300.0),
-    ("emission-a3c-paper", 300.0),
+    ("dephasing-a3c-paper", 350.0),
+    ("emission-a3c-paper", 350.7),
 ];
 
 /// Seconds a quick expert job (its budget shortened to a few seconds) is priced at.

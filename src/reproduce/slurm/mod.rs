@@ -152,3 +152,33 @@ impl SlurmExecutor {
         Ok(results)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn expert_jobs_go_into_the_array_unless_recorded() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("st");
+        let plan = crate::reproduce::experts::jobs(&[0], true);
+        let done = out.join("runs").join(&plan[0].id);
+        std::fs::create_dir_all(&done).unwrap();
+        std::fs::write(done.join("expert.json"), "{}").unwrap();
+        let ex = SlurmExecutor {
+            exe: "qgail".into(),
+            configs: crate::reproduce::plan::Presets::BuiltIn,
+            out: out.clone(),
+            opts: SlurmOptions::default(),
+            poll: Duration::from_secs(1),
+        };
+        let prep = ex.prepare(&plan).unwrap();
+        assert_eq!(prep.reused.len(), 1);
+        assert_eq!(prep.tasks.len(), plan.len() - 1);
+        let mut text = String::new();
+        for e in std::fs::read_dir(out.join("slurm")).unwrap().flatten() {
+            text.push_str(&std::fs::read_to_string(e.path()).unwrap_or_default());
+        }
+        assert!(text.contains(" expert --env "), "{text}");
+    }
+}
