@@ -23,7 +23,8 @@ pub enum ExecutorKind {
 #[derive(Debug, Args)]
 pub struct ReproduceArgs {
     /// What to regenerate: fig3, fig4, fig5, claims (results.md), all (the main text), one of
-    /// appendix D's figures figD1 … figD5, or appendix (all five and results.md).
+    /// appendix D's figures figD1 … figD5, appendix (all five and results.md), transfer, or
+    /// experts (the experts themselves on the seeds, and results.md's "The experts").
     #[arg(value_enum)]
     pub figure: Figure,
     /// Seeds: a range `1000..1009` (inclusive) or a list `1000,1001`. The sealed study's
@@ -356,5 +357,9 @@ mod tests {
         assert!(parse(&["--executor", "slurm", "--cpus-per-task", "0"]).is_err());
         assert!(parse(&["--executor", "slurm", "--time", "1h"]).is_err());
         assert!(slurm_options(&parse(&[]).unwrap()).unwrap().is_none());
+        let experts = Cli::try_parse_from(["x", "experts", "--quick"])
+            .unwrap()
+            .args;
+        assert_eq!(experts.figure, Figure::Experts);
     }
 }
