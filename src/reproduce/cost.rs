@@ -61,7 +61,7 @@ const EXPERT_SECONDS: [(&str, f64); 7] = [
     ("acrobot-ppo", 29.9),
     ("mountaincar-ppo", 18.3),
     ("mountaincar-dqn", 635.5),
-    ("mountaincar-dqn-paper", 300.0),
+    ("mountaincar-dqn-paper", 715.0),
     ("dephasing-a3c-paper", 350.0),
     ("emission-a3c-paper", 350.7),
 ];
