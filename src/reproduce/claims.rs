@@ -160,6 +160,7 @@ pub fn claims(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Res
     let mut c = super::claims_main::rows(jobs, res, configs, out)?;
     c.extend(super::claims_stability::rows(jobs, res, configs, out)?);
     c.extend(super::claims_ablations::rows(jobs, res, configs, out)?);
+    c.extend(super::claims_depth::rows(jobs, res, configs, out)?);
     c.extend(super::claims_refs::rows(configs, out, res)?);
     c.extend(super::claims_ours::rows(jobs, res, configs, out)?);
     Ok(c)

@@ -15,6 +15,7 @@ pub mod claims;
 mod claims_ablations;
 pub mod claims_d;
 mod claims_d_dynamics;
+mod claims_depth;
 mod claims_experts;
 mod claims_main;
 mod claims_ours;
