@@ -28,6 +28,22 @@ pub struct Claim {
     pub verdict: Verdict,
 }
 
+/// The row of claim `id` (claims.md) at the paper's place `where_` (`C1 (4, fig 3(a))`).
+pub(super) fn claim(
+    id: &str,
+    where_: &str,
+    says: impl Into<String>,
+    ours: String,
+    verdict: Verdict,
+) -> Claim {
+    Claim {
+        section: format!("{id} ({where_})"),
+        says: says.into(),
+        ours,
+        verdict,
+    }
+}
+
 pub(super) fn scores(runs: &[&RunResult]) -> Vec<f64> {
     runs.iter().map(|r| r.score()).collect()
 }

@@ -11,7 +11,7 @@ use super::claim_cells::{
     episodes_name, observables_name, DEEP_LAYERS, EPISODE_PRESETS, FEWER_EPISODES, LR_VAR_LARGE,
     LR_VAR_LARGE_VALUE, NO_CLIP,
 };
-use super::claims::{interval, steps_to_target, Claim, Level};
+use super::claims::{claim, interval, steps_to_target, Claim, Level};
 use super::claims_stability::{drop_words, drops};
 use super::collect::{Results, RunResult};
 use super::figures::headline_runs;
@@ -22,21 +22,6 @@ use super::verdict::{all, beats, does_not_beat, no_difference, Better, Row, TOLE
 
 const F: Row = Row::Faithful;
 const UP: Better = Better::Higher;
-
-fn claim(
-    id: &str,
-    where_: &str,
-    says: String,
-    ours: String,
-    verdict: super::verdict::Verdict,
-) -> Claim {
-    Claim {
-        section: format!("{id} ({where_})"),
-        says,
-        ours,
-        verdict,
-    }
-}
 
 /// Every row of this file.
 pub fn rows(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Result<Vec<Claim>> {

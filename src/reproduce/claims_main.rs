@@ -9,7 +9,7 @@ use std::path::Path;
 
 use anyhow::Result;
 
-use super::claims::{describe, interval, steps_to_target, Claim, Level};
+use super::claims::{claim, describe, interval, steps_to_target, Claim, Level};
 use super::collect::{Results, RunResult};
 use super::figures::{headline_runs, param_table};
 use super::main_text::sweep_name;
@@ -26,15 +26,6 @@ const UP: Better = Better::Higher;
 
 /// Environment steps of "nearly 100 iterations" on the sensor (1 500 steps each).
 const HUNDRED_ITERATIONS: f64 = 150_000.0;
-
-fn claim(id: &str, where_: &str, says: String, ours: String, verdict: Verdict) -> Claim {
-    Claim {
-        section: format!("{id} ({where_})"),
-        says,
-        ours,
-        verdict,
-    }
-}
 
 /// Every row of the paper's claims.
 pub fn rows(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Result<Vec<Claim>> {

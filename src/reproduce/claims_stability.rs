@@ -9,7 +9,7 @@ use std::path::Path;
 
 use anyhow::Result;
 
-use super::claims::{interval, num, sci, Claim, Level};
+use super::claims::{claim, interval, num, sci, Claim, Level};
 use super::collect::{Results, RunResult};
 use super::figures::headline_runs;
 use super::figures_d::metric_columns;
@@ -17,16 +17,7 @@ use super::main_text::sweep_name;
 use super::plan::{load_preset, Job, Presets, CLASSIC, SENSORS};
 use super::spikes::{spikes_and_drops, DROP_FRACTION, DROP_WITHIN};
 use super::stats::{iqr, median};
-use super::verdict::{beats, pattern, Better, Verdict, TOLERANCE};
-
-fn claim(id: &str, where_: &str, says: String, ours: String, verdict: Verdict) -> Claim {
-    Claim {
-        section: format!("{id} ({where_})"),
-        says,
-        ours,
-        verdict,
-    }
-}
+use super::verdict::{beats, pattern, Better, TOLERANCE};
 
 /// A run's training return per iteration from its first finished episode on, an iteration
 /// that finished none holding the last value.
@@ -178,14 +169,14 @@ pub fn rows(jobs: &[Job], res: &Results, configs: &Presets, out: &Path) -> Resul
     c.push(claim(
         "C17",
         "5.1, fig 3(e)",
-        "QGAIL is more unstable on MountainCar-v0 than on CartPole-v1: over the ten sweep cells, the median seed IQR of the final return over |T| is larger".into(),
+        "QGAIL is more unstable on MountainCar-v0 than on CartPole-v1: over the ten sweep cells, the median seed IQR of the final return over |T| is larger",
         format!("median IQR / |T|: CartPole-v1 {}, MountainCar-v0 {}", num(cart, 3), num(mount, 3)),
         pattern(mount > cart, nc.min(nm)),
     ));
     c.push(claim(
         "C34",
         "5.1",
-        "QGAIL does not suffer from barren plateaus on the classic tasks: the median over iterations of the largest variational-angle gradient norm (`grad_norm_var_max`) at L = 5 is at least 0.1 × that at L = 1 (λ trained; medians over seeds)".into(),
+        "QGAIL does not suffer from barren plateaus on the classic tasks: the median over iterations of the largest variational-angle gradient norm (`grad_norm_var_max`) at L = 5 is at least 0.1 × that at L = 1 (λ trained; medians over seeds)",
         plateau_words.join("; "),
         pattern(plateau.iter().all(|&p| p), if plateau_n == usize::MAX { 0 } else { plateau_n }),
     ));

@@ -13,7 +13,7 @@ use std::path::Path;
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
 
-use super::claims::Claim;
+use super::claims::{claim, Claim};
 use super::collect::Results;
 use super::figures::param_table;
 use super::plan::{load_preset, Presets, CLASSIC, SENSORS};
@@ -51,15 +51,6 @@ fn at_least(x: f64, t: f64) -> bool {
 /// `x < t` beyond float tolerance: below `t` by more than [`REL`] of `|t|`.
 fn clearly_below(x: f64, t: f64) -> bool {
     x < t - REL * t.abs()
-}
-
-fn claim(id: &str, where_: &str, says: &str, ours: String, verdict: Verdict) -> Claim {
-    Claim {
-        section: format!("{id} ({where_})"),
-        says: says.into(),
-        ours,
-        verdict,
-    }
 }
 
 /// Every row of this file, in the order of docs/results/claims.md.
@@ -206,7 +197,7 @@ fn grape_rows(c: &mut Vec<Claim>, configs: &Presets, out: &Path) -> Result<()> {
         c.push(claim(
             id,
             "5.2",
-            &format!("with {} noise the largest QFI (T² = 25) cannot be obtained even with the optimal control: GRAPE's optimum is below 25", cfg.env),
+            format!("with {} noise the largest QFI (T² = 25) cannot be obtained even with the optimal control: GRAPE's optimum is below 25", cfg.env),
             format!("GRAPE {:.4}", g.qfi),
             check(clearly_below(g.qfi, T_SQUARED)),
         ));
@@ -215,7 +206,7 @@ fn grape_rows(c: &mut Vec<Claim>, configs: &Presets, out: &Path) -> Result<()> {
         c.push(claim(
             id,
             "5.2",
-            &format!("on {} optimal control shows a QFI enhancement over no control: GRAPE's optimum is above the no-control QFI", cfg.env),
+            format!("on {} optimal control shows a QFI enhancement over no control: GRAPE's optimum is above the no-control QFI", cfg.env),
             format!("GRAPE {:.4}, no control {:.4}", g.qfi, g.no_control_qfi),
             check(clearly_below(g.no_control_qfi, g.qfi)),
         ));
@@ -294,7 +285,7 @@ fn param_rows(c: &mut Vec<Claim>, configs: &Presets) -> Result<()> {
         c.push(claim(
             id,
             "5.2",
-            &format!("QGAIL with a single variational layer has significantly fewer parameters than the classical algorithm on {env}: at least 10× fewer than the GAIL preset and than table D1's 3 × 200 MLP"),
+            format!("QGAIL with a single variational layer has significantly fewer parameters than the classical algorithm on {env}: at least 10× fewer than the GAIL preset and than table D1's 3 × 200 MLP"),
             format!(
                 "QGAIL (L = 1) {one}; GAIL preset {gail} ({:.1}×), 3 × 200 MLP {d1} ({:.1}×)",
                 gail as f64 / one as f64,

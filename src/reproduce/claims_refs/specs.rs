@@ -109,7 +109,7 @@ pub(super) fn rows(c: &mut Vec<Claim>) -> Result<()> {
         c.push(claim(
             id,
             "B1, B",
-            &format!("{env}: observation 8 (the density matrix's elements), continuous, p = 3 Pauli controls, horizon T/Δt = 50"),
+            format!("{env}: observation 8 (the density matrix's elements), continuous, p = 3 Pauli controls, horizon T/Δt = 50"),
             format!("observation {o}, {} {a}, an episode of {} steps", if d { "Discrete" } else { "continuous" }, ep.len),
             check(o == 8 && a == 3 && !d && ep.len == 50),
         ));
@@ -139,7 +139,7 @@ pub(super) fn optima(c: &mut Vec<Claim>, configs: &Presets, res: &Results) -> Re
         c.push(claim(
             id,
             "B1",
-            &format!("{env}'s optimal return is {opt}: no expert's mean return beats it"),
+            format!("{env}'s optimal return is {opt}: no expert's mean return beats it"),
             if levels.is_empty() {
                 "no expert file".into()
             } else {
