@@ -10,45 +10,16 @@ use anyhow::Result;
 use super::appendix::{d5_name, D2_TASKS, D5_GRID};
 use super::claims::{describe, scores, Claim, Level, Verdict};
 use super::collect::{Results, RunResult};
-use super::figures_d::{d2_variants, metric_columns, variant_config};
+use super::figures_d::{d2_variants, variant_config};
 use super::plan::{Job, Presets};
 use super::references::{Grape, GRAPE_FRACTION};
-use super::spikes::{
-    spikes_and_drops, SpikeStats, DROP_FRACTION, DROP_WITHIN, SPIKE_FACTOR, SPIKE_WINDOW,
-};
+use super::spikes::{SpikeStats, DROP_FRACTION, DROP_WITHIN, SPIKE_FACTOR, SPIKE_WINDOW};
 use super::stats::mean;
 use super::verdict::{all, beats, does_not_beat, meets, Better, Row};
 
-/// [`spikes_and_drops`] over runs, in the entangling and λ groups.
+/// [`super::spikes::spikes_and_drops`] over runs, in the entangling and λ groups.
 fn anomaly(runs: &[&RunResult]) -> SpikeStats {
-    let mut total = SpikeStats::default();
-    for r in runs {
-        // Every iteration's row: the training return is NaN in iterations that finished no
-        // episode, and holds its last value there; iterations before the first are dropped.
-        let cols = metric_columns(
-            r,
-            &["train_return", "grad_norm_ent_max", "grad_norm_enc_max"],
-        );
-        let Some(first) = cols
-            .first()
-            .and_then(|c| c.iter().position(|v| v.is_finite()))
-        else {
-            continue;
-        };
-        let mut ret = cols[0][first..].to_vec();
-        for i in 1..ret.len() {
-            if !ret[i].is_finite() {
-                ret[i] = ret[i - 1];
-            }
-        }
-        let grads: Vec<Vec<f64>> = cols[1..]
-            .iter()
-            .filter(|c| c.iter().any(|v| v.is_finite()))
-            .map(|c| c[first..].to_vec())
-            .collect();
-        total.add(spikes_and_drops(&ret, &grads));
-    }
-    total
+    super::claims_stability::spike_stats(runs, &["grad_norm_ent_max", "grad_norm_enc_max"])
 }
 
 /// The mean of `x` over `scale` to `digits` decimals, or "no runs".

@@ -8,11 +8,10 @@ use anyhow::Result;
 
 use super::appendix::{d4_fixed_name, d5_name, D2_TASKS, D4_PRESET, D5_GRID};
 use super::claims::{describe, interval, num, sci, steps_to_target, Claim};
-use super::claims_stability::{drops, median_of, training_return};
+use super::claims_stability::{drops, median_of, spike_stats};
 use super::collect::{Results, RunResult};
 use super::figures_d::metric_columns;
 use super::plan::Job;
-use super::spikes::spikes_and_drops;
 use super::stats::median;
 use super::verdict::{all, beats, does_not_beat, no_difference, pattern, Better, Row, Verdict};
 
@@ -97,28 +96,12 @@ pub fn rows(jobs: &[Job], res: &Results, configs: &super::plan::Presets) -> Resu
         }
         if task == "MountainCar-v0" {
             // C114–C115: no anomaly and no drop on MountainCar.
-            let spikes: Vec<f64> = runs
-                .iter()
-                .map(|r| {
-                    let cols = metric_columns(r, &["grad_norm_ent_max", "grad_norm_enc_max"]);
-                    let ret = training_return(r);
-                    let skip = cols
-                        .first()
-                        .map_or(0, |c| c.len().saturating_sub(ret.len()));
-                    let grads: Vec<Vec<f64>> = cols
-                        .iter()
-                        .filter(|c| c.iter().any(|v| v.is_finite()))
-                        .map(|c| c[skip..].to_vec())
-                        .collect();
-                    spikes_and_drops(&ret, &grads).spikes as f64
-                })
-                .collect();
-            let total: f64 = spikes.iter().sum();
+            let total = spike_stats(&runs, &["grad_norm_ent_max", "grad_norm_enc_max"]).spikes;
             c.push(claim(
                 "C114 (D, fig D2(c–d))",
                 format!("the gradient norm has no anomaly on {task} (L = {layers}, no clip): no spike in θ_ent or λ in any run"),
                 format!("{total} spikes over {} runs", runs.len()),
-                pattern(total == 0.0, runs.len()),
+                pattern(total == 0, runs.len()),
             ));
             let d = drops(&runs);
             let with = d.iter().filter(|&&x| x > 0.0).count();
@@ -130,14 +113,7 @@ pub fn rows(jobs: &[Job], res: &Results, configs: &super::plan::Presets) -> Resu
             ));
         } else {
             // C117: a θ_var spike precedes a return drop (the spike rule on θ_var).
-            let mut total = super::spikes::SpikeStats::default();
-            for r in &runs {
-                let ret = training_return(r);
-                let cols = metric_columns(r, &["grad_norm_var_max"]);
-                let Some(col) = cols.first() else { continue };
-                let skip = col.len().saturating_sub(ret.len());
-                total.add(spikes_and_drops(&ret, &[col[skip..].to_vec()]));
-            }
+            let total = spike_stats(&runs, &["grad_norm_var_max"]);
             let (ps, pc) = total.rates();
             let precede = total.spikes >= 3 && ps >= 2.0 * pc && ps > 0.0;
             c.push(claim(

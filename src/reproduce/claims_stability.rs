@@ -15,7 +15,7 @@ use super::figures::headline_runs;
 use super::figures_d::metric_columns;
 use super::main_text::sweep_name;
 use super::plan::{load_preset, Job, Presets, CLASSIC, SENSORS};
-use super::spikes::{spikes_and_drops, DROP_FRACTION, DROP_WITHIN};
+use super::spikes::{spikes_and_drops, SpikeStats, DROP_FRACTION, DROP_WITHIN};
 use super::stats::{iqr, median};
 use super::verdict::{beats, pattern, Better, TOLERANCE};
 
@@ -41,6 +41,23 @@ fn fill_forward(x: &[f64]) -> Vec<f64> {
         }
     }
     out
+}
+
+/// [`spikes_and_drops`] summed over runs, a spike being one in any of the metrics columns
+/// `groups` (e.g. `grad_norm_ent_max`), aligned with [`training_return`] (iterations before
+/// the first finished episode dropped; a column without data never spikes).
+pub(super) fn spike_stats(runs: &[&RunResult], groups: &[&str]) -> SpikeStats {
+    let mut total = SpikeStats::default();
+    for r in runs {
+        let ret = training_return(r);
+        let grads: Vec<Vec<f64>> = metric_columns(r, groups)
+            .into_iter()
+            .filter(|c| c.iter().any(|v| v.is_finite()))
+            .map(|c| c[c.len().saturating_sub(ret.len())..].to_vec())
+            .collect();
+        total.add(spikes_and_drops(&ret, &grads));
+    }
+    total
 }
 
 /// Return drops per run ([`spikes_and_drops`] without gradients: iterations after which the
