@@ -53,6 +53,9 @@ pub struct Results {
     /// Drawn from the evidence: its recorded expert levels; `None` reads the experts cache
     /// ([`Results::expert_level`]).
     pub recorded_experts: Option<BTreeMap<String, f64>>,
+    /// Drawn from the evidence: its recorded counts of the pairs the runs imitate; `None`
+    /// reads the experts cache ([`Results::expert_pairs`]).
+    pub recorded_expert_pairs: Option<BTreeMap<String, usize>>,
 }
 
 impl Results {

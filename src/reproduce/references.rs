@@ -33,6 +33,20 @@ pub fn expert_level(cfg: &GailConfig) -> Option<f64> {
     Some(d.mean_return())
 }
 
+/// The state–action pairs a run of `cfg` imitates (appendix C's count): the steps of the
+/// first `expert_episodes` episodes of its expert file (all of them at 0), if the file is
+/// there.
+pub fn expert_pairs(cfg: &GailConfig) -> Option<usize> {
+    let path = qgail_core::gail::expert::expert_path(cfg, None).ok()?;
+    let d = Demonstrations::load(&path).ok()?;
+    let lens = &d.episode_lengths;
+    let n = match cfg.expert_episodes {
+        0 => lens.len(),
+        k => k.min(lens.len()),
+    };
+    Some(lens[..n].iter().sum())
+}
+
 /// GRAPE's optimum of a sensor task.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Grape {

@@ -1,6 +1,7 @@
 //! What drawing reads beyond a run's `config.toml`, `metrics.csv` and `summary.json`, and
-//! what the evidence therefore records in its `references.json`: the experts' levels (from
-//! the experts cache, absent on a fresh clone), each sensor run's replayed evaluation
+//! what the evidence therefore records in its `references.json`: the experts' levels and
+//! the state–action pairs the runs imitate (from the experts cache, absent on a fresh
+//! clone), each sensor run's replayed evaluation
 //! episode (from its checkpoint, which the evidence leaves out) and each run's largest
 //! policy-group gradient norm per minibatch step (from its `grad_steps.csv`).
 //!
@@ -91,12 +92,21 @@ pub fn expert_key(cfg: &GailConfig) -> String {
     }
 }
 
+/// The key under which the pairs a run of `cfg` imitates are recorded: its [`expert_key`]
+/// and how many of the file's episodes it takes.
+pub fn pairs_key(cfg: &GailConfig) -> String {
+    format!("{} × {}", expert_key(cfg), cfg.expert_episodes)
+}
+
 /// The values of `references.json`, keyed by expert file name and by job id.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Recorded {
     /// Expert level per [`expert_key`]; an expert whose file was absent has no entry.
     pub experts: BTreeMap<String, f64>,
+    /// [`super::references::expert_pairs`] per [`pairs_key`] of every preset and run
+    /// recorded; an expert whose file was absent has no entry.
+    pub expert_pairs: BTreeMap<String, usize>,
     /// Sensor runs' [`Replay`]s by job id.
     pub replays: BTreeMap<String, Replay>,
     /// [`grad_step_max_of`] the policy groups of figures D2–D3, by job id of the runs that
@@ -129,6 +139,10 @@ impl Recorded {
             if let Some(level) = res.expert_level(&cfg) {
                 rec.experts.insert(expert_key(&cfg), level);
             }
+            rec.record_pairs(res, &cfg);
+        }
+        for run in res.runs.values() {
+            rec.record_pairs(res, &run.config);
         }
         let mut unreplayed = Vec::new();
         for (id, run) in &res.runs {
@@ -150,10 +164,17 @@ impl Recorded {
         Ok((rec, unreplayed))
     }
 
+    fn record_pairs(&mut self, res: &Results, cfg: &GailConfig) {
+        if let Some(n) = res.expert_pairs(cfg) {
+            self.expert_pairs.insert(pairs_key(cfg), n);
+        }
+    }
+
     /// Attach the record to runs read back from the evidence: from then on `res` answers
     /// from it alone, never from an experts cache, a checkpoint or a `grad_steps.csv`.
     pub fn attach(&self, res: &mut Results) {
         res.recorded_experts = Some(self.experts.clone());
+        res.recorded_expert_pairs = Some(self.expert_pairs.clone());
         for (id, run) in res.runs.iter_mut() {
             run.recorded_replay = Some(self.replays.get(id).cloned());
             run.recorded_grad_step_max = Some(self.grad_step_max.get(id).cloned());
@@ -208,6 +229,16 @@ impl Results {
         match &self.recorded_experts {
             Some(m) => m.get(&expert_key(cfg)).copied(),
             None => super::references::expert_level(cfg),
+        }
+    }
+
+    /// The state–action pairs a run of `cfg` imitates
+    /// ([`super::references::expert_pairs`]), or the recorded count when drawn from the
+    /// evidence.
+    pub fn expert_pairs(&self, cfg: &GailConfig) -> Option<usize> {
+        match &self.recorded_expert_pairs {
+            Some(m) => m.get(&pairs_key(cfg)).copied(),
+            None => super::references::expert_pairs(cfg),
         }
     }
 }

@@ -54,13 +54,14 @@ fn clearly_below(x: f64, t: f64) -> bool {
 }
 
 /// Every row of this file, in the order of docs/results/claims.md.
-/// `res` gives the experts' levels (C93, C95).
+/// `res` gives the experts' levels (C93, C95) and the pairs the runs imitate (C98–C101).
 pub fn rows(configs: &Presets, out: &Path, res: &Results) -> Result<Vec<Claim>> {
     let mut c = Vec::new();
     grape_rows(&mut c, configs, out)?;
     param_rows(&mut c, configs)?;
     specs::rows(&mut c)?;
     specs::optima(&mut c, configs, res)?;
+    specs::pairs(&mut c, configs, res)?;
     let eps: Vec<String> = CLASSIC
         .iter()
         .flat_map(|s| [format!("{s}_qgail"), format!("{s}_gail")])
@@ -368,6 +369,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let res = Results {
             recorded_experts: Some(Default::default()),
+            recorded_expert_pairs: Some(Default::default()),
             ..Results::default()
         };
         let a = rows(&Presets::BuiltIn, dir.path(), &res).unwrap();
@@ -385,14 +387,17 @@ mod tests {
             .count();
         assert_eq!(caches, 4);
         let b = rows(&Presets::BuiltIn, dir.path(), &res).unwrap();
-        assert_eq!(a.len(), 22);
+        assert_eq!(a.len(), 26);
         for (x, y) in a.iter().zip(&b) {
             assert_eq!(
                 (&x.section, &x.ours, x.verdict),
                 (&y.section, &y.ours, y.verdict)
             );
-            // Without an expert, the optimal returns have no data; the rest is decided.
-            let expert = x.section.starts_with("C93 ") || x.section.starts_with("C95 ");
+            // Without an expert, the optimal returns and the pair counts have no data; the
+            // rest is decided.
+            let expert = ["C93 ", "C95 ", "C98 ", "C99 ", "C100 ", "C101 "]
+                .iter()
+                .any(|id| x.section.starts_with(id));
             let decided = matches!(x.verdict, Verdict::Reproduced | Verdict::Contradicted);
             assert!(
                 if expert {

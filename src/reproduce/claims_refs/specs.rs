@@ -1,15 +1,17 @@
 //! Table B1's environment specifications (C90–C92, C94, C96–C97), each read from the
-//! task itself and from one episode of a constant action, and its optimal returns (C93,
-//! C95) against the experts' mean returns.
+//! task itself and from one episode of a constant action, its optimal returns (C93, C95)
+//! against the experts' mean returns, and appendix C's counts of the state–action pairs
+//! the runs imitate (C98–C101).
 
 use anyhow::{bail, Result};
 
-use super::{check, claim, REL};
+use super::{check, claim, within, REL};
 use crate::reproduce::claims::Claim;
 use crate::reproduce::collect::Results;
 use crate::reproduce::plan::{load_preset, Presets};
 use crate::reproduce::verdict::Verdict;
 use qgail_core::envs::{Action, Space};
+use qgail_core::gail::config::GailConfig;
 
 /// What one episode of `env` with a constant action showed: its length, how it ended, every
 /// reward, and the first observation component at each step.
@@ -155,6 +157,108 @@ pub(super) fn optima(c: &mut Vec<Claim>, configs: &Presets, res: &Results) -> Re
     Ok(())
 }
 
+/// One count of C98–C101: the pairs a run of `cfg` imitates against `says`, or `None`
+/// without its expert file.
+fn pair_count(res: &Results, cfg: &GailConfig, says: usize) -> Option<(String, bool)> {
+    let n = res.expert_pairs(cfg)?;
+    let name = crate::reproduce::sidecar::expert_key(cfg);
+    Some((
+        format!("{name} ({} episodes) {n}", cfg.expert_episodes),
+        within(n as f64, says as f64),
+    ))
+}
+
+/// The claim row of the counts `found` (no data when there is none).
+fn pair_row(id: &str, says: String, found: &[(String, bool)]) -> Claim {
+    claim(
+        id,
+        "C",
+        says,
+        if found.is_empty() {
+            "no expert file".into()
+        } else {
+            format!(
+                "pairs: {}",
+                found
+                    .iter()
+                    .map(|f| f.0.as_str())
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            )
+        },
+        if found.is_empty() {
+            Verdict::NoData
+        } else {
+            check(found.iter().all(|f| f.1))
+        },
+    )
+}
+
+/// C98–C101, appendix C's counts of the state–action pairs the runs imitate: 50 000 for
+/// CartPole, 20 000 for MountainCar and 50 000 for Acrobot (both presets of each task), and
+/// 100 T/Δt for a sensor, for each sensor preset and each sensor expert a run of `res`
+/// imitates (the T = 10 cells). A count, so no interval: reproduced within [`REL`] of the
+/// paper's number, contradicted otherwise (recorded in the evidence).
+pub(super) fn pairs(c: &mut Vec<Claim>, configs: &Presets, res: &Results) -> Result<()> {
+    for (id, stem, says) in [
+        ("C98", "cartpole", 50_000),
+        ("C99", "mountaincar", 20_000),
+        ("C100", "acrobot", 50_000),
+    ] {
+        let mut found = Vec::new();
+        let mut env = String::new();
+        for algo in ["qgail", "gail"] {
+            let cfg = load_preset(configs, &format!("{stem}_{algo}"))?;
+            env.clone_from(&cfg.env);
+            found.extend(
+                pair_count(res, &cfg, says).map(|(f, ok)| (format!("{stem}_{algo}: {f}"), ok)),
+            );
+        }
+        c.push(pair_row(
+            id,
+            format!("the expert data of {env} holds {says} state–action pairs"),
+            &found,
+        ));
+    }
+    // The sensors: every preset, then every other sensor expert the runs imitate.
+    let mut cfgs = Vec::new();
+    for stem in crate::reproduce::plan::SENSORS {
+        for algo in ["qgail", "gail"] {
+            cfgs.push(load_preset(configs, &format!("{stem}_{algo}"))?);
+        }
+    }
+    cfgs.extend(
+        res.runs
+            .values()
+            .filter(|r| r.config.is_sensor())
+            .map(|r| r.config.clone()),
+    );
+    let mut seen = std::collections::BTreeSet::new();
+    let mut found = Vec::new();
+    for cfg in cfgs {
+        if !seen.insert(crate::reproduce::sidecar::pairs_key(&cfg)) {
+            continue;
+        }
+        let horizon = sensor_horizon(&cfg.env)?;
+        found.extend(
+            pair_count(res, &cfg, 100 * horizon)
+                .map(|(f, ok)| (format!("{}, T/Δt = {horizon}: {f}", cfg.env), ok)),
+        );
+    }
+    c.push(pair_row(
+        "C101",
+        "a sensor's expert data holds 100 T/Δt state–action pairs (5 000 at T = 5, 10 000 at T = 10)".into(),
+        &found,
+    ));
+    Ok(())
+}
+
+/// The steps of a sensor episode, T/Δt: one episode of zero controls.
+fn sensor_horizon(env: &str) -> Result<usize> {
+    let (_, a, _) = spaces(env)?;
+    Ok(episode(env, Action::Continuous(vec![0.0; a]))?.len)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -191,5 +295,33 @@ mod tests {
         assert_eq!(verdicts(-120.0), (Verdict::Reproduced, Verdict::NoData));
         assert_eq!(verdicts(-110.5), (Verdict::Reproduced, Verdict::NoData));
         assert_eq!(verdicts(-105.0).0, Verdict::Contradicted);
+    }
+
+    #[test]
+    fn the_pair_counts_are_exact_and_read_from_the_record() {
+        let configs = Presets::BuiltIn;
+        let key =
+            |p: &str| crate::reproduce::sidecar::pairs_key(&load_preset(&configs, p).unwrap());
+        let mut m = std::collections::BTreeMap::new();
+        m.insert(key("cartpole_qgail"), 50_000);
+        m.insert(key("mountaincar_qgail"), 11_000);
+        m.insert(key("sensor_dephasing_qgail"), 5_000);
+        let res = Results {
+            recorded_expert_pairs: Some(m),
+            ..Results::default()
+        };
+        let mut c = Vec::new();
+        pairs(&mut c, &configs, &res).unwrap();
+        let ids: Vec<&str> = c
+            .iter()
+            .map(|r| r.section.split(' ').next().unwrap())
+            .collect();
+        assert_eq!(ids, ["C98", "C99", "C100", "C101"]);
+        // Both CartPole presets imitate the same file, so one count decides the row.
+        assert_eq!(c[0].verdict, Verdict::Reproduced, "{}", c[0].ours);
+        assert_eq!(c[1].verdict, Verdict::Contradicted, "{}", c[1].ours);
+        assert_eq!(c[2].verdict, Verdict::NoData);
+        assert!(c[3].ours.contains("T/Δt = 50"), "{}", c[3].ours);
+        assert_eq!(c[3].verdict, Verdict::Reproduced, "{}", c[3].ours);
     }
 }
