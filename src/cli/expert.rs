@@ -33,7 +33,8 @@ pub struct ExpertArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// Reward option of the sensor task used for training and recording (eq 33), e.g.
-    /// `--env-set final_factor=100` (the final-step factor C, default 10) or `xi=1.001`.
+    /// `--env-set final_factor=100` (the final-step factor C, default 10), `reward_scale=1`
+    /// (every step's factor, the paper's 10) or `xi=1.001`.
     /// Only the reward changes, so the demonstrations stay demonstrations of the same task.
     #[arg(long = "env-set", value_name = "KEY=VALUE")]
     pub env_set: Vec<String>,

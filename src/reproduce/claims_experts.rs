@@ -1,8 +1,9 @@
 //! `results.md`'s "The experts": the paper's claims about its experts (section 5.1,
 //! appendices C and E), from the expert jobs of `qgail reproduce experts`
 //! ([`super::experts`]): each cell's recorded mean return (or final QFI over GRAPE's) per
-//! seed, against Gymnasium's threshold or 0.98 × GRAPE, and over the A3C+PPO trainings the
-//! rank correlation of evaluation return and final QFI.
+//! seed, against Gymnasium's threshold or 0.98 × GRAPE, the A3C+PPO expert with and without
+//! eq 33's amplification of the reward, and over the A3C+PPO trainings the rank correlation
+//! of evaluation return and final QFI.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -13,7 +14,7 @@ use super::claims::{describe, Claim};
 use super::experts::{self, ExpertCell, CELLS};
 use super::plan::{load_preset, Presets};
 use super::references::{solved, Grape, GRAPE_FRACTION};
-use super::verdict::{all, meets, pattern, Better, Row};
+use super::verdict::{all, beats, meets, pattern, Better, Row};
 
 /// One seed's recorded expert.
 struct Recorded {
@@ -142,8 +143,9 @@ fn return_rows(seeds: &[u64], roots: &[PathBuf], missing: &mut Vec<String>) -> V
     out
 }
 
-/// The A3C+PPO rows: table D1's expert reaches 0.98 × GRAPE (C106, C107), and over its
-/// training a larger evaluation return goes with a larger final QFI (C5).
+/// The A3C+PPO rows: table D1's expert reaches 0.98 × GRAPE (C106, C107), beats itself
+/// without eq 33's × 10 (C4), and over its training a larger evaluation return goes with a
+/// larger final QFI (C5).
 fn sensor_rows(
     seeds: &[u64],
     roots: &[PathBuf],
@@ -153,6 +155,7 @@ fn sensor_rows(
 ) -> Result<Vec<Claim>> {
     let mut rows = Vec::new();
     let (mut rhos, mut best_agrees, mut runs) = (Vec::new(), 0usize, 0usize);
+    let mut amplified = Vec::new();
     for (section, name, stem) in [
         ("C106 (C)", "dephasing-a3c-paper", "sensor_dephasing"),
         ("C107 (C)", "emission-a3c-paper", "sensor_emission"),
@@ -171,6 +174,9 @@ fn sensor_rows(
             ours: format!("final QFI / GRAPE {} (GRAPE {:.4}); reaches {GRAPE_FRACTION}", describe(&x, 4), grape.qfi),
             verdict: meets(&x, GRAPE_FRACTION, Better::Higher, Row::Faithful),
         });
+        if name == "dephasing-a3c-paper" {
+            amplified.clone_from(&x);
+        }
         for r in &found {
             let ev = evaluations(&r.dir)?;
             let (ret, qfi): (Vec<f64>, Vec<f64>) = ev.iter().copied().unzip();
@@ -183,6 +189,25 @@ fn sensor_rows(
             }
         }
     }
+    // C4: the same expert with eq 33's amplification undone (every reward × 1).
+    let cfg = load_preset(configs, "sensor_dephasing_qgail")?;
+    let grape = Grape::cached(&cfg, out)?;
+    let (found, lost) = recorded(cell("dephasing-a3c-paper-scale1"), seeds, roots);
+    missing.extend(lost);
+    let plain: Vec<f64> = found
+        .iter()
+        .map(|r| field(r, "mean_final_qfi") / grape.qfi)
+        .collect();
+    rows.push(Claim {
+        section: "C4 (4, eq 33)".into(),
+        says: "\"we amplify the reward with 10 times so that the gradient norm … is also amplified …, which is beneficial for the training process\": table D1's A3C+PPO on sensor-dephasing with every step's reward × 10 (eq 33, C106's cell) against × 1 (`--env-set reward_scale=1`)".into(),
+        ours: format!(
+            "final QFI / GRAPE × 10 {}, × 1 {}; × 10 beats × 1",
+            describe(&amplified, 4),
+            describe(&plain, 4)
+        ),
+        verdict: beats(&amplified, &plain, Better::Higher, Row::Faithful),
+    });
     let holds = runs > 0 && 2 * best_agrees >= runs;
     rows.push(Claim {
         section: "C5 (4, eq 33)".into(),

@@ -56,13 +56,15 @@ const SECONDS_PER_LAYER: [(&str, f64, f64); 6] = [
 /// (so likely overestimates), recording the 100 episodes included:
 /// `RAYON_NUM_THREADS=1 /usr/bin/time qgail expert --env E --algo A [--set …] --seed 0
 /// --out X.npz --quiet`.
-const EXPERT_SECONDS: [(&str, f64); 7] = [
+const EXPERT_SECONDS: [(&str, f64); 8] = [
     ("cartpole-ppo", 3.8),
     ("acrobot-ppo", 29.9),
     ("mountaincar-ppo", 18.3),
     ("mountaincar-dqn", 635.5),
     ("mountaincar-dqn-paper", 715.0),
     ("dephasing-a3c-paper", 350.0),
+    // Not measured: the cell above with every reward × 1 instead of × 10, the same work.
+    ("dephasing-a3c-paper-scale1", 350.0),
     ("emission-a3c-paper", 350.7),
 ];
 

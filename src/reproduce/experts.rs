@@ -19,6 +19,8 @@ pub struct ExpertCell {
     pub algo: &'static str,
     /// `--set` overrides of the expert's preset.
     pub sets: &'static [&'static str],
+    /// `--env-set` reward options of the sensor task it trains on (eq 33).
+    pub env_set: &'static [&'static str],
     /// `--set` overrides that shorten a quick job (`--quick`) to seconds.
     pub quick: &'static [&'static str],
     /// The claims of docs/results/claims.md whose rows read this cell.
@@ -30,12 +32,13 @@ const DQN_QUICK: &[&str] = &["total_timesteps=2000"];
 const A3C_QUICK: &[&str] = &["iterations=2"];
 
 /// The cells, one per arm of a claim (their measured cost: `super::cost`).
-pub const CELLS: [ExpertCell; 7] = [
+pub const CELLS: [ExpertCell; 8] = [
     ExpertCell {
         name: "cartpole-ppo",
         env: "CartPole-v1",
         algo: "ppo",
         sets: &[],
+        env_set: &[],
         quick: PPO_QUICK,
         claims: "C6",
     },
@@ -44,6 +47,7 @@ pub const CELLS: [ExpertCell; 7] = [
         env: "Acrobot-v1",
         algo: "ppo",
         sets: &[],
+        env_set: &[],
         quick: PPO_QUICK,
         claims: "C7",
     },
@@ -53,6 +57,7 @@ pub const CELLS: [ExpertCell; 7] = [
         env: "MountainCar-v0",
         algo: "ppo",
         sets: &["total_timesteps=120000"],
+        env_set: &[],
         quick: PPO_QUICK,
         claims: "C8",
     },
@@ -61,6 +66,7 @@ pub const CELLS: [ExpertCell; 7] = [
         env: "MountainCar-v0",
         algo: "dqn",
         sets: &[],
+        env_set: &[],
         quick: DQN_QUICK,
         claims: "C9",
     },
@@ -69,6 +75,7 @@ pub const CELLS: [ExpertCell; 7] = [
         env: "MountainCar-v0",
         algo: "dqn",
         sets: &["preset=paper"],
+        env_set: &[],
         quick: DQN_QUICK,
         claims: "C105",
     },
@@ -77,14 +84,26 @@ pub const CELLS: [ExpertCell; 7] = [
         env: "sensor-dephasing",
         algo: "a3c-ppo",
         sets: &["preset=paper"],
+        env_set: &[],
         quick: A3C_QUICK,
         claims: "C5, C106",
+    },
+    // Eq 33 without its amplification: every step's reward × 1 instead of × 10.
+    ExpertCell {
+        name: "dephasing-a3c-paper-scale1",
+        env: "sensor-dephasing",
+        algo: "a3c-ppo",
+        sets: &["preset=paper"],
+        env_set: &["reward_scale=1"],
+        quick: A3C_QUICK,
+        claims: "C4",
     },
     ExpertCell {
         name: "emission-a3c-paper",
         env: "sensor-emission",
         algo: "a3c-ppo",
         sets: &["preset=paper"],
+        env_set: &[],
         quick: A3C_QUICK,
         claims: "C5, C107",
     },
@@ -97,6 +116,8 @@ pub struct ExpertJob {
     pub algo: String,
     /// `--set` overrides (the cell's, then a quick job's budget).
     pub sets: Vec<String>,
+    /// `--env-set` reward options (the cell's).
+    pub env_set: Vec<String>,
 }
 
 /// The demonstrations file of job `id` in the study folder `out`.
@@ -135,6 +156,7 @@ pub fn jobs(seeds: &[u64], quick: bool) -> Vec<Job> {
                     env: cell.env.into(),
                     algo: cell.algo.into(),
                     sets: sets.clone(),
+                    env_set: cell.env_set.iter().map(|s| s.to_string()).collect(),
                 }),
             });
         }
@@ -159,6 +181,9 @@ impl ExpertJob {
         ];
         for s in &self.sets {
             a.extend(["--set".to_string(), s.clone()]);
+        }
+        for s in &self.env_set {
+            a.extend(["--env-set".to_string(), s.clone()]);
         }
         a.push("--quiet".into());
         a

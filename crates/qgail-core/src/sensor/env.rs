@@ -12,7 +12,8 @@
 //!
 //! Reward of step `k = 0..N−1` (it takes the state from `kΔt` to `(k+1)Δt`):
 //! `r_k = 10 (F(k+1) − ξ F_nc(k+1)) / F_nc(k+1)`, multiplied by the final-step factor `C`
-//! on the last step (`C` = [`SensorConfig::final_factor`], default 10). `F_nc` is the QFI
+//! on the last step (`C` = [`SensorConfig::final_factor`], default 10; the leading 10 is
+//! [`SensorConfig::reward_scale`]). `F_nc` is the QFI
 //! of the uncontrolled evolution, precomputed once. `Step.info.qfi` carries `F(k+1)`.
 //! The last step is `truncated` (the time horizon), never `terminated`.
 //!
@@ -281,7 +282,7 @@ impl Env for SensorEnv {
         self.t += 1;
         self.last_qfi = f;
         let f_nc = self.f_nc[self.t - 1];
-        let mut reward = 10.0 * (f - self.config().xi * f_nc) / f_nc;
+        let mut reward = self.config().reward_scale * (f - self.config().xi * f_nc) / f_nc;
         let last = self.t == self.steps;
         if last {
             reward *= self.config().final_factor;

@@ -95,6 +95,9 @@ pub struct SensorConfig {
     pub bound: Option<f64>,
     /// ξ of eq 33.
     pub xi: f64,
+    /// The factor of every step's reward in eq 33 (the paper's "we amplify the reward with
+    /// 10 times"). Default 10.
+    pub reward_scale: f64,
     /// Final-step reward factor C of eq 33. Default 10: the final QFI is the task's goal,
     /// so its reward term weighs as much as roughly ten shaping steps.
     pub final_factor: f64,
@@ -116,6 +119,7 @@ impl Default for SensorConfig {
             time: 5.0,
             bound: Some(4.0),
             xi: 1.001,
+            reward_scale: 10.0,
             final_factor: 10.0,
         }
     }
@@ -187,6 +191,12 @@ impl SensorConfig {
         }
         if !self.xi.is_finite() {
             return bad("xi", "must be finite".into());
+        }
+        if !positive(self.reward_scale) {
+            return bad(
+                "reward_scale",
+                format!("must be finite and > 0, is {}", self.reward_scale),
+            );
         }
         if !self.final_factor.is_finite() {
             return bad("final_factor", "must be finite".into());

@@ -184,10 +184,10 @@ pub fn make_vec(id: &str, n: usize) -> Result<VecEnv, EnvError> {
     VecEnv::new((0..n).map(|_| make(id)).collect::<Result<_, _>>()?)
 }
 
-/// Reward options [`make_with`] accepts for the sensor (eq 33): ξ and the final-step
-/// factor C. They change only the training reward, not the task (dynamics, horizon, bound),
+/// Reward options [`make_with`] accepts for the sensor (eq 33): ξ, the factor of every
+/// step's reward (`reward_scale`, the paper's 10) and the final-step factor C. They change only the training reward, not the task (dynamics, horizon, bound),
 /// so demonstrations recorded with them are demonstrations of the same task.
-pub const SENSOR_REWARD_OPTIONS: [&str; 2] = ["xi", "final_factor"];
+pub const SENSOR_REWARD_OPTIONS: [&str; 3] = ["xi", "reward_scale", "final_factor"];
 
 /// [`make`] with reward options `key=value` (see [`SENSOR_REWARD_OPTIONS`]); an empty list
 /// is [`make`]. Classic-control tasks take none.
@@ -220,6 +220,7 @@ pub fn make_with(id: &str, options: &[String]) -> Result<Box<dyn Env>, EnvError>
         })?;
         match key.trim() {
             "xi" => cfg.base.xi = v,
+            "reward_scale" => cfg.base.reward_scale = v,
             "final_factor" => cfg.base.final_factor = v,
             other => {
                 return Err(bad(format!(
@@ -258,11 +259,18 @@ mod tests {
             (big - 10.0 * base).abs() < 1e-9 * base.abs().max(1.0),
             "{base} {big}"
         );
+        // The per-step factor scales every reward, the last one too.
+        let small = last_reward(&["reward_scale=1".to_string()]);
+        assert!(
+            (small - 0.1 * base).abs() < 1e-9 * base.abs().max(1.0),
+            "{base} {small}"
+        );
         let err = |opts: &[&str], id: &str| {
             let o: Vec<String> = opts.iter().map(|s| s.to_string()).collect();
             make_with(id, &o).err().unwrap().to_string()
         };
         assert!(err(&["C=3"], "sensor-dephasing").contains("unknown --env-set key `C`"));
+        assert!(err(&["reward_scale=0"], "sensor-dephasing").contains("reward_scale"));
         assert!(err(&["xi=abc"], "sensor-dephasing").contains("`xi`: expected a number"));
         assert!(err(&["xi"], "sensor-dephasing").contains("expected key=value"));
         assert!(err(&["xi=1"], "CartPole-v1").contains("only the sensor tasks"));
