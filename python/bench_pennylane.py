@@ -7,6 +7,12 @@ parameter axis; value and the gradient of the batch's sum with respect to the we
 Medians of interleaved repeats, in one process:
 
     python python/bench_pennylane.py [--qubits 4 8] [--layers 3] [--batch 1024] [--repeats 3]
+        [--floor]
+
+``--floor`` adds the floor of every device on this QNode: qgail.qubit with its ``execute`` and
+``compute_vjp`` answering with the results of one real call, so that only PennyLane's own work
+remains (building the tape from the QNode, its transforms, the autograd interface). No device
+can be faster than it, so default.qubit's time over it is the largest ratio any device can show.
 """
 
 import argparse
@@ -35,6 +41,36 @@ def make(device, n, layers, diff):
     return f
 
 
+class NoWork:
+    """While active, qgail.qubit's `execute` and `compute_vjp` return what their first call
+    returned, doing no work (the benchmark calls them with the same tapes every time)."""
+
+    def __init__(self):
+        from qgail.pennylane import QgailQubit
+        self.cls, self.saved = QgailQubit, {}
+        self.real = (QgailQubit.execute, QgailQubit.compute_vjp)
+
+    def __enter__(self):
+        real_ex, real_vjp = self.real
+        saved = self.saved
+
+        def execute(dev, circuits, execution_config=None):
+            if "e" not in saved:
+                saved["e"] = real_ex(dev, circuits, execution_config)
+            return saved["e"]
+
+        def compute_vjp(dev, circuits, cotangents, execution_config=None):
+            if "v" not in saved:
+                saved["v"] = real_vjp(dev, circuits, cotangents, execution_config)
+            return saved["v"]
+
+        self.cls.execute, self.cls.compute_vjp = execute, compute_vjp
+        return self
+
+    def __exit__(self, *exc):
+        self.cls.execute, self.cls.compute_vjp = self.real
+
+
 def time_one(f, w, x):
     t0 = time.perf_counter()
     g = qml.grad(lambda w: pnp.sum(f(w, x)))(w)
@@ -48,6 +84,8 @@ def main():
     p.add_argument("--batch", type=int, default=1024)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--slow", action="store_true", help="also default.qubit's adjoint")
+    p.add_argument("--floor", action="store_true",
+                   help="also the floor: qgail.qubit doing no work (PennyLane's own time)")
     a = p.parse_args()
     for n in a.qubits:
         rng = np.random.default_rng(0)
@@ -58,11 +96,21 @@ def main():
                 "lightning.qubit adjoint": make("lightning.qubit", n, a.layers, "adjoint")}
         if a.slow:
             runs["default.qubit adjoint"] = make("default.qubit", n, a.layers, "adjoint")
+        if a.floor:
+            runs["floor (no device work)"] = make("qgail.qubit", n, a.layers, "adjoint")
         times = {k: [] for k in runs}
         grads = {}
+        no_work = NoWork()
+        if a.floor:  # its one real call, outside the timings
+            with no_work:
+                time_one(runs["floor (no device work)"], w, x)
         for _ in range(a.repeats):
             for k, f in runs.items():
-                t, grads[k] = time_one(f, w, x)
+                if k.startswith("floor"):
+                    with no_work:
+                        t, grads[k] = time_one(f, w, x)
+                else:
+                    t, grads[k] = time_one(f, w, x)
                 times[k].append(t)
         base = statistics.median(times["qgail.qubit adjoint"])
         print(f"{n} qubits, L = {a.layers}, batch {a.batch}: value + gradient, median of "
@@ -72,6 +120,11 @@ def main():
             err = float(np.max(np.abs(grads[k] - grads["qgail.qubit adjoint"])))
             print(f"  {k:<24} {m:9.3f} s   {m / base:8.1f}x qgail.qubit's time   "
                   f"max |grad diff| {err:.1e}")
+        if a.floor:
+            floor = statistics.median(times["floor (no device work)"])
+            dq = statistics.median(times["default.qubit backprop"])
+            print(f"  the largest ratio any device can show over default.qubit here: "
+                  f"{dq / floor:.1f}x (qgail.qubit: {dq / base:.1f}x)")
 
 
 if __name__ == "__main__":
