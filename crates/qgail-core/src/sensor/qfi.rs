@@ -7,7 +7,7 @@
 //! contribution is 0/0 for a state of lower rank). The gradients used by GRAPE are
 //! `∂F/∂(∂ρ) = 2L` and `∂F/∂ρ = −L²` (derivation in `notes.md`).
 
-use nalgebra::SymmetricEigen;
+use nalgebra::{DVector, Dyn, SymmetricEigen};
 use num_complex::Complex64;
 
 use super::lindblad::CMat;
@@ -24,24 +24,31 @@ pub struct Sld {
     pub sld: CMat,
 }
 
+/// The eigen-decomposition `ρ = U diag(λ) U†` of `rho`, hermitised against rounding first.
+pub fn eigenbasis(rho: &CMat) -> SymmetricEigen<Complex64, Dyn> {
+    SymmetricEigen::new((rho + rho.adjoint()) * Complex64::from(0.5))
+}
+
+/// The index pairs `(i, j)` of the eigenbasis with `λ_i + λ_j` above [`SUPPORT_TOL`], each
+/// with that sum, row by row: the terms of the SLD and of the QFI (matrix).
+pub fn support_pairs(lambda: &DVector<f64>) -> impl Iterator<Item = (usize, usize, f64)> + '_ {
+    let d = lambda.len();
+    (0..d)
+        .flat_map(move |i| (0..d).map(move |j| (i, j, lambda[i] + lambda[j])))
+        .filter(|&(_, _, s)| s > SUPPORT_TOL)
+}
+
 /// QFI and SLD of `(ρ, ∂ωρ)`; both must be Hermitian d×d.
 pub fn sld(rho: &CMat, drho: &CMat) -> Sld {
     let d = rho.nrows();
-    // Hermitise against rounding before the eigen-decomposition.
-    let herm = (rho + rho.adjoint()) * Complex64::from(0.5);
-    let eig = SymmetricEigen::new(herm);
+    let eig = eigenbasis(rho);
     let u = &eig.eigenvectors;
     let dr = u.adjoint() * drho * u;
     let mut l = CMat::zeros(d, d);
     let mut qfi = 0.0;
-    for i in 0..d {
-        for j in 0..d {
-            let s = eig.eigenvalues[i] + eig.eigenvalues[j];
-            if s > SUPPORT_TOL {
-                l[(i, j)] = dr[(i, j)] * (2.0 / s);
-                qfi += 2.0 * dr[(i, j)].norm_sqr() / s;
-            }
-        }
+    for (i, j, s) in support_pairs(&eig.eigenvalues) {
+        l[(i, j)] = dr[(i, j)] * (2.0 / s);
+        qfi += 2.0 * dr[(i, j)].norm_sqr() / s;
     }
     Sld {
         qfi,

@@ -4,7 +4,7 @@
 //! each parameter) and `F_ij = Re tr(ρ {L_i, L_j})/2 = Re tr(∂_iρ L_j)`. With
 //! `ρ = Σ_k λ_k |k⟩⟨k|` and `D_i = U†∂_iρ U`, `(L_i)_kl = 2 (D_i)_kl / (λ_k + λ_l)`, so
 //! `F_ij = Σ_kl 2 Re[(D_i)_kl conj((D_j)_kl)] / (λ_k + λ_l)`. Pairs with
-//! `λ_k + λ_l ≤` [`SUPPORT_TOL`] are left out (0/0 on a state of lower rank), exactly as the
+//! `λ_k + λ_l ≤` [`crate::sensor::qfi::SUPPORT_TOL`] are left out (0/0 on a state of lower rank), exactly as the
 //! single-parameter [`crate::sensor::qfi::sld`] does, so `F_11` is that function's QFI.
 //! The multi-parameter Cramér–Rao bound is `Cov(θ̂) ≥ F⁻¹/M`, and for weights `W` the scalar
 //! `Tr(W Cov) ≥ Tr(W F⁻¹)/M`. It is attainable when `Im tr(ρ L_i L_j) = 0` (the SLDs commute
@@ -30,7 +30,7 @@ use nalgebra::{DMatrix, SymmetricEigen};
 use num_complex::Complex64;
 
 use super::super::lindblad::CMat;
-use super::super::qfi::SUPPORT_TOL;
+use super::super::qfi::{eigenbasis, support_pairs};
 use super::super::SensorError;
 
 /// A QFI matrix below this ratio of smallest to largest eigenvalue is singular: some
@@ -50,23 +50,16 @@ pub struct FisherMatrix {
 pub fn qfi_matrix(rho: &CMat, drhos: &[CMat]) -> FisherMatrix {
     let d = rho.nrows();
     let m = drhos.len();
-    let herm = (rho + rho.adjoint()) * Complex64::from(0.5);
-    let eig = SymmetricEigen::new(herm);
+    let eig = eigenbasis(rho);
     let u = &eig.eigenvectors;
     let ds: Vec<CMat> = drhos.iter().map(|dr| u.adjoint() * dr * u).collect();
     let mut ls = vec![CMat::zeros(d, d); m];
     let mut f = DMatrix::zeros(m, m);
-    for k in 0..d {
-        for l in 0..d {
-            let s = eig.eigenvalues[k] + eig.eigenvalues[l];
-            if s <= SUPPORT_TOL {
-                continue;
-            }
-            for i in 0..m {
-                ls[i][(k, l)] = ds[i][(k, l)] * (2.0 / s);
-                for j in 0..m {
-                    f[(i, j)] += 2.0 * (ds[i][(k, l)] * ds[j][(k, l)].conj()).re / s;
-                }
+    for (k, l, s) in support_pairs(&eig.eigenvalues) {
+        for i in 0..m {
+            ls[i][(k, l)] = ds[i][(k, l)] * (2.0 / s);
+            for j in 0..m {
+                f[(i, j)] += 2.0 * (ds[i][(k, l)] * ds[j][(k, l)].conj()).re / s;
             }
         }
     }
