@@ -152,6 +152,25 @@ pub fn draw<DB: DrawingBackend>(
     Ok(y)
 }
 
+/// Grey notes under a legend drawn down to `top`: line `k` of `lines` at
+/// `(x, top + 16 + spacing · k)`, in a sans-serif font of `size` pixels.
+pub fn notes<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    lines: &[String],
+    top: i32,
+    (x, size, spacing): (i32, u32, i32),
+) -> Result<()> {
+    let font = ("sans-serif", size)
+        .into_font()
+        .color(&RGBColor(80, 80, 80));
+    for (k, line) in lines.iter().enumerate() {
+        let y = top + 16 + spacing * k as i32;
+        area.draw(&Text::new(line.clone(), (x, y), font.clone()))
+            .map_err(|e| anyhow!("cannot draw a legend's note: {e}"))?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

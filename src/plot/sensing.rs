@@ -102,13 +102,7 @@ pub fn draw_vs_qubits(
             })
             .collect();
         let below = legend::draw(&legend, &entries, 80)?;
-        let small = ("sans-serif", 13).into_font().color(&RGBColor(80, 80, 80));
-        for (k, line) in note.iter().enumerate() {
-            let y = below + 16 + 20 * k as i32;
-            legend
-                .draw(&Text::new(line.clone(), (10, y), small.clone()))
-                .map_err(|e| err(&e))?;
-        }
+        legend::notes(&legend, note, below, (10, 13, 20))?;
         root.present().map_err(|e| err(&e))?;
         Ok(())
     })

@@ -172,13 +172,7 @@ pub fn draw(
             ..Entry::line("bars: ± 1 std over seeds", BLACK)
         });
         let y = legend::draw(&legend, &entries, 60)?;
-        let small = ("sans-serif", 12).into_font().color(&RGBColor(80, 80, 80));
-        for (k, line) in note.iter().enumerate() {
-            let yy = y + 16 + 18 * k as i32;
-            legend
-                .draw(&Text::new(line.clone(), (12, yy), small.clone()))
-                .map_err(|e| err(&e))?;
-        }
+        legend::notes(&legend, note, y, (12, 12, 18))?;
         root.present().map_err(|e| err(&e))?;
         Ok(())
     })
