@@ -213,18 +213,28 @@ mod tests {
             .collect()
     }
 
-    /// ∂ηρ against central differences of ρ(T) in η, and F_ωω against today's QFI.
-    #[test]
-    fn eta_derivative_is_exact_and_omega_entry_is_the_qfi() {
-        for (noise, qubits) in [
+    /// The sensors the tests below run on (dephasing and emission on one qubit, dephasing on
+    /// two), each with its steps, its number of controls and a fixed control sequence.
+    fn cases() -> Vec<(Noise, usize, MpSensor, usize, usize, Vec<f64>)> {
+        [
             (Noise::dephasing(), 1),
             (Noise::emission(), 1),
             (Noise::dephasing(), 2),
-        ] {
+        ]
+        .into_iter()
+        .map(|(noise, qubits)| {
             let s = mp(noise.clone(), qubits);
             let steps = s.sensor().steps().unwrap();
             let p = s.sensor().n_controls();
-            let mu = wiggle(steps, p);
+            (noise, qubits, s, steps, p, wiggle(steps, p))
+        })
+        .collect()
+    }
+
+    /// ∂ηρ against central differences of ρ(T) in η, and F_ωω against today's QFI.
+    #[test]
+    fn eta_derivative_is_exact_and_omega_entry_is_the_qfi() {
+        for (noise, qubits, s, steps, p, mu) in cases() {
             let st = s.final_state(&mu).unwrap();
             let rho_at = |eta: f64| {
                 let mut cfg = s.sensor().config().clone();
@@ -255,15 +265,7 @@ mod tests {
     /// The adjoint gradient of Tr(W F⁻¹) against central differences.
     #[test]
     fn bound_gradient_matches_finite_differences() {
-        for (noise, qubits) in [
-            (Noise::dephasing(), 1),
-            (Noise::emission(), 1),
-            (Noise::dephasing(), 2),
-        ] {
-            let s = mp(noise.clone(), qubits);
-            let steps = s.sensor().steps().unwrap();
-            let p = s.sensor().n_controls();
-            let mu = wiggle(steps, p);
+        for (noise, qubits, s, steps, p, mu) in cases() {
             let (j, g) = s.bound_and_gradient(&mu).unwrap();
             let st = s.final_state(&mu).unwrap();
             let direct = weighted_bound(&st.fisher.f, s.weights(), "QFI matrix").unwrap();
