@@ -70,6 +70,21 @@ fn print_cfi(list: &[(Measurement, DMatrix<f64>, Option<f64>)]) -> anyhow::Resul
     Ok(())
 }
 
+/// `fields` (a JSON object) after the task's own: noise, qubits, probe, parameters, weights,
+/// time, step and bound.
+fn with_task(task: &MpSensor, fields: serde_json::Value) -> serde_json::Value {
+    let cfg = task.sensor().config();
+    let mut v = serde_json::json!({
+        "noise": cfg.base.noise.name(), "qubits": cfg.qubits, "probe": cfg.probe.name(),
+        "params": cfg.params.name(), "weights": task.weights(),
+        "time": cfg.base.time, "dt": cfg.base.dt, "bound": cfg.base.bound,
+    });
+    if let (Some(m), serde_json::Value::Object(extra)) = (v.as_object_mut(), fields) {
+        m.extend(extra);
+    }
+    v
+}
+
 fn header(task: &MpSensor) -> String {
     let cfg = &task.sensor().config();
     let w: Vec<String> = task.weights().iter().map(|w| w.to_string()).collect();
@@ -116,20 +131,19 @@ pub(super) fn grape(
     let max_abs = flat.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     if json {
         let restarts: Vec<f64> = r.restarts.iter().map(|x| x.bound).collect();
-        let cfg = task.sensor().config();
         out!(
             "{}",
-            serde_json::json!({
-                "noise": cfg.base.noise.name(), "qubits": cfg.qubits, "probe": cfg.probe.name(),
-                "params": cfg.params.name(), "weights": task.weights(),
-                "time": cfg.base.time, "dt": cfg.base.dt, "bound": cfg.base.bound,
-                "weighted_bound": r.bound, "no_control_weighted_bound": r.no_control_bound,
-                "qfi_matrix": rows(&r.fisher), "no_control_qfi_matrix": rows(&r.no_control_fisher),
-                "cfi": cfi_json(&cfis), "max_abs_control": max_abs,
-                "restart_bounds": restarts, "best_restart": r.best_restart,
-                "iterations": iterations, "seconds": seconds,
-                "out": out_path.display().to_string(),
-            })
+            with_task(
+                task,
+                serde_json::json!({
+                    "weighted_bound": r.bound, "no_control_weighted_bound": r.no_control_bound,
+                    "qfi_matrix": rows(&r.fisher), "no_control_qfi_matrix": rows(&r.no_control_fisher),
+                    "cfi": cfi_json(&cfis), "max_abs_control": max_abs,
+                    "restart_bounds": restarts, "best_restart": r.best_restart,
+                    "iterations": iterations, "seconds": seconds,
+                    "out": out_path.display().to_string(),
+                })
+            )
         )?;
         return Ok(());
     }
@@ -172,18 +186,17 @@ pub(super) fn qfi(
     let nc_bound = weighted_bound(&nc.fisher.f, task.weights(), "uncontrolled QFI matrix")?;
     let cfis = cfi(task, &state);
     if json {
-        let cfg = task.sensor().config();
         out!(
             "{}",
-            serde_json::json!({
-                "noise": cfg.base.noise.name(), "qubits": cfg.qubits, "probe": cfg.probe.name(),
-                "params": cfg.params.name(), "weights": task.weights(),
-                "time": cfg.base.time, "dt": cfg.base.dt, "bound": cfg.base.bound,
-                "weighted_bound": bound, "no_control_weighted_bound": nc_bound,
-                "qfi_matrix": rows(&state.fisher.f), "no_control_qfi_matrix": rows(&nc.fisher.f),
-                "cfi": cfi_json(&cfis), "clipped": clipped,
-                "controls": source.display().to_string(),
-            })
+            with_task(
+                task,
+                serde_json::json!({
+                    "weighted_bound": bound, "no_control_weighted_bound": nc_bound,
+                    "qfi_matrix": rows(&state.fisher.f), "no_control_qfi_matrix": rows(&nc.fisher.f),
+                    "cfi": cfi_json(&cfis), "clipped": clipped,
+                    "controls": source.display().to_string(),
+                })
+            )
         )?;
         return Ok(());
     }
