@@ -134,10 +134,10 @@ mod tests {
     #[test]
     fn every_claim_cell_parses_and_changes_its_headline_cell() {
         let mut all = Vec::new();
-        for stem in super::super::plan::CLASSIC {
+        for stem in super::super::presets::CLASSIC {
             all.extend(classic(&preset(&format!("{stem}_qgail")), stem).unwrap());
         }
-        for stem in super::super::plan::SENSORS {
+        for stem in super::super::presets::SENSORS {
             all.extend(sensor(stem));
         }
         // 3 observables cells, MountainCar's two L = 6 cells, Acrobot's rate, 2 sensors

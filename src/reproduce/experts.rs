@@ -6,7 +6,9 @@
 
 use std::path::{Path, PathBuf};
 
-use super::plan::{Job, JobKind, Variant};
+pub use super::job::{npz, ExpertJob};
+use super::job::{Job, JobKind};
+use super::variant::Variant;
 
 /// One `qgail expert` configuration of the study.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -109,22 +111,6 @@ pub const CELLS: [ExpertCell; 8] = [
     },
 ];
 
-/// What an expert job runs: `qgail expert --env … --algo … [--set …]`, its seed the job's.
-#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub struct ExpertJob {
-    pub env: String,
-    pub algo: String,
-    /// `--set` overrides (the cell's, then a quick job's budget).
-    pub sets: Vec<String>,
-    /// `--env-set` reward options (the cell's).
-    pub env_set: Vec<String>,
-}
-
-/// The demonstrations file of job `id` in the study folder `out`.
-pub fn npz(out: &Path, id: &str) -> PathBuf {
-    out.join("runs").join(id).join("expert.npz")
-}
-
 /// The summary `qgail expert` writes beside `expert.npz` once it has recorded.
 pub fn summary_path(dir: &Path) -> PathBuf {
     dir.join("expert.json")
@@ -165,31 +151,6 @@ pub fn jobs(seeds: &[u64], quick: bool) -> Vec<Job> {
     out
 }
 
-impl ExpertJob {
-    /// The `qgail expert` arguments of job `id` on `seed` in the study folder `out`.
-    pub fn args(&self, out: &Path, id: &str, seed: u64) -> Vec<String> {
-        let mut a: Vec<String> = vec![
-            "expert".into(),
-            "--env".into(),
-            self.env.clone(),
-            "--algo".into(),
-            self.algo.clone(),
-            "--seed".into(),
-            seed.to_string(),
-            "--out".into(),
-            npz(out, id).display().to_string(),
-        ];
-        for s in &self.sets {
-            a.extend(["--set".to_string(), s.clone()]);
-        }
-        for s in &self.env_set {
-            a.extend(["--env-set".to_string(), s.clone()]);
-        }
-        a.push("--quiet".into());
-        a
-    }
-}
-
 /// Whether expert job `id` has recorded: its summary beside the `.npz` reads as JSON (it
 /// is written last, atomically, so an interrupted job has none and runs again).
 pub fn finished(out: &Path, id: &str) -> bool {
@@ -224,7 +185,7 @@ mod tests {
             .unwrap();
         let line = dqn.command_line(
             "qgail",
-            &super::super::plan::Presets::BuiltIn,
+            &super::super::presets::Presets::BuiltIn,
             "st".as_ref(),
         );
         assert_eq!(

@@ -3,9 +3,8 @@
 //! its runs again wherever they were made (`--collect`).
 
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 
 use qgail_core::gail::config::GailConfig;
 
@@ -73,123 +72,10 @@ impl Figure {
     }
 }
 
-/// The tasks of the study and their presets (`configs/<stem>_qgail.toml`, `…_gail.toml`).
-pub const CLASSIC: [&str; 3] = ["cartpole", "mountaincar", "acrobot"];
-pub const SENSORS: [&str; 2] = ["sensor_dephasing", "sensor_emission"];
-
+pub use super::job::{FinetuneOf, Job, JobKind};
 use super::main_text::{controls, improvements, main_cells, sweep, BC_ONLY};
+pub use super::presets::{load_preset, Presets, CLASSIC, SENSORS};
 pub use super::variant::Variant;
-
-/// One training run.
-#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub struct Job {
-    pub id: String,
-    pub variant: Variant,
-    pub seed: u64,
-    /// What the job runs.
-    pub kind: JobKind,
-}
-
-/// What a job runs: a training from its variant, a fine-tuning of another job's run, or
-/// an expert (for these two the variant only names the preset, or the expert's cell).
-#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub enum JobKind {
-    /// `qgail train` of the variant.
-    Train,
-    /// `qgail finetune` of another job's run.
-    Finetune(FinetuneOf),
-    /// `qgail expert` ([`super::experts`]).
-    Expert(super::experts::ExpertJob),
-}
-
-impl Job {
-    /// The fine-tuning this job runs, if it is one.
-    pub fn finetune(&self) -> Option<&FinetuneOf> {
-        match &self.kind {
-            JobKind::Finetune(f) => Some(f),
-            _ => None,
-        }
-    }
-}
-
-/// A job that fine-tunes the run of job `parent` (in the same study) on a noisy device.
-#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub struct FinetuneOf {
-    /// The parent job's id.
-    pub parent: String,
-    /// The noise model (text form).
-    pub noise: String,
-    pub iterations: usize,
-    /// `--set` overrides of the fine-tuned config.
-    pub sets: Vec<String>,
-}
-
-impl FinetuneOf {
-    /// The library's request for this fine-tuning in the study folder `out` (exact
-    /// density-matrix gradient, no shots).
-    pub fn request(&self, out: &Path, id: &str) -> qgail_core::gail::finetune::FinetuneRequest {
-        let mut req = qgail_core::gail::finetune::FinetuneRequest::new(
-            out.join("runs").join(&self.parent),
-            &self.noise,
-        );
-        req.iterations = self.iterations;
-        req.out = Some(out.join("runs").join(id));
-        req.sets = self.sets.clone();
-        req
-    }
-}
-
-/// Where the study reads its presets: the compiled-in ones (the default, so that the study
-/// runs from any directory, the repository or not), or the `<preset>.toml` files of a folder
-/// (`--configs DIR`).
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Presets {
-    BuiltIn,
-    Dir(PathBuf),
-}
-
-impl Presets {
-    /// `--configs`: a folder, or the compiled-in presets without one.
-    pub fn from_flag(dir: Option<PathBuf>) -> Self {
-        dir.map_or(Self::BuiltIn, Self::Dir)
-    }
-
-    /// The config of preset `stem` with `sets` applied.
-    pub fn load(&self, stem: &str, sets: &[String]) -> Result<GailConfig> {
-        match self {
-            Self::BuiltIn => {
-                let p = qgail_core::presets::find(stem).ok_or_else(|| {
-                    qgail_core::failure::BadInput(format!("no built-in preset `{stem}`"))
-                })?;
-                Ok(GailConfig::from_toml_str(p.text, stem, sets)?)
-            }
-            Self::Dir(dir) => {
-                let path = dir.join(format!("{stem}.toml"));
-                Ok(GailConfig::load(&path.to_string_lossy(), sets)?)
-            }
-        }
-    }
-
-    /// The `train --config` value that names preset `stem`.
-    pub fn config_arg(&self, stem: &str) -> String {
-        match self {
-            Self::BuiltIn => stem.to_string(),
-            Self::Dir(dir) => dir.join(format!("{stem}.toml")).display().to_string(),
-        }
-    }
-
-    /// The same presets with a folder named by its absolute path (for jobs that run in
-    /// another working directory).
-    pub fn absolute(&self) -> Result<Self> {
-        Ok(match self {
-            Self::BuiltIn => Self::BuiltIn,
-            Self::Dir(dir) => Self::Dir(
-                std::path::absolute(dir)
-                    .with_context(|| format!("cannot make {} absolute", dir.display()))?,
-            ),
-        })
-    }
-}
 
 /// Where the plan reads presets and how long quick jobs run.
 #[derive(Clone, Debug)]
@@ -204,13 +90,6 @@ pub struct PlanOptions {
     pub quick: bool,
     /// Override every job's iterations (the test suite's smoke run).
     pub iterations: Option<usize>,
-}
-
-/// The preset `stem` as it resolves (for its layers, λ and sizes).
-pub fn load_preset(configs: &Presets, stem: &str) -> Result<GailConfig> {
-    configs
-        .load(stem, &[])
-        .with_context(|| format!("preset {stem}"))
 }
 
 /// Iterations of a quick job: a tenth of the preset's budget, at least 2.
@@ -356,80 +235,10 @@ pub fn jobs(figures: &[Figure], opts: &PlanOptions) -> Result<Vec<Job>> {
     Ok(jobs)
 }
 
-impl Job {
-    /// The `qgail train` arguments of this job, training into `runs/<id>` under `out`
-    /// (`qgail finetune` for a fine-tuning, `qgail train --resume` once its directory
-    /// holds an interrupted one; `qgail expert` for an expert).
-    pub fn args(&self, configs: &Presets, out: &Path) -> Vec<String> {
-        let dir = out.join("runs").join(&self.id);
-        if let JobKind::Expert(e) = &self.kind {
-            return e.args(out, &self.id, self.seed);
-        }
-        if let Some(f) = self.finetune() {
-            if dir.join(qgail_core::gail::run_dir::CONFIG).is_file() {
-                let resume = ["train", "--resume", &dir.display().to_string(), "--quiet"];
-                return resume.iter().map(|s| s.to_string()).collect();
-            }
-            let mut a: Vec<String> = [
-                "finetune",
-                "--run",
-                &out.join("runs").join(&f.parent).display().to_string(),
-                "--noise",
-                &f.noise,
-                "--iterations",
-                &f.iterations.to_string(),
-                "--out",
-                &dir.display().to_string(),
-                "--quiet",
-            ]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-            for s in &f.sets {
-                a.extend(["--set".to_string(), s.clone()]);
-            }
-            return a;
-        }
-        let mut a = vec![
-            "train".to_string(),
-            "--config".into(),
-            configs.config_arg(&self.variant.preset),
-            "--seed".into(),
-            self.seed.to_string(),
-            "--run-dir".into(),
-            out.join("runs").join(&self.id).display().to_string(),
-            "--quiet".into(),
-        ];
-        for s in &self.variant.sets {
-            a.push("--set".into());
-            a.push(s.clone());
-        }
-        a
-    }
-
-    /// The job as one shell command line.
-    pub fn command_line(&self, exe: &str, configs: &Presets, out: &Path) -> String {
-        let quote = |s: &str| {
-            if s.chars()
-                .all(|c| c.is_ascii_alphanumeric() || "-_./=:".contains(c))
-            {
-                s.to_string()
-            } else {
-                format!("'{}'", s.replace('\'', "'\\''"))
-            }
-        };
-        let mut line = quote(exe);
-        for a in self.args(configs, out) {
-            line.push(' ');
-            line.push_str(&quote(&a));
-        }
-        line
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     fn opts(quick: bool) -> PlanOptions {
         PlanOptions {
