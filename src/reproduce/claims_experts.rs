@@ -237,10 +237,23 @@ pub fn claims(
     Ok((rows, missing))
 }
 
-/// The section of `results.md`: its table and the expert jobs still missing.
-pub fn markdown(claims: &[Claim], seeds: &[u64], missing: &[String]) -> String {
+/// The section of `results.md`: the experts' manifest (where the study has one), its table
+/// and the expert jobs still missing.
+pub fn markdown(
+    claims: &[Claim],
+    seeds: &[u64],
+    missing: &[String],
+    frozen: Option<&super::manifest::Manifest>,
+) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "\n## The experts\n");
+    if let Some(m) = frozen {
+        let _ = writeln!(
+            s,
+            "{}",
+            m.markdown_of("Experts trained on", "cells (command hashes)")
+        );
+    }
     let _ = writeln!(s, "The experts themselves (`qgail reproduce experts`: one `qgail expert` per cell and seed, seeds {seeds:?}), each judged on the mean return of its 100 recorded deterministic episodes, or on the sensor its final QFI over GRAPE's.\n");
     super::claims::table(&mut s, claims, "expert jobs", missing);
     s
@@ -280,7 +293,7 @@ mod tests {
         assert_eq!(rows[1].verdict, Verdict::NoData);
         // Every cell but CartPole's is missing on every seed.
         assert_eq!(missing.len(), 4 * seeds.len());
-        let text = markdown(&rows, &seeds, &missing);
+        let text = markdown(&rows, &seeds, &missing, None);
         assert!(text.starts_with("\n## The experts\n"), "{text}");
         assert!(text.contains("| C6 (5.1) |"), "{text}");
     }

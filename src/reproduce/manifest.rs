@@ -4,6 +4,11 @@
 //! presets hash differently is refused before any job starts (a changed preset is a new
 //! study on new seeds: docs/reproduce.md, "The protocol"). Quick studies are not results and
 //! are not checked. `results.md` prints the manifest at its top.
+//!
+//! The experts target (`qgail reproduce experts`) keeps a manifest of its own,
+//! `<out>/manifest_experts.json`, with each expert cell's command hash in place of the
+//! presets': it trains no imitator, so the training study's manifest keeps only the commits
+//! that trained into its runs.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -11,12 +16,15 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 
-use super::plan::{load_preset, Job, Presets};
+use super::plan::{load_preset, Job, JobKind, Presets};
 use qgail_core::failure::BadInput;
 use qgail_core::gail::run_dir::config_hash;
 
 /// The manifest's file name in a study folder.
 pub const MANIFEST: &str = "manifest.json";
+
+/// The experts target's manifest in a study folder.
+pub const EXPERTS_MANIFEST: &str = "manifest_experts.json";
 
 /// The commit this binary was built from (`unknown` outside a git checkout; `-dirty` with
 /// uncommitted changes to tracked files).
@@ -35,11 +43,22 @@ pub struct Manifest {
 }
 
 impl Manifest {
-    /// The manifest of the presets that `jobs` train, at this binary's commit.
+    /// The manifest of the presets that `jobs` train (an expert job: its cell, with the
+    /// hash of its command), at this binary's commit.
     pub fn of(jobs: &[Job], configs: &Presets) -> Result<Self> {
         let mut presets = BTreeMap::new();
         for j in jobs {
-            if !presets.contains_key(&j.variant.preset) {
+            if let JobKind::Expert(e) = &j.kind {
+                let mut h = qgail_core::nn::checkpoint::digest::Fnv64::default();
+                for part in [&e.env, &e.algo]
+                    .into_iter()
+                    .chain(&e.sets)
+                    .chain(&e.env_set)
+                {
+                    h.field(part.as_bytes());
+                }
+                presets.insert(j.variant.name.clone(), h.tag());
+            } else if !presets.contains_key(&j.variant.preset) {
                 let cfg = load_preset(configs, &j.variant.preset)?;
                 presets.insert(j.variant.preset.clone(), config_hash(&cfg)?);
             }
@@ -53,7 +72,12 @@ impl Manifest {
 
     /// The manifest in the study folder `dir`, if there is a readable one.
     pub fn read(dir: &Path) -> Option<Self> {
-        let text = std::fs::read_to_string(dir.join(MANIFEST)).ok()?;
+        Self::read_from(dir, MANIFEST)
+    }
+
+    /// The manifest `name` ([`MANIFEST`] or [`EXPERTS_MANIFEST`]) in `dir`, if it reads.
+    pub fn read_from(dir: &Path, name: &str) -> Option<Self> {
+        let text = std::fs::read_to_string(dir.join(name)).ok()?;
         serde_json::from_str(&text).ok()
     }
 
@@ -89,7 +113,12 @@ impl Manifest {
     /// Record `self` in the study folder `dir`, or check it against the manifest there and
     /// record the union (see [`Manifest::merged_into`]).
     pub fn record(&self, dir: &Path) -> Result<()> {
-        let path = dir.join(MANIFEST);
+        self.record_as(dir, MANIFEST)
+    }
+
+    /// [`Manifest::record`] into the manifest file `name` of `dir`.
+    pub fn record_as(&self, dir: &Path, name: &str) -> Result<()> {
+        let path = dir.join(name);
         let m = match std::fs::read_to_string(&path) {
             Ok(text) => {
                 let old: Self = serde_json::from_str(&text).map_err(|e| {
@@ -110,13 +139,18 @@ impl Manifest {
 
     /// The lines `results.md` prints at its top.
     pub fn markdown(&self) -> String {
+        self.markdown_of("Frozen on", "presets (config hashes)")
+    }
+
+    /// The manifest's line: `what` commit(s) …; `of` (the keys' name): ….
+    pub fn markdown_of(&self, what: &str, of: &str) -> String {
         let presets: Vec<String> = self
             .presets
             .iter()
             .map(|(p, h)| format!("`{p}` {h}"))
             .collect();
         format!(
-            "**Frozen on** commit{} {}; presets (config hashes): {}.\n",
+            "**{what}** commit{} {}; {of}: {}.\n",
             if self.commits.len() == 1 { "" } else { "s" },
             self.commits
                 .iter()
@@ -183,5 +217,25 @@ mod tests {
         assert_eq!(man.presets.len(), 4);
         assert!(man.presets.values().all(|h| h.starts_with("fnv1a64:")));
         assert_eq!(man.seeds, BTreeSet::from([1000]));
+    }
+
+    #[test]
+    fn expert_cells_are_hashed_by_their_command_in_their_own_manifest() {
+        let dir = tempfile::tempdir().unwrap();
+        let jobs = super::super::experts::jobs(&[1000], false);
+        let man = Manifest::of(&jobs, &Presets::BuiltIn).unwrap();
+        assert_eq!(man.presets.len(), super::super::experts::CELLS.len());
+        let a = &man.presets["dephasing-a3c-paper"];
+        let b = &man.presets["dephasing-a3c-paper-scale1"];
+        assert!(a.starts_with("fnv1a64:") && a != b, "{a} {b}");
+        man.record_as(dir.path(), EXPERTS_MANIFEST).unwrap();
+        assert!(Manifest::read(dir.path()).is_none());
+        let back = Manifest::read_from(dir.path(), EXPERTS_MANIFEST).unwrap();
+        assert_eq!(back, man);
+        let line = back.markdown_of("Experts trained on", "cells (command hashes)");
+        assert!(
+            line.starts_with("**Experts trained on** commit `"),
+            "{line}"
+        );
     }
 }

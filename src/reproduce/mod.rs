@@ -151,7 +151,16 @@ fn write_results(
     }
     if opts.figure == Figure::Experts {
         let (e, missing) = claims_experts::claims(seeds, roots, cfgs, &opts.out)?;
-        text.push_str(&claims_experts::markdown(&e, seeds, &missing));
+        let frozen = roots
+            .iter()
+            .chain(std::iter::once(&opts.out))
+            .find_map(|d| manifest::Manifest::read_from(d, manifest::EXPERTS_MANIFEST));
+        text.push_str(&claims_experts::markdown(
+            &e,
+            seeds,
+            &missing,
+            frozen.as_ref(),
+        ));
     }
     text.push_str(&claims::cost_markdown(
         seconds.len(),
@@ -268,9 +277,13 @@ pub fn run(opts: &Options, progress: &mut dyn FnMut(u64, u64, &str)) -> Result<R
         unpacked = Some(tmp);
         roots
     } else if opts.collect.is_empty() {
-        // The experts train from no preset, so they freeze nothing in the manifest.
-        if !opts.plan.quick && opts.figure != Figure::Experts {
-            manifest::Manifest::of(&jobs, &opts.plan.configs)?.record(&opts.out)?;
+        // The experts keep a manifest of their own (their cells' commands).
+        if !opts.plan.quick {
+            let file = match opts.figure {
+                Figure::Experts => manifest::EXPERTS_MANIFEST,
+                _ => manifest::MANIFEST,
+            };
+            manifest::Manifest::of(&jobs, &opts.plan.configs)?.record_as(&opts.out, file)?;
         }
         let outcomes = match &opts.slurm {
             Some(s) => slurm::SlurmExecutor {
