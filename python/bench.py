@@ -17,7 +17,7 @@ Every figure is the median of ``--rounds`` measurements; the rounds alternate ba
 qgail so that load on a shared machine hits both alike. Use the release build
 (``pip install ./python``) and the release binary (``cargo build --release``)::
 
-    python python/bench.py --qgail-bin target/release/qgail [--threads 2] [--json]
+    python python/bench.py --qgail-bin target/release/qgail [--threads 2] [--json] [--circuit-only]
 """
 
 import argparse
@@ -89,6 +89,8 @@ def main():
     p.add_argument("--qgail-steps", type=int, default=200_000, help="qgail's steps per measurement")
     p.add_argument("--num-envs", type=int, default=16)
     p.add_argument("--json", action="store_true")
+    p.add_argument("--circuit-only", action="store_true",
+                   help="only Circuit.vjp against the binary (item 1)")
     args = p.parse_args()
     if args.threads:
         # The extension's rayon pool reads this when it first starts.
@@ -101,17 +103,18 @@ def main():
     for _ in range(args.rounds):
         r["vjp_binary"].append(circuit_binary(args.qgail_bin, args.batch, 5, args.threads))
         r["vjp_python"].append(circuit_python(args.batch, 5))
+        if args.circuit_only:
+            continue
         r["gym_single"].append(single("CartPole-v1", args.gym_steps, 0))
         r["qgail_single"].append(single("qgail/CartPole-v1", args.qgail_steps, 0))
         r["gym_sync"].append(vector("CartPole-v1", args.gym_steps, args.num_envs, "sync", 0))
         # No mode: Gymnasium takes the registered vector entry point, qgail.gym.VecEnv.
         r["qgail_vec"].append(vector("qgail/CartPole-v1", args.qgail_steps, args.num_envs, None, 0))
-    med = {k: statistics.median(v) for k, v in r.items()}
-    ratios = {
-        "vjp_python_over_binary": med["vjp_python"] / med["vjp_binary"],
-        "single_qgail_over_gymnasium": med["qgail_single"] / med["gym_single"],
-        "vec_qgail_over_sync_vector_env": med["qgail_vec"] / med["gym_sync"],
-    }
+    med = {k: statistics.median(v) for k, v in r.items() if v}
+    ratios = {"vjp_python_over_binary": med["vjp_python"] / med["vjp_binary"]}
+    if not args.circuit_only:
+        ratios["single_qgail_over_gymnasium"] = med["qgail_single"] / med["gym_single"]
+        ratios["vec_qgail_over_sync_vector_env"] = med["qgail_vec"] / med["gym_sync"]
     if args.json:
         print(json.dumps({"medians": med, "ratios": ratios, "rounds": r,
                           "batch": args.batch, "num_envs": args.num_envs,
@@ -120,6 +123,8 @@ def main():
     print(f"medians of {args.rounds} interleaved rounds (rayon threads: {args.threads or 'all'})")
     print(f"Circuit.vjp, batch {args.batch}:  python {med['vjp_python']:>12.0f} samples/s   "
           f"qgail bench circuit {med['vjp_binary']:>12.0f}   ratio {ratios['vjp_python_over_binary']:.2f} (target ≥ 0.90)")
+    if args.circuit_only:
+        return
     print(f"CartPole single env:  qgail {med['qgail_single']:>12.0f} steps/s   "
           f"Gymnasium {med['gym_single']:>10.0f}   ratio {ratios['single_qgail_over_gymnasium']:.1f}× (target ≥ 20×)")
     print(f"CartPole {args.num_envs} copies:    qgail {med['qgail_vec']:>12.0f} steps/s   "
