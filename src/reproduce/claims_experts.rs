@@ -112,6 +112,14 @@ fn evaluations(dir: &Path) -> Result<Vec<(f64, f64)>> {
     Ok(out)
 }
 
+/// Each recorded sensor expert's mean final QFI over GRAPE's.
+fn qfi_fractions(found: &[Recorded], grape: &Grape) -> Vec<f64> {
+    found
+        .iter()
+        .map(|r| field(r, "mean_final_qfi") / grape.qfi)
+        .collect()
+}
+
 /// The level rows: each classic cell's mean return against its threshold.
 fn return_rows(seeds: &[u64], roots: &[PathBuf], missing: &mut Vec<String>) -> Vec<Claim> {
     let rows: [(&str, &str, &str, f64, Better, &str); 5] = [
@@ -164,10 +172,7 @@ fn sensor_rows(
         let grape = Grape::cached(&cfg, out)?;
         let (found, lost) = recorded(cell(name), seeds, roots);
         missing.extend(lost);
-        let x: Vec<f64> = found
-            .iter()
-            .map(|r| field(r, "mean_final_qfi") / grape.qfi)
-            .collect();
+        let x = qfi_fractions(&found, &grape);
         rows.push(Claim {
             section: section.into(),
             says: format!("\"we adopt the A3C+PPO algorithm to produce the optimal quantum control sequences\": {}, table D1's A3C+PPO (`preset=paper`, C = 10)", cfg.env),
@@ -194,10 +199,7 @@ fn sensor_rows(
     let grape = Grape::cached(&cfg, out)?;
     let (found, lost) = recorded(cell("dephasing-a3c-paper-scale1"), seeds, roots);
     missing.extend(lost);
-    let plain: Vec<f64> = found
-        .iter()
-        .map(|r| field(r, "mean_final_qfi") / grape.qfi)
-        .collect();
+    let plain = qfi_fractions(&found, &grape);
     rows.push(Claim {
         section: "C4 (4, eq 33)".into(),
         says: "\"we amplify the reward with 10 times so that the gradient norm … is also amplified …, which is beneficial for the training process\": table D1's A3C+PPO on sensor-dephasing with every step's reward × 10 (eq 33, C106's cell) against × 1 (`--env-set reward_scale=1`)".into(),
