@@ -164,9 +164,15 @@ impl Recorded {
         Ok((rec, unreplayed))
     }
 
+    /// Record the pairs a run of `cfg` imitates, reading its expert file only the first
+    /// time its key comes up (many runs share one file).
     fn record_pairs(&mut self, res: &Results, cfg: &GailConfig) {
+        let key = pairs_key(cfg);
+        if self.expert_pairs.contains_key(&key) {
+            return;
+        }
         if let Some(n) = res.expert_pairs(cfg) {
-            self.expert_pairs.insert(pairs_key(cfg), n);
+            self.expert_pairs.insert(key, n);
         }
     }
 

@@ -222,7 +222,7 @@ pub(super) fn pairs(c: &mut Vec<Claim>, configs: &Presets, res: &Results) -> Res
     }
     // The sensors: every preset, then every other sensor expert the runs imitate.
     let mut cfgs = Vec::new();
-    for stem in crate::reproduce::plan::SENSORS {
+    for stem in crate::reproduce::presets::SENSORS {
         for algo in ["qgail", "gail"] {
             cfgs.push(load_preset(configs, &format!("{stem}_{algo}"))?);
         }
