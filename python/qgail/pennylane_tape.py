@@ -44,7 +44,7 @@ def is_native(op):
     return len(op.wires) <= 2 and qml.math.ndim(op.data[0]) == 2
 
 
-# How many compiled circuits a cache keeps.
+# How many compiled circuits and tape templates a cache keeps.
 CIRCUITS_KEPT = 64
 
 Compiled = namedtuple("Compiled", [
@@ -113,21 +113,81 @@ def _angles(tape):
     return angles, batch
 
 
+# A tape's structure compiled once: the circuit and where each of its values sits in the
+# tape (an operation's index and the index in its ``data``), so that a tape of the same
+# gates, wires and measurements with other angles needs only its values read.
+Template = namedtuple("Template", [
+    "circuit",      # the qgail.Circuit
+    "param_slots",  # (operation, data index) of each circuit parameter
+    "input_slots",  # ... and of each input column
+    "phase_slots",  # the operations that are a GlobalPhase
+    "par_owner", "in_owner", "outputs", "fixed",  # as in Compiled
+])
+
+
 def compile_tape(tape, wires, circuits=None):
     """The tape (native gates only, see the module docs) on ``wires`` as a :class:`Compiled`;
-    ``circuits``, a dict, keeps compiled circuits by structure across calls."""
+    ``circuits``, a dict, keeps compiled circuits and tape templates by structure across
+    calls, so that a tape like one seen before has only its angles read."""
     index = {w: i for i, w in enumerate(wires)}
-    angles, batch = _angles(tape)
-    rows = 1 if batch is None else batch
-    gates, columns, in_owner, params, par_owner = [], [], [], [], []
-    phase = np.zeros(rows)
+    measured = _measured(tape, index)
+    if circuits is None:
+        return _fill(_template(tape, index, measured, None), tape)
+    key = ("tape", tuple(wires), _structure(tape), measured)
+    t = circuits.get(key)
+    if t is None:
+        t = _template(tape, index, measured, circuits)
+        _keep(circuits, key, t)
+    return _fill(t, tape)
+
+
+def _measured(tape, index):
+    """Per measurement: ``None`` where it is taken from the state (with shots, or not a
+    Pauli expectation or variance), else its kind and observable text."""
+    out = []
+    for m in tape.measurements:
+        if tape.shots or not fast_measurement(m):
+            out.append(None)
+        else:
+            kind = "var" if isinstance(m, VarianceMP) else "expval"
+            out.append((kind, pauli_text(m.obs.pauli_rep, index)))
+    return tuple(out)
+
+
+def _ndim(d):
+    """The rank of a parameter (any array type has ``ndim``; a Python number is a scalar)."""
+    n = getattr(d, "ndim", None)
+    if n is not None:
+        return n
+    return 0 if isinstance(d, (float, int)) else qml.math.ndim(d)
+
+
+def _structure(tape):
+    """What the compiled circuit depends on besides the measurements: each operation's name,
+    wires and its parameters' ranks (a scalar angle is a parameter, a broadcast one an
+    input), and a ``QubitUnitary``'s matrix."""
+    ops = []
+    for op in tape.operations:
+        if op.name == "QubitUnitary":
+            m = np.asarray(qml.math.toarray(op.data[0]), dtype=np.complex128)
+            ops.append((op.name, op.wires.labels, m.shape, m.tobytes()))
+        else:
+            ops.append((op.name, op.wires.labels, tuple(_ndim(d) for d in op.data)))
+    return tuple(ops)
+
+
+def _template(tape, index, measured, circuits):
+    """The tape's :class:`Template`: its gates as a qgail circuit spec, compiled (or taken
+    from ``circuits``), with where each angle is read from."""
+    angles, _ = _angles(tape)  # validates the parameters' shapes
+    gates, input_slots, in_owner, param_slots, par_owner, phase_slots = [], [], [], [], [], []
     param = 0
     fixed = []  # the tape's parameters that are a gate's constant matrix
-    for op, data in zip(tape.operations, angles):
+    for i, (op, data) in enumerate(zip(tape.operations, angles)):
         n = len(op.data)
         if op.name == "GlobalPhase":
             # exp(−iφ) on the whole state: no expectation sees it, the state does.
-            phase = phase + np.broadcast_to(data[0], (rows,))
+            phase_slots.append(i)
         if op.name in ("GlobalPhase", "Identity"):
             param += n
             continue
@@ -143,12 +203,12 @@ def compile_tape(tape, wires, circuits=None):
         for k, angle in enumerate(data[:n_angles]):
             # A scalar angle is a circuit parameter, a broadcast one an input column.
             if angle.ndim == 0:
-                specs.append({"param": len(params)})
-                params.append(float(angle))
+                specs.append({"param": len(param_slots)})
+                param_slots.append((i, k))
                 par_owner.append(param + k)
             else:
-                specs.append({"input": len(columns)})
-                columns.append(angle)
+                specs.append({"input": len(input_slots)})
+                input_slots.append((i, k))
                 in_owner.append(param + k)
         if n_angles == 1:
             g.update(specs[0])
@@ -157,24 +217,45 @@ def compile_tape(tape, wires, circuits=None):
         gates.append(g)
         param += n
     observables, outputs = [], []
-    for m in tape.measurements:
-        if tape.shots or not fast_measurement(m):
+    for m, meas in zip(tape.measurements, measured):
+        if meas is None:
             outputs.append(("state",))
-            continue
-        text = pauli_text(m.obs.pauli_rep, index)
-        if isinstance(m, VarianceMP):
+        elif meas[0] == "var":
             square = m.obs.pauli_rep @ m.obs.pauli_rep
             outputs.append(("var", len(observables), len(observables) + 1))
-            observables += [text, pauli_text(square, index)]
+            observables += [meas[1], pauli_text(square, index)]
         else:
             outputs.append(("expval", len(observables)))
-            observables.append(text)
-    inputs = np.stack(columns, axis=1) if columns else np.zeros((rows, 0))
-    circuit = _circuit(max(len(wires), 1), gates, observables, len(params), inputs.shape[1],
-                       circuits)
+            observables.append(meas[1])
+    circuit = _circuit(max(len(index), 1), gates, observables, len(param_slots),
+                       len(input_slots), circuits)
+    return Template(circuit, param_slots, input_slots, phase_slots, par_owner, in_owner,
+                    outputs, fixed)
+
+
+def _fill(t, tape):
+    """The :class:`Compiled` of ``tape`` from its template: its angles read, its batch
+    checked."""
+    ops = tape.operations
+    params = [float(angle_array(ops[i].data[k])) for i, k in t.param_slots]
+    columns = [(i, angle_array(ops[i].data[k])) for i, k in t.input_slots]
+    phases = [(i, angle_array(ops[i].data[0])) for i in t.phase_slots]
+    batch = None
+    for i, a in columns + phases:
+        if a.ndim == 1:
+            if batch not in (None, a.shape[0]):
+                raise DeviceError(f"qgail.qubit: {ops[i].name} has parameters of shape "
+                                  f"{a.shape}; the batch size is {batch}")
+            batch = a.shape[0]
+    rows = 1 if batch is None else batch
+    phase = np.zeros(rows)
+    for _, a in phases:
+        phase = phase + np.broadcast_to(a, (rows,))
+    inputs = (np.stack([a for _, a in columns], axis=1) if columns
+              else np.zeros((rows, 0)))
     params = np.asarray(params, dtype=np.float64) if params else None
-    return Compiled(circuit, params, np.ascontiguousarray(inputs), par_owner, in_owner, batch,
-                    outputs, phase, fixed)
+    return Compiled(t.circuit, params, np.ascontiguousarray(inputs), t.par_owner, t.in_owner,
+                    batch, t.outputs, phase, t.fixed)
 
 
 def _gate_key(g):
@@ -197,10 +278,15 @@ def _circuit(qubits, gates, observables, num_params, num_inputs, circuits):
             "num_params": num_params}
     circuit = Circuit(spec)
     if circuits is not None:
-        if len(circuits) >= CIRCUITS_KEPT:
-            circuits.clear()
-        circuits[key] = circuit
+        _keep(circuits, key, circuit)
     return circuit
+
+
+def _keep(cache, key, value):
+    """``cache[key] = value``, the cache emptied first when it holds :data:`CIRCUITS_KEPT`."""
+    if len(cache) >= CIRCUITS_KEPT:
+        cache.clear()
+    cache[key] = value
 
 
 def circuit_from_tape(tape, wires=None):

@@ -3,6 +3,8 @@ gradients of random circuits over PennyLane's gate set (decomposed into qgail's)
 words, Hamiltonians and variances, parameter broadcasting, and a variational classifier
 trained to the same parameters."""
 
+from collections import Counter
+
 import numpy as np
 import pytest
 
@@ -105,11 +107,37 @@ def test_one_structure_compiles_once_and_new_values_give_new_results():
         a, b = pnp.array(a, requires_grad=True), pnp.array(b, requires_grad=True)
         np.testing.assert_allclose(ours(a, b), ref(a, b), atol=1e-12)
         np.testing.assert_allclose(qml.grad(ours)(a, b), qml.grad(ref)(a, b), atol=1e-10)
-    assert len(dev._circuits) == 1
-    # A broadcast angle is another structure (an input column instead of a parameter).
-    x = pnp.array([0.1, 0.5, 0.9], requires_grad=False)
-    np.testing.assert_allclose(ours(x, pnp.array(0.2)), ref(x, pnp.array(0.2)), atol=1e-12)
-    assert len(dev._circuits) == 2
+    assert kept(dev) == {"Circuit": 1, "Template": 1}
+    # A broadcast angle is another structure (an input column instead of a parameter); the
+    # same structure at another batch size reuses it.
+    for rows in (3, 5):
+        x = pnp.array(np.linspace(-1.0, 1.0, rows), requires_grad=False)
+        np.testing.assert_allclose(ours(x, pnp.array(0.2)), ref(x, pnp.array(0.2)),
+                                   atol=1e-12)
+    assert kept(dev) == {"Circuit": 2, "Template": 2}
+
+
+def kept(dev):
+    """What the device's cache holds: compiled circuits and tape templates, by kind."""
+    return dict(Counter(type(v).__name__ for v in dev._circuits.values()))
+
+
+def test_a_template_checks_each_tapes_batch():
+    # Broadcast angles of different lengths are refused on a kept template's path too.
+    from pennylane.exceptions import DeviceError
+    from qgail.pennylane_tape import compile_tape
+
+    def tape(a, b):
+        return qml.tape.QuantumScript([qml.RX(np.asarray(a), 0), qml.RY(np.asarray(b), 0)],
+                                      [qml.expval(qml.PauliZ(0))])
+
+    cache = {}
+    first = compile_tape(tape([0.1, 0.2], [0.3, 0.4]), [0], cache)
+    again = compile_tape(tape([0.5, 0.6, 0.7], [0.8, 0.9, 1.0]), [0], cache)
+    assert first.circuit is again.circuit and again.batch == 3
+    np.testing.assert_array_equal(again.inputs, [[0.5, 0.8], [0.6, 0.9], [0.7, 1.0]])
+    with pytest.raises(DeviceError, match="the batch size is 2"):
+        compile_tape(tape([0.1, 0.2], [0.3, 0.4, 0.5]), [0], cache)
 
 
 def test_a_variational_classifier_trains_as_on_default_qubit():
