@@ -7,7 +7,7 @@ parameter axis; value and the gradient of the batch's sum with respect to the we
 Medians of interleaved repeats, in one process:
 
     python python/bench_pennylane.py [--qubits 4 8] [--layers 3] [--batch 1024] [--repeats 3]
-        [--floor]
+        [--floor] [--no-lightning]
 
 ``--floor`` adds the floor of every device on this QNode: qgail.qubit with its ``execute`` and
 ``compute_vjp`` answering with the results of one real call, so that only PennyLane's own work
@@ -84,6 +84,8 @@ def main():
     p.add_argument("--batch", type=int, default=1024)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--slow", action="store_true", help="also default.qubit's adjoint")
+    p.add_argument("--no-lightning", action="store_true",
+                   help="leave out lightning.qubit (the slowest: about 20 s a call here)")
     p.add_argument("--floor", action="store_true",
                    help="also the floor: qgail.qubit doing no work (PennyLane's own time)")
     a = p.parse_args()
@@ -94,6 +96,8 @@ def main():
         runs = {"qgail.qubit adjoint": make("qgail.qubit", n, a.layers, "adjoint"),
                 "default.qubit backprop": make("default.qubit", n, a.layers, "backprop"),
                 "lightning.qubit adjoint": make("lightning.qubit", n, a.layers, "adjoint")}
+        if a.no_lightning:
+            del runs["lightning.qubit adjoint"]
         if a.slow:
             runs["default.qubit adjoint"] = make("default.qubit", n, a.layers, "adjoint")
         if a.floor:
