@@ -12,6 +12,8 @@
 3. ``gymnasium.make_vec("CartPole-v1", N, vectorization_mode="sync")`` (SyncVectorEnv)
    against ``gymnasium.make_vec("qgail/CartPole-v1", N)`` (one native call per step), N = 16
    copies, steps/s over all copies. Target ≥ 20×.
+4. A training step on the circuit of item 1 (``expval`` then ``vjp`` on the same values), with
+   and without ``keep=True`` (the forward pass kept for the VJP): samples/s of each.
 
 Every figure is the median of ``--rounds`` measurements; the rounds alternate baseline and
 qgail so that load on a shared machine hits both alike. Use the release build
@@ -60,6 +62,24 @@ def circuit_python(batch, reps):
     return statistics.median(rates)
 
 
+def step_python(batch, reps, keep):
+    """Samples/s of a training step, ``expval`` then ``vjp`` on the same values (median over
+    `reps` timed runs of ≥ 50 ms each), with the forward pass kept for the VJP or not."""
+    c = qgail.Circuit({"qubits": 4, "layers": 3, "observables": ["Z0 Z1 Z2 Z3"]})
+    x = np.random.default_rng(1).standard_normal((batch, 4))
+    cot = np.ones((batch, 1))
+    p = c.params
+    rates = []
+    for _ in range(reps + 1):
+        t0, done = time.perf_counter(), 0
+        while done == 0 or time.perf_counter() - t0 < 0.05:
+            c.expval(p, x, keep=keep)
+            c.vjp(p, x, cot)
+            done += batch
+        rates.append(done / (time.perf_counter() - t0))
+    return statistics.median(rates[1:])
+
+
 def circuit_binary(binary, batch, reps, threads):
     cmd = [binary, "bench", "circuit", "--qubits", "4", "--layers", "3",
            "--batch", str(batch), "--reps", str(reps), "--json"]
@@ -90,7 +110,7 @@ def main():
     p.add_argument("--num-envs", type=int, default=16)
     p.add_argument("--json", action="store_true")
     p.add_argument("--circuit-only", action="store_true",
-                   help="only Circuit.vjp against the binary (item 1)")
+                   help="only the circuit: items 1 and 4, without Gymnasium")
     args = p.parse_args()
     if args.threads:
         # The extension's rayon pool reads this when it first starts.
@@ -98,11 +118,13 @@ def main():
     qgail.gym.register()
     single, vector = gymnasium_workload()
 
-    r = {k: [] for k in ("vjp_python", "vjp_binary", "gym_single", "qgail_single",
-                         "gym_sync", "qgail_vec")}
+    r = {k: [] for k in ("vjp_python", "vjp_binary", "step_plain", "step_kept", "gym_single",
+                         "qgail_single", "gym_sync", "qgail_vec")}
     for _ in range(args.rounds):
         r["vjp_binary"].append(circuit_binary(args.qgail_bin, args.batch, 5, args.threads))
         r["vjp_python"].append(circuit_python(args.batch, 5))
+        r["step_plain"].append(step_python(args.batch, 5, False))
+        r["step_kept"].append(step_python(args.batch, 5, True))
         if args.circuit_only:
             continue
         r["gym_single"].append(single("CartPole-v1", args.gym_steps, 0))
@@ -111,7 +133,8 @@ def main():
         # No mode: Gymnasium takes the registered vector entry point, qgail.gym.VecEnv.
         r["qgail_vec"].append(vector("qgail/CartPole-v1", args.qgail_steps, args.num_envs, None, 0))
     med = {k: statistics.median(v) for k, v in r.items() if v}
-    ratios = {"vjp_python_over_binary": med["vjp_python"] / med["vjp_binary"]}
+    ratios = {"vjp_python_over_binary": med["vjp_python"] / med["vjp_binary"],
+              "step_kept_over_plain": med["step_kept"] / med["step_plain"]}
     if not args.circuit_only:
         ratios["single_qgail_over_gymnasium"] = med["qgail_single"] / med["gym_single"]
         ratios["vec_qgail_over_sync_vector_env"] = med["qgail_vec"] / med["gym_sync"]
@@ -123,6 +146,8 @@ def main():
     print(f"medians of {args.rounds} interleaved rounds (rayon threads: {args.threads or 'all'})")
     print(f"Circuit.vjp, batch {args.batch}:  python {med['vjp_python']:>12.0f} samples/s   "
           f"qgail bench circuit {med['vjp_binary']:>12.0f}   ratio {ratios['vjp_python_over_binary']:.2f} (target ≥ 0.90)")
+    print(f"expval + vjp, batch {args.batch}: kept {med['step_kept']:>12.0f} samples/s   "
+          f"recomputed {med['step_plain']:>12.0f}   ratio {ratios['step_kept_over_plain']:.2f}")
     if args.circuit_only:
         return
     print(f"CartPole single env:  qgail {med['qgail_single']:>12.0f} steps/s   "

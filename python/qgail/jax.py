@@ -32,20 +32,26 @@ def _out(x, dtype):
     return np.ascontiguousarray(x).astype(dtype, copy=False)
 
 
-@functools.partial(jax.custom_vjp, nondiff_argnums=(0,))
-def _expval(circuit, params, inputs):
+def _forward(circuit, params, inputs, keep):
     b, k = inputs.shape[0], circuit.num_outputs
     dtype = jnp.result_type(params, inputs, float)
     shape = jax.ShapeDtypeStruct((b, k), dtype)
 
     def host(p, x):
-        return _out(circuit.expval(_host(p), _host(x)), dtype)
+        return _out(circuit.expval(_host(p), _host(x), keep=keep), dtype)
 
     return jax.pure_callback(host, shape, params, inputs)
 
 
+@functools.partial(jax.custom_vjp, nondiff_argnums=(0,))
+def _expval(circuit, params, inputs):
+    return _forward(circuit, params, inputs, False)
+
+
 def _expval_fwd(circuit, params, inputs):
-    return _expval(circuit, params, inputs), (params, inputs)
+    # The circuit keeps this forward pass for the backward one (used only if the values
+    # match, so an out-of-order callback recomputes instead of going wrong).
+    return _forward(circuit, params, inputs, True), (params, inputs)
 
 
 def _expval_bwd(circuit, residual, g):

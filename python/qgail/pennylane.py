@@ -131,7 +131,10 @@ class QgailQubit(Device):
     # --- execution -----------------------------------------------------------------------
 
     def execute(self, circuits, execution_config=None):
-        results = tuple(self._run(tape) for tape in circuits)
+        # With the device's own gradient, the circuit keeps each forward pass for the
+        # compute_vjp that follows (used only on the same values).
+        keep = execution_config is not None and execution_config.use_device_jacobian_product
+        results = tuple(self._run(tape, keep) for tape in circuits)
         if self.tracker.active:
             self.tracker.update(batches=1)
             self.tracker.record()
@@ -167,11 +170,11 @@ class QgailQubit(Device):
         """The device's wires, or the tape's where the device was made without any."""
         return self.wires if self.wires is not None else tape.wires
 
-    def _run(self, tape):
+    def _run(self, tape, keep=False):
         circuit, params, inputs, _, _, batch, outputs, phase, _ = self._build(tape)
         if any(o[0] == "state" for o in outputs):
             return self._measure_state(tape, circuit, params, inputs, batch, outputs, phase)
-        h = circuit.expval(params, inputs)
+        h = circuit.expval(params, inputs, keep=keep)
         results = [self._fast_result(h, out, batch) for out in outputs]
         return results[0] if len(results) == 1 else tuple(results)
 

@@ -35,7 +35,9 @@ class CircuitFunction(torch.autograd.Function):
     def forward(ctx, circuit, params, inputs):
         ctx.circuit = circuit
         ctx.save_for_backward(params, inputs)
-        h = circuit.expval(_numpy(params), _numpy(inputs))
+        # Keep the forward pass for the backward one when a gradient will be asked for.
+        keep = any(ctx.needs_input_grad[1:])
+        h = circuit.expval(_numpy(params), _numpy(inputs), keep=keep)
         return torch.from_numpy(h).to(device=inputs.device, dtype=inputs.dtype)
 
     @staticmethod

@@ -3,13 +3,14 @@
 //! The GIL is released while the simulator runs.
 
 use std::path::PathBuf;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
 use pyo3::types::{PyAny, PyDict};
+use qgail_core::quantum::record::Record;
 use qgail_core::quantum::spec::CircuitSpec;
-use qgail_core::quantum::{jacobian, qasm, Circuit, GradMethod, Observable};
+use qgail_core::quantum::{batch, jacobian, qasm, Circuit, GradMethod, Observable};
 
 use crate::arrays::{f64_array, slice, to_numpy, F64Array};
 use crate::errors::{cli_error, guard, value_error};
@@ -22,6 +23,9 @@ pub struct PyCircuit {
     inputs: Vec<f64>,
     batch: usize,
     method: GradMethod,
+    /// The forward pass of the last `expval(..., keep=True)` (adjoint method), which a
+    /// `vjp` on the same parameters and inputs sweeps back instead of running it again.
+    kept: Mutex<Option<Record>>,
 }
 
 /// Build `spec`, which may leave out `inputs` (the Python API passes them per call): a
@@ -63,6 +67,12 @@ fn method_name(m: &GradMethod) -> String {
 }
 
 impl PyCircuit {
+    /// The kept forward pass (a poisoned lock, from a panic while it was held, still holds
+    /// a valid `Option`).
+    fn kept_lock(&self) -> std::sync::MutexGuard<'_, Option<Record>> {
+        self.kept.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
     /// Parameter values: `None` means the spec's.
     fn params_of(&self, params: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<f64>> {
         match params {
@@ -135,6 +145,7 @@ impl PyCircuit {
             inputs,
             batch,
             method,
+            kept: Mutex::new(None),
         })
     }
 
@@ -181,6 +192,7 @@ impl PyCircuit {
             inputs: Vec::new(),
             batch: 0,
             method,
+            kept: Mutex::new(None),
         })
     }
 
@@ -191,6 +203,7 @@ impl PyCircuit {
             inputs: self.inputs.clone(),
             batch: self.batch,
             method: GradMethod::parse(method).map_err(value_error)?,
+            kept: Mutex::new(None),
         })
     }
 
@@ -249,24 +262,39 @@ impl PyCircuit {
     }
 
     /// Expectation values `[B, K]` for `inputs` `[B, n_inputs]` (`params=None`: the spec's).
-    #[pyo3(signature = (params, inputs = None))]
+    /// With `keep` (adjoint method), the circuit keeps this forward pass (its states, up to
+    /// 64 MiB; the previous kept pass is dropped), and the next `vjp` on the same parameters
+    /// and inputs sweeps it back instead of running the forward pass again: the same result
+    /// bit for bit, at about two thirds of a `vjp`'s cost. For a forward pass followed by
+    /// its backward pass (a training step); other calls need not keep anything.
+    #[pyo3(signature = (params, inputs = None, keep = false))]
     fn expval<'py>(
         &self,
         py: Python<'py>,
         params: Option<&Bound<'py, PyAny>>,
         inputs: Option<&Bound<'py, PyAny>>,
+        keep: bool,
     ) -> PyResult<F64Array<'py>> {
         let p = self.params_of(params)?;
         let (x, b) = self.inputs_of(inputs)?;
         let k = self.circuit.num_outputs();
         let (c, m) = (&*self.circuit, &self.method);
-        let out = py.detach(|| {
+        let keep = keep && matches!(m, GradMethod::Adjoint);
+        let (out, record) = py.detach(|| {
             guard(|| {
                 let mut out = vec![0.0; b * k];
-                m.forward(c, &p, &x, b, &mut out).map_err(value_error)?;
-                Ok(out)
+                let record = if keep {
+                    batch::forward_recorded(c, &p, &x, b, &mut out).map_err(value_error)?
+                } else {
+                    m.forward(c, &p, &x, b, &mut out).map_err(value_error)?;
+                    None
+                };
+                Ok((out, record))
             })
         })?;
+        if keep {
+            *self.kept_lock() = record;
+        }
         to_numpy(py, out, &[b, k])
     }
 
@@ -316,7 +344,14 @@ impl PyCircuit {
         }
         let cot = slice(&cot_arr)?;
         let (c, m) = (&*self.circuit, &self.method);
-        let r = py.detach(|| guard(|| m.vjp(c, &p, &x, b, cot).map_err(value_error)))?;
+        // A kept forward pass is used once, and only for exactly these values.
+        let kept = self.kept_lock().take().filter(|r| r.matches(&p, &x));
+        let r = py.detach(|| {
+            guard(|| match kept {
+                Some(record) => batch::vjp_recorded(c, record, b, cot).map_err(value_error),
+                None => m.vjp(c, &p, &x, b, cot).map_err(value_error),
+            })
+        })?;
         let ni = self.circuit.num_inputs();
         let np = r.dparams.len();
         Ok((

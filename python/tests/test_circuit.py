@@ -238,6 +238,31 @@ def test_large_batch_is_borrowed_and_matches_rows():
     np.testing.assert_array_equal(c.expval(None, x[::2]), full[::2])
 
 
+def test_a_kept_forward_pass_gives_the_same_vjp_bit_for_bit():
+    # expval(keep=True) keeps the forward pass for the next vjp on the same values; the
+    # result is the recomputed one exactly, and other values are never answered from it.
+    c = qgail.Circuit({"qubits": 4, "layers": 3, "observables": ["Z0 Z1", "X2"]})
+    rng = np.random.default_rng(3)
+    x, y = rng.normal(size=(37, 4)), rng.normal(size=(37, 4))
+    cot = rng.normal(size=(37, 2))
+    p = c.params
+    fresh = c.vjp(p, x, cot)
+    np.testing.assert_array_equal(c.expval(p, x, keep=True), c.expval(p, x))
+    for got, want in zip(c.vjp(p, x, cot), fresh):
+        np.testing.assert_array_equal(got, want)
+    # A kept pass on x, then a vjp on y or on other parameters: computed for those values.
+    for q, rows in ((p, y), (p + 0.1, x)):
+        c.expval(p, x, keep=True)
+        want = c.with_method("adjoint").vjp(q, rows, cot)
+        for got, w in zip(c.vjp(q, rows, cot), want):
+            np.testing.assert_array_equal(got, w)
+    # Another gradient method keeps nothing and is unchanged.
+    s = c.with_method("param-shift")
+    s.expval(p, x, keep=True)
+    for got, want in zip(s.vjp(p, x, cot), c.with_method("param-shift").vjp(p, x, cot)):
+        np.testing.assert_array_equal(got, want)
+
+
 def test_errors_are_value_errors_with_the_cli_message(tmp_path):
     with pytest.raises(ValueError, match=r"gates\[0\]: unknown gate `foo`"):
         qgail.Circuit({"qubits": 1, "gates": [{"gate": "foo", "qubits": [0]}], "observables": ["Z0"]})
