@@ -20,6 +20,7 @@ qgail so that load on a shared machine hits both alike. Use the release build
 (``pip install ./python``) and the release binary (``cargo build --release``)::
 
     python python/bench.py --qgail-bin target/release/qgail [--threads 2] [--json] [--circuit-only]
+    python python/bench.py --keep-sweep [--threads 1] [--rounds 7]
 """
 
 import argparse
@@ -62,11 +63,12 @@ def circuit_python(batch, reps):
     return statistics.median(rates)
 
 
-def step_python(batch, reps, keep):
+def step_python(batch, reps, keep, qubits=4, layers=3):
     """Samples/s of a training step, ``expval`` then ``vjp`` on the same values (median over
     `reps` timed runs of ≥ 50 ms each), with the forward pass kept for the VJP or not."""
-    c = qgail.Circuit({"qubits": 4, "layers": 3, "observables": ["Z0 Z1 Z2 Z3"]})
-    x = np.random.default_rng(1).standard_normal((batch, 4))
+    obs = " ".join(f"Z{q}" for q in range(qubits))
+    c = qgail.Circuit({"qubits": qubits, "layers": layers, "observables": [obs]})
+    x = np.random.default_rng(1).standard_normal((batch, qubits))
     cot = np.ones((batch, 1))
     p = c.params
     rates = []
@@ -78,6 +80,23 @@ def step_python(batch, reps, keep):
             done += batch
         rates.append(done / (time.perf_counter() - t0))
     return statistics.median(rates[1:])
+
+
+# (qubits, layers, batch) of `--keep-sweep`.
+KEEP_SWEEP = [(2, 3, 1024), (4, 3, 64), (4, 3, 256), (4, 3, 1024), (4, 3, 4096), (4, 8, 1024),
+              (6, 3, 1024), (6, 3, 4096), (8, 3, 1024), (8, 10, 256)]
+
+
+def keep_sweep(rounds):
+    """Item 4 over circuit sizes: kept over recomputed, medians of interleaved rounds."""
+    print(f"expval + vjp, kept over recomputed, medians of {rounds} interleaved rounds")
+    for n, layers, batch in KEEP_SWEEP:
+        r = {True: [], False: []}
+        for i in range(rounds):
+            for keep in ((True, False) if i % 2 else (False, True)):
+                r[keep].append(step_python(batch, 3, keep, n, layers))
+        ratio = statistics.median(r[True]) / statistics.median(r[False])
+        print(f"  {n} qubits, L = {layers}, batch {batch:>5}: {ratio:.2f}")
 
 
 def circuit_binary(binary, batch, reps, threads):
@@ -111,10 +130,15 @@ def main():
     p.add_argument("--json", action="store_true")
     p.add_argument("--circuit-only", action="store_true",
                    help="only the circuit: items 1 and 4, without Gymnasium")
+    p.add_argument("--keep-sweep", action="store_true",
+                   help="only item 4, over circuit sizes from 2 to 8 qubits")
     args = p.parse_args()
     if args.threads:
         # The extension's rayon pool reads this when it first starts.
         os.environ["RAYON_NUM_THREADS"] = str(args.threads)
+    if args.keep_sweep:
+        keep_sweep(args.rounds)
+        return
     qgail.gym.register()
     single, vector = gymnasium_workload()
 

@@ -265,8 +265,8 @@ impl PyCircuit {
     /// With `keep` (adjoint method), the circuit keeps this forward pass (its states, up to
     /// 64 MiB; the previous kept pass is dropped), and the next `vjp` on the same parameters
     /// and inputs sweeps it back instead of running the forward pass again: the same result
-    /// bit for bit, at about two thirds of a `vjp`'s cost. For a forward pass followed by
-    /// its backward pass (a training step); other calls need not keep anything.
+    /// bit for bit, and a training step (`expval` then `vjp`) 1.02–1.22× faster from 2 to
+    /// 8 qubits (`python python/bench.py --keep-sweep`, docs/python.md).
     #[pyo3(signature = (params, inputs = None, keep = false))]
     fn expval<'py>(
         &self,
