@@ -91,8 +91,9 @@ def pauli_text(sentence, wire_index):
 
 def _angles(tape):
     """Each operation's parameters as arrays (a ``QubitUnitary``'s matrix left as it is),
-    and the batch."""
-    angles, batch = [], None
+    each a scalar or one value per broadcast row (that the rows agree is :func:`_fill`'s
+    check)."""
+    angles = []
     for op in tape.operations:
         if op.name == "Identity" or not op.data:
             angles.append([])
@@ -103,14 +104,12 @@ def _angles(tape):
         row = []
         for d in op.data:
             a = angle_array(d)
-            if a.ndim > 1 or (a.ndim == 1 and batch not in (None, a.shape[0])):
+            if a.ndim > 1:
                 raise DeviceError(f"qgail.qubit: {op.name} has parameters of shape {a.shape}; "
-                                  f"the batch size is {batch}")
-            if a.ndim == 1:
-                batch = a.shape[0]
+                                  "an angle is a scalar or one value per broadcast row")
             row.append(a)
         angles.append(row)
-    return angles, batch
+    return angles
 
 
 # A tape's structure compiled once: the circuit and where each of its values sits in the
@@ -179,7 +178,7 @@ def _structure(tape):
 def _template(tape, index, measured, circuits):
     """The tape's :class:`Template`: its gates as a qgail circuit spec, compiled (or taken
     from ``circuits``), with where each angle is read from."""
-    angles, _ = _angles(tape)  # validates the parameters' shapes
+    angles = _angles(tape)  # validates the parameters' ranks
     gates, input_slots, in_owner, param_slots, par_owner, phase_slots = [], [], [], [], [], []
     param = 0
     fixed = []  # the tape's parameters that are a gate's constant matrix
