@@ -45,41 +45,45 @@ import qgail
 import qgail.gym
 
 
-def circuit_python(batch, reps):
-    """Forward+VJP samples/s of Circuit.vjp: median over `reps` timed calls (≥ 50 ms each)."""
-    # The circuit of `qgail bench circuit` (its `peer_circuit`): one observable, Z on every qubit.
-    c = qgail.Circuit({"qubits": 4, "layers": 3, "observables": ["Z0 Z1 Z2 Z3"]})
-    x = np.random.default_rng(1).standard_normal((batch, 4))
-    cot = np.ones((batch, 1))
-    p = c.params
-    c.vjp(p, x, cot)
+def _rate(work, batch, reps):
+    """Samples/s of ``work()`` on `batch` samples: one warm-up call, then the median over
+    `reps` timed runs of ≥ 50 ms each."""
+    work()
     rates = []
     for _ in range(reps):
         t0, done = time.perf_counter(), 0
         while done == 0 or time.perf_counter() - t0 < 0.05:
-            c.vjp(p, x, cot)
+            work()
             done += batch
         rates.append(done / (time.perf_counter() - t0))
     return statistics.median(rates)
 
 
-def step_python(batch, reps, keep, qubits=4, layers=3):
-    """Samples/s of a training step, ``expval`` then ``vjp`` on the same values (median over
-    `reps` timed runs of ≥ 50 ms each), with the forward pass kept for the VJP or not."""
+def _workload(batch, qubits=4, layers=3):
+    """The circuit of `qgail bench circuit` (its `peer_circuit`: one observable, Z on every
+    qubit), its parameters, inputs and a cotangent of ones."""
     obs = " ".join(f"Z{q}" for q in range(qubits))
     c = qgail.Circuit({"qubits": qubits, "layers": layers, "observables": [obs]})
     x = np.random.default_rng(1).standard_normal((batch, qubits))
-    cot = np.ones((batch, 1))
-    p = c.params
-    rates = []
-    for _ in range(reps + 1):
-        t0, done = time.perf_counter(), 0
-        while done == 0 or time.perf_counter() - t0 < 0.05:
-            c.expval(p, x, keep=keep)
-            c.vjp(p, x, cot)
-            done += batch
-        rates.append(done / (time.perf_counter() - t0))
-    return statistics.median(rates[1:])
+    return c, c.params, x, np.ones((batch, 1))
+
+
+def circuit_python(batch, reps):
+    """Forward+VJP samples/s of Circuit.vjp."""
+    c, p, x, cot = _workload(batch)
+    return _rate(lambda: c.vjp(p, x, cot), batch, reps)
+
+
+def step_python(batch, reps, keep, qubits=4, layers=3):
+    """Samples/s of a training step, ``expval`` then ``vjp`` on the same values, with the
+    forward pass kept for the VJP or not."""
+    c, p, x, cot = _workload(batch, qubits, layers)
+
+    def step():
+        c.expval(p, x, keep=keep)
+        c.vjp(p, x, cot)
+
+    return _rate(step, batch, reps)
 
 
 # (qubits, layers, batch) of `--keep-sweep`.
